@@ -1,0 +1,49 @@
+# One command for every check; the same on a laptop and in .ci/run.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+DEMO_OUT := build/demo
+
+.PHONY: setup demo test lint types pytest test-slow gallery bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev,dask]'
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+lint: $(STAMP)
+	$(BIN)/ruff check termesc tests benchmarks
+
+types: $(STAMP)
+	$(BIN)/mypy termesc
+
+pytest: $(STAMP)
+	$(BIN)/python -m pytest -q -p no:cacheprovider
+
+test: lint types pytest
+
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q -m slow
+
+demo: $(STAMP)
+	@mkdir -p $(DEMO_OUT)
+	$(BIN)/termesc info samples/fig1c.hmap
+	$(BIN)/termesc compile samples/fig1c.hmap -o $(DEMO_OUT)/fig1c.structpath.json
+	$(BIN)/termesc verify samples/fig1c.hmap $(DEMO_OUT)/fig1c.structpath.json --exhaustive
+	$(BIN)/termesc simulate $(DEMO_OUT)/fig1c.structpath.json --robots 5 --cache-distance 10 --seed 1 --report $(DEMO_OUT)/fig1c.sim.json
+	$(BIN)/termesc render $(DEMO_OUT)/fig1c.structpath.json -o $(DEMO_OUT)/fig1c.svg
+	$(BIN)/termesc render $(DEMO_OUT)/fig1c.structpath.json -o $(DEMO_OUT)/fig1c.png
+	@echo "demo outputs in $(DEMO_OUT)/"
+
+gallery: $(STAMP)
+	$(BIN)/python -m termesc.render.gallery
+
+bench: $(STAMP)
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+clean:
+	rm -rf build .mypy_cache .ruff_cache .pytest_cache

@@ -1,0 +1,5 @@
+"""``python -m termesc``."""
+
+from termesc.cli import main
+
+main()

@@ -1,0 +1,150 @@
+"""Compiling a structure into a structpath: one entry point, engines behind it.
+
+:func:`compile_structure` picks the mode (a single path, a branching graph, or auto), runs the
+engines of :mod:`termesc.search.path` or :mod:`termesc.search.graph`, and checks what they found
+with the independent verifier before returning it. Only ``termesc.search.cpsat`` (and the graph
+CP-SAT model) import ortools.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+from termesc.errors import TermescError, UsageError
+from termesc.structpath import Structpath, dumps
+from termesc.structure import Site, Structure
+
+Mode = Literal["auto", "path", "graph"]
+Status = Literal["found", "infeasible", "gave_up"]
+
+MODES: tuple[str, ...] = ("auto", "path", "graph")
+#: Structures with at most this many blocks are also verified exhaustively before output.
+EXHAUSTIVE_MAX_BLOCKS = 40
+#: In auto mode, how long the single-path search may try before the graph compiler takes over.
+AUTO_PATH_TIME_S = 2.0
+
+
+@dataclass(frozen=True)
+class CompileOptions:
+    """What the user asked for. ``solver`` names an engine of the chosen mode, or "auto"."""
+
+    mode: Mode = "auto"
+    solver: str = "auto"
+    time_limit_s: float = 60.0
+    seed: int = 0
+    entry: Site | None = None
+    exit: Site | None = None
+    workers: int = 2
+    verify_exhaustive_max_blocks: int = EXHAUSTIVE_MAX_BLOCKS
+    show_progress: bool = False
+
+
+@dataclass
+class CompileResult:
+    """The outcome of a compilation: a verified structpath, a proof that none exists, or neither.
+
+    ``reason`` says why (the proof, or what was tried before giving up); ``tried`` names the
+    engines in the order they ran; ``stats`` holds engine counters for reports.
+    """
+
+    status: Status
+    structpath: Structpath | None = None
+    reason: str = ""
+    engine: str = ""
+    tried: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+    stats: dict[str, Any] = field(default_factory=dict)
+    verification: dict[str, Any] | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "status": self.status,
+            "kind": self.structpath.kind if self.structpath else None,
+            "engine": self.engine,
+            "reason": self.reason,
+            "tried": self.tried,
+            "seconds": round(self.seconds, 6),
+            "stats": self.stats,
+            "verification": self.verification,
+        }
+
+
+def _check_options(structure: Structure, options: CompileOptions) -> None:
+    if options.mode not in MODES:
+        raise UsageError("E503", f"unknown mode {options.mode!r}; choose one of {MODES}")
+    if options.time_limit_s <= 0:
+        raise UsageError("E503", "time limit must be positive")
+    for label, site in (("entry", options.entry), ("exit", options.exit)):
+        if site is not None and site not in structure.entry_candidates:
+            raise UsageError(
+                "E503",
+                f"--{label} {site[0]},{site[1]} is not a height-1 site on the outer perimeter",
+            )
+
+
+def verify_result(structure: Structure, structpath: Structpath,
+                  options: CompileOptions) -> dict[str, Any]:
+    """Run the independent verifier on the JSON text the compiler would write.
+
+    Raises an internal error if the verifier refuses it: the engines are built to offer only
+    structpaths the verifier accepts, so a refusal is a bug in termesc, never a user's problem.
+    """
+    from termesc.verify import verify
+
+    document = json.loads(dumps(structpath))
+    exhaustive = structure.block_count + structure.temporary_count \
+        <= options.verify_exhaustive_max_blocks
+    report = verify(structure, document, exhaustive=exhaustive)
+    if not report.is_safe:
+        first = report.violations[0] if report.violations else None
+        what = first.message if first is not None else report.verdict
+        raise TermescError("E609" if first is None else first.code,
+                           f"internal error: the compiler produced a structpath the verifier "
+                           f"refuses ({what})")
+    return report.to_json()
+
+
+def compile_structure(structure: Structure, options: CompileOptions | None = None,
+                      **overrides: Any) -> CompileResult:
+    """Compile ``structure``; the result's structpath (if any) has passed the verifier.
+
+    >>> from termesc.structure import Structure
+    >>> result = compile_structure(Structure.from_rows([[1, 1, 1]]), mode="path")
+    >>> result.status, result.structpath.kind
+    ('found', 'path')
+    """
+    opts = replace(options or CompileOptions(), **overrides)
+    if opts.entry is None and structure.entry is not None:
+        opts = replace(opts, entry=structure.entry)
+    structure.validate()
+    _check_options(structure, opts)
+    start = time.perf_counter()
+    result = _dispatch(structure, opts)
+    if result.structpath is not None:
+        result.verification = verify_result(structure, result.structpath, opts)
+    result.seconds = time.perf_counter() - start
+    return result
+
+
+def _dispatch(structure: Structure, opts: CompileOptions) -> CompileResult:
+    from termesc.search.graph import compile_graph
+    from termesc.search.path import compile_path
+
+    if opts.mode == "path":
+        return compile_path(structure, opts)
+    if opts.mode == "graph":
+        return compile_graph(structure, opts)
+    # auto: a single path when one is found quickly, else a graph
+    path_opts = replace(opts, time_limit_s=min(opts.time_limit_s, AUTO_PATH_TIME_S),
+                        solver="auto" if opts.solver == "auto" else opts.solver)
+    first = compile_path(structure, path_opts)
+    if first.status == "found":
+        return first
+    second = compile_graph(structure, replace(opts, solver="auto"))
+    second.tried = [*first.tried, *second.tried]
+    if second.status != "found":
+        second.reason = f"single path: {first.reason}; graph: {second.reason}"
+    return second

@@ -1,0 +1,135 @@
+"""Structpath: the DAG of successor edges over the sites, and its versioned JSON form.
+
+A single path is the special case where every site has at most one predecessor and one
+successor. The JSON form is defined in ``grammars/structpath.schema.json``; the compiler writes
+it with :func:`dumps`, and the verifier reads it with a parser of its own.
+
+>>> from termesc.structure import Structure
+>>> s = Structure.from_rows([[1, 1]])
+>>> sp = Structpath.from_path(s, [(0, 0), (1, 0)])
+>>> sp.exits
+((1, 0),)
+>>> dumps(sp).splitlines()[1]
+'  "format": "termesc.structpath",'
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from termesc.structure import Site, Structure
+
+FORMAT = "termesc.structpath"
+FORMAT_VERSION = "1.0"
+
+Edge = tuple[Site, Site]
+
+
+@dataclass(frozen=True)
+class CompilerInfo:
+    """Who made a structpath, how, and how long it took."""
+
+    version: str
+    engine: str
+    seconds: float
+    seed: int | None = None
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self, *, include_time: bool = True) -> dict[str, Any]:
+        doc: dict[str, Any] = {"version": self.version, "engine": self.engine}
+        if include_time:
+            doc["seconds"] = round(self.seconds, 6)
+        doc["seed"] = self.seed
+        if self.options:
+            doc["options"] = self.options
+        return doc
+
+
+@dataclass(frozen=True, eq=False)
+class Structpath:
+    """A structpath for ``structure``: kind "path" or "graph"."""
+
+    structure: Structure
+    kind: str
+    entry: Site
+    exits: tuple[Site, ...]
+    edges: tuple[Edge, ...]
+    path: tuple[Site, ...] | None = None
+    compiler: CompilerInfo | None = None
+
+    @classmethod
+    def from_path(
+        cls, structure: Structure, path: Sequence[Site], compiler: CompilerInfo | None = None
+    ) -> Structpath:
+        """A single-path structpath visiting ``path`` in order."""
+        seq = tuple((int(x), int(y)) for x, y in path)
+        edges = tuple(itertools.pairwise(seq))
+        return cls(structure, "path", seq[0], (seq[-1],), edges, seq, compiler)
+
+    @classmethod
+    def from_edges(
+        cls,
+        structure: Structure,
+        entry: Site,
+        edges: Iterable[Edge],
+        compiler: CompilerInfo | None = None,
+    ) -> Structpath:
+        """A graph structpath; exits are the sites without a successor."""
+        edge_list = sorted({((int(a[0]), int(a[1])), (int(b[0]), int(b[1]))) for a, b in edges},
+                           key=lambda e: (e[0][1], e[0][0], e[1][1], e[1][0]))
+        has_succ = {a for a, _ in edge_list}
+        exits = tuple(s for s in structure.sites if s not in has_succ)
+        return cls(structure, "graph", entry, exits, tuple(edge_list), None, compiler)
+
+    def successors(self) -> dict[Site, list[Site]]:
+        succ: dict[Site, list[Site]] = {s: [] for s in self.structure.sites}
+        for a, b in self.edges:
+            succ[a].append(b)
+        return succ
+
+    def to_json(self, *, include_time: bool = True) -> dict[str, Any]:
+        s = self.structure
+        struct_doc: dict[str, Any] = {
+            "name": s.name,
+            "width": s.width,
+            "depth": s.depth,
+            "heights": s.heights.tolist(),
+        }
+        if s.temporary is not None:
+            struct_doc["temporary"] = s.temporary.tolist()
+        doc: dict[str, Any] = {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "structure": struct_doc,
+            "kind": self.kind,
+            "entry": list(self.entry),
+            "exits": [list(e) for e in self.exits],
+            "edges": [[list(a), list(b)] for a, b in self.edges],
+        }
+        if self.path is not None:
+            doc["path"] = [list(p) for p in self.path]
+        if self.compiler is not None:
+            doc["compiler"] = self.compiler.to_json(include_time=include_time)
+        return doc
+
+
+def _compact_lists(text: str) -> str:
+    """Keep JSON small and readable: innermost lists of numbers on one line."""
+    import re
+
+    pattern = re.compile(r"\[\s*(-?\d+(?:\s*,\s*-?\d+)*)\s*\]")
+    return pattern.sub(lambda m: "[" + ", ".join(p.strip() for p in m.group(1).split(",")) + "]",
+                       text)
+
+
+def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
+    """Deterministic JSON text for ``structpath`` (same input, same bytes).
+
+    Wall-clock time is left out unless asked for, so that output is reproducible.
+    """
+    doc = structpath.to_json(include_time=include_time)
+    return _compact_lists(json.dumps(doc, indent=2, sort_keys=False)) + "\n"
