@@ -48,6 +48,7 @@ CODES: dict[str, str] = {
     "E203": "overhanging voxel: a block with an empty cell below it",
     "E204": "fixed entry is not a height-1 site on the outer perimeter",
     "E205": "temporary blocks where the structure has no site, or negative",
+    "E206": "permanent block above a temporary block in a voxel column",
     # design files and binary formats
     "E301": "design file is not valid YAML or JSON",
     "E302": "design file breaks its schema",
@@ -64,6 +65,8 @@ CODES: dict[str, str] = {
     "E501": "no structpath exists",
     "E502": "search gave up (time limit)",
     "E503": "bad option value",
+    "E504": "optional extra not installed (pip install termesc[dask])",
+    "E505": "cannot reach the Dask scheduler",
     # verification rules
     "E601": "edge joins sites that are not 4-adjacent, or a non-site",
     "E602": "site not covered by the structpath",
@@ -78,6 +81,8 @@ CODES: dict[str, str] = {
     "E611": "construction ends in something other than the target",
     "E612": "a path structpath is not a simple path",
     "E613": "state budget exhausted before the verdict",
+    # internal
+    "E700": "internal error: termesc failed on this design (a bug; please report it)",
 }
 
 

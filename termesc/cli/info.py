@@ -1,7 +1,87 @@
-"""CLI commands: info (not written yet)."""
+"""``termesc info`` (what a structure file holds) and ``termesc convert`` (between formats)."""
 
 from __future__ import annotations
 
+import json
+
 import click
 
-COMMANDS: list[click.Command] = []
+from termesc.cli import report_errors
+from termesc.formats import FORMAT_NAMES, WRITABLE, detect, load, save
+from termesc.structure import Structure
+
+FORMAT_CHOICE = click.Choice(FORMAT_NAMES, case_sensitive=False)
+
+
+def info_record(structure: Structure, fmt: str) -> dict[str, object]:
+    """The facts ``info --json`` prints: :meth:`Structure.summary` plus format and counts."""
+    record = {"format": fmt, **structure.summary()}
+    record["description"] = structure.description
+    record["entry_candidate_count"] = len(structure.entry_candidates)
+    return record
+
+
+def _text(record: dict[str, object]) -> str:
+    box = record["bounding_box"]
+    assert isinstance(box, dict)
+    candidates = record["entry_candidates"]
+    assert isinstance(candidates, list)
+    shown = " ".join(f"({x},{y})" for x, y in candidates[:12])
+    more = f" ... (+{len(candidates) - 12})" if len(candidates) > 12 else ""
+    entry = record["entry"]
+    lines = [
+        f"name:             {record['name']}",
+        f"source:           {record['source']} ({record['format']})",
+    ]
+    if record["description"]:
+        lines.append(f"description:      {record['description']}")
+    lines += [
+        f"size:             {record['width']} x {record['depth']} (width x depth)",
+        f"sites:            {record['sites']}",
+        f"blocks:           {record['blocks']} permanent, {record['temporary_blocks']} temporary",
+        f"max height:       {record['max_height']}",
+        f"bounding box:     x {box['x_min']}..{box['x_max']}, y {box['y_min']}..{box['y_max']}",
+        f"outer perimeter:  {record['outer_perimeter_sites']} sites",
+        f"entry candidates: {record['entry_candidate_count']} {shown}{more}".rstrip(),
+        f"fixed entry:      {'none' if entry is None else tuple(entry)}",  # type: ignore[arg-type]
+    ]
+    return "\n".join(lines)
+
+
+@click.command()
+@click.argument("file", type=click.Path(dir_okay=True, path_type=str))
+@click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
+              help="Force the input format instead of sniffing it.")
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
+@report_errors
+def info(file: str, fmt: str | None, as_json: bool) -> None:
+    """Show what FILE holds: sites, blocks, heights, bounding box, perimeter, entries.
+
+    Exit codes: 0 ok, 3 the file cannot be read or makes no sense.
+    """
+    structure = load(file, format=fmt)
+    record = info_record(structure, fmt.lower() if fmt else detect(file))
+    if as_json:
+        click.echo(json.dumps(record, indent=2))
+    else:
+        click.echo(_text(record))
+
+
+@click.command()
+@click.argument("source", type=click.Path(dir_okay=True, path_type=str))
+@click.argument("target", type=click.Path(dir_okay=False, path_type=str))
+@click.option("--from", "from_fmt", type=FORMAT_CHOICE, default=None,
+              help="Force the input format instead of sniffing it.")
+@click.option("--to", "to_fmt", type=click.Choice(WRITABLE, case_sensitive=False),
+              default=None, help="Output format (default: from TARGET's extension).")
+@report_errors
+def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None) -> None:
+    """Convert SOURCE (any readable format) to TARGET (hmap, csv, yaml, json, npy, vox, layers).
+
+    TARGET is written to a temporary file and renamed, so a failure never leaves half a file.
+    """
+    structure = load(source, format=from_fmt)
+    save(structure, target, format=to_fmt.lower() if to_fmt else None)
+
+
+COMMANDS: list[click.Command] = [info, convert]

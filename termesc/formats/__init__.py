@@ -1,0 +1,159 @@
+"""Structure files: one reader (and writer) module per format, chosen by content sniffing.
+
+:func:`detect` looks at the content first (binary signatures, then the shape of the text), the
+file extension second; ``format=`` forces a format. :func:`load` reads and validates;
+:func:`save` writes atomically. ``docs/formats.md`` describes every format.
+
+>>> FORMAT_NAMES
+('hmap', 'csv', 'yaml', 'json', 'layers', 'npy', 'png', 'vox')
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from termesc.errors import InputError
+from termesc.fileio import atomic_write_bytes
+from termesc.formats import csvmap, design, hmap, layers, npy, png, vox
+from termesc.formats._common import Parsed, decode_text
+from termesc.structure import Structure
+
+
+@dataclass(frozen=True)
+class Format:
+    """A file format: its name, extensions, content sniffer, reader and (maybe) writer."""
+
+    name: str
+    extensions: tuple[str, ...]
+    read: Callable[[bytes, str], Parsed]
+    write: Callable[[Structure], bytes] | None
+    sniff_bytes: Callable[[bytes], bool] | None = None
+    sniff_text: Callable[[str], bool] | None = None
+
+
+#: Registry in sniffing order: binary signatures first, then text shapes from the most to the
+#: least distinctive (a JSON brace, a YAML key, a CSV separator, a voxel row, plain cells).
+REGISTRY: tuple[Format, ...] = (
+    Format(png.NAME, png.EXTENSIONS, png.read, None, sniff_bytes=png.sniff),
+    Format(npy.NAME, npy.EXTENSIONS, npy.read, npy.write, sniff_bytes=npy.sniff),
+    Format(vox.NAME, vox.EXTENSIONS, vox.read, vox.write, sniff_bytes=vox.sniff),
+    Format(design.JSON_NAME, design.JSON_EXTENSIONS, design.read_json, design.write_json,
+           sniff_text=design.sniff_json),
+    Format(design.YAML_NAME, design.YAML_EXTENSIONS, design.read_yaml, design.write_yaml,
+           sniff_text=design.sniff_yaml),
+    Format(csvmap.NAME, csvmap.EXTENSIONS, csvmap.read, csvmap.write,
+           sniff_text=csvmap.sniff),
+    Format(layers.NAME, layers.EXTENSIONS, layers.read, layers.write,
+           sniff_text=layers.sniff),
+    Format(hmap.NAME, hmap.EXTENSIONS, hmap.read, hmap.write, sniff_text=hmap.sniff),
+)
+BY_NAME: dict[str, Format] = {f.name: f for f in REGISTRY}
+
+#: Readable formats, in the order docs list them.
+FORMAT_NAMES: tuple[str, ...] = ("hmap", "csv", "yaml", "json", "layers", "npy", "png", "vox")
+#: Formats :func:`save` can write.
+WRITABLE: tuple[str, ...] = ("hmap", "csv", "yaml", "json", "npy", "vox", "layers")
+
+
+def _by_extension(path: str | os.PathLike[str]) -> str | None:
+    suffix = Path(path).suffix.lower()
+    for fmt in REGISTRY:
+        if suffix in fmt.extensions:
+            return fmt.name
+    return None
+
+
+def _check_name(name: str, path: str) -> Format:
+    fmt = BY_NAME.get(name.lower())
+    if fmt is None:
+        raise InputError("E003", f"unknown format {name!r}; known: {', '.join(FORMAT_NAMES)}",
+                         path=path)
+    return fmt
+
+
+def _read_bytes(path: str | os.PathLike[str]) -> bytes:
+    where = str(path)
+    try:
+        return Path(path).read_bytes()
+    except FileNotFoundError as exc:
+        raise InputError("E001", "no such file", path=where) from exc
+    except IsADirectoryError as exc:
+        raise InputError("E002", "cannot read: it is a directory", path=where) from exc
+    except OSError as exc:
+        raise InputError("E002", f"cannot read: {exc.strerror or exc}", path=where) from exc
+
+
+def detect_bytes(data: bytes, path: str | os.PathLike[str]) -> str:
+    """The format of ``data`` read from ``path``: content first, extension second."""
+    for fmt in REGISTRY:
+        if fmt.sniff_bytes is not None and fmt.sniff_bytes(data):
+            return fmt.name
+    try:
+        text = decode_text(data, str(path))
+    except InputError:
+        text = None
+    if text is not None:
+        for fmt in REGISTRY:
+            if fmt.sniff_text is not None and fmt.sniff_text(text):
+                return fmt.name
+    by_ext = _by_extension(path)
+    if by_ext is not None:
+        return by_ext
+    raise InputError(
+        "E003",
+        "cannot tell the format from the content or the extension; "
+        f"use --format ({', '.join(FORMAT_NAMES)})",
+        path=str(path),
+    )
+
+
+def detect(path: str | os.PathLike[str]) -> str:
+    """The format name of the file at ``path`` (raises E001/E002/E003)."""
+    return detect_bytes(_read_bytes(path), path)
+
+
+def load(path: str | os.PathLike[str], format: str | None = None) -> Structure:
+    """Read and validate the structure in ``path``; ``format`` forces the format."""
+    where = str(path)
+    fmt = _check_name(format, where) if format is not None else None
+    data = _read_bytes(path)
+    if fmt is None:
+        fmt = BY_NAME[detect_bytes(data, path)]
+    parsed = fmt.read(data, where)
+    structure = structure_from(parsed, where)
+    structure.validate()
+    return structure
+
+
+def structure_from(parsed: Parsed, source: str) -> Structure:
+    """A :class:`Structure` named by the file (its ``name`` field, else the file stem)."""
+    name = parsed.name or Path(source).stem or "structure"
+    if parsed.entry is not None:
+        x, y = parsed.entry
+        h, w = parsed.heights.shape
+        if not (0 <= x < w and 0 <= y < h):
+            raise InputError("E204", f"fixed entry (x={x}, y={y}) lies outside the "
+                             f"{w}x{h} map", path=source, where=f"cell({x},{y})")
+    return Structure(heights=parsed.heights, temporary=parsed.temporary, entry=parsed.entry,
+                     name=name, description=parsed.description, source=source)
+
+
+def save(structure: Structure, path: str | os.PathLike[str], format: str | None = None) -> None:
+    """Write ``structure`` to ``path`` (format from the extension unless given), atomically."""
+    where = str(path)
+    name = format or _by_extension(path)
+    if name is None:
+        raise InputError("E006", "cannot tell which format to write from the extension; "
+                         f"use one of {', '.join(WRITABLE)}", path=where)
+    fmt = _check_name(name, where)
+    if fmt.write is None or fmt.name not in WRITABLE:
+        raise InputError("E006", f"termesc cannot write {fmt.name}; writable formats: "
+                         f"{', '.join(WRITABLE)}", path=where)
+    try:
+        data = fmt.write(structure)
+    except InputError as err:
+        raise err.with_path(where) from None
+    atomic_write_bytes(path, data)

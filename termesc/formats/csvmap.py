@@ -1,0 +1,105 @@
+"""CSV height maps: one row per line, cells separated by ``,``, ``;`` or a tab.
+
+Grammar: ``grammars/csv.ebnf``. The separator is the first of ``,`` ``;`` tab found on the
+first data line. Blank cells are 0; cells may be quoted and take the height-map notation
+(``3+2``, ``1*``). Lines starting with ``#`` are comments (``# name:``/``# description:``
+set those fields); a UTF-8 byte-order mark is ignored.
+
+>>> parse("1;2;\\n1;;1\\n", "a.csv").heights.tolist()
+[[1, 2, 0], [1, 0, 1]]
+"""
+
+from __future__ import annotations
+
+from termesc.errors import InputError
+from termesc.formats._common import (
+    Parsed,
+    PlacedCell,
+    decode_text,
+    grid_to_parsed,
+    header_field,
+    parse_cell,
+)
+from termesc.formats.hmap import cell_texts, header_lines
+from termesc.structure import Structure
+
+NAME = "csv"
+EXTENSIONS = (".csv", ".tsv")
+SEPARATORS = (",", ";", "\t")
+
+
+def _is_comment(raw: str) -> bool:
+    return raw.lstrip().startswith("#")
+
+
+def sniff(text: str) -> bool:
+    """True when the first data line holds a separator."""
+    for raw in text.splitlines():
+        if raw.strip() and not _is_comment(raw):
+            return any(sep in raw for sep in SEPARATORS)
+    return False
+
+
+def _separator(text: str) -> str:
+    for raw in text.splitlines():
+        if raw.strip() and not _is_comment(raw):
+            for sep in SEPARATORS:
+                if sep in raw:
+                    return sep
+            break
+    return ","
+
+
+def _split(raw: str, sep: str) -> list[tuple[str, int]]:
+    """Cells of a line with their 1-based columns (of the first non-blank character)."""
+    cells: list[tuple[str, int]] = []
+    start = 0
+    for piece in raw.split(sep):
+        stripped = piece.strip()
+        offset = len(piece) - len(piece.lstrip())
+        if len(stripped) >= 2 and stripped[0] == stripped[-1] == '"':
+            stripped = stripped[1:-1].strip()
+            offset += 1
+        cells.append((stripped, start + offset + 1))
+        start += len(piece) + len(sep)
+    return cells
+
+
+def parse(text: str, path: str) -> Parsed:
+    sep = _separator(text)
+    name: str | None = None
+    description = ""
+    rows: list[list[PlacedCell]] = []
+    for number, raw in enumerate(text.splitlines(), start=1):
+        if _is_comment(raw):
+            field = header_field(raw)
+            if field is not None:
+                if field[0] == "name":
+                    name = field[1]
+                else:
+                    description = field[1]
+            continue
+        if not raw.strip():
+            continue
+        row = [PlacedCell(parse_cell(tok or ".", path, number, col), number, col)
+               for tok, col in _split(raw, sep)]
+        if rows and len(row) != len(rows[0]):
+            col = row[len(rows[0])].col if len(row) > len(rows[0]) else len(raw.rstrip()) + 1
+            raise InputError(
+                "E102",
+                f"ragged row: {len(row)} cells, but the first row (line {rows[0][0].line}) "
+                f"has {len(rows[0])}",
+                path=path, line=number, col=col,
+            )
+        rows.append(row)
+    return grid_to_parsed(rows, path, name=name, description=description)
+
+
+def read(data: bytes, path: str) -> Parsed:
+    return parse(decode_text(data, path), path)
+
+
+def write(structure: Structure) -> bytes:
+    lines = header_lines(structure)
+    lines += [",".join(row) for row in cell_texts(structure, "0")]
+    return ("\n".join(lines) + "\n").encode("utf-8")

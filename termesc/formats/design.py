@@ -1,0 +1,238 @@
+"""YAML and JSON design files: ``name``, ``description``, ``heights`` or ``layers``,
+``temporary``, ``entry``; checked against ``grammars/design.schema.json`` when read.
+
+Schema errors name the JSON path of the offending value and its line and column in the file.
+
+>>> p = parse_json('{"name": "w", "heights": [[1, 2, 1]], "entry": [0, 0]}', "w.json")
+>>> p.name, p.heights.tolist(), p.entry
+('w', [[1, 2, 1]], (0, 0))
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Sequence
+from functools import lru_cache
+from typing import Any
+
+import jsonschema
+import numpy as np
+import yaml
+
+from termesc.errors import InputError
+from termesc.formats._common import Parsed, decode_text, voxels_to_parsed
+from termesc.formats.design_schema import SCHEMA
+from termesc.structure import Structure
+
+YAML_NAME = "yaml"
+YAML_EXTENSIONS = (".yaml", ".yml")
+JSON_NAME = "json"
+JSON_EXTENSIONS = (".json",)
+YAML_START = re.compile(r"^(---|%YAML|[A-Za-z_][\w-]*\s*:(\s|$))")
+
+
+def sniff_json(text: str) -> bool:
+    return text.lstrip().startswith("{")
+
+
+def sniff_yaml(text: str) -> bool:
+    for raw in text.splitlines():
+        if raw.strip() and not raw.lstrip().startswith("#"):
+            return YAML_START.match(raw) is not None
+    return False
+
+
+@lru_cache(maxsize=1)
+def _validator() -> jsonschema.protocols.Validator:
+    cls = jsonschema.validators.validator_for(SCHEMA)
+    cls.check_schema(SCHEMA)
+    return cls(SCHEMA)
+
+
+def _locate(text: str, json_path: Sequence[str | int]) -> tuple[int | None, int | None]:
+    """1-based line and column of the value at ``json_path``, found in the YAML node tree.
+
+    JSON is read back through the YAML composer only to find places; when that fails the
+    place is unknown rather than wrong.
+    """
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError:
+        return None, None
+    if node is None:
+        return 1, 1
+    for key in json_path:
+        found = None
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                if getattr(k, "value", None) == key:
+                    found = v
+                    break
+        elif (isinstance(node, yaml.SequenceNode) and isinstance(key, int)
+              and 0 <= key < len(node.value)):
+            found = node.value[key]
+        if found is None:
+            break
+        node = found
+    return node.start_mark.line + 1, node.start_mark.column + 1
+
+
+def _json_path(parts: Sequence[str | int]) -> str:
+    out = "$"
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else f".{p}"
+    return out
+
+
+def _schema_error(err: jsonschema.ValidationError, text: str, path: str) -> InputError:
+    parts = list(err.absolute_path)
+    line, col = _locate(text, parts)
+    where = _json_path(parts)
+    code = "E302"
+    top = parts[0] if parts else None
+    if top in ("heights", "temporary") and len(parts) == 3:
+        if err.validator == "minimum":
+            code = "E103" if top == "heights" else "E205"
+        elif err.validator == "maximum":
+            code = "E107"
+        elif err.validator == "type":
+            code = "E101"
+    message = err.message
+    if err.validator == "oneOf" and not parts:
+        message = "a design needs exactly one of 'heights' or 'layers'"
+    elif err.validator == "then":
+        message = "'temporary' goes with 'heights'; in 'layers' mark temporary blocks with '+'"
+    return InputError(code, f"{where}: {message}", path=path, line=line, col=col,
+                      details={"json_path": where})
+
+
+def build(document: Any, text: str, path: str) -> Parsed:
+    """A parsed YAML/JSON document, checked against the schema, into a :class:`Parsed`."""
+    errors = sorted(_validator().iter_errors(document),
+                    key=lambda e: (len(list(e.absolute_path)), list(map(str, e.absolute_path))))
+    if errors:
+        # The deepest error is the most precise; schema keywords at the root come last.
+        raise _schema_error(max(errors, key=lambda e: len(list(e.absolute_path))), text, path)
+    name = document.get("name")
+    description = document.get("description", "")
+    if "layers" in document:
+        return _from_layers(document["layers"], text, path, name, description)
+    heights = _grid(document["heights"], "heights", text, path)
+    temporary = None
+    if "temporary" in document:
+        temporary = _grid(document["temporary"], "temporary", text, path)
+        if temporary.shape != heights.shape:
+            line, col = _locate(text, ["temporary"])
+            raise InputError(
+                "E205",
+                f"$.temporary is {temporary.shape[1]}x{temporary.shape[0]} (width x depth), "
+                f"but $.heights is {heights.shape[1]}x{heights.shape[0]}",
+                path=path, line=line, col=col,
+            )
+    entry = None
+    if "entry" in document:
+        x, y = document["entry"]
+        entry = (int(x), int(y))
+    return Parsed(heights, temporary, entry, name, description)
+
+
+def _grid(rows: list[list[int]], key: str, text: str, path: str) -> np.ndarray[Any, Any]:
+    width = len(rows[0])
+    for y, row in enumerate(rows):
+        if len(row) != width:
+            line, col = _locate(text, [key, y])
+            raise InputError(
+                "E102",
+                f"$.{key}[{y}]: ragged row: {len(row)} cells, but $.{key}[0] has {width}",
+                path=path, line=line, col=col,
+            )
+    return np.array(rows, dtype=np.int64)
+
+
+def _from_layers(layers: list[list[str]], text: str, path: str, name: str | None,
+                 description: str) -> Parsed:
+    first = layers[0]
+    for z, layer in enumerate(layers):
+        if len(layer) != len(first):
+            line, col = _locate(text, ["layers", z])
+            raise InputError("E106", f"$.layers[{z}] has {len(layer)} rows, $.layers[0] has "
+                             f"{len(first)}", path=path, line=line, col=col)
+        for y, row in enumerate(layer):
+            if len(row) != len(first[0]):
+                line, col = _locate(text, ["layers", z, y])
+                raise InputError("E102", f"$.layers[{z}][{y}]: ragged row: {len(row)} cells, "
+                                 f"expected {len(first[0])}", path=path, line=line, col=col)
+    symbols = {"#": 1, "+": 2, ".": 0}
+    occ = np.array([[[symbols[c] for c in row] for row in layer] for layer in layers],
+                   dtype=np.int64)
+
+    def locate(x: int, y: int, z: int) -> dict[str, Any]:
+        line, col = _locate(text, ["layers", z, y])
+        return {"line": line, "col": col, "where": f"voxel({x},{y},{z})"}
+
+    return voxels_to_parsed(occ, path, locate, name=name, description=description)
+
+
+def parse_yaml(text: str, path: str) -> Parsed:
+    try:
+        document = yaml.safe_load(text)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        raise InputError(
+            "E301", f"not valid YAML: {exc.problem or exc.context}", path=path,
+            line=mark.line + 1 if mark else None, col=mark.column + 1 if mark else None,
+        ) from exc
+    except yaml.YAMLError as exc:
+        raise InputError("E301", f"not valid YAML: {exc}", path=path) from exc
+    return build(document, text, path)
+
+
+def parse_json(text: str, path: str) -> Parsed:
+    try:
+        document = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError("E301", f"not valid JSON: {exc.msg}", path=path, line=exc.lineno,
+                         col=exc.colno) from exc
+    return build(document, text, path)
+
+
+def read_yaml(data: bytes, path: str) -> Parsed:
+    return parse_yaml(decode_text(data, path), path)
+
+
+def read_json(data: bytes, path: str) -> Parsed:
+    return parse_json(decode_text(data, path), path)
+
+
+def _rows(array: np.ndarray[Any, Any]) -> list[str]:
+    return ["[" + ", ".join(str(int(v)) for v in row) + "]" for row in array]
+
+
+def write_yaml(structure: Structure) -> bytes:
+    """Rows as flow sequences, so the height map stays readable."""
+    lines = [f"name: {json.dumps(structure.name, ensure_ascii=False)}"]
+    if structure.description:
+        lines.append(f"description: {json.dumps(structure.description, ensure_ascii=False)}")
+    lines.append("heights:")
+    lines += [f"  - {r}" for r in _rows(structure.heights)]
+    if structure.temporary is not None:
+        lines.append("temporary:")
+        lines += [f"  - {r}" for r in _rows(structure.temporary)]
+    if structure.entry is not None:
+        lines.append(f"entry: [{structure.entry[0]}, {structure.entry[1]}]")
+    return ("\n".join(lines) + "\n").encode("utf-8")
+
+
+def write_json(structure: Structure) -> bytes:
+    fields = [f'  "name": {json.dumps(structure.name, ensure_ascii=False)}']
+    if structure.description:
+        fields.append(f'  "description": {json.dumps(structure.description, ensure_ascii=False)}')
+    fields.append('  "heights": [\n' + ",\n".join(f"    {r}" for r in _rows(structure.heights))
+                  + "\n  ]")
+    if structure.temporary is not None:
+        fields.append('  "temporary": [\n'
+                      + ",\n".join(f"    {r}" for r in _rows(structure.temporary)) + "\n  ]")
+    if structure.entry is not None:
+        fields.append(f'  "entry": [{structure.entry[0]}, {structure.entry[1]}]')
+    return ("{\n" + ",\n".join(fields) + "\n}\n").encode("utf-8")

@@ -1,0 +1,112 @@
+"""Text height maps (``.hmap``, ``.txt``): rows of cells separated by blanks.
+
+Grammar: ``grammars/hmap.ebnf``. A cell is ``.`` or an integer (the height), optionally
+``+T`` (T temporary blocks stacked on top, removed at the end) and ``*`` (the fixed entry).
+``#`` starts a comment; ``# name: ...`` and ``# description: ...`` comments set those fields.
+
+>>> p = parse("# name: step\\n1* 2+1 .\\n", "a.hmap")
+>>> p.name, p.heights.tolist(), p.temporary.tolist(), p.entry
+('step', [[1, 2, 0]], [[0, 1, 0]], (0, 0))
+"""
+
+from __future__ import annotations
+
+import re
+
+from termesc.errors import InputError
+from termesc.formats._common import (
+    Parsed,
+    PlacedCell,
+    decode_text,
+    format_cell,
+    grid_to_parsed,
+    header_field,
+    parse_cell,
+)
+from termesc.structure import Structure
+
+NAME = "hmap"
+EXTENSIONS = (".hmap", ".txt")
+TOKEN = re.compile(r"\S+")
+#: What a data token can look like at all; sniffing uses it, the reader then checks each cell.
+LOOSE_TOKEN = re.compile(r"^[-+*.\d]+$")
+
+
+def _data_lines(text: str) -> list[tuple[int, str]]:
+    lines = []
+    for number, raw in enumerate(text.splitlines(), start=1):
+        body = raw.split("#", 1)[0]
+        if body.strip():
+            lines.append((number, body))
+    return lines
+
+
+def sniff(text: str) -> bool:
+    """True when every data line is blank-separated cell-like tokens."""
+    lines = _data_lines(text)
+    return bool(lines) and all(
+        LOOSE_TOKEN.match(tok) for _, body in lines for tok in body.split()
+    )
+
+
+def parse(text: str, path: str) -> Parsed:
+    name: str | None = None
+    description = ""
+    rows: list[list[PlacedCell]] = []
+    for number, raw in enumerate(text.splitlines(), start=1):
+        body, _, comment = raw.partition("#")
+        if comment and not body.strip():
+            field = header_field(raw)
+            if field is not None:
+                if field[0] == "name":
+                    name = field[1]
+                else:
+                    description = field[1]
+        row = [PlacedCell(parse_cell(m.group(), path, number, m.start() + 1), number,
+                          m.start() + 1) for m in TOKEN.finditer(body)]
+        if not row:
+            continue
+        if rows and len(row) != len(rows[0]):
+            col = row[len(rows[0])].col if len(row) > len(rows[0]) else len(body.rstrip()) + 1
+            raise InputError(
+                "E102",
+                f"ragged row: {len(row)} cells, but the first row (line {rows[0][0].line}) "
+                f"has {len(rows[0])}",
+                path=path, line=number, col=col,
+            )
+        rows.append(row)
+    return grid_to_parsed(rows, path, name=name, description=description)
+
+
+def read(data: bytes, path: str) -> Parsed:
+    return parse(decode_text(data, path), path)
+
+
+def header_lines(structure: Structure) -> list[str]:
+    lines = [f"# name: {_one_line(structure.name)}"]
+    if structure.description:
+        lines.append(f"# description: {_one_line(structure.description)}")
+    return lines
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+def cell_texts(structure: Structure, zero: str) -> list[list[str]]:
+    temp = structure.temporary
+    return [
+        [format_cell(int(structure.heights[y, x]), 0 if temp is None else int(temp[y, x]),
+                     structure.entry == (x, y), zero)
+         for x in range(structure.width)]
+        for y in range(structure.depth)
+    ]
+
+
+def write(structure: Structure) -> bytes:
+    """Columns padded to one width so the map reads as a picture."""
+    cells = cell_texts(structure, ".")
+    width = max((len(c) for row in cells for c in row), default=1)
+    lines = header_lines(structure)
+    lines += [" ".join(c.rjust(width) for c in row).rstrip() for row in cells]
+    return ("\n".join(lines) + "\n").encode("utf-8")

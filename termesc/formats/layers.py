@@ -1,0 +1,118 @@
+"""Voxel layers text (``.layers``): z-slices bottom first, separated by blank lines.
+
+Grammar: ``grammars/layers.ebnf``. In a slice, each line is a row of the map (``y`` down the
+page), each character a cell (``x`` across): ``#`` a block, ``+`` a temporary block, ``.`` empty.
+Rows hold no blanks, so a line starting with ``#`` and a blank (``# z=1``, ``# name: tower``) is
+a comment; a ``# z=N`` comment also starts a new layer. Every column must be solid from the
+ground up, temporary blocks on top.
+
+>>> p = parse("# name: t\\n##\\n\\n#+\\n", "a.layers")
+>>> p.heights.tolist(), p.temporary.tolist()
+([[2, 1]], [[0, 1]])
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import numpy as np
+
+from termesc.errors import InputError
+from termesc.formats._common import Parsed, decode_text, header_field, voxels_to_parsed
+from termesc.structure import Structure
+
+NAME = "layers"
+EXTENSIONS = (".layers",)
+ROW = re.compile(r"^[#+.]+$")
+SYMBOLS = {"#": 1, "+": 2, ".": 0}
+#: A ``# z=N`` comment also starts a new layer, blank line or not.
+LAYER_MARK = re.compile(r"^#\s*z\s*=", re.IGNORECASE)
+
+
+def _is_comment(raw: str) -> bool:
+    return raw.startswith("#") and (len(raw) == 1 or raw[1] in " \t") and raw.strip() != "#"
+
+
+def sniff(text: str) -> bool:
+    rows = [r.rstrip() for r in text.splitlines() if r.strip() and not _is_comment(r)]
+    return bool(rows) and all(ROW.match(r) for r in rows) and any("#" in r or "+" in r
+                                                                 for r in rows)
+
+
+def parse(text: str, path: str) -> Parsed:
+    name: str | None = None
+    description = ""
+    # Each slice is a list of (line number, row text).
+    slices: list[list[tuple[int, str]]] = [[]]
+    for number, raw in enumerate(text.splitlines(), start=1):
+        row = raw.rstrip()
+        if _is_comment(row):
+            if LAYER_MARK.match(row) and slices[-1]:
+                slices.append([])
+            field = header_field(row)
+            if field is not None:
+                if field[0] == "name":
+                    name = field[1]
+                else:
+                    description = field[1]
+            continue
+        if not row:
+            if slices[-1]:
+                slices.append([])
+            continue
+        bad = re.search(r"[^#+.]", row)
+        if bad is not None:
+            raise InputError(
+                "E105",
+                f"bad character {bad.group()!r} in a voxel layer: use '#' block, "
+                "'+' temporary block, '.' empty",
+                path=path, line=number, col=bad.start() + 1,
+            )
+        slices[-1].append((number, row))
+    slices = [s for s in slices if s]
+    if not slices:
+        raise InputError("E201", "empty structure: no voxel layers", path=path)
+    first = slices[0]
+    width = len(first[0][1])
+    for z, layer in enumerate(slices):
+        for number, row in layer:
+            if len(row) != width:
+                raise InputError(
+                    "E102",
+                    f"ragged row in layer z={z}: {len(row)} cells, expected {width}",
+                    path=path, line=number, col=min(len(row), width) + 1,
+                )
+        if len(layer) != len(first):
+            number = layer[0][0]
+            raise InputError(
+                "E106",
+                f"layer z={z} has {len(layer)} rows, but layer z=0 (line {first[0][0]}) "
+                f"has {len(first)}",
+                path=path, line=number, col=1,
+            )
+    occupancy = np.array(
+        [[[SYMBOLS[c] for c in row] for _, row in layer] for layer in slices], dtype=np.int64
+    )
+
+    def locate(x: int, y: int, z: int) -> dict[str, Any]:
+        return {"line": slices[z][y][0], "col": x + 1}
+
+    return voxels_to_parsed(occupancy, path, locate, name=name, description=description)
+
+
+def read(data: bytes, path: str) -> Parsed:
+    return parse(decode_text(data, path), path)
+
+
+def write(structure: Structure) -> bytes:
+    """Layers bottom first, with a ``# z=N`` comment above each (drops the fixed entry)."""
+    from termesc.formats._common import heights_to_voxels
+    from termesc.formats.hmap import header_lines
+
+    occ = heights_to_voxels(structure.heights, structure.temporary)
+    lines = header_lines(structure)
+    for z in range(occ.shape[0]):
+        lines += ["", f"# z={z}"]
+        lines += ["".join(".#+"[int(v)] for v in row) for row in occ[z]]
+    return ("\n".join(lines) + "\n").encode("utf-8")
