@@ -1,7 +1,204 @@
-"""CLI commands: check (not written yet)."""
+"""CLI commands: ``check`` (CI validation of designs) and ``batch`` (folder conversion)."""
 
 from __future__ import annotations
 
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
 import click
 
-COMMANDS: list[click.Command] = []
+from termesc.cli import report_errors
+from termesc.errors import EXIT_INPUT, InputError, UsageError
+
+MODES = ("auto", "path", "graph")
+
+_LABEL = {"pass": "PASS", "fail": "FAIL", "error": "ERROR", "gave_up": "GAVE-UP"}
+
+
+def _design_line(o: Any) -> str:
+    place = o.path
+    if not o.is_pass and o.line is not None:
+        place += f":{o.line}" + (f":{o.col}" if o.col is not None else "")
+    parts = [f"{_LABEL[o.status]:<7}", place]
+    if o.is_pass:
+        parts += [f"kind={o.kind}", f"engine={o.engine}"]
+        if o.verdict:
+            parts.append(f"verdict={o.verdict}")
+    else:
+        parts.append(f"[{o.code}]")
+        if o.engine:
+            parts.append(f"engine={o.engine}")
+    parts.append(f"{o.seconds:.2f}s")
+    if not o.is_pass:
+        parts.append(f"- {o.message}")
+    return "  ".join(parts)
+
+
+@click.command("check")
+@click.argument("paths", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--mode", type=click.Choice(MODES), default="auto", show_default=True,
+              help="Compile a single path, a branching graph, or whichever is found (auto).")
+@click.option("--time-limit", "time_limit_s", type=float, default=60.0, show_default=True,
+              help="Seconds the search may take per design.")
+@click.option("--junit", "junit_path", type=click.Path(path_type=Path, dir_okay=False),
+              help="Write a JUnit XML report here.")
+@click.option("--sarif", "sarif_path", type=click.Path(path_type=Path, dir_okay=False),
+              help="Write a SARIF 2.1.0 report here.")
+@click.option("--github", "github", is_flag=True,
+              help="Print GitHub Actions error annotations (capped as GitHub caps them).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of text.")
+@report_errors
+def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: Path | None,
+          sarif_path: Path | None, github: bool, as_json: bool) -> None:
+    """Check that every design in PATHS (files, or folders searched recursively) is buildable.
+
+    Each design is loaded, compiled and verified; one line per design, then a summary.
+    Exit 0 when all pass, 1 when a design has no structpath, 3 when a design cannot be read
+    (3 wins over 1), 4 when a search gave up and nothing else failed, 70 on an internal error.
+    """
+    from termesc.check import CheckSettings, check_all, counts, discover, overall_exit_code
+    from termesc.fileio import atomic_write_text
+    from termesc.reports import github_annotations, junit_xml, sarif_text
+
+    if as_json and github:
+        raise UsageError("E503", "--json and --github both write to stdout: choose one")
+    if time_limit_s <= 0:
+        raise UsageError("E503", "--time-limit must be positive")
+    designs, skipped = discover(paths)
+    if not as_json:
+        for s in skipped:
+            click.echo(f"SKIP     {s.path.as_posix()}: {s.reason}")
+    if not designs:
+        raise InputError("E003", "no design files found (no reader recognises any file here)",
+                         path=", ".join(p.as_posix() for p in paths))
+    settings = CheckSettings(mode=mode, time_limit_s=time_limit_s)
+    outcomes = []
+    for outcome in check_all(designs, settings):
+        outcomes.append(outcome)
+        if not as_json:
+            click.echo(_design_line(outcome))
+    code = overall_exit_code(outcomes)
+    if junit_path is not None:
+        atomic_write_text(junit_path, junit_xml(outcomes))
+    if sarif_path is not None:
+        atomic_write_text(sarif_path, sarif_text(outcomes))
+    tally = counts(outcomes)
+    if as_json:
+        doc = {"designs": [o.to_json() for o in outcomes],
+               "skipped": [{"path": s.path.as_posix(), "reason": s.reason} for s in skipped],
+               "summary": tally, "exit_code": code}
+        click.echo(json.dumps(doc, indent=2))
+    else:
+        if github:
+            for line in github_annotations(outcomes):
+                click.echo(line)
+        click.echo(f"termesc check: {len(outcomes)} design(s): {tally['pass']} passed, "
+                   f"{tally['fail']} rejected, {tally['error']} unreadable or errored, "
+                   f"{tally['gave_up']} gave up; {len(skipped)} file(s) skipped; exit {code}")
+    sys.exit(code)
+
+
+@click.command("batch")
+@click.argument("in_dir", type=click.Path(path_type=Path, file_okay=False))
+@click.option("-o", "--output", "out_dir", required=True,
+              type=click.Path(path_type=Path, file_okay=False),
+              help="Folder for the structpaths (mirrors IN_DIR) and manifest.json.")
+@click.option("--jobs", "-j", type=int, default=None,
+              help="Designs compiled at once [default: the number of CPUs].")
+@click.option("--mode", type=click.Choice(MODES), default="auto", show_default=True)
+@click.option("--time-limit", "time_limit_s", type=float, default=60.0, show_default=True,
+              help="Seconds the search may take per design.")
+@click.option("--render", "render_format", type=click.Choice(["svg", "png"]),
+              help="Also draw each structpath.")
+@click.option("--force", is_flag=True, help="Redo every design, even when up to date.")
+@click.option("--executor", type=click.Choice(["local", "dask"]), default="local",
+              show_default=True, help="Local process pool, or a Dask distributed cluster.")
+@click.option("--scheduler", help="Dask scheduler address (default: start a local cluster).")
+@report_errors
+def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s: float,
+          render_format: str | None, force: bool, executor: str, scheduler: str | None) -> None:
+    """Compile every structure under IN_DIR into OUT_DIR/<path>.structpath.json, in parallel.
+
+    Up-to-date outputs (same input bytes, options and termesc version) are skipped unless
+    --force. Exit codes as for check; 130 when interrupted (the manifest lists what finished).
+    """
+    from termesc.batch import BatchInterrupted, BatchOptions, run_batch
+
+    if time_limit_s <= 0:
+        raise UsageError("E503", "--time-limit must be positive")
+    n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
+    options = BatchOptions(mode=mode, time_limit_s=time_limit_s, render=render_format)
+    progress = _Progress()
+    try:
+        with progress:
+            result = run_batch(in_dir, out_dir, options, jobs=n_jobs, force=force,
+                               executor=executor, scheduler=scheduler,
+                               on_plan=progress.start, on_result=progress.advance)
+    except BatchInterrupted as stop:
+        _summary(stop.result)
+        click.echo(f"termesc batch: interrupted; {len(stop.result.compiled)} design(s) finished "
+                   f"and recorded in {out_dir / 'manifest.json'}", err=True)
+        sys.exit(130)
+    _summary(result)
+    sys.exit(result.exit_code)
+
+
+class _Progress:
+    """A rich progress bar on stderr, only when stderr is a terminal."""
+
+    def __init__(self) -> None:
+        self._bar: Any = None
+        self._task: Any = None
+
+    def __enter__(self) -> _Progress:
+        if sys.stderr.isatty():
+            from rich.console import Console
+            from rich.progress import Progress
+
+            self._bar = Progress(console=Console(stderr=True), transient=True)
+            self._bar.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.__exit__(None, None, None)
+
+    def start(self, to_compile: int, up_to_date: int) -> None:
+        if self._bar is not None:
+            self._task = self._bar.add_task(f"compiling ({up_to_date} up to date)",
+                                            total=to_compile)
+
+    def advance(self, entry: Any) -> None:
+        if self._bar is not None and self._task is not None:
+            self._bar.advance(self._task)
+
+
+def _summary(result: Any) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
+    table = Table(title="termesc batch")
+    for column in ("design", "status", "kind", "engine", "seconds", "reason"):
+        table.add_column(column)
+    compiled = set(result.compiled)
+    for path in sorted(result.entries):
+        e = result.entries[path]
+        status = e.status if path in compiled else f"{e.status} (up to date)"
+        reason = "" if e.status == "found" else e.reason
+        table.add_row(path, status, e.kind or "", e.engine or "", f"{e.seconds:.2f}", reason)
+    console.print(table)
+    tally = result.counts()
+    console.print(f"{len(result.entries)} design(s): {tally['found']} compiled, "
+                  f"{tally['infeasible']} without structpath, {tally['error']} unreadable or "
+                  f"errored, {tally['gave_up']} gave up; {len(result.compiled)} run now, "
+                  f"{len(result.up_to_date)} up to date, {len(result.skipped_files)} file(s) "
+                  f"skipped")
+    if result.exit_code == EXIT_INPUT:
+        console.print("some designs cannot be read: see the reason column")
+
+
+COMMANDS: list[click.Command] = [check, batch]

@@ -1,0 +1,542 @@
+"""Batch conversion: compile every structure in a folder tree, in parallel, locally or on Dask.
+
+The flow, in :func:`run_batch`: find the designs (as ``termesc check`` does), skip those whose
+outputs are up to date per the old manifest, send the rest to an executor, and write each result
+as it arrives. Workers get the input's bytes and return the output's bytes: only this process
+writes into the output folder, always through :mod:`termesc.fileio` (temp file + rename), so an
+interrupted run leaves whole files or none, and a remote Dask worker needs no shared disk.
+
+Output names mirror the input tree: ``OUT/<relative path>.structpath.json`` (and ``.svg`` or
+``.png`` when asked to render). ``OUT/manifest.json`` records, per input, its hash, the options,
+the outcome, the output's hash and the seconds it took; timings live only there, so the output
+files depend on nothing but the inputs and options.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import signal
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+from termesc import __version__
+from termesc.check import discover
+from termesc.errors import (
+    EXIT_GAVE_UP,
+    EXIT_INPUT,
+    EXIT_INTERNAL,
+    EXIT_OK,
+    EXIT_REJECTED,
+    TermescError,
+    UsageError,
+)
+from termesc.fileio import atomic_write_bytes, atomic_write_text
+
+MANIFEST_FORMAT = "termesc.batch-manifest"
+MANIFEST_VERSION = "1.0"
+MANIFEST_NAME = "manifest.json"
+OUTPUT_SUFFIX = ".structpath.json"
+#: Fields of the manifest that depend on timing, and nothing else does.
+TIMING_FIELDS = ("seconds", "run")
+#: How often the manifest is rewritten while a long run goes on (it is always written at the end).
+MANIFEST_EVERY_S = 5.0
+
+BatchStatus = Literal["found", "infeasible", "gave_up", "error"]
+ExecutorName = Literal["local", "dask"]
+
+_EXIT_OF = {"found": EXIT_OK, "infeasible": EXIT_REJECTED, "gave_up": EXIT_GAVE_UP,
+            "error": EXIT_INPUT}
+
+
+@dataclass(frozen=True)
+class BatchOptions:
+    """Options that change what a job produces (all recorded in the manifest)."""
+
+    mode: str = "auto"
+    time_limit_s: float = 60.0
+    render: str | None = None  # "svg", "png" or None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"mode": self.mode, "time_limit_s": self.time_limit_s, "render": self.render,
+                "cpsat_workers": 1}
+
+
+@dataclass(frozen=True)
+class Job:
+    """One design to compile: its bytes travel with it, so any worker can run it."""
+
+    rel_path: str
+    file_name: str
+    data: bytes
+    sha256: str
+    options: BatchOptions
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """What a worker sends back: the outcome and the output bytes (None when there is none)."""
+
+    rel_path: str
+    status: BatchStatus
+    kind: str | None = None
+    engine: str | None = None
+    code: str | None = None
+    reason: str = ""
+    exit_code: int = EXIT_OK
+    structpath: bytes | None = None
+    picture: bytes | None = None
+    seconds: float = 0.0
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One manifest line: an input, what was done with it, and where the output is."""
+
+    path: str
+    sha256: str
+    options: dict[str, Any]
+    termesc_version: str
+    status: BatchStatus
+    exit_code: int
+    kind: str | None
+    engine: str | None
+    code: str | None
+    reason: str
+    output: str | None
+    output_sha256: str | None
+    render: str | None
+    render_sha256: str | None
+    seconds: float
+
+    def to_json(self) -> dict[str, Any]:
+        doc = asdict(self)
+        doc["seconds"] = round(self.seconds, 6)
+        return doc
+
+
+@dataclass
+class BatchResult:
+    """The state of the output folder after a run, and what this run did."""
+
+    entries: dict[str, Entry] = field(default_factory=dict)
+    compiled: list[str] = field(default_factory=list)
+    up_to_date: list[str] = field(default_factory=list)
+    skipped_files: list[str] = field(default_factory=list)
+    interrupted: bool = False
+    seconds: float = 0.0
+
+    @property
+    def exit_code(self) -> int:
+        present = {e.exit_code for e in self.entries.values()}
+        for code in (EXIT_INTERNAL, EXIT_INPUT, EXIT_REJECTED, EXIT_GAVE_UP):
+            if code in present:
+                return code
+        return EXIT_OK
+
+    def counts(self) -> dict[str, int]:
+        tally = {"found": 0, "infeasible": 0, "gave_up": 0, "error": 0}
+        for e in self.entries.values():
+            tally[e.status] += 1
+        return tally
+
+
+class BatchInterrupted(Exception):
+    """The run was interrupted; ``result`` holds what finished (already in the manifest)."""
+
+    def __init__(self, result: BatchResult) -> None:
+        super().__init__("interrupted")
+        self.result = result
+
+
+# -- the per-design function (runs in a worker) --------------------------------------------------
+def sha256_of(data: bytes) -> str:
+    """Hex SHA-256 of ``data``.
+
+    >>> sha256_of(b"")[:12]
+    'e3b0c44298fc'
+    """
+    return hashlib.sha256(data).hexdigest()
+
+
+def run_job(job: Job) -> JobResult:
+    """Compile one design from its bytes; every failure becomes a result, never an exception."""
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="termesc-job-") as tmp:
+        local = Path(tmp) / job.file_name
+        local.write_bytes(job.data)
+        try:
+            result = _compile_and_render(job, local, Path(tmp))
+        except TermescError as err:
+            result = _error_result(job, err, str(local))
+        except Exception as exc:  # a bug: one design's failure never stops the others
+            result = JobResult(job.rel_path, "error", code="E700", exit_code=EXIT_INTERNAL,
+                               reason=f"internal error: {type(exc).__name__}: {exc}")
+    return replace(result, seconds=time.perf_counter() - start)
+
+
+def _compile_and_render(job: Job, local: Path, tmp: Path) -> JobResult:
+    from termesc.formats import load
+    from termesc.search import CompileOptions, compile_structure
+    from termesc.structpath import dumps
+
+    structure = load(str(local))
+    # one CP-SAT worker per job: the pool already runs one job per core
+    options = CompileOptions(mode=job.options.mode,  # type: ignore[arg-type]
+                             time_limit_s=job.options.time_limit_s, workers=1)
+    result = compile_structure(structure, options)
+    if result.structpath is None:
+        status: BatchStatus = "infeasible" if result.status == "infeasible" else "gave_up"
+        return JobResult(job.rel_path, status, engine=result.engine or None,
+                         code="E501" if status == "infeasible" else "E502",
+                         reason=result.reason, exit_code=_EXIT_OF[status])
+    text = dumps(result.structpath)
+    picture = None
+    if job.options.render:
+        from termesc.render import render
+
+        picture_path = tmp / f"picture.{job.options.render}"
+        render(result.structpath, str(picture_path))
+        picture = picture_path.read_bytes()
+    return JobResult(job.rel_path, "found", kind=result.structpath.kind,
+                     engine=result.engine or None, reason=result.reason,
+                     structpath=text.encode("utf-8"), picture=picture)
+
+
+def _error_result(job: Job, err: TermescError, local_path: str) -> JobResult:
+    # the worker read a private copy: name the user's file instead
+    loc = err.location
+    if loc.path is None or loc.path == local_path:
+        from termesc.errors import Location
+
+        err.location = Location(job.rel_path, loc.line, loc.col, loc.where)
+    err.message = err.message.replace(local_path, job.rel_path)
+    if err.exit_code == EXIT_REJECTED:
+        status: BatchStatus = "infeasible"
+    elif err.exit_code == EXIT_GAVE_UP:
+        status = "gave_up"
+    else:
+        status = "error"
+    return JobResult(job.rel_path, status, code=err.code, reason=err.render(),
+                     exit_code=err.exit_code)
+
+
+def _ignore_sigint() -> None:
+    # Ctrl-C reaches the whole process group; the parent alone decides how to stop.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+# -- executors -----------------------------------------------------------------------------------
+class LocalExecutor:
+    """A process pool (forkserver, so no state leaks in from the parent)."""
+
+    def __init__(self, jobs: int) -> None:
+        import concurrent.futures
+        import multiprocessing
+
+        self._futures_mod = concurrent.futures
+        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() \
+            else "spawn"
+        self._pool = concurrent.futures.ProcessPoolExecutor(
+            max_workers=jobs, mp_context=multiprocessing.get_context(method),
+            initializer=_ignore_sigint)
+        self._pending: list[Any] = []
+
+    def run(self, jobs: list[Job]) -> Iterator[JobResult]:
+        self._pending = [self._pool.submit(run_job, job) for job in jobs]
+        for future in self._futures_mod.as_completed(self._pending):
+            yield future.result()
+
+    def stop(self) -> None:
+        for future in self._pending:
+            future.cancel()
+        # Workers write nothing but temp files of their own, so they may simply be stopped.
+        # ProcessPoolExecutor has no public way to stop a running job before Python 3.14
+        # (terminate_workers); the process table is the documented-in-source fallback.
+        processes = list(getattr(self._pool, "_processes", {}).values())
+        terminate = getattr(self._pool, "terminate_workers", None)
+        if callable(terminate):
+            terminate()
+        else:
+            for proc in processes:
+                with contextlib.suppress(Exception):
+                    proc.terminate()
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True)
+
+
+class DaskExecutor:
+    """A dask.distributed client: on ``scheduler`` if given, else on a loopback LocalCluster."""
+
+    def __init__(self, jobs: int, scheduler: str | None) -> None:
+        try:
+            import distributed
+        except ImportError as exc:
+            raise UsageError("E504", "the dask executor needs dask.distributed: "
+                                     "pip install termesc[dask]") from exc
+        self._distributed = distributed
+        self._cluster: Any = None
+        try:
+            if scheduler:
+                self._client = distributed.Client(scheduler, timeout=30)
+            else:
+                import logging
+
+                self._cluster = distributed.LocalCluster(
+                    n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address=None, silence_logs=logging.ERROR)
+                self._client = distributed.Client(self._cluster)
+        except (OSError, TimeoutError) as exc:
+            self.close()
+            raise UsageError("E505", f"cannot reach the Dask scheduler at "
+                                     f"{scheduler or 'a local cluster'}: {exc}") from exc
+        self._futures: list[Any] = []
+
+    def run(self, jobs: list[Job]) -> Iterator[JobResult]:
+        self._futures = [self._client.submit(run_job, job, pure=False) for job in jobs]
+        for future in self._distributed.as_completed(self._futures):
+            yield future.result()
+
+    def stop(self) -> None:
+        with contextlib.suppress(Exception):
+            self._client.cancel(self._futures, force=True)
+        self.close()
+
+    def close(self) -> None:
+        client = getattr(self, "_client", None)
+        if client is not None:
+            with contextlib.suppress(Exception):
+                client.close()
+        if self._cluster is not None:
+            with contextlib.suppress(Exception):
+                self._cluster.close()
+
+
+def make_executor(name: str, jobs: int, scheduler: str | None) -> LocalExecutor | DaskExecutor:
+    if name == "local":
+        if scheduler:
+            raise UsageError("E503", "--scheduler needs --executor dask")
+        return LocalExecutor(jobs)
+    if name == "dask":
+        return DaskExecutor(jobs, scheduler)
+    raise UsageError("E503", f"unknown executor {name!r}: choose local or dask")
+
+
+# -- the manifest --------------------------------------------------------------------------------
+def read_manifest(out_dir: Path) -> dict[str, Entry]:
+    """Entries of an earlier run's manifest; an unreadable one counts as none (redo all)."""
+    path = out_dir / MANIFEST_NAME
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        if doc.get("format") != MANIFEST_FORMAT:
+            return {}
+        entries = {}
+        for item in doc.get("inputs", []):
+            entry = Entry(**item)
+            entries[entry.path] = entry
+        return entries
+    except (OSError, ValueError, TypeError, AttributeError):
+        return {}
+
+
+def manifest_document(result: BatchResult, in_dir: str) -> dict[str, Any]:
+    entries = [result.entries[k].to_json() for k in sorted(result.entries)]
+    return {
+        "format": MANIFEST_FORMAT,
+        "format_version": MANIFEST_VERSION,
+        "termesc_version": __version__,
+        "input_dir": in_dir,
+        "summary": result.counts(),
+        "inputs": entries,
+        "run": {"compiled": len(result.compiled), "up_to_date": len(result.up_to_date),
+                "interrupted": result.interrupted, "seconds": round(result.seconds, 3)},
+    }
+
+
+def write_manifest(out_dir: Path, result: BatchResult, in_dir: str) -> None:
+    text = json.dumps(manifest_document(result, in_dir), indent=2) + "\n"
+    atomic_write_text(out_dir / MANIFEST_NAME, text)
+
+
+def without_timing(doc: dict[str, Any]) -> dict[str, Any]:
+    """A manifest document with every timing field removed (to compare two runs)."""
+    out = {k: v for k, v in doc.items() if k not in TIMING_FIELDS}
+    out["inputs"] = [{k: v for k, v in e.items() if k not in TIMING_FIELDS}
+                     for e in doc.get("inputs", [])]
+    return out
+
+
+def _file_sha(path: Path) -> str | None:
+    try:
+        return sha256_of(path.read_bytes())
+    except OSError:
+        return None
+
+
+def is_up_to_date(entry: Entry | None, sha256: str, options: BatchOptions,
+                  out_dir: Path) -> bool:
+    """True when an earlier run made this output from the same bytes, options and version.
+
+    Results that depend on time (gave up) and internal errors are always redone.
+    """
+    if entry is None or entry.sha256 != sha256 or entry.options != options.to_json() \
+            or entry.termesc_version != __version__:
+        return False
+    if entry.status == "gave_up" or entry.exit_code == EXIT_INTERNAL:
+        return False
+    for name, digest in ((entry.output, entry.output_sha256),
+                         (entry.render, entry.render_sha256)):
+        if name is not None and _file_sha(out_dir / name) != digest:
+            return False
+    return True
+
+
+# -- the run -------------------------------------------------------------------------------------
+def output_name(rel_path: str) -> str:
+    """Where the structpath of ``rel_path`` goes, relative to the output folder.
+
+    >>> output_name("walls/l.hmap")
+    'walls/l.hmap.structpath.json'
+    """
+    return rel_path + OUTPUT_SUFFIX
+
+
+def _store(out_dir: Path, result: JobResult, job: Job) -> Entry:
+    """Write a result's files (atomically) and return its manifest entry."""
+    output = picture_name = None
+    output_sha = picture_sha = None
+    target = out_dir / output_name(job.rel_path)
+    picture_target = out_dir / f"{job.rel_path}.{job.options.render}" \
+        if job.options.render else None
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if result.structpath is not None:
+        atomic_write_bytes(target, result.structpath)
+        output, output_sha = output_name(job.rel_path), sha256_of(result.structpath)
+    else:
+        # a design that no longer compiles must not leave an old, stale structpath behind
+        with contextlib.suppress(FileNotFoundError):
+            target.unlink()
+    if picture_target is not None:
+        if result.picture is not None:
+            atomic_write_bytes(picture_target, result.picture)
+            picture_name = picture_target.relative_to(out_dir).as_posix()
+            picture_sha = sha256_of(result.picture)
+        else:
+            with contextlib.suppress(FileNotFoundError):
+                picture_target.unlink()
+    return Entry(job.rel_path, job.sha256, job.options.to_json(), __version__, result.status,
+                 result.exit_code, result.kind, result.engine, result.code, result.reason,
+                 output, output_sha, picture_name, picture_sha, result.seconds)
+
+
+def plan(in_dir: Path, out_dir: Path, options: BatchOptions) -> tuple[list[Job], list[str]]:
+    """The jobs for every design under ``in_dir`` (the output folder left out), and skipped files.
+
+    Raises :class:`~termesc.errors.InputError` when ``in_dir`` is not a folder.
+    """
+    from termesc.errors import InputError
+
+    if not in_dir.is_dir():
+        raise InputError("E002" if in_dir.exists() else "E001",
+                         "batch needs a folder of designs", path=str(in_dir))
+    designs, skipped = discover([in_dir], exclude=[out_dir])
+    jobs = []
+    for path in designs:
+        rel = path.relative_to(in_dir).as_posix()
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise InputError("E002", f"cannot read: {exc.strerror}", path=str(path)) from exc
+        jobs.append(Job(rel, path.name, data, sha256_of(data), options))
+    return jobs, [s.path.relative_to(in_dir).as_posix() for s in skipped]
+
+
+def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int = 1,
+              force: bool = False, executor: str = "local", scheduler: str | None = None,
+              on_plan: Callable[[int, int], None] | None = None,
+              on_result: Callable[[Entry], None] | None = None) -> BatchResult:
+    """Compile every design under ``in_dir`` into ``out_dir``; see the module docstring.
+
+    ``on_plan(to_compile, up_to_date)`` is called once before work starts and ``on_result`` after
+    each design (for progress bars). On ``KeyboardInterrupt`` the pending jobs are cancelled, the
+    manifest of what finished is written, and :class:`BatchInterrupted` is raised.
+    """
+    start = time.perf_counter()
+    if jobs < 1:
+        raise UsageError("E503", "--jobs must be at least 1")
+    all_jobs, skipped = plan(in_dir, out_dir, options)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    remove_stray_temp_files(out_dir)
+    old = {} if force else read_manifest(out_dir)
+    result = BatchResult(skipped_files=skipped)
+    todo: list[Job] = []
+    for job in all_jobs:
+        entry = old.get(job.rel_path)
+        if entry is not None and is_up_to_date(entry, job.sha256, options, out_dir):
+            result.entries[job.rel_path] = entry
+            result.up_to_date.append(job.rel_path)
+        else:
+            todo.append(job)
+    if on_plan is not None:
+        on_plan(len(todo), len(result.up_to_date))
+    by_path = {job.rel_path: job for job in todo}
+    in_label = in_dir.as_posix()
+    pool = make_executor(executor, jobs, scheduler) if todo else None
+    last_write = time.monotonic()
+    try:
+        if pool is not None:
+            for job_result in pool.run(todo):
+                entry = _store(out_dir, job_result, by_path[job_result.rel_path])
+                result.entries[entry.path] = entry
+                result.compiled.append(entry.path)
+                if on_result is not None:
+                    on_result(entry)
+                if time.monotonic() - last_write > MANIFEST_EVERY_S:
+                    _keep_old_unfinished(result, old, by_path)
+                    result.seconds = time.perf_counter() - start
+                    write_manifest(out_dir, result, in_label)
+                    last_write = time.monotonic()
+            pool.close()
+            pool = None
+    except KeyboardInterrupt:
+        if pool is not None:
+            pool.stop()
+            pool = None
+        result.interrupted = True
+        _keep_old_unfinished(result, old, by_path)
+        result.seconds = time.perf_counter() - start
+        write_manifest(out_dir, result, in_label)
+        raise BatchInterrupted(result) from None
+    finally:
+        if pool is not None:
+            pool.stop()
+    # designs that are gone from the input tree are gone from the manifest too
+    result.seconds = time.perf_counter() - start
+    write_manifest(out_dir, result, in_label)
+    return result
+
+
+def _keep_old_unfinished(result: BatchResult, old: dict[str, Entry],
+                         by_path: dict[str, Job]) -> None:
+    # An unfinished design keeps its old entry: it still describes the old file on disk, and its
+    # input hash no longer matches, so the next run redoes it.
+    for path in by_path:
+        if path not in result.entries and path in old:
+            result.entries[path] = old[path]
+
+
+def remove_stray_temp_files(out_dir: Path) -> list[Path]:
+    """Temp files of atomic writes that a killed process (SIGKILL) could not clean up."""
+    stray = [p for p in out_dir.rglob(".*.tmp") if p.is_file()]
+    for p in stray:
+        with contextlib.suppress(OSError):
+            os.unlink(p)
+    return stray

@@ -1,0 +1,423 @@
+"""Checking designs for CI: find the design files, then load -> compile -> verify each one.
+
+:func:`discover` walks files and folders; :func:`check_design` runs one design through the
+pipeline and returns a :class:`DesignOutcome` (it never raises for a bad design: a bad design is
+an outcome); :func:`overall_exit_code` folds the outcomes into one exit code.
+
+Exit codes (see ``docs/ci.md``): an internal error (70) wins over an unreadable design (3),
+which wins over a rejected design (1), which wins over a search that gave up (4). An unreadable
+design wins over a rejected one because the run did not check everything it was asked to: the
+fix is in the file, before anything about buildability can be said.
+
+>>> overall_exit_code([])
+0
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import time
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+from termesc.errors import (
+    EXIT_GAVE_UP,
+    EXIT_INPUT,
+    EXIT_INTERNAL,
+    EXIT_OK,
+    EXIT_REJECTED,
+    InputError,
+    TermescError,
+)
+from termesc.structure import Site, Structure
+
+Status = Literal["pass", "fail", "error", "gave_up"]
+
+#: Which exit code wins when designs end differently: the first one present in this order.
+EXIT_PRIORITY: tuple[int, ...] = (EXIT_INTERNAL, EXIT_INPUT, EXIT_REJECTED, EXIT_GAVE_UP)
+#: Code for a failure that is not a termesc error at all (a bug): reported, never a traceback.
+INTERNAL_CODE = "E700"
+#: Outputs of ``termesc batch`` that a folder walk must not take for designs.
+NOT_DESIGNS = (".structpath.json",)
+MANIFEST_NAME = "manifest.json"
+#: Text height maps whose rows and cells map sites to lines and columns.
+TEXT_GRID_SUFFIXES = (".hmap", ".txt", ".csv", ".tsv")
+
+
+@dataclass(frozen=True)
+class Skipped:
+    """A file a folder walk passed over, and why."""
+
+    path: Path
+    reason: str
+
+
+@dataclass(frozen=True)
+class DesignOutcome:
+    """What happened to one design: passed, failed (no structpath), error (unreadable), gave up.
+
+    ``line``/``col`` are 1-based places in the file when known (from the reader, or from a site
+    named in the reason when the file is a text height map); ``sites`` are the (x, y) sites the
+    reason or the verifier named.
+    """
+
+    path: str
+    status: Status
+    exit_code: int
+    code: str | None = None
+    message: str = ""
+    kind: str | None = None
+    engine: str | None = None
+    seconds: float = 0.0
+    line: int | None = None
+    col: int | None = None
+    where: str | None = None
+    sites: tuple[Site, ...] = ()
+    verdict: str | None = None
+
+    @property
+    def is_pass(self) -> bool:
+        return self.status == "pass"
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "path": self.path,
+            "status": self.status,
+            "exit_code": self.exit_code,
+            "code": self.code,
+            "message": self.message,
+            "kind": self.kind,
+            "engine": self.engine,
+            "seconds": round(self.seconds, 6),
+            "line": self.line,
+            "col": self.col,
+            "where": self.where,
+            "sites": [list(s) for s in self.sites],
+            "verdict": self.verdict,
+        }
+
+
+@dataclass(frozen=True)
+class CheckSettings:
+    """What ``termesc check`` was asked for."""
+
+    mode: str = "auto"
+    time_limit_s: float = 60.0
+    workers: int = 2
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+# -- finding designs ------------------------------------------------------------------------------
+def _detect(path: Path) -> str | None:
+    """The reader's name for the format of ``path``, or None when no reader recognises it."""
+    from termesc.formats import detect
+
+    try:
+        found: Any = detect(str(path))
+    except TermescError:
+        return None
+    return str(found) if found else None
+
+
+def walk(root: Path, exclude: Sequence[Path] = ()) -> Iterator[Path]:
+    """Every file under ``root`` in a stable order, hidden files and folders left out."""
+    excluded = {p.resolve() for p in exclude}
+    for dirpath, dirnames, filenames in os.walk(root):
+        here = Path(dirpath)
+        dirnames[:] = sorted(
+            d for d in dirnames
+            if not d.startswith(".") and (here / d).resolve() not in excluded
+        )
+        for name in sorted(filenames):
+            if not name.startswith("."):
+                yield here / name
+
+
+def discover(paths: Iterable[str | os.PathLike[str]],
+             exclude: Sequence[Path] = ()) -> tuple[list[Path], list[Skipped]]:
+    """Design files named by ``paths``: files as given, folders searched recursively.
+
+    A file named explicitly is always checked (an unknown format is then an error for it);
+    inside a folder, only files some reader recognises count, and the rest are listed as skipped.
+    """
+    designs: list[Path] = []
+    skipped: list[Skipped] = []
+    seen: set[Path] = set()
+
+    def add(p: Path) -> None:
+        key = p.resolve()
+        if key not in seen:
+            seen.add(key)
+            designs.append(p)
+
+    for raw in paths:
+        p = Path(raw)
+        if not p.is_dir():
+            add(p)
+            continue
+        for f in walk(p, exclude):
+            if f.name.endswith(NOT_DESIGNS):
+                skipped.append(Skipped(f, "structpath file, not a design"))
+            elif f.name == MANIFEST_NAME and _is_batch_manifest(f):
+                skipped.append(Skipped(f, "batch manifest, not a design"))
+            elif _detect(f) is None:
+                skipped.append(Skipped(f, "no reader recognises this format"))
+            else:
+                add(f)
+    return designs, skipped
+
+
+def _is_batch_manifest(path: Path) -> bool:
+    try:
+        head = path.read_bytes()[:200]
+    except OSError:
+        return False
+    return b"termesc.batch-manifest" in head
+
+
+def display_path(path: Path, base: Path | None = None) -> str:
+    """``path`` relative to ``base`` (the working directory) when inside it, POSIX slashes."""
+    base = base or Path.cwd()
+    try:
+        rel = path.resolve().relative_to(base.resolve())
+    except ValueError:
+        return path.as_posix()
+    return rel.as_posix()
+
+
+# -- places: (x, y) sites to line and column ------------------------------------------------------
+_SITE_PATTERNS = (
+    re.compile(r"\(x=(\d+),\s*y=(\d+)\)"),
+    re.compile(r"cell\((\d+),\s*(\d+)\)"),
+    re.compile(r"[(\[](\d+),\s*(\d+)[)\]]"),
+)
+
+
+def sites_named_in(text: str) -> tuple[Site, ...]:
+    """The (x, y) sites a message names, in order of first mention.
+
+    >>> sites_named_in("trench at (x=2, y=1) between (1, 1) and cell(3,1)")
+    ((2, 1), (1, 1), (3, 1))
+    """
+    found: list[tuple[int, Site]] = []
+    taken: list[tuple[int, int]] = []
+    for pattern in _SITE_PATTERNS:
+        for m in pattern.finditer(text):
+            if any(a <= m.start() < b for a, b in taken):
+                continue
+            taken.append((m.start(), m.end()))
+            found.append((m.start(), (int(m.group(1)), int(m.group(2)))))
+    ordered: list[Site] = []
+    for _, site in sorted(found):
+        if site not in ordered:
+            ordered.append(site)
+    return tuple(ordered)
+
+
+def grid_cells(text: str, *, separator: str | None = None) -> list[list[tuple[int, int]]]:
+    """(line, col) of every cell of a text height map, by row: comments and blank lines skipped.
+
+    ``separator`` None means cells separated by blanks (hmap); else a CSV separator.
+
+    >>> grid_cells("# two rows\\n1 1\\n. 2  # roof\\n")
+    [[(2, 1), (2, 3)], [(3, 1), (3, 3)]]
+    >>> grid_cells("1;2\\n;1\\n", separator=";")
+    [[(1, 1), (1, 3)], [(2, 1), (2, 2)]]
+    """
+    rows: list[list[tuple[int, int]]] = []
+    for number, raw in enumerate(text.lstrip("\ufeff").splitlines(), start=1):
+        if separator is None:
+            line = raw.split("#", 1)[0]
+            if line.strip():
+                rows.append([(number, m.start() + 1) for m in re.finditer(r"\S+", line)])
+            continue
+        if not raw.strip() or raw.lstrip().startswith("#"):
+            continue
+        cells: list[tuple[int, int]] = []
+        start = 0
+        parts = raw.split(separator)
+        for part in parts:
+            lead = len(part) - len(part.lstrip(" "))
+            cells.append((number, start + lead + 1))
+            start += len(part) + 1
+        rows.append(cells)
+    return rows
+
+
+def _csv_separator(text: str) -> str | None:
+    for raw in text.splitlines():
+        if raw.strip() and not raw.lstrip().startswith("#"):
+            for sep in (",", ";", "\t"):
+                if sep in raw:
+                    return sep
+            return None
+    return None
+
+
+def locate_site(path: Path, structure: Structure | None, site: Site) -> tuple[int, int] | None:
+    """Line and column of ``site`` in ``path`` when it is a text grid of the structure's shape.
+
+    Without a structure (the reader refused the file), the grid must at least be rectangular.
+    """
+    if path.suffix.lower() not in TEXT_GRID_SUFFIXES:
+        return None
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return None
+    is_csv = path.suffix.lower() in (".csv", ".tsv")
+    rows = grid_cells(text, separator=_csv_separator(text) if is_csv else None)
+    if not rows:
+        return None
+    depth, width = (structure.depth, structure.width) if structure is not None \
+        else (len(rows), len(rows[0]))
+    if is_csv:
+        # a trailing separator makes an empty last cell, which the reader may or may not keep
+        rows = [r[:width] if len(r) == width + 1 else r for r in rows]
+    # Only trust the mapping when the file's grid has exactly the structure's shape; otherwise
+    # the reader cropped, padded or read a format this simple scan does not understand.
+    if len(rows) != depth or any(len(r) != width for r in rows):
+        return None
+    x, y = site
+    if not (0 <= y < len(rows) and 0 <= x < len(rows[y])):
+        return None
+    return rows[y][x]
+
+
+# -- one design -----------------------------------------------------------------------------------
+def check_design(path: Path, settings: CheckSettings, *, shown_as: str | None = None
+                 ) -> DesignOutcome:
+    """Load, compile and verify one design; every failure becomes an outcome, never an exception.
+
+    (``KeyboardInterrupt`` still stops the run.)
+    """
+    from termesc.formats import load
+    from termesc.search import CompileOptions, compile_structure
+
+    shown = shown_as or display_path(path)
+    start = time.perf_counter()
+    structure: Structure | None = None
+    try:
+        structure = load(str(path))
+        options = CompileOptions(mode=settings.mode,  # type: ignore[arg-type]
+                                 time_limit_s=settings.time_limit_s, workers=settings.workers)
+        result = compile_structure(structure, options)
+    except TermescError as err:
+        return _from_error(err, path, shown, structure, time.perf_counter() - start)
+    except Exception as exc:  # a bug in termesc: report it for this design, check the others
+        return DesignOutcome(shown, "error", EXIT_INTERNAL, INTERNAL_CODE,
+                             f"internal error: {type(exc).__name__}: {exc}",
+                             seconds=time.perf_counter() - start, line=1)
+    seconds = time.perf_counter() - start
+    verdict = None
+    if result.verification is not None:
+        verdict = str(result.verification.get("verdict", "")) or None
+    kind = result.structpath.kind if result.structpath is not None else None
+    base = DesignOutcome(shown, "pass", EXIT_OK, None, result.reason, kind, result.engine or None,
+                         seconds, verdict=verdict)
+    if result.status == "found":
+        return base
+    status: Status = "fail" if result.status == "infeasible" else "gave_up"
+    code = "E501" if status == "fail" else "E502"
+    exit_code = EXIT_REJECTED if status == "fail" else EXIT_GAVE_UP
+    sites = _sites_from(result.reason, result.stats)
+    line, col = _place(path, structure, sites)
+    message = result.reason or ("no structpath exists" if status == "fail"
+                                else "search gave up")
+    return replace(base, status=status, exit_code=exit_code, code=code, message=message,
+                   line=line, col=col, sites=sites,
+                   where=_cell(sites[0]) if sites else None)
+
+
+def _cell(site: Site) -> str:
+    return f"cell({site[0]},{site[1]})"
+
+
+def _sites_from(text: str, extra: dict[str, Any] | None) -> tuple[Site, ...]:
+    sites = list(sites_named_in(text))
+    for key in ("sites", "site", "witness_sites"):
+        value = (extra or {}).get(key)
+        for s in _as_sites(value):
+            if s not in sites:
+                sites.append(s)
+    return tuple(sites)
+
+
+def _as_sites(value: Any) -> list[Site]:
+    if (isinstance(value, (list, tuple)) and len(value) == 2
+            and all(isinstance(v, int) for v in value)):
+        return [(int(value[0]), int(value[1]))]
+    if isinstance(value, (list, tuple)):
+        out: list[Site] = []
+        for v in value:
+            out.extend(_as_sites(v))
+        return out
+    return []
+
+
+def _place(path: Path, structure: Structure | None,
+           sites: Sequence[Site]) -> tuple[int, int | None]:
+    for site in sites:
+        found = locate_site(path, structure, site)
+        if found is not None:
+            return found
+    return 1, None
+
+
+def _from_error(err: TermescError, path: Path, shown: str, structure: Structure | None,
+                seconds: float) -> DesignOutcome:
+    loc = err.location
+    # the reader's own pointer (``where``) first: it names the cell the error is about
+    sites = _sites_from(f"{loc.where or ''} {err.message}", err.details)
+    line, col = loc.line, loc.col
+    if line is None:
+        line, col = _place(path, structure, sites)
+    if err.exit_code == EXIT_REJECTED:
+        status: Status = "fail"
+    elif err.exit_code == EXIT_GAVE_UP:
+        status = "gave_up"
+    else:
+        status = "error"
+    return DesignOutcome(shown, status, err.exit_code, err.code, err.message, seconds=seconds,
+                         line=line, col=col, where=loc.where, sites=sites)
+
+
+def load_error_outcome(err: InputError, shown: str) -> DesignOutcome:
+    """An outcome for a design that could not even be opened (used by the batch runner too)."""
+    loc = err.location
+    return DesignOutcome(shown, "error", err.exit_code, err.code, err.message,
+                         line=loc.line or 1, col=loc.col, where=loc.where)
+
+
+# -- many designs ---------------------------------------------------------------------------------
+def check_all(designs: Sequence[Path], settings: CheckSettings) -> Iterator[DesignOutcome]:
+    """Check designs one after another, yielding each outcome as soon as it is known."""
+    for path in designs:
+        yield check_design(path, settings)
+
+
+def overall_exit_code(outcomes: Iterable[DesignOutcome]) -> int:
+    """One exit code for a run: see the module docstring for which wins.
+
+    >>> a = DesignOutcome("a.hmap", "fail", 1)
+    >>> b = DesignOutcome("b.hmap", "error", 3)
+    >>> overall_exit_code([a, b]), overall_exit_code([a])
+    (3, 1)
+    """
+    present = {o.exit_code for o in outcomes}
+    for code in EXIT_PRIORITY:
+        if code in present:
+            return code
+    other = sorted(present - {EXIT_OK})
+    return other[0] if other else EXIT_OK
+
+
+def counts(outcomes: Iterable[DesignOutcome]) -> dict[str, int]:
+    """How many designs ended in each status (every status present, zero or not)."""
+    tally = {"pass": 0, "fail": 0, "error": 0, "gave_up": 0}
+    for o in outcomes:
+        tally[o.status] += 1
+    return tally
