@@ -1,0 +1,78 @@
+"""The independent verifier: reads a structpath document and decides whether it is safe.
+
+It never imports the compiler (``termesc.search``, ``termesc.structpath``): it has its own
+reader (:mod:`termesc.verify.document`), static rules (:mod:`termesc.verify.static`) and
+exhaustive explorer of every attachment order (:mod:`termesc.verify.explore`).
+
+>>> from termesc.structure import Structure
+>>> doc = {"format": "termesc.structpath", "format_version": "1.0",
+...        "structure": {"name": "line", "width": 3, "depth": 1, "heights": [[1, 1, 1]]},
+...        "kind": "path", "entry": [0, 0], "exits": [[2, 0]],
+...        "edges": [[[0, 0], [1, 0]], [[1, 0], [2, 0]]], "path": [[0, 0], [1, 0], [2, 0]]}
+>>> report = verify(None, doc, exhaustive=True)
+>>> report.verdict, report.states_explored
+('safe', 3)
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from termesc.structure import Structure
+from termesc.verify.document import (
+    ParsedStructpath,
+    load_document,
+    locate,
+    parse_document,
+    validate_schema,
+)
+from termesc.verify.report import RULES, Verdict, VerifyReport, Violation
+from termesc.verify.static import check_static
+
+__all__ = [
+    "RULES",
+    "ParsedStructpath",
+    "Verdict",
+    "VerifyReport",
+    "Violation",
+    "load_document",
+    "locate",
+    "parse_document",
+    "validate_schema",
+    "verify",
+    "verify_parsed",
+]
+
+
+def verify(structure: Structure | None, document: dict[str, Any], *, exhaustive: bool = False,
+           max_states: int = 1_000_000, path: str | None = None,
+           progress: Any = None) -> VerifyReport:
+    """Verify a structpath document against ``structure`` (or its embedded one).
+
+    Raises InputError (E402, E403) when the document cannot be read as a structpath for it.
+    With ``exhaustive``, every attachment order the robot rule permits is explored as well
+    (after the static rules pass), up to ``max_states`` states.
+    """
+    parsed = parse_document(document, structure, path=path)
+    return verify_parsed(parsed, exhaustive=exhaustive, max_states=max_states,
+                         progress=progress)
+
+
+def verify_parsed(parsed: ParsedStructpath, *, exhaustive: bool = False,
+                  max_states: int = 1_000_000, progress: Any = None) -> VerifyReport:
+    """Verify an already parsed structpath (see :func:`verify`)."""
+    start = time.perf_counter()
+    violations, omitted = check_static(parsed)
+    states = 0
+    budget_exhausted = False
+    if exhaustive and not violations:
+        from termesc.verify.explore import explore
+
+        outcome = explore(parsed, max_states=max_states, progress=progress)
+        violations = list(outcome.violations)
+        states = outcome.states_explored
+        budget_exhausted = outcome.budget_exhausted
+    return VerifyReport.from_violations(
+        violations, states_explored=states, seconds=time.perf_counter() - start,
+        exhaustive=exhaustive, budget_exhausted=budget_exhausted, omitted=omitted)

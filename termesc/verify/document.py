@@ -1,0 +1,351 @@
+"""Reading structpath files: JSON, the schema of ``grammars/structpath.schema.json``, the fit.
+
+The verifier reads structpaths with this parser of its own and never with the compiler's code.
+Large arrays (heights, edges, path) are checked with fast whole-array tests that mirror the
+schema; the full JSON Schema validator runs on everything else, and on the whole document when
+a fast test fails, so that the reported place is exact.
+
+>>> doc = {"format": "termesc.structpath", "format_version": "1.0",
+...        "structure": {"name": "line", "width": 2, "depth": 1, "heights": [[1, 1]]},
+...        "kind": "path", "entry": [0, 0], "exits": [[1, 0]],
+...        "edges": [[[0, 0], [1, 0]]], "path": [[0, 0], [1, 0]]}
+>>> parsed = parse_document(doc)
+>>> parsed.successors[(0, 0)], parsed.exits
+(((1, 0),), ((1, 0),))
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
+from itertools import chain
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from termesc.errors import InputError
+from termesc.structure import Site, Structure
+
+SCHEMA_PATH = Path(__file__).resolve().parents[2] / "grammars" / "structpath.schema.json"
+#: Documents with fewer array items than this are validated by jsonschema alone.
+FULL_SCHEMA_MAX_ITEMS = 20_000
+_BIG_ARRAYS = (("structure", "heights"), ("structure", "temporary"), ("edges",), ("path",),
+               ("exits",))
+
+IdArray = npt.NDArray[np.int64]
+
+
+@lru_cache(maxsize=1)
+def schema() -> dict[str, Any]:
+    """The structpath JSON Schema (2020-12)."""
+    with open(SCHEMA_PATH, encoding="utf-8") as handle:
+        loaded: dict[str, Any] = json.load(handle)
+    return loaded
+
+
+@dataclass(frozen=True, eq=False)
+class ParsedStructpath:
+    """A structpath read from JSON, checked against the schema and its structure.
+
+    ``edge_ids`` holds the distinct edges as flat cell indices ``y * width + x`` (shape (E, 2));
+    ``edges``, ``successors`` and ``predecessors`` are built from it on first use.
+    """
+
+    structure: Structure
+    kind: str
+    entry: Site
+    exits: tuple[Site, ...]
+    path: tuple[Site, ...] | None
+    edge_ids: IdArray = field(repr=False)
+
+    def site_of(self, index: int) -> Site:
+        width = self.structure.width
+        return (int(index) % width, int(index) // width)
+
+    @cached_property
+    def edges(self) -> tuple[tuple[Site, Site], ...]:
+        width = self.structure.width
+        pairs = self.edge_ids.tolist()
+        return tuple(((a % width, a // width), (b % width, b // width)) for a, b in pairs)
+
+    def _adjacency(self, column: int) -> dict[Site, tuple[Site, ...]]:
+        table: dict[Site, list[Site]] = {s: [] for s in self.structure.sites}
+        for edge in self.edges:
+            table.setdefault(edge[1 - column], []).append(edge[column])
+        return {s: tuple(v) for s, v in table.items()}
+
+    @cached_property
+    def successors(self) -> dict[Site, tuple[Site, ...]]:
+        """Every site (and edge endpoint) to its successors, in edge order."""
+        return self._adjacency(1)
+
+    @cached_property
+    def predecessors(self) -> dict[Site, tuple[Site, ...]]:
+        """Every site (and edge endpoint) to its predecessors, in edge order."""
+        return self._adjacency(0)
+
+
+# -- reading -----------------------------------------------------------------------------------
+
+def load_document(path: str | Path) -> dict[str, Any]:
+    """Read a structpath JSON file and check it against the schema.
+
+    Raises InputError E001 (missing), E002 (unreadable), E004 (not UTF-8), E401 (bad JSON, with
+    line and column), E402 (schema break, with the JSON pointer and its line).
+    """
+    name = str(path)
+    try:
+        data = Path(path).read_bytes()
+    except FileNotFoundError as exc:
+        raise InputError("E001", "structpath file not found", path=name) from exc
+    except OSError as exc:
+        raise InputError("E002", f"cannot read structpath file: {exc.strerror or exc}",
+                         path=name) from exc
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError("E004", f"not UTF-8 text (byte {exc.start})", path=name) from exc
+    try:
+        document = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError("E401", f"not valid JSON: {exc.msg}", path=name, line=exc.lineno,
+                         col=exc.colno) from exc
+    except RecursionError as exc:
+        raise InputError("E401", "not valid JSON: nested too deeply", path=name) from exc
+    validate_schema(document, path=name, text=text)
+    return dict(document)
+
+
+def validate_schema(document: Any, *, path: str | None = None, text: str | None = None) -> None:
+    """Raise InputError E402 unless ``document`` follows the structpath schema."""
+    if not isinstance(document, dict):
+        _schema_error("the document must be a JSON object", [], path, text)
+    if _item_count(document) <= FULL_SCHEMA_MAX_ITEMS:
+        _full_validation(document, path, text)
+        return
+    skeleton = dict(document)
+    for keys in _BIG_ARRAYS:
+        holder = skeleton
+        for key in keys[:-1]:
+            value = holder.get(key)
+            if not isinstance(value, dict):
+                break
+            holder[key] = holder = dict(value)
+        else:
+            value = holder.get(keys[-1])
+            if isinstance(value, list):
+                holder[keys[-1]] = value[:8]
+    _full_validation(skeleton, path, text)
+    if not _big_arrays_follow_schema(document):
+        _full_validation(document, path, text)
+        _schema_error("array items break the schema", [], path, text)
+
+
+def _item_count(document: dict[str, Any]) -> int:
+    count = 0
+    structure = document.get("structure")
+    if isinstance(structure, dict):
+        for key in ("heights", "temporary"):
+            rows = structure.get(key)
+            if isinstance(rows, list):
+                count += sum(len(r) if isinstance(r, list) else 1 for r in rows)
+    for key in ("edges", "path", "exits"):
+        value = document.get(key)
+        if isinstance(value, list):
+            count += len(value)
+    return count
+
+
+def _full_validation(document: Any, path: str | None, text: str | None) -> None:
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(schema())
+    error = jsonschema.exceptions.best_match(validator.iter_errors(document))
+    if error is not None:
+        _schema_error(error.message, list(error.absolute_path), path, text)
+
+
+def _is_int_list(values: Sequence[Any], length: int | None) -> bool:
+    if length is not None and len(values) != length:
+        return False
+    return all(type(v) is int and v >= 0 for v in values)
+
+
+def _big_arrays_follow_schema(document: dict[str, Any]) -> bool:
+    """The schema's item rules for the big arrays, as whole-array tests (no locations)."""
+    structure = document.get("structure", {})
+    for key in ("heights", "temporary"):
+        rows = structure.get(key)
+        if rows is None:
+            continue
+        if set(map(type, rows)) != {list} or min(map(len, rows)) == 0:
+            return False
+        cells = list(chain.from_iterable(rows))
+        if set(map(type, cells)) != {int} or min(cells) < 0:
+            return False
+    sites: list[Any] = []
+    edges = document.get("edges", [])
+    if edges and (set(map(type, edges)) != {list} or set(map(len, edges)) != {2}):
+        return False
+    sites.extend(chain.from_iterable(edges))
+    sites.extend(document.get("path", []))
+    sites.extend(document.get("exits", []))
+    if sites and (set(map(type, sites)) != {list} or set(map(len, sites)) != {2}):
+        return False
+    numbers = list(chain.from_iterable(sites))
+    return not numbers or (set(map(type, numbers)) == {int} and min(numbers) >= 0)
+
+
+def _schema_error(message: str, pointer_parts: list[str | int], path: str | None,
+                  text: str | None) -> None:
+    pointer = "/" + "/".join(str(p).replace("~", "~0").replace("/", "~1")
+                             for p in pointer_parts) if pointer_parts else ""
+    line = col = None
+    if text is not None:
+        found = locate(text, pointer_parts)
+        if found is not None:
+            line, col = found
+    where = f"at {pointer}" if pointer else "at the document root"
+    raise InputError("E402", f"structpath breaks its schema {where}: {message}", path=path,
+                     line=line, col=col, details={"pointer": pointer or "/"})
+
+
+def locate(text: str, pointer_parts: Sequence[str | int]) -> tuple[int, int] | None:
+    """Line and column (1-based) of the JSON value that ``pointer_parts`` names in ``text``.
+
+    >>> locate('{"a": [1,\\n 2]}', ["a", 1])
+    (2, 2)
+    """
+    decoder = json.JSONDecoder()
+    ws = " \t\n\r"
+    pos = 0
+    try:
+        for part in pointer_parts:
+            while text[pos] in ws:
+                pos += 1
+            opener = text[pos]
+            pos += 1
+            index = 0
+            while True:
+                while text[pos] in ws:
+                    pos += 1
+                if text[pos] in "]}":
+                    return None
+                key: Any = index
+                if opener == "{":
+                    key, pos = decoder.raw_decode(text, pos)
+                    while text[pos] in ws:
+                        pos += 1
+                    pos += 1  # the colon
+                    while text[pos] in ws:
+                        pos += 1
+                if key == part:
+                    break
+                _, pos = decoder.raw_decode(text, pos)
+                while text[pos] in ws:
+                    pos += 1
+                pos += 1  # the comma
+                index += 1
+        while text[pos] in ws:
+            pos += 1
+    except (IndexError, ValueError):
+        return None
+    line = text.count("\n", 0, pos) + 1
+    return line, pos - (text.rfind("\n", 0, pos) + 1) + 1
+
+
+# -- parsing ------------------------------------------------------------------------------------
+
+def _fit_error(message: str, pointer: str, path: str | None) -> InputError:
+    return InputError("E403", f"structpath does not fit its structure at {pointer}: {message}",
+                      path=path, where=None, details={"pointer": pointer})
+
+
+def _grid(rows: list[list[int]], width: int, depth: int, key: str,
+          path: str | None) -> npt.NDArray[np.int64]:
+    if len(rows) != depth:
+        raise _fit_error(f"{len(rows)} rows, but depth is {depth}", f"/structure/{key}", path)
+    for y, row in enumerate(rows):
+        if len(row) != width:
+            raise _fit_error(f"{len(row)} cells, but width is {width}",
+                             f"/structure/{key}/{y}", path)
+    return np.asarray(rows, dtype=np.int64).reshape(depth, width)
+
+
+def _compare(embedded: npt.NDArray[np.int64], actual: npt.NDArray[np.int64], key: str,
+             path: str | None) -> None:
+    if embedded.shape != actual.shape:
+        raise _fit_error(f"the structure is {actual.shape[1]} x {actual.shape[0]}, the "
+                         f"structpath's {embedded.shape[1]} x {embedded.shape[0]}",
+                         "/structure", path)
+    differ = np.argwhere(embedded != actual)
+    if len(differ):
+        y, x = (int(v) for v in differ[0])
+        raise _fit_error(f"{key} of (x={x}, y={y}) is {embedded[y, x]} here but "
+                         f"{actual[y, x]} in the structure ({len(differ)} cells differ)",
+                         f"/structure/{key}/{y}/{x}", path)
+
+
+def _site_ids(values: list[list[int]], width: int, depth: int, pointer: str,
+              path: str | None, *, per_item: int = 1) -> IdArray:
+    arr = np.asarray(values, dtype=np.int64).reshape(-1, 2)
+    outside = np.nonzero((arr[:, 0] >= width) | (arr[:, 1] >= depth))[0]
+    if len(outside):
+        i = int(outside[0])
+        x, y = (int(v) for v in arr[i])
+        place = f"{pointer}/{i}" if per_item == 1 else f"{pointer}/{i // per_item}/{i % per_item}"
+        raise _fit_error(f"(x={x}, y={y}) is outside the {width} x {depth} grid", place, path)
+    ids: IdArray = arr[:, 1] * width + arr[:, 0]
+    return ids
+
+
+def parse_document(document: dict[str, Any], structure: Structure | None = None, *,
+                   path: str | None = None) -> ParsedStructpath:
+    """Check ``document`` against the schema (E402) and ``structure`` (E403); parse it.
+
+    Without ``structure``, the structure is built from the embedded heights and temporary.
+    """
+    validate_schema(document, path=path)
+    embedded = document["structure"]
+    width, depth = int(embedded["width"]), int(embedded["depth"])
+    heights = _grid(embedded["heights"], width, depth, "heights", path)
+    temporary = (_grid(embedded["temporary"], width, depth, "temporary", path)
+                 if "temporary" in embedded else np.zeros_like(heights))
+    if structure is None:
+        structure = Structure(heights=heights, temporary=temporary,
+                              name=str(embedded["name"]),
+                              description=str(embedded.get("description", "")), source=path)
+    else:
+        _compare(heights, structure.heights, "heights", path)
+        actual_temp = (structure.temporary if structure.temporary is not None
+                       else np.zeros_like(structure.heights))
+        _compare(temporary, actual_temp, "temporary", path)
+    entry_id = int(_site_ids([document["entry"]], width, depth, "/entry", path)[0])
+    exit_ids = _site_ids(document["exits"], width, depth, "/exits", path)
+    edge_ids = _site_ids(list(chain.from_iterable(document["edges"])), width, depth,
+                         "/edges", path, per_item=2).reshape(-1, 2)
+    path_sites: tuple[Site, ...] | None = None
+    if document["kind"] == "path":
+        path_ids = _site_ids(document["path"], width, depth, "/path", path)
+        path_sites = tuple(zip((path_ids % width).tolist(), (path_ids // width).tolist(),
+                               strict=True))
+    if len(edge_ids):
+        keys = edge_ids[:, 0] * (width * depth) + edge_ids[:, 1]
+        order = np.argsort(keys, kind="stable")
+        ordered = keys[order]
+        first = np.ones(len(keys), dtype=bool)
+        first[1:] = ordered[1:] != ordered[:-1]
+        if not first.all():  # duplicates: keep each edge once, in document order
+            edge_ids = edge_ids[np.sort(order[first])]
+    return ParsedStructpath(
+        structure=structure,
+        kind=str(document["kind"]),
+        entry=(entry_id % width, entry_id // width),
+        exits=tuple((int(i) % width, int(i) // width) for i in exit_ids.tolist()),
+        path=path_sites,
+        edge_ids=np.ascontiguousarray(edge_ids, dtype=np.int64),
+    )

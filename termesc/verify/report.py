@@ -1,0 +1,107 @@
+"""What the verifier says: violations of named rules, and the verdict.
+
+>>> v = Violation("E607", "height-step", "step of 2", [(0, 0), (1, 0)])
+>>> report = VerifyReport.from_violations([v], states_explored=0, seconds=0.0, exhaustive=False)
+>>> report.verdict, report.is_safe
+('unsafe', False)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from termesc.structure import Site
+
+Verdict = Literal["safe", "unsafe", "budget_exhausted"]
+
+#: The rule each verification code stands for (names used in messages and JSON).
+RULES: dict[str, str] = {
+    "E601": "adjacent-edges",
+    "E602": "coverage",
+    "E603": "acyclic",
+    "E604": "entry",
+    "E605": "exits",
+    "E606": "reachable",
+    "E607": "height-step",
+    "E608": "trench",
+    "E609": "no-sandwich",
+    "E610": "deadlock",
+    "E611": "final-state",
+    "E612": "simple-path",
+    "E613": "state-budget",
+}
+
+
+def _site_list(sites: list[Site] | None) -> list[list[int]] | None:
+    return None if sites is None else [[int(x), int(y)] for x, y in sites]
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One broken rule: its code, rule name, a message, the sites concerned.
+
+    ``witness`` is the attachment sequence (sites, in order, from the start state) that leads to
+    the failure; only the exhaustive explorer gives one.
+    """
+
+    code: str
+    rule: str
+    message: str
+    sites: list[Site] = field(default_factory=list)
+    witness: list[Site] | None = None
+
+    def render(self) -> str:
+        where = " ".join(f"({x},{y})" for x, y in self.sites)
+        text = f"error[{self.code}] {self.rule}: {self.message}"
+        if where:
+            text += f" [sites {where}]"
+        return text
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "code": self.code,
+            "rule": self.rule,
+            "message": self.message,
+            "sites": _site_list(self.sites),
+            "witness": _site_list(self.witness),
+        }
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """The verdict on one structpath: safe, unsafe (with violations) or budget exhausted."""
+
+    is_safe: bool
+    verdict: Verdict
+    violations: list[Violation]
+    states_explored: int
+    seconds: float
+    exhaustive: bool
+    #: violations left out of ``violations`` per code (only the first few are kept)
+    omitted: dict[str, int] = field(default_factory=dict)
+
+    @classmethod
+    def from_violations(cls, violations: list[Violation], *, states_explored: int,
+                        seconds: float, exhaustive: bool, budget_exhausted: bool = False,
+                        omitted: dict[str, int] | None = None) -> VerifyReport:
+        verdict: Verdict
+        if violations:
+            verdict = "unsafe"
+        elif budget_exhausted:
+            verdict = "budget_exhausted"
+        else:
+            verdict = "safe"
+        return cls(verdict == "safe", verdict, violations, states_explored, seconds,
+                   exhaustive, dict(omitted or {}))
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "verdict": self.verdict,
+            "is_safe": self.is_safe,
+            "exhaustive": self.exhaustive,
+            "states_explored": self.states_explored,
+            "seconds": round(self.seconds, 6),
+            "violations": [v.to_json() for v in self.violations],
+            "omitted": dict(self.omitted),
+        }
