@@ -1,0 +1,85 @@
+"""Pictures of structures and structpaths: SVG (our own writer) and PNG (Pillow).
+
+:func:`render` picks the format from the output file's extension and writes atomically.
+The top view of a structpath is the paper's Fig. 5A (heights, numbers, one arrow per edge,
+entry and exits, split and merge sites in green and blue, temporary blocks hatched); the iso view
+draws the blocks.
+
+>>> import tempfile, os
+>>> from termesc.structpath import Structpath
+from termesc.structure import Structure
+>>> out = os.path.join(tempfile.mkdtemp(), "bump.svg")
+>>> render(Structure.from_rows([[1, 2, 1]], name="bump"), out)
+>>> open(out).read().count('class="site"')
+3
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from termesc.errors import UsageError
+from termesc.fileio import atomic_write_bytes, atomic_write_text
+from termesc.render.model import PictureInput, picture_input
+from termesc.structpath import Structpath
+from termesc.structure import Structure
+
+VIEWS: tuple[str, ...] = ("top", "iso")
+EXTENSIONS: tuple[str, ...] = (".svg", ".png")
+
+
+def output_format(path: str | os.PathLike[str]) -> str:
+    """``"svg"`` or ``"png"`` from the extension; :class:`UsageError` for anything else."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in EXTENSIONS:
+        raise UsageError("E006", f"cannot write pictures as {suffix or 'a file without an '}"
+                         f"{' extension' if not suffix else ''}: use .svg or .png",
+                         path=str(path))
+    return suffix[1:]
+
+
+def picture_bytes(pic: PictureInput, fmt: str, *, view: str = "top", cell_px: int | None = None,
+                  show_numbers: bool | None = None) -> bytes:
+    """The encoded picture of ``pic`` in ``fmt`` (``"svg"`` or ``"png"``)."""
+    if view not in VIEWS:
+        raise UsageError("E503", f"unknown view {view!r}: choose one of {', '.join(VIEWS)}")
+    if cell_px is not None and cell_px < 1:
+        raise UsageError("E503", f"cell size must be at least 1 pixel, not {cell_px}")
+    if view == "iso":
+        if fmt != "png":
+            raise UsageError("E503", "the iso view is drawn as PNG only: use an .png output")
+        from termesc.render.iso import iso_image
+        from termesc.render.raster import png_bytes
+
+        return png_bytes(iso_image(pic, cell_px))
+    from termesc.render.scene import top_scene
+
+    scene = top_scene(pic, cell_px, show_numbers)
+    if fmt == "svg":
+        from termesc.render.svg import scene_svg
+
+        return scene_svg(scene, title=pic.name).encode("utf-8")
+    from termesc.render.raster import draw_scene, png_bytes
+
+    return png_bytes(draw_scene(scene))
+
+
+def render(obj: Structure | Structpath | dict[str, Any], path: str, *, view: str = "top",
+           cell_px: int | None = None, show_numbers: bool | None = None) -> None:
+    """Draw a Structure or a structpath (object or document dict) to ``path`` (.svg or .png).
+
+    ``cell_px`` defaults to a size scaled to the grid; ``show_numbers`` defaults to showing the
+    heights when cells are big enough to read them.
+    """
+    fmt = output_format(path)
+    pic = picture_input(obj)
+    data = picture_bytes(pic, fmt, view=view, cell_px=cell_px, show_numbers=show_numbers)
+    if fmt == "svg":
+        atomic_write_text(path, data.decode("utf-8"))
+    else:
+        atomic_write_bytes(path, data)
+
+
+__all__ = ["EXTENSIONS", "VIEWS", "output_format", "picture_bytes", "render"]

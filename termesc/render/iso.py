@@ -1,0 +1,111 @@
+"""Isometric block view (PNG): permanent and temporary blocks in different colours.
+
+Columns are drawn back to front (painter's order on ``x + y``); each column is three faces (top,
+front, side) split where temporary blocks start, not one polygon per block, and a side face is
+drawn only above the neighbour that hides its lower part. Block seams are drawn when blocks are
+big enough to show them. Projection: ``sx = (x - y) * a``, ``sy = (x + y) * a / 2 - z * a``
+where ``a`` is half the tile width (``cell_px // 2``).
+
+>>> iso_size(3, 2, 4, 16)
+(56, 68)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+from termesc.render import colours as c
+from termesc.render.model import PictureInput
+
+#: Default drawing aims at about this many pixels on the image's longer side.
+TARGET_PX = 1400
+MIN_CELL_PX = 4
+MAX_CELL_PX = 64
+#: Block seams are drawn when a block is at least this many pixels tall.
+SEAMS_MIN_PX = 5
+
+
+def default_iso_cell_px(width: int, depth: int, max_height: int) -> int:
+    """Tile width (even) so the image stays near :data:`TARGET_PX` pixels.
+
+    >>> default_iso_cell_px(3, 3, 3), default_iso_cell_px(82, 65, 38)
+    (64, 18)
+    """
+    # width ~ (W + D) a, height ~ (W + D) a / 2 + H a, with a = cell / 2
+    span = max(width + depth, (width + depth) / 2 + max_height, 1)
+    a = int(TARGET_PX // span)
+    return max(MIN_CELL_PX, min(MAX_CELL_PX, 2 * a))
+
+
+def _half(cell_px: int) -> int:
+    return max(2, cell_px // 2)
+
+
+def iso_size(width: int, depth: int, max_height: int, cell_px: int) -> tuple[int, int]:
+    """Pixel size of the iso view: (W + D) a + 2m by (W + D) a/2 + H a + 2m, m = a."""
+    a = _half(cell_px)
+    b = a // 2
+    margin = a
+    return ((width + depth) * a + 2 * margin, (width + depth) * b + max_height * a + 2 * margin)
+
+
+def iso_image(pic: PictureInput, cell_px: int | None = None) -> Image.Image:
+    """Draw the blocks of ``pic`` (target heights, temporary blocks on top) in isometric view."""
+    cell = cell_px if cell_px is not None else default_iso_cell_px(
+        pic.width, pic.depth, pic.max_height)
+    if cell < 1:
+        raise ValueError("cell_px must be at least 1")
+    a = _half(cell)
+    b = a // 2
+    zpx = a
+    size = iso_size(pic.width, pic.depth, pic.max_height, cell)
+    image = Image.new("RGB", size, c.hex_to_rgb(c.BACKGROUND))
+    draw = ImageDraw.Draw(image)
+    ox = a + pic.depth * a
+    oy = a + pic.max_height * zpx
+
+    def pt(x: float, y: float, z: float) -> tuple[float, float]:
+        return (ox + (x - y) * a, oy + (x + y) * b - z * zpx)
+
+    w, d = pic.width, pic.depth
+    draw.polygon([pt(0, 0, 0), pt(w, 0, 0), pt(w, d, 0), pt(0, d, 0)],
+                 fill=c.hex_to_rgb(c.ISO_GROUND))
+    perm = pic.heights
+    target = pic.target
+    rgb = {name: tuple(c.hex_to_rgb(v) for v in faces)
+           for name, faces in (("p", c.ISO_PERMANENT), ("t", c.ISO_TEMPORARY))}
+    edge = c.hex_to_rgb(c.ISO_EDGE)
+    seams = zpx >= SEAMS_MIN_PX
+    padded = np.zeros((d + 2, w + 2), dtype=np.int64)
+    padded[1:-1, 1:-1] = target
+
+    order = sorted(((x, y) for y in range(d) for x in range(w) if target[y, x] > 0),
+                   key=lambda s: (s[0] + s[1], s[0]))
+    for x, y in order:
+        top = int(target[y, x])
+        p = int(perm[y, x])
+        # the +y face (lower left) is hidden below the +y neighbour's top, likewise for +x
+        for face, lo in ((1, int(padded[y + 2, x + 1])), (2, int(padded[y + 1, x + 2]))):
+            if lo >= top:
+                continue
+            for z0, z1, key in ((lo, min(p, top), "p"), (max(lo, p), top, "t")):
+                if z1 <= z0:
+                    continue
+                if face == 1:
+                    quad = [pt(x, y + 1, z0), pt(x + 1, y + 1, z0), pt(x + 1, y + 1, z1),
+                            pt(x, y + 1, z1)]
+                else:
+                    quad = [pt(x + 1, y + 1, z0), pt(x + 1, y, z0), pt(x + 1, y, z1),
+                            pt(x + 1, y + 1, z1)]
+                draw.polygon(quad, fill=rgb[key][face], outline=edge)
+            if seams:
+                for z in range(lo + 1, top):
+                    if face == 1:
+                        draw.line([pt(x, y + 1, z), pt(x + 1, y + 1, z)], fill=edge)
+                    else:
+                        draw.line([pt(x + 1, y + 1, z), pt(x + 1, y, z)], fill=edge)
+        key = "t" if top > p else "p"
+        draw.polygon([pt(x, y, top), pt(x + 1, y, top), pt(x + 1, y + 1, top),
+                      pt(x, y + 1, top)], fill=rgb[key][0], outline=edge)
+    return image

@@ -1,0 +1,301 @@
+"""The top view (the paper's Fig. 5A) as a list of drawing primitives.
+
+One layout feeds both writers (:mod:`termesc.render.svg` and :mod:`termesc.render.raster`), so
+an SVG and a PNG of the same input show the same thing at the same pixel positions.
+
+Layout: a margin of one cell around the grid (where the entry and exit arrows touch the ground),
+then a legend band of :data:`LEGEND_PX` below. The canvas is at least :data:`MIN_WIDTH_PX` wide
+so the legend fits; a narrower grid is centred.
+
+>>> canvas_size(3, 3, 40)
+(400, 264)
+>>> canvas_size(100, 100, 7)
+(714, 778)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from termesc.render import colours as c
+from termesc.render.model import PictureInput, Site
+
+LEGEND_PX = 64
+MIN_WIDTH_PX = 400
+#: Below this cell size the numbers are dropped unless asked for.
+NUMBERS_MIN_CELL_PX = 14
+#: Default cell size: the grid's longer side aims at this many pixels.
+TARGET_GRID_PX = 720
+MIN_CELL_PX = 4
+MAX_CELL_PX = 48
+LEGEND_FONT_PX = 13
+
+
+@dataclass(frozen=True)
+class Rect:
+    x: float
+    y: float
+    w: float
+    h: float
+    fill: str | None
+    stroke: str | None = None
+    stroke_px: float = 0.0
+    cls: str = ""
+
+
+@dataclass(frozen=True)
+class Hatch:
+    """Diagonal lines over a rectangle (temporary blocks)."""
+
+    x: float
+    y: float
+    w: float
+    h: float
+    colour: str
+    spacing_px: float
+    cls: str = "temporary"
+
+
+@dataclass(frozen=True)
+class Arrow:
+    x1: float
+    y1: float
+    x2: float
+    y2: float
+    colour: str
+    width_px: float
+    head_px: float
+    cls: str = "edge"
+
+
+@dataclass(frozen=True)
+class Circle:
+    cx: float
+    cy: float
+    r: float
+    fill: str
+    stroke: str | None = None
+    stroke_px: float = 0.0
+    cls: str = ""
+
+
+@dataclass(frozen=True)
+class Text:
+    x: float
+    y: float  # the vertical centre of the text
+    text: str
+    size_px: float
+    colour: str
+    anchor: str = "middle"  # "start" | "middle" | "end"
+    cls: str = ""
+
+
+Item = Rect | Hatch | Arrow | Circle | Text
+
+
+@dataclass(frozen=True)
+class Scene:
+    width_px: int
+    height_px: int
+    background: str
+    items: tuple[Item, ...]
+
+
+def default_cell_px(width: int, depth: int) -> int:
+    """A cell size that keeps the grid near :data:`TARGET_GRID_PX` on its longer side.
+
+    >>> default_cell_px(3, 3), default_cell_px(20, 20), default_cell_px(100, 100)
+    (48, 36, 7)
+    """
+    longest = max(width, depth, 1)
+    return max(MIN_CELL_PX, min(MAX_CELL_PX, TARGET_GRID_PX // longest))
+
+
+def canvas_size(width: int, depth: int, cell_px: int) -> tuple[int, int]:
+    """Pixel size of the top view of a ``width`` x ``depth`` grid at ``cell_px``."""
+    return (max((width + 2) * cell_px, MIN_WIDTH_PX), (depth + 2) * cell_px + LEGEND_PX)
+
+
+def text_width_px(text: str, size_px: float) -> float:
+    """An estimate of rendered text width, the same for SVG and PNG layouts."""
+    return 0.52 * size_px * len(text)
+
+
+def _round(v: float) -> float:
+    return round(v, 2)
+
+
+def top_scene(pic: PictureInput, cell_px: int | None = None,
+              show_numbers: bool | None = None) -> Scene:
+    """Lay out the top view of ``pic``: cells, marks, arrows and legend."""
+    cell = int(cell_px) if cell_px is not None else default_cell_px(pic.width, pic.depth)
+    if cell < 1:
+        raise ValueError("cell_px must be at least 1")
+    numbers = cell >= NUMBERS_MIN_CELL_PX if show_numbers is None else show_numbers
+    width_px, height_px = canvas_size(pic.width, pic.depth, cell)
+    ox = (width_px - (pic.width + 2) * cell) // 2 + cell
+    oy = cell
+    max_h = pic.max_height
+    target = pic.target
+    items: list[Item] = []
+
+    def corner(site: Site) -> tuple[float, float]:
+        return (ox + site[0] * cell, oy + site[1] * cell)
+
+    def centre(site: Site) -> tuple[float, float]:
+        return (ox + (site[0] + 0.5) * cell, oy + (site[1] + 0.5) * cell)
+
+    line_px = max(1.0, cell / 28)
+    items.append(Rect(ox, oy, pic.width * cell, pic.depth * cell, c.GRID_EMPTY, cls="grid"))
+    for y in range(pic.depth):
+        for x in range(pic.width):
+            h = int(target[y, x])
+            if h > 0:
+                px, py = corner((x, y))
+                items.append(Rect(px, py, cell, cell, c.height_colour(h, max_h), c.GRID_LINE,
+                                  line_px, cls="site"))
+    temp_sites = [(x, y) for y in range(pic.depth) for x in range(pic.width)
+                  if pic.temporary[y, x] > 0]
+    for site in temp_sites:
+        px, py = corner(site)
+        items.append(Hatch(px, py, cell, cell, c.HATCH, max(3.0, cell / 5)))
+
+    # split and merge frames (Fig. 6): green outside, blue inside when a site is both
+    frame_px = max(1.5, cell / 9)
+    splits, merges = pic.split_sites(), pic.merge_sites()
+    for site in sorted(splits | merges, key=lambda s: (s[1], s[0])):
+        px, py = corner(site)
+        inset = frame_px / 2 + line_px
+        if site in splits:
+            items.append(Rect(_round(px + inset), _round(py + inset), _round(cell - 2 * inset),
+                              _round(cell - 2 * inset), None, c.SPLIT, frame_px, cls="split"))
+            inset += frame_px
+        if site in merges:
+            items.append(Rect(_round(px + inset), _round(py + inset), _round(cell - 2 * inset),
+                              _round(cell - 2 * inset), None, c.MERGE, frame_px, cls="merge"))
+
+    if numbers:
+        size = max(6.0, round(cell * 0.40, 1))
+        small = max(5.0, round(cell * 0.24, 1))
+        for y in range(pic.depth):
+            for x in range(pic.width):
+                h = int(target[y, x])
+                if h <= 0:
+                    continue
+                cx, cy = centre((x, y))
+                ink = c.text_colour(c.height_colour(h, max_h))
+                items.append(Text(cx, cy, str(h), size, ink, cls="num"))
+                t = int(pic.temporary[y, x])
+                if t > 0 and cell >= 24:
+                    px, py = corner((x, y))
+                    items.append(Text(_round(px + cell - 2 * line_px), _round(py + small * 0.7),
+                                      f"t{t}", small, ink, anchor="end", cls="temp-count"))
+
+    # arrows: short ones across the cell border when numbers sit in the middle
+    reach = 0.28 if numbers else 0.12
+    arrow_px = max(1.0, round(cell / 16, 2))
+    head_px = max(2.5, round(cell * (0.20 if numbers else 0.32), 2))
+    for a, b in pic.edges:
+        ax, ay = centre(a)
+        bx, by = centre(b)
+        dx, dy = bx - ax, by - ay
+        items.append(Arrow(_round(ax + dx * reach), _round(ay + dy * reach),
+                           _round(bx - dx * reach), _round(by - dy * reach),
+                           c.INK, arrow_px, head_px))
+
+    outside = pic.outside()
+    ground_px = max(1.5, round(cell / 10, 2))
+    ground_head = max(3.0, round(cell * 0.28, 2))
+    if pic.entry is not None:
+        ex, ey = centre(pic.entry)
+        d = pic.ground_direction(pic.entry, outside)
+        if d is not None:
+            items.append(Arrow(_round(ex + d[0] * cell * 0.95), _round(ey + d[1] * cell * 0.95),
+                               _round(ex + d[0] * cell * 0.3), _round(ey + d[1] * cell * 0.3),
+                               c.ENTRY, ground_px, ground_head, cls="entry"))
+        px, py = corner(pic.entry)
+        r = max(1.5, cell * 0.11)
+        items.append(Circle(_round(px + r + 2 * line_px), _round(py + r + 2 * line_px),
+                            _round(r), c.ENTRY, cls="entry-marker"))
+    for site in pic.exits:
+        ex, ey = centre(site)
+        d = pic.ground_direction(site, outside)
+        if d is not None:
+            items.append(Arrow(_round(ex + d[0] * cell * 0.3), _round(ey + d[1] * cell * 0.3),
+                               _round(ex + d[0] * cell * 0.95), _round(ey + d[1] * cell * 0.95),
+                               c.EXIT, ground_px, ground_head, cls="exit"))
+        px, py = corner(site)
+        r = max(1.5, cell * 0.11)
+        items.append(Circle(_round(px + cell - r - 2 * line_px), _round(py + r + 2 * line_px),
+                            _round(r), "#ffffff", c.EXIT, max(1.0, r / 2.5), cls="exit-marker"))
+
+    items.extend(_legend(pic, width_px, (pic.depth + 2) * cell, splits, merges))
+    return Scene(width_px, height_px, c.BACKGROUND, tuple(items))
+
+
+def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[Site],
+            merges: frozenset[Site]) -> list[Item]:
+    """Three lines: a title, the height scale, and a key to the marks."""
+    font = LEGEND_FONT_PX
+    left = 8.0
+    items: list[Item] = []
+    sites = int((pic.target > 0).sum())
+    title = f"{pic.name}: {sites} sites, {int(pic.heights.sum())} blocks"
+    if pic.kind is not None:
+        title += f", {pic.kind}" + (f" ({pic.engine})" if pic.engine else "")
+        title += f", {len(pic.edges)} edges"
+    max_chars = int((width_px - 2 * left) / (0.52 * font))
+    if len(title) > max_chars:
+        title = title[: max(0, max_chars - 1)] + "~"
+    items.append(Text(left, top_px + 10, title, font, c.INK, anchor="start", cls="legend"))
+
+    # height scale: one swatch per height, labels where they do not crowd
+    row_y = top_px + 21
+    label = "height"
+    items.append(Text(left, row_y + 8, label, font, c.INK, anchor="start", cls="legend"))
+    x0 = left + text_width_px(label, font) + 6
+    max_h = max(pic.max_height, 1)
+    swatch = max(2.0, min(18.0, (width_px - x0 - 8) / max_h))
+    label_every = 1
+    while label_every * swatch < text_width_px(str(max_h), font - 2) + 4:
+        label_every += 1
+    for h in range(1, max_h + 1):
+        sx = x0 + (h - 1) * swatch
+        items.append(Rect(_round(sx), row_y, _round(swatch), 16, c.height_colour(h, max_h),
+                          cls="legend-swatch"))
+        if (h - 1) % label_every == 0 or h == max_h:
+            if h == max_h and (h - 1) % label_every != 0 and label_every > 1:
+                continue  # the last label would overlap the previous one
+            colour = c.text_colour(c.height_colour(h, max_h))
+            items.append(Text(_round(sx + swatch / 2), row_y + 8, str(h), font - 2, colour,
+                              cls="legend"))
+
+    # key to the marks present in this picture
+    key_y = top_px + 51
+    x = left
+    keys: list[tuple[str, str]] = []
+    if pic.entry is not None:
+        keys.append(("entry", "entry"))
+    if pic.exits:
+        keys.append(("exit", f"exit{'s' if len(pic.exits) > 1 else ''}"))
+    if splits:
+        keys.append(("split", "split"))
+    if merges:
+        keys.append(("merge", "merge"))
+    temp_count = int(pic.temporary.sum())
+    if temp_count:
+        keys.append(("temporary", f"temporary ({temp_count})"))
+    for kind, text in keys:
+        if kind == "entry":
+            items.append(Circle(x + 6, key_y, 4, c.ENTRY, cls="legend"))
+        elif kind == "exit":
+            items.append(Circle(x + 6, key_y, 4, "#ffffff", c.EXIT, 1.5, cls="legend"))
+        elif kind in ("split", "merge"):
+            items.append(Rect(x + 1, key_y - 5, 10, 10, None,
+                              c.SPLIT if kind == "split" else c.MERGE, 2.5, cls="legend"))
+        else:
+            items.append(Rect(x, key_y - 6, 12, 12, c.GRID_EMPTY, c.GRID_LINE, 1, cls="legend"))
+            items.append(Hatch(x, key_y - 6, 12, 12, c.HATCH, 3.0, cls="legend"))
+        items.append(Text(x + 16, key_y, text, font, c.INK, anchor="start", cls="legend"))
+        x += 16 + text_width_px(text, font) + 12
+    return items
