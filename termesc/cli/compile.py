@@ -1,7 +1,127 @@
-"""CLI commands: compile (not written yet)."""
+"""CLI command: ``termesc compile``, a structure file in, a verified structpath out.
+
+Exit codes: 0 a structpath was found (and verified), 1 proven impossible (the reason on
+stderr), 4 gave up within the time limit (what was tried on stderr), 3 input errors, 2 usage.
+"""
 
 from __future__ import annotations
 
+import json
+import sys
+import threading
+import time
+from typing import Any
+
 import click
 
-COMMANDS: list[click.Command] = []
+from termesc.cli import report_errors
+from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, UsageError
+from termesc.structure import Site
+
+
+def parse_site(text: str | None, option: str) -> Site | None:
+    """``"3,4"`` -> ``(3, 4)``; a :class:`UsageError` for anything else.
+
+    >>> parse_site("3,4", "--entry")
+    (3, 4)
+    """
+    if text is None:
+        return None
+    parts = text.replace(" ", "").split(",")
+    if len(parts) != 2 or not all(p.lstrip("-").isdigit() for p in parts):
+        raise UsageError("E503", f"{option} takes X,Y (two integers), not {text!r}")
+    return int(parts[0]), int(parts[1])
+
+
+class _Progress:
+    """A ticking elapsed-time line on stderr while the search runs (only on a terminal)."""
+
+    def __init__(self, enabled: bool, label: str) -> None:
+        self.enabled = enabled
+        self.label = label
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def __enter__(self) -> _Progress:
+        if self.enabled:
+            self._thread = threading.Thread(target=self._tick, daemon=True)
+            self._thread.start()
+        return self
+
+    def _tick(self) -> None:
+        start = time.perf_counter()
+        while not self._stop.wait(0.5):
+            click.echo(f"\r{self.label}: searching, {time.perf_counter() - start:.1f} s",
+                       err=True, nl=False)
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+            click.echo("\r\033[K", err=True, nl=False)
+
+
+@click.command("compile")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", type=click.Path(dir_okay=False), default=None,
+              help="Write the structpath JSON here (default: stdout).")
+@click.option("--mode", type=click.Choice(["auto", "path", "graph"]), default="auto",
+              show_default=True, help="A single path, a branching graph, or whichever works.")
+@click.option("--solver", default="auto", show_default=True,
+              help="Engine: auto, constructive, dfs or cpsat (path mode), or a graph engine.")
+@click.option("--time-limit", "time_limit_s", type=float, default=60.0, show_default=True,
+              help="Overall time limit in seconds.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option("--entry", "entry_text", default=None, help="Fixed entry site X,Y.")
+@click.option("--exit", "exit_text", default=None, help="Fixed exit site X,Y.")
+@click.option("--workers", type=int, default=1, show_default=True,
+              help="CP-SAT worker threads (1 keeps the output deterministic).")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print a machine-readable summary on stdout (the structpath needs -o).")
+@click.option("--format", "fmt", default=None, help="Input format (default: detected).")
+@report_errors
+def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
+                    seed: int, entry_text: str | None, exit_text: str | None, workers: int,
+                    as_json: bool, fmt: str | None) -> None:
+    """Compile FILE into a structpath, verify it, and write it."""
+    from termesc.fileio import atomic_write_text
+    from termesc.formats import load
+    from termesc.search import CompileOptions, compile_structure
+    from termesc.structpath import dumps
+
+    if workers < 1:
+        raise UsageError("E503", "--workers must be at least 1")
+    entry = parse_site(entry_text, "--entry")
+    exit_site = parse_site(exit_text, "--exit")
+    structure = load(file, format=fmt)
+    options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
+                             time_limit_s=time_limit_s, seed=seed, entry=entry,
+                             exit=exit_site, workers=workers,
+                             show_progress=sys.stderr.isatty())
+    with _Progress(options.show_progress, file):
+        result = compile_structure(structure, options)
+    summary: dict[str, Any] = {"file": file, **result.to_json()}
+    if result.status == "found" and result.structpath is not None:
+        text = dumps(result.structpath)
+        if output is not None:
+            atomic_write_text(output, text)
+            summary["output"] = output
+        elif not as_json:
+            click.echo(text, nl=False)
+        sp = result.structpath
+        click.echo(f"{file}: {sp.kind} over {structure.site_count} sites found by "
+                   f"{result.engine} in {result.seconds:.3f} s, verified"
+                   + (f"; written to {output}" if output else ""), err=True)
+        code = EXIT_OK
+    elif result.status == "infeasible":
+        click.echo(f"{file}: error[E501]: no structpath exists: {result.reason}", err=True)
+        code = EXIT_REJECTED
+    else:
+        click.echo(f"{file}: error[E502]: search gave up: {result.reason}", err=True)
+        code = EXIT_GAVE_UP
+    if as_json:
+        click.echo(json.dumps(summary, indent=2, sort_keys=True))
+    sys.exit(code)
+
+
+COMMANDS: list[click.Command] = [compile_command]

@@ -1,0 +1,169 @@
+"""Cheap static proofs that no single path exists; each returns a reason, or None.
+
+They run before any search. Every one is a necessary condition of MODEL.md's rules, so a
+reason is a proof. :func:`first_proof` runs them in order, cheapest first.
+
+>>> from termesc.structure import Structure
+>>> from termesc.search.rules import PathProblem
+>>> first_proof(PathProblem.build(Structure.from_rows([[1, 3, 1]])))[:56]
+'the |dh|<=1 graph is disconnected: sites (0,0) and (1,0)'
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+
+from termesc.search.rules import PathProblem, fmt, has_opposite_sites, trench_site
+
+Check = Callable[[PathProblem], "str | None"]
+
+
+def _colour(problem: PathProblem, i: int) -> int:
+    x, y = problem.sites[i]
+    return (x + y) % 2
+
+
+def no_entry(problem: PathProblem) -> str | None:
+    """No height-1 outer-perimeter site (or the fixed entry cannot start a path)."""
+    if not problem.structure.entry_candidates:
+        return "no height-1 site on the outer perimeter"
+    if not problem.starts:
+        return f"the fixed entry {fmt(problem.fixed_entry or (0, 0))} cannot start a path"
+    return None
+
+
+def trench(problem: PathProblem) -> str | None:
+    """A trench makes every structpath unsafe (condition 5)."""
+    return trench_site(problem.structure)
+
+
+def disconnected(problem: PathProblem) -> str | None:
+    """The walkable graph (4-adjacent, |dh| <= 1) must be connected."""
+    n = problem.n
+    seen = [False] * n
+    seen[0] = True
+    queue = deque([0])
+    while queue:
+        u = queue.popleft()
+        for v in problem.moves[u]:
+            if not seen[v]:
+                seen[v] = True
+                queue.append(v)
+    if all(seen):
+        return None
+    # name a cliff between the two parts: adjacent sites, one reached and one not
+    structure = problem.structure
+    for i, s in enumerate(problem.sites):
+        if not seen[i]:
+            continue
+        for nb in structure.neighbours(s):
+            j = problem.index[nb]
+            if not seen[j]:
+                gap = abs(problem.targets[i] - problem.targets[j])
+                return (f"the |dh|<=1 graph is disconnected: sites {fmt(s)} and {fmt(nb)} are "
+                        f"neighbours {gap} apart in height, and no walkable route joins them")
+    unseen = problem.sites[seen.index(False)]
+    return f"the |dh|<=1 graph is disconnected: {fmt(unseen)} cannot be reached"
+
+
+def no_last_site(problem: PathProblem) -> str | None:
+    """The last site is placed after all its neighbours: it must not be flanked."""
+    if problem.ends:
+        return None
+    if problem.fixed_exit is not None:
+        site = problem.fixed_exit
+        if site not in problem.structure.entry_candidates:
+            return f"the fixed exit {fmt(site)} is not a height-1 outer-perimeter site"
+        return (f"the fixed exit {fmt(site)} cannot be last: it is flanked on opposite sides, "
+                "and the last site is placed after both flankers")
+    return ("no site can be last: every height-1 outer-perimeter site is flanked on opposite "
+            "sides, and the last site of a path is placed after both flankers")
+
+
+def single_site_ends(problem: PathProblem) -> str | None:
+    """A path of two or more sites needs distinct start and end sites."""
+    if problem.n == 1:
+        return None
+    if len(problem.starts) == 1 and set(problem.ends) == set(problem.starts):
+        site = problem.sites[problem.starts[0]]
+        return f"only {fmt(site)} can begin or end the path, and a path needs both"
+    return None
+
+
+def chessboard(problem: PathProblem) -> str | None:
+    """Consecutive sites alternate colours, so counts differ by <= 1 and the ends match."""
+    n = problem.n
+    if n == 1:
+        return None
+    dark = sum(1 for i in range(n) if _colour(problem, i) == 0)
+    light = n - dark
+    if abs(dark - light) > 1:
+        return (f"chessboard colours: {dark} dark vs {light} light sites, a path needs a "
+                "difference of at most 1")
+    if dark != light:
+        major = 0 if dark > light else 1
+        name = "dark" if major == 0 else "light"
+        if not any(_colour(problem, i) == major for i in problem.starts):
+            return (f"chessboard colours: {max(dark, light)} {name} vs {min(dark, light)} "
+                    f"others, so the path must start on a {name} site, and no possible "
+                    "entry is one")
+        if not any(_colour(problem, i) == major for i in problem.ends):
+            return (f"chessboard colours: {max(dark, light)} {name} vs {min(dark, light)} "
+                    f"others, so the path must end on a {name} site, and no site that can be "
+                    "last is one")
+        return None
+    start_colours = {_colour(problem, i) for i in problem.starts}
+    end_colours = {_colour(problem, i) for i in problem.ends}
+    if not any(1 - c in end_colours for c in start_colours):
+        return (f"chessboard colours: {dark} dark and {light} light sites, so the ends must "
+                "differ in colour, and every possible entry and exit has the same colour")
+    return None
+
+
+def dead_ends(problem: PathProblem) -> str | None:
+    """A site with one walkable neighbour must be an end of the path; there are two ends."""
+    if problem.n == 1:
+        return None
+    forced = [i for i in range(problem.n) if len(problem.moves[i]) == 1]
+    starts, ends = set(problem.starts), set(problem.ends)
+    for i in forced:
+        if i not in starts and i not in ends:
+            site = problem.sites[i]
+            nb = problem.sites[problem.moves[i][0]]
+            return (f"dead end at {fmt(site)}: its only walkable neighbour is {fmt(nb)}, so the "
+                    f"path must begin or end there, and {_why_not_end(problem, i)}")
+    if len(forced) > 2:
+        named = ", ".join(fmt(problem.sites[i]) for i in forced[:4])
+        return (f"{len(forced)} dead ends ({named}{', ...' if len(forced) > 4 else ''}): each "
+                "has one walkable neighbour and must be an end, and a path has two ends")
+    if len(forced) == 2:
+        a, b = forced
+        if not ((a in starts and b in ends) or (b in starts and a in ends)):
+            return (f"dead ends at {fmt(problem.sites[a])} and {fmt(problem.sites[b])} must be "
+                    "the two ends, and they cannot be an entry and an exit")
+    return None
+
+
+def _why_not_end(problem: PathProblem, i: int) -> str:
+    site = problem.sites[i]
+    structure = problem.structure
+    if site not in structure.entry_candidates:
+        return "it is not a height-1 outer-perimeter site"
+    if has_opposite_sites(structure, site):
+        return "it cannot be the entry (fixed elsewhere) nor last (flanked on opposite sides)"
+    return "the fixed entry and exit are elsewhere"
+
+
+#: The proofs in the order they run.
+CHECKS: tuple[Check, ...] = (no_entry, trench, disconnected, no_last_site, single_site_ends,
+                             chessboard, dead_ends)
+
+
+def first_proof(problem: PathProblem) -> str | None:
+    """The reason from the first check that proves no single path exists, or None."""
+    for check in CHECKS:
+        reason = check(problem)
+        if reason is not None:
+            return reason
+    return None

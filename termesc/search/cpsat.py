@@ -1,0 +1,108 @@
+"""The CP-SAT model of a single path; the only path module that imports ortools.
+
+Model (exact, so INFEASIBLE is a proof):
+
+- one literal per walkable arc u->v (4-adjacent, |dh| <= 1), plus arcs from a dummy node to
+  every possible first site and from every possible last site back to it; ``AddCircuit`` over
+  them makes the arcs one Hamiltonian path from an entry to an exit;
+- ``pos[s]``, the position of s on the path: ``pos[v] = pos[u] + 1`` on a chosen arc, 0 at the
+  first site;
+- for every level m >= 2 that some pair needs, ``low_m[s]``: how many sites lower than m come
+  before s. On a chosen arc ``low_m[v] = low_m[u] + [t[u] < m]``. Two sites X before A have no
+  site lower than m between them exactly when ``low_m[A] = low_m[X]``;
+- for every pair (X, A, B, m) of the no-sandwich rule, booleans ``reach_A``, ``reach_B`` with
+  ``reach_A => pos[A] > pos[X] and low_m[A] = low_m[X]`` (and the same for B), and
+  ``reach_A or reach_B``. At level 1 every site counts, so only the order is constrained.
+
+Solver statuses become :class:`~termesc.search.path.EngineOutcome` here and nowhere else.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ortools.sat.python import cp_model
+
+from termesc.search.path import EngineOutcome
+from termesc.search.rules import PathProblem
+
+if TYPE_CHECKING:
+    from termesc.search import CompileOptions
+
+
+def build_model(problem: PathProblem) -> tuple[cp_model.CpModel, list[cp_model.IntVar]]:
+    """The model and the position variables of the sites."""
+    n = problem.n
+    model = cp_model.CpModel()
+    dummy = n
+    pos = [model.new_int_var(0, n - 1, f"pos{i}") for i in range(n)]
+    targets = problem.targets
+    levels = sorted({m for _, _, _, m in problem.pairs if m >= 2
+                     and any(t < m for t in targets)})
+    low: dict[int, list[cp_model.IntVar]] = {}
+    for m in levels:
+        below = sum(1 for t in targets if t < m)
+        low[m] = [model.new_int_var(0, below, f"low{m}_{i}") for i in range(n)]
+    arcs: list[tuple[int, int, cp_model.IntVar]] = []
+    for u in range(n):
+        for v in problem.moves[u]:
+            lit = model.new_bool_var(f"a{u}_{v}")
+            arcs.append((u, v, lit))
+            model.add(pos[v] == pos[u] + 1).only_enforce_if(lit)
+            for m in levels:
+                step = 1 if targets[u] < m else 0
+                model.add(low[m][v] == low[m][u] + step).only_enforce_if(lit)
+    for s in problem.starts:
+        lit = model.new_bool_var(f"start{s}")
+        arcs.append((dummy, s, lit))
+        model.add(pos[s] == 0).only_enforce_if(lit)
+        for m in levels:
+            model.add(low[m][s] == 0).only_enforce_if(lit)
+    for s in problem.ends:
+        lit = model.new_bool_var(f"end{s}")
+        arcs.append((s, dummy, lit))
+        model.add(pos[s] == n - 1).only_enforce_if(lit)
+    model.add_circuit(arcs)
+    for x, a, b, m in problem.pairs:
+        reach = []
+        for y in (a, b):
+            r = model.new_bool_var(f"r{x}_{y}")
+            model.add(pos[y] > pos[x]).only_enforce_if(r)
+            if m in low:
+                model.add(low[m][y] == low[m][x]).only_enforce_if(r)
+            reach.append(r)
+        model.add_bool_or(reach)
+    return model, pos
+
+
+def run_cpsat(problem: PathProblem, time_limit_s: float,
+              options: CompileOptions) -> EngineOutcome:
+    """Solve the model within ``time_limit_s`` with ``options.workers`` workers.
+
+    With one worker CP-SAT is deterministic for a seed; with more, ``interleave_search`` keeps
+    it deterministic (workers are scheduled in fixed batches), at some cost in speed.
+    """
+    if not problem.starts or not problem.ends:
+        return EngineOutcome("infeasible", None, "CP-SAT: no site can begin or end the path")
+    model, pos = build_model(problem)
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = max(0.01, time_limit_s)
+    solver.parameters.num_workers = max(1, options.workers)
+    solver.parameters.random_seed = options.seed
+    if options.workers > 1:
+        solver.parameters.interleave_search = True
+    status = solver.solve(model)
+    stats = {"status": solver.status_name(status), "wall_s": round(solver.wall_time, 3),
+             "branches": solver.num_branches, "conflicts": solver.num_conflicts}
+    if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        order = sorted(range(problem.n), key=lambda i: solver.value(pos[i]))
+        return EngineOutcome("found", tuple(order), "", stats)
+    if status == cp_model.INFEASIBLE:
+        return EngineOutcome("infeasible", None,
+                             "CP-SAT proved the exact model infeasible: no ordering of the sites "
+                             "keeps every rule", stats)
+    if status == cp_model.MODEL_INVALID:
+        raise RuntimeError(f"internal error: invalid CP-SAT model ({model.validate()})")
+    return EngineOutcome("gave_up", None,
+                         f"CP-SAT: {solver.status_name(status)} after {solver.wall_time:.2f} s",
+                         stats)
