@@ -6,8 +6,7 @@ entry and exits, split and merge sites in green and blue, temporary blocks hatch
 draws the blocks.
 
 >>> import tempfile, os
->>> from termesc.structpath import Structpath
-from termesc.structure import Structure
+>>> from termesc.structure import Structure
 >>> out = os.path.join(tempfile.mkdtemp(), "bump.svg")
 >>> render(Structure.from_rows([[1, 2, 1]], name="bump"), out)
 >>> open(out).read().count('class="site"')
