@@ -1,0 +1,8 @@
+format: termesc.design
+name: golden
+description: the golden structure
+layers:
+  - ["###", ".#+"]
+  - [".##", ".#."]
+  - ["..#", "..."]
+  - ["..+", "..."]
