@@ -54,7 +54,7 @@ def test_output_file_and_json_summary(tmp_path: Path) -> None:
 def test_infeasible_exits_1_with_the_reason(tmp_path: Path) -> None:
     src = _write(tmp_path, "cliff.hmap", "1 3 1\n")
     out_file = tmp_path / "never.json"
-    code, out, err = _run(src, "--mode", "path", "-o", str(out_file))
+    code, _, err = _run(src, "--mode", "path", "-o", str(out_file))
     assert code == 1
     assert "error[E501]" in err and "disconnected" in err
     assert not out_file.exists()
