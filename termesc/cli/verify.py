@@ -1,7 +1,94 @@
-"""CLI commands: verify (not written yet)."""
+"""``termesc verify``: decide whether a structpath is safe for a structure."""
 
 from __future__ import annotations
 
+import json
+import sys
+from collections.abc import Callable
+
 import click
 
-COMMANDS: list[click.Command] = []
+from termesc.cli import report_errors
+from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED
+from termesc.verify import VerifyReport, load_document
+from termesc.verify import verify as verify_document
+
+
+def _progress_printer() -> Callable[[int], None] | None:
+    """Exploration progress on stderr, only when stderr is a terminal."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(states: int) -> None:
+        click.echo(f"\rexploring: {states:,} states", err=True, nl=False)
+
+    return show
+
+
+def _text(report: VerifyReport, structpath: str) -> str:
+    lines: list[str] = []
+    how = (f"static rules and every attachment order ({report.states_explored:,} states)"
+           if report.exhaustive else "static rules")
+    if report.verdict == "safe":
+        lines.append(f"{structpath}: safe ({how}, {report.seconds:.3f} s)")
+    elif report.verdict == "budget_exhausted":
+        lines.append(f"{structpath}: not proven: the static rules hold, but the state budget "
+                     f"ran out after {report.states_explored:,} states")
+    else:
+        count = len(report.violations) + sum(report.omitted.values())
+        lines.append(f"{structpath}: unsafe: {count} violation{'s' * (count != 1)} ({how})")
+        for v in report.violations:
+            sites = " ".join(f"({x},{y})" for x, y in v.sites)
+            lines.append(f"  error[{v.code}] {v.rule}: {v.message}")
+            if sites:
+                lines.append(f"    sites: {sites}")
+            if v.witness is not None:
+                steps = " ".join(f"({x},{y})" for x, y in v.witness)
+                lines.append(f"    witness ({len(v.witness)} attachments from the start): "
+                             f"{steps}")
+        for code, more in sorted(report.omitted.items()):
+            lines.append(f"  ... and {more} more error[{code}]")
+    return "\n".join(lines)
+
+
+@click.command()
+@click.argument("structure_file", metavar="STRUCTURE", type=click.Path(path_type=str))
+@click.argument("structpath_file", metavar="STRUCTPATH", type=click.Path(path_type=str))
+@click.option("--exhaustive", is_flag=True,
+              help="Also explore every attachment order the robot rule permits.")
+@click.option("--max-states", type=click.IntRange(min=1), default=1_000_000, show_default=True,
+              help="State budget of the exhaustive exploration.")
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
+@report_errors
+def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_states: int,
+           as_json: bool) -> None:
+    """Check STRUCTPATH (JSON) against STRUCTURE and the robot rules of the TERMES model.
+
+    Exit codes: 0 safe, 1 unsafe (each violation with its rule, sites and witness), 3 the files
+    cannot be read or do not fit each other, 4 the state budget ran out before a verdict.
+    """
+    from termesc.formats import load
+
+    structure = load(structure_file)
+    structure.validate()
+    document = load_document(structpath_file)
+    progress = _progress_printer() if exhaustive else None
+    report = verify_document(structure, document, exhaustive=exhaustive,
+                             max_states=max_states, path=structpath_file, progress=progress)
+    if progress is not None:
+        click.echo("\r\033[K", err=True, nl=False)
+    if as_json:
+        record = {"structure": structure_file, "structpath": structpath_file,
+                  **report.to_json()}
+        click.echo(json.dumps(record, indent=2))
+    else:
+        click.echo(_text(report, structpath_file))
+    if report.verdict == "budget_exhausted":
+        if not as_json:
+            click.echo(f"{structpath_file}: error[E613]: state budget of {max_states:,} states "
+                       f"exhausted before the verdict", err=True)
+        sys.exit(EXIT_GAVE_UP)
+    sys.exit(EXIT_OK if report.is_safe else EXIT_REJECTED)
+
+
+COMMANDS: list[click.Command] = [verify]

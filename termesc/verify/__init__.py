@@ -45,14 +45,19 @@ __all__ = [
 ]
 
 
+#: Static failures after which the attachment process is not defined (no exploration).
+STRUCTURAL_CODES = frozenset({"E601", "E602", "E603", "E604", "E605", "E606", "E612"})
+
+
 def verify(structure: Structure | None, document: dict[str, Any], *, exhaustive: bool = False,
            max_states: int = 1_000_000, path: str | None = None,
            progress: Any = None) -> VerifyReport:
     """Verify a structpath document against ``structure`` (or its embedded one).
 
     Raises InputError (E402, E403) when the document cannot be read as a structpath for it.
-    With ``exhaustive``, every attachment order the robot rule permits is explored as well
-    (after the static rules pass), up to ``max_states`` states.
+    With ``exhaustive``, every attachment order the robot rule permits is explored as well, up
+    to ``max_states`` states, whenever the structpath is a well-formed DAG (no failure of
+    :data:`STRUCTURAL_CODES`); an exploration violation carries its witness.
     """
     parsed = parse_document(document, structure, path=path)
     return verify_parsed(parsed, exhaustive=exhaustive, max_states=max_states,
@@ -66,11 +71,13 @@ def verify_parsed(parsed: ParsedStructpath, *, exhaustive: bool = False,
     violations, omitted = check_static(parsed)
     states = 0
     budget_exhausted = False
-    if exhaustive and not violations:
+    if exhaustive and not any(v.code in STRUCTURAL_CODES for v in violations):
+        # the explorer needs a well-formed DAG; broken height, trench or sandwich rules
+        # still leave one, and exploring then finds a witness of what goes wrong
         from termesc.verify.explore import explore
 
         outcome = explore(parsed, max_states=max_states, progress=progress)
-        violations = list(outcome.violations)
+        violations = [*violations, *outcome.violations]
         states = outcome.states_explored
         budget_exhausted = outcome.budget_exhausted
     return VerifyReport.from_violations(

@@ -1,0 +1,140 @@
+"""Write the hand-designed structpath samples of this folder (structure .hmap + .structpath.json).
+
+Run from the project root: ``.venv/bin/python samples/structpaths/make_structpaths.py``.
+Each sample is written from a small description here (heights, entry, edges), never typed as
+JSON by hand; README.md says what each shows and the verdict ``termesc verify`` gives.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+Site = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class Sample:
+    name: str
+    description: str
+    heights: list[list[int]]
+    kind: str
+    entry: Site
+    edges: list[tuple[Site, Site]]
+    path: list[Site] | None = None
+
+
+def along(path: list[Site]) -> list[tuple[Site, Site]]:
+    return list(zip(path, path[1:], strict=False))
+
+
+def path_sample(name: str, description: str, heights: list[list[int]],
+                path: list[Site]) -> Sample:
+    return Sample(name, description, heights, "path", path[0], along(path), path)
+
+
+def boustrophedon(width: int, depth: int) -> list[Site]:
+    order: list[Site] = []
+    for y in range(depth):
+        xs = range(width) if y % 2 == 0 else range(width - 1, -1, -1)
+        order.extend((x, y) for x in xs)
+    return order
+
+
+def fig6c_edges(width: int) -> list[tuple[Site, Site]]:
+    """Three parallel rows between a split column (x = 0) and a merge column (x = width-1)."""
+    last = width - 1
+    edges = [((0, 0), (0, 1)), ((0, 1), (0, 2))]
+    for y in range(3):
+        edges.extend(((x, y), (x + 1, y)) for x in range(last))
+    edges += [((last, 0), (last, 1)), ((last, 1), (last, 2))]
+    return edges
+
+
+SAMPLES = [
+    path_sample("line", "a flat line of five sites, entered at the left",
+                [[1, 1, 1, 1, 1]], [(x, 0) for x in range(5)]),
+    path_sample("ramp", "a rising and falling ramp 1-2-3-2-1",
+                [[1, 2, 3, 2, 1]], [(x, 0) for x in range(5)]),
+    path_sample("u_shape", "a U of height 2 with height-1 ends; the path goes down, across, up",
+                [[1, 0, 1], [2, 0, 2], [2, 2, 2]],
+                [(0, 0), (0, 1), (0, 2), (1, 2), (2, 2), (2, 1), (2, 0)]),
+    path_sample("serpentine", "a flat 4 x 3 boustrophedon: folded, and safe",
+                [[1] * 4 for _ in range(3)], boustrophedon(4, 3)),
+    path_sample("folded_safe", "a path folded back at height 2 that never dips below it",
+                [[1, 2, 2], [1, 2, 2]], [(0, 0), (1, 0), (2, 0), (2, 1), (1, 1), (0, 1)]),
+    path_sample("folded_dip_unsafe",
+                "meets the paper's conditions 1-5, yet (1,1) can be raised to 2 after both (0,1)"
+                " and (2,1): the path dips to height 1 between (1,1) and (2,1)",
+                [[1, 1, 1, 0], [2, 2, 2, 1]],
+                [(0, 0), (0, 1), (1, 1), (1, 0), (2, 0), (2, 1), (3, 1)]),
+    Sample("plus", "a plus with a height-2 centre: the path splits into three exits",
+           [[0, 1, 0], [1, 2, 1], [0, 1, 0]], "graph", (1, 0),
+           [((1, 0), (1, 1)), ((1, 1), (0, 1)), ((1, 1), (2, 1)), ((1, 1), (1, 2))]),
+    Sample("diamond_merge", "a split and a merge from orthogonal sides (N and W)",
+           [[1, 1, 0], [1, 1, 1]], "graph", (0, 0),
+           [((0, 0), (1, 0)), ((0, 0), (0, 1)), ((1, 0), (1, 1)), ((0, 1), (1, 1)),
+            ((1, 1), (2, 1))]),
+    Sample("merge_opposite_unsafe", "two branches merge into (1,1) from opposite sides",
+           [[1, 1, 1], [1, 1, 1], [0, 1, 0]], "graph", (1, 0),
+           [((1, 0), (0, 0)), ((1, 0), (2, 0)), ((0, 0), (0, 1)), ((2, 0), (2, 1)),
+            ((0, 1), (1, 1)), ((2, 1), (1, 1)), ((1, 1), (1, 2))]),
+    Sample("fig6c_parallel_unsafe",
+           "Fig. 6C: three adjacent parallel branches; the middle row can be sandwiched",
+           [[1] * 5 for _ in range(3)], "graph", (0, 0), fig6c_edges(5)),
+    Sample("wide_branches", "a two-lane split and merge around a ramp: many interleavings",
+           [[1, 1, 1, 1, 1, 1], [1, 2, 2, 2, 2, 1]], "graph", (0, 0),
+           [((0, 0), (1, 0)), ((0, 0), (0, 1)), *along([(1, 0), (2, 0), (3, 0), (4, 0),
+                                                       (5, 0)]),
+            ((0, 1), (1, 1)), *along([(1, 1), (2, 1), (3, 1), (4, 1), (5, 1)]),
+            ((5, 0), (5, 1))]),
+]
+
+
+def hmap_text(sample: Sample) -> str:
+    lines = [f"# name: {sample.name}", f"# description: {sample.description}"]
+    lines += [" ".join("." if h == 0 else str(h) for h in row) for row in sample.heights]
+    return "\n".join(lines) + "\n"
+
+
+def document(sample: Sample) -> dict[str, object]:
+    sites = {(x, y) for y, row in enumerate(sample.heights) for x, h in enumerate(row) if h}
+    has_succ = {a for a, _ in sample.edges}
+    exits = sorted((s for s in sites if s not in has_succ), key=lambda s: (s[1], s[0]))
+    doc: dict[str, object] = {
+        "format": "termesc.structpath",
+        "format_version": "1.0",
+        "structure": {"name": sample.name, "description": sample.description,
+                      "width": len(sample.heights[0]), "depth": len(sample.heights),
+                      "heights": sample.heights},
+        "kind": sample.kind,
+        "entry": list(sample.entry),
+        "exits": [list(e) for e in exits],
+        "edges": [[list(a), list(b)] for a, b in sample.edges],
+    }
+    if sample.path is not None:
+        doc["path"] = [list(p) for p in sample.path]
+    return doc
+
+
+def json_text(doc: dict[str, object]) -> str:
+    text = json.dumps(doc, indent=2)
+    flat = re.compile(r"\[\s*(-?\d+(?:\s*,\s*-?\d+)*)\s*\]")
+    return flat.sub(lambda m: "[" + ", ".join(p.strip() for p in m.group(1).split(",")) + "]",
+                    text) + "\n"
+
+
+def main(out_dir: Path = HERE) -> int:
+    for sample in SAMPLES:
+        (out_dir / f"{sample.name}.hmap").write_text(hmap_text(sample), encoding="utf-8")
+        (out_dir / f"{sample.name}.structpath.json").write_text(json_text(document(sample)),
+                                                                 encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE))
