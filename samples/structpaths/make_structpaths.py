@@ -7,6 +7,7 @@ JSON by hand; README.md says what each shows and the verdict ``termesc verify`` 
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 import sys
@@ -29,7 +30,7 @@ class Sample:
 
 
 def along(path: list[Site]) -> list[tuple[Site, Site]]:
-    return list(zip(path, path[1:], strict=False))
+    return list(itertools.pairwise(path))
 
 
 def path_sample(name: str, description: str, heights: list[list[int]],
