@@ -1,0 +1,69 @@
+"""The multi-robot reference simulator: K robots build a structure from a structpath document.
+
+It reads the structpath *document* (the parsed JSON) and never the compiler's objects, so that it
+judges what the compiler wrote. The model and every choice in it are in ``docs/simulation.md``.
+
+>>> doc = {"structure": {"name": "line", "width": 3, "depth": 1, "heights": [[1, 1, 1]]},
+...        "kind": "path", "entry": [0, 0], "exits": [[2, 0]],
+...        "edges": [[[0, 0], [1, 0]], [[1, 0], [2, 0]]], "path": [[0, 0], [1, 0], [2, 0]]}
+>>> report = simulate(doc, robots=1, cache_distance_steps=10)
+>>> report.is_finished, report.completion_time_steps, report.blocks_placed
+(True, 36, 2)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from termesc.errors import InputError
+from termesc.simulate.engine import run
+from termesc.simulate.frames import Frame, RobotMark
+from termesc.simulate.report import RobotStats, SimulationReport, StuckRobot, Violation
+from termesc.simulate.world import World, build_world
+
+__all__ = [
+    "Frame",
+    "RobotMark",
+    "RobotStats",
+    "SimulationReport",
+    "StuckRobot",
+    "Violation",
+    "World",
+    "build_world",
+    "simulate",
+]
+
+
+def simulate(
+    document: dict[str, Any],
+    *,
+    robots: int = 1,
+    cache_distance_steps: int = 10,
+    seed: int = 0,
+    max_steps: int | None = None,
+    frame_every: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SimulationReport:
+    """Run ``robots`` robots on the structpath ``document`` until the target is built.
+
+    ``cache_distance_steps`` (L) is the cost of the round trip to the block cache. The run stops
+    when the target is complete, when nobody can act (deadlock), when no block has been attached
+    for a long time, or after ``max_steps`` steps (by default a generous multiple of what one
+    robot alone needs). ``frame_every=k`` records a :class:`Frame` every k steps and at the end;
+    ``progress(blocks_placed, blocks_expected)`` is called every 1024 steps and at the end. The
+    same arguments always give the same report. Raises :class:`InputError` (E403) when the
+    document does not fit together, or E503 for a bad parameter.
+    """
+    for name, value, least in (("robots", robots, 1), ("cache_distance_steps",
+                                                       cache_distance_steps, 1)):
+        if not isinstance(value, int) or isinstance(value, bool) or value < least:
+            raise InputError("E503", f"{name} must be an integer of at least {least}, "
+                             f"not {value!r}")
+    if max_steps is not None and (not isinstance(max_steps, int) or max_steps < 0):
+        raise InputError("E503", f"max_steps must be a non-negative integer, not {max_steps!r}")
+    if frame_every is not None and (not isinstance(frame_every, int) or frame_every < 1):
+        raise InputError("E503", f"frame_every must be a positive integer, not {frame_every!r}")
+    world = build_world(document)
+    return run(world, robots=robots, cache_distance_steps=cache_distance_steps, seed=seed,
+               max_steps=max_steps, frame_every=frame_every, progress=progress)

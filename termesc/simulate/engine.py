@@ -1,0 +1,396 @@
+"""The step loop: K robots fetch, circle, climb, follow the structpath and attach by the rule.
+
+Every choice of the model is written down in ``docs/simulation.md``. In short, each step
+processes robots in order of progress (robots beyond an exit, then robots on the structure from
+the latest site in topological order back to the entry, then robots on the ground ring from the
+one nearest the entry, then robots coming back from the cache), so that a queue moves up in a
+single step, and a robot only steps onto a free site.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from termesc.simulate.frames import Frame, RobotMark
+from termesc.simulate.report import (
+    DEADLOCK,
+    FINISHED,
+    NO_PROGRESS,
+    STEP_LIMIT,
+    RobotStats,
+    SimulationReport,
+    StuckRobot,
+    Violation,
+)
+from termesc.simulate.world import World
+
+AWAY, REJOIN, RING, ON, DOWN = range(5)
+MAX_STORED_VIOLATIONS = 1000
+GROUND = -1  # "next site" of a robot on an exit: the ground beyond it
+RANDOM_BATCH = 4096
+
+
+def default_step_limit(world: World, robots: int, cache_distance_steps: int) -> int:
+    """Four times what one robot alone could need: every block a full trip round."""
+    trip = 2 * world.sites + len(world.tour) + cache_distance_steps + 8
+    return 4 * (world.blocks_expected + 1) * trip + 1000 + 10 * robots
+
+
+def stuck_limit(world: World, cache_distance_steps: int) -> int:
+    """Consecutive waiting steps after which a robot is reported stuck."""
+    return 2 * (world.sites + len(world.tour) + cache_distance_steps) + 100
+
+
+def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
+        max_steps: int | None, frame_every: int | None,
+        progress: Callable[[int, int], None] | None) -> SimulationReport:
+    """Simulate ``robots`` robots on ``world``; see :func:`termesc.simulate.simulate`."""
+    clock = time.perf_counter()
+    n_sites = world.sites
+    tour_len = len(world.tour)
+    big_l = cache_distance_steps
+    limit = max_steps if max_steps is not None else default_step_limit(world, robots, big_l)
+    stuck_after = stuck_limit(world, big_l)
+    no_progress_after = 5 * stuck_after + 10 * robots
+    blocks_expected = world.blocks_expected
+
+    target = list(world.target)
+    succ = world.succ
+    pred = world.pred
+    topo = world.topo
+    coords = world.coords
+    opposite = world.opposite
+    is_exit = [not s for s in succ]
+    entry = world.entry
+    entry_pos = world.entry_ground_pos
+    exit_pos = world.exit_ground_pos
+    has_merges = world.has_merges
+    is_merge = [len(p) > 1 for p in pred]
+
+    pad_w = world.width + 2
+    tour_cell = [(y + 1) * pad_w + (x + 1) for x, y in world.tour]
+    ground_occ = [-1] * (pad_w * (world.depth + 2))
+
+    h = [0] * n_sites
+    h[entry] = 1  # the marker block
+    occ = [-1] * n_sites  # robot standing on a site
+    reserved = [0] * n_sites  # 1 while a block is being attached there (no robot may enter)
+
+    rng = np.random.default_rng(seed)
+    randoms: list[float] = []
+
+    def choose(site: int) -> int:
+        options = succ[site]
+        if not options:
+            return GROUND
+        if len(options) == 1:
+            return options[0]
+        if not randoms:
+            randoms.extend(rng.random(RANDOM_BATCH).tolist()[::-1])
+        return options[int(randoms.pop() * len(options))]
+
+    state = [AWAY] * robots
+    site = [-1] * robots
+    nxt = [GROUND] * robots
+    pos = [0] * robots
+    carrying = [True] * robots
+    pending = [-1] * robots
+    rejoin = [entry_pos] * robots
+    wait = [0] * robots
+    trips = [0] * robots
+    placed = [0] * robots
+    waited = [0] * robots
+    walked = [0] * robots
+    # Every robot starts at the cache with a block, as if it had just left the ring beside the
+    # entry: it is back there after L steps.
+    away: list[tuple[int, int]] = [(big_l, r) for r in range(robots)]
+    heapq.heapify(away)
+    rejoining: list[int] = []
+    on_structure: set[int] = set()
+    on_ring: set[int] = set()
+
+    violations: list[Violation] = []
+    violations_total = 0
+    seen_steps: set[tuple[int, int, int, int]] = set()
+    stuck: list[StuckRobot] = []
+    frames: list[Frame] = []
+    blocks_placed = 0
+    last_attach = 0
+    step = 0
+    stop_reason = STEP_LIMIT
+    completion: int | None = None
+
+    def record(kind: str, message: str, robot: int | None, where: tuple[int, ...]) -> None:
+        nonlocal violations_total
+        violations_total += 1
+        if len(violations) < MAX_STORED_VIOLATIONS:
+            violations.append(Violation(kind, step, message, robot,
+                                        tuple(coords[s] for s in where)))
+
+    def attach(robot: int, s: int) -> None:
+        """Place the block at ``s`` and check the invariants the placement could break."""
+        nonlocal blocks_placed, last_attach
+        h[s] += 1
+        reserved[s] = 0
+        carrying[robot] = False
+        placed[robot] += 1
+        blocks_placed += 1
+        last_attach = step
+        level = h[s]
+        if level > target[s]:
+            record("over_target", f"site {list(coords[s])} raised to {level}, target "
+                   f"{target[s]}", robot, (s,))
+        for a, b in opposite[s]:
+            if a >= 0 and b >= 0 and h[a] >= level and h[b] >= level:
+                record("sandwich", f"block {level} at {list(coords[s])} pushed between "
+                       f"{list(coords[a])} and {list(coords[b])}", robot, (a, s, b))
+        if blocks_placed < blocks_expected:
+            for n in succ[s] + pred[s]:
+                if abs(h[n] - level) >= 2:
+                    key = (min(n, s), max(n, s), h[min(n, s)], h[max(n, s)])
+                    if key not in seen_steps:
+                        seen_steps.add(key)
+                        record("step_of_two", f"height step {level} -> {h[n]} between "
+                               f"{list(coords[s])} and {list(coords[n])} before completion",
+                               robot, (s, n))
+
+    def rule_holds(x: int) -> bool:
+        """MODEL.md's attachment rule at ``x``; blocks being attached count as placed."""
+        hx = h[x]
+        if hx >= target[x] or (is_exit[x] and hx != 0):
+            return False
+        for y in succ[x]:
+            if h[y] + reserved[y] != hx:
+                return False
+        for p in pred[x]:
+            hp = h[p] + reserved[p]
+            if hp != hx + 1 and not (hp == hx and hp == target[p]):
+                return False
+        return True
+
+    def frame() -> None:
+        grid = np.zeros((world.depth, world.width), dtype=np.int64)
+        for s, (x, y) in enumerate(coords):
+            grid[y, x] = h[s]
+        marks = []
+        for r in range(robots):
+            st = state[r]
+            if st == ON:
+                x, y = coords[site[r]]
+                marks.append(RobotMark(r, x, y, carrying[r], True))
+            elif st in (RING, DOWN):
+                x, y = world.tour[pos[r]]
+                marks.append(RobotMark(r, x, y, carrying[r], False))
+        frames.append(Frame(step, grid, tuple(marks)))
+
+    def why_waiting(r: int) -> tuple[int, int, bool, str]:
+        st = state[r]
+        if st == ON:
+            x, y = coords[site[r]]
+            t = nxt[r]
+            if t != GROUND and abs(h[t] - h[site[r]]) >= 2:
+                return x, y, True, (f"height step {h[site[r]]} -> {h[t]} ahead to "
+                                    f"{list(coords[t])}")
+            return x, y, True, f"next site {list(coords[t])} is occupied"
+        p = pos[r] if st == RING else rejoin[r]
+        x, y = world.tour[p]
+        return x, y, False, "ground cell ahead is occupied"
+
+    def wait_one(r: int) -> None:
+        waited[r] += 1
+        wait[r] += 1
+        if wait[r] == stuck_after:
+            x, y, on, reason = why_waiting(r)
+            stuck.append(StuckRobot(r, step, x, y, on, stuck_after, reason))
+
+    if frame_every:
+        frame()
+    while blocks_placed < blocks_expected:
+        if step >= limit:
+            stop_reason = STEP_LIMIT
+            break
+        if not on_structure and not on_ring and not rejoining and away:
+            # Everyone is away at the cache: jump to the next arrival (no state changes).
+            jump_to = min(away[0][0] - 1, limit)
+            if frame_every:
+                for f in range((step // frame_every + 1) * frame_every, jump_to + 1,
+                               frame_every):
+                    step = f
+                    frame()
+            step = max(step, jump_to)
+            if step >= limit:
+                continue
+        step += 1
+        changed = False
+
+        losers: set[int] = set()
+        if has_merges:
+            best: dict[int, int] = {}
+            for r in on_structure:
+                t = nxt[r]
+                if (state[r] == ON and pending[r] < 0 and t != GROUND and is_merge[t]
+                        and abs(h[t] - h[site[r]]) < 2):
+                    other = best.get(t)
+                    if other is None:
+                        best[t] = r
+                    elif (wait[r], -r) > (wait[other], -other):
+                        losers.add(other)
+                        best[t] = r
+                    else:
+                        losers.add(r)
+
+        for r in sorted(on_structure, key=lambda q: -n_sites - 1 if state[q] == DOWN
+                        else -topo[site[q]]):
+            if state[r] == DOWN:
+                x = pending[r]
+                attach(r, x)
+                pending[r] = -1
+                state[r] = AWAY
+                rejoin[r] = exit_pos[x]
+                heapq.heappush(away, (step + big_l, r))
+                on_structure.discard(r)
+                wait[r] = 0
+                changed = True
+                continue
+            if pending[r] >= 0:
+                attach(r, pending[r])
+                pending[r] = -1
+                wait[r] = 0
+                changed = True
+                continue
+            x = site[r]
+            t = nxt[r]
+            can_attach = carrying[r] and rule_holds(x)
+            if t == GROUND:
+                occ[x] = -1
+                walked[r] += 1
+                wait[r] = 0
+                changed = True
+                if can_attach:
+                    state[r] = DOWN
+                    pending[r] = x
+                    reserved[x] = 1
+                    pos[r] = exit_pos[x]
+                else:
+                    state[r] = AWAY
+                    rejoin[r] = exit_pos[x]
+                    heapq.heappush(away, (step + big_l, r))
+                    on_structure.discard(r)
+                continue
+            if occ[t] >= 0 or reserved[t] or abs(h[t] - h[x]) >= 2 or r in losers:
+                wait_one(r)
+                continue
+            occ[x] = -1
+            if can_attach:
+                reserved[x] = 1
+                pending[r] = x
+            occ[t] = r
+            site[r] = t
+            nxt[r] = choose(t)
+            walked[r] += 1
+            wait[r] = 0
+            changed = True
+
+        for r in sorted(on_ring, key=lambda q: (entry_pos - pos[q]) % tour_len):
+            p = pos[r]
+            if p == entry_pos:
+                if occ[entry] >= 0 or reserved[entry]:
+                    wait_one(r)
+                    continue
+                ground_occ[tour_cell[p]] = -1
+                on_ring.discard(r)
+                on_structure.add(r)
+                state[r] = ON
+                site[r] = entry
+                occ[entry] = r
+                nxt[r] = choose(entry)
+                trips[r] += 1
+            else:
+                q = (p + 1) % tour_len
+                cell = tour_cell[q]
+                if ground_occ[cell] >= 0:
+                    wait_one(r)
+                    continue
+                ground_occ[tour_cell[p]] = -1
+                ground_occ[cell] = r
+                pos[r] = q
+            walked[r] += 1
+            wait[r] = 0
+            changed = True
+
+        while away and away[0][0] <= step:
+            rejoining.append(heapq.heappop(away)[1])
+        if rejoining:
+            still: list[int] = []
+            for r in rejoining:
+                cell = tour_cell[rejoin[r]]
+                if ground_occ[cell] >= 0:
+                    wait_one(r)
+                    still.append(r)
+                    continue
+                ground_occ[cell] = r
+                state[r] = RING
+                carrying[r] = True  # back from the cache with a block
+                pos[r] = rejoin[r]
+                on_ring.add(r)
+                wait[r] = 0
+                changed = True
+            rejoining = still
+            for r in still:
+                state[r] = REJOIN
+
+        if frame_every and step % frame_every == 0:
+            frame()
+        if progress is not None and step % 1024 == 0:
+            progress(blocks_placed, blocks_expected)
+        if not changed and not away:
+            stop_reason = DEADLOCK
+            record("deadlock", f"no robot can act: {blocks_placed} of {blocks_expected} "
+                   "blocks placed", None, ())
+            break
+        if step - last_attach > no_progress_after:
+            stop_reason = NO_PROGRESS
+            record("no_progress", f"no block attached for {step - last_attach} steps: "
+                   f"{blocks_placed} of {blocks_expected} placed", None, ())
+            break
+    else:
+        stop_reason = FINISHED
+        completion = step
+
+    if frame_every and (not frames or frames[-1].step != step):
+        frame()
+    if progress is not None:
+        progress(blocks_placed, blocks_expected)
+    parameters: dict[str, Any] = {
+        "structure": world.name,
+        "kind": world.kind,
+        "sites": n_sites,
+        "ring_cells": tour_len,
+        "robots": robots,
+        "cache_distance_steps": big_l,
+        "max_steps": limit,
+        "stuck_after_steps": stuck_after,
+        "frame_every": frame_every,
+    }
+    return SimulationReport(
+        is_finished=stop_reason == FINISHED,
+        completion_time_steps=completion,
+        steps_run=step,
+        stop_reason=stop_reason,
+        blocks_placed=blocks_placed,
+        blocks_expected=blocks_expected,
+        robots=tuple(RobotStats(r, trips[r], placed[r], waited[r], walked[r])
+                     for r in range(robots)),
+        violations=tuple(violations),
+        violations_total=violations_total,
+        stuck=tuple(stuck),
+        seed=seed,
+        parameters=parameters,
+        frames=frames,
+        wall_time_s=time.perf_counter() - clock,
+    )

@@ -1,0 +1,74 @@
+"""Hand-made structpath documents (lines, ramps, walls, boustrophedons) for tests and benchmarks.
+
+They are built here directly, without the compiler, so that the simulator can be exercised and
+timed on its own.
+
+>>> doc = ramp_document(3)
+>>> doc["structure"]["heights"], doc["path"][-1]
+([[1, 2, 3, 2, 1]], [4, 0])
+>>> sum(map(sum, boustrophedon_document(3, 2)["structure"]["heights"]))
+6
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from typing import Any
+
+Cell = tuple[int, int]
+
+
+def path_document(name: str, heights: Sequence[Sequence[int]], path: Sequence[Cell],
+                  ) -> dict[str, Any]:
+    """A kind "path" document visiting ``path`` in order over the height map ``heights``."""
+    rows = [list(map(int, row)) for row in heights]
+    cells = [[int(x), int(y)] for x, y in path]
+    return {
+        "format": "termesc.structpath",
+        "format_version": "1.0",
+        "structure": {"name": name, "width": len(rows[0]), "depth": len(rows), "heights": rows},
+        "kind": "path",
+        "entry": cells[0],
+        "exits": [cells[-1]],
+        "edges": [[a, b] for a, b in itertools.pairwise(cells)],
+        "path": cells,
+    }
+
+
+def graph_document(name: str, heights: Sequence[Sequence[int]], entry: Cell,
+                   edges: Sequence[tuple[Cell, Cell]]) -> dict[str, Any]:
+    """A kind "graph" document; exits are the sites without a successor."""
+    rows = [list(map(int, row)) for row in heights]
+    has_succ = {a for a, _ in edges}
+    sites = [(x, y) for y, row in enumerate(rows) for x, v in enumerate(row) if v > 0]
+    return {
+        "format": "termesc.structpath",
+        "format_version": "1.0",
+        "structure": {"name": name, "width": len(rows[0]), "depth": len(rows), "heights": rows},
+        "kind": "graph",
+        "entry": list(entry),
+        "exits": [list(s) for s in sites if s not in has_succ],
+        "edges": [[list(a), list(b)] for a, b in edges],
+    }
+
+
+def line_document(n: int, height: int = 1) -> dict[str, Any]:
+    """A straight line of ``n`` sites, all of ``height`` except the two ends (height 1)."""
+    heights = [1] + [height] * (n - 2) + [1] if n >= 2 else [1]
+    return path_document(f"line-{n}x{height}", [heights], [(x, 0) for x in range(n)])
+
+
+def ramp_document(k: int) -> dict[str, Any]:
+    """A rising and falling ramp 1, 2, ..., k, ..., 2, 1: k*k blocks on a path of 2k - 1 sites."""
+    heights = list(range(1, k + 1)) + list(range(k - 1, 0, -1))
+    return path_document(f"ramp-{k}", [heights], [(x, 0) for x in range(len(heights))])
+
+
+def boustrophedon_document(width: int, depth: int) -> dict[str, Any]:
+    """A flat ``width`` x ``depth`` rectangle covered row by row, turning at each end."""
+    path: list[Cell] = []
+    for y in range(depth):
+        xs = range(width) if y % 2 == 0 else range(width - 1, -1, -1)
+        path.extend((x, y) for x in xs)
+    return path_document(f"boustrophedon-{width}x{depth}", [[1] * width] * depth, path)

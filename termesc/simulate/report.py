@@ -1,0 +1,140 @@
+"""What a simulation run found: completion, per-robot statistics, violations, stuck robots."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+from termesc.simulate.frames import Frame
+
+#: Why a run stopped.
+FINISHED = "finished"
+DEADLOCK = "deadlock"
+NO_PROGRESS = "no_progress"
+STEP_LIMIT = "step_limit"
+
+
+@dataclass(frozen=True)
+class RobotStats:
+    """One robot's totals over the run."""
+
+    robot: int
+    trips: int  # times it climbed onto the entry
+    blocks_placed: int
+    waiting_steps: int  # steps it wanted to act and could not (blocked, yielding, cliff ahead)
+    steps_walked: int  # moves on the ground ring and on the structure, climbs and step-downs
+
+    def to_json(self) -> dict[str, Any]:
+        return {"robot": self.robot, "trips": self.trips, "blocks_placed": self.blocks_placed,
+                "waiting_steps": self.waiting_steps, "steps_walked": self.steps_walked}
+
+
+@dataclass(frozen=True)
+class Violation:
+    """A broken rule of the model, seen at ``step``.
+
+    Kinds: ``sandwich`` (a block pushed between two blocks at its level on opposite sides),
+    ``step_of_two`` (a height step of 2 or more on an edge before completion), ``over_target``,
+    ``deadlock`` (nobody can act) and ``no_progress`` (robots move but nothing is attached).
+    """
+
+    kind: str
+    step: int
+    message: str
+    robot: int | None = None
+    sites: tuple[tuple[int, int], ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.kind, "step": self.step, "robot": self.robot,
+                "sites": [list(s) for s in self.sites], "message": self.message}
+
+
+@dataclass(frozen=True)
+class StuckRobot:
+    """A robot that could not act for ``waited_steps`` consecutive steps."""
+
+    robot: int
+    step: int  # when it was found stuck
+    x: int
+    y: int
+    is_on_structure: bool
+    waited_steps: int
+    reason: str
+
+    def to_json(self) -> dict[str, Any]:
+        return {"robot": self.robot, "step": self.step, "position": [self.x, self.y],
+                "is_on_structure": self.is_on_structure, "waited_steps": self.waited_steps,
+                "reason": self.reason}
+
+
+@dataclass(frozen=True)
+class SimulationReport:
+    """The outcome of :func:`termesc.simulate.simulate`; :meth:`to_json` leaves frames out."""
+
+    is_finished: bool
+    completion_time_steps: int | None
+    steps_run: int
+    stop_reason: str
+    blocks_placed: int
+    blocks_expected: int
+    robots: tuple[RobotStats, ...]
+    violations: tuple[Violation, ...]
+    violations_total: int  # violations seen, also those beyond the stored list's cap
+    stuck: tuple[StuckRobot, ...]
+    seed: int
+    parameters: dict[str, Any]
+    frames: list[Frame] = field(default_factory=list, compare=False)
+    #: Wall-clock seconds; not part of the JSON so that reports are reproducible byte for byte.
+    wall_time_s: float = field(default=0.0, compare=False)
+
+    @property
+    def is_clean(self) -> bool:
+        """Finished, with no violation and no stuck robot."""
+        return self.is_finished and self.violations_total == 0 and not self.stuck
+
+    @property
+    def robot_steps(self) -> int:
+        """Robots times steps simulated: the unit of the simulator's speed."""
+        return self.steps_run * len(self.robots)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "format": "termesc.simulation",
+            "format_version": "1.0",
+            "is_finished": self.is_finished,
+            "stop_reason": self.stop_reason,
+            "completion_time_steps": self.completion_time_steps,
+            "steps_run": self.steps_run,
+            "blocks_placed": self.blocks_placed,
+            "blocks_expected": self.blocks_expected,
+            "seed": self.seed,
+            "parameters": self.parameters,
+            "violations_total": self.violations_total,
+            "violations": [v.to_json() for v in self.violations],
+            "stuck": [s.to_json() for s in self.stuck],
+            "robots": [r.to_json() for r in self.robots],
+        }
+
+    def dumps(self) -> str:
+        """Deterministic JSON text: the same run gives the same bytes."""
+        return json.dumps(self.to_json(), indent=2) + "\n"
+
+    def summary(self) -> str:
+        """A few human lines about the run."""
+        k = len(self.robots)
+        head = (f"finished in {self.completion_time_steps} steps" if self.is_finished
+                else f"not finished ({self.stop_reason}) after {self.steps_run} steps")
+        lines = [f"{self.parameters.get('structure', '')}: {k} robot{'s' * (k != 1)}, "
+                 f"L={self.parameters.get('cache_distance_steps')}, seed {self.seed}: {head}",
+                 f"blocks placed {self.blocks_placed}/{self.blocks_expected}; "
+                 f"trips {sum(r.trips for r in self.robots)}; "
+                 f"waiting steps {sum(r.waiting_steps for r in self.robots)}"]
+        if self.violations_total:
+            lines.append(f"{self.violations_total} violation(s):")
+            lines.extend(f"  step {v.step}: {v.kind}: {v.message}" for v in self.violations[:10])
+        if self.stuck:
+            lines.append(f"{len(self.stuck)} stuck robot(s):")
+            lines.extend(f"  robot {s.robot} at {[s.x, s.y]} since step {s.step - s.waited_steps}"
+                         f": {s.reason}" for s in self.stuck[:10])
+        return "\n".join(lines)
