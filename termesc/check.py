@@ -122,6 +122,13 @@ def _detect(path: Path) -> str | None:
     return str(found) if found else None
 
 
+def design_extensions() -> frozenset[str]:
+    """File name extensions of every format a reader handles (``.hmap``, ``.csv``, ...)."""
+    from termesc import formats
+
+    return frozenset(ext.lower() for fmt in formats.REGISTRY for ext in fmt.extensions)
+
+
 def walk(root: Path, exclude: Sequence[Path] = ()) -> Iterator[Path]:
     """Every file under ``root`` in a stable order, hidden files and folders left out."""
     excluded = {p.resolve() for p in exclude}
@@ -141,10 +148,12 @@ def discover(paths: Iterable[str | os.PathLike[str]],
     """Design files named by ``paths``: files as given, folders searched recursively.
 
     A file named explicitly is always checked (an unknown format is then an error for it);
-    inside a folder, only files some reader recognises count, and the rest are listed as skipped.
+    inside a folder, a file counts when its extension is a design format's and a reader
+    recognises its content; the rest are listed as skipped.
     """
     designs: list[Path] = []
     skipped: list[Skipped] = []
+    extensions = design_extensions()
     seen: set[Path] = set()
 
     def add(p: Path) -> None:
@@ -163,6 +172,10 @@ def discover(paths: Iterable[str | os.PathLike[str]],
                 skipped.append(Skipped(f, "structpath file, not a design"))
             elif f.name == MANIFEST_NAME and _is_batch_manifest(f):
                 skipped.append(Skipped(f, "batch manifest, not a design"))
+            elif f.suffix.lower() not in extensions:
+                # content sniffing alone would take any text with commas for CSV (a README,
+                # a script): in a folder, the name must say "design" too
+                skipped.append(Skipped(f, "not a design file extension"))
             elif _detect(f) is None:
                 skipped.append(Skipped(f, "no reader recognises this format"))
             else:

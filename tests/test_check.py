@@ -72,7 +72,7 @@ def test_discover_walks_folders_and_says_what_it_skips() -> None:
     assert "good/line.hmap" in names and "broken/ragged.csv" in names
     assert len(names) == len(list(DATA.rglob("*.hmap"))) + len(list(DATA.rglob("*.csv")))
     assert [s.path.name for s in skipped] == ["README.md"]
-    assert "no reader" in skipped[0].reason
+    assert "not a design file extension" in skipped[0].reason
 
 
 def test_discover_keeps_explicit_files_and_skips_batch_outputs(tmp_path: Path) -> None:

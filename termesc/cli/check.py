@@ -15,6 +15,9 @@ from termesc.errors import EXIT_INPUT, InputError, UsageError
 
 MODES = ("auto", "path", "graph")
 
+#: Above this many designs the batch table lists only those that did not compile.
+TABLE_ROWS = 50
+
 _LABEL = {"pass": "PASS", "fail": "FAIL", "error": "ERROR", "gave_up": "GAVE-UP"}
 
 
@@ -180,17 +183,25 @@ def _summary(result: Any) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    console = Console(file=sys.stdout, highlight=False, soft_wrap=True)
+    # a log file gets a wide table; a terminal gets its own width
+    console = Console(file=sys.stdout, highlight=False,
+                      width=None if sys.stdout.isatty() else 160)
     table = Table(title="termesc batch")
-    for column in ("design", "status", "kind", "engine", "seconds", "reason"):
-        table.add_column(column)
+    for column in ("design", "status", "kind", "engine", "seconds"):
+        table.add_column(column, no_wrap=column != "design", overflow="fold")
+    table.add_column("reason", overflow="fold")
     compiled = set(result.compiled)
-    for path in sorted(result.entries):
+    paths = sorted(result.entries)
+    if len(paths) > TABLE_ROWS:  # thousands of designs: list the ones that need a look
+        paths = [p for p in paths if result.entries[p].status != "found"][:TABLE_ROWS]
+    for path in paths:
         e = result.entries[path]
         status = e.status if path in compiled else f"{e.status} (up to date)"
-        reason = "" if e.status == "found" else e.reason
+        reason = "" if e.status == "found" else _shorten(e.reason, 120)
         table.add_row(path, status, e.kind or "", e.engine or "", f"{e.seconds:.2f}", reason)
     console.print(table)
+    if len(result.entries) > len(paths):
+        console.print(f"({len(result.entries) - len(paths)} more row(s) in the manifest)")
     tally = result.counts()
     console.print(f"{len(result.entries)} design(s): {tally['found']} compiled, "
                   f"{tally['infeasible']} without structpath, {tally['error']} unreadable or "
@@ -199,6 +210,10 @@ def _summary(result: Any) -> None:
                   f"skipped")
     if result.exit_code == EXIT_INPUT:
         console.print("some designs cannot be read: see the reason column")
+
+
+def _shorten(text: str, limit: int) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 COMMANDS: list[click.Command] = [check, batch]
