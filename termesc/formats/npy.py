@@ -38,18 +38,24 @@ def _header(data: bytes, path: str) -> tuple[tuple[int, ...], bool, np.dtype[Any
     if len(data) < 10:
         raise InputError("E303", f"truncated .npy file: {len(data)} bytes, no header",
                          path=path, where=f"byte({len(data)})")
+    major = data[6]
+    if major == 1:
+        header_end = 10 + int.from_bytes(data[8:10], "little")
+    elif major in (2, 3) and len(data) >= 12:
+        header_end = 12 + int.from_bytes(data[8:12], "little")
+    else:
+        raise InputError("E304", f"corrupt .npy header: unknown version {major}", path=path,
+                         where="byte(6)")
+    if header_end > len(data):
+        raise InputError("E303", f"truncated .npy header: it ends at byte {header_end}, the "
+                         f"file at byte {len(data)}", path=path, where=f"byte({len(data)})")
     try:
         version = npformat.read_magic(buf)
         if version == (1, 0):
             shape, fortran, dtype = npformat.read_array_header_1_0(buf)
-        elif version in ((2, 0), (3, 0)):
-            shape, fortran, dtype = npformat.read_array_header_2_0(buf)
         else:
-            raise ValueError(f"unsupported .npy version {version}")
-    except (ValueError, SyntaxError, EOFError) as exc:
-        if buf.tell() >= len(data) or "EOF" in str(exc):
-            raise InputError("E303", f"truncated .npy header: {exc}", path=path,
-                             where=f"byte({len(data)})") from exc
+            shape, fortran, dtype = npformat.read_array_header_2_0(buf)
+    except (ValueError, SyntaxError, EOFError, TypeError) as exc:
         raise InputError("E304", f"corrupt .npy header: {exc}", path=path,
                          where="byte(0)") from exc
     return shape, fortran, dtype, buf.tell()
