@@ -257,7 +257,7 @@ def _sample_files() -> list[Path]:
 
 
 def _load(path: Path) -> Structure | dict[str, Any]:
-    from termesc.cli.render import read_picture_source
+    from termesc.render.source import read_picture_source
 
     try:
         return read_picture_source(str(path))

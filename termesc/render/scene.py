@@ -158,7 +158,7 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
                   if pic.temporary[y, x] > 0]
     for site in temp_sites:
         px, py = corner(site)
-        items.append(Hatch(px, py, cell, cell, c.HATCH, max(3.0, cell / 5)))
+        items.append(Hatch(px, py, cell, cell, c.HATCH, max(3.0, round(cell / 5, 2))))
 
     # split and merge frames (Fig. 6): green outside, blue inside when a site is both
     frame_px = max(1.5, cell / 9)
@@ -240,10 +240,10 @@ def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[S
     left = 8.0
     items: list[Item] = []
     sites = int((pic.target > 0).sum())
-    title = f"{pic.name}: {sites} sites, {int(pic.heights.sum())} blocks"
+    title = f"{pic.name}: "
     if pic.kind is not None:
-        title += f", {pic.kind}" + (f" ({pic.engine})" if pic.engine else "")
-        title += f", {len(pic.edges)} edges"
+        title += f"{pic.kind}" + (f" ({pic.engine})" if pic.engine else "") + ", "
+    title += f"{sites} sites, {int(pic.heights.sum())} blocks"
     max_chars = int((width_px - 2 * left) / (0.52 * font))
     if len(title) > max_chars:
         title = title[: max(0, max_chars - 1)] + "~"

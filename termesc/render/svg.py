@@ -57,7 +57,7 @@ def _defs(items: tuple[Item, ...]) -> list[str]:
             out.append(
                 f'<pattern id="{hid}" patternUnits="userSpaceOnUse" width="{s}" height="{s}" '
                 f'patternTransform="rotate(45)"><line x1="0" y1="0" x2="0" y2="{s}" '
-                f'stroke="{item.colour}" stroke-width="{_num(max(1.0, item.spacing_px / 4))}"/>'
+                f'stroke="{item.colour}" stroke-width="{_num(max(1.0, item.spacing_px / 7))}"/>'
                 f'</pattern>'
             )
     return out

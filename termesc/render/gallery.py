@@ -1,0 +1,268 @@
+"""Regenerate ``docs/gallery.md`` and ``docs/gallery/``: every sample, and its structpath.
+
+Run ``python -m termesc.render.gallery`` (``make gallery``). For each structure file under
+``samples/`` (recursively) it draws the top view (SVG) and the blocks (iso PNG), and compiles it
+(mode auto, a short time limit) to draw the structpath it finds; hand-written structpath files
+(``samples/structpaths/*.json``, or any structpath JSON under ``samples/``) are drawn as they
+are. Files that do not load are listed with their error. The same samples give the same files:
+pictures carry no time stamps and the page no timings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from termesc.errors import TermescError
+from termesc.fileio import atomic_write_bytes, atomic_write_text
+from termesc.render import picture_bytes
+from termesc.render.model import picture_input
+from termesc.render.source import is_structpath_file, read_picture_source
+from termesc.structure import Structure
+
+COMPILE_TIME_LIMIT_S = 10.0
+#: Files under samples/ that are documentation or tooling, not structures.
+NOT_SAMPLES = frozenset({".md", ".py", ".txt", ".rst"})
+GENERATED_SUFFIXES = (".svg", ".png")
+VERIFY_EXHAUSTIVE_MAX_BLOCKS = 40
+VERIFY_MAX_STATES = 200_000
+
+
+@dataclass
+class Entry:
+    """One sample's line in the gallery."""
+
+    rel_path: str
+    title: str
+    description: str = ""
+    facts: str = ""
+    pictures: list[tuple[str, str]] = field(default_factory=list)  # (caption, file name)
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Gallery:
+    entries: list[Entry] = field(default_factory=list)
+    skipped: list[tuple[str, str]] = field(default_factory=list)  # (file, why)
+    written: list[str] = field(default_factory=list)
+
+
+def slug(rel_path: str) -> str:
+    """A file name stem for a sample path.
+
+    >>> slug("fig1c.hmap"), slug("structpaths/ring.json")
+    ('fig1c-hmap', 'structpaths-ring-json')
+    """
+    return "".join(ch if ch.isalnum() or ch == "_" else "-" for ch in rel_path)
+
+
+def sample_files(samples_dir: Path) -> list[Path]:
+    """Candidate sample files in a stable order."""
+    return sorted((p for p in samples_dir.rglob("*")
+                   if p.is_file() and not p.name.startswith(".")
+                   and p.suffix.lower() not in NOT_SAMPLES),
+                  key=lambda p: p.relative_to(samples_dir).as_posix())
+
+
+def _facts(structure: Structure | dict[str, Any]) -> str:
+    pic = picture_input(structure)
+    sites = int((pic.target > 0).sum())
+    text = (f"{pic.width} x {pic.depth} grid, {sites} sites, {int(pic.heights.sum())} blocks, "
+            f"height {pic.max_height}")
+    temporary = int(pic.temporary.sum())
+    if temporary:
+        text += f", {temporary} temporary blocks"
+    return text
+
+
+def _count(n: int, noun: str) -> str:
+    """``3 exits``, ``1 exit``, ``no merge site``."""
+    if n == 0:
+        return f"no {noun}"
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def _compile(structure: Structure, time_limit_s: float) -> tuple[dict[str, Any] | None, str]:
+    """A structpath document for ``structure`` (or None) and a note saying what happened."""
+    import json
+
+    from termesc.search import compile_structure
+    from termesc.structpath import dumps
+
+    try:
+        result = compile_structure(structure, mode="auto", time_limit_s=time_limit_s, seed=0)
+    except TermescError as err:
+        return None, f"not compiled: {err.render()}"
+    if result.structpath is None:
+        verdict = "no structpath exists" if result.status == "infeasible" else \
+            f"no structpath found within {time_limit_s:g} s"
+        reason = f": {result.reason}" if result.reason else ""
+        return None, f"{verdict}{reason}"
+    sp = result.structpath
+    doc: dict[str, Any] = json.loads(dumps(sp))
+    branching = ""
+    if sp.kind == "graph":
+        pic = picture_input(doc)
+        branching = (f", {_count(len(pic.split_sites()), 'split site')}, "
+                     f"{_count(len(pic.merge_sites()), 'merge site')}")
+    note = (f"structpath: {sp.kind} from the `{result.engine}` engine, "
+            f"{_count(len(sp.edges), 'edge')}, {_count(len(sp.exits), 'exit')}{branching} "
+            "(verified)")
+    return doc, note
+
+
+def _verdict(doc: dict[str, Any]) -> str:
+    """What the verifier says of a hand-written structpath (exhaustively when it is small)."""
+    from termesc.verify import verify
+
+    pic = picture_input(doc)
+    exhaustive = int(pic.target.sum()) <= VERIFY_EXHAUSTIVE_MAX_BLOCKS
+    try:
+        report = verify(None, doc, exhaustive=exhaustive, max_states=VERIFY_MAX_STATES)
+    except TermescError as err:
+        return f"the verifier cannot read it: {err.render()}"
+    how = "exhaustive" if exhaustive else "static rules"
+    if report.is_safe:
+        return f"the verifier finds it safe ({how})"
+    if not report.violations:
+        return f"the verifier's verdict: {report.verdict} ({how})"
+    first = report.violations[0]
+    more = len(report.violations) - 1 + sum(report.omitted.values())
+    also = f" (and {_count(more, 'more violation')})" if more else ""
+    return f"the verifier finds it unsafe ({how}): {first.code} {first.message}{also}"
+
+
+def build(samples_dir: Path, out_dir: Path, *, time_limit_s: float = COMPILE_TIME_LIMIT_S,
+          progress: Callable[[str], None] | None = None) -> Gallery:
+    """Draw every sample into ``out_dir``; return what the page should say."""
+    gallery = Gallery()
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    def write(name: str, data: bytes) -> None:
+        atomic_write_bytes(out_dir / name, data)
+        gallery.written.append(name)
+
+    for path in sample_files(samples_dir):
+        rel = path.relative_to(samples_dir).as_posix()
+        if progress is not None:
+            progress(rel)
+        try:
+            source = read_picture_source(path)
+            if isinstance(source, dict):
+                picture_input(source)  # a bad hand-written structpath is skipped, not drawn
+        except TermescError as err:
+            gallery.skipped.append((rel, err.render()))
+            continue
+        stem = slug(rel)
+        if isinstance(source, dict):
+            entry = Entry(rel, str(source.get("structure", {}).get("name", rel)),
+                          facts=_facts(source))
+            entry.notes.append(f"hand-written structpath: {source.get('kind', 'graph')}, "
+                               f"{len(source.get('edges', []))} edges; {_verdict(source)}")
+            write(f"{stem}.svg", picture_bytes(picture_input(source), "svg"))
+            entry.pictures.append(("structpath", f"{stem}.svg"))
+            gallery.entries.append(entry)
+            continue
+        structure = source
+        entry = Entry(rel, structure.name, description=structure.description,
+                      facts=_facts(structure))
+        pic = picture_input(structure)
+        write(f"{stem}.svg", picture_bytes(pic, "svg"))
+        entry.pictures.append(("structure", f"{stem}.svg"))
+        doc, note = _compile(structure, time_limit_s)
+        entry.notes.append(note)
+        if doc is not None:
+            write(f"{stem}.structpath.svg", picture_bytes(picture_input(doc), "svg"))
+            entry.pictures.append(("structpath", f"{stem}.structpath.svg"))
+        write(f"{stem}.iso.png", picture_bytes(pic, "png", view="iso"))
+        entry.pictures.append(("blocks", f"{stem}.iso.png"))
+        gallery.entries.append(entry)
+    return gallery
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def page(gallery: Gallery, gallery_dir_name: str = "gallery") -> str:
+    """The Markdown text of ``docs/gallery.md``."""
+    lines = [
+        "# Gallery",
+        "",
+        "<!-- Generated by `make gallery` (python -m termesc.render.gallery): do not edit. -->",
+        "",
+        "Every sample in `samples/`: its heights (top view; the number in each cell is the "
+        "target height), the structpath the compiler finds for it (mode auto, at most "
+        f"{COMPILE_TIME_LIMIT_S:g} s), drawn like the paper's Fig. 5A, and its blocks. "
+        "In a structpath picture every edge is an arrow; the red arrow enters from the ground "
+        "at the entry (red dot, the marker block) and leaves at each exit (ring); split sites "
+        "are framed green and merge sites blue, as in Fig. 6; temporary blocks are hatched in "
+        "the top view and blue in the block view.",
+        "",
+    ]
+    for entry in gallery.entries:
+        lines.append(f"## {entry.title} (`samples/{entry.rel_path}`)")
+        lines.append("")
+        if entry.description:
+            lines.append(entry.description.rstrip(".") + ".")
+            lines.append("")
+        lines.append(f"{entry.facts}.")
+        for note in entry.notes:
+            lines.append(f"{note[0].upper()}{note[1:]}.")
+        lines.append("")
+        lines.append("| " + " | ".join(caption for caption, _ in entry.pictures) + " |")
+        lines.append("|" + "---|" * len(entry.pictures))
+        cells = [f"![{_cell(caption)} of {_cell(entry.title)}]({gallery_dir_name}/{name})"
+                 for caption, name in entry.pictures]
+        lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    if gallery.skipped:
+        lines.append("## Files that do not load")
+        lines.append("")
+        for rel, why in gallery.skipped:
+            lines.append(f"- `samples/{rel}`: `{_cell(why)}`")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def regenerate(root: Path, *, time_limit_s: float = COMPILE_TIME_LIMIT_S,
+               progress: Callable[[str], None] | None = None) -> Gallery:
+    """Rebuild ``docs/gallery/`` and ``docs/gallery.md`` under ``root``; remove stale pictures."""
+    out_dir = root / "docs" / "gallery"
+    gallery = build(root / "samples", out_dir, time_limit_s=time_limit_s, progress=progress)
+    keep = set(gallery.written)
+    for old in sorted(out_dir.iterdir()):
+        if old.suffix in GENERATED_SUFFIXES and old.name not in keep:
+            old.unlink()
+    atomic_write_text(root / "docs" / "gallery.md", page(gallery))
+    return gallery
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m termesc.render.gallery",
+                                     description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("--root", type=Path, default=Path.cwd(),
+                        help="project directory holding samples/ and docs/ (default: here)")
+    parser.add_argument("--time-limit", type=float, default=COMPILE_TIME_LIMIT_S,
+                        help="seconds of compiling per sample")
+    args = parser.parse_args(argv)
+    if not (args.root / "samples").is_dir():
+        print(f"no samples/ directory under {args.root}", file=sys.stderr)
+        return 2
+    try:
+        gallery = regenerate(args.root, time_limit_s=args.time_limit,
+                             progress=lambda rel: print(f"gallery: {rel}", file=sys.stderr))
+    except TermescError as err:
+        print(err.render(), file=sys.stderr)
+        return err.exit_code
+    print(f"gallery: {len(gallery.entries)} samples, {len(gallery.written)} pictures, "
+          f"{len(gallery.skipped)} skipped", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
