@@ -277,8 +277,11 @@ class DaskExecutor:
     """A dask.distributed client: on ``scheduler`` if given, else on a loopback LocalCluster."""
 
     def __init__(self, jobs: int, scheduler: str | None) -> None:
+        import importlib
+
         try:
-            import distributed
+            # typed as Any: distributed's annotations are partial, and this is its one boundary
+            distributed: Any = importlib.import_module("distributed")
         except ImportError as exc:
             raise UsageError("E504", "the dask executor needs dask.distributed: "
                                      "pip install termesc[dask]") from exc

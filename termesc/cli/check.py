@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -135,6 +136,8 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
     n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     options = BatchOptions(mode=mode, time_limit_s=time_limit_s, render=render_format)
     progress = _Progress()
+    # a CI runner cancels with SIGTERM: stop as cleanly as on Ctrl-C
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         with progress:
             result = run_batch(in_dir, out_dir, options, jobs=n_jobs, force=force,
@@ -145,8 +148,14 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
         click.echo(f"termesc batch: interrupted; {len(stop.result.compiled)} design(s) finished "
                    f"and recorded in {out_dir / 'manifest.json'}", err=True)
         sys.exit(130)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     _summary(result)
     sys.exit(result.exit_code)
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 class _Progress:

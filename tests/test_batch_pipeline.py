@@ -1,0 +1,220 @@
+"""``termesc batch`` on the real pipeline: process pool, Dask LocalCluster, interruption."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from click.testing import CliRunner
+
+from termesc.batch import (
+    BatchOptions,
+    is_up_to_date,
+    read_manifest,
+    run_batch,
+    sha256_of,
+    without_timing,
+)
+from termesc.cli import main
+from termesc.search import AUTO_PATH_TIME_S
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = Path(__file__).parent / "data" / "check"
+TERMESC = [sys.executable, "-m", "termesc"]
+
+
+@pytest.fixture
+def tree(tmp_path: Path, samples_dir: Path) -> Path:
+    """The samples and the test designs (broken and unbuildable ones too) in one tree."""
+    if not samples_dir.is_dir():
+        pytest.skip("no samples/")
+    root = tmp_path / "in"
+    shutil.copytree(samples_dir, root / "samples")
+    shutil.copytree(DATA, root / "check")
+    return root
+
+
+def _outputs(out: Path) -> dict[str, bytes]:
+    return {p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob("*"))
+            if p.is_file() and p.name != "manifest.json"}
+
+
+def _manifest(out: Path) -> dict[str, Any]:
+    doc: dict[str, Any] = json.loads((out / "manifest.json").read_text())
+    return doc
+
+
+def test_cli_batch_mirrors_the_tree_and_skips_up_to_date_outputs(tree: Path,
+                                                                  tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    runner = CliRunner()
+    first = runner.invoke(main, ["batch", str(tree), "-o", str(out), "--jobs", "2",
+                                 "--time-limit", "10"], catch_exceptions=False)
+    assert first.exit_code in (1, 3), first.output  # the broken designs are in the tree
+    doc = _manifest(out)
+    assert doc["run"]["compiled"] == len(doc["inputs"]) > 10
+    by_path = {e["path"]: e for e in doc["inputs"]}
+    assert by_path["check/broken/ragged.hmap"]["code"] == "E102"
+    assert by_path["check/unbuildable/tower.hmap"]["status"] == "infeasible"
+    line = by_path["check/good/line.hmap"]
+    assert line["status"] == "found"
+    assert (out / "check/good/line.hmap.structpath.json").read_bytes() \
+        and sha256_of((out / line["output"]).read_bytes()) == line["output_sha256"]
+    for e in doc["inputs"]:
+        assert e["options"]["cpsat_workers"] == 1
+        if e["output"]:
+            assert json.loads((out / e["output"]).read_text())["format"] == "termesc.structpath"
+    assert "termesc batch" in first.output
+    # the second run compiles nothing that was final
+    second = runner.invoke(main, ["batch", str(tree), "-o", str(out), "--jobs", "2",
+                                  "--time-limit", "10"], catch_exceptions=False)
+    assert second.exit_code == first.exit_code
+    redo = [e for e in doc["inputs"] if e["status"] == "gave_up" or e["exit_code"] == 70]
+    assert _manifest(out)["run"]["compiled"] == len(redo)
+    assert _manifest(out)["run"]["up_to_date"] == len(doc["inputs"]) - len(redo)
+
+
+def test_render_writes_a_picture_beside_each_structpath(tmp_path: Path) -> None:
+    src = tmp_path / "in"
+    shutil.copytree(DATA / "good", src)
+    out = tmp_path / "out"
+    result = run_batch(src, out, BatchOptions(time_limit_s=10, render="svg"), jobs=1)
+    assert result.exit_code == 0
+    for e in result.entries.values():
+        assert e.render == f"{e.path}.svg"
+        picture = (out / e.render).read_bytes()
+        assert picture.lstrip().startswith((b"<?xml", b"<svg"))
+        assert sha256_of(picture) == e.render_sha256
+
+
+def _time_sensitive(doc: dict[str, Any]) -> set[str]:
+    # A search that ran near a time limit (auto mode gives the single path AUTO_PATH_TIME_S)
+    # may end differently on a loaded machine; such designs are compared by status only.
+    return {e["path"] for e in doc["inputs"]
+            if e["status"] == "gave_up" or e["seconds"] >= AUTO_PATH_TIME_S / 2}
+
+
+def test_dask_local_cluster_gives_the_same_files_as_the_process_pool(tree: Path,
+                                                                     tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    local, dask = tmp_path / "local", tmp_path / "dask"
+    options = BatchOptions(time_limit_s=10)
+    a = run_batch(tree, local, options, jobs=2)
+    b = run_batch(tree, dask, options, jobs=2, executor="dask")
+    assert a.exit_code == b.exit_code
+    doc_a, doc_b = _manifest(local), _manifest(dask)
+    shaky = _time_sensitive(doc_a) | _time_sensitive(doc_b)
+    assert len(shaky) <= 2, shaky
+    files_a, files_b = _outputs(local), _outputs(dask)
+    assert files_a.keys() - {f"{p}.structpath.json" for p in shaky} \
+        == files_b.keys() - {f"{p}.structpath.json" for p in shaky}
+    compared = 0
+    for name, data in files_a.items():
+        if name.removesuffix(".structpath.json") not in shaky:
+            assert files_b[name] == data, name
+            compared += 1
+    assert compared >= 15
+
+    def steady(doc: dict[str, Any]) -> dict[str, Any]:
+        out = without_timing(doc)
+        out["inputs"] = [e for e in out["inputs"] if e["path"] not in shaky]
+        out.pop("summary")
+        return out
+
+    assert steady(doc_a) == steady(doc_b)
+    assert "seconds" in doc_a["inputs"][0] and "seconds" not in without_timing(doc_a)["inputs"][0]
+
+
+def test_dask_without_the_extra_is_a_clear_error(monkeypatch: pytest.MonkeyPatch,
+                                                  tmp_path: Path) -> None:
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_distributed(name: str, *args: Any, **kwargs: Any) -> Any:
+        if name == "distributed" or name.startswith("distributed."):
+            raise ImportError("No module named 'distributed'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_distributed)
+    monkeypatch.delitem(sys.modules, "distributed", raising=False)
+    src = tmp_path / "in"
+    shutil.copytree(DATA / "good", src)
+    r = CliRunner().invoke(main, ["batch", str(src), "-o", str(tmp_path / "out"),
+                                  "--executor", "dask"])
+    assert r.exit_code == 2
+    assert "pip install termesc[dask]" in r.output
+
+
+def test_scheduler_needs_the_dask_executor(tmp_path: Path) -> None:
+    src = tmp_path / "in"
+    shutil.copytree(DATA / "good", src)
+    r = CliRunner().invoke(main, ["batch", str(src), "-o", str(tmp_path / "out"),
+                                  "--scheduler", "tcp://127.0.0.1:1"])
+    assert r.exit_code == 2 and "--executor dask" in r.output
+
+
+@pytest.mark.parametrize(("to_group", "signum"), [
+    (True, signal.SIGINT),  # Ctrl-C in a terminal: every process of the group gets it
+    (False, signal.SIGINT),  # kill -INT of the termesc process alone
+    (False, signal.SIGTERM),  # a CI runner cancelling the job
+], ids=["ctrl-c", "sigint", "sigterm"])
+def test_interrupted_run_leaves_whole_files_and_a_valid_manifest(
+        tmp_path: Path, samples_dir: Path, to_group: bool, signum: int) -> None:
+    """A signal in the middle of a run: whole files, a valid manifest, exit 130."""
+    slow = samples_dir / "pyramid.png"  # CP-SAT work: a second or more per copy
+    if not slow.exists():
+        pytest.skip("samples/pyramid.png missing")
+    src = tmp_path / "in"
+    src.mkdir()
+    shutil.copy(DATA / "good" / "line.hmap", src / "a_first.hmap")
+    for i in range(4):
+        shutil.copy(slow, src / f"p{i}.png")
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([*TERMESC, "batch", str(src), "-o", str(out), "--jobs", "1",
+                             "--time-limit", "30"], cwd=tmp_path, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list(out.glob("*.structpath.json")):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no output appeared"
+            time.sleep(0.05)
+        if to_group:
+            os.killpg(proc.pid, signum)
+        else:
+            proc.send_signal(signum)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert b"interrupted" in err
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    doc = _manifest(out)
+    assert doc["run"]["interrupted"] is True
+    finished = {e["path"]: e for e in doc["inputs"]}
+    assert "a_first.hmap" in finished and len(finished) < 5
+    for path in out.glob("*.structpath.json"):
+        json.loads(path.read_text())  # whole, never half-written
+    for e in finished.values():
+        if e["output"]:
+            assert sha256_of((out / e["output"]).read_bytes()) == e["output_sha256"]
+    # what was recorded counts as up to date for the next run; the rest will be redone
+    options = BatchOptions(time_limit_s=30)
+    entries = read_manifest(out)
+    for e in finished.values():
+        data = (src / e["path"]).read_bytes()
+        assert is_up_to_date(entries[e["path"]], sha256_of(data), options, out) \
+            == (e["status"] != "gave_up")
