@@ -78,33 +78,38 @@ def test_robot_marks_show_whether_they_carry(tmp_path: Path) -> None:
 
 def test_size_bound_drops_frames_evenly_and_deterministically(tmp_path: Path) -> None:
     rng = np.random.default_rng(3)
-    target = rng.integers(1, 9, size=(30, 30))
-    doc = {**ROW, "structure": {"name": "noise", "width": 30, "depth": 30,
+    side = 12
+    target = rng.integers(1, 9, size=(side, side))
+    doc = {**ROW, "structure": {"name": "noise", "width": side, "depth": side,
                                 "heights": target.tolist()}, "edges": [], "exits": [],
            "path": None}
     frames = []
-    for step in range(120):
-        heights = np.minimum(target, rng.integers(0, 9, size=(30, 30)))
-        robots = tuple(RobotMark(i, int(rng.integers(-1, 31)), int(rng.integers(-1, 31)),
-                                 bool(rng.integers(2)), True) for i in range(10))
+    for step in range(40):
+        heights = np.minimum(target, rng.integers(0, 9, size=(side, side)))
+        robots = tuple(RobotMark(i, int(rng.integers(-1, side + 1)),
+                                 int(rng.integers(-1, side + 1)), bool(rng.integers(2)), True)
+                       for i in range(6))
         frames.append(Frame(step, heights, robots))
-    limit = 200_000
+    full = tmp_path / "full.gif"
+    assert write_gif(frames, doc, str(full), max_bytes=10**9) == 40
+    limit = full.stat().st_size // 2
     a, b = tmp_path / "a.gif", tmp_path / "b.gif"
     written = write_gif(frames, doc, str(a), max_bytes=limit)
     assert a.stat().st_size <= limit
-    assert 2 <= written < len(frames)
+    assert MIN_FRAMES_BEFORE_SHRINKING <= written < len(frames)
     assert write_gif(frames, doc, str(b), max_bytes=limit) == written
     assert a.read_bytes() == b.read_bytes()
     with Image.open(a) as image:
         assert getattr(image, "n_frames", 1) == written
+        assert image.size == gif_size(side, side, default_gif_cell_px(side, side))
     # a tighter bound shrinks the cells once frames are down to the minimum
     c = tmp_path / "c.gif"
-    tight = 30_000
+    tight = full.stat().st_size // 8
     n = write_gif(frames, doc, str(c), max_bytes=tight)
     assert c.stat().st_size <= tight
     assert n <= MIN_FRAMES_BEFORE_SHRINKING
     with Image.open(c) as image:
-        assert image.size[0] < gif_size(30, 30, default_gif_cell_px(30, 30))[0]
+        assert image.size[0] < gif_size(side, side, default_gif_cell_px(side, side))[0]
 
 
 def test_impossible_bound_and_bad_frames_are_refused(tmp_path: Path) -> None:

@@ -21,7 +21,7 @@ from termesc.errors import TermescError
 from termesc.fileio import atomic_write_bytes, atomic_write_text
 from termesc.render import picture_bytes
 from termesc.render.model import picture_input
-from termesc.render.source import is_structpath_file, read_picture_source
+from termesc.render.source import read_picture_source
 from termesc.structure import Structure
 
 COMPILE_TIME_LIMIT_S = 10.0
