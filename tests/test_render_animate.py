@@ -84,14 +84,14 @@ def test_size_bound_drops_frames_evenly_and_deterministically(tmp_path: Path) ->
                                 "heights": target.tolist()}, "edges": [], "exits": [],
            "path": None}
     frames = []
-    for step in range(40):
+    for step in range(60):
         heights = np.minimum(target, rng.integers(0, 9, size=(side, side)))
         robots = tuple(RobotMark(i, int(rng.integers(-1, side + 1)),
                                  int(rng.integers(-1, side + 1)), bool(rng.integers(2)), True)
                        for i in range(6))
         frames.append(Frame(step, heights, robots))
     full = tmp_path / "full.gif"
-    assert write_gif(frames, doc, str(full), max_bytes=10**9) == 40
+    assert write_gif(frames, doc, str(full), max_bytes=10**9) == 60
     limit = full.stat().st_size // 2
     a, b = tmp_path / "a.gif", tmp_path / "b.gif"
     written = write_gif(frames, doc, str(a), max_bytes=limit)
