@@ -22,6 +22,7 @@ from typing import Any
 from termesc.structure import Structure
 from termesc.verify.document import (
     ParsedStructpath,
+    document_for,
     load_document,
     locate,
     parse_document,
@@ -36,6 +37,7 @@ __all__ = [
     "Verdict",
     "VerifyReport",
     "Violation",
+    "document_for",
     "load_document",
     "locate",
     "parse_document",

@@ -32,7 +32,7 @@ from termesc.structure import Site, Structure
 
 SCHEMA_PATH = Path(__file__).resolve().parents[2] / "grammars" / "structpath.schema.json"
 #: Documents with fewer array items than this are validated by jsonschema alone.
-FULL_SCHEMA_MAX_ITEMS = 20_000
+FULL_SCHEMA_MAX_ITEMS = 2_000
 _BIG_ARRAYS = (("structure", "heights"), ("structure", "temporary"), ("edges",), ("path",),
                ("exits",))
 
@@ -141,8 +141,11 @@ def validate_schema(document: Any, *, path: str | None = None, text: str | None 
                 holder[keys[-1]] = value[:8]
     _full_validation(skeleton, path, text)
     if not _big_arrays_follow_schema(document):
-        _full_validation(document, path, text)
-        _schema_error("array items break the schema", [], path, text)
+        found = _first_bad_item(document)
+        if found is None:  # cannot happen if the two tests agree; the full validator decides
+            _full_validation(document, path, text)
+            return
+        _schema_error(found[1], found[0], path, text)
 
 
 def _item_count(document: dict[str, Any]) -> int:
@@ -164,8 +167,10 @@ def _full_validation(document: Any, path: str | None, text: str | None) -> None:
     import jsonschema
 
     validator = jsonschema.Draft202012Validator(schema())
-    error = jsonschema.exceptions.best_match(validator.iter_errors(document))
-    if error is not None:
+    errors = list(validator.iter_errors(document))
+    if errors:
+        # the deepest error names the place best (a wrong item, not the array holding it)
+        error = max(errors, key=lambda e: len(e.absolute_path))
         _schema_error(error.message, list(error.absolute_path), path, text)
 
 
@@ -198,6 +203,50 @@ def _big_arrays_follow_schema(document: dict[str, Any]) -> bool:
         return False
     numbers = list(chain.from_iterable(sites))
     return not numbers or (set(map(type, numbers)) == {int} and min(numbers) >= 0)
+
+
+def _bad_number(value: Any) -> str | None:
+    if type(value) is not int:
+        return f"{value!r} is not of type 'integer'"
+    if value < 0:
+        return f"{value} is less than the minimum of 0"
+    return None
+
+
+def _bad_site(value: Any, where: list[str | int]) -> tuple[list[str | int], str] | None:
+    if type(value) is not list or len(value) != 2:
+        return where, f"{value!r} is not a site [x, y]"
+    for k, number in enumerate(value):
+        problem = _bad_number(number)
+        if problem:
+            return [*where, k], problem
+    return None
+
+
+def _first_bad_item(document: dict[str, Any]) -> tuple[list[str | int], str] | None:
+    """The first item of a big array that breaks the schema, and why (for the error place)."""
+    structure = document.get("structure", {})
+    for key in ("heights", "temporary"):
+        for y, row in enumerate(structure.get(key) or []):
+            if type(row) is not list or not row:
+                return ["structure", key, y], f"{row!r} is not a non-empty array"
+            for x, value in enumerate(row):
+                problem = _bad_number(value)
+                if problem:
+                    return ["structure", key, y, x], problem
+    for i, edge in enumerate(document.get("edges", [])):
+        if type(edge) is not list or len(edge) != 2:
+            return ["edges", i], f"{edge!r} is not an edge [[x, y], [x, y]]"
+        for j, site in enumerate(edge):
+            found = _bad_site(site, ["edges", i, j])
+            if found:
+                return found
+    for key in ("path", "exits"):
+        for i, site in enumerate(document.get(key, [])):
+            found = _bad_site(site, [key, i])
+            if found:
+                return found
+    return None
 
 
 def _schema_error(message: str, pointer_parts: list[str | int], path: str | None,
@@ -297,7 +346,8 @@ def _site_ids(values: list[list[int]], width: int, depth: int, pointer: str,
     if len(outside):
         i = int(outside[0])
         x, y = (int(v) for v in arr[i])
-        place = f"{pointer}/{i}" if per_item == 1 else f"{pointer}/{i // per_item}/{i % per_item}"
+        place = (pointer if per_item == 0 else f"{pointer}/{i}" if per_item == 1
+                 else f"{pointer}/{i // per_item}/{i % per_item}")
         raise _fit_error(f"(x={x}, y={y}) is outside the {width} x {depth} grid", place, path)
     ids: IdArray = arr[:, 1] * width + arr[:, 0]
     return ids
@@ -324,7 +374,8 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
         actual_temp = (structure.temporary if structure.temporary is not None
                        else np.zeros_like(structure.heights))
         _compare(temporary, actual_temp, "temporary", path)
-    entry_id = int(_site_ids([document["entry"]], width, depth, "/entry", path)[0])
+    entry_id = int(_site_ids([document["entry"]], width, depth, "/entry", path,
+                                   per_item=0)[0])
     exit_ids = _site_ids(document["exits"], width, depth, "/exits", path)
     edge_ids = _site_ids(list(chain.from_iterable(document["edges"])), width, depth,
                          "/edges", path, per_item=2).reshape(-1, 2)
@@ -349,3 +400,43 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
         path=path_sites,
         edge_ids=np.ascontiguousarray(edge_ids, dtype=np.int64),
     )
+
+
+def document_for(heights: Sequence[Sequence[int]], edges: Sequence[tuple[Site, Site]], *,
+                 entry: Site | None = None, kind: str = "graph",
+                 path: Sequence[Site] | None = None,
+                 temporary: Sequence[Sequence[int]] | None = None,
+                 name: str = "structure") -> dict[str, Any]:
+    """A structpath document from heights and edges (exits: the sites without successors).
+
+    Without ``entry``, the first site without a predecessor (row-major) is the entry. For hand
+    designs and tests; it applies no rule, so the result may well be unsafe.
+
+    >>> doc = document_for([[1, 1]], [((0, 0), (1, 0))])
+    >>> doc["entry"], doc["exits"]
+    ([0, 0], [[1, 0]])
+    """
+    rows = [[int(h) for h in row] for row in heights]
+    temp_rows = None if temporary is None else [[int(h) for h in row] for row in temporary]
+    sites = [(x, y) for y, row in enumerate(rows) for x, h in enumerate(row)
+             if h + (temp_rows[y][x] if temp_rows else 0) > 0]
+    has_pred = {b for _, b in edges}
+    has_succ = {a for a, _ in edges}
+    if entry is None:
+        entry = path[0] if path else next((s for s in sites if s not in has_pred), sites[0])
+    structure: dict[str, Any] = {"name": name, "width": len(rows[0]), "depth": len(rows),
+                                 "heights": rows}
+    if temp_rows is not None:
+        structure["temporary"] = temp_rows
+    doc: dict[str, Any] = {
+        "format": "termesc.structpath",
+        "format_version": "1.0",
+        "structure": structure,
+        "kind": kind,
+        "entry": [int(entry[0]), int(entry[1])],
+        "exits": [[x, y] for x, y in sites if (x, y) not in has_succ],
+        "edges": [[[int(a[0]), int(a[1])], [int(b[0]), int(b[1])]] for a, b in edges],
+    }
+    if kind == "path":
+        doc["path"] = [[int(x), int(y)] for x, y in (path or [])]
+    return doc
