@@ -90,7 +90,8 @@ def header_lines(structure: Structure) -> list[str]:
 
 
 def _one_line(text: str) -> str:
-    return " ".join(text.split())
+    """Line breaks and tabs become blanks; a header holds one line."""
+    return " ".join(text.splitlines()).replace("\t", " ").strip()
 
 
 def cell_texts(structure: Structure, zero: str) -> list[list[str]]:
