@@ -192,13 +192,15 @@ def _is_batch_manifest(path: Path) -> bool:
 
 
 def display_path(path: Path, base: Path | None = None) -> str:
-    """``path`` relative to ``base`` (the working directory) when inside it, POSIX slashes."""
+    """``path`` relative to ``base`` (the working directory), POSIX slashes.
+
+    CI reports name files relative to the checkout; a file outside it gets ``../`` steps.
+    """
     base = base or Path.cwd()
     try:
-        rel = path.resolve().relative_to(base.resolve())
-    except ValueError:
+        return Path(os.path.relpath(path.resolve(), base.resolve())).as_posix()
+    except ValueError:  # another drive (Windows): no relative form exists
         return path.as_posix()
-    return rel.as_posix()
 
 
 # -- places: (x, y) sites to line and column ------------------------------------------------------

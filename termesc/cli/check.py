@@ -85,10 +85,6 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
         if not as_json:
             click.echo(_design_line(outcome))
     code = overall_exit_code(outcomes)
-    if junit_path is not None:
-        atomic_write_text(junit_path, junit_xml(outcomes))
-    if sarif_path is not None:
-        atomic_write_text(sarif_path, sarif_text(outcomes))
     tally = counts(outcomes)
     if as_json:
         doc = {"designs": [o.to_json() for o in outcomes],
@@ -102,7 +98,20 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
         click.echo(f"termesc check: {len(outcomes)} design(s): {tally['pass']} passed, "
                    f"{tally['fail']} rejected, {tally['error']} unreadable or errored, "
                    f"{tally['gave_up']} gave up; {len(skipped)} file(s) skipped; exit {code}")
+    # reports last, so that a report that cannot be written loses nothing printed above
+    for report_path, text in ((junit_path, junit_xml), (sarif_path, sarif_text)):
+        if report_path is not None:
+            _make_parent(report_path)
+            atomic_write_text(report_path, text(outcomes))
     sys.exit(code)
+
+
+def _make_parent(path: Path) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError("E005", f"cannot make the report's folder: {exc.strerror}",
+                         path=str(path)) from exc
 
 
 @click.command("batch")

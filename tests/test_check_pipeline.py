@@ -1,0 +1,127 @@
+"""``termesc check`` on the real pipeline: readers, compilers and verifier, as CI runs it."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from termesc.check import CheckSettings, check_design, locate_site
+from termesc.cli import main
+from termesc.formats import load
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = Path(__file__).parent / "data" / "check"
+FAST = ["--time-limit", "10"]
+
+
+def _run(args: list[str]) -> tuple[int, str]:
+    r = CliRunner().invoke(main, args, catch_exceptions=False)
+    return r.exit_code, r.output
+
+
+@pytest.mark.xfail(strict=True, reason="samples/keep.vox has a single height-1 perimeter site "
+                   "(its entry), so no exit and no structpath exist; remove this mark when the "
+                   "sample is given a second ramp")
+def test_samples_pass(samples_dir: Path) -> None:
+    code, out = _run(["check", str(samples_dir), *FAST])
+    assert code == 0, "\n".join(ln for ln in out.splitlines() if not ln.startswith(("PASS",
+                                                                                   "SKIP")))
+    assert "0 rejected, 0 unreadable" in out
+
+
+def test_good_designs_pass_and_are_verified() -> None:
+    for path in sorted((DATA / "good").iterdir()):
+        o = check_design(path, CheckSettings(time_limit_s=10))
+        assert o.is_pass, o
+        assert o.kind in ("path", "graph") and o.engine and o.verdict == "safe"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (DATA / "unbuildable").iterdir()))
+def test_unbuildable_designs_are_rejected_at_a_named_site(name: str) -> None:
+    path = DATA / "unbuildable" / name
+    o = check_design(path, CheckSettings(time_limit_s=10))
+    assert (o.status, o.code, o.exit_code) == ("fail", "E501", 1), o
+    assert o.message
+    structure = load(str(path))
+    if o.sites:
+        # the first site named in the reason that lies in the file, as its line and column
+        placed = [locate_site(path, structure, s) for s in o.sites]
+        first = next(p for p in placed if p is not None)
+        assert (o.line, o.col) == first
+        x, y = o.sites[0]
+        assert 0 <= x < structure.width and 0 <= y < structure.depth
+    else:
+        assert (o.line, o.col) == (1, None)
+
+
+def test_the_trench_is_found_at_its_cell() -> None:
+    o = check_design(DATA / "unbuildable" / "trench.hmap", CheckSettings(time_limit_s=10))
+    assert o.status == "fail" and "trench" in o.message
+    # the row is line 2 of the file; the sixth cell (x=5, the trench) starts at column 11
+    assert (5, 0) in o.sites and (o.line, o.col) == (2, 11)
+
+
+def test_folder_with_a_broken_design_fails_with_junit_naming_it(tmp_path: Path,
+                                                                samples_dir: Path) -> None:
+    designs = tmp_path / "designs"
+    shutil.copytree(DATA / "good", designs)
+    shutil.copy(samples_dir / "fig1c.hmap", designs / "fig1c.hmap")
+    shutil.copy(DATA / "broken" / "ragged.hmap", designs / "ragged.hmap")
+    shutil.copy(DATA / "unbuildable" / "tower.hmap", designs / "tower.hmap")
+    junit, sarif = tmp_path / "junit.xml", tmp_path / "check.sarif"
+    code, out = _run(["check", str(designs), "--junit", str(junit), "--sarif", str(sarif),
+                      *FAST])
+    assert code == 3, out  # unreadable wins over rejected
+    root = ET.parse(junit).getroot()
+    cases = {Path(c.attrib["name"]).name: c for c in root.iter("testcase")}
+    assert set(cases) == {"bump.csv", "line.hmap", "step.hmap", "fig1c.hmap", "ragged.hmap",
+                          "tower.hmap"}
+    error = cases["ragged.hmap"].find("error")
+    assert error is not None and error.attrib["type"] == "E102"
+    failure = cases["tower.hmap"].find("failure")
+    assert failure is not None and failure.attrib["type"] == "E501"
+    assert all(cases[n].find("failure") is None and cases[n].find("error") is None
+               for n in ("bump.csv", "line.hmap", "step.hmap", "fig1c.hmap"))
+    results = json.loads(sarif.read_text())["runs"][0]["results"]
+    assert sorted(r["ruleId"] for r in results) == ["E102", "E501"]
+    # without the unreadable design the same folder is merely rejected
+    (designs / "ragged.hmap").unlink()
+    assert _run(["check", str(designs), *FAST])[0] == 1
+    (designs / "tower.hmap").unlink()
+    assert _run(["check", str(designs), *FAST])[0] == 0
+
+
+def test_check_as_a_ci_step_in_a_subprocess(tmp_path: Path) -> None:
+    """The installed command, from a checkout's root, as a CI job runs it."""
+    shutil.copytree(DATA, tmp_path / "designs")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-m", "termesc", "check", "designs", "--github",
+                           "--sarif", "out/check.sarif", *FAST], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 3, done.stderr
+    lines = done.stdout.splitlines()
+    errors = [ln for ln in lines if ln.startswith("::error ")]
+    assert len(errors) == 10  # 6 broken + 4 unbuildable designs: exactly the cap
+    assert "::error file=designs/broken/ragged.hmap,line=3,col=4,title=termesc E102::" \
+        in "\n".join(errors)
+    assert done.stderr == ""
+    log = json.loads((tmp_path / "out" / "check.sarif").read_text())
+    uris = {r["locations"][0]["physicalLocation"]["artifactLocation"]["uri"]
+            for r in log["runs"][0]["results"]}
+    assert "designs/broken/ragged.hmap" in uris
+
+
+@pytest.mark.slow
+def test_peer_structures_check_without_errors(peer_dir: Path) -> None:
+    small = sorted(p for p in peer_dir.glob("*.csv") if p.stat().st_size < 4000)
+    code, out = _run(["check", *map(str, small), "--time-limit", "30"])
+    assert code in (0, 1, 4), out
+    assert "ERROR" not in out
