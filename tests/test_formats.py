@@ -273,3 +273,23 @@ def test_png_bytes_in_memory_are_sniffed(tmp_path: Path) -> None:
     path = tmp_path / "noext"
     path.write_bytes(buf.getvalue())
     assert detect(path) == "png"
+
+
+@pytest.mark.parametrize(
+    ("content", "fmt"),
+    [
+        (b"- 1\n- 2\n", "yaml"),
+        (b"1 2 # a, b\n2 1\n", "hmap"),
+        (b'"name": x\nheights: [[1]]\n', "yaml"),
+        (b"-1 2\n", "hmap"),
+        (b"1\t2\n", "csv"),
+        (b"# z=0\n#.\n", "layers"),
+        (b"\xef\xbb\xbf1;2\n", "csv"),
+        (b"  {\"heights\": [[1]]}", "json"),
+        (b"1* 2+1 .\n", "hmap"),
+    ],
+)
+def test_sniffing_by_content(content: bytes, fmt: str) -> None:
+    from termesc.formats import detect_bytes
+
+    assert detect_bytes(content, "no_extension") == fmt

@@ -28,6 +28,12 @@ def _npy(array: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
+def _npy_object() -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, np.array([[1, None]], dtype=object), allow_pickle=True)
+    return buf.getvalue()
+
+
 def _png(array: np.ndarray, mode: str | None = None) -> bytes:
     buf = io.BytesIO()
     image = Image.fromarray(array)
@@ -141,6 +147,15 @@ CASES = [
     Case("vox-outside-size", "a.vox", lambda: _vox([(0, 0, 0, 1), (5, 0, 0, 1)]), "E304",
          ":byte(64)"),
     Case("vox-bad-magic", "a.vox", b"VOXX\x96\x00\x00\x00", "E304", ":byte(0)"),
+    # more of each kind
+    Case("yaml-not-a-mapping", "a.yaml", b"- 1\n- 2\n", "E302", ":1:1"),
+    Case("hmap-crlf-ragged", "a.hmap", b"1 2\r\n1\r\n", "E102", ":2:2"),
+    Case("csv-not-utf8", "a.csv", b"1,2\n\xe9,1\n", "E004", ":2:1"),
+    Case("json-bool-height", "a.json", b'{"heights": [[true]]}', "E101", ":1:15"),
+    Case("npy-object", "a.npy",
+         lambda: _npy_object(), "E305", ":byte(0)"),
+    Case("vox-no-voxels", "a.vox", lambda: _vox([]), "E201", ""),
+    Case("layers-only-comments", "a.layers", b"# nothing here\n", "E201", ""),
     # files
     Case("unknown-format", "notes.xyz", b"hello world\n", "E003", ""),
 ]

@@ -36,7 +36,8 @@ def sniff(text: str) -> bool:
     """True when the first data line holds a separator."""
     for raw in text.splitlines():
         if raw.strip() and not _is_comment(raw):
-            return any(sep in raw for sep in SEPARATORS)
+            # hmap rows may end in a comment; a comma there does not make a CSV.
+            return any(sep in raw.split("#", 1)[0] for sep in SEPARATORS)
     return False
 
 

@@ -29,7 +29,8 @@ YAML_NAME = "yaml"
 YAML_EXTENSIONS = (".yaml", ".yml")
 JSON_NAME = "json"
 JSON_EXTENSIONS = (".json",)
-YAML_START = re.compile(r"^(---|%YAML|[A-Za-z_][\w-]*\s*:(\s|$))")
+#: How a YAML document can start; no height map, CSV or layer row starts like this.
+YAML_START = re.compile(r"^(---|%YAML|- |-$|[A-Za-z_][\w-]*\s*:(\s|$)|[\"'][^\"']*[\"']\s*:)")
 
 
 def sniff_json(text: str) -> bool:
