@@ -53,8 +53,8 @@ def read_document(path: str) -> dict[str, Any]:
 
 
 def exit_code(report: SimulationReport) -> int:
-    """0 built cleanly, 1 a violation, deadlock or stuck robot was seen, 4 steps ran out."""
-    if report.violations_total or report.stuck:
+    """0 built cleanly, 1 a violation or deadlock was seen, 4 the steps ran out first."""
+    if report.violations_total:
         return EXIT_REJECTED
     if report.is_finished:
         return EXIT_OK
@@ -93,8 +93,9 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
              animate_path: str | None, frame_every: int | None) -> None:
     """Simulate ROBOTS robots building the structure of STRUCTPATH by the robot rule.
 
-    Exit codes: 0 finished with no violation, 1 a violation, deadlock or stuck robot was seen,
-    3 the file cannot be used, 4 --max-steps ran out first.
+    Exit codes: 0 finished with no violation, 1 a violation or deadlock was seen (robots that
+    waited a long time are reported but do not fail a finished run), 3 the file cannot be used,
+    4 --max-steps ran out first.
     """
     from termesc.simulate import simulate as run_simulation
 

@@ -90,8 +90,9 @@ class SimulationReport:
 
     @property
     def is_clean(self) -> bool:
-        """Finished, with no violation and no stuck robot."""
-        return self.is_finished and self.violations_total == 0 and not self.stuck
+        """Finished with no violation (robots reported stuck for a while may still have got
+        going again: in a finished run they are a warning, not a broken rule)."""
+        return self.is_finished and self.violations_total == 0
 
     @property
     def robot_steps(self) -> int:

@@ -1,0 +1,115 @@
+"""The simulator as a judge: unsafe structpaths show their violations, safe ones never do, and
+right of way at merges never deadlocks."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from termesc.simulate import simulate
+from termesc.simulate.examples import graph_document, path_document
+
+Cell = tuple[int, int]
+
+
+def folded_sandwich_document() -> dict[str, Any]:
+    """A flat 3 x 3 ring walked so that (1, 0) comes last, after both its east and west
+    neighbours: its block must be pushed in between them (Fig. 2B)."""
+    heights = [[1, 1, 1], [1, 0, 1], [1, 1, 1]]
+    path = [(0, 0), (0, 1), (0, 2), (1, 2), (2, 2), (2, 1), (2, 0), (1, 0)]
+    return path_document("folded-sandwich", heights, path)
+
+
+def parallel_branches_document() -> dict[str, Any]:
+    """Three adjacent parallel columns fed from the entry at (1, 0) (the hazard of Fig. 6C):
+    the middle column can be filled after both of its neighbours."""
+    edges: list[tuple[Cell, Cell]] = [((1, 0), (0, 0)), ((1, 0), (2, 0)), ((1, 0), (1, 1)),
+                                      ((1, 1), (1, 2))]
+    for x in (0, 2):
+        edges += [((x, 0), (x, 1)), ((x, 1), (x, 2))]
+    return graph_document("parallel-branches", [[1, 1, 1]] * 3, (1, 0), edges)
+
+
+def band_document(width: int, rows: int, heights: list[list[int]] | None = None,
+                  ) -> dict[str, Any]:
+    """A band entered at its top-left corner where every site leads east and south: splits and
+    merges (from the west and from the north, never from opposite sides) everywhere."""
+    grid = heights or [[1] * width for _ in range(rows)]
+    edges: list[tuple[Cell, Cell]] = []
+    for y in range(rows):
+        for x in range(width):
+            if x + 1 < width:
+                edges.append(((x, y), (x + 1, y)))
+            if y + 1 < rows:
+                edges.append(((x, y), (x, y + 1)))
+    return graph_document(f"band-{width}x{rows}", grid, (0, 0), edges)
+
+
+def test_folded_path_breaking_the_no_sandwich_rule_always_shows_it() -> None:
+    for robots in (1, 3):
+        report = simulate(folded_sandwich_document(), robots=robots, seed=0)
+        kinds = [v.kind for v in report.violations]
+        assert "sandwich" in kinds
+        sandwich = next(v for v in report.violations if v.kind == "sandwich")
+        assert sandwich.sites == ((0, 0), (1, 0), (2, 0))
+
+
+def test_parallel_branches_sandwich_under_some_seed() -> None:
+    doc = parallel_branches_document()
+    seen = []
+    for seed in range(30):
+        report = simulate(doc, robots=3, cache_distance_steps=5, seed=seed)
+        assert report.is_finished
+        seen.append(any(v.kind == "sandwich" for v in report.violations))
+    assert any(seen), "no seed showed the sandwich"
+    assert not all(seen), "the hazard depends on the choices at the split"
+
+
+def test_sample_structpaths_behave_as_labelled(samples_dir: Path) -> None:
+    folder = samples_dir / "structpaths"
+    if not folder.is_dir():
+        pytest.skip("no hand-written structpath samples")
+    for path in sorted(folder.glob("*.structpath.json")):
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        reports = [simulate(doc, robots=4, cache_distance_steps=5, seed=s) for s in range(12)]
+        assert all(r.is_finished for r in reports), path.name
+        has_sandwich = any(v.kind == "sandwich" for r in reports for v in r.violations)
+        if "unsafe" not in path.name:
+            assert not has_sandwich, path.name
+            assert all(r.violations_total == 0 for r in reports), path.name
+
+
+@given(seed=st.integers(0, 2**32 - 1), robots=st.integers(1, 40),
+       cache=st.integers(1, 12), width=st.integers(2, 5), rows=st.integers(2, 3))
+def test_merges_never_deadlock(seed: int, robots: int, cache: int, width: int,
+                               rows: int) -> None:
+    report = simulate(band_document(width, rows), robots=robots, cache_distance_steps=cache,
+                      seed=seed)
+    assert report.is_finished, report.summary()
+    assert report.violations_total == 0, report.summary()
+    assert report.stuck == ()
+
+
+@given(seed=st.integers(0, 2**32 - 1), robots=st.integers(2, 30))
+def test_merges_with_heights_never_deadlock(seed: int, robots: int) -> None:
+    # The band's middle rises to 2: merges happen at two levels.
+    heights = [[1, 1, 1, 1], [1, 2, 2, 1], [1, 1, 1, 1]]
+    report = simulate(band_document(4, 3, heights), robots=robots, cache_distance_steps=4,
+                      seed=seed)
+    assert report.is_finished, report.summary()
+    assert report.violations_total == 0, report.summary()
+
+
+def test_unbuildable_target_is_reported_not_hung() -> None:
+    # A tower of 3 between two height-1 sites: the rule never lets its top go on.
+    doc = path_document("tower", [[1, 3, 1]], [(0, 0), (1, 0), (2, 0)])
+    report = simulate(doc, robots=2, cache_distance_steps=3)
+    assert not report.is_finished
+    assert report.stop_reason == "no_progress"
+    assert report.blocks_placed == 3
+    assert [v.kind for v in report.violations] == ["no_progress"]
