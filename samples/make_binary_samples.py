@@ -54,10 +54,11 @@ def tower_with_staircase() -> Structure:
 
 
 def courtyard_keep() -> Structure:
-    """A square keep around a closed courtyard, with a ramp at one corner."""
+    """A square keep around a closed courtyard, with ramps at two opposite corners."""
     heights = np.full((6, 6), 3, dtype=np.int64)
     heights[2:4, 2:4] = 0
     heights[0, 0], heights[0, 1], heights[1, 0] = 1, 2, 2
+    heights[5, 5], heights[5, 4], heights[4, 5] = 1, 2, 2
     return Structure(heights=heights, name="keep")
 
 
