@@ -22,7 +22,7 @@ from termesc.render.scene import default_cell_px
 from termesc.structure import Structure
 
 SVG = "{http://www.w3.org/2000/svg}"
-LEGEND_PX = 64
+LEGEND_PX = 76
 MIN_WIDTH_PX = 400
 
 

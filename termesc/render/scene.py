@@ -8,9 +8,9 @@ then a legend band of :data:`LEGEND_PX` below. The canvas is at least :data:`MIN
 so the legend fits; a narrower grid is centred.
 
 >>> canvas_size(3, 3, 40)
-(400, 264)
+(400, 276)
 >>> canvas_size(100, 100, 7)
-(714, 778)
+(714, 790)
 """
 
 from __future__ import annotations
@@ -20,10 +20,12 @@ from dataclasses import dataclass
 from termesc.render import colours as c
 from termesc.render.model import PictureInput, Site
 
-LEGEND_PX = 64
+LEGEND_PX = 76
 MIN_WIDTH_PX = 400
 #: Below this cell size the numbers are dropped unless asked for.
 NUMBERS_MIN_CELL_PX = 14
+#: Below this cell size cells have no border lines, so the thin arrows stand out.
+BORDERS_MIN_CELL_PX = 10
 #: Default cell size: the grid's longer side aims at this many pixels.
 TARGET_GRID_PX = 720
 MIN_CELL_PX = 4
@@ -152,7 +154,8 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
             h = int(target[y, x])
             if h > 0:
                 px, py = corner((x, y))
-                items.append(Rect(px, py, cell, cell, c.height_colour(h, max_h), c.GRID_LINE,
+                items.append(Rect(px, py, cell, cell, c.height_colour(h, max_h),
+                                  c.GRID_LINE if cell >= BORDERS_MIN_CELL_PX else None,
                                   line_px, cls="site"))
     temp_sites = [(x, y) for y in range(pic.depth) for x in range(pic.width)
                   if pic.temporary[y, x] > 0]
@@ -201,7 +204,7 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
         dx, dy = bx - ax, by - ay
         items.append(Arrow(_round(ax + dx * reach), _round(ay + dy * reach),
                            _round(bx - dx * reach), _round(by - dy * reach),
-                           c.INK, arrow_px, head_px))
+                           _arrow_colour(pic, a, b), arrow_px, head_px))
 
     outside = pic.outside()
     ground_px = max(1.5, round(cell / 10, 2))
@@ -233,6 +236,13 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
     return Scene(width_px, height_px, c.BACKGROUND, tuple(items))
 
 
+def _arrow_colour(pic: PictureInput, a: Site, b: Site) -> str:
+    """Black over light cells, white over dark ones (the arrow crosses both)."""
+    shade = [c.luminance(c.height_colour(int(pic.target[y, x]), pic.max_height))
+             for x, y in (a, b)]
+    return c.INK if sum(shade) / 2 > 0.45 else "#ffffff"
+
+
 def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[Site],
             merges: frozenset[Site]) -> list[Item]:
     """Three lines: a title, the height scale, and a key to the marks."""
@@ -249,29 +259,31 @@ def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[S
         title = title[: max(0, max_chars - 1)] + "~"
     items.append(Text(left, top_px + 10, title, font, c.INK, anchor="start", cls="legend"))
 
-    # height scale: one swatch per height, labels where they do not crowd
-    row_y = top_px + 21
+    # height scale: one swatch per height, labels below where they do not crowd
+    row_y = top_px + 20
     label = "height"
-    items.append(Text(left, row_y + 8, label, font, c.INK, anchor="start", cls="legend"))
-    x0 = left + text_width_px(label, font) + 6
+    items.append(Text(left, row_y + 10, label, font, c.INK, anchor="start", cls="legend"))
+    x0 = left + text_width_px(label, font) + 8
     max_h = max(pic.max_height, 1)
-    swatch = max(2.0, min(18.0, (width_px - x0 - 8) / max_h))
+    swatch = max(2.0, min(18.0, (width_px - x0 - 12) / max_h))
     label_every = 1
-    while label_every * swatch < text_width_px(str(max_h), font - 2) + 4:
+    while label_every * swatch < text_width_px(str(max_h), font - 2) + 5:
         label_every += 1
+    labelled = set(range(1, max_h + 1, label_every))
+    if max_h not in labelled:
+        # the top height always gets its label; the one before goes if they would touch
+        labelled.discard(max(labelled))
+        labelled.add(max_h)
     for h in range(1, max_h + 1):
         sx = x0 + (h - 1) * swatch
-        items.append(Rect(_round(sx), row_y, _round(swatch), 16, c.height_colour(h, max_h),
+        items.append(Rect(_round(sx), row_y, _round(swatch), 12, c.height_colour(h, max_h),
                           cls="legend-swatch"))
-        if (h - 1) % label_every == 0 or h == max_h:
-            if h == max_h and (h - 1) % label_every != 0 and label_every > 1:
-                continue  # the last label would overlap the previous one
-            colour = c.text_colour(c.height_colour(h, max_h))
-            items.append(Text(_round(sx + swatch / 2), row_y + 8, str(h), font - 2, colour,
+        if h in labelled:
+            items.append(Text(_round(sx + swatch / 2), row_y + 20, str(h), font - 2, c.INK,
                               cls="legend"))
 
     # key to the marks present in this picture
-    key_y = top_px + 51
+    key_y = top_px + 62
     x = left
     keys: list[tuple[str, str]] = []
     if pic.entry is not None:
