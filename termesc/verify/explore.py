@@ -7,18 +7,22 @@ of height 0; every predecessor at ``h[X] + 1`` or finished at ``h[X]``) may rece
 block. Robots are abstracted away: whatever the number of robots and their timing, the
 sequence of attachments is one of these orders, so exploring them all covers every timing.
 
-Reachability of X by a robot is not a separate condition here: the explorer runs only after
-the static rules pass (every site reachable from the entry, steps of at most 1 in the target),
-and a state in which an edge has a step of 2 or more is itself reported, so in every expanded
-state a robot can walk from the entry to X, step on to a successor of X (at ``h[X]``) and on
-to an exit (an exit never exceeds height 1, one step above the ground).
+No edge ever has a step of 2 or more in a reachable state, so this is not searched for: the
+start has steps of at most 1 (the entry at 1, all else at 0), and an attachment at X changes
+only X's edges, leaving each successor one below X (it was at ``h[X]``) and each predecessor
+level with X (it was at ``h[X] + 1``) or one below it (finished at ``h[X]``). Hence robots can
+always walk every edge, and reaching X is not a separate condition either: the explorer runs
+only on a DAG where every site is reachable from the entry, so a robot can walk from the entry
+to X, step on to a successor of X (at ``h[X]``) and on to an exit (an exit is never above
+height 1, one step above the ground). Steps of 2 in the *target* are the static rule E607; the
+explorer then shows the resulting deadlock.
 
-Reported, each with its witness (the attachment sequence from the start):
-E609 a sandwich insertion (the new block at level ``l = h[X] + 1`` goes between opposite
-neighbours both already at >= l); E607 a step of 2 or more on an edge; E610 a state other than
-the target where no site can receive a block (the end of construction differs from the
-target). The search stops at the first violation. States are memoised as one integer (heights
-in mixed radix) and explored depth-first with an explicit stack, which is the witness.
+Reported, each with its witness (the attachment sequence from the start): E609 a sandwich
+insertion (the new block at level ``l = h[X] + 1`` goes between opposite neighbours both
+already at >= l); E610 a state other than the target where no site can receive a block, which
+is where construction ends different from the target. The search stops at the first violation.
+States are memoised as one integer (heights in mixed radix) and explored depth-first with an
+explicit stack, which is the witness.
 """
 
 from __future__ import annotations
@@ -123,7 +127,6 @@ def explore(parsed: ParsedStructpath, *, max_states: int = 1_000_000,
             weight[i] = weight[i - 1] * (target[i - 1] + 1)
     affected = [tuple(sorted({i, *model.successors[i], *model.predecessors[i]}))
                 for i in range(n)]
-    walked = [tuple(sorted({*model.successors[i], *model.predecessors[i]})) for i in range(n)]
     opposite = model.opposite
     may_attach = model.may_attach
 
@@ -176,11 +179,6 @@ def explore(parsed: ParsedStructpath, *, max_states: int = 1_000_000,
             key -= weight[i]
             continue
         sequence.append(i)
-        for j in walked[i]:
-            if abs(heights[j] - level) >= 2:
-                return found("E607", f"after block {len(sequence)} of the witness the edge "
-                                     f"between {model.sites[i]} and {model.sites[j]} has a step "
-                                     f"of {abs(heights[j] - level)}", [i, j])
         if states >= max_states:
             return Exploration((), states, True)
         visited.add(key)
