@@ -218,3 +218,14 @@ def test_interrupted_run_leaves_whole_files_and_a_valid_manifest(
         data = (src / e["path"]).read_bytes()
         assert is_up_to_date(entries[e["path"]], sha256_of(data), options, out) \
             == (e["status"] != "gave_up")
+
+
+@pytest.mark.slow
+def test_unreachable_scheduler_is_a_clear_error(tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    src = tmp_path / "in"
+    shutil.copytree(DATA / "good", src)
+    r = CliRunner().invoke(main, ["batch", str(src), "-o", str(tmp_path / "out"),
+                                  "--executor", "dask", "--scheduler", "tcp://127.0.0.1:1"])
+    assert r.exit_code == 2 and "E505" in r.output
+    assert not (tmp_path / "out" / "manifest.json").exists()
