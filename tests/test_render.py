@@ -321,3 +321,21 @@ def test_cli_errors_exit_codes(tmp_path: Path) -> None:
     assert "error[E401]" in result.output
     assert "Traceback" not in result.output
     assert not (tmp_path / "x.svg").exists()
+
+
+def test_huge_pictures_are_refused_before_drawing(tmp_path: Path) -> None:
+    with pytest.raises(UsageError, match="pixels"):
+        render(Structure.from_rows([[1] * 50] * 50), str(tmp_path / "x.png"), cell_px=5000)
+    with pytest.raises(UsageError, match="too big"):
+        render(Structure.from_rows([[10**7]]), str(tmp_path / "x.png"), view="iso")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("rows", [[[1]], [[0, 0, 0], [0, 1, 0]], [[3, 0, 3], [1, 0, 1]]])
+def test_odd_shapes_render(tmp_path: Path, rows: list[list[int]]) -> None:
+    s = Structure.from_rows(rows)
+    for name, view in (("top.png", "top"), ("top.svg", "top"), ("iso.png", "iso")):
+        render(s, str(tmp_path / name), view=view)
+        assert (tmp_path / name).stat().st_size > 0
+    root = svg_root(tmp_path / "top.svg")
+    assert len(by_class(root, "site")) == sum(1 for r in rows for h in r if h > 0)

@@ -39,6 +39,18 @@ def output_format(path: str | os.PathLike[str]) -> str:
     return suffix[1:]
 
 
+#: Pictures larger than this are refused rather than filling memory.
+MAX_PIXELS = 64_000_000
+
+
+def _check_pixels(size: tuple[int, int], cell_px: int | None) -> None:
+    width, height = size
+    if width * height > MAX_PIXELS:
+        hint = "choose a smaller --cell-px" if cell_px else "the structure is too big to draw"
+        raise UsageError("E503", f"the picture would be {width} x {height} pixels, more than "
+                         f"{MAX_PIXELS:,}: {hint}")
+
+
 def picture_bytes(pic: PictureInput, fmt: str, *, view: str = "top", cell_px: int | None = None,
                   show_numbers: bool | None = None) -> bytes:
     """The encoded picture of ``pic`` in ``fmt`` (``"svg"`` or ``"png"``)."""
@@ -49,13 +61,17 @@ def picture_bytes(pic: PictureInput, fmt: str, *, view: str = "top", cell_px: in
     if view == "iso":
         if fmt != "png":
             raise UsageError("E503", "the iso view is drawn as PNG only: use an .png output")
-        from termesc.render.iso import iso_image
+        from termesc.render.iso import default_iso_cell_px, iso_image, iso_size
         from termesc.render.raster import png_bytes
 
-        return png_bytes(iso_image(pic, cell_px))
-    from termesc.render.scene import top_scene
+        cell = cell_px or default_iso_cell_px(pic.width, pic.depth, pic.max_height)
+        _check_pixels(iso_size(pic.width, pic.depth, pic.max_height, cell), cell_px)
+        return png_bytes(iso_image(pic, cell))
+    from termesc.render.scene import canvas_size, default_cell_px, top_scene
 
-    scene = top_scene(pic, cell_px, show_numbers)
+    cell = cell_px or default_cell_px(pic.width, pic.depth)
+    _check_pixels(canvas_size(pic.width, pic.depth, cell), cell_px)
+    scene = top_scene(pic, cell, show_numbers)
     if fmt == "svg":
         from termesc.render.svg import scene_svg
 

@@ -3,8 +3,8 @@
 Heights run from light (low) to dark (high) along ColorBrewer's YlOrBr ramp, so that the paper's
 green (split) and blue (merge) marks stand out from every shade.
 
->>> height_colour(1, 1)
-'#fec44f'
+>>> height_colour(1, 1), height_colour(2, 2) == height_colour(2, 4)
+('#fff7bc', True)
 >>> height_colour(1, 9), height_colour(9, 9)
 ('#fff7bc', '#662506')
 >>> text_colour(height_colour(9, 9))
@@ -17,6 +17,9 @@ from __future__ import annotations
 RAMP: tuple[str, ...] = (
     "#fff7bc", "#fee391", "#fec44f", "#fe9929", "#ec7014", "#cc4c02", "#993404", "#662506",
 )
+
+#: Structures up to this many levels above 1 share their shades (see height_colour).
+SHORT_SPAN = 3
 
 BACKGROUND = "#ffffff"
 GRID_EMPTY = "#f3f3f3"  # an in-grid cell with no block
@@ -62,9 +65,9 @@ def height_colour(height: int, max_height: int) -> str:
     """The shade of a cell of ``height`` blocks in a structure at most ``max_height`` tall."""
     if height <= 0:
         return GRID_EMPTY
-    if max_height <= 1:
-        return RAMP[2]
-    t = (min(height, max_height) - 1) / (max_height - 1)
+    # low structures use only the light part of the ramp, so one height keeps one shade
+    # whatever the tallest site, and black arrows and numbers stay readable
+    t = (min(height, max_height) - 1) / max(max_height - 1, SHORT_SPAN)
     pos = t * (len(RAMP) - 1)
     i = min(int(pos), len(RAMP) - 2)
     return _mix(RAMP[i], RAMP[i + 1], pos - i)
