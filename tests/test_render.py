@@ -339,3 +339,32 @@ def test_odd_shapes_render(tmp_path: Path, rows: list[list[int]]) -> None:
         assert (tmp_path / name).stat().st_size > 0
     root = svg_root(tmp_path / "top.svg")
     assert len(by_class(root, "site")) == sum(1 for r in rows for h in r if h > 0)
+
+
+@pytest.mark.parametrize("module", ["colours", "model", "scene", "svg", "iso", "animate",
+                                    "gallery", "__init__"])
+def test_render_doctests(module: str) -> None:
+    import doctest
+    import importlib
+
+    name = "termesc.render" if module == "__init__" else f"termesc.render.{module}"
+    result = doctest.testmod(importlib.import_module(name))
+    assert result.failed == 0
+    assert result.attempted > 0
+
+
+def test_png_hatches_temporary_cells(tmp_path: Path) -> None:
+    s = Structure(heights=np.array([[1, 1, 1]]), temporary=np.array([[0, 2, 0]]))
+    cell = 40
+    out = tmp_path / "t.png"
+    render(s, str(out), cell_px=cell, show_numbers=False)
+    rgb = np.asarray(Image.open(out).convert("RGB"))
+    ox = (rgb.shape[1] - 5 * cell) // 2 + cell
+    hatch = np.array(colours.hex_to_rgb(colours.HATCH))
+
+    def hatch_pixels(x: int) -> int:
+        block = rgb[cell + 2: 2 * cell - 2, ox + x * cell + 2: ox + (x + 1) * cell - 2]
+        return int((np.abs(block.astype(int) - hatch).sum(axis=2) < 30).sum())
+
+    assert hatch_pixels(1) > 40
+    assert hatch_pixels(0) == 0 and hatch_pixels(2) == 0
