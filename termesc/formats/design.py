@@ -29,6 +29,8 @@ YAML_NAME = "yaml"
 YAML_EXTENSIONS = (".yaml", ".yml")
 JSON_NAME = "json"
 JSON_EXTENSIONS = (".json",)
+#: libyaml's safe loader when PyYAML has it (ten times faster), else the pure-Python one.
+SAFE_LOADER: type[yaml.SafeLoader] = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 #: How a YAML document can start; no height map, CSV or layer row starts like this.
 YAML_START = re.compile(r"^(---|%YAML|- |-$|[A-Za-z_][\w-]*\s*:(\s|$)|[\"'][^\"']*[\"']\s*:)")
 
@@ -177,7 +179,7 @@ def _from_layers(layers: list[list[str]], text: str, path: str, name: str | None
 
 def parse_yaml(text: str, path: str) -> Parsed:
     try:
-        document = yaml.safe_load(text)
+        document = yaml.load(text, Loader=SAFE_LOADER)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         raise InputError(
