@@ -107,3 +107,13 @@ def test_the_installed_command_runs() -> None:
     assert proc.returncode == 3
     assert proc.stderr.strip() == f"{DATA / 'missing.hmap'}: error[E001]: no such file"
     assert proc.stdout == ""
+
+
+def test_info_json_reports_errors_as_data(tmp_path: Path) -> None:
+    path = tmp_path / "bad.hmap"
+    path.write_text("1 2\n1\n", encoding="utf-8")
+    result = CliRunner().invoke(main, ["info", str(path), "--json"])
+    assert result.exit_code == 3
+    error = json.loads(result.stdout)["error"]
+    assert (error["code"], error["line"], error["col"], error["exit_code"]) == ("E102", 2, 2, 3)
+    assert result.stderr.startswith(f"{path}:2:2: error[E102]: ")

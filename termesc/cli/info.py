@@ -7,6 +7,7 @@ import json
 import click
 
 from termesc.cli import report_errors
+from termesc.errors import TermescError
 from termesc.formats import FORMAT_NAMES, WRITABLE, detect, load, save
 from termesc.structure import Structure
 
@@ -57,9 +58,15 @@ def _text(record: dict[str, object]) -> str:
 def info(file: str, fmt: str | None, as_json: bool) -> None:
     """Show what FILE holds: sites, blocks, heights, bounding box, perimeter, entries.
 
-    Exit codes: 0 ok, 3 the file cannot be read or makes no sense.
+    Exit codes: 0 ok, 3 the file cannot be read or makes no sense (with --json, the error
+    is also printed on stdout as {"error": {...}}).
     """
-    structure = load(file, format=fmt)
+    try:
+        structure = load(file, format=fmt)
+    except TermescError as err:
+        if as_json:  # machines get the error as data too; the message still goes to stderr
+            click.echo(json.dumps({"error": err.to_json()}, indent=2))
+        raise
     record = info_record(structure, fmt.lower() if fmt else detect(file))
     if as_json:
         click.echo(json.dumps(record, indent=2))
