@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
+
+import pytest
 
 from termesc.render.gallery import page, regenerate, sample_files, slug
 
@@ -74,3 +77,20 @@ def test_page_of_an_empty_gallery_says_so_without_sections() -> None:
     text = page(Gallery())
     assert text.startswith("# Gallery")
     assert "## " not in text
+
+
+@pytest.mark.slow
+def test_gallery_of_the_real_samples_has_a_picture_for_each(tmp_path: Path) -> None:
+    root = Path(__file__).resolve().parent.parent
+    shutil.copytree(root / "samples", tmp_path / "samples")
+    gallery = regenerate(tmp_path)
+    drawn = {entry.rel_path for entry in gallery.entries}
+    skipped = {rel for rel, _ in gallery.skipped}
+    every = {p.relative_to(tmp_path / "samples").as_posix()
+             for p in sample_files(tmp_path / "samples")}
+    assert drawn | skipped == every
+    assert drawn, "no sample could be drawn"
+    for entry in gallery.entries:
+        assert entry.pictures
+        for _, name in entry.pictures:
+            assert (tmp_path / "docs" / "gallery" / name).stat().st_size > 0

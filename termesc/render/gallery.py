@@ -94,7 +94,9 @@ def _compile(structure: Structure, time_limit_s: float) -> tuple[dict[str, Any] 
     from termesc.structpath import dumps
 
     try:
-        result = compile_structure(structure, mode="auto", time_limit_s=time_limit_s, seed=0)
+        # one worker and a fixed seed: the same samples give the same structpaths
+        result = compile_structure(structure, mode="auto", time_limit_s=time_limit_s, seed=0,
+                                   workers=1)
     except TermescError as err:
         return None, f"not compiled: {err.render()}"
     if result.structpath is None:
