@@ -293,3 +293,42 @@ def test_sniffing_by_content(content: bytes, fmt: str) -> None:
     from termesc.formats import detect_bytes
 
     assert detect_bytes(content, "no_extension") == fmt
+
+
+def test_doctests_of_the_format_modules() -> None:
+    import doctest
+
+    from termesc import formats
+    from termesc.formats import _common, csvmap, design, hmap, layers, npy
+
+    for module in (formats, _common, csvmap, design, hmap, layers, npy):
+        result = doctest.testmod(module)
+        assert result.failed == 0 and result.attempted > 0, module.__name__
+
+
+def test_png_palette_grey_is_read_and_alpha_is_refused(tmp_path: Path) -> None:
+    grey = Image.fromarray(np.array(GOLDEN_HEIGHTS, dtype=np.uint8)).convert("P")
+    grey.save(tmp_path / "p.png")
+    assert load(tmp_path / "p.png").heights.tolist() == GOLDEN_HEIGHTS
+    la = Image.fromarray(np.array(GOLDEN_HEIGHTS, dtype=np.uint8)).convert("LA")
+    la.putpixel((2, 1), (0, 0))
+    la.save(tmp_path / "la.png")
+    with pytest.raises(InputError) as err:
+        load(tmp_path / "la.png")
+    assert err.value.code == "E306" and err.value.location.where == "cell(2,1)"
+
+
+def test_vox_writer_refuses_what_bytes_cannot_hold(tmp_path: Path) -> None:
+    wide = Structure(heights=np.ones((1, 300), dtype=np.int64))
+    with pytest.raises(InputError) as err:
+        save(wide, tmp_path / "wide.vox")
+    assert err.value.code == "E006"
+    assert not (tmp_path / "wide.vox").exists()
+
+
+def test_layers_mark_starts_a_layer_without_a_blank_line(tmp_path: Path) -> None:
+    path = tmp_path / "t.layers"
+    path.write_text("# z=0\n##\n# z=1\n#.\n# z=2\n+.\n", encoding="utf-8")
+    s = load(path)
+    assert s.heights.tolist() == [[2, 1]]
+    assert _temporary(s) == [[1, 0]]
