@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from PIL import Image
 
 from termesc.cli import main
@@ -368,3 +370,46 @@ def test_png_hatches_temporary_cells(tmp_path: Path) -> None:
 
     assert hatch_pixels(1) > 40
     assert hatch_pixels(0) == 0 and hatch_pixels(2) == 0
+
+
+@st.composite
+def documents(draw: st.DrawFn) -> dict[str, Any]:
+    """A random grid with random edges between 4-adjacent sites (not necessarily safe)."""
+    width = draw(st.integers(1, 12))
+    depth = draw(st.integers(1, 12))
+    heights = draw(st.lists(st.lists(st.integers(0, 30), min_size=width, max_size=width),
+                            min_size=depth, max_size=depth))
+    sites = [(x, y) for y in range(depth) for x in range(width) if heights[y][x] > 0]
+    pairs = [((x, y), (x + dx, y + dy)) for x, y in sites for dx, dy in ((1, 0), (0, 1))
+             if (x + dx, y + dy) in set(sites)]
+    chosen = draw(st.lists(st.sampled_from(pairs), unique=True) if pairs else st.just([]))
+    edges = [[list(b), list(a)] if draw(st.booleans()) else [list(a), list(b)]
+             for a, b in chosen]
+    entry = list(draw(st.sampled_from(sites))) if sites else [0, 0]
+    doc: dict[str, Any] = {"structure": {"name": "random", "heights": heights}, "kind": "graph",
+                           "entry": entry, "exits": [list(s) for s in sites[-2:]],
+                           "edges": edges}
+    if draw(st.booleans()):
+        doc["structure"]["temporary"] = [[draw(st.integers(0, 2)) if h else 0 for h in row]
+                                         for row in heights]
+    return doc
+
+
+@settings(max_examples=25, deadline=None)
+@given(doc=documents(), cell_px=st.integers(3, 30))
+def test_random_documents_render_with_one_arrow_per_edge(doc: dict[str, Any],
+                                                         cell_px: int) -> None:
+    import tempfile
+
+    pic = picture_input(doc)
+    with tempfile.TemporaryDirectory() as tmp:
+        svg, png = Path(tmp) / "r.svg", Path(tmp) / "r.png"
+        render(doc, str(svg), cell_px=cell_px)
+        render(doc, str(png), cell_px=cell_px)
+        root = svg_root(svg)
+        assert len(by_class(root, "edge")) == len(doc["edges"])
+        assert len(by_class(root, "site")) == int((pic.target > 0).sum())
+        assert len(by_class(root, "split")) == len(pic.split_sites())
+        assert len(by_class(root, "merge")) == len(pic.merge_sites())
+        with Image.open(png) as image:
+            assert image.size == expected_top_size(pic.width, pic.depth, cell_px)
