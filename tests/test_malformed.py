@@ -156,6 +156,12 @@ CASES = [
          lambda: _npy_object(), "E305", ":byte(0)"),
     Case("vox-no-voxels", "a.vox", lambda: _vox([]), "E201", ""),
     Case("layers-only-comments", "a.layers", b"# nothing here\n", "E201", ""),
+    Case("png-too-wide", "a.png", lambda: _png(np.zeros((1, 5000), dtype=np.uint8)), "E107",
+         ":byte(16)"),
+    Case("npy-too-tall", "a.npy", lambda: _npy(np.ones((5000, 1), dtype=np.int8)), "E107",
+         ":byte(0)"),
+    Case("npy-header-cut", "a.npy", lambda: _npy(np.ones((2, 2), dtype=np.int8))[:40], "E303",
+         ":byte(40)"),
     # files
     Case("unknown-format", "notes.xyz", b"hello world\n", "E003", ""),
 ]

@@ -15,13 +15,21 @@ array([[1, 2]])
 from __future__ import annotations
 
 import io
+import math
+import warnings
 from typing import Any
 
 import numpy as np
 import numpy.lib.format as npformat
 
 from termesc.errors import InputError
-from termesc.formats._common import MAX_HEIGHT, Parsed, heights_to_voxels, voxels_to_parsed
+from termesc.formats._common import (
+    MAX_HEIGHT,
+    Parsed,
+    check_side,
+    heights_to_voxels,
+    voxels_to_parsed,
+)
 from termesc.structure import Structure
 
 NAME = "npy"
@@ -50,12 +58,14 @@ def _header(data: bytes, path: str) -> tuple[tuple[int, ...], bool, np.dtype[Any
         raise InputError("E303", f"truncated .npy header: it ends at byte {header_end}, the "
                          f"file at byte {len(data)}", path=path, where=f"byte({len(data)})")
     try:
-        version = npformat.read_magic(buf)
-        if version == (1, 0):
-            shape, fortran, dtype = npformat.read_array_header_1_0(buf)
-        else:
-            shape, fortran, dtype = npformat.read_array_header_2_0(buf)
-    except (ValueError, SyntaxError, EOFError, TypeError) as exc:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # numpy's note about Python 2 headers
+            version = npformat.read_magic(buf)
+            if version == (1, 0):
+                shape, fortran, dtype = npformat.read_array_header_1_0(buf)
+            else:
+                shape, fortran, dtype = npformat.read_array_header_2_0(buf)
+    except Exception as exc:  # any failure to parse untrusted header text means corrupt
         raise InputError("E304", f"corrupt .npy header: {exc}", path=path,
                          where="byte(0)") from exc
     return shape, fortran, dtype, buf.tell()
@@ -73,7 +83,8 @@ def read(data: bytes, path: str) -> Parsed:
     if len(shape) not in (2, 3):
         raise InputError("E305", f"unsupported array shape {shape}: need 2-D heights[y][x] "
                          "or 3-D occupancy[z][y][x]", path=path, where="byte(0)")
-    count = int(np.prod(shape))
+    check_side(shape, path, where="byte(0)")
+    count = math.prod(shape)  # Python integers: a corrupt shape cannot overflow
     need = count * dtype.itemsize
     if len(data) - offset < need:
         raise InputError(

@@ -16,7 +16,7 @@ import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from termesc.errors import InputError
-from termesc.formats._common import MAX_HEIGHT, Parsed
+from termesc.formats._common import MAX_HEIGHT, MAX_SIDE, Parsed
 
 NAME = "png"
 EXTENSIONS = (".png",)
@@ -36,11 +36,15 @@ def read(data: bytes, path: str) -> Parsed:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             image = Image.open(io.BytesIO(data))
+            width, height = image.size
+            if max(width, height) > MAX_SIDE:
+                raise InputError("E107", f"a {width}x{height} image is larger than {MAX_SIDE} "
+                                 "on a side", path=path, where="byte(16)")
             image.load()
     except UnidentifiedImageError as exc:
         raise InputError("E304", "corrupt PNG: Pillow cannot identify it", path=path,
                          where="byte(0)") from exc
-    except (OSError, SyntaxError, ValueError) as exc:
+    except (OSError, SyntaxError, ValueError, Image.DecompressionBombError) as exc:
         text = str(exc)
         code = "E303" if "truncat" in text.lower() or "EOF" in text else "E304"
         kind = "truncated" if code == "E303" else "corrupt"
