@@ -27,9 +27,6 @@ def _run(args: list[str]) -> tuple[int, str]:
     return r.exit_code, r.output
 
 
-@pytest.mark.xfail(strict=True, reason="samples/keep.vox has a single height-1 perimeter site "
-                   "(its entry), so no exit and no structpath exist; remove this mark when the "
-                   "sample is given a second ramp")
 def test_samples_pass(samples_dir: Path) -> None:
     code, out = _run(["check", str(samples_dir), *FAST])
     assert code == 0, "\n".join(ln for ln in out.splitlines() if not ln.startswith(("PASS",
