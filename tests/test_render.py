@@ -413,3 +413,21 @@ def test_random_documents_render_with_one_arrow_per_edge(doc: dict[str, Any],
         assert len(by_class(root, "merge")) == len(pic.merge_sites())
         with Image.open(png) as image:
             assert image.size == expected_top_size(pic.width, pic.depth, cell_px)
+
+
+def test_every_peer_structure_renders_top_and_iso(tmp_path: Path, peer_dir: Path) -> None:
+    from termesc.render.iso import default_iso_cell_px
+    from termesc.render.source import read_picture_source
+
+    for csv in sorted(peer_dir.glob("*.csv")):
+        obj = read_picture_source(csv)
+        pic = picture_input(obj)
+        render(obj, str(tmp_path / "top.png"))
+        render(obj, str(tmp_path / "iso.png"), view="iso")
+        with Image.open(tmp_path / "top.png") as image:
+            assert image.size == expected_top_size(pic.width, pic.depth,
+                                                   default_cell_px(pic.width, pic.depth))
+        cell = default_iso_cell_px(pic.width, pic.depth, pic.max_height)
+        with Image.open(tmp_path / "iso.png") as image:
+            assert image.size == iso_size(pic.width, pic.depth, pic.max_height, cell)
+            assert max(image.size) <= 2000, csv.name

@@ -122,3 +122,12 @@ def test_impossible_bound_and_bad_frames_are_refused(tmp_path: Path) -> None:
     with pytest.raises(ValueError):
         write_gif(wrong, ROW, str(tmp_path / "z.gif"))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_robots_far_off_the_grid_are_left_out_not_an_error(tmp_path: Path) -> None:
+    heights = np.zeros((1, 4), dtype=np.int64)
+    frame = Frame(1, heights, (RobotMark(0, -9, 40, True, False), RobotMark(1, 0, 0, True, True)))
+    out = tmp_path / "far.gif"
+    assert write_gif([frame, Frame(2, heights, ())], ROW, str(out), cell_px=10) == 2
+    with Image.open(out) as image:
+        assert image.size == gif_size(4, 1, 10)
