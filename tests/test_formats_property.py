@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
+from termesc.errors import CODES, InputError
 from termesc.formats import BY_NAME, detect_bytes, structure_from
 from termesc.structure import Structure
 
@@ -68,3 +71,30 @@ def test_every_writer_round_trips(s: Structure) -> None:
         if fmt in KEEPS_NAME:
             assert (back.name, back.description) == (s.name, s.description), fmt
         assert back.heights.dtype == np.int64
+
+
+SEEDS = sorted(
+    p for p in (Path(__file__).resolve().parent.parent / "samples").iterdir()
+    if p.is_file() and p.suffix not in (".py", ".md")
+)
+
+
+@given(st.sampled_from(SEEDS), st.integers(0, 10_000), st.binary(max_size=8),
+       st.sampled_from(("cut", "replace", "insert")), st.sampled_from((None, *BY_NAME)))
+def test_damaged_files_give_input_errors_only(seed: Path, at: int, junk: bytes, how: str,
+                                              forced: str | None) -> None:
+    """Whatever the damage, a reader answers with a Structure or an InputError, never a crash."""
+    data = seed.read_bytes()
+    at %= len(data) + 1
+    if how == "cut":
+        data = data[:at]
+    elif how == "replace":
+        data = data[:at] + junk + data[at + len(junk):]
+    else:
+        data = data[:at] + junk + data[at:]
+    try:
+        fmt = forced or detect_bytes(data, seed.name)
+        structure_from(BY_NAME[fmt].read(data, seed.name), seed.name).validate()
+    except InputError as err:
+        assert err.code in CODES
+        assert err.render().startswith(seed.name)
