@@ -22,6 +22,10 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     except OSError as exc:
         raise InputError("E005", f"cannot write here: {exc.strerror}", path=str(path)) from exc
     try:
+        # mkstemp makes the file 0600; give it the mode a plain open() would under the umask
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp_name, 0o666 & ~umask)
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()
