@@ -326,13 +326,28 @@ def check_design(path: Path, settings: CheckSettings, *, shown_as: str | None = 
         return DesignOutcome(shown, "error", EXIT_INTERNAL, INTERNAL_CODE,
                              f"internal error: {type(exc).__name__}: {exc}",
                              seconds=time.perf_counter() - start, line=1)
+    verification = result.verification
+    if result.structpath is not None and verification is None:
+        # the compiler verifies what it returns; should it not have, check here, never trust
+        verification = _verify(structure, result.structpath)
     seconds = time.perf_counter() - start
     verdict = None
-    if result.verification is not None:
-        verdict = str(result.verification.get("verdict", "")) or None
+    if verification is not None:
+        verdict = str(verification.get("verdict", "")) or None
     kind = result.structpath.kind if result.structpath is not None else None
     base = DesignOutcome(shown, "pass", EXIT_OK, None, result.reason, kind, result.engine or None,
                          seconds, verdict=verdict)
+    if result.status == "found" and verification is not None \
+            and not verification.get("is_safe", verdict == "safe"):
+        violations = verification.get("violations") or [{}]
+        first = violations[0]
+        sites = tuple(_as_sites(first.get("sites")))
+        line, col = _place(path, structure, sites)
+        return replace(base, status="error", exit_code=EXIT_INTERNAL,
+                       code=str(first.get("code") or INTERNAL_CODE),
+                       message=f"the compiler's structpath is refused by the verifier: "
+                               f"{first.get('message', verdict)}",
+                       line=line, col=col, sites=sites)
     if result.status == "found":
         return base
     status: Status = "fail" if result.status == "infeasible" else "gave_up"
@@ -345,6 +360,19 @@ def check_design(path: Path, settings: CheckSettings, *, shown_as: str | None = 
     return replace(base, status=status, exit_code=exit_code, code=code, message=message,
                    line=line, col=col, sites=sites,
                    where=_cell(sites[0]) if sites else None)
+
+
+def _verify(structure: Structure, structpath: Any) -> dict[str, Any]:
+    import json
+
+    from termesc.search import EXHAUSTIVE_MAX_BLOCKS
+    from termesc.structpath import dumps
+    from termesc.verify import verify
+
+    small = structure.block_count + structure.temporary_count <= EXHAUSTIVE_MAX_BLOCKS
+    report: Any = verify(structure, json.loads(dumps(structpath)), exhaustive=small)
+    doc: dict[str, Any] = report.to_json()
+    return doc
 
 
 def _cell(site: Site) -> str:

@@ -251,3 +251,26 @@ def test_cli_copies_of_designs_in_nested_folders(fake: None, tmp_path: Path) -> 
     shutil.copytree(DATA / "good", tmp_path / "a" / "b")
     r = _run(["check", str(tmp_path)])
     assert r.exit_code == 0 and r.output.count("PASS") == 3
+
+
+def test_a_structpath_the_compiler_did_not_verify_is_verified_here(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    def unverified(structure: Structure, *_: Any, **__: Any) -> CompileResult:
+        # a path that leaves the last site out: the verifier must refuse it
+        sp = Structpath.from_path(structure, list(structure.sites)[:-1])
+        return CompileResult("found", structpath=sp, engine="sloppy")
+
+    monkeypatch.setattr("termesc.search.compile_structure", unverified)
+    design = _write(tmp_path / "row.hmap", "# a row\n1 1 1 1\n")
+    o = check_design(design, CheckSettings())
+    assert (o.status, o.exit_code) == ("error", 70)
+    assert o.code is not None and o.code.startswith("E6")
+    assert "refused by the verifier" in o.message
+
+    def whole(structure: Structure, *_: Any, **__: Any) -> CompileResult:
+        return CompileResult("found", structpath=Structpath.from_path(
+            structure, list(structure.sites)), engine="sloppy")
+
+    monkeypatch.setattr("termesc.search.compile_structure", whole)
+    o = check_design(design, CheckSettings())
+    assert o.is_pass and o.verdict == "safe"
