@@ -193,3 +193,14 @@ def _diamond_document(n: int) -> dict[str, object]:
             edges.append(((x, 1), (x + 1, 1)))
         edges.append(((x, 0), (x, 1)))
     return graph_document("band", heights, (0, 0), edges)
+
+
+@pytest.mark.parametrize("robots", [1, 2, 7])
+def test_lone_robot_shortcut_gives_the_states_of_plain_stepping(robots: int) -> None:
+    # Frames switch the lone-robot shortcut off; the outcome must not depend on it.
+    doc = boustrophedon_document(5, 3)
+    plain = simulate(doc, robots=robots, cache_distance_steps=9, seed=3, frame_every=1)
+    quick = simulate(doc, robots=robots, cache_distance_steps=9, seed=3)
+    assert quick.completion_time_steps == plain.completion_time_steps
+    assert quick.robots == plain.robots
+    assert quick.violations == plain.violations

@@ -32,6 +32,7 @@ from termesc.simulate.world import World
 AWAY, REJOIN, RING, ON, DOWN = range(5)
 MAX_STORED_VIOLATIONS = 1000
 GROUND = -1  # "next site" of a robot on an exit: the ground beyond it
+SPLIT = -2
 RANDOM_BATCH = 4096
 
 
@@ -84,12 +85,13 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
     rng = np.random.default_rng(seed)
     randoms: list[float] = []
 
+    # The next site when there is no choice to make; SPLIT where a random choice is needed.
+    only_next = [(s[0] if len(s) == 1 else GROUND if not s else SPLIT) for s in succ]
+
     def choose(site: int) -> int:
         options = succ[site]
-        if not options:
-            return GROUND
-        if len(options) == 1:
-            return options[0]
+        if len(options) < 2:
+            return options[0] if options else GROUND
         if not randoms:
             randoms.extend(rng.random(RANDOM_BATCH).tolist()[::-1])
         return options[int(randoms.pop() * len(options))]
@@ -208,6 +210,110 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
             x, y, on, reason = why_waiting(r)
             stuck.append(StuckRobot(r, step, x, y, on, stuck_after, reason))
 
+    losers: set[int] = set()
+
+    def merge_losers() -> set[int]:
+        """Robots that yield this step: where several want the same free merge site, the one
+        that has waited longest goes first (ties: the lowest robot id)."""
+        out: set[int] = set()
+        best: dict[int, int] = {}
+        for r in on_structure:
+            t = nxt[r]
+            if (state[r] == ON and pending[r] < 0 and t != GROUND and is_merge[t]
+                    and abs(h[t] - h[site[r]]) < 2):
+                other = best.get(t)
+                if other is None:
+                    best[t] = r
+                elif (wait[r], -r) > (wait[other], -other):
+                    out.add(other)
+                    best[t] = r
+                else:
+                    out.add(r)
+        return out
+
+    def progress_key(q: int) -> int:
+        return -n_sites - 1 if state[q] == DOWN else -topo[site[q]]
+
+    def ring_key(q: int) -> int:
+        return (entry_pos - pos[q]) % tour_len
+
+    def act_structure(r: int) -> bool:
+        """One step of a robot on the structure (or just beyond an exit); False if it waits."""
+        if state[r] == DOWN:  # stepped off an exit: attach its block, then off to the cache
+            x = pending[r]
+            attach(r, x)
+            pending[r] = -1
+            state[r] = AWAY
+            rejoin[r] = exit_pos[x]
+            heapq.heappush(away, (step + big_l, r))
+            on_structure.discard(r)
+            wait[r] = 0
+            return True
+        if pending[r] >= 0:  # moved on last step: attach behind
+            attach(r, pending[r])
+            pending[r] = -1
+            wait[r] = 0
+            return True
+        x = site[r]
+        t = nxt[r]
+        can_attach = carrying[r] and rule_holds(x)
+        walked[r] += 1
+        wait[r] = 0
+        if t == GROUND:
+            occ[x] = -1
+            if can_attach:
+                state[r] = DOWN
+                pending[r] = x
+                reserved[x] = 1
+                pos[r] = exit_pos[x]
+            else:
+                state[r] = AWAY
+                rejoin[r] = exit_pos[x]
+                heapq.heappush(away, (step + big_l, r))
+                on_structure.discard(r)
+            return True
+        if occ[t] >= 0 or reserved[t] or abs(h[t] - h[x]) >= 2 or r in losers:
+            walked[r] -= 1
+            wait_one(r)
+            return False
+        occ[x] = -1
+        if can_attach:
+            reserved[x] = 1
+            pending[r] = x
+        occ[t] = r
+        site[r] = t
+        o = only_next[t]
+        nxt[r] = o if o != SPLIT else choose(t)
+        return True
+
+    def act_ring(r: int) -> bool:
+        """One step of a robot on the ground ring; False if it waits."""
+        p = pos[r]
+        if p == entry_pos:
+            if occ[entry] >= 0 or reserved[entry]:
+                wait_one(r)
+                return False
+            ground_occ[tour_cell[p]] = -1
+            on_ring.discard(r)
+            on_structure.add(r)
+            state[r] = ON
+            site[r] = entry
+            occ[entry] = r
+            nxt[r] = choose(entry)
+            trips[r] += 1
+        else:
+            q = p + 1 if p + 1 < tour_len else 0
+            cell = tour_cell[q]
+            if ground_occ[cell] >= 0:
+                wait_one(r)
+                return False
+            ground_occ[tour_cell[p]] = -1
+            ground_occ[cell] = r
+            pos[r] = q
+        walked[r] += 1
+        wait[r] = 0
+        return True
+
     if frame_every:
         frame()
     while blocks_placed < blocks_expected:
@@ -225,103 +331,59 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
             step = max(step, jump_to)
             if step >= limit:
                 continue
+        if not frame_every and not rejoining and len(on_structure) + len(on_ring) == 1:
+            # A lone robot: nobody else can get in its way before the next arrival, so step it
+            # without the bookkeeping of the general loop (the same states, only faster).
+            horizon = min(away[0][0] - 1, limit) if away else limit
+            if on_ring:
+                (r,) = on_ring
+                d = (entry_pos - pos[r]) % tour_len
+                if d > 0 and step + d <= horizon:
+                    ground_occ[tour_cell[pos[r]]] = -1
+                    ground_occ[tour_cell[entry_pos]] = r
+                    pos[r] = entry_pos
+                    walked[r] += d
+                    wait[r] = 0
+                    step += d
+                    continue
+            else:
+                (r,) = on_structure
+                moved = True
+                start = step
+                while (moved and step < horizon and r in on_structure
+                       and blocks_placed < blocks_expected):
+                    step += 1
+                    moved = act_structure(r)
+                if step > start:
+                    if not moved and not away:
+                        stop_reason = DEADLOCK
+                        record("deadlock", f"no robot can act: {blocks_placed} of "
+                               f"{blocks_expected} blocks placed", None, ())
+                        break
+                    if progress is not None:
+                        progress(blocks_placed, blocks_expected)
+                    continue
         step += 1
         changed = False
 
-        losers: set[int] = set()
-        if has_merges:
-            best: dict[int, int] = {}
-            for r in on_structure:
-                t = nxt[r]
-                if (state[r] == ON and pending[r] < 0 and t != GROUND and is_merge[t]
-                        and abs(h[t] - h[site[r]]) < 2):
-                    other = best.get(t)
-                    if other is None:
-                        best[t] = r
-                    elif (wait[r], -r) > (wait[other], -other):
-                        losers.add(other)
-                        best[t] = r
-                    else:
-                        losers.add(r)
+        if len(on_structure) > 1:
+            losers = merge_losers() if has_merges else set()
+            for r in sorted(on_structure, key=progress_key):
+                if act_structure(r):
+                    changed = True
+            losers = set()
+        elif on_structure:
+            for r in list(on_structure):
+                changed = act_structure(r)
 
-        for r in sorted(on_structure, key=lambda q: -n_sites - 1 if state[q] == DOWN
-                        else -topo[site[q]]):
-            if state[r] == DOWN:
-                x = pending[r]
-                attach(r, x)
-                pending[r] = -1
-                state[r] = AWAY
-                rejoin[r] = exit_pos[x]
-                heapq.heappush(away, (step + big_l, r))
-                on_structure.discard(r)
-                wait[r] = 0
-                changed = True
-                continue
-            if pending[r] >= 0:
-                attach(r, pending[r])
-                pending[r] = -1
-                wait[r] = 0
-                changed = True
-                continue
-            x = site[r]
-            t = nxt[r]
-            can_attach = carrying[r] and rule_holds(x)
-            if t == GROUND:
-                occ[x] = -1
-                walked[r] += 1
-                wait[r] = 0
-                changed = True
-                if can_attach:
-                    state[r] = DOWN
-                    pending[r] = x
-                    reserved[x] = 1
-                    pos[r] = exit_pos[x]
-                else:
-                    state[r] = AWAY
-                    rejoin[r] = exit_pos[x]
-                    heapq.heappush(away, (step + big_l, r))
-                    on_structure.discard(r)
-                continue
-            if occ[t] >= 0 or reserved[t] or abs(h[t] - h[x]) >= 2 or r in losers:
-                wait_one(r)
-                continue
-            occ[x] = -1
-            if can_attach:
-                reserved[x] = 1
-                pending[r] = x
-            occ[t] = r
-            site[r] = t
-            nxt[r] = choose(t)
-            walked[r] += 1
-            wait[r] = 0
-            changed = True
-
-        for r in sorted(on_ring, key=lambda q: (entry_pos - pos[q]) % tour_len):
-            p = pos[r]
-            if p == entry_pos:
-                if occ[entry] >= 0 or reserved[entry]:
-                    wait_one(r)
-                    continue
-                ground_occ[tour_cell[p]] = -1
-                on_ring.discard(r)
-                on_structure.add(r)
-                state[r] = ON
-                site[r] = entry
-                occ[entry] = r
-                nxt[r] = choose(entry)
-                trips[r] += 1
-            else:
-                q = (p + 1) % tour_len
-                cell = tour_cell[q]
-                if ground_occ[cell] >= 0:
-                    wait_one(r)
-                    continue
-                ground_occ[tour_cell[p]] = -1
-                ground_occ[cell] = r
-                pos[r] = q
-            walked[r] += 1
-            wait[r] = 0
-            changed = True
+        if len(on_ring) > 1:
+            for r in sorted(on_ring, key=ring_key):
+                if act_ring(r):
+                    changed = True
+        elif on_ring:
+            for r in list(on_ring):
+                if act_ring(r):
+                    changed = True
 
         while away and away[0][0] <= step:
             rejoining.append(heapq.heappop(away)[1])
