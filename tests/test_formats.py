@@ -332,3 +332,38 @@ def test_layers_mark_starts_a_layer_without_a_blank_line(tmp_path: Path) -> None
     s = load(path)
     assert s.heights.tolist() == [[2, 1]]
     assert _temporary(s) == [[1, 0]]
+
+
+def _fixture_script() -> object:
+    spec = importlib.util.spec_from_file_location("make_fixtures", DATA / "make_fixtures.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_binary_fixtures_match_their_script() -> None:
+    for name, data in _fixture_script().outputs().items():  # type: ignore[attr-defined]
+        assert (DATA / name).read_bytes() == data, f"regenerate tests/data/formats/{name}"
+
+
+@pytest.mark.parametrize(
+    ("name", "fmt", "heights", "temporary"),
+    [
+        ("golden2d.npy", "npy", GOLDEN_HEIGHTS, None),
+        ("golden3d.npy", "npy", GOLDEN_HEIGHTS, GOLDEN_TEMPORARY),
+        ("golden8.png", "png", GOLDEN_HEIGHTS, None),
+        ("golden16.png", "png", [[100, 200, 300], [0, 200, 0]], None),
+        ("golden150.vox", "vox", GOLDEN_HEIGHTS, GOLDEN_TEMPORARY),
+        ("golden200.vox", "vox", GOLDEN_HEIGHTS, GOLDEN_TEMPORARY),
+    ],
+)
+def test_binary_readers_give_the_golden_structure(
+    name: str, fmt: str, heights: list[list[int]], temporary: list[list[int]] | None
+) -> None:
+    path = DATA / name
+    assert detect(path) == fmt
+    s = load(path)
+    assert s.heights.tolist() == heights
+    assert _temporary(s) == temporary
+    assert (s.entry, s.name, s.source) == (None, path.stem, str(path))
