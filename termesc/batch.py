@@ -34,6 +34,7 @@ from termesc.errors import (
     EXIT_INTERNAL,
     EXIT_OK,
     EXIT_REJECTED,
+    InputError,
     TermescError,
     UsageError,
 )
@@ -445,8 +446,6 @@ def plan(in_dir: Path, out_dir: Path, options: BatchOptions) -> tuple[list[Job],
 
     Raises :class:`~termesc.errors.InputError` when ``in_dir`` is not a folder.
     """
-    from termesc.errors import InputError
-
     if not in_dir.is_dir():
         raise InputError("E002" if in_dir.exists() else "E001",
                          "batch needs a folder of designs", path=str(in_dir))
@@ -476,7 +475,11 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
     if jobs < 1:
         raise UsageError("E503", "--jobs must be at least 1")
     all_jobs, skipped = plan(in_dir, out_dir, options)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError("E005", f"cannot make the output folder: {exc.strerror or exc}",
+                         path=str(out_dir)) from exc
     remove_stray_temp_files(out_dir)
     old = {} if force else read_manifest(out_dir)
     result = BatchResult(skipped_files=skipped)

@@ -228,3 +228,33 @@ def test_run_job_names_the_users_file_not_its_private_copy(
     assert result.status == "error" and result.code == "E102"
     assert result.reason.startswith("sub/r.hmap:2:")
     assert "termesc-job-" not in result.reason
+
+
+def test_an_output_path_that_is_a_file_is_an_input_error(inline: InlineExecutor, tree: Path,
+                                                         tmp_path: Path) -> None:
+    from termesc.errors import InputError
+
+    blocker = tmp_path / "taken"
+    blocker.write_text("a file, not a folder\n")
+    with pytest.raises(InputError) as err:
+        run_batch(tree, blocker, BatchOptions())
+    assert err.value.code == "E005"
+
+
+def test_progress_bar_only_on_a_terminal(monkeypatch: pytest.MonkeyPatch) -> None:
+    import io
+    import sys
+
+    from termesc.cli.check import _Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    for stream, shown in ((io.StringIO(), False), (Terminal(), True)):
+        monkeypatch.setattr(sys, "stderr", stream)
+        with _Progress() as bar:
+            bar.start(2, 1)
+            bar.advance(None)
+            bar.advance(None)
+        assert (bar._task is not None) == shown

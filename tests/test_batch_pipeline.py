@@ -162,13 +162,14 @@ def test_scheduler_needs_the_dask_executor(tmp_path: Path) -> None:
     assert r.exit_code == 2 and "--executor dask" in r.output
 
 
-@pytest.mark.parametrize(("to_group", "signum"), [
-    (True, signal.SIGINT),  # Ctrl-C in a terminal: every process of the group gets it
-    (False, signal.SIGINT),  # kill -INT of the termesc process alone
-    (False, signal.SIGTERM),  # a CI runner cancelling the job
-], ids=["ctrl-c", "sigint", "sigterm"])
+@pytest.mark.parametrize(("to_group", "signum", "executor"), [
+    (True, signal.SIGINT, "local"),  # Ctrl-C in a terminal: every process of the group gets it
+    (False, signal.SIGINT, "local"),  # kill -INT of the termesc process alone
+    (False, signal.SIGTERM, "local"),  # a CI runner cancelling the job
+    pytest.param(True, signal.SIGINT, "dask", marks=pytest.mark.slow),
+], ids=["ctrl-c", "sigint", "sigterm", "dask-ctrl-c"])
 def test_interrupted_run_leaves_whole_files_and_a_valid_manifest(
-        tmp_path: Path, samples_dir: Path, to_group: bool, signum: int) -> None:
+        tmp_path: Path, samples_dir: Path, to_group: bool, signum: int, executor: str) -> None:
     """A signal in the middle of a run: whole files, a valid manifest, exit 130."""
     slow = samples_dir / "pyramid.png"  # CP-SAT work: a second or more per copy
     if not slow.exists():
@@ -181,7 +182,7 @@ def test_interrupted_run_leaves_whole_files_and_a_valid_manifest(
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([*TERMESC, "batch", str(src), "-o", str(out), "--jobs", "1",
-                             "--time-limit", "30"], cwd=tmp_path, env=env,
+                             "--time-limit", "30", "--executor", executor], cwd=tmp_path, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
     try:

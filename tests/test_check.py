@@ -266,6 +266,7 @@ def test_a_structpath_the_compiler_did_not_verify_is_verified_here(
     assert (o.status, o.exit_code) == ("error", 70)
     assert o.code is not None and o.code.startswith("E6")
     assert "refused by the verifier" in o.message
+    assert o.sites == ((3, 0),) and (o.line, o.col) == (2, 7)
 
     def whole(structure: Structure, *_: Any, **__: Any) -> CompileResult:
         return CompileResult("found", structpath=Structpath.from_path(
