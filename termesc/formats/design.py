@@ -53,11 +53,13 @@ def _validator() -> jsonschema.protocols.Validator:
     return cls(SCHEMA)
 
 
-def _locate(text: str, json_path: Sequence[str | int]) -> tuple[int | None, int | None]:
+def _locate(text: str, json_path: Sequence[str | int],
+            char: int | None = None) -> tuple[int | None, int | None]:
     """1-based line and column of the value at ``json_path``, found in the YAML node tree.
 
-    JSON is read back through the YAML composer only to find places; when that fails the
-    place is unknown rather than wrong.
+    With ``char``, the column of that character of a string value (quotes skipped). JSON is
+    read back through the YAML composer only to find places; when that fails the place is
+    unknown rather than wrong.
     """
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
@@ -65,6 +67,7 @@ def _locate(text: str, json_path: Sequence[str | int]) -> tuple[int | None, int 
         return None, None
     if node is None:
         return 1, 1
+    depth = 0
     for key in json_path:
         found = None
         if isinstance(node, yaml.MappingNode):
@@ -78,7 +81,11 @@ def _locate(text: str, json_path: Sequence[str | int]) -> tuple[int | None, int 
         if found is None:
             break
         node = found
-    return node.start_mark.line + 1, node.start_mark.column + 1
+        depth += 1
+    line, col = node.start_mark.line + 1, node.start_mark.column + 1
+    if char is not None and depth == len(json_path) and isinstance(node, yaml.ScalarNode):
+        col += char + (1 if node.style in ('"', "'") else 0)
+    return line, col
 
 
 def _json_path(parts: Sequence[str | int]) -> str:
@@ -171,7 +178,7 @@ def _from_layers(layers: list[list[str]], text: str, path: str, name: str | None
                    dtype=np.int64)
 
     def locate(x: int, y: int, z: int) -> dict[str, Any]:
-        line, col = _locate(text, ["layers", z, y])
+        line, col = _locate(text, ["layers", z, y], char=x)
         return {"line": line, "col": col, "where": f"voxel({x},{y},{z})"}
 
     return voxels_to_parsed(occ, path, locate, name=name, description=description)
