@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import importlib.util
 import itertools
+import random
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from termesc.structure import Site, Structure
@@ -169,10 +173,42 @@ def test_no_sandwich_in_a_graph_needs_a_search_past_a_merge(
         return original(self, start, goal)
 
     monkeypatch.setattr(static._Labels, "_search", counted)
-    report = verify(None, document_for([[1] * 3] * 3, edges))
-    assert [v.code for v in report.violations] == []
-    assert (1 * 3 + 1, 2 * 3 + 1) in searches  # (1,1) -> (1,2) needed the pruned search
+    doc = document_for([[1] * 3] * 3, edges)
+    assert verify(None, doc).is_safe  # the short search finds it
+    assert searches == []
+    monkeypatch.setattr(static, "LOCAL_SEARCH_MAX_QUERIES", 0)
+    assert verify(None, doc).is_safe  # the depth-first labels alone
+    # labels from (1,0) first: (1,1) then meets (2,1) already labelled, and only the pruned
+    # search can tell that (1,2) is below it and (2,0) is not
+    parsed = parse_document(doc)
+    graph = static._Graph(9, parsed.edge_ids[:, 0], parsed.edge_ids[:, 1])
+    topo = np.asarray(static._topological_order(graph, np.ones(9, dtype=bool)))
+    labels = static._Labels([1] * 9, graph, topo, 1, starts=np.asarray([1, 4]))
+    got = labels.reaches(np.asarray([4, 4, 1]), np.asarray([7, 2, 8]))
+    assert got.tolist() == [True, False, True]
+    assert (4, 7) in searches and (4, 2) in searches
 
+
+def test_short_search_and_labels_agree_on_random_graphs(monkeypatch: pytest.MonkeyPatch) -> None:
+    spec = importlib.util.spec_from_file_location(
+        "random_structpaths", Path(__file__).parent / "data" / "verify" / "random_structpaths.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    rng = random.Random(7)
+    compared = 0
+    for _ in range(150):
+        case = module.random_case(rng, 5, 4)
+        if case is None:
+            continue
+        structure, doc = case
+        results = []
+        for limit in (0, 4096):
+            monkeypatch.setattr(static, "LOCAL_SEARCH_MAX_QUERIES", limit)
+            results.append([(v.code, v.sites) for v in verify(structure, doc).violations])
+        assert results[0] == results[1]
+        compared += any(code == "E609" for code, _ in results[0])
+    assert compared > 10
 
 
 def test_e612_path_that_is_not_its_edges() -> None:

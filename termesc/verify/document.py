@@ -163,11 +163,15 @@ def _item_count(document: dict[str, Any]) -> int:
     return count
 
 
-def _full_validation(document: Any, path: str | None, text: str | None) -> None:
+@lru_cache(maxsize=1)
+def _validator() -> Any:
     import jsonschema
 
-    validator = jsonschema.Draft202012Validator(schema())
-    errors = list(validator.iter_errors(document))
+    return jsonschema.Draft202012Validator(schema())
+
+
+def _full_validation(document: Any, path: str | None, text: str | None) -> None:
+    errors = list(_validator().iter_errors(document))
     if errors:
         # the deepest error names the place best (a wrong item, not the array holding it)
         error = max(errors, key=lambda e: len(e.absolute_path))
@@ -322,7 +326,8 @@ def _grid(rows: list[list[int]], width: int, depth: int, key: str,
         if len(row) != width:
             raise _fit_error(f"{len(row)} cells, but width is {width}",
                              f"/structure/{key}/{y}", path)
-    return np.asarray(rows, dtype=np.int64).reshape(depth, width)
+    flat = np.fromiter(chain.from_iterable(rows), dtype=np.int64, count=width * depth)
+    return flat.reshape(depth, width)
 
 
 def _compare(embedded: npt.NDArray[np.int64], actual: npt.NDArray[np.int64], key: str,
@@ -341,7 +346,9 @@ def _compare(embedded: npt.NDArray[np.int64], actual: npt.NDArray[np.int64], key
 
 def _site_ids(values: list[list[int]], width: int, depth: int, pointer: str,
               path: str | None, *, per_item: int = 1) -> IdArray:
-    arr = np.asarray(values, dtype=np.int64).reshape(-1, 2)
+    # fromiter over a flattening iterator is many times faster than asarray on nested lists
+    arr = np.fromiter(chain.from_iterable(values), dtype=np.int64,
+                      count=2 * len(values)).reshape(-1, 2)
     outside = np.nonzero((arr[:, 0] >= width) | (arr[:, 1] >= depth))[0]
     if len(outside):
         i = int(outside[0])

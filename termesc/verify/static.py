@@ -63,6 +63,13 @@ class _Graph:
         self.succ = dst[order]
         self.outdeg = counts
         self.indeg = np.bincount(dst, minlength=cells)
+        self._lists: tuple[list[int], list[int]] | None = None
+
+    def lists(self) -> tuple[list[int], list[int]]:
+        """Successors and row pointers as Python lists (for the loops), built once."""
+        if self._lists is None:
+            self._lists = (self.succ.tolist(), self.ptr.tolist())
+        return self._lists
 
     def has_edge(self, a: IntArray, b: IntArray) -> BoolArray:
         return _sorted_member(a * self.cells + b, np.sort(self.src * self.cells + self.dst))
@@ -322,23 +329,60 @@ def _check_sandwiches(target: IntArray, width: int, depth: int, graph: _Graph, t
     open_ = ~(graph.has_edge(qx, qa) | graph.has_edge(qx, qb))
     qx, qa, qb, qm = qx[open_], qa[open_], qb[open_], qm[open_]
     broken: list[tuple[int, int, int, int]] = []
+    tl: list[int] | None = None
     for level in np.unique(qm).tolist():
         sel = qm == level
         x, a, b = qx[sel], qa[sel], qb[sel]
         if is_chain:
             reach_a, reach_b = _chain_reach(target, topo, graph.cells, level, x, a, b)
+            bad = ~(reach_a | reach_b)
         else:
-            labels = _Labels(target, graph, topo, level)
-            reach_a, reach_b = labels.reaches(x, a), labels.reaches(x, b)
-        bad = ~(reach_a | reach_b)
+            if tl is None:
+                tl = target.tolist()
+            bad = np.ones(len(x), dtype=bool)
+            if len(x) <= LOCAL_SEARCH_MAX_QUERIES:
+                # a few queries: a short search settles almost all of them
+                for k, (xi, ai, bi) in enumerate(zip(x.tolist(), a.tolist(), b.tolist(),
+                                                     strict=True)):
+                    if _near_reach(graph, tl, level, xi, ai, bi):
+                        bad[k] = False
+            if bad.any():
+                labels = _Labels(tl, graph, topo, level, starts=x[bad])
+                undecided = np.flatnonzero(bad)
+                xs, as_, bs = x[undecided], a[undecided], b[undecided]
+                bad[undecided] = ~(labels.reaches(xs, as_) | labels.reaches(xs, bs))
         broken.extend(zip(x[bad].tolist(), a[bad].tolist(), b[bad].tolist(),
                           [level] * int(bad.sum()), strict=True))
     broken.sort()
     for x_id, a_id, b_id, level in broken:
-        xs, as_, bs = ((i % width, i // width) for i in (x_id, a_id, b_id))
-        out.add("E609", f"site {xs} can get its level-{level} block after both {as_} and "
-                        f"{bs} have theirs: neither is reachable from it through sites of "
-                        f"target >= {level}", [xs, as_, bs])
+        xs_, as_s, bs_ = ((i % width, i // width) for i in (x_id, a_id, b_id))
+        out.add("E609", f"site {xs_} can get its level-{level} block after both {as_s} and "
+                        f"{bs_} have theirs: neither is reachable from it through sites of "
+                        f"target >= {level}", [xs_, as_s, bs_])
+
+
+#: Levels with at most this many open queries try a short search from each first.
+LOCAL_SEARCH_MAX_QUERIES = 4096
+#: How many sites the short search may visit before it leaves the query to the labels.
+LOCAL_SEARCH_SITES = 64
+
+
+def _near_reach(graph: _Graph, tl: list[int], level: int, start: int, a: int, b: int) -> bool:
+    """True when A or B is found within a few sites of X (False means: not found nearby)."""
+    succ, ptr = graph.lists()
+    seen = {start}
+    queue = [start]
+    for v in queue:
+        for k in range(ptr[v], ptr[v + 1]):
+            w = succ[k]
+            if w in (a, b):
+                return True
+            if w not in seen and tl[w] >= level:
+                seen.add(w)
+                queue.append(w)
+        if len(queue) > LOCAL_SEARCH_SITES:
+            return False
+    return False
 
 
 def _chain_reach(target: IntArray, order: IntArray, cells: int, level: int, x: IntArray,
@@ -360,19 +404,25 @@ def _chain_reach(target: IntArray, order: IntArray, cells: int, level: int, x: I
 class _Labels:
     """Depth-first labels of the subgraph of sites with target >= level (exact reachability)."""
 
-    def __init__(self, target: IntArray, graph: _Graph, topo: IntArray, level: int) -> None:
+    def __init__(self, tl: list[int], graph: _Graph, topo: IntArray, level: int,
+                 starts: IntArray) -> None:
+        """Label what is reachable from ``starts`` (taken in topological order).
+
+        Everything reachable from a start is labelled, which is all a query from it needs; an
+        unlabelled site (post-order -1) is not reachable from any start.
+        """
         self.level = level
         cells = graph.cells
-        tl = target.tolist()
         self.tl = tl
-        self.succ = succ = graph.succ.tolist()
-        self.ptr = ptr = graph.ptr.tolist()
+        self.succ, self.ptr = succ, ptr = graph.lists()
         pre = [-1] * cells
         post = [-1] * cells
         low = [-1] * cells
         clock_pre = clock_post = 0
-        for root in topo.tolist():
-            if tl[root] < level or pre[root] >= 0:
+        wanted = np.zeros(cells, dtype=bool)
+        wanted[starts] = True
+        for root in topo[wanted[topo]].tolist():
+            if pre[root] >= 0:
                 continue
             pre[root] = clock_pre
             clock_pre += 1
