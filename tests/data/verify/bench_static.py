@@ -8,6 +8,7 @@ with merges whose no-sandwich queries need the per-level depth-first labels.
 
 from __future__ import annotations
 
+import itertools
 import json
 import sys
 import time
@@ -45,7 +46,7 @@ def document(heights: list[list[int]], edges: list[list[list[int]]], kind: str,
 def flat(side: int, kind: str) -> tuple[Structure, dict[str, Any]]:
     order = boustrophedon(side)
     heights = [[1] * side for _ in range(side)]
-    edges = [[list(a), list(b)] for a, b in zip(order, order[1:], strict=False)]
+    edges = [[list(a), list(b)] for a, b in itertools.pairwise(order)]
     return (Structure.from_rows(heights),
             document(heights, edges, kind, order if kind == "path" else None))
 
@@ -60,7 +61,7 @@ def tall_graph(side: int) -> tuple[Structure, dict[str, Any]]:
         heights[last][:3] = [1, 2, 3]
     else:
         heights[last][-3:] = [3, 2, 1]
-    edges = [[list(a), list(b)] for a, b in zip(order, order[1:], strict=False)]
+    edges = [[list(a), list(b)] for a, b in itertools.pairwise(order)]
     for y in range(side - 1):
         for x in range(0, side, 2):
             if abs(heights[y][x] - heights[y + 1][x]) <= 1 and 3 <= x < side - 3:
