@@ -164,8 +164,9 @@ def test_scheduler_needs_the_dask_executor(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(("to_group", "signum", "executor"), [
     (True, signal.SIGINT, "local"),  # Ctrl-C in a terminal: every process of the group gets it
-    (False, signal.SIGINT, "local"),  # kill -INT of the termesc process alone
-    (False, signal.SIGTERM, "local"),  # a CI runner cancelling the job
+    # kill -INT of the termesc process alone; a CI runner cancelling the job
+    pytest.param(False, signal.SIGINT, "local", marks=pytest.mark.slow),
+    pytest.param(False, signal.SIGTERM, "local", marks=pytest.mark.slow),
     pytest.param(True, signal.SIGINT, "dask", marks=pytest.mark.slow),
 ], ids=["ctrl-c", "sigint", "sigterm", "dask-ctrl-c"])
 def test_interrupted_run_leaves_whole_files_and_a_valid_manifest(
