@@ -109,7 +109,7 @@ CASES = [
          b"layers: [['#']]\ntemporary: [[1]]\n", "E302", ":1:1"),
     Case("json-syntax", "a.json", b'{"heights": [[1, 2]],}', "E301", ":1:22"),
     Case("json-string-height", "a.json", b'{"heights": [[1, "a"]]}', "E101", ":1:18"),
-    Case("json-unknown-key", "a.json", b'{"heights": [[1]],\n "colour": 3}', "E302", ":1:1"),
+    Case("json-unknown-key", "a.json", b'{"heights": [[1]],\n "colour": 3}', "E302", ":2:2"),
     Case("json-temporary-shape", "a.json",
          b'{"heights": [[1, 1]],\n "temporary": [[1]]}', "E205", ":2:15"),
     Case("json-bad-entry", "a.json", b'{"heights": [[1, 1]], "entry": [0]}', "E302", ":1:32"),

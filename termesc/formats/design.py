@@ -21,7 +21,7 @@ import numpy as np
 import yaml
 
 from termesc.errors import InputError
-from termesc.formats._common import Parsed, decode_text, voxels_to_parsed
+from termesc.formats._common import MAX_HEIGHT, Parsed, decode_text, voxels_to_parsed
 from termesc.formats.design_schema import SCHEMA
 from termesc.structure import Structure
 
@@ -53,11 +53,12 @@ def _validator() -> jsonschema.protocols.Validator:
     return cls(SCHEMA)
 
 
-def _locate(text: str, json_path: Sequence[str | int],
-            char: int | None = None) -> tuple[int | None, int | None]:
+def _locate(text: str, json_path: Sequence[str | int], char: int | None = None,
+            at_key: bool = False) -> tuple[int | None, int | None]:
     """1-based line and column of the value at ``json_path``, found in the YAML node tree.
 
-    With ``char``, the column of that character of a string value (quotes skipped). JSON is
+    With ``char``, the column of that character of a string value (quotes skipped); with
+    ``at_key``, the place of the last key rather than its value. JSON is
     read back through the YAML composer only to find places; when that fails the place is
     unknown rather than wrong.
     """
@@ -68,12 +69,12 @@ def _locate(text: str, json_path: Sequence[str | int],
     if node is None:
         return 1, 1
     depth = 0
-    for key in json_path:
+    for step, key in enumerate(json_path):
         found = None
         if isinstance(node, yaml.MappingNode):
             for k, v in node.value:
                 if getattr(k, "value", None) == key:
-                    found = v
+                    found = k if at_key and step == len(json_path) - 1 else v
                     break
         elif (isinstance(node, yaml.SequenceNode) and isinstance(key, int)
               and 0 <= key < len(node.value)):
@@ -100,16 +101,27 @@ def _schema_error(err: jsonschema.ValidationError, text: str, path: str) -> Inpu
     line, col = _locate(text, parts)
     where = _json_path(parts)
     code = "E302"
+    message = err.message
     top = parts[0] if parts else None
+    value = err.instance
     if top in ("heights", "temporary") and len(parts) == 3:
         if err.validator == "minimum":
             code = "E103" if top == "heights" else "E205"
+            message = f"negative {'height' if top == 'heights' else 'temporary count'} {value}"
         elif err.validator == "maximum":
             code = "E107"
+            message = f"{value} is above the limit of {MAX_HEIGHT}"
         elif err.validator == "type":
             code = "E101"
-    message = err.message
-    if err.validator == "oneOf" and not parts:
+            message = f"not an integer height: {json.dumps(value)}"
+    elif err.validator == "additionalProperties" and isinstance(value, dict):
+        known = SCHEMA["properties"] if not parts else {}
+        extra = sorted(str(k) for k in value if k not in known)
+        if extra:
+            line, col = _locate(text, [*parts, extra[0]], at_key=True)
+            message = (f"unknown key {extra[0]!r}; a design has only "
+                       f"{', '.join(repr(k) for k in known)}")
+    elif err.validator == "oneOf" and not parts:
         message = "a design needs exactly one of 'heights' or 'layers'"
     elif err.validator == "then":
         message = "'temporary' goes with 'heights'; in 'layers' mark temporary blocks with '+'"
