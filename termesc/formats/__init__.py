@@ -11,11 +11,12 @@ file extension second; ``format=`` forces a format. :func:`load` reads and valid
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from termesc.errors import InputError
+from termesc.errors import InputError, Location
 from termesc.fileio import atomic_write_bytes
 from termesc.formats import csvmap, design, hmap, layers, npy, png, vox
 from termesc.formats._common import Parsed, decode_text
@@ -124,8 +125,27 @@ def load(path: str | os.PathLike[str], format: str | None = None) -> Structure:
         fmt = BY_NAME[detect_bytes(data, path)]
     parsed = fmt.read(data, where)
     structure = structure_from(parsed, where)
-    structure.validate()
+    try:
+        structure.validate()
+    except InputError as err:
+        raise _placed(err, parsed) from None
     return structure
+
+
+CELL_PLACE = re.compile(r"cell\((\d+),(\d+)\)")
+
+
+def _placed(err: InputError, parsed: Parsed) -> InputError:
+    """The error with the line and column of its cell, when the format knows them."""
+    match = CELL_PLACE.fullmatch(err.location.where or "")
+    if match is None or parsed.locate_cell is None or err.location.line is not None:
+        return err
+    x, y = int(match.group(1)), int(match.group(2))
+    h, w = parsed.heights.shape
+    if 0 <= x < w and 0 <= y < h:
+        line, col = parsed.locate_cell(x, y)
+        err.location = Location(err.location.path, line, col, err.location.where)
+    return err
 
 
 def structure_from(parsed: Parsed, source: str) -> Structure:

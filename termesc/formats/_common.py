@@ -28,6 +28,9 @@ class Parsed:
     entry: Site | None = None
     name: str | None = None
     description: str = ""
+    #: Where cell ``(x, y)`` is written (1-based line and column), for text formats; lets
+    #: structure-level errors (disconnected, bad entry) point into the file.
+    locate_cell: Callable[[int, int], tuple[int | None, int | None]] | None = None
 
 
 #: A function giving the place of a voxel ``(x, y, z)`` as InputError keyword arguments.
@@ -136,7 +139,13 @@ def grid_to_parsed(rows: list[list[PlacedCell]], path: str, *, name: str | None,
         )
     entry = (entries[0][0], entries[0][1]) if entries else None
     check_side(heights.shape, path)
-    return Parsed(heights, temporary if temporary.any() else None, entry, name, description)
+
+    def locate_cell(x: int, y: int) -> tuple[int | None, int | None]:
+        cell = rows[y][x]
+        return cell.line, cell.col
+
+    return Parsed(heights, temporary if temporary.any() else None, entry, name, description,
+                  locate_cell)
 
 
 def check_side(shape: tuple[int, ...], path: str, where: str | None = None) -> None:

@@ -156,7 +156,8 @@ def build(document: Any, text: str, path: str) -> Parsed:
     if "entry" in document:
         x, y = document["entry"]
         entry = (int(x), int(y))
-    return Parsed(heights, temporary, entry, name, description)
+    return Parsed(heights, temporary, entry, name, description,
+                  lambda x, y: _locate(text, ["heights", y, x]))
 
 
 def _grid(rows: list[list[int]], key: str, text: str, path: str) -> np.ndarray[Any, Any]:

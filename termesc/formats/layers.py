@@ -14,6 +14,7 @@ ground up, temporary blocks on top.
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -98,7 +99,9 @@ def parse(text: str, path: str) -> Parsed:
     def locate(x: int, y: int, z: int) -> dict[str, Any]:
         return {"line": slices[z][y][0], "col": x + 1}
 
-    return voxels_to_parsed(occupancy, path, locate, name=name, description=description)
+    parsed = voxels_to_parsed(occupancy, path, locate, name=name, description=description)
+    # A footprint cell is placed at its character in the ground layer.
+    return replace(parsed, locate_cell=lambda x, y: (slices[0][y][0], x + 1))
 
 
 def read(data: bytes, path: str) -> Parsed:
