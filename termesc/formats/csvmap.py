@@ -1,9 +1,9 @@
 """CSV height maps: one row per line, cells separated by ``,``, ``;`` or a tab.
 
-Grammar: ``grammars/csv.ebnf``. The separator is the first of ``,`` ``;`` tab found on the
-first data line. Blank cells are 0; cells may be quoted and take the height-map notation
-(``3+2``, ``1*``). Lines starting with ``#`` are comments (``# name:``/``# description:``
-set those fields); a UTF-8 byte-order mark is ignored.
+Grammar: ``grammars/csv.ebnf``. The separator is whichever of ``,`` ``;`` tab the first data
+line uses most (ties in that order). Blank cells are 0; cells may be quoted and take the
+height-map notation (``3+2``, ``1*``). Lines starting with ``#`` are comments
+(``# name:``/``# description:`` set those fields); a UTF-8 byte-order mark is ignored.
 
 >>> parse("1;2;\\n1;;1\\n", "a.csv").heights.tolist()
 [[1, 2, 0], [1, 0, 1]]
@@ -42,11 +42,12 @@ def sniff(text: str) -> bool:
 
 
 def _separator(text: str) -> str:
+    """The separator used most on the first data line (ties: ``,`` then ``;`` then tab)."""
     for raw in text.splitlines():
         if raw.strip() and not _is_comment(raw):
-            for sep in SEPARATORS:
-                if sep in raw:
-                    return sep
+            counts = [raw.count(sep) for sep in SEPARATORS]
+            if max(counts) > 0:
+                return SEPARATORS[counts.index(max(counts))]
             break
     return ","
 
