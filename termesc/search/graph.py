@@ -1,13 +1,145 @@
-"""Graph compilation (not written yet)."""
+"""Graph compilation: branching and merging structpaths (Sec. V), one interface, two engines.
+
+``solver="constructive"`` orients the walkable graph by potentials and repairs it
+(:mod:`termesc.search.graph_constructive`); ``solver="cpsat"`` solves an exact model over edge
+orientations (:mod:`termesc.search.graph_cpsat`, the only graph module that imports ortools);
+``solver="auto"`` runs the cheap proofs, the constructive engine, and CP-SAT for structures small
+enough to model. Every orientation is checked by :func:`check_orientation` before it is returned.
+
+>>> from termesc.search import CompileOptions
+>>> from termesc.structure import Structure
+>>> plus = Structure.from_rows([[0, 1, 0], [1, 1, 1], [0, 1, 0]])
+>>> r = compile_graph(plus, CompileOptions(mode="graph"))
+>>> r.status, r.structpath.kind, len(r.structpath.exits)
+('found', 'graph', 3)
+>>> compile_graph(Structure.from_rows([[1, 3, 1]]), CompileOptions(mode="graph")).status
+'infeasible'
+"""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import time
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from termesc.errors import TermescError, UsageError
+from termesc.search.graph_constructive import orient_constructive
+from termesc.search.graph_proofs import cut_proof, quick_proof
+from termesc.search.graph_rules import BoolArray, SiteGrid, check_orientation
 
 if TYPE_CHECKING:
     from termesc.search import CompileOptions, CompileResult
     from termesc.structure import Structure
 
+SOLVERS: tuple[str, ...] = ("auto", "constructive", "cpsat")
+#: In auto mode, CP-SAT runs after the constructive engine on structures with at most this
+#: many sites (its no-sandwich encoding grows with the square of the size).
+AUTO_CPSAT_MAX_SITES = 80
+
 
 def compile_graph(structure: Structure, options: CompileOptions) -> CompileResult:
-    raise NotImplementedError("graph compiler not written yet")
+    """A graph structpath for ``structure``, a proof that none exists, or what was tried."""
+    from termesc.search import CompileResult
+
+    if options.solver not in SOLVERS:
+        raise UsageError("E503", f"unknown graph solver {options.solver!r}; choose one of "
+                         f"{', '.join(SOLVERS)}")
+    start = time.perf_counter()
+    deadline = start + options.time_limit_s
+    grid = SiteGrid.from_structure(structure)
+    entry_site = options.entry if options.entry is not None else structure.entry
+    entry = grid.index_of(entry_site) if entry_site is not None else None
+    stats: dict[str, Any] = {"sites": grid.size, "walkable_edges": int(grid.walkable.sum()) // 2}
+    tried: list[str] = []
+
+    proof = quick_proof(grid, entry)
+    if proof is not None:
+        stats["proof"] = proof.rule
+        return CompileResult("infeasible", reason=proof.message, engine="graph-proofs",
+                             tried=["graph-proofs"], seconds=time.perf_counter() - start,
+                             stats=stats)
+    reasons: list[str] = []
+    if options.solver in ("auto", "constructive"):
+        tried.append("graph-constructive")
+        outcome = orient_constructive(grid, entry, seed=options.seed, deadline=deadline)
+        stats["constructive_attempts"] = len(outcome.attempts)
+        if outcome.out is not None:
+            stats["method"] = outcome.method
+            return _found(structure, grid, outcome.out, outcome.entry, "graph-constructive",
+                          options, tried, start, stats)
+        reasons.append(_describe_attempts(outcome.attempts))
+    proof = cut_proof(grid, entry)
+    if proof is not None:
+        stats["proof"] = proof.rule
+        tried.append("graph-proofs")
+        return CompileResult("infeasible", reason=proof.message, engine="graph-proofs",
+                             tried=tried, seconds=time.perf_counter() - start, stats=stats)
+    use_cpsat = options.solver == "cpsat" or (
+        options.solver == "auto" and grid.size <= AUTO_CPSAT_MAX_SITES)
+    if use_cpsat and time.perf_counter() < deadline:
+        from termesc.search.graph_cpsat import solve_cpsat
+
+        tried.append("graph-cpsat")
+        result = solve_cpsat(grid, entry, time_limit_s=max(0.1, deadline - time.perf_counter()),
+                             seed=options.seed, workers=options.workers)
+        stats["cpsat"] = result.stats
+        if result.out is not None and result.entry is not None:
+            return _found(structure, grid, result.out, result.entry, "graph-cpsat", options,
+                          tried, start, stats)
+        if result.status == "infeasible":
+            return CompileResult("infeasible", reason=result.reason, engine="graph-cpsat",
+                                 tried=tried, seconds=time.perf_counter() - start, stats=stats)
+        reasons.append(result.reason)
+    elif options.solver == "auto":
+        reasons.append(f"CP-SAT not tried: {grid.size} sites is more than "
+                       f"{AUTO_CPSAT_MAX_SITES}")
+    return CompileResult("gave_up", reason="; ".join(reasons), engine=tried[-1] if tried else "",
+                         tried=tried, seconds=time.perf_counter() - start, stats=stats)
+
+
+def _describe_attempts(attempts: list[Any]) -> str:
+    if not attempts:
+        return "constructive: nothing tried before the time limit"
+    entries = len({a.entry for a in attempts})
+    counts: dict[str, int] = {}
+    for a in attempts:
+        for v in a.violations:
+            counts[v.rule] = counts.get(v.rule, 0) + 1
+    last = next((a for a in reversed(attempts) if a.violations), attempts[-1])
+    example = last.violations[0].message if last.violations else ""
+    rules = ", ".join(f"{k} x{v}" for k, v in sorted(counts.items()))
+    return (f"constructive: {len(attempts)} orientations from {entries} entr"
+            f"{'y' if entries == 1 else 'ies'} all break a rule ({rules}); e.g. {example}")
+
+
+def _found(structure: Structure, grid: SiteGrid, out: BoolArray, entry: int, engine: str,
+           options: CompileOptions, tried: list[str], start: float,
+           stats: dict[str, Any]) -> CompileResult:
+    from termesc import __version__
+    from termesc.search import CompileResult
+    from termesc.structpath import CompilerInfo, Structpath
+
+    violations = check_orientation(grid, out, entry)
+    if violations:
+        raise TermescError("E609", f"internal error: {engine} offered a graph that breaks a "
+                           f"rule: {violations[0].message}")
+    src_parts, dst_parts = [], []
+    for d in range(4):
+        src = np.flatnonzero(out[d])
+        src_parts.append(src)
+        dst_parts.append(grid.nbr[d, src])
+    src_all = np.concatenate(src_parts)
+    dst_all = np.concatenate(dst_parts)
+    xs, ys = grid.xs.tolist(), grid.ys.tolist()
+    edges = [((xs[a], ys[a]), (xs[b], ys[b]))
+             for a, b in zip(src_all.tolist(), dst_all.tolist(), strict=True)]
+    stats["edges"] = len(edges)
+    seconds = time.perf_counter() - start
+    info_options: dict[str, Any] = {"mode": "graph", "solver": options.solver}
+    if options.entry is not None:
+        info_options["entry"] = list(options.entry)
+    info = CompilerInfo(__version__, engine, seconds, options.seed, info_options)
+    structpath = Structpath.from_edges(structure, grid.site(entry), edges, info)
+    return CompileResult("found", structpath, reason="", engine=engine, tried=tried,
+                         seconds=time.perf_counter() - start, stats=stats)

@@ -1,0 +1,128 @@
+"""The constructive graph engine: orient the walkable graph by a potential, then repair.
+
+For an entry ``e`` it tries potentials in turn, orienting every walkable edge from the lower to the
+higher value, and keeps the first orientation that :func:`check_orientation` accepts:
+
+* the walking distance from ``e`` (a wavefront: every site but the entry has a predecessor, and
+  merges come from orthogonal sides except where two wavefronts meet);
+* the L1 distance from ``e`` (convex along every row and column, so no site ever has both
+  opposite neighbours as predecessors; it may leave extra sources or sinks in non-convex parts);
+* the wavefront again, repaired where the checker says a rule fails (see
+  :mod:`termesc.search.graph_repair`).
+
+All arrays are flat, one entry per site; the work is linear in the number of sites per try.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from termesc.search.graph_proofs import bfs_distance
+from termesc.search.graph_repair import repair
+from termesc.search.graph_rules import (
+    BoolArray,
+    IntArray,
+    SiteGrid,
+    Violation,
+    check_orientation,
+    orient_by_potential,
+    topological_layers,
+)
+
+Potential = Callable[[SiteGrid, int], npt.NDArray[np.int64]]
+
+
+@dataclass
+class Attempt:
+    """One orientation tried: entry, method, and what the checker said."""
+
+    entry: int
+    method: str
+    violations: list[Violation] = field(default_factory=list)
+
+
+@dataclass
+class ConstructiveOutcome:
+    """The orientation found (``out`` and a topological numbering) or the attempts made."""
+
+    out: BoolArray | None
+    order: IntArray | None
+    entry: int
+    method: str
+    attempts: list[Attempt]
+
+
+def l1_distance(grid: SiteGrid, start: int) -> IntArray:
+    """Manhattan distance from ``start`` (adjacent sites always differ by exactly one)."""
+    dist: IntArray = np.abs(grid.xs - grid.xs[start]) + np.abs(grid.ys - grid.ys[start])
+    return dist
+
+
+def entry_order(grid: SiteGrid, fixed: int | None, seed: int) -> list[int]:
+    """Entries to try: the fixed one, else dead ends first, then bounding-box corners, then the
+    rest in a seeded order."""
+    if fixed is not None:
+        return [fixed]
+    cands = np.flatnonzero(grid.is_candidate)
+    degree = grid.walkable.sum(axis=0)
+    first: list[int] = [int(c) for c in cands[degree[cands] <= 1]]
+    xs, ys = grid.xs[cands], grid.ys[cands]
+    for key in (xs + ys, -xs + ys, xs - ys, -xs - ys, xs, -xs, ys, -ys):
+        first.append(int(cands[int(np.argmin(key))]))
+    rng = np.random.default_rng(seed)
+    rest = [int(c) for c in rng.permutation(cands)]
+    seen: set[int] = set()
+    ordered: list[int] = []
+    for c in [*first, *rest]:
+        if c not in seen:
+            seen.add(c)
+            ordered.append(c)
+    return ordered
+
+
+def _potentials() -> Iterator[tuple[str, Potential]]:
+    yield "wavefront", bfs_distance
+    yield "l1", l1_distance
+
+
+def orient_constructive(grid: SiteGrid, fixed_entry: int | None, *, seed: int = 0,
+                        deadline: float | None = None, max_entries: int = 24,
+                        repair_rounds: int = 400) -> ConstructiveOutcome:
+    """Try entries and potentials until one orientation passes every rule, or time runs out."""
+    attempts: list[Attempt] = []
+    entries = entry_order(grid, fixed_entry, seed)[:max_entries]
+    if grid.size == 1:
+        out = np.zeros((4, 1), dtype=bool)
+        return ConstructiveOutcome(out, np.zeros(1, dtype=np.int64), 0, "single site", attempts)
+    for entry in entries:
+        candidates: list[tuple[str, BoolArray, IntArray]] = []
+        for name, potential in _potentials():
+            phi = potential(grid, entry)
+            out = orient_by_potential(grid, phi)
+            found = check_orientation(grid, out, entry, order=phi)
+            attempts.append(Attempt(entry, name, found))
+            if not found:
+                return ConstructiveOutcome(out, phi, entry, name, attempts)
+            candidates.append((name, out, phi))
+            if deadline is not None and time.perf_counter() > deadline:
+                return ConstructiveOutcome(None, None, entry, "", attempts)
+        for (name, out, _), soft in itertools.product(candidates, (True, False)):
+            fixed = repair(grid, out, entry, rounds=repair_rounds, deadline=deadline,
+                           soft_cliffs=soft)
+            order = topological_layers(grid, fixed)
+            if order is None:
+                continue
+            method = f"{name}+repair" + ("" if soft else " (strict)")
+            found = check_orientation(grid, fixed, entry, order=order)
+            attempts.append(Attempt(entry, method, found))
+            if not found:
+                return ConstructiveOutcome(fixed, order, entry, method, attempts)
+        if deadline is not None and time.perf_counter() > deadline:
+            break
+    return ConstructiveOutcome(None, None, entries[0] if entries else -1, "", attempts)

@@ -1,0 +1,223 @@
+"""Proofs that no graph structpath exists, from the walkable graph alone.
+
+Each proof names the rule and the sites: no entry candidate, a trench, sites that no step of at
+most one block reaches, a dead end (a site with a single walkable neighbour that cannot be an
+exit), or a part of the structure that no entry-to-exit path can pass through (behind a cut site,
+with no exit of its own).
+
+>>> from termesc.structure import Structure
+>>> from termesc.search.graph_rules import SiteGrid
+>>> proof = quick_proof(SiteGrid.from_structure(Structure.from_rows([[1, 3, 1]])), None)
+>>> proof.rule
+'unreachable'
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from termesc.search.graph_rules import OPPOSITE, SiteGrid, trench_sites
+from termesc.structure import Site
+
+IntArray = npt.NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class Proof:
+    """Why no graph structpath exists: the rule and the sites that break it."""
+
+    rule: str
+    sites: tuple[Site, ...]
+    message: str
+
+
+def bfs_distance(grid: SiteGrid, start: int) -> IntArray:
+    """Steps from ``start`` over walkable edges (-1 where unreachable), level by level."""
+    dist = np.full(grid.size, -1, dtype=np.int64)
+    dist[start] = 0
+    frontier = np.array([start], dtype=np.int64)
+    level = 0
+    while frontier.size:
+        level += 1
+        nxt = np.concatenate([grid.nbr[d, frontier[grid.walkable[d, frontier]]]
+                              for d in range(4)])
+        nxt = nxt[dist[nxt] < 0]
+        if nxt.size == 0:
+            break
+        nxt = np.unique(nxt)
+        dist[nxt] = level
+        frontier = nxt
+    return dist
+
+
+def _fmt(sites: tuple[Site, ...], limit: int = 6) -> str:
+    text = ", ".join(f"({x},{y})" for x, y in sites[:limit])
+    return text + (f" and {len(sites) - limit} more" if len(sites) > limit else "")
+
+
+def quick_proof(grid: SiteGrid, entry: int | None) -> Proof | None:
+    """The cheap (linear, vectorised) proofs; None when none applies."""
+    n = grid.size
+    if not grid.is_candidate.any():
+        return Proof("no-entry", (), "no site of height 1 on the outer perimeter: no entry and "
+                     "no exit can exist")
+    trench = trench_sites(grid)
+    if trench.size:
+        sites = grid.sites(trench)
+        return Proof("trench", sites, f"trench: {_fmt(sites)} flanked on opposite sides by sites "
+                     "more than 2 higher")
+    start = entry if entry is not None else int(np.flatnonzero(grid.is_candidate)[0])
+    dist = bfs_distance(grid, start)
+    if (dist < 0).any():
+        sites = grid.sites(np.flatnonzero(dist < 0))
+        return Proof("unreachable", sites,
+                     f"{len(sites)} site(s) cannot be reached from the entry by steps of at most "
+                     f"one block: {_fmt(sites)}")
+    if n == 1:
+        return None
+    others = int(grid.is_candidate.sum()) - (1 if entry is not None else 0)
+    if others < 1 or (entry is None and others < 2):
+        return Proof("no-exit", grid.sites(np.flatnonzero(grid.is_candidate)),
+                     "only one height-1 outer-perimeter site: the entry, so no exit can exist")
+    degree = grid.walkable.sum(axis=0)
+    leaves = np.flatnonzero((degree <= 1) & ~grid.is_candidate)
+    if leaves.size:
+        sites = grid.sites(leaves)
+        return Proof("dead-end", sites,
+                     f"dead end: {_fmt(sites)} has a single neighbour within one block, so it "
+                     "would need to be the entry or an exit, but it is not a height-1 "
+                     "outer-perimeter site")
+    return None
+
+
+def cut_proof(grid: SiteGrid, entry: int | None) -> Proof | None:
+    """Sites that lie on no simple path from the entry to an exit candidate.
+
+    In a DAG whose only source is the entry and whose sinks are exits, every site lies on a
+    simple entry-to-exit path. With a super-sink joined to every exit candidate, the sites on such
+    paths are those of the biconnected blocks along the entry-to-sink route of the block-cut tree.
+    Without a fixed entry, some candidate must work as the entry.
+    """
+    n = grid.size
+    if n <= 1:
+        return None
+    entries = [entry] if entry is not None else np.flatnonzero(grid.is_candidate).tolist()
+    blocks, vertex_blocks = _biconnected_blocks(grid)
+    sink = n
+    best: tuple[int, ...] | None = None
+    for e in entries:
+        covered = _covered_by_route(blocks, vertex_blocks, e, sink, n)
+        if covered is None:
+            continue
+        missing = tuple(np.flatnonzero(~covered[:n]).tolist())
+        if not missing:
+            return None
+        if best is None or len(missing) < len(best):
+            best = missing
+    if best is None:
+        return None
+    sites = grid.sites(np.array(best, dtype=np.int64))
+    return Proof("no-exit-part", sites,
+                 f"{len(sites)} site(s) lie on no path from the entry to an exit (a part behind a "
+                 f"cut site with no exit of its own): {_fmt(sites)}")
+
+
+def _adjacency(grid: SiteGrid) -> list[list[int]]:
+    """Walkable adjacency plus a super-sink (index n) joined to every exit candidate."""
+    n = grid.size
+    nbr = grid.nbr.T.tolist()
+    walk = grid.walkable.T.tolist()
+    adj = [[nb[d] for d in range(4) if wk[d]] for nb, wk in zip(nbr, walk, strict=True)]
+    cands = np.flatnonzero(grid.is_candidate).tolist()
+    for c in cands:
+        adj[c].append(n)
+    adj.append(cands)
+    return adj
+
+
+def _biconnected_blocks(grid: SiteGrid) -> tuple[list[list[int]], list[list[int]]]:
+    """Biconnected components (as vertex lists) by an iterative Hopcroft-Tarjan search."""
+    adj = _adjacency(grid)
+    total = len(adj)
+    disc = [-1] * total
+    low = [0] * total
+    blocks: list[list[int]] = []
+    edge_stack: list[tuple[int, int]] = []
+    clock = 0
+    for root in range(total):
+        if disc[root] >= 0:
+            continue
+        disc[root] = low[root] = clock
+        clock += 1
+        stack: list[tuple[int, int, int]] = [(root, -1, 0)]
+        while stack:
+            v, parent, k = stack[-1]
+            if k < len(adj[v]):
+                stack[-1] = (v, parent, k + 1)
+                w = adj[v][k]
+                if disc[w] < 0:
+                    disc[w] = low[w] = clock
+                    clock += 1
+                    edge_stack.append((v, w))
+                    stack.append((w, v, 0))
+                elif w != parent and disc[w] < disc[v]:
+                    edge_stack.append((v, w))
+                    low[v] = min(low[v], disc[w])
+                continue
+            stack.pop()
+            if parent >= 0:
+                low[parent] = min(low[parent], low[v])
+                if low[v] >= disc[parent]:
+                    members: set[int] = set()
+                    while edge_stack:
+                        a, b = edge_stack.pop()
+                        members.add(a)
+                        members.add(b)
+                        if (a, b) == (parent, v):
+                            break
+                    blocks.append(sorted(members))
+    vertex_blocks: list[list[int]] = [[] for _ in range(total)]
+    for bi, block in enumerate(blocks):
+        for v in block:
+            vertex_blocks[v].append(bi)
+    return blocks, vertex_blocks
+
+
+def _covered_by_route(blocks: list[list[int]], vertex_blocks: list[list[int]], source: int,
+                      sink: int, n: int) -> npt.NDArray[np.bool_] | None:
+    """Vertices of the blocks on the block-cut-tree route from ``source`` to ``sink``."""
+    # breadth-first search over the bipartite block-cut graph: vertex nodes v, block nodes n+1+b
+    offset = n + 1
+    parent: dict[int, int] = {source: -1}
+    queue = [source]
+    head = 0
+    while head < len(queue):
+        node = queue[head]
+        head += 1
+        if node == sink:
+            break
+        if node < offset:
+            nexts = [offset + b for b in vertex_blocks[node]]
+        else:
+            nexts = blocks[node - offset]
+        for m in nexts:
+            if m not in parent:
+                parent[m] = node
+                queue.append(m)
+    if sink not in parent:
+        return None
+    covered = np.zeros(n + 1, dtype=bool)
+    node = sink
+    while node != -1:
+        if node >= offset:
+            covered[np.array(blocks[node - offset], dtype=np.int64)] = True
+        node = parent[node]
+    return covered
+
+
+def opposite(d: int) -> int:
+    """The direction opposite ``d``."""
+    return OPPOSITE[d]

@@ -1,0 +1,268 @@
+"""The graph compiler's own rule checker: flat index arrays, exact, near-linear.
+
+A structpath over a grid is held as an edge mask ``out[d, i]``: site ``i`` has an edge to its
+neighbour in direction ``d`` (N, E, S, W as in :data:`termesc.structure.OFFSETS`). Every rule of
+MODEL.md is checked on these arrays; only the no-sandwich queries that no direct successor answers
+fall back to a search, restricted to the sites at or above the query's level.
+
+>>> from termesc.structure import Structure
+>>> grid = SiteGrid.from_structure(Structure.from_rows([[1, 1, 1]]))
+>>> out = orient_by_potential(grid, np.array([0, 1, 2]))
+>>> check_orientation(grid, out, grid.index_of((0, 0)))
+[]
+>>> [v.rule for v in check_orientation(grid, out, grid.index_of((1, 0)))]
+['entry', 'source']
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from termesc.structure import OFFSETS, Site, Structure
+
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Opposite direction of each of N, E, S, W.
+OPPOSITE: tuple[int, int, int, int] = (2, 3, 0, 1)
+#: The two axes as pairs of opposite directions: N-S and E-W.
+AXES: tuple[tuple[int, int], tuple[int, int]] = ((0, 2), (1, 3))
+
+
+@dataclass(frozen=True, eq=False)
+class SiteGrid:
+    """Sites of a structure as flat arrays (site ``i`` is the ``i``-th in row-major order)."""
+
+    xs: IntArray
+    ys: IntArray
+    height: IntArray
+    index: IntArray
+    nbr: IntArray
+    walkable: BoolArray
+    is_candidate: BoolArray
+
+    @classmethod
+    def from_structure(cls, structure: Structure) -> SiteGrid:
+        target = np.asarray(structure.target, dtype=np.int64)
+        ys, xs = np.nonzero(target > 0)
+        n = len(xs)
+        index = np.full(target.shape, -1, dtype=np.int64)
+        index[ys, xs] = np.arange(n, dtype=np.int64)
+        padded = np.full((target.shape[0] + 2, target.shape[1] + 2), -1, dtype=np.int64)
+        padded[1:-1, 1:-1] = index
+        nbr = np.empty((4, n), dtype=np.int64)
+        for d, (dx, dy) in enumerate(OFFSETS):
+            nbr[d] = padded[ys + 1 + dy, xs + 1 + dx]
+        height = target[ys, xs].astype(np.int64)
+        walkable = np.zeros((4, n), dtype=bool)
+        for d in range(4):
+            has = nbr[d] >= 0
+            walkable[d, has] = np.abs(height[nbr[d, has]] - height[has]) <= 1
+        is_candidate = np.zeros(n, dtype=bool)
+        cands = structure.entry_candidates
+        if cands:
+            cx = np.fromiter((c[0] for c in cands), dtype=np.int64, count=len(cands))
+            cy = np.fromiter((c[1] for c in cands), dtype=np.int64, count=len(cands))
+            is_candidate[index[cy, cx]] = True
+        return cls(xs.astype(np.int64), ys.astype(np.int64), height, index, nbr, walkable,
+                   is_candidate)
+
+    @property
+    def size(self) -> int:
+        return int(self.xs.shape[0])
+
+    def site(self, i: int) -> Site:
+        return (int(self.xs[i]), int(self.ys[i]))
+
+    def sites(self, indices: npt.ArrayLike) -> tuple[Site, ...]:
+        arr = np.asarray(indices, dtype=np.int64).ravel()
+        return tuple(zip(self.xs[arr].tolist(), self.ys[arr].tolist(), strict=True))
+
+    def index_of(self, site: Site) -> int:
+        return int(self.index[site[1], site[0]])
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One broken rule: which rule, its error code, the sites involved and a sentence."""
+
+    rule: str
+    code: str
+    sites: tuple[Site, ...]
+    message: str
+
+
+def orient_by_potential(grid: SiteGrid, potential: npt.ArrayLike) -> BoolArray:
+    """Orient every walkable edge from the lower to the higher potential (ties get no edge)."""
+    phi = np.asarray(potential)
+    out = np.zeros((4, grid.size), dtype=bool)
+    for d in range(4):
+        w = grid.walkable[d]
+        out[d, w] = phi[grid.nbr[d, w]] > phi[w]
+    return out
+
+
+def in_mask(grid: SiteGrid, out: BoolArray) -> BoolArray:
+    """``inn[d, i]``: the neighbour of ``i`` in direction ``d`` has an edge into ``i``."""
+    inn = np.zeros_like(out)
+    for d in range(4):
+        has = grid.nbr[d] >= 0
+        inn[d, has] = out[OPPOSITE[d], grid.nbr[d, has]]
+    return inn
+
+
+def topological_layers(grid: SiteGrid, out: BoolArray) -> IntArray | None:
+    """Longest-path layer of every site (a topological numbering), or None if there is a cycle."""
+    n = grid.size
+    indeg = in_mask(grid, out).sum(axis=0).astype(np.int64)
+    layer = np.full(n, -1, dtype=np.int64)
+    frontier = np.flatnonzero(indeg == 0)
+    level = 0
+    while frontier.size:
+        layer[frontier] = level
+        level += 1
+        targets = np.concatenate([grid.nbr[d, frontier[out[d, frontier]]] for d in range(4)])
+        if targets.size == 0:
+            break
+        np.subtract.at(indeg, targets, 1)
+        frontier = np.unique(targets[indeg[targets] == 0])
+    return layer if bool((layer >= 0).all()) else None
+
+
+def successor_lists(grid: SiteGrid, out: BoolArray) -> list[list[int]]:
+    """Python adjacency lists (only built when a search is needed)."""
+    nbr = grid.nbr.T.tolist()
+    mask = out.T.tolist()
+    return [[nb[d] for d in range(4) if mk[d]] for nb, mk in zip(nbr, mask, strict=True)]
+
+
+def reaches_at_level(succ: list[list[int]], height: list[int], start: int,
+                     goals: tuple[int, ...], level: int) -> bool:
+    """Whether a goal is reachable from ``start`` through sites of target at least ``level``."""
+    seen = {start}
+    queue = deque([start])
+    while queue:
+        cur = queue.popleft()
+        for nxt in succ[cur]:
+            if nxt in goals:
+                return True
+            if nxt not in seen and height[nxt] >= level:
+                seen.add(nxt)
+                queue.append(nxt)
+    return False
+
+
+def trench_sites(grid: SiteGrid) -> IntArray:
+    """Sites flanked on opposite sides by sites more than 2 higher (no structpath helps)."""
+    bad = np.zeros(grid.size, dtype=bool)
+    for a, b in AXES:
+        na, nb = grid.nbr[a], grid.nbr[b]
+        both = (na >= 0) & (nb >= 0)
+        ha = np.where(both, grid.height[np.maximum(na, 0)], 0)
+        hb = np.where(both, grid.height[np.maximum(nb, 0)], 0)
+        bad |= both & (ha > grid.height + 2) & (hb > grid.height + 2)
+    return np.flatnonzero(bad)
+
+
+def sandwich_violations(grid: SiteGrid, out: BoolArray,
+                        max_violations: int = 20) -> list[Violation]:
+    """Exact no-sandwich check: for X and opposite sites A, B, with m = min of their targets,
+    A or B is reachable from X through sites of target at least m."""
+    found: list[Violation] = []
+    inn: BoolArray | None = None
+    succ: list[list[int]] | None = None
+    height_list: list[int] | None = None
+    for a, b in AXES:
+        na, nb = grid.nbr[a], grid.nbr[b]
+        both = (na >= 0) & (nb >= 0)
+        residual = np.flatnonzero(both & ~out[a] & ~out[b])
+        if residual.size == 0:
+            continue
+        if inn is None:
+            inn = in_mask(grid, out)
+        # a predecessor is never reachable from X in a DAG: both predecessors is a merge from
+        # opposite sides, broken without any search
+        hopeless = inn[a, residual] & inn[b, residual]
+        for i in residual[hopeless].tolist():
+            found.append(_sandwich(grid, i, int(na[i]), int(nb[i]), "merge from opposite sides"))
+            if len(found) >= max_violations:
+                return found
+        for i in residual[~hopeless].tolist():
+            if succ is None:
+                succ = successor_lists(grid, out)
+                height_list = grid.height.tolist()
+            assert height_list is not None
+            ia, ib = int(na[i]), int(nb[i])
+            level = min(height_list[i], height_list[ia], height_list[ib])
+            if not reaches_at_level(succ, height_list, i, (ia, ib), level):
+                found.append(_sandwich(grid, i, ia, ib, f"neither is reachable at level {level}"))
+                if len(found) >= max_violations:
+                    return found
+    return found
+
+
+def _sandwich(grid: SiteGrid, i: int, ia: int, ib: int, why: str) -> Violation:
+    x, y = grid.site(i)
+    a, b = grid.site(ia), grid.site(ib)
+    return Violation("sandwich", "E609", (grid.site(i), a, b),
+                     f"site ({x},{y}) between ({a[0]},{a[1]}) and ({b[0]},{b[1]}): {why}")
+
+
+def check_orientation(grid: SiteGrid, out: BoolArray, entry: int, *,
+                      order: IntArray | None = None,
+                      max_violations: int = 20) -> list[Violation]:
+    """Every rule of a graph structpath, checked exactly; an empty list means correct.
+
+    ``order`` is an optional topological numbering offered as a certificate of acyclicity
+    (checked edge by edge; when it fails or is absent, acyclicity is decided by peeling sources).
+    """
+    found: list[Violation] = []
+    n = grid.size
+    bad_edge = out & ~grid.walkable
+    if bad_edge.any():
+        i = int(np.flatnonzero(bad_edge.any(axis=0))[0])
+        found.append(Violation("edge", "E607", (grid.site(i),),
+                               f"edge from ({grid.site(i)[0]},{grid.site(i)[1]}) to a non-site "
+                               "or across a step of 2 or more"))
+        return found
+    acyclic = False
+    if order is not None:
+        acyclic = all(bool((order[grid.nbr[d, out[d]]] > order[out[d]]).all())
+                      for d in range(4))
+    if not acyclic and topological_layers(grid, out) is None:
+        found.append(Violation("cycle", "E603", (), "the edges contain a cycle"))
+        return found
+    inn = in_mask(grid, out)
+    sources = np.flatnonzero(~inn.any(axis=0))
+    sinks = np.flatnonzero(~out.any(axis=0))
+    if not grid.is_candidate[entry]:
+        found.append(Violation("entry", "E604", (grid.site(entry),),
+                               "the entry is not a height-1 outer-perimeter site"))
+    extra = sources[sources != entry]
+    if extra.size:
+        found.append(Violation("source", "E606", grid.sites(extra[:10]),
+                               f"{extra.size} site(s) other than the entry have no predecessor, "
+                               f"e.g. {_fmt(grid.sites(extra[:5]))}"))
+    bad_exit = sinks[~grid.is_candidate[sinks]]
+    if bad_exit.size:
+        found.append(Violation("exit", "E605", grid.sites(bad_exit[:10]),
+                               f"{bad_exit.size} site(s) without a successor are not height-1 "
+                               f"outer-perimeter sites, e.g. {_fmt(grid.sites(bad_exit[:5]))}"))
+    if n > 1 and entry in set(sinks.tolist()):
+        found.append(Violation("entry", "E604", (grid.site(entry),),
+                               "the entry has no successor"))
+    trench = trench_sites(grid)
+    if trench.size:
+        found.append(Violation("trench", "E608", grid.sites(trench[:10]),
+                               f"trench at {_fmt(grid.sites(trench[:5]))}"))
+    if len(found) < max_violations:
+        found.extend(sandwich_violations(grid, out, max_violations - len(found)))
+    return found
+
+
+def _fmt(sites: tuple[Site, ...]) -> str:
+    return ", ".join(f"({x},{y})" for x, y in sites)
