@@ -15,6 +15,7 @@ from PIL import Image
 from termesc.errors import InputError
 from termesc.formats import FORMAT_NAMES, WRITABLE, detect, load, save
 from termesc.formats.design_schema import dumps as schema_text
+from termesc.formats.vox import write as vox_write
 from termesc.structure import Structure
 
 DATA = Path(__file__).resolve().parent / "data" / "formats"
@@ -367,3 +368,12 @@ def test_binary_readers_give_the_golden_structure(
     assert s.heights.tolist() == heights
     assert _temporary(s) == temporary
     assert (s.entry, s.name, s.source) == (None, path.stem, str(path))
+
+
+def test_vox_main_without_children_size(tmp_path: Path) -> None:
+    """Chunks after a MAIN that claims no children are still read (some writers do this)."""
+    data = bytearray(vox_write(GOLDEN))
+    data[16:20] = struct.pack("<i", 0)
+    (tmp_path / "m.vox").write_bytes(bytes(data))
+    s = load(tmp_path / "m.vox")
+    assert s.heights.tolist() == GOLDEN_HEIGHTS

@@ -85,6 +85,9 @@ def read(data: bytes, path: str) -> Parsed:
     if ident != b"MAIN":
         raise InputError("E304", f"corrupt .vox file: first chunk is {ident!r}, not MAIN",
                          path=path, where="byte(8)")
+    if after == start + content and after < len(data):
+        # Some writers leave MAIN's children size at 0 and put the chunks after it anyway.
+        after = len(data)
     sizes: list[tuple[int, int, int, int]] = []
     models: list[tuple[int, int]] = []
     offset = start + content
