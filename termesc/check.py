@@ -19,7 +19,7 @@ import os
 import re
 import time
 from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -29,7 +29,6 @@ from termesc.errors import (
     EXIT_INTERNAL,
     EXIT_OK,
     EXIT_REJECTED,
-    InputError,
     TermescError,
 )
 from termesc.structure import Site, Structure
@@ -43,8 +42,8 @@ INTERNAL_CODE = "E700"
 #: Outputs of ``termesc batch`` that a folder walk must not take for designs.
 NOT_DESIGNS = (".structpath.json",)
 MANIFEST_NAME = "manifest.json"
-#: Text height maps whose rows and cells map sites to lines and columns.
-TEXT_GRID_SUFFIXES = (".hmap", ".txt", ".csv", ".tsv")
+#: Formats (reader names) of text height maps, whose rows and cells map to lines and columns.
+TEXT_GRIDS = ("hmap", "csv")
 
 
 @dataclass(frozen=True)
@@ -107,7 +106,6 @@ class CheckSettings:
     mode: str = "auto"
     time_limit_s: float = 60.0
     workers: int = 2
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 # -- finding designs ------------------------------------------------------------------------------
@@ -277,13 +275,16 @@ def locate_site(path: Path, structure: Structure | None, site: Site) -> tuple[in
 
     Without a structure (the reader refused the file), the grid must at least be rectangular.
     """
-    if path.suffix.lower() not in TEXT_GRID_SUFFIXES:
+    # read the file as the reader did: its format comes from the content first (a .hmap with
+    # tabs in it is read as CSV), so ask the same detector rather than the extension
+    fmt = _detect(path)
+    if fmt not in TEXT_GRIDS:
         return None
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):
         return None
-    is_csv = path.suffix.lower() in (".csv", ".tsv")
+    is_csv = fmt == "csv"
     rows = grid_cells(text, separator=_csv_separator(text) if is_csv else None)
     if not rows:
         return None
@@ -426,13 +427,6 @@ def _from_error(err: TermescError, path: Path, shown: str, structure: Structure 
         status = "error"
     return DesignOutcome(shown, status, err.exit_code, err.code, err.message, seconds=seconds,
                          line=line, col=col, where=loc.where, sites=sites)
-
-
-def load_error_outcome(err: InputError, shown: str) -> DesignOutcome:
-    """An outcome for a design that could not even be opened (used by the batch runner too)."""
-    loc = err.location
-    return DesignOutcome(shown, "error", err.exit_code, err.code, err.message,
-                         line=loc.line or 1, col=loc.col, where=loc.where)
 
 
 # -- many designs ---------------------------------------------------------------------------------
