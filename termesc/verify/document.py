@@ -59,8 +59,18 @@ class ParsedStructpath:
     kind: str
     entry: Site
     exits: tuple[Site, ...]
-    path: tuple[Site, ...] | None
     edge_ids: IdArray = field(repr=False)
+    #: the ``path`` of kind "path" as flat cell indices, in visiting order
+    path_ids: IdArray | None = field(default=None, repr=False)
+
+    @cached_property
+    def path(self) -> tuple[Site, ...] | None:
+        """The sites of kind "path" in visiting order; None for a graph."""
+        if self.path_ids is None:
+            return None
+        width = self.structure.width
+        return tuple(zip((self.path_ids % width).tolist(), (self.path_ids // width).tolist(),
+                         strict=True))
 
     def site_of(self, index: int) -> Site:
         width = self.structure.width
@@ -185,7 +195,10 @@ def _is_int_list(values: Sequence[Any], length: int | None) -> bool:
 
 
 def _big_arrays_follow_schema(document: dict[str, Any]) -> bool:
-    """The schema's item rules for the big arrays, as whole-array tests (no locations)."""
+    """The schema's item rules for the big arrays, as whole-array tests (no locations).
+
+    Each test is one pass of C-level iteration (map, chain, set, min) over the items.
+    """
     structure = document.get("structure", {})
     for key in ("heights", "temporary"):
         rows = structure.get(key)
@@ -193,20 +206,23 @@ def _big_arrays_follow_schema(document: dict[str, Any]) -> bool:
             continue
         if set(map(type, rows)) != {list} or min(map(len, rows)) == 0:
             return False
-        cells = list(chain.from_iterable(rows))
-        if set(map(type, cells)) != {int} or min(cells) < 0:
+        if set(map(type, chain.from_iterable(rows))) != {int} \
+                or min(chain.from_iterable(rows)) < 0:
             return False
-    sites: list[Any] = []
     edges = document.get("edges", [])
     if edges and (set(map(type, edges)) != {list} or set(map(len, edges)) != {2}):
         return False
-    sites.extend(chain.from_iterable(edges))
-    sites.extend(document.get("path", []))
-    sites.extend(document.get("exits", []))
-    if sites and (set(map(type, sites)) != {list} or set(map(len, sites)) != {2}):
-        return False
-    numbers = list(chain.from_iterable(sites))
-    return not numbers or (set(map(type, numbers)) == {int} and min(numbers) >= 0)
+    groups = [chain.from_iterable(edges), document.get("path", []), document.get("exits", [])]
+    for sites_group in groups:
+        sites = list(sites_group)
+        if not sites:
+            continue
+        if set(map(type, sites)) != {list} or set(map(len, sites)) != {2}:
+            return False
+        if set(map(type, chain.from_iterable(sites))) != {int} \
+                or min(chain.from_iterable(sites)) < 0:
+            return False
+    return True
 
 
 def _bad_number(value: Any) -> str | None:
@@ -386,11 +402,9 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
     exit_ids = _site_ids(document["exits"], width, depth, "/exits", path)
     edge_ids = _site_ids(list(chain.from_iterable(document["edges"])), width, depth,
                          "/edges", path, per_item=2).reshape(-1, 2)
-    path_sites: tuple[Site, ...] | None = None
+    path_ids: IdArray | None = None
     if document["kind"] == "path":
         path_ids = _site_ids(document["path"], width, depth, "/path", path)
-        path_sites = tuple(zip((path_ids % width).tolist(), (path_ids // width).tolist(),
-                               strict=True))
     if len(edge_ids):
         keys = edge_ids[:, 0] * (width * depth) + edge_ids[:, 1]
         order = np.argsort(keys, kind="stable")
@@ -404,7 +418,7 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
         kind=str(document["kind"]),
         entry=(entry_id % width, entry_id // width),
         exits=tuple((int(i) % width, int(i) // width) for i in exit_ids.tolist()),
-        path=path_sites,
+        path_ids=path_ids,
         edge_ids=np.ascontiguousarray(edge_ids, dtype=np.int64),
     )
 

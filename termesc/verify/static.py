@@ -194,8 +194,8 @@ def _check_path_kind(parsed: ParsedStructpath, graph: _Graph, is_site: BoolArray
                      out: Collector) -> list[int] | None:
     """E612/E602 for kind "path"; the path as a topological order when it is a valid chain."""
     width, cells = parsed.structure.width, graph.cells
-    assert parsed.path is not None
-    ids = np.asarray([y * width + x for x, y in parsed.path], dtype=np.int64)
+    assert parsed.path_ids is not None
+    ids = parsed.path_ids
     ok = True
 
     def at(i: int) -> Site:
@@ -223,13 +223,14 @@ def _check_path_kind(parsed: ParsedStructpath, graph: _Graph, is_site: BoolArray
             out.add("E612", f"edge {at(k // cells)} -> {at(k % cells)} is not a step of the "
                             f"path", [at(k // cells), at(k % cells)])
             ok = False
-    if parsed.path[0] != parsed.entry:
-        out.add("E612", f"path starts at {parsed.path[0]}, not at the entry {parsed.entry}",
-                [parsed.path[0], parsed.entry])
+    first, last = at(int(ids[0])), at(int(ids[-1]))
+    if first != parsed.entry:
+        out.add("E612", f"path starts at {first}, not at the entry {parsed.entry}",
+                [first, parsed.entry])
         ok = False
-    if list(parsed.exits) != [parsed.path[-1]]:
-        out.add("E612", f"path ends at {parsed.path[-1]}, but the exits are "
-                        f"{list(parsed.exits)}", [parsed.path[-1], *parsed.exits])
+    if list(parsed.exits) != [last]:
+        out.add("E612", f"path ends at {last}, but the exits are {list(parsed.exits)}",
+                [last, *parsed.exits])
         ok = False
     if not ok or len(graph.src) != len(ids) - 1:
         return None
