@@ -82,17 +82,24 @@ def test_cli_batch_mirrors_the_tree_and_skips_up_to_date_outputs(tree: Path,
     assert _manifest(out)["run"]["up_to_date"] == len(doc["inputs"]) - len(redo)
 
 
-def test_render_writes_a_picture_beside_each_structpath(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("fmt", "magic"), [("svg", (b"<?xml", b"<svg")),
+                                            ("png", (b"\x89PNG\r\n\x1a\n",))])
+def test_render_writes_a_picture_beside_each_structpath(tmp_path: Path, fmt: str,
+                                                        magic: tuple[bytes, ...]) -> None:
     src = tmp_path / "in"
     shutil.copytree(DATA / "good", src)
     out = tmp_path / "out"
-    result = run_batch(src, out, BatchOptions(time_limit_s=10, render="svg"), jobs=1)
-    assert result.exit_code == 0
+    result = run_batch(src, out, BatchOptions(time_limit_s=10, render=fmt), jobs=1)
+    assert result.exit_code == 0 and len(result.entries) == 3
     for e in result.entries.values():
-        assert e.render == f"{e.path}.svg"
+        assert e.render == f"{e.path}.{fmt}"
         picture = (out / e.render).read_bytes()
-        assert picture.lstrip().startswith((b"<?xml", b"<svg"))
+        assert picture.lstrip().startswith(magic)
         assert sha256_of(picture) == e.render_sha256
+    # a picture removed by hand makes its design out of date
+    (out / f"line.hmap.{fmt}").unlink()
+    again = run_batch(src, out, BatchOptions(time_limit_s=10, render=fmt), jobs=1)
+    assert again.compiled == ["line.hmap"] and (out / f"line.hmap.{fmt}").exists()
 
 
 def _time_sensitive(doc: dict[str, Any]) -> set[str]:
