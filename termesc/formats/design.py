@@ -203,7 +203,8 @@ def parse_yaml(text: str, path: str) -> Parsed:
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         raise InputError(
-            "E301", f"not valid YAML: {exc.problem or exc.context}", path=path,
+            "E301", f"not valid YAML: {', '.join(t for t in (exc.context, exc.problem) if t)}",
+            path=path,
             line=mark.line + 1 if mark else None, col=mark.column + 1 if mark else None,
         ) from exc
     except yaml.YAMLError as exc:
