@@ -444,12 +444,16 @@ def _store(out_dir: Path, result: JobResult, job: Job) -> Entry:
 def plan(in_dir: Path, out_dir: Path, options: BatchOptions) -> tuple[list[Job], list[str]]:
     """The jobs for every design under ``in_dir`` (the output folder left out), and skipped files.
 
-    Raises :class:`~termesc.errors.InputError` when ``in_dir`` is not a folder.
+    Raises :class:`~termesc.errors.InputError` when ``in_dir`` is not a folder or holds no
+    design.
     """
     if not in_dir.is_dir():
         raise InputError("E002" if in_dir.exists() else "E001",
                          "batch needs a folder of designs", path=str(in_dir))
     designs, skipped = discover([in_dir], exclude=[out_dir])
+    if not designs:
+        raise InputError("E003", "no design files found (no reader recognises any file here)",
+                         path=str(in_dir))
     jobs = []
     for path in designs:
         rel = path.relative_to(in_dir).as_posix()

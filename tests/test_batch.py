@@ -258,3 +258,14 @@ def test_progress_bar_only_on_a_terminal(monkeypatch: pytest.MonkeyPatch) -> Non
             bar.advance(None)
             bar.advance(None)
         assert (bar._task is not None) == shown
+
+
+def test_a_folder_without_designs_is_an_input_error(tmp_path: Path) -> None:
+    from termesc.errors import InputError
+
+    (tmp_path / "in").mkdir()
+    (tmp_path / "in" / "notes.md").write_text("nothing to build\n")
+    with pytest.raises(InputError) as err:
+        run_batch(tmp_path / "in", tmp_path / "out", BatchOptions())
+    assert err.value.code == "E003"
+    assert not (tmp_path / "out").exists()
