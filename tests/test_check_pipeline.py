@@ -122,3 +122,34 @@ def test_peer_structures_check_without_errors(peer_dir: Path) -> None:
     code, out = _run(["check", *map(str, small), "--time-limit", "30"])
     assert code in (0, 1, 4), out
     assert "ERROR" not in out
+
+
+def test_a_cancelled_check_still_writes_its_reports(tmp_path: Path, samples_dir: Path) -> None:
+    """SIGTERM (how CI runners cancel) after the first design: exit 130, reports of the rest."""
+    import signal
+
+    designs = tmp_path / "designs"
+    designs.mkdir()
+    shutil.copy(DATA / "good" / "line.hmap", designs / "a_first.hmap")
+    for i in range(4):  # CP-SAT work: a second or more each
+        shutil.copy(samples_dir / "pyramid.png", designs / f"p{i}.png")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "termesc", "check", "designs", "--junit",
+                             "check.xml", "--time-limit", "30"], cwd=tmp_path, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if line.startswith("PASS"):
+                break
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "interrupted after" in err
+    root = ET.parse(tmp_path / "check.xml").getroot()
+    names = [c.attrib["name"] for c in root.iter("testcase")]
+    assert names[0] == "designs/a_first.hmap" and len(names) < 5

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +17,8 @@ from termesc.cli import report_errors
 from termesc.errors import EXIT_INPUT, InputError, UsageError
 
 MODES = ("auto", "path", "graph")
+#: Exit code of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it).
+EXIT_INTERRUPTED = 130
 
 #: Above this many designs the batch table lists only those that did not compile.
 TABLE_ROWS = 50
@@ -80,22 +84,31 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
                          path=", ".join(p.as_posix() for p in paths))
     settings = CheckSettings(mode=mode, time_limit_s=time_limit_s)
     outcomes = []
-    for outcome in check_all(designs, settings):
-        outcomes.append(outcome)
-        if not as_json:
-            click.echo(_design_line(outcome))
-    code = overall_exit_code(outcomes)
+    interrupted = False
+    try:
+        with _sigterm_as_interrupt():
+            for outcome in check_all(designs, settings):
+                outcomes.append(outcome)
+                if not as_json:
+                    click.echo(_design_line(outcome))
+    except KeyboardInterrupt:
+        # a cancelled CI job still gets the reports of what was checked
+        interrupted = True
+        click.echo(f"termesc check: interrupted after {len(outcomes)} of {len(designs)} "
+                   f"design(s)", err=True)
+    code = EXIT_INTERRUPTED if interrupted else overall_exit_code(outcomes)
     tally = counts(outcomes)
     if as_json:
         doc = {"designs": [o.to_json() for o in outcomes],
                "skipped": [{"path": s.path.as_posix(), "reason": s.reason} for s in skipped],
-               "summary": tally, "exit_code": code}
+               "summary": tally, "interrupted": interrupted, "exit_code": code}
         click.echo(json.dumps(doc, indent=2))
     else:
         if github:
             for line in github_annotations(outcomes):
                 click.echo(line)
-        click.echo(f"termesc check: {len(outcomes)} design(s): {tally['pass']} passed, "
+        click.echo(f"termesc check: {len(outcomes)} design(s){' (interrupted)' * interrupted}: "
+                   f"{tally['pass']} passed, "
                    f"{tally['fail']} rejected, {tally['error']} unreadable or errored, "
                    f"{tally['gave_up']} gave up; {len(skipped)} file(s) skipped; exit {code}")
     # reports last, so that a report that cannot be written loses nothing printed above
@@ -145,10 +158,8 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
     n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     options = BatchOptions(mode=mode, time_limit_s=time_limit_s, render=render_format)
     progress = _Progress()
-    # a CI runner cancels with SIGTERM: stop as cleanly as on Ctrl-C
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
-        with progress:
+        with _sigterm_as_interrupt(), progress:
             result = run_batch(in_dir, out_dir, options, jobs=n_jobs, force=force,
                                executor=executor, scheduler=scheduler,
                                on_plan=progress.start, on_result=progress.advance)
@@ -156,15 +167,23 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
         _summary(stop.result)
         click.echo(f"termesc batch: interrupted; {len(stop.result.compiled)} design(s) finished "
                    f"and recorded in {out_dir / 'manifest.json'}", err=True)
-        sys.exit(130)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+        sys.exit(EXIT_INTERRUPTED)
     _summary(result)
     sys.exit(result.exit_code)
 
 
 def _raise_interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """A CI runner cancels a job with SIGTERM: stop as cleanly as on Ctrl-C."""
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 class _Progress:
