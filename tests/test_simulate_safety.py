@@ -113,3 +113,29 @@ def test_unbuildable_target_is_reported_not_hung() -> None:
     assert report.stop_reason == "no_progress"
     assert report.blocks_placed == 3
     assert [v.kind for v in report.violations] == ["no_progress"]
+
+
+@st.composite
+def straight_lines(draw: st.DrawFn) -> list[int]:
+    """Heights of a straight line: ends at 1, every step between neighbours at most 1."""
+    length = draw(st.integers(2, 14))
+    heights = [1]
+    for _ in range(length - 2):
+        heights.append(max(1, heights[-1] + draw(st.integers(-1, 1))))
+    while heights[-1] > 2:  # come back down so that the exit can be of height 1
+        heights.append(heights[-1] - 1)
+    heights.append(1)
+    return heights
+
+
+@given(heights=straight_lines(), robots=st.integers(1, 25), cache=st.integers(1, 15),
+       seed=st.integers(0, 2**16))
+def test_straight_lines_of_any_profile_are_built_exactly(heights: list[int], robots: int,
+                                                         cache: int, seed: int) -> None:
+    doc = path_document("profile", [heights], [(x, 0) for x in range(len(heights))])
+    report = simulate(doc, robots=robots, cache_distance_steps=cache, seed=seed,
+                      frame_every=10_000)
+    assert report.is_clean, report.summary()
+    assert report.blocks_placed == sum(heights) - 1
+    assert report.frames[-1].heights.tolist() == [heights]
+    assert sum(r.blocks_placed for r in report.robots) == report.blocks_placed
