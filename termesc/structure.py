@@ -12,7 +12,6 @@ a site is written ``(x, y)``.
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -152,44 +151,74 @@ class Structure:
 
     # -- connectivity ----------------------------------------------------------------------------
     @cached_property
+    def component_labels(self) -> IntArray:
+        """Per cell: 0 for empty, else the 1-based index of its component in :attr:`components`."""
+        return self._label_components()[0]
+
+    @cached_property
     def components(self) -> tuple[tuple[Site, ...], ...]:
         """4-connected components of the footprint, largest first, each in row-major order."""
-        seen: set[Site] = set()
-        parts: list[tuple[Site, ...]] = []
-        for start in self.sites:
-            if start in seen:
+        return self._label_components()[1]
+
+    def _label_components(self) -> tuple[IntArray, tuple[tuple[Site, ...], ...]]:
+        # Flood fill over flat cell indices: much faster than tuples and sets on large maps.
+        width = self.width
+        occupied_arr = (self.target > 0).ravel()
+        occupied = occupied_arr.tolist()
+        size = len(occupied)
+        labels_list = [0] * size
+        label = 0
+        for start in np.flatnonzero(occupied_arr).tolist():
+            if labels_list[start]:
                 continue
-            seen.add(start)
-            queue = deque([start])
-            part: list[Site] = []
-            while queue:
-                cur = queue.popleft()
-                part.append(cur)
-                for n in self.neighbours(cur):
-                    if n not in seen:
-                        seen.add(n)
-                        queue.append(n)
-            parts.append(tuple(sorted(part, key=lambda s: (s[1], s[0]))))
-        parts.sort(key=lambda p: (-len(p), p[0][1], p[0][0]))
-        return tuple(parts)
+            label += 1
+            labels_list[start] = label
+            stack = [start]
+            while stack:
+                cur = stack.pop()
+                x = cur % width
+                for nxt, ok in ((cur - width, cur >= width), (cur + width, True),
+                                (cur - 1, x > 0), (cur + 1, x < width - 1)):
+                    if ok and 0 <= nxt < size and occupied[nxt] and not labels_list[nxt]:
+                        labels_list[nxt] = label
+                        stack.append(nxt)
+        raw = np.asarray(labels_list, dtype=np.int64)
+        sizes = np.bincount(raw, minlength=label + 1)
+        firsts: dict[int, int] = {}
+        for index, lab in enumerate(labels_list):
+            if lab and lab not in firsts:
+                firsts[lab] = index
+        order = sorted(range(1, label + 1), key=lambda lab: (-int(sizes[lab]), firsts[lab]))
+        relabel = np.zeros(label + 1, dtype=np.int64)
+        parts: list[tuple[Site, ...]] = []
+        for new_label, old in enumerate(order, start=1):
+            relabel[old] = new_label
+            cells = np.flatnonzero(raw == old)
+            parts.append(tuple(zip((cells % width).tolist(), (cells // width).tolist(),
+                                   strict=True)))
+        labels = relabel[raw].reshape(self.target.shape)
+        return labels, tuple(parts)
 
     @cached_property
     def outside(self) -> npt.NDArray[np.bool_]:
         """Empty cells connected to the outside of the bounding box, on a grid padded by one."""
         padded = np.zeros((self.depth + 2, self.width + 2), dtype=bool)
         padded[1:-1, 1:-1] = self.target > 0
-        out = np.zeros_like(padded)
-        out[0, 0] = True
-        queue = deque([(0, 0)])
-        h, w = padded.shape
-        while queue:
-            x, y = queue.popleft()
-            for dx, dy in OFFSETS:
-                nx, ny = x + dx, y + dy
-                if 0 <= nx < w and 0 <= ny < h and not padded[ny, nx] and not out[ny, nx]:
-                    out[ny, nx] = True
-                    queue.append((nx, ny))
-        return out
+        width = padded.shape[1]
+        free = (~padded.ravel()).tolist()
+        size = len(free)
+        out = [False] * size
+        out[0] = True
+        stack = [0]
+        while stack:
+            cur = stack.pop()
+            x = cur % width
+            for nxt, ok in ((cur - width, cur >= width), (cur + width, cur + width < size),
+                            (cur - 1, x > 0), (cur + 1, x < width - 1)):
+                if ok and free[nxt] and not out[nxt]:
+                    out[nxt] = True
+                    stack.append(nxt)
+        return np.asarray(out, dtype=bool).reshape(padded.shape)
 
     @cached_property
     def outer_perimeter(self) -> frozenset[Site]:
