@@ -231,11 +231,13 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
                     out.add(r)
         return out
 
-    def progress_key(q: int) -> int:
-        return -n_sites - 1 if state[q] == DOWN else -topo[site[q]]
-
-    def ring_key(q: int) -> int:
-        return (entry_pos - pos[q]) % tour_len
+    # Order of play within a step, kept up to date as robots move (sorting by a list's
+    # __getitem__ is much cheaper than by a Python key function): on the structure minus the
+    # topological position of the site (robots beyond an exit first), on the ring the cells
+    # still to walk to the entry.
+    order_key = [0] * robots
+    beyond_exit_key = -n_sites - 1
+    neg_topo = [-t for t in topo]
 
     def act_structure(r: int) -> bool:
         """One step of a robot on the structure (or just beyond an exit); False if it waits."""
@@ -263,6 +265,7 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
             occ[x] = -1
             if can_attach:
                 state[r] = DOWN
+                order_key[r] = beyond_exit_key
                 pending[r] = x
                 reserved[x] = 1
                 pos[r] = exit_pos[x]
@@ -282,6 +285,7 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
             pending[r] = x
         occ[t] = r
         site[r] = t
+        order_key[r] = neg_topo[t]
         o = only_next[t]
         nxt[r] = o if o != SPLIT else choose(t)
         return True
@@ -298,6 +302,7 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
             on_structure.add(r)
             state[r] = ON
             site[r] = entry
+            order_key[r] = neg_topo[entry]
             occ[entry] = r
             nxt[r] = choose(entry)
             trips[r] += 1
@@ -310,6 +315,7 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
             ground_occ[tour_cell[p]] = -1
             ground_occ[cell] = r
             pos[r] = q
+            order_key[r] -= 1
         walked[r] += 1
         wait[r] = 0
         return True
@@ -342,6 +348,7 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
                     ground_occ[tour_cell[pos[r]]] = -1
                     ground_occ[tour_cell[entry_pos]] = r
                     pos[r] = entry_pos
+                    order_key[r] = 0
                     walked[r] += d
                     wait[r] = 0
                     step += d
@@ -368,7 +375,7 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
 
         if len(on_structure) > 1:
             losers = merge_losers() if has_merges else set()
-            for r in sorted(on_structure, key=progress_key):
+            for r in sorted(on_structure, key=order_key.__getitem__):
                 if act_structure(r):
                     changed = True
             losers = set()
@@ -377,7 +384,7 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
                 changed = act_structure(r)
 
         if len(on_ring) > 1:
-            for r in sorted(on_ring, key=ring_key):
+            for r in sorted(on_ring, key=order_key.__getitem__):
                 if act_ring(r):
                     changed = True
         elif on_ring:
@@ -399,6 +406,7 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
                 state[r] = RING
                 carrying[r] = True  # back from the cache with a block
                 pos[r] = rejoin[r]
+                order_key[r] = (entry_pos - pos[r]) % tour_len
                 on_ring.add(r)
                 wait[r] = 0
                 changed = True
