@@ -204,3 +204,50 @@ def test_lone_robot_shortcut_gives_the_states_of_plain_stepping(robots: int) -> 
     assert quick.completion_time_steps == plain.completion_time_steps
     assert quick.robots == plain.robots
     assert quick.violations == plain.violations
+
+
+def test_long_waits_are_reported_with_place_and_reason(monkeypatch: pytest.MonkeyPatch) -> None:
+    # With a tiny threshold, robots queueing behind each other count as stuck: each entry says
+    # where the robot waited and why; a finished run stays clean.
+    from termesc.simulate import engine
+
+    monkeypatch.setattr(engine, "stuck_limit", lambda world, cache: 3)
+    report = simulate(ramp_document(4), robots=12, cache_distance_steps=2)
+    assert report.is_finished
+    assert report.is_clean
+    assert report.stuck
+    for entry in report.stuck:
+        assert entry.waited_steps == 3
+        assert "occupied" in entry.reason
+        on_grid = 0 <= entry.x < 7 and entry.y == 0
+        assert on_grid == entry.is_on_structure
+    assert report.to_json()["stuck"][0]["position"] == [report.stuck[0].x, report.stuck[0].y]
+
+
+def test_progress_is_reported_up_to_the_last_block() -> None:
+    calls: list[tuple[int, int]] = []
+    report = simulate(line_document(60), robots=3, progress=lambda d, t: calls.append((d, t)))
+    assert calls[-1] == (59, 59)
+    assert all(t == 59 for _, t in calls)
+    assert [d for d, _ in calls] == sorted(d for d, _ in calls)
+    assert report.is_clean
+
+
+def test_a_single_site_structure_is_finished_at_once() -> None:
+    doc = path_document("dot", [[1]], [(0, 0)])
+    report = simulate(doc, robots=3)
+    assert report.is_finished
+    assert report.completion_time_steps == 0
+    assert report.blocks_expected == 0
+
+
+def test_report_json_keys() -> None:
+    data = simulate(line_document(3)).to_json()
+    assert list(data) == ["format", "format_version", "is_finished", "stop_reason",
+                          "completion_time_steps", "steps_run", "blocks_placed",
+                          "blocks_expected", "seed", "parameters", "violations_total",
+                          "violations", "stuck", "robots"]
+    # Walked: climb, one site, on to the exit, step down (4); the ring (6); climb, two sites,
+    # step down (4). Attaching and the cache trip are not walking.
+    assert data["robots"][0] == {"robot": 0, "trips": 2, "blocks_placed": 2,
+                                 "waiting_steps": 0, "steps_walked": 4 + 6 + 4}

@@ -86,3 +86,19 @@ def test_animate_writes_a_gif(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
     json.loads(result.stdout)
+
+
+def test_frame_every_needs_animate(tmp_path: Path) -> None:
+    result = _run(_write(tmp_path, line_document(4)), "--frame-every", "2")
+    assert result.exit_code == 2
+    assert "--animate" in result.stderr
+
+
+def test_document_that_does_not_fit_names_file_and_place(tmp_path: Path) -> None:
+    doc = line_document(4)
+    doc["edges"].append([[1, 0], [0, 0]])  # a cycle back into the entry
+    path = _write(tmp_path, doc)
+    result = _run(path)
+    assert result.exit_code == 3
+    assert result.stderr.startswith(path)
+    assert "E40" in result.stderr
