@@ -234,38 +234,88 @@ def _ignore_sigint() -> None:
 
 
 # -- executors -----------------------------------------------------------------------------------
-class LocalExecutor:
-    """A process pool (forkserver, so no state leaks in from the parent)."""
+JobFunction = Callable[[Job], JobResult]
 
-    def __init__(self, jobs: int) -> None:
+
+def _lost(job: Job, why: str) -> JobResult:
+    return JobResult(job.rel_path, "error", code="E700", exit_code=EXIT_INTERNAL,
+                     reason=f"internal error: {why} while compiling this design")
+
+
+class LocalExecutor:
+    """A process pool (forkserver, so no state leaks in from the parent).
+
+    At most ``jobs`` designs are in the pool at once, so that if a worker process dies (killed,
+    out of memory, a crash in native code) the designs it may have been running are known: each
+    is then run again alone in a fresh pool, the one that kills its worker again is reported as
+    an error, and the rest of the batch goes on.
+    """
+
+    def __init__(self, jobs: int, job_function: JobFunction = run_job) -> None:
         import concurrent.futures
         import multiprocessing
 
-        self._futures_mod = concurrent.futures
+        self._cf = concurrent.futures
         method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() \
             else "spawn"
-        self._pool = concurrent.futures.ProcessPoolExecutor(
-            max_workers=jobs, mp_context=multiprocessing.get_context(method),
-            initializer=_ignore_sigint)
-        self._pending: list[Any] = []
+        self._context = multiprocessing.get_context(method)
+        self._jobs = jobs
+        self._function = job_function
+        self._pool = self._new_pool(jobs)
+        self._window: dict[Any, Job] = {}
+
+    def _new_pool(self, workers: int) -> Any:
+        return self._cf.ProcessPoolExecutor(max_workers=workers, mp_context=self._context,
+                                            initializer=_ignore_sigint)
 
     def run(self, jobs: list[Job]) -> Iterator[JobResult]:
-        self._pending = [self._pool.submit(run_job, job) for job in jobs]
-        for future in self._futures_mod.as_completed(self._pending):
-            yield future.result()
+        queue = list(reversed(jobs))
+        while queue or self._window:
+            while queue and len(self._window) < self._jobs:
+                job = queue.pop()
+                self._window[self._pool.submit(self._function, job)] = job
+            done, _ = self._cf.wait(list(self._window), return_when=self._cf.FIRST_COMPLETED)
+            broken = False
+            for future in done:
+                job = self._window.pop(future)
+                try:
+                    result: JobResult = future.result()
+                except self._cf.process.BrokenProcessPool:
+                    broken = True
+                    self._window[future] = job  # a suspect: see below
+                    continue
+                except Exception as exc:  # e.g. a result that cannot be sent back
+                    result = _lost(job, f"{type(exc).__name__}: {exc}")
+                yield result
+            if broken:
+                suspects = list(self._window.values())
+                self._window.clear()
+                self._pool.shutdown(wait=True, cancel_futures=True)
+                for job in suspects:
+                    yield self._alone(job)
+                self._pool = self._new_pool(self._jobs)
+
+    def _alone(self, job: Job) -> JobResult:
+        pool = self._new_pool(1)
+        try:
+            result: JobResult = pool.submit(self._function, job).result()
+            return result
+        except self._cf.process.BrokenProcessPool:
+            return _lost(job, "the worker process died (killed, out of memory, or a crash)")
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
 
     def stop(self) -> None:
-        for future in self._pending:
+        for future in self._window:
             future.cancel()
         # Workers write nothing but temp files of their own, so they may simply be stopped.
         # ProcessPoolExecutor has no public way to stop a running job before Python 3.14
         # (terminate_workers); the process table is the documented-in-source fallback.
-        processes = list(getattr(self._pool, "_processes", {}).values())
         terminate = getattr(self._pool, "terminate_workers", None)
         if callable(terminate):
             terminate()
         else:
-            for proc in processes:
+            for proc in list(getattr(self._pool, "_processes", {}).values()):
                 with contextlib.suppress(Exception):
                     proc.terminate()
         self._pool.shutdown(wait=True, cancel_futures=True)
@@ -277,8 +327,11 @@ class LocalExecutor:
 class DaskExecutor:
     """A dask.distributed client: on ``scheduler`` if given, else on a loopback LocalCluster."""
 
-    def __init__(self, jobs: int, scheduler: str | None) -> None:
+    def __init__(self, jobs: int, scheduler: str | None,
+                 job_function: JobFunction = run_job) -> None:
         import importlib
+
+        self._function = job_function
 
         try:
             # typed as Any: distributed's annotations are partial, and this is its one boundary
@@ -305,9 +358,17 @@ class DaskExecutor:
         self._futures: list[Any] = []
 
     def run(self, jobs: list[Job]) -> Iterator[JobResult]:
-        self._futures = [self._client.submit(run_job, job, pure=False) for job in jobs]
+        by_key: dict[str, Job] = {}
+        for job in jobs:
+            future = self._client.submit(self._function, job, pure=False)
+            by_key[future.key] = job
+            self._futures.append(future)
         for future in self._distributed.as_completed(self._futures):
-            yield future.result()
+            try:
+                result: JobResult = future.result()
+            except Exception as exc:  # a worker died on it again and again (KilledWorker)
+                result = _lost(by_key[future.key], f"{type(exc).__name__} on the cluster")
+            yield result
 
     def stop(self) -> None:
         with contextlib.suppress(Exception):
@@ -324,13 +385,15 @@ class DaskExecutor:
                 self._cluster.close()
 
 
-def make_executor(name: str, jobs: int, scheduler: str | None) -> LocalExecutor | DaskExecutor:
+def make_executor(name: str, jobs: int, scheduler: str | None,
+                  job_function: JobFunction = run_job) -> LocalExecutor | DaskExecutor:
+    """The executor named ``name``; ``job_function`` is the per-design function it runs."""
     if name == "local":
         if scheduler:
             raise UsageError("E503", "--scheduler needs --executor dask")
-        return LocalExecutor(jobs)
+        return LocalExecutor(jobs, job_function)
     if name == "dask":
-        return DaskExecutor(jobs, scheduler)
+        return DaskExecutor(jobs, scheduler, job_function)
     raise UsageError("E503", f"unknown executor {name!r}: choose local or dask")
 
 
@@ -468,12 +531,15 @@ def plan(in_dir: Path, out_dir: Path, options: BatchOptions) -> tuple[list[Job],
 def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int = 1,
               force: bool = False, executor: str = "local", scheduler: str | None = None,
               on_plan: Callable[[int, int], None] | None = None,
-              on_result: Callable[[Entry], None] | None = None) -> BatchResult:
+              on_result: Callable[[Entry], None] | None = None,
+              job_function: JobFunction = run_job) -> BatchResult:
     """Compile every design under ``in_dir`` into ``out_dir``; see the module docstring.
 
     ``on_plan(to_compile, up_to_date)`` is called once before work starts and ``on_result`` after
-    each design (for progress bars). On ``KeyboardInterrupt`` the pending jobs are cancelled, the
-    manifest of what finished is written, and :class:`BatchInterrupted` is raised.
+    each design (for progress bars); ``job_function`` is what runs a design (``run_job``, or a
+    wrapper around it: it must be importable by the workers). On ``KeyboardInterrupt`` the
+    pending jobs are cancelled, the manifest of what finished is written, and
+    :class:`BatchInterrupted` is raised.
     """
     start = time.perf_counter()
     if jobs < 1:
@@ -499,7 +565,7 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
         on_plan(len(todo), len(result.up_to_date))
     by_path = {job.rel_path: job for job in todo}
     in_label = in_dir.as_posix()
-    pool = make_executor(executor, jobs, scheduler) if todo else None
+    pool = make_executor(executor, jobs, scheduler, job_function) if todo else None
     last_write = time.monotonic()
     try:
         if pool is not None:

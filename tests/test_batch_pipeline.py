@@ -17,9 +17,12 @@ from click.testing import CliRunner
 
 from termesc.batch import (
     BatchOptions,
+    Job,
+    JobResult,
     is_up_to_date,
     read_manifest,
     run_batch,
+    run_job,
     sha256_of,
     without_timing,
 )
@@ -238,3 +241,30 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path: Path) -> None:
                                   "--executor", "dask", "--scheduler", "tcp://127.0.0.1:1"])
     assert r.exit_code == 2 and "E505" in r.output
     assert not (tmp_path / "out" / "manifest.json").exists()
+
+
+def dying_job(job: Job) -> JobResult:
+    """run_job, except that a design named die* kills its worker process outright."""
+    if Path(job.rel_path).name.startswith("die"):
+        os._exit(17)
+    return run_job(job)
+
+
+@pytest.mark.parametrize("executor", [
+    "local", pytest.param("dask", marks=pytest.mark.slow)])
+def test_a_design_that_kills_its_worker_does_not_stop_the_others(tmp_path: Path,
+                                                                 executor: str) -> None:
+    if executor == "dask":
+        pytest.importorskip("distributed")
+    src = tmp_path / "in"
+    shutil.copytree(DATA / "good", src)
+    shutil.copy(DATA / "good" / "line.hmap", src / "die.hmap")
+    shutil.copy(DATA / "good" / "step.hmap", src / "z_after.hmap")
+    out = tmp_path / "out"
+    result = run_batch(src, out, BatchOptions(time_limit_s=10), jobs=2, executor=executor,
+                       job_function=dying_job)
+    statuses = {p: e.status for p, e in result.entries.items()}
+    assert statuses.pop("die.hmap") == "error"
+    assert set(statuses.values()) == {"found"} and len(statuses) == 4
+    assert result.entries["die.hmap"].code == "E700" and result.exit_code == 70
+    assert (out / "z_after.hmap.structpath.json").exists()
