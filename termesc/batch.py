@@ -296,14 +296,19 @@ class LocalExecutor:
                 self._pool = self._new_pool(self._jobs)
 
     def _alone(self, job: Job) -> JobResult:
-        pool = self._new_pool(1)
+        # the solo pool is the current pool, so that stop() can end it on Ctrl-C
+        self._pool = self._new_pool(1)
+        future = self._pool.submit(self._function, job)
+        self._window = {future: job}
         try:
-            result: JobResult = pool.submit(self._function, job).result()
-            return result
+            result: JobResult = future.result()
         except self._cf.process.BrokenProcessPool:
-            return _lost(job, "the worker process died (killed, out of memory, or a crash)")
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+            result = _lost(job, "the worker process died (killed, out of memory, or a crash)")
+        except Exception as exc:
+            result = _lost(job, f"{type(exc).__name__}: {exc}")
+        self._window = {}
+        self._pool.shutdown(wait=True)
+        return result
 
     def stop(self) -> None:
         for future in self._window:
