@@ -321,16 +321,16 @@ def check_design(path: Path, settings: CheckSettings, *, shown_as: str | None = 
         options = CompileOptions(mode=settings.mode,  # type: ignore[arg-type]
                                  time_limit_s=settings.time_limit_s, workers=settings.workers)
         result = compile_structure(structure, options)
+        verification = result.verification
+        if result.structpath is not None and verification is None:
+            # the compiler verifies what it returns; should it not have, check here
+            verification = _verify(structure, result.structpath)
     except TermescError as err:
         return _from_error(err, path, shown, structure, time.perf_counter() - start)
     except Exception as exc:  # a bug in termesc: report it for this design, check the others
         return DesignOutcome(shown, "error", EXIT_INTERNAL, INTERNAL_CODE,
                              f"internal error: {type(exc).__name__}: {exc}",
                              seconds=time.perf_counter() - start, line=1)
-    verification = result.verification
-    if result.structpath is not None and verification is None:
-        # the compiler verifies what it returns; should it not have, check here, never trust
-        verification = _verify(structure, result.structpath)
     seconds = time.perf_counter() - start
     verdict = None
     if verification is not None:
