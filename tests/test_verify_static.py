@@ -252,3 +252,11 @@ def test_large_boustrophedon_is_fast_and_safe(size: int) -> None:
     rows = [[1] * size for _ in range(size)]
     assert verify(None, document_for(rows, chain(path), kind="path", path=path)).is_safe
     assert verify(None, document_for(rows, chain(path))).is_safe
+
+
+def test_e604_entry_other_than_the_structures_fixed_entry() -> None:
+    doc = document_for([[1, 1, 1]], line(3))
+    fixed = Structure(heights=[[1, 1, 1]], entry=(2, 0))
+    report = verify(fixed, doc)
+    assert [v.sites for v in report.violations if v.code == "E604"] == [[(0, 0), (2, 0)]]
+    assert verify(Structure(heights=[[1, 1, 1]], entry=(0, 0)), doc).is_safe

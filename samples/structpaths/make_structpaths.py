@@ -27,6 +27,7 @@ class Sample:
     entry: Site
     edges: list[tuple[Site, Site]]
     path: list[Site] | None = None
+    temporary: list[list[int]] | None = None
 
 
 def along(path: list[Site]) -> list[tuple[Site, Site]]:
@@ -34,8 +35,8 @@ def along(path: list[Site]) -> list[tuple[Site, Site]]:
 
 
 def path_sample(name: str, description: str, heights: list[list[int]],
-                path: list[Site]) -> Sample:
-    return Sample(name, description, heights, "path", path[0], along(path), path)
+                path: list[Site], temporary: list[list[int]] | None = None) -> Sample:
+    return Sample(name, description, heights, "path", path[0], along(path), path, temporary)
 
 
 def boustrophedon(width: int, depth: int) -> list[Site]:
@@ -73,6 +74,9 @@ SAMPLES = [
                 " and (2,1): the path dips to height 1 between (1,1) and (2,1)",
                 [[1, 1, 1, 0], [2, 2, 2, 1]],
                 [(0, 0), (0, 1), (1, 1), (1, 0), (2, 0), (2, 1), (3, 1)]),
+    path_sample("tower_with_stairs",
+                "a height-3 tower reached over temporary blocks: 1 1+1 3 1+1 1 builds 1-2-3-2-1",
+                [[1, 1, 3, 1, 1]], [(x, 0) for x in range(5)], temporary=[[0, 1, 0, 1, 0]]),
     Sample("plus", "a plus with a height-2 centre: the path splits into three exits",
            [[0, 1, 0], [1, 2, 1], [0, 1, 0]], "graph", (1, 0),
            [((1, 0), (1, 1)), ((1, 1), (0, 1)), ((1, 1), (2, 1)), ((1, 1), (1, 2))]),
@@ -98,12 +102,16 @@ SAMPLES = [
 
 def hmap_text(sample: Sample) -> str:
     lines = [f"# name: {sample.name}", f"# description: {sample.description}"]
-    lines += [" ".join("." if h == 0 else str(h) for h in row) for row in sample.heights]
+    temp = sample.temporary or [[0] * len(row) for row in sample.heights]
+    lines += [" ".join("." if h == 0 else f"{h}+{t}" if t else str(h)
+                       for h, t in zip(row, trow, strict=True))
+              for row, trow in zip(sample.heights, temp, strict=True)]
     return "\n".join(lines) + "\n"
 
 
 def document(sample: Sample) -> dict[str, object]:
-    sites = {(x, y) for y, row in enumerate(sample.heights) for x, h in enumerate(row) if h}
+    sites = {(x, y) for y, row in enumerate(sample.heights) for x, h in enumerate(row)
+             if h or (sample.temporary and sample.temporary[y][x])}
     has_succ = {a for a, _ in sample.edges}
     exits = sorted((s for s in sites if s not in has_succ), key=lambda s: (s[1], s[0]))
     doc: dict[str, object] = {
@@ -111,7 +119,8 @@ def document(sample: Sample) -> dict[str, object]:
         "format_version": "1.0",
         "structure": {"name": sample.name, "description": sample.description,
                       "width": len(sample.heights[0]), "depth": len(sample.heights),
-                      "heights": sample.heights},
+                      "heights": sample.heights,
+                      **({"temporary": sample.temporary} if sample.temporary else {})},
         "kind": sample.kind,
         "entry": list(sample.entry),
         "exits": [list(e) for e in exits],

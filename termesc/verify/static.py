@@ -123,6 +123,10 @@ def check_static(parsed: ParsedStructpath) -> tuple[list[Violation], dict[str, i
         if graph.indeg[entry]:
             preds = [at(int(a)) for a in src[dst == entry].tolist()]
             out.add("E604", f"entry {parsed.entry} has a predecessor", [parsed.entry, *preds])
+    fixed = structure.entry
+    if fixed is not None and fixed != parsed.entry:
+        out.add("E604", f"entry {parsed.entry} is not the structure's fixed entry {fixed}",
+                [parsed.entry, fixed])
     sources = np.flatnonzero(is_site & (graph.indeg == 0) & ~isolated)
     for i in sources.tolist():
         if i != entry:
