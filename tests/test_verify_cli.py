@@ -23,7 +23,8 @@ def run(*args: str) -> tuple[int, str, str]:
 
 @pytest.mark.parametrize("name, code", [
     ("line", 0), ("ramp", 0), ("u_shape", 0), ("serpentine", 0), ("folded_safe", 0),
-    ("plus", 0), ("tower_with_stairs", 0), ("diamond_merge", 0), ("wide_branches", 0), ("folded_dip_unsafe", 1),
+    ("plus", 0), ("tower_with_stairs", 0), ("diamond_merge", 0), ("wide_branches", 0),
+    ("folded_dip_unsafe", 1),
     ("merge_opposite_unsafe", 1), ("fig6c_parallel_unsafe", 1),
 ])
 def test_samples_have_their_documented_verdict(samples_dir: Path, name: str, code: int) -> None:
