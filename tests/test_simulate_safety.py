@@ -88,8 +88,9 @@ def test_sample_structpaths_behave_as_labelled(samples_dir: Path) -> None:
        cache=st.integers(1, 12), width=st.integers(2, 5), rows=st.integers(2, 3))
 def test_merges_never_deadlock(seed: int, robots: int, cache: int, width: int,
                                rows: int) -> None:
+    # Random routing can need many trips to reach a far corner: a generous step limit.
     report = simulate(band_document(width, rows), robots=robots, cache_distance_steps=cache,
-                      seed=seed)
+                      seed=seed, max_steps=300_000)
     assert report.is_finished, report.summary()
     assert report.violations_total == 0, report.summary()
     assert report.stuck == ()
@@ -100,7 +101,7 @@ def test_merges_with_heights_never_deadlock(seed: int, robots: int) -> None:
     # The band's middle rises to 2: merges happen at two levels.
     heights = [[1, 1, 1, 1], [1, 2, 2, 1], [1, 1, 1, 1]]
     report = simulate(band_document(4, 3, heights), robots=robots, cache_distance_steps=4,
-                      seed=seed)
+                      seed=seed, max_steps=300_000)
     assert report.is_finished, report.summary()
     assert report.violations_total == 0, report.summary()
 
@@ -110,9 +111,19 @@ def test_unbuildable_target_is_reported_not_hung() -> None:
     doc = path_document("tower", [[1, 3, 1]], [(0, 0), (1, 0), (2, 0)])
     report = simulate(doc, robots=2, cache_distance_steps=3)
     assert not report.is_finished
-    assert report.stop_reason == "no_progress"
+    assert report.stop_reason == "stalled"
     assert report.blocks_placed == 3
-    assert [v.kind for v in report.violations] == ["no_progress"]
+    assert [v.kind for v in report.violations] == ["stalled"]
+
+
+def test_rare_routes_are_slow_not_stalled() -> None:
+    # On a 2 x 7 band a block for the top row's far end needs a robot to choose east at every
+    # split (1 in 64 trips): long stretches without an attachment, but never a stall.
+    report = simulate(band_document(7, 2), robots=1, cache_distance_steps=2, seed=0,
+                      max_steps=500_000)
+    assert report.is_clean, report.summary()
+    assert report.completion_time_steps is not None
+    assert report.completion_time_steps > 10 * report.parameters["stuck_after_steps"]
 
 
 @st.composite

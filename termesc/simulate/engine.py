@@ -20,7 +20,7 @@ from termesc.simulate.frames import Frame, RobotMark
 from termesc.simulate.report import (
     DEADLOCK,
     FINISHED,
-    NO_PROGRESS,
+    STALLED,
     STEP_LIMIT,
     RobotStats,
     SimulationReport,
@@ -57,7 +57,7 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
     big_l = cache_distance_steps
     limit = max_steps if max_steps is not None else default_step_limit(world, robots, big_l)
     stuck_after = stuck_limit(world, big_l)
-    no_progress_after = 5 * stuck_after + 10 * robots
+    stall_check_after = stuck_after  # steps without an attachment before looking for one
     blocks_expected = world.blocks_expected
 
     target = list(world.target)
@@ -123,6 +123,7 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
     frames: list[Frame] = []
     blocks_placed = 0
     last_attach = 0
+    last_stall_check = 0
     step = 0
     stop_reason = STEP_LIMIT
     completion: int | None = None
@@ -423,11 +424,18 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
             record("deadlock", f"no robot can act: {blocks_placed} of {blocks_expected} "
                    "blocks placed", None, ())
             break
-        if step - last_attach > no_progress_after:
-            stop_reason = NO_PROGRESS
-            record("no_progress", f"no block attached for {step - last_attach} steps: "
-                   f"{blocks_placed} of {blocks_expected} placed", None, ())
-            break
+        if step - max(last_attach, last_stall_check) > stall_check_after:
+            # Long without an attachment: is there still a site where the rule holds? If so the
+            # robots have only not got there yet (random choices at splits can take long);
+            # if not, and nobody is attaching, nothing will ever change the heights again.
+            last_stall_check = step
+            if not any(pending[r] >= 0 for r in on_structure) and not any(
+                    h[x] < target[x] and not reserved[x] and rule_holds(x)
+                    for x in range(n_sites)):
+                stop_reason = STALLED
+                record("stalled", f"the rule holds at no unfinished site: {blocks_placed} of "
+                       f"{blocks_expected} blocks placed, nothing can be attached", None, ())
+                break
     else:
         stop_reason = FINISHED
         completion = step

@@ -11,7 +11,7 @@ from termesc.simulate.frames import Frame
 #: Why a run stopped.
 FINISHED = "finished"
 DEADLOCK = "deadlock"
-NO_PROGRESS = "no_progress"
+STALLED = "stalled"
 STEP_LIMIT = "step_limit"
 
 
@@ -36,7 +36,8 @@ class Violation:
 
     Kinds: ``sandwich`` (a block pushed between two blocks at its level on opposite sides),
     ``step_of_two`` (a height step of 2 or more on an edge before completion), ``over_target``,
-    ``deadlock`` (nobody can act) and ``no_progress`` (robots move but nothing is attached).
+    ``deadlock`` (nobody can act) and ``stalled`` (robots move, but the rule holds at no
+    unfinished site: nothing can ever be attached).
     """
 
     kind: str
