@@ -146,8 +146,8 @@ def discover(paths: Iterable[str | os.PathLike[str]],
     """Design files named by ``paths``: files as given, folders searched recursively.
 
     A file named explicitly is always checked (an unknown format is then an error for it);
-    inside a folder, a file counts when its extension is a design format's and a reader
-    recognises its content; the rest are listed as skipped.
+    inside a folder, a file counts when its extension is one a reader handles (the reader then
+    reads it by its content); the rest are listed as skipped.
     """
     designs: list[Path] = []
     skipped: list[Skipped] = []
@@ -174,9 +174,9 @@ def discover(paths: Iterable[str | os.PathLike[str]],
                 # content sniffing alone would take any text with commas for CSV (a README,
                 # a script): in a folder, the name must say "design" too
                 skipped.append(Skipped(f, "not a design file extension"))
-            elif _detect(f) is None:
-                skipped.append(Skipped(f, "no reader recognises this format"))
             else:
+                # a file of a design's name is checked even when it cannot be read: skipping
+                # it would let CI pass without looking at it
                 add(f)
     return designs, skipped
 

@@ -280,3 +280,20 @@ def test_a_structpath_the_compiler_did_not_verify_is_verified_here(
     monkeypatch.setattr("termesc.search.compile_structure", whole)
     o = check_design(design, CheckSettings())
     assert o.is_pass and o.verdict == "safe"
+
+
+def test_an_unreadable_design_in_a_folder_is_an_error_not_a_skip(
+        fake: None, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    locked = _write(tmp_path / "locked.hmap", "1 1\n")
+    real_read = Path.read_bytes
+
+    def read_bytes(self: Path) -> bytes:
+        if self.name == "locked.hmap":
+            raise PermissionError(13, "Permission denied")
+        return real_read(self)
+
+    monkeypatch.setattr(Path, "read_bytes", read_bytes)
+    designs, skipped = discover([tmp_path])
+    assert designs == [locked] and not skipped
+    o = check_design(locked, CheckSettings())
+    assert (o.status, o.code, o.exit_code) == ("error", "E002", 3)
