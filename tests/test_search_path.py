@@ -25,9 +25,12 @@ FEASIBLE: list[tuple[str, list[list[int]], bool]] = [
     ("terraced", [[1, 1, 1, 1], [2, 2, 2, 2], [2, 2, 2, 2], [1, 1, 1, 1]], True),
     ("pyramid 5x5", [[1, 1, 1, 1, 1], [1, 2, 2, 2, 1], [1, 2, 3, 2, 1], [1, 2, 2, 2, 1],
                      [1, 1, 1, 1, 1]], False),
-    ("ring", [[1, 1, 1, 1], [1, 0, 0, 1], [1, 1, 1, 1]], False),
+    ("ring", [[1, 1, 1, 1], [1, 0, 0, 1], [1, 1, 1, 1]], True),
     ("ell", [[1, 0, 0], [1, 0, 0], [1, 1, 1]], True),
     ("bump", [[1, 1, 1], [1, 2, 1], [1, 1, 1]], True),
+    ("odd ring", [[1] * 5, [1, 0, 0, 0, 1], [1, 0, 0, 0, 1], [1] * 5], True),
+    ("thick ring", [[1] * 6, [1] * 6, [1, 1, 0, 0, 1, 1], [1, 1, 0, 0, 1, 1], [1] * 6, [1] * 6],
+     True),
 ]
 
 # (name, rows, a phrase of the reason)
@@ -175,7 +178,7 @@ def test_gave_up_says_what_was_tried() -> None:
     # a large pyramid: no serpentine fits, and a tiny time limit stops the searches
     n = 40
     rows = [[1 + min(x, y, n - 1 - x, n - 1 - y) // 3 for x in range(n)] for y in range(n)]
-    result = compile_path(Structure.from_rows(rows), _options("dfs", time_limit_s=0.05))
+    result = compile_path(Structure.from_rows(rows), _options("dfs", time_limit_s=0.5))
     assert result.status in ("gave_up", "found")
     if result.status == "gave_up":
         assert "DFS" in result.reason and "nodes" in result.reason

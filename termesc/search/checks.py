@@ -155,9 +155,71 @@ def _why_not_end(problem: PathProblem, i: int) -> str:
     return "the fixed entry and exit are elsewhere"
 
 
+def forced_steps(problem: PathProblem) -> str | None:
+    """Directed steps (:func:`~termesc.search.rules.step_allowed`), propagated to a fixpoint.
+
+    A site that cannot end the path needs a successor; if only one step leaves it, that step is
+    taken, so no other site can step to the same successor (and the same for predecessors).
+    A site left with no way out, or no way in, proves that no path exists.
+    """
+    n = problem.n
+    if n == 1:
+        return None
+    succ = [set(v) for v in problem.succ]
+    pred = [set(v) for v in problem.pred]
+    can_start, can_end = set(problem.starts), set(problem.ends)
+    forced = False
+    work = list(range(n))
+    queued = [True] * n
+    while work:
+        x = work.pop()
+        queued[x] = False
+        site = problem.sites[x]
+        if not succ[x] and x not in can_end:
+            how = "once the forced steps are followed" if forced else "at all"
+            return (f"{fmt(site)} cannot be left {how}: every step from it breaks the height or "
+                    "no-sandwich rule, and it cannot be last")
+        if not pred[x] and x not in can_start:
+            how = "once the forced steps are followed" if forced else "at all"
+            return (f"{fmt(site)} cannot be entered {how}: every step into it breaks the height "
+                    "or no-sandwich rule, and it cannot be the entry")
+        changed: set[int] = set()
+        if len(succ[x]) == 1 and x not in can_end:
+            (y,) = succ[x]
+            if len(pred[y]) > 1:
+                for z in pred[y] - {x}:
+                    succ[z].discard(y)
+                    changed.add(z)
+                pred[y] = {x}
+                changed.add(y)
+            if x in succ[y] and n > 2:  # a two-site cycle
+                succ[y].discard(x)
+                pred[x].discard(y)
+                changed.update((x, y))
+        if len(pred[x]) == 1 and x not in can_start:
+            (w,) = pred[x]
+            if len(succ[w]) > 1:
+                for z in succ[w] - {x}:
+                    pred[z].discard(w)
+                    changed.add(z)
+                succ[w] = {x}
+                changed.add(w)
+            if x in pred[w] and n > 2:
+                pred[w].discard(x)
+                succ[x].discard(w)
+                changed.update((x, w))
+        if changed:
+            forced = True
+        for z in changed:
+            if not queued[z]:
+                queued[z] = True
+                work.append(z)
+    return None
+
+
 #: The proofs in the order they run.
 CHECKS: tuple[Check, ...] = (no_entry, trench, disconnected, no_last_site, single_site_ends,
-                             chessboard, dead_ends)
+                             chessboard, dead_ends, forced_steps)
 
 
 def first_proof(problem: PathProblem) -> str | None:

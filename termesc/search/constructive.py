@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+import numpy as np
+
 from termesc.structure import Site, Structure
 
 
@@ -75,7 +77,81 @@ def serpentines(structure: Structure) -> Iterator[list[Site]]:
                     yield order
 
 
+def _ring_shape(occupied: np.ndarray) -> tuple[int, int, int, int] | None:
+    """For a full bounding box minus one rectangular courtyard strictly inside it, the band
+    thicknesses (top, bottom, left, right); else None."""
+    depth, width = occupied.shape
+    holes = ~occupied
+    if not holes.any():
+        return None
+    ys, xs = holes.nonzero()
+    x0, x1, y0, y1 = int(xs.min()), int(xs.max()), int(ys.min()), int(ys.max())
+    if int(holes.sum()) != (x1 - x0 + 1) * (y1 - y0 + 1):
+        return None
+    if x0 == 0 or y0 == 0 or x1 == width - 1 or y1 == depth - 1:
+        return None
+    return y0, depth - 1 - y1, x0, width - 1 - x1
+
+
+def _ring_order(width: int, depth: int, top: int, bottom: int, left: int,
+                right: int) -> list[Site] | None:
+    """A sweep of a rectangular ring, in its own coordinates, or None if its sizes do not fit.
+
+    The left band (with the bottom-left corner) by columns, the bottom band by columns up to the
+    first column of the right band, then Gamma-shaped lanes, each a row of the top band joined
+    to a column of the right band, alternating direction, the outermost lane ending on a corner.
+    """
+    if top != right or (width - right - left + 1) % 2 == 0:
+        return None
+    order: list[Site] = []
+    for x in range(left):                      # phase A: must end at the bottom of column left-1
+        down = (left - 1 - x) % 2 == 0
+        ys = range(top, depth) if down else range(depth - 1, top - 1, -1)
+        order.extend((x, y) for y in ys)
+    for i, x in enumerate(range(left, width - right + 1)):   # phase B: ends at the top
+        ys = range(depth - 1, depth - bottom - 1, -1) if i % 2 == 0 \
+            else range(depth - bottom, depth)
+        order.extend((x, y) for y in ys)
+    up_left = True                             # lane right-1 starts above phase B's end
+    for r in range(right - 1, -1, -1):
+        col = width - 1 - r
+        low = depth - bottom - 1 if r == right - 1 else depth - 1
+        lane = [(col, y) for y in range(low, r, -1)] + [(col, r)] + \
+            [(x, r) for x in range(col - 1, -1, -1)]
+        order.extend(lane if up_left else reversed(lane))
+        up_left = not up_left
+    return order
+
+
+def ring_sweeps(structure: Structure) -> Iterator[list[Site]]:
+    """Sweeps of a rectangular courtyard ring, in each of the 8 orientations that fit."""
+    x_min, y_min, x_max, y_max = structure.bounding_box
+    occupied = structure.target[y_min:y_max + 1, x_min:x_max + 1] > 0
+    for transpose in (False, True):
+        grid = occupied.T if transpose else occupied
+        for flip_x in (False, True):
+            for flip_y in (False, True):
+                view = grid[::-1 if flip_y else 1, ::-1 if flip_x else 1]
+                shape = _ring_shape(view)
+                if shape is None:
+                    return
+                depth, width = view.shape
+                order = _ring_order(width, depth, *shape)
+                if order is None:
+                    continue
+                out: list[Site] = []
+                for x, y in order:
+                    gx = width - 1 - x if flip_x else x
+                    gy = depth - 1 - y if flip_y else y
+                    if transpose:
+                        gx, gy = gy, gx
+                    out.append((gx + x_min, gy + y_min))
+                yield out
+
+
 def candidates(structure: Structure) -> Iterator[tuple[str, list[Site]]]:
     """Every constructive order with its family name, cheapest first."""
     for order in serpentines(structure):
         yield "serpentine", order
+    for order in ring_sweeps(structure):
+        yield "ring sweep", order

@@ -2,9 +2,10 @@
 
 Model (exact, so INFEASIBLE is a proof):
 
-- one literal per walkable arc u->v (4-adjacent, |dh| <= 1), plus arcs from a dummy node to
-  every possible first site and from every possible last site back to it; ``AddCircuit`` over
-  them makes the arcs one Hamiltonian path from an entry to an exit;
+- one literal per allowed arc u->v (4-adjacent, |dh| <= 1, and not a step down that strands a
+  pair of u: :func:`~termesc.search.rules.step_allowed`, a consequence of the rule), plus arcs
+  from a dummy node to every possible first site and from every possible last site back to
+  it; ``AddCircuit`` over them makes the arcs one Hamiltonian path from an entry to an exit;
 - ``pos[s]``, the position of s on the path: ``pos[v] = pos[u] + 1`` on a chosen arc, 0 at the
   first site;
 - for every level m >= 2 that some pair needs, ``low_m[s]``: how many sites lower than m come
@@ -19,7 +20,8 @@ Solver statuses become :class:`~termesc.search.path.EngineOutcome` here and nowh
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import time
+from typing import TYPE_CHECKING, Any
 
 from ortools.sat.python import cp_model
 
@@ -45,7 +47,7 @@ def build_model(problem: PathProblem) -> tuple[cp_model.CpModel, list[cp_model.I
         low[m] = [model.new_int_var(0, below, f"low{m}_{i}") for i in range(n)]
     arcs: list[tuple[int, int, cp_model.IntVar]] = []
     for u in range(n):
-        for v in problem.moves[u]:
+        for v in problem.succ[u]:
             lit = model.new_bool_var(f"a{u}_{v}")
             arcs.append((u, v, lit))
             model.add(pos[v] == pos[u] + 1).only_enforce_if(lit)
@@ -75,27 +77,45 @@ def build_model(problem: PathProblem) -> tuple[cp_model.CpModel, list[cp_model.I
     return model, pos
 
 
+def _solve(model: cp_model.CpModel, time_limit_s: float, workers: int,
+           seed: int) -> tuple[cp_model.CpSolver, Any]:
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = max(0.01, time_limit_s)
+    solver.parameters.num_workers = workers
+    solver.parameters.random_seed = seed
+    status = solver.solve(model)
+    return solver, status
+
+
 def run_cpsat(problem: PathProblem, time_limit_s: float,
               options: CompileOptions) -> EngineOutcome:
     """Solve the model within ``time_limit_s`` with ``options.workers`` workers.
 
-    With one worker CP-SAT is deterministic for a seed; with more, ``interleave_search`` keeps
-    it deterministic (workers are scheduled in fixed batches), at some cost in speed.
+    One worker is deterministic for a seed. Several workers race and are not, so when they find
+    a path the model is solved again with one worker (in the time left) and that answer is
+    used: the output then depends only on the input, options and seed. Only if the single
+    worker runs out of time is the racing answer kept (``stats["deterministic"]`` is False).
     """
     if not problem.starts or not problem.ends:
         return EngineOutcome("infeasible", None, "CP-SAT: no site can begin or end the path")
+    start = time.perf_counter()
     model, pos = build_model(problem)
-    solver = cp_model.CpSolver()
-    solver.parameters.max_time_in_seconds = max(0.01, time_limit_s)
-    solver.parameters.num_workers = max(1, options.workers)
-    solver.parameters.random_seed = options.seed
-    if options.workers > 1:
-        solver.parameters.interleave_search = True
-    status = solver.solve(model)
-    stats = {"status": solver.status_name(status), "wall_s": round(solver.wall_time, 3),
-             "branches": solver.num_branches, "conflicts": solver.num_conflicts}
+    workers = max(1, options.workers)
+    solver, status = _solve(model, time_limit_s - (time.perf_counter() - start), workers,
+                            options.seed)
+    stats: dict[str, object] = {"status": solver.status_name(status),
+                                "wall_s": round(solver.wall_time, 3),
+                                "branches": solver.num_branches,
+                                "conflicts": solver.num_conflicts, "deterministic": True}
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         order = sorted(range(problem.n), key=lambda i: solver.value(pos[i]))
+        if workers > 1:
+            left = time_limit_s - (time.perf_counter() - start)
+            again, again_status = _solve(model, left, 1, options.seed)
+            if again_status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+                order = sorted(range(problem.n), key=lambda i: again.value(pos[i]))
+            else:
+                stats["deterministic"] = False
         return EngineOutcome("found", tuple(order), "", stats)
     if status == cp_model.INFEASIBLE:
         return EngineOutcome("infeasible", None,

@@ -51,6 +51,7 @@ class _Run:
         self.p = problem
         self.n = problem.n
         self.moves = problem.moves
+        self.succ = [frozenset(v) for v in problem.succ]
         self.rank = rank
         self.node_limit = node_limit
         self.deadline = deadline
@@ -177,13 +178,15 @@ class _Run:
         visited, free, rank = self.visited, self.free, self.rank
         cands = [u for u in self.moves[head] if not visited[u]]
         near = [u for u in cands if free[u] <= 1]
+        allowed = self.succ[head]
         # a site that would be stranded must be taken now; so must a dead end beside the head
         # when another dead end already claims the exit
         for u in near:
             if free[u] == 0:
-                return [u]
+                return [u] if u in allowed else []
         if self.low - len(near) >= 1 and near:
-            return near if len(near) == 1 else []
+            return near if len(near) == 1 and near[0] in allowed else []
+        cands = [u for u in cands if u in allowed]
         cands.sort(key=lambda u: (free[u], rank[u]))
         return cands
 

@@ -31,8 +31,12 @@ if TYPE_CHECKING:
     from termesc.search import CompileOptions, CompileResult, Status
     from termesc.structure import Structure
 
-#: In auto mode, the share of the time left that the DFS may use before CP-SAT takes over.
-AUTO_DFS_SHARE = 0.35
+#: In auto mode the DFS may use this share of the time left, and at most
+#: ``AUTO_DFS_BASE_S + AUTO_DFS_PER_SITE_S * sites``, before CP-SAT takes over: the DFS finds
+#: paths quickly when they are plentiful, CP-SAT proves their absence far better.
+AUTO_DFS_SHARE = 0.25
+AUTO_DFS_BASE_S = 0.5
+AUTO_DFS_PER_SITE_S = 0.002
 
 
 @dataclass(frozen=True)
@@ -77,8 +81,8 @@ def run_constructive(problem: PathProblem, time_limit_s: float,
         if path_violation(structure, order, problem.fixed_entry, problem.fixed_exit) is None:
             return EngineOutcome("found", tuple(problem.index[s] for s in order),
                                  f"{family} order", {"candidates": tried, "family": family})
-    return EngineOutcome("gave_up", None, f"constructive: none of {tried} serpentine orders "
-                         "keeps every rule", {"candidates": tried})
+    return EngineOutcome("gave_up", None, f"constructive: none of {tried} serpentine or ring "
+                         "orders keeps every rule", {"candidates": tried})
 
 
 def run_dfs_engine(problem: PathProblem, time_limit_s: float,
@@ -146,7 +150,8 @@ def compile_path(structure: Structure, options: CompileOptions) -> CompileResult
             break
         budget = left
         if options.solver == "auto" and name == "dfs":
-            budget = max(0.05, left * AUTO_DFS_SHARE)
+            budget = max(0.05, min(left * AUTO_DFS_SHARE,
+                                   AUTO_DFS_BASE_S + AUTO_DFS_PER_SITE_S * problem.n))
         tried.append(name)
         out = engine(name)(problem, budget, options)
         stats[name] = out.stats

@@ -185,6 +185,7 @@ class PathProblem:
     """A structure indexed for search: sites 0..n-1 in row-major order.
 
     ``moves[i]``: walkable neighbours of site i (4-adjacent, |dh| <= 1), in N, E, S, W order.
+    ``succ[i]``/``pred[i]``: the directed steps the rule allows (:func:`step_allowed`).
     ``starts``/``ends``: sites a path may begin/end at (fixed entry and exit honoured).
     ``pairs``: the no-sandwich constraints as (x, a, b, m) site indices.
     """
@@ -199,6 +200,8 @@ class PathProblem:
     ends: tuple[int, ...]
     fixed_entry: Site | None
     fixed_exit: Site | None
+    succ: tuple[tuple[int, ...], ...] = ()
+    pred: tuple[tuple[int, ...], ...] = ()
 
     @classmethod
     def build(cls, structure: Structure, entry: Site | None = None,
@@ -217,7 +220,18 @@ class PathProblem:
                        if s in structure.entry_candidates and (entry is None or s == entry))
         ends = tuple(i for i, s in enumerate(sites)
                      if can_end(structure, s) and (exit is None or s == exit))
-        return cls(structure, sites, index, targets, moves, pairs, starts, ends, entry, exit)
+        own: list[list[Pair]] = [[] for _ in sites]
+        for pair in pairs:
+            own[pair[0]].append(pair)
+        succ = tuple(tuple(v for v in moves[u] if step_allowed(own[u], targets, v))
+                     for u in range(len(sites)))
+        pred_lists: list[list[int]] = [[] for _ in sites]
+        for u, vs in enumerate(succ):
+            for v in vs:
+                pred_lists[v].append(u)
+        pred = tuple(tuple(p) for p in pred_lists)
+        return cls(structure, sites, index, targets, moves, pairs, starts, ends, entry, exit,
+                   succ, pred)
 
     @property
     def n(self) -> int:
@@ -225,6 +239,22 @@ class PathProblem:
 
     def to_sites(self, order: Sequence[int]) -> list[Site]:
         return [self.sites[i] for i in order]
+
+
+def step_allowed(own_pairs: Sequence[Pair], targets: Sequence[int], v: int) -> bool:
+    """Whether a path may step from X (whose pairs are ``own_pairs``) straight to ``v``.
+
+    Stepping to a site lower than m ends X's run at level m: a pair (X, A, B, m) of X that
+    ``v`` does not settle (v is neither A nor B) can then never be settled. So a path leaves X
+    downwards only across the pair that v belongs to, or where every other pair is low enough.
+
+    >>> step_allowed([(0, 1, 2, 2), (0, 3, 4, 2)], [2, 2, 2, 1, 2], 3)
+    False
+    >>> step_allowed([(0, 1, 2, 1), (0, 3, 4, 1)], [2, 1, 2, 1, 2], 3)
+    True
+    """
+    t = targets[v]
+    return all(m <= t or v in (a, b) for _, a, b, m in own_pairs)
 
 
 class OrderingTracker:
