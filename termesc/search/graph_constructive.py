@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from termesc.search.graph_greedy import greedy_order, orient_by_order
 from termesc.search.graph_proofs import bfs_distance
 from termesc.search.graph_repair import repair
 from termesc.search.graph_rules import (
@@ -91,6 +92,30 @@ def _potentials() -> Iterator[tuple[str, Potential]]:
     yield "l1", l1_distance
 
 
+def _greedy_refined(grid: SiteGrid, entry: int, attempts: list[Attempt],
+                    deadline: float | None, rounds: int = 6
+                    ) -> tuple[bool, BoolArray, IntArray] | None:
+    """The greedy order, made strict at the sites whose promises the exact checker refused."""
+    strict: frozenset[int] = frozenset()
+    priority = bfs_distance(grid, entry)
+    last: tuple[bool, BoolArray, IntArray] | None = None
+    for _ in range(rounds):
+        greedy = greedy_order(grid, entry, priority, strict=strict, deadline=deadline)
+        if not greedy.complete:
+            return last
+        out = orient_by_order(grid, greedy.rank)
+        found = check_orientation(grid, out, entry, order=greedy.rank, max_violations=200)
+        attempts.append(Attempt(entry, "greedy", found))
+        last = (not found, out, greedy.rank)
+        if not found:
+            return last
+        bad = {grid.index_of(v.sites[0]) for v in found if v.rule == "sandwich"}
+        if not bad or bad <= strict:
+            return last
+        strict = strict | bad
+    return last
+
+
 def orient_constructive(grid: SiteGrid, fixed_entry: int | None, *, seed: int = 0,
                         deadline: float | None = None, max_entries: int = 24,
                         repair_rounds: int = 400) -> ConstructiveOutcome:
@@ -112,6 +137,15 @@ def orient_constructive(grid: SiteGrid, fixed_entry: int | None, *, seed: int = 
             candidates.append((name, out, phi))
             if deadline is not None and time.perf_counter() > deadline:
                 return ConstructiveOutcome(None, None, entry, "", attempts)
+        greedy = _greedy_refined(grid, entry, attempts, deadline)
+        if greedy is not None and greedy[0]:
+            out, rank = greedy[1], greedy[2]
+            return ConstructiveOutcome(out, rank, entry, "greedy", attempts)
+        if greedy is not None:
+            candidates.insert(0, ("greedy", greedy[1], greedy[2]))
+        else:
+            attempts.append(Attempt(entry, "greedy", [Violation(
+                "stuck", "E609", (), "greedy order: the remaining sites would break a rule")]))
         for (name, out, _), soft in itertools.product(candidates, (True, False)):
             fixed = repair(grid, out, entry, rounds=repair_rounds, deadline=deadline,
                            soft_cliffs=soft)

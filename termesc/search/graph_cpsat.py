@@ -1,18 +1,22 @@
-"""An exact CP-SAT model of graph structpaths, for hard small cases and proofs of infeasibility.
+"""An exact CP-SAT model of graph structpaths, for hard cases and proofs of infeasibility.
 
-Variables: two booleans per walkable pair (an edge either way, or none) and an integer rank per
-site. Constraints, each exactly a rule of MODEL.md:
+It rests on one observation: if a graph structpath exists, one exists in which *every* walkable
+pair has an edge, oriented along a topological order of the first (its entry, the only source,
+goes first). Adding an edge consistent with that order creates no cycle, gives no site but the
+entry's successors a new predecessor, removes no successor, and only adds reachability, so every
+rule still holds. The model therefore has one boolean per walkable pair (its direction) and an
+integer rank per site:
 
-* acyclic: an edge ``u -> v`` forces ``rank[u] < rank[v]`` (every DAG has such a numbering);
-* one entry (fixed, or one height-1 outer-perimeter site chosen), the only site without a
-  predecessor; it follows that every site is reachable from it, since a DAG's sites are reachable
-  from its sources;
+* acyclic: the direction of each pair orders the ranks of its two sites;
+* one entry (fixed, or one height-1 outer-perimeter site chosen) with every edge pointing out;
+  every other site has a predecessor (so all are reachable from the entry);
 * every site without a successor is a height-1 outer-perimeter site;
-* the no-sandwich rule, for every site ``X`` and opposite sites ``A``, ``B``: with
-  ``m = min(t[X], t[A], t[B])``, booleans ``R[v]`` mark sites reachable from ``X`` through sites
-  of target at least ``m``; ``R[v]`` needs a supporting predecessor ``u`` with ``R[u]`` and the
-  edge ``u -> v``; since ranks fall along supports, a true ``R[v]`` is truly reachable, and any
-  truly reachable site can be marked. ``R[A] or R[B]`` is required.
+* the no-sandwich rule for site ``X`` and opposite sites ``A``, ``B`` with
+  ``m = min(t[X], t[A], t[B])``: a walkable neighbour serves only as a direct successor (if it is
+  not one it is a predecessor, which a DAG cannot reach); a neighbour across a cliff must be
+  reachable through sites of target at least ``m``: booleans ``R[v]`` need a supporting
+  predecessor ``u`` with ``R[u]`` and the edge ``u -> v``; ranks fall along supports, so a true
+  ``R[v]`` is truly reachable, and any truly reachable site can be marked.
 
 The trench rule does not depend on the structpath and is proved before the model is built. So
 INFEASIBLE from this model is a proof that no graph structpath exists.
@@ -56,51 +60,64 @@ def _level_component(grid: SiteGrid, start: int, level: int) -> list[int]:
     return sorted(seen)
 
 
-#: The model is not built when its no-sandwich conditions would need more reachability
-#: booleans than this (the encoding grows with the square of the size).
-MAX_REACH_BOOLEANS = 250_000
+#: The model is not built when its no-sandwich conditions across cliffs would need more
+#: reachability booleans than this.
+MAX_REACH_BOOLEANS = 400_000
+
+Query = tuple[int, tuple[int, int], list[int], dict[int, list[int]]]
 
 
-def _queries(grid: SiteGrid) -> list[tuple[int, tuple[int, int], int, list[int]]]:
-    """Every no-sandwich condition: site, opposite pair, level, and the region it lives in."""
-    found = []
+def _queries(grid: SiteGrid) -> list[Query]:
+    """Every no-sandwich condition: site, opposite pair, and for each neighbour across a cliff
+    the region (at or above the level, walkably connected) its reachability lives in."""
+    found: list[Query] = []
     for i in range(grid.size):
         for a, b in AXES:
             ia, ib = int(grid.nbr[a, i]), int(grid.nbr[b, i])
             if ia < 0 or ib < 0:
                 continue
             level = int(min(grid.height[i], grid.height[ia], grid.height[ib]))
-            found.append((i, (ia, ib), level, _level_component(grid, i, level)))
+            direct = [g for g, d in ((ia, a), (ib, b)) if grid.walkable[d, i]]
+            regions: dict[int, list[int]] = {}
+            for g, d in ((ia, a), (ib, b)):
+                if not grid.walkable[d, i]:
+                    region = _level_component(grid, i, level)
+                    regions[g] = region if g in set(region) else []
+            found.append((i, (ia, ib), direct, regions))
     return found
 
 
 def solve_cpsat(grid: SiteGrid, fixed_entry: int | None, *, time_limit_s: float,
-                seed: int = 0, workers: int = 1) -> CpsatOutcome:
-    """Solve the exact model; ``workers`` above 1 may change which structpath is found."""
+                seed: int = 0, workers: int = 1, explain: bool = True) -> CpsatOutcome:
+    """Solve the exact model.
+
+    With ``explain``, each no-sandwich condition is switched on by an assumption, so that an
+    INFEASIBLE answer names a set of conditions (sites) that cannot hold together.
+    """
     n = grid.size
     queries = _queries(grid)
-    size = sum(len(q[3]) for q in queries)
+    size = sum(len(r) for q in queries for r in q[3].values())
     if size > MAX_REACH_BOOLEANS:
         return CpsatOutcome("gave_up", reason=f"CP-SAT not run: the exact model would need "
                             f"{size} reachability booleans (limit {MAX_REACH_BOOLEANS})",
                             stats={"reach_booleans": size})
     model = cp_model.CpModel()
-    edge: dict[tuple[int, int], cp_model.IntVar] = {}
+    edge: dict[tuple[int, int], Any] = {}
     for d in range(4):
         for i in np.flatnonzero(grid.walkable[d]).tolist():
             j = int(grid.nbr[d, i])
-            edge[(i, j)] = model.new_bool_var(f"e{i}_{j}")
-    for (i, j), var in edge.items():
-        if i < j:
-            model.add_bool_or([var.negated(), edge[(j, i)].negated()])
+            if i < j:
+                var = model.new_bool_var(f"o{i}_{j}")
+                edge[(i, j)] = var
+                edge[(j, i)] = var.negated()
     rank = [model.new_int_var(0, max(n - 1, 0), f"r{i}") for i in range(n)]
-    for (i, j), var in edge.items():
-        model.add(rank[i] + 1 <= rank[j]).only_enforce_if(var)
-    preds: list[list[cp_model.IntVar]] = [[] for _ in range(n)]
-    succs: list[list[cp_model.IntVar]] = [[] for _ in range(n)]
-    for (i, j), var in edge.items():
-        succs[i].append(var)
-        preds[j].append(var)
+    for (i, j), lit in edge.items():
+        model.add(rank[i] + 1 <= rank[j]).only_enforce_if(lit)
+    preds: list[list[Any]] = [[] for _ in range(n)]
+    succs: list[list[Any]] = [[] for _ in range(n)]
+    for (i, j), lit in edge.items():
+        succs[i].append(lit)
+        preds[j].append(lit)
     cands = np.flatnonzero(grid.is_candidate).tolist()
     is_entry: dict[int, Any] = {}
     if fixed_entry is not None:
@@ -119,14 +136,29 @@ def solve_cpsat(grid: SiteGrid, fixed_entry: int | None, *, time_limit_s: float,
                 model.add_implication(s, p.negated())
         if not grid.is_candidate[i]:
             model.add_bool_or(succs[i])
-    for i, goals, _, region in queries:
-        _add_reachability(model, edge, grid, i, goals, region)
+    switches: list[Any] = []
+    for i, _, direct, regions in queries:
+        lits = [edge[(i, g)] for g in direct]
+        for g, region in regions.items():
+            if region:
+                lits.append(_reach_literal(model, edge, grid, i, g, region))
+        if explain:
+            switch = model.new_bool_var(f"q{len(switches)}")
+            switches.append(switch)
+            model.add_bool_or(lits).only_enforce_if(switch)
+        else:
+            model.add_bool_or(lits)
+    if switches:
+        model.add_assumptions(switches)
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = float(time_limit_s)
     solver.parameters.random_seed = int(seed)
     solver.parameters.num_workers = max(1, int(workers))
+    # the interleaved search is deterministic whatever the number of workers, so the same
+    # input and seed give the same structpath
+    solver.parameters.interleave_search = True
     status = solver.solve(model)
-    stats = {"status": solver.status_name(status), "booleans": len(edge),
+    stats = {"status": solver.status_name(status), "pairs": len(edge) // 2,
              "queries": len(queries), "reach_booleans": size,
              "wall_s": round(solver.wall_time, 3)}
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
@@ -134,28 +166,45 @@ def solve_cpsat(grid: SiteGrid, fixed_entry: int | None, *, time_limit_s: float,
         for d in range(4):
             for i in np.flatnonzero(grid.walkable[d]).tolist():
                 j = int(grid.nbr[d, i])
-                out[d, i] = bool(solver.value(edge[(i, j)]))
+                out[d, i] = bool(solver.boolean_value(edge[(i, j)]))
         entry = fixed_entry
         if entry is None:
-            entry = next(c for c, v in is_entry.items() if solver.value(v))
+            entry = next(c for c, v in is_entry.items() if solver.boolean_value(v))
         return CpsatOutcome("found", out, entry, "", stats)
     if status == cp_model.INFEASIBLE:
         where = "with the fixed entry" if fixed_entry is not None else "from any entry"
+        core = _core_sites(grid, queries, switches, solver)
+        stats["core"] = [list(grid.site(i)) for i in core]
+        detail = ""
+        if core:
+            shown = ", ".join(f"({grid.site(i)[0]},{grid.site(i)[1]})" for i in core[:12])
+            more = f" and {len(core) - 12} more" if len(core) > 12 else ""
+            detail = (f"; the no-sandwich rule cannot hold at once at {shown}{more} together "
+                      "with the entry, exit and acyclicity rules")
         return CpsatOutcome("infeasible", None, None,
                             f"CP-SAT proved that no graph structpath exists {where} (exact model: "
-                            f"{len(edge)} edge choices, {len(queries)} no-sandwich conditions)",
-                            stats)
+                            f"{len(edge) // 2} walkable pairs, {len(queries)} no-sandwich conditions)"
+                            f"{detail}", stats)
     return CpsatOutcome("gave_up", None, None,
                         f"CP-SAT: {solver.status_name(status)} after {solver.wall_time:.1f} s",
                         stats)
 
 
-def _add_reachability(model: cp_model.CpModel, edge: dict[tuple[int, int], cp_model.IntVar],
-                      grid: SiteGrid, x: int, goals: tuple[int, int], region: list[int]) -> None:
-    """Require a goal reachable from ``x`` within ``region`` (the sites at or above the level
-    that are walkably connected to ``x``)."""
+def _core_sites(grid: SiteGrid, queries: list[Query], switches: list[Any],
+                solver: cp_model.CpSolver) -> list[int]:
+    """The sites of the no-sandwich conditions in the solver's infeasibility core."""
+    if not switches:
+        return []
+    position = {sw.index: k for k, sw in enumerate(switches)}
+    core = solver.sufficient_assumptions_for_infeasibility()
+    sites = sorted({queries[position[v]][0] for v in core if v in position})
+    return sites
+
+
+def _reach_literal(model: cp_model.CpModel, edge: dict[tuple[int, int], Any], grid: SiteGrid,
+                   x: int, goal: int, region: list[int]) -> Any:
+    """A literal that is true only if ``goal`` is reachable from ``x`` within ``region``."""
     inside = set(region)
-    direct = [edge[(x, g)] for g in goals if (x, g) in edge]
     reach: dict[int, Any] = {x: model.new_constant(1)}
     for v in region:
         if v != x:
@@ -176,6 +225,4 @@ def _add_reachability(model: cp_model.CpModel, edge: dict[tuple[int, int], cp_mo
             model.add_implication(z, edge[(u, v)])
             supports.append(z)
         model.add_bool_or(supports).only_enforce_if(reach[v])
-    goal_lits = [reach[g] for g in goals if g in reach]
-    model.add_bool_or([*direct, *goal_lits])
-
+    return reach[goal]

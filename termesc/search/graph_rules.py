@@ -242,6 +242,9 @@ def check_orientation(grid: SiteGrid, out: BoolArray, entry: int, *,
     if not grid.is_candidate[entry]:
         found.append(Violation("entry", "E604", (grid.site(entry),),
                                "the entry is not a height-1 outer-perimeter site"))
+    if inn[:, entry].any():
+        found.append(Violation("entry", "E604", (grid.site(entry),),
+                               "the entry has a predecessor"))
     extra = sources[sources != entry]
     if extra.size:
         found.append(Violation("source", "E606", grid.sites(extra[:10]),

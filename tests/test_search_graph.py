@@ -1,0 +1,200 @@
+"""Graph mode: one test set run against every graph engine, proofs, determinism, peers."""
+
+from __future__ import annotations
+
+import itertools
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from termesc.errors import UsageError
+from termesc.search import CompileOptions, compile_structure
+from termesc.search.graph import compile_graph
+from termesc.search.graph_rules import SiteGrid, check_orientation
+from termesc.structpath import dumps
+from termesc.structure import Structure
+
+ENGINES = ("constructive", "cpsat", "auto")
+
+#: structures with a graph structpath; several have no single path at all
+FEASIBLE: dict[str, list[list[int]]] = {
+    "line": [[1, 1, 1, 1]],
+    "plus": [[0, 1, 0], [1, 1, 1], [0, 1, 0]],
+    "T": [[1, 1, 1, 1, 1], [0, 0, 1, 0, 0], [0, 0, 1, 0, 0]],
+    "big plus": [[0, 0, 1, 0, 0], [0, 0, 1, 0, 0], [1, 1, 1, 1, 1], [0, 0, 1, 0, 0],
+                 [0, 0, 1, 0, 0]],
+    "rectangle": [[1, 1, 1, 1], [1, 1, 1, 1], [1, 1, 1, 1]],
+    "L": [[1, 0, 0], [1, 0, 0], [1, 1, 1]],
+    "bump": [[1, 1, 1], [1, 2, 1], [1, 1, 1]],
+    "ramp T": [[1, 2, 3, 2, 1], [0, 0, 2, 0, 0], [0, 0, 1, 0, 0]],
+    "ring": [[1, 1, 1, 1], [1, 0, 0, 1], [1, 0, 0, 1], [1, 1, 1, 1]],
+    "split and merge": [[1, 1, 1, 1, 1], [1, 0, 2, 0, 1], [1, 1, 1, 1, 1]],
+    "cross wall": [[0, 1, 0], [1, 2, 1], [0, 2, 0], [0, 1, 0]],
+}
+
+
+def _edges(doc: dict[str, object]) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    edges = doc["edges"]
+    assert isinstance(edges, list)
+    return [((a[0], a[1]), (b[0], b[1])) for a, b in edges]
+
+
+def _own_check(structure: Structure, doc: dict[str, object]) -> list[str]:
+    """Rebuild the edge mask from the JSON document and run the compiler's own checker."""
+    grid = SiteGrid.from_structure(structure)
+    out = np.zeros((4, grid.size), dtype=bool)
+    offsets = {(0, -1): 0, (1, 0): 1, (0, 1): 2, (-1, 0): 3}
+    for a, b in _edges(doc):
+        out[offsets[(b[0] - a[0], b[1] - a[1])], grid.index_of(a)] = True
+    entry = doc["entry"]
+    assert isinstance(entry, list)
+    return [v.message for v in check_orientation(grid, out, grid.index_of((entry[0], entry[1])))]
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("name", sorted(FEASIBLE))
+def test_feasible_structures_compile_and_verify(engine: str, name: str) -> None:
+    structure = Structure.from_rows(FEASIBLE[name], name=name)
+    result = compile_structure(structure, mode="graph", solver=engine, time_limit_s=30)
+    assert result.status == "found", result.reason
+    assert result.structpath is not None and result.structpath.kind == "graph"
+    assert result.verification is not None and result.verification["verdict"] == "safe"
+    doc = json.loads(dumps(result.structpath))
+    assert _own_check(structure, doc) == []
+    # exits are exactly the sites without a successor, all height-1 perimeter sites
+    sources = {a for a, _ in _edges(doc)}
+    assert {tuple(e) for e in doc["exits"]} == set(structure.sites) - sources
+    assert all(tuple(e) in structure.entry_candidates for e in doc["exits"])
+
+
+@pytest.mark.parametrize("name", ["plus", "T", "big plus", "split and merge"])
+def test_structures_without_a_single_path_get_a_graph(name: str) -> None:
+    structure = Structure.from_rows(FEASIBLE[name])
+    single = compile_structure(structure, mode="path", time_limit_s=5)
+    assert single.status != "found"
+    graph = compile_structure(structure, mode="graph")
+    assert graph.status == "found"
+    assert graph.structpath is not None
+    heads = [a for a, _ in graph.structpath.edges]
+    assert any(heads.count(a) >= 2 for a in heads), "a graph without a split is a path"
+
+
+INFEASIBLE: dict[str, tuple[list[list[int]], str]] = {
+    "dead end": ([[1, 1, 2]], "dead end: (2,0)"),
+    "trench": ([[1, 1, 1], [4, 1, 4], [4, 1, 4]], "trench"),
+    "no entry": ([[2, 2], [2, 2]], "no site of height 1"),
+    "unreachable": ([[1, 1, 3, 3]], "cannot be reached"),
+    "part without exit": ([[1, 1, 1], [0, 2, 0], [2, 2, 0], [2, 2, 0]],
+                          "lie on no path from the entry to an exit"),
+    "single candidate": ([[2, 1, 2], [2, 2, 2]], "only one height-1"),
+}
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("name", sorted(INFEASIBLE))
+def test_infeasible_structures_are_proven_so(engine: str, name: str) -> None:
+    rows, why = INFEASIBLE[name]
+    result = compile_graph(Structure.from_rows(rows), CompileOptions(mode="graph", solver=engine))
+    assert result.status == "infeasible"
+    assert why in result.reason
+    assert result.structpath is None
+
+
+def test_ring_with_high_corners_needs_the_exact_model() -> None:
+    # every meeting point of the two ways round is a merge from opposite sides or a high sink
+    rows = [[2, 1, 2], [1, 0, 1], [2, 1, 2]]
+    structure = Structure.from_rows(rows)
+    constructive = compile_graph(structure, CompileOptions(mode="graph", solver="constructive"))
+    assert constructive.status == "gave_up"
+    exact = compile_graph(structure, CompileOptions(mode="graph", solver="cpsat"))
+    assert exact.status == "infeasible"
+    assert "CP-SAT proved" in exact.reason
+    assert _brute_force_exists(structure) is False
+
+
+def _brute_force_exists(structure: Structure) -> bool:
+    """Every choice (none, one way, the other) for every walkable pair, checked exactly."""
+    grid = SiteGrid.from_structure(structure)
+    pairs = [(i, d) for d in (1, 2) for i in np.flatnonzero(grid.walkable[d]).tolist()]
+    assert len(pairs) <= 9, "too many pairs for brute force"
+    for choice in itertools.product((0, 1, 2), repeat=len(pairs)):
+        out = np.zeros((4, grid.size), dtype=bool)
+        for (i, d), c in zip(pairs, choice, strict=True):
+            if c == 1:
+                out[d, i] = True
+            elif c == 2:
+                out[(d + 2) % 4, int(grid.nbr[d, i])] = True
+        for entry in np.flatnonzero(grid.is_candidate).tolist():
+            if not check_orientation(grid, out, entry, max_violations=1):
+                return True
+    return False
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_fixed_entry_is_honoured(engine: str) -> None:
+    rows = FEASIBLE["rectangle"]
+    for entry in [(1, 0), (3, 2), (0, 1)]:
+        structure = Structure.from_rows(rows, entry=entry)
+        result = compile_structure(structure, mode="graph", solver=engine)
+        assert result.status == "found"
+        assert result.structpath is not None and result.structpath.entry == entry
+        other = compile_structure(Structure.from_rows(rows), mode="graph", solver=engine,
+                                  entry=entry)
+        assert other.structpath is not None and other.structpath.entry == entry
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_output_is_deterministic(engine: str) -> None:
+    structure = Structure.from_rows(FEASIBLE["split and merge"])
+    texts = {dumps(r.structpath) for r in (
+        compile_structure(structure, mode="graph", solver=engine, seed=3) for _ in range(3))
+        if r.structpath is not None}
+    assert len(texts) == 1
+
+
+def test_unknown_solver_is_a_usage_error() -> None:
+    with pytest.raises(UsageError) as info:
+        compile_graph(Structure.from_rows([[1, 1]]), CompileOptions(mode="graph", solver="dfs"))
+    assert info.value.code == "E503"
+
+
+def test_single_site() -> None:
+    result = compile_structure(Structure.from_rows([[1]]), mode="graph")
+    assert result.status == "found"
+    assert result.structpath is not None and result.structpath.exits == ((0, 0),)
+
+
+def test_flat_rectangle_uses_every_walkable_edge() -> None:
+    structure = Structure.from_rows([[1] * 6 for _ in range(5)])
+    result = compile_graph(structure, CompileOptions(mode="graph", solver="constructive"))
+    assert result.structpath is not None
+    assert len(result.structpath.edges) == 5 * 5 + 4 * 6
+
+
+def _peer_files(peer_dir: Path, pattern: str) -> list[Path]:
+    return sorted(peer_dir.glob(pattern))
+
+
+def test_small_peer_structures_compile_and_verify(peer_dir: Path) -> None:
+    from termesc.formats import load
+
+    files = _peer_files(peer_dir, "zh_*.csv") + _peer_files(peer_dir, "Castle_small.csv")
+    assert files
+    for path in files:
+        result = compile_structure(load(str(path)), mode="graph", solver="constructive")
+        assert result.status == "found", (path.name, result.reason)
+        assert result.verification is not None and result.verification["verdict"] == "safe"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["samurai_small_structure.csv", "Vittoria_complete.csv"])
+def test_large_peer_structures_compile_or_say_why(peer_dir: Path, name: str) -> None:
+    from termesc.formats import load
+
+    result = compile_structure(load(str(peer_dir / name)), mode="graph", time_limit_s=60)
+    if result.status == "found":
+        assert result.verification is not None and result.verification["verdict"] == "safe"
+    else:
+        assert result.reason
