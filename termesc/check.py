@@ -15,6 +15,7 @@ fix is in the file, before anything about buildability can be said.
 
 from __future__ import annotations
 
+import fnmatch
 import os
 import re
 import time
@@ -141,13 +142,15 @@ def walk(root: Path, exclude: Sequence[Path] = ()) -> Iterator[Path]:
                 yield here / name
 
 
-def discover(paths: Iterable[str | os.PathLike[str]],
-             exclude: Sequence[Path] = ()) -> tuple[list[Path], list[Skipped]]:
+def discover(paths: Iterable[str | os.PathLike[str]], exclude: Sequence[Path] = (),
+             patterns: Sequence[str] = ()) -> tuple[list[Path], list[Skipped]]:
     """Design files named by ``paths``: files as given, folders searched recursively.
 
     A file named explicitly is always checked (an unknown format is then an error for it);
     inside a folder, a file counts when its extension is one a reader handles (the reader then
-    reads it by its content); the rest are listed as skipped.
+    reads it by its content); the rest are listed as skipped. ``exclude`` folders are not
+    entered; files matching a glob of ``patterns`` (against the path below the folder searched,
+    or the file name) are skipped.
     """
     designs: list[Path] = []
     skipped: list[Skipped] = []
@@ -166,7 +169,10 @@ def discover(paths: Iterable[str | os.PathLike[str]],
             add(p)
             continue
         for f in walk(p, exclude):
-            if f.name.endswith(NOT_DESIGNS):
+            below = f.relative_to(p).as_posix()
+            if any(fnmatch.fnmatch(below, g) or fnmatch.fnmatch(f.name, g) for g in patterns):
+                skipped.append(Skipped(f, "excluded by --exclude"))
+            elif f.name.endswith(NOT_DESIGNS):
                 skipped.append(Skipped(f, "structpath file, not a design"))
             elif f.name == MANIFEST_NAME and _is_batch_manifest(f):
                 skipped.append(Skipped(f, "batch manifest, not a design"))

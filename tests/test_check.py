@@ -297,3 +297,14 @@ def test_an_unreadable_design_in_a_folder_is_an_error_not_a_skip(
     assert designs == [locked] and not skipped
     o = check_design(locked, CheckSettings())
     assert (o.status, o.code, o.exit_code) == ("error", "E002", 3)
+
+
+def test_exclude_globs_skip_files_in_folders(fake: None, tmp_path: Path) -> None:
+    _write(tmp_path / "a.hmap", "1 1\n")
+    _write(tmp_path / "config" / "tool.json", '{"not": "a design"}\n')
+    _write(tmp_path / "drafts" / "b.hmap", "1 9\n")
+    r = _run(["check", str(tmp_path), "--exclude", "*.json", "--exclude", "drafts/*"])
+    assert r.exit_code == 0, r.output
+    assert r.output.count("PASS") == 1
+    assert "tool.json: excluded by --exclude" in r.output and "b.hmap: excluded" in r.output
+    assert _run(["check", str(tmp_path)]).exit_code == 3  # the JSON is not a design

@@ -58,9 +58,13 @@ def _design_line(o: Any) -> str:
 @click.option("--github", "github", is_flag=True,
               help="Print GitHub Actions error annotations (capped as GitHub caps them).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of text.")
+@click.option("--exclude", "patterns", multiple=True, metavar="GLOB",
+              help="Skip files in the folders searched that match GLOB (path below the folder, "
+                   "or file name); may be repeated.")
 @report_errors
 def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: Path | None,
-          sarif_path: Path | None, github: bool, as_json: bool) -> None:
+          sarif_path: Path | None, github: bool, as_json: bool,
+          patterns: tuple[str, ...]) -> None:
     """Check that every design in PATHS (files, or folders searched recursively) is buildable.
 
     Each design is loaded, compiled and verified; one line per design, then a summary.
@@ -75,7 +79,7 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
         raise UsageError("E503", "--json and --github both write to stdout: choose one")
     if time_limit_s <= 0:
         raise UsageError("E503", "--time-limit must be positive")
-    designs, skipped = discover(paths)
+    designs, skipped = discover(paths, patterns=patterns)
     if not as_json:
         for s in skipped:
             click.echo(f"SKIP     {s.path.as_posix()}: {s.reason}")
