@@ -183,8 +183,8 @@ def solve_cpsat(grid: SiteGrid, fixed_entry: int | None, *, time_limit_s: float,
                       "with the entry, exit and acyclicity rules")
         return CpsatOutcome("infeasible", None, None,
                             f"CP-SAT proved that no graph structpath exists {where} (exact model: "
-                            f"{len(edge) // 2} walkable pairs, {len(queries)} no-sandwich conditions)"
-                            f"{detail}", stats)
+                            f"{len(edge) // 2} walkable pairs, {len(queries)} no-sandwich "
+                            f"conditions){detail}", stats)
     return CpsatOutcome("gave_up", None, None,
                         f"CP-SAT: {solver.status_name(status)} after {solver.wall_time:.1f} s",
                         stats)

@@ -101,10 +101,8 @@ def greedy_order(grid: SiteGrid, entry: int, priority: npt.ArrayLike, *,
     def can_place(y: int) -> bool:
         if not rules_hold(y, -1):
             return False
-        for j in nbr[y]:
-            if j >= 0 and not placed[j] and not rules_hold(j, y):
-                return False
-        return True
+        # placing y must leave every unplaced neighbour able to meet the rules later
+        return all(j < 0 or placed[j] or rules_hold(j, y) for j in nbr[y])
 
     heap: list[tuple[float, int]] = [(float(prio[entry]), entry)]
     queued[entry] = True
