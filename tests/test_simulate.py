@@ -9,8 +9,8 @@ import pytest
 from termesc.errors import InputError
 from termesc.simulate import build_world, simulate
 from termesc.simulate.examples import (
+    band_document,
     boustrophedon_document,
-    graph_document,
     line_document,
     path_document,
     ramp_document,
@@ -57,7 +57,7 @@ def test_tiny_line_step_by_step() -> None:
 
 
 def test_same_seed_same_report_bytes() -> None:
-    doc = _diamond_document(5)
+    doc = band_document(5, 2)
     first = simulate(doc, robots=6, cache_distance_steps=7, seed=11)
     second = simulate(doc, robots=6, cache_distance_steps=7, seed=11)
     assert first.dumps() == second.dumps()
@@ -65,7 +65,7 @@ def test_same_seed_same_report_bytes() -> None:
 
 
 def test_different_seeds_can_differ_at_splits() -> None:
-    doc = _diamond_document(5)
+    doc = band_document(5, 2)
     texts = {simulate(doc, robots=3, cache_distance_steps=5, seed=s).dumps() for s in range(8)}
     assert len(texts) > 1
 
@@ -111,7 +111,8 @@ def test_frames_never_show_two_robots_on_one_cell() -> None:
         assert len(cells) == len(set(cells)), frame.step
         for m in frame.robots:
             on_grid = 0 <= m.x < 5 and 0 <= m.y < 3
-            assert on_grid == m.is_on_structure
+            # Off the structure but on the grid: stepped off the exit, attaching behind.
+            assert on_grid == m.is_on_structure or (m.x, m.y) == (4, 2)
 
 
 def test_heights_never_exceed_targets_in_any_frame() -> None:
@@ -180,19 +181,6 @@ def test_ring_goes_round_a_courtyard_from_outside() -> None:
     assert (1, 1) not in world.tour
     assert len(world.tour) == 16
     assert all(not (0 <= x < 3 and 0 <= y < 3) for x, y in world.tour)
-
-
-def _diamond_document(n: int) -> dict[str, object]:
-    """A flat n x 2 band entered at (0, 0): each site leads east and south; a graph with splits
-    and merges everywhere."""
-    heights = [[1] * n, [1] * n]
-    edges = []
-    for x in range(n):
-        if x + 1 < n:
-            edges.append(((x, 0), (x + 1, 0)))
-            edges.append(((x, 1), (x + 1, 1)))
-        edges.append(((x, 0), (x, 1)))
-    return graph_document("band", heights, (0, 0), edges)
 
 
 @pytest.mark.parametrize("robots", [1, 2, 7])

@@ -12,7 +12,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from termesc.simulate import simulate
-from termesc.simulate.examples import graph_document, path_document
+from termesc.simulate.examples import band_document, graph_document, path_document
 
 Cell = tuple[int, int]
 
@@ -33,21 +33,6 @@ def parallel_branches_document() -> dict[str, Any]:
     for x in (0, 2):
         edges += [((x, 0), (x, 1)), ((x, 1), (x, 2))]
     return graph_document("parallel-branches", [[1, 1, 1]] * 3, (1, 0), edges)
-
-
-def band_document(width: int, rows: int, heights: list[list[int]] | None = None,
-                  ) -> dict[str, Any]:
-    """A band entered at its top-left corner where every site leads east and south: splits and
-    merges (from the west and from the north, never from opposite sides) everywhere."""
-    grid = heights or [[1] * width for _ in range(rows)]
-    edges: list[tuple[Cell, Cell]] = []
-    for y in range(rows):
-        for x in range(width):
-            if x + 1 < width:
-                edges.append(((x, y), (x + 1, y)))
-            if y + 1 < rows:
-                edges.append(((x, y), (x, y + 1)))
-    return graph_document(f"band-{width}x{rows}", grid, (0, 0), edges)
 
 
 def test_folded_path_breaking_the_no_sandwich_rule_always_shows_it() -> None:

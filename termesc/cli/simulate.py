@@ -136,7 +136,8 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
     else:
         click.echo(report.summary())
         rate = report.robot_steps / report.wall_time_s if report.wall_time_s > 0 else 0.0
-        click.echo(f"simulated {report.steps_run} steps x {len(report.robots)} robots in "
+        k = len(report.robots)
+        click.echo(f"simulated {report.steps_run} steps x {k} robot{'s' * (k != 1)} in "
                    f"{report.wall_time_s:.2f} s ({rate:,.0f} robot-steps/s)")
     sys.exit(exit_code(report))
 

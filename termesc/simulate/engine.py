@@ -186,8 +186,11 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
             if st == ON:
                 x, y = coords[site[r]]
                 marks.append(RobotMark(r, x, y, carrying[r], True))
-            elif st in (RING, DOWN):
+            elif st == RING:
                 x, y = world.tour[pos[r]]
+                marks.append(RobotMark(r, x, y, carrying[r], False))
+            elif st == DOWN:  # on the ground just off the exit it is attaching at (reserved)
+                x, y = coords[pending[r]]
                 marks.append(RobotMark(r, x, y, carrying[r], False))
         frames.append(Frame(step, grid, tuple(marks)))
 

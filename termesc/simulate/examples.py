@@ -72,3 +72,19 @@ def boustrophedon_document(width: int, depth: int) -> dict[str, Any]:
         xs = range(width) if y % 2 == 0 else range(width - 1, -1, -1)
         path.extend((x, y) for x in xs)
     return path_document(f"boustrophedon-{width}x{depth}", [[1] * width] * depth, path)
+
+
+def band_document(width: int, rows: int, heights: Sequence[Sequence[int]] | None = None,
+                  ) -> dict[str, Any]:
+    """A ``width`` x ``rows`` graph entered at its top-left corner where every site leads east
+    and south: splits and merges (from the west and the north, never from opposite sides)
+    everywhere; the only exit is the bottom-right corner."""
+    grid = [list(r) for r in heights] if heights else [[1] * width for _ in range(rows)]
+    edges: list[tuple[Cell, Cell]] = []
+    for y in range(rows):
+        for x in range(width):
+            if x + 1 < width:
+                edges.append(((x, y), (x + 1, y)))
+            if y + 1 < rows:
+                edges.append(((x, y), (x, y + 1)))
+    return graph_document(f"band-{width}x{rows}", grid, (0, 0), edges)
