@@ -217,14 +217,17 @@ def forced_steps(problem: PathProblem) -> str | None:
     return None
 
 
-#: The proofs in the order they run.
-CHECKS: tuple[Check, ...] = (no_entry, trench, disconnected, no_last_site, single_site_ends,
-                             chessboard, dead_ends, forced_steps)
+#: The cheap proofs, run before anything else.
+CHEAP_CHECKS: tuple[Check, ...] = (no_entry, trench, disconnected, no_last_site,
+                                   single_site_ends, chessboard, dead_ends)
+#: Proofs that need the directed steps; run after the constructive orders had their chance.
+DIRECTED_CHECKS: tuple[Check, ...] = (forced_steps,)
+CHECKS: tuple[Check, ...] = CHEAP_CHECKS + DIRECTED_CHECKS
 
 
-def first_proof(problem: PathProblem) -> str | None:
+def first_proof(problem: PathProblem, checks: tuple[Check, ...] = CHECKS) -> str | None:
     """The reason from the first check that proves no single path exists, or None."""
-    for check in CHECKS:
+    for check in checks:
         reason = check(problem)
         if reason is not None:
             return reason

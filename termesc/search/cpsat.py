@@ -32,6 +32,23 @@ if TYPE_CHECKING:
     from termesc.search import CompileOptions
 
 
+#: Models with more constraints than this are not built: building alone would take longer than
+#: any reasonable time limit (a 100x100 pyramid would need about 2 million).
+MAX_MODEL_CONSTRAINTS = 400_000
+
+
+def _levels(problem: PathProblem) -> list[int]:
+    targets = problem.targets
+    lowest = min(targets)
+    return sorted({m for _, _, _, m in problem.pairs if m >= 2 and m > lowest})
+
+
+def model_size(problem: PathProblem) -> int:
+    """The number of constraints :func:`build_model` would add."""
+    arcs = sum(len(s) for s in problem.succ) + len(problem.starts) + len(problem.ends)
+    return arcs * (1 + len(_levels(problem))) + 3 * len(problem.pairs)
+
+
 def build_model(problem: PathProblem) -> tuple[cp_model.CpModel, list[cp_model.IntVar]]:
     """The model and the position variables of the sites."""
     n = problem.n
@@ -39,8 +56,7 @@ def build_model(problem: PathProblem) -> tuple[cp_model.CpModel, list[cp_model.I
     dummy = n
     pos = [model.new_int_var(0, n - 1, f"pos{i}") for i in range(n)]
     targets = problem.targets
-    levels = sorted({m for _, _, _, m in problem.pairs if m >= 2
-                     and any(t < m for t in targets)})
+    levels = _levels(problem)
     low: dict[int, list[cp_model.IntVar]] = {}
     for m in levels:
         below = sum(1 for t in targets if t < m)
@@ -99,6 +115,10 @@ def run_cpsat(problem: PathProblem, time_limit_s: float,
     if not problem.starts or not problem.ends:
         return EngineOutcome("infeasible", None, "CP-SAT: no site can begin or end the path")
     start = time.perf_counter()
+    size = model_size(problem)
+    if size > MAX_MODEL_CONSTRAINTS:
+        return EngineOutcome("gave_up", None, f"CP-SAT: not run, the model would have {size} "
+                             f"constraints (more than {MAX_MODEL_CONSTRAINTS})", {"size": size})
     model, pos = build_model(problem)
     workers = max(1, options.workers)
     solver, status = _solve(model, time_limit_s - (time.perf_counter() - start), workers,

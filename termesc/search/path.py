@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, cast
 
 from termesc.errors import TermescError, UsageError
-from termesc.search.checks import first_proof
+from termesc.search.checks import CHEAP_CHECKS, DIRECTED_CHECKS, first_proof
 from termesc.search.rules import PathProblem, path_violation
 
 if TYPE_CHECKING:
@@ -137,13 +137,22 @@ def compile_path(structure: Structure, options: CompileOptions) -> CompileResult
     problem = PathProblem.build(structure, options.entry, options.exit)
     tried = ["static"]
     stats: dict[str, Any] = {"sites": problem.n}
-    proof = first_proof(problem)
+    proof = first_proof(problem, CHEAP_CHECKS)
     if proof is not None:
         return _result(structure, options, "infeasible", engine_name="static", path=None,
                        problem=problem, reason=proof, tried=tried, start=start, stats=stats)
     names = list(ENGINES) if options.solver == "auto" else [options.solver]
     notes: list[str] = []
+    directed_checked = False
     for name in names:
+        if name != "constructive" and not directed_checked:
+            # the proofs over directed steps cost more; a constructive path makes them moot
+            directed_checked = True
+            proof = first_proof(problem, DIRECTED_CHECKS)
+            if proof is not None:
+                return _result(structure, options, "infeasible", engine_name="static",
+                               path=None, problem=problem, reason=proof, tried=tried,
+                               start=start, stats=stats)
         left = deadline - time.perf_counter()
         if left <= 0:
             notes.append(f"{name}: not run, no time left")
@@ -160,6 +169,12 @@ def compile_path(structure: Structure, options: CompileOptions) -> CompileResult
                            problem=problem, reason=out.reason, tried=tried, start=start,
                            stats=stats)
         notes.append(out.reason)
+    if not directed_checked:
+        proof = first_proof(problem, DIRECTED_CHECKS)
+        if proof is not None:
+            return _result(structure, options, "infeasible", engine_name="static", path=None,
+                           problem=problem, reason=proof, tried=tried, start=start,
+                           stats=stats)
     reason = (f"no path found within {options.time_limit_s:g} s: static proofs found nothing; "
               + "; ".join(notes))
     return _result(structure, options, "gave_up", engine_name=tried[-1], path=None,

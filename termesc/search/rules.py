@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -55,12 +56,15 @@ def opposite_pairs(structure: Structure) -> list[tuple[Site, Site, Site, int]]:
     >>> opposite_pairs(Structure.from_rows([[1, 2, 1]]))
     [((1, 0), (0, 0), (2, 0), 1)]
     """
+    t = structure.target.tolist()
+    depth, width = structure.depth, structure.width
     out: list[tuple[Site, Site, Site, int]] = []
     for x, y in structure.sites:
-        for a, b in (((x, y - 1), (x, y + 1)), ((x - 1, y), (x + 1, y))):
-            if structure.is_site(a) and structure.is_site(b):
-                m = min(structure.height((x, y)), structure.height(a), structure.height(b))
-                out.append(((x, y), a, b, m))
+        h = t[y][x]
+        if 0 < y < depth - 1 and t[y - 1][x] > 0 and t[y + 1][x] > 0:
+            out.append(((x, y), (x, y - 1), (x, y + 1), min(h, t[y - 1][x], t[y + 1][x])))
+        if 0 < x < width - 1 and t[y][x - 1] > 0 and t[y][x + 1] > 0:
+            out.append(((x, y), (x - 1, y), (x + 1, y), min(h, t[y][x - 1], t[y][x + 1])))
     return out
 
 
@@ -170,13 +174,24 @@ def _sandwich_violation(structure: Structure, path: Sequence[Site],
 
 
 def trench_site(structure: Structure) -> str | None:
-    """A trench (a site flanked on opposite sides by sites more than 2 higher), or None."""
-    for (x, y), a, b, _ in opposite_pairs(structure):
-        h = structure.height((x, y))
-        ha, hb = structure.height(a), structure.height(b)
-        if ha - h > 2 and hb - h > 2:
+    """A trench (a site flanked on opposite sides by sites more than 2 higher), or None.
+
+    >>> trench_site(Structure.from_rows([[4, 1, 4]]))
+    'trench at (1,0): flanked by (0,0) and (2,0) 3 and 3 higher'
+    """
+    t = np.pad(structure.target, 1)
+    core = t[1:-1, 1:-1]
+    for (dx, dy) in ((0, 1), (1, 0)):
+        before = t[1 - dy:t.shape[0] - 1 - dy, 1 - dx:t.shape[1] - 1 - dx]
+        after = t[1 + dy:t.shape[0] - 1 + dy or None, 1 + dx:t.shape[1] - 1 + dx or None]
+        mask = (core > 0) & (before > 0) & (after > 0) & (before - core > 2) & (after - core > 2)
+        if mask.any():
+            ys, xs = np.nonzero(mask)
+            x, y = int(xs[0]), int(ys[0])
+            a, b = (x - dx, y - dy), (x + dx, y + dy)
+            h = int(core[y, x])
             return (f"trench at {fmt((x, y))}: flanked by {fmt(a)} and {fmt(b)} "
-                    f"{ha - h} and {hb - h} higher")
+                    f"{structure.height(a) - h} and {structure.height(b) - h} higher")
     return None
 
 
@@ -200,38 +215,60 @@ class PathProblem:
     ends: tuple[int, ...]
     fixed_entry: Site | None
     fixed_exit: Site | None
-    succ: tuple[tuple[int, ...], ...] = ()
-    pred: tuple[tuple[int, ...], ...] = ()
 
     @classmethod
     def build(cls, structure: Structure, entry: Site | None = None,
               exit: Site | None = None) -> PathProblem:
         sites = structure.sites
         index = {s: i for i, s in enumerate(sites)}
-        targets = tuple(structure.height(s) for s in sites)
-        moves = tuple(
-            tuple(index[nb] for nb in structure.neighbours(s)
-                  if abs(targets[index[nb]] - targets[i]) <= 1)
-            for i, s in enumerate(sites))
+        grid = structure.target.tolist()
+        targets = tuple(grid[y][x] for x, y in sites)
+        depth, width = structure.depth, structure.width
+        move_lists: list[tuple[int, ...]] = []
+        for i, (x, y) in enumerate(sites):
+            h = targets[i]
+            near = []
+            for dx, dy in ((0, -1), (1, 0), (0, 1), (-1, 0)):
+                nx, ny = x + dx, y + dy
+                if 0 <= nx < width and 0 <= ny < depth and grid[ny][nx] > 0 \
+                        and abs(grid[ny][nx] - h) <= 1:
+                    near.append(index[(nx, ny)])
+            move_lists.append(tuple(near))
+        moves = tuple(move_lists)
         pairs = tuple((index[x], index[a], index[b], m)
                       for x, a, b, m in opposite_pairs(structure))
         entry = entry if entry is not None else structure.entry
+        candidates = structure.entry_candidates
         starts = tuple(i for i, s in enumerate(sites)
-                       if s in structure.entry_candidates and (entry is None or s == entry))
+                       if s in candidates and (entry is None or s == entry))
         ends = tuple(i for i, s in enumerate(sites)
-                     if can_end(structure, s) and (exit is None or s == exit))
-        own: list[list[Pair]] = [[] for _ in sites]
-        for pair in pairs:
+                     if s in candidates and can_end(structure, s) and (exit is None or s == exit))
+        return cls(structure, sites, index, targets, moves, pairs, starts, ends, entry, exit)
+
+    @cached_property
+    def succ(self) -> tuple[tuple[int, ...], ...]:
+        """For each site, the sites a path may step to next (:func:`step_allowed`)."""
+        own: list[list[Pair]] = [[] for _ in self.sites]
+        for pair in self.pairs:
             own[pair[0]].append(pair)
-        succ = tuple(tuple(v for v in moves[u] if step_allowed(own[u], targets, v))
-                     for u in range(len(sites)))
-        pred_lists: list[list[int]] = [[] for _ in sites]
-        for u, vs in enumerate(succ):
+        targets, moves = self.targets, self.moves
+        out = []
+        for u in range(len(self.sites)):
+            pairs_u = own[u]
+            if not pairs_u or all(p[3] <= 1 for p in pairs_u):
+                out.append(moves[u])  # nothing above level 1 to strand
+            else:
+                out.append(tuple(v for v in moves[u] if step_allowed(pairs_u, targets, v)))
+        return tuple(out)
+
+    @cached_property
+    def pred(self) -> tuple[tuple[int, ...], ...]:
+        """For each site, the sites a path may come from (the reverse of :attr:`succ`)."""
+        lists: list[list[int]] = [[] for _ in self.sites]
+        for u, vs in enumerate(self.succ):
             for v in vs:
-                pred_lists[v].append(u)
-        pred = tuple(tuple(p) for p in pred_lists)
-        return cls(structure, sites, index, targets, moves, pairs, starts, ends, entry, exit,
-                   succ, pred)
+                lists[v].append(u)
+        return tuple(tuple(p) for p in lists)
 
     @property
     def n(self) -> int:
