@@ -25,7 +25,7 @@ import numpy as np
 
 from termesc.errors import TermescError, UsageError
 from termesc.search.graph_constructive import orient_constructive
-from termesc.search.graph_proofs import cut_proof, quick_proof
+from termesc.search.graph_proofs import cut_proof, forced_proof, quick_proof
 from termesc.search.graph_rules import BoolArray, SiteGrid, check_orientation
 
 if TYPE_CHECKING:
@@ -34,8 +34,8 @@ if TYPE_CHECKING:
 
 SOLVERS: tuple[str, ...] = ("auto", "constructive", "cpsat")
 #: In auto mode, CP-SAT runs after the constructive engine on structures with at most this
-#: many sites (its no-sandwich encoding grows with the square of the size).
-AUTO_CPSAT_MAX_SITES = 80
+#: many sites (and declines by itself when its cliff conditions would make the model too big).
+AUTO_CPSAT_MAX_SITES = 1000
 
 
 def compile_graph(structure: Structure, options: CompileOptions) -> CompileResult:
@@ -69,7 +69,7 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
             return _found(structure, grid, outcome.out, outcome.entry, "graph-constructive",
                           options, tried, start, stats)
         reasons.append(_describe_attempts(outcome.attempts))
-    proof = cut_proof(grid, entry)
+    proof = cut_proof(grid, entry) or forced_proof(grid, entry)
     if proof is not None:
         stats["proof"] = proof.rule
         tried.append("graph-proofs")
@@ -106,7 +106,9 @@ def _describe_attempts(attempts: list[Any]) -> str:
     for a in attempts:
         for v in a.violations:
             counts[v.rule] = counts.get(v.rule, 0) + 1
-    last = next((a for a in reversed(attempts) if a.violations), attempts[-1])
+    stuck = [a for a in attempts if a.violations and a.violations[0].rule == "stuck"]
+    last = stuck[0] if stuck else next((a for a in reversed(attempts) if a.violations),
+                                       attempts[-1])
     example = last.violations[0].message if last.violations else ""
     rules = ", ".join(f"{k} x{v}" for k, v in sorted(counts.items()))
     return (f"constructive: {len(attempts)} orientations from {entries} entr"

@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from termesc.search.graph_greedy import greedy_order, orient_by_order
-from termesc.search.graph_proofs import bfs_distance
+from termesc.search.graph_proofs import bfs_distance, reachable_beyond_cliffs
 from termesc.search.graph_repair import repair
 from termesc.search.graph_rules import (
     BoolArray,
@@ -98,10 +98,19 @@ def _greedy_refined(grid: SiteGrid, entry: int, attempts: list[Attempt],
     """The greedy order, made strict at the sites whose promises the exact checker refused."""
     strict: frozenset[int] = frozenset()
     priority = bfs_distance(grid, entry)
+    reachable = reachable_beyond_cliffs(grid)
     last: tuple[bool, BoolArray, IntArray] | None = None
     for _ in range(rounds):
-        greedy = greedy_order(grid, entry, priority, strict=strict, deadline=deadline)
+        greedy = greedy_order(grid, entry, priority, strict=strict, reachable=reachable,
+                              deadline=deadline)
         if not greedy.complete:
+            stuck = grid.sites(np.array(greedy.stuck, dtype=np.int64))
+            shown = ", ".join(f"({x},{y})" for x, y in stuck[:8])
+            attempts.append(Attempt(entry, "greedy", [Violation(
+                "stuck", "E609", stuck,
+                f"greedy order from {grid.site(entry)} stuck after {greedy.placed} of "
+                f"{grid.size} sites: placing any of the {len(stuck)} waiting sites (e.g. "
+                f"{shown}) would leave a neighbour without a successor or with a sandwich")]))
             return last
         out = orient_by_order(grid, greedy.rank)
         found = check_orientation(grid, out, entry, order=greedy.rank, max_violations=200)
@@ -143,11 +152,14 @@ def orient_constructive(grid: SiteGrid, fixed_entry: int | None, *, seed: int = 
             return ConstructiveOutcome(out, rank, entry, "greedy", attempts)
         if greedy is not None:
             candidates.insert(0, ("greedy", greedy[1], greedy[2]))
-        else:
-            attempts.append(Attempt(entry, "greedy", [Violation(
-                "stuck", "E609", (), "greedy order: the remaining sites would break a rule")]))
+        now = time.perf_counter()
+        left = len(entries) - entries.index(entry)
+        local = None if deadline is None else min(deadline, now + max(0.5, (deadline - now)
+                                                                      / (2 * left)))
         for (name, out, _), soft in itertools.product(candidates, (True, False)):
-            fixed = repair(grid, out, entry, rounds=repair_rounds, deadline=deadline,
+            if local is not None and time.perf_counter() > local:
+                break
+            fixed = repair(grid, out, entry, rounds=repair_rounds, deadline=local,
                            soft_cliffs=soft)
             order = topological_layers(grid, fixed)
             if order is None:

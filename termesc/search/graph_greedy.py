@@ -56,18 +56,21 @@ class GreedyOutcome:
 
 def greedy_order(grid: SiteGrid, entry: int, priority: npt.ArrayLike, *,
                  strict: frozenset[int] = frozenset(),
+                 reachable: npt.NDArray[np.bool_] | None = None,
                  deadline: float | None = None) -> GreedyOutcome:
     """A rank per site (the visiting order); sites never placed keep rank -1.
 
     On an axis with a cliff (a neighbour across a step of 2 or more), a site outside ``strict``
     may count on reaching the neighbour beyond the cliff by a longer route, as long as that
-    neighbour is placed later; the exact checker then judges the promise, and the caller moves
-    the sites whose promise failed into ``strict`` and tries again.
+    neighbour is placed later (and, when ``reachable`` is given, lies in its walkable component
+    at that level); the exact checker then judges the promise, and the caller moves the sites
+    whose promise failed into ``strict`` and tries again.
     """
     n = grid.size
     nbr = grid.nbr.T.tolist()
     walk = grid.walkable.T.tolist()
     cand = grid.is_candidate.tolist()
+    hope = (reachable if reachable is not None else ~grid.walkable).T.tolist()
     prio = np.asarray(priority).tolist()
     placed = [False] * n
     queued = [False] * n
@@ -83,7 +86,7 @@ def greedy_order(grid: SiteGrid, entry: int, priority: npt.ArrayLike, *,
 
         def later(d: int) -> bool:
             j = nb[d]
-            return not wk[d] and not placed[j] and j != extra
+            return not wk[d] and hope[x][d] and not placed[j] and j != extra
 
         if not cand[x] and not any(free(d) for d in range(4)):
             return False

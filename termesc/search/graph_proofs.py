@@ -221,3 +221,126 @@ def _covered_by_route(blocks: list[list[int]], vertex_blocks: list[list[int]], s
 def opposite(d: int) -> int:
     """The direction opposite ``d``."""
     return OPPOSITE[d]
+
+
+def level_components(grid: SiteGrid, level: int) -> IntArray:
+    """Label of the walkable component of each site within the sites of target >= ``level``
+    (-1 for lower sites)."""
+    label = np.full(grid.size, -1, dtype=np.int64)
+    high = (grid.height >= level).tolist()
+    nbr = grid.nbr.T.tolist()
+    walk = grid.walkable.T.tolist()
+    lab = label.tolist()
+    for start in range(grid.size):
+        if not high[start] or lab[start] >= 0:
+            continue
+        lab[start] = start
+        stack = [start]
+        while stack:
+            cur = stack.pop()
+            for d in range(4):
+                j = nbr[cur][d]
+                if j >= 0 and walk[cur][d] and high[j] and lab[j] < 0:
+                    lab[j] = start
+                    stack.append(j)
+    return np.asarray(lab, dtype=np.int64)
+
+
+def reachable_beyond_cliffs(grid: SiteGrid) -> npt.NDArray[np.bool_]:
+    """``maybe[d, i]``: the neighbour of ``i`` in direction ``d`` is across a cliff yet could be
+    reached from ``i`` at the level of its no-sandwich pair (same walkable component)."""
+    maybe = np.zeros((4, grid.size), dtype=bool)
+    cache: dict[int, IntArray] = {}
+    for a, b in ((0, 2), (1, 3)):
+        na, nb = grid.nbr[a], grid.nbr[b]
+        both = (na >= 0) & (nb >= 0)
+        cliff = both & ~(grid.walkable[a] & grid.walkable[b])
+        for i in np.flatnonzero(cliff).tolist():
+            ia, ib = int(na[i]), int(nb[i])
+            level = int(min(grid.height[i], grid.height[ia], grid.height[ib]))
+            if level not in cache:
+                cache[level] = level_components(grid, level)
+            comp = cache[level]
+            for j, d in ((ia, a), (ib, b)):
+                maybe[d, i] = not bool(grid.walkable[d, i]) and comp[j] == comp[i]
+    return maybe
+
+
+def forced_edges(grid: SiteGrid) -> tuple[list[tuple[int, int]], Proof | None]:
+    """Edges every graph structpath must have, and a proof if the sandwich rule cannot hold.
+
+    For site X and opposite sites A, B at level m, a neighbour across a cliff that lies outside
+    X's walkable component at or above m can never be reached from X. If both are such, the rule
+    fails whatever the structpath; if only B is, A must be a direct successor of X (a walkable
+    neighbour that is not a successor is a predecessor, which a DAG cannot reach).
+    """
+    forced: list[tuple[int, int]] = []
+    cache: dict[int, IntArray] = {}
+    for a, b in ((0, 2), (1, 3)):
+        na, nb = grid.nbr[a], grid.nbr[b]
+        both = (na >= 0) & (nb >= 0)
+        cliff = both & ~(grid.walkable[a] & grid.walkable[b])
+        for i in np.flatnonzero(cliff).tolist():
+            ia, ib = int(na[i]), int(nb[i])
+            level = int(min(grid.height[i], grid.height[ia], grid.height[ib]))
+            if level not in cache:
+                cache[level] = level_components(grid, level)
+            comp = cache[level]
+            never: list[bool] = []
+            for j, d in ((ia, a), (ib, b)):
+                never.append(not bool(grid.walkable[d, i]) and comp[j] != comp[i])
+            if never[0] and never[1]:
+                x, y = grid.site(i)
+                return forced, Proof(
+                    "sandwich", (grid.site(i), grid.site(ia), grid.site(ib)),
+                    f"no-sandwich rule: site ({x},{y}) lies between {grid.site(ia)} and "
+                    f"{grid.site(ib)}, and neither can ever be reached from it through sites of "
+                    f"target at least {level}")
+            if never[1] and grid.walkable[a, i]:
+                forced.append((i, ia))
+            elif never[0] and grid.walkable[b, i]:
+                forced.append((i, ib))
+    return forced, None
+
+
+def forced_proof(grid: SiteGrid, entry: int | None) -> Proof | None:
+    """Contradictions among the forced edges: both directions, a cycle, or into the entry."""
+    forced, proof = forced_edges(grid)
+    if proof is not None:
+        return proof
+    pairs = set(forced)
+    for i, j in forced:
+        if (j, i) in pairs:
+            return Proof("sandwich", (grid.site(i), grid.site(j)),
+                         f"no-sandwich rule: ({grid.site(i)[0]},{grid.site(i)[1]}) and "
+                         f"({grid.site(j)[0]},{grid.site(j)[1]}) must each be a successor of the "
+                         "other (each has a neighbour beyond a cliff it can never reach)")
+    if entry is not None:
+        into = [i for i, j in forced if j == entry]
+        if into:
+            return Proof("entry", (grid.site(entry), grid.site(into[0])),
+                         f"the entry {grid.site(entry)} must be a successor of "
+                         f"{grid.site(into[0])} (no-sandwich rule), but the entry has no "
+                         "predecessor")
+    # a cycle among forced edges: peel sources of the forced subgraph
+    succ: dict[int, list[int]] = {}
+    indeg: dict[int, int] = {}
+    for i, j in pairs:
+        succ.setdefault(i, []).append(j)
+        indeg[j] = indeg.get(j, 0) + 1
+        indeg.setdefault(i, 0)
+    ready = [v for v, k in indeg.items() if k == 0]
+    seen = 0
+    while ready:
+        v = ready.pop()
+        seen += 1
+        for w in succ.get(v, []):
+            indeg[w] -= 1
+            if indeg[w] == 0:
+                ready.append(w)
+    if seen < len(indeg):
+        cyc = sorted(v for v, k in indeg.items() if k > 0)
+        sites = grid.sites(np.array(cyc, dtype=np.int64))
+        return Proof("sandwich", sites, f"no-sandwich rule: the successors it forces form a "
+                     f"cycle through {_fmt(sites)}")
+    return None
