@@ -1,0 +1,90 @@
+"""Property tests: random small structures get a verified graph or a proof, never a wrong one."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from termesc.errors import InputError
+from termesc.search import CompileOptions, compile_structure
+from termesc.search.graph import compile_graph
+from termesc.search.graph_rules import SiteGrid, check_orientation
+from termesc.structure import Structure
+
+#: brute force tries 3**pairs orientations (none, one way, the other) per entry candidate
+BRUTE_FORCE_MAX_PAIRS = 7
+
+
+def brute_force_exists(structure: Structure) -> bool | None:
+    """Whether any graph structpath exists, by enumeration (None when too many pairs)."""
+    grid = SiteGrid.from_structure(structure)
+    pairs = [(i, d) for d in (1, 2) for i in np.flatnonzero(grid.walkable[d]).tolist()]
+    if len(pairs) > BRUTE_FORCE_MAX_PAIRS:
+        return None
+    entries = np.flatnonzero(grid.is_candidate).tolist()
+    for choice in itertools.product((0, 1, 2), repeat=len(pairs)):
+        out = np.zeros((4, grid.size), dtype=bool)
+        for (i, d), c in zip(pairs, choice, strict=True):
+            if c == 1:
+                out[d, i] = True
+            elif c == 2:
+                out[(d + 2) % 4, int(grid.nbr[d, i])] = True
+        for entry in entries:
+            if not check_orientation(grid, out, entry, max_violations=1):
+                return True
+    return False
+
+
+@st.composite
+def small_structures(draw: st.DrawFn) -> Structure:
+    width = draw(st.integers(1, 4))
+    depth = draw(st.integers(1, 3))
+    rows = draw(st.lists(st.lists(st.integers(0, 3), min_size=width, max_size=width),
+                         min_size=depth, max_size=depth))
+    structure = Structure.from_rows(rows)
+    try:
+        structure.validate()
+    except InputError:
+        assume(False)
+    return structure
+
+
+@settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+          deadline=None)
+@given(small_structures())
+def test_a_verified_graph_or_a_proof(structure: Structure) -> None:
+    result = compile_structure(structure, mode="graph", time_limit_s=20)
+    assert result.status in ("found", "infeasible"), result.reason
+    truth = brute_force_exists(structure)
+    if result.status == "found":
+        # compile_structure ran the independent verifier (exhaustively at this size)
+        assert result.verification is not None and result.verification["is_safe"]
+        assert truth is not False
+    else:
+        assert result.reason
+        assert truth is not True, f"claimed infeasible: {result.reason}"
+
+
+@settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+          deadline=None)
+@given(small_structures())
+def test_constructive_and_cpsat_agree_on_existence(structure: Structure) -> None:
+    constructive = compile_graph(structure, CompileOptions(mode="graph", solver="constructive"))
+    exact = compile_graph(structure, CompileOptions(mode="graph", solver="cpsat",
+                                                    time_limit_s=20))
+    assert exact.status in ("found", "infeasible"), exact.reason
+    if constructive.status == "found":
+        assert exact.status == "found"
+    if constructive.status == "infeasible":
+        assert exact.status == "infeasible"
+    for result in (constructive, exact):
+        if result.structpath is not None:
+            grid = SiteGrid.from_structure(structure)
+            out = np.zeros((4, grid.size), dtype=bool)
+            offsets = {(0, -1): 0, (1, 0): 1, (0, 1): 2, (-1, 0): 3}
+            for a, b in result.structpath.edges:
+                out[offsets[(b[0] - a[0], b[1] - a[1])], grid.index_of(a)] = True
+            assert check_orientation(grid, out, grid.index_of(result.structpath.entry)) == []
