@@ -266,15 +266,13 @@ def build_world(doc: dict[str, Any]) -> World:
     opposite = tuple(((site_at(x - 1, y), site_at(x + 1, y)),
                       (site_at(x, y - 1), site_at(x, y + 1))) for x, y in coords)
     full = ring_tour(grid, width, depth)
-    tour = _prune_spurs(list(full))
-    placed = _ground_cells(tour, coords, entry, exits, pred_sets)
-    if placed is None:  # a door cell lay in a pruned dead end: walk the whole ring instead
-        tour = full
-        placed = _ground_cells(tour, coords, entry, exits, pred_sets)
-    if placed is None:
-        raise _fail("the entry or an exit has no empty ground cell beside it on the outside",
-                    "entry")
-    entry_pos, exit_pos = placed
+    placed = _walk_and_doors(full, _prune_spurs(list(full)), coords, entry, exits, pred_sets)
+    if isinstance(placed, int):
+        role, where = ("entry", "entry") if placed == entry else ("exit", "exits")
+        raise _fail(f"{role} {list(coords[placed])} has no empty ground cell beside it outside "
+                    "the structure: robots could not "
+                    + ("climb onto it" if role == "entry" else "step off it"), where)
+    tour, entry_pos, exit_pos = placed
     return World(
         name=name, kind=str(doc.get("kind", "graph")), width=width, depth=depth, coords=coords,
         index=index, target=target, succ=tuple(tuple(s) for s in succ_sets),
@@ -295,39 +293,64 @@ def _reachable(start: int, succ: Sequence[Sequence[int]]) -> set[int]:
     return seen
 
 
-def _ground_cells(tour: Sequence[Cell], coords: Sequence[Cell], entry: int,
-                  exits: Sequence[int], pred: Sequence[Sequence[int]],
-                  ) -> tuple[int, dict[int, int]] | None:
-    """Tour positions of the ground cell beside the entry and beside each exit.
+def _walk_and_doors(full: Sequence[Cell], pruned: Sequence[Cell], coords: Sequence[Cell],
+                    entry: int, exits: Sequence[int], pred: Sequence[Sequence[int]],
+                    ) -> tuple[list[Cell], int, dict[int, int]] | int:
+    """The cells robots walk, the position of the cell they climb onto the entry from, and
+    where they come back to after leaving from each exit; or the first door-less site.
 
     Robots climb on and step off in a straight line where they can: the entry is climbed from
-    the side opposite its first successor, an exit left on the side opposite its predecessor.
+    the side opposite its first successor, an exit left on the side opposite its predecessor,
+    else the first ring cell beside it. Robots walk the ring with its dead ends pruned. If the
+    entry's cell lies in a dead end, the walk ends with the way into it (robots only ever go in
+    there, to climb on); a robot leaving from an exit into a dead end comes back from the cache
+    to the dead end's mouth on the ring.
     """
-    first_pos: dict[Cell, int] = {}
-    for pos, c in enumerate(tour):
-        first_pos.setdefault(c, pos)
+    in_ring = set(full)
+    full_first: dict[Cell, int] = {}
+    for i, c in enumerate(full):
+        full_first.setdefault(c, i)
+    on_walk = set(pruned)
 
-    def door(site: int, towards: int | None) -> int | None:
+    def door(site: int, towards: int | None) -> Cell | None:
         x, y = coords[site]
-        preferred: list[Cell] = []
+        candidates: list[Cell] = []
         if towards is not None:
             tx, ty = coords[towards]
-            preferred.append((x - (tx - x), y - (ty - y)))
-        candidates = preferred + [(x + dx, y + dy) for dx, dy in DIRECTIONS]
-        for c in candidates:
-            if c in first_pos:
-                return first_pos[c]
-        return None
+            candidates.append((x - (tx - x), y - (ty - y)))
+        candidates += [(x + dx, y + dy) for dx, dy in DIRECTIONS]
+        return next((c for c in candidates if c in in_ring), None)
+
+    def way_in(cell: Cell) -> tuple[Cell, list[Cell]]:
+        """The mouth on the pruned walk of the dead end holding ``cell``, and the way in."""
+        if cell in on_walk:
+            return cell, []
+        i = full_first[cell]
+        tail = [cell]
+        j = i - 1
+        while full[j % len(full)] not in on_walk:
+            tail.append(full[j % len(full)])
+            j -= 1
+        return full[j % len(full)], tail[::-1]
 
     succ_of_entry = [i for i, ps in enumerate(pred) if entry in ps]
-    found = door(entry, min(succ_of_entry) if succ_of_entry else None)
-    if found is None:
-        return None
-    entry_pos = found
-    exit_pos: dict[int, int] = {}
+    entry_door = door(entry, min(succ_of_entry) if succ_of_entry else None)
+    if entry_door is None:
+        return entry
+    exit_doors: dict[int, Cell] = {}
     for e in exits:
-        door_pos = door(e, min(pred[e]) if pred[e] else None)
-        if door_pos is None:
-            return None
-        exit_pos[e] = door_pos
-    return entry_pos, exit_pos
+        cell = door(e, min(pred[e]) if pred[e] else None)
+        if cell is None:
+            return e
+        exit_doors[e] = cell
+    mouth, tail = way_in(entry_door)
+    walk = list(pruned)
+    if tail:  # rotate so that the walk ends at the mouth, then goes in to the entry's cell
+        k = walk.index(mouth)
+        walk = walk[k + 1:] + walk[:k + 1] + tail
+    first: dict[Cell, int] = {}
+    for i, c in enumerate(walk):
+        first.setdefault(c, i)
+    entry_pos = len(walk) - 1 if tail else first[entry_door]
+    exit_pos = {e: first[way_in(cell)[0]] for e, cell in exit_doors.items()}
+    return walk, entry_pos, exit_pos
