@@ -239,3 +239,14 @@ def test_report_json_keys() -> None:
     # step down (4). Attaching and the cache trip are not walking.
     assert data["robots"][0] == {"robot": 0, "trips": 2, "blocks_placed": 2,
                                  "waiting_steps": 0, "steps_walked": 4 + 6 + 4}
+
+
+@pytest.mark.parametrize("name", ["termesc.simulate", "termesc.simulate.world",
+                                  "termesc.simulate.examples"])
+def test_doctests(name: str) -> None:
+    import doctest
+    import importlib
+
+    result = doctest.testmod(importlib.import_module(name))
+    assert result.attempted > 0
+    assert result.failed == 0
