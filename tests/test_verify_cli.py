@@ -95,3 +95,14 @@ def test_schema_break_exits_3_with_line(tmp_path: Path, samples_dir: Path) -> No
 def test_bad_budget_is_a_usage_error(samples_dir: Path) -> None:
     status, _, _ = run(*sample(samples_dir, "line"), "--max-states", "0")
     assert status == 2
+
+
+def test_confluence_method(samples_dir: Path) -> None:
+    status, out, _ = run(*sample(samples_dir, "wide_branches"), "--exhaustive",
+                         "--method", "confluence")
+    assert status == 0 and "by confluence" in out
+    status, out, _ = run(*sample(samples_dir, "folded_dip_unsafe"), "--exhaustive",
+                         "--method", "confluence", "--json")
+    record = json.loads(out)
+    assert status == 1 and record["method"] == "confluence"
+    assert any(v["witness"] for v in record["violations"])

@@ -10,7 +10,7 @@ import click
 
 from termesc.cli import report_errors
 from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED
-from termesc.verify import VerifyReport, load_document
+from termesc.verify import METHODS, VerifyReport, load_document
 from termesc.verify import verify as verify_document
 
 
@@ -29,6 +29,9 @@ def _text(report: VerifyReport, structpath: str) -> str:
     lines: list[str] = []
     how = (f"static rules and every attachment order ({report.states_explored:,} states)"
            if report.exhaustive else "static rules")
+    if report.exhaustive and report.method == "confluence":
+        how = (f"static rules and every attachment order, by confluence "
+               f"({report.states_explored:,} states in the runs)")
     if report.verdict == "safe":
         lines.append(f"{structpath}: safe ({how}, {report.seconds:.3f} s)")
     elif report.verdict == "budget_exhausted":
@@ -58,10 +61,13 @@ def _text(report: VerifyReport, structpath: str) -> str:
               help="Also explore every attachment order the robot rule permits.")
 @click.option("--max-states", type=click.IntRange(min=1), default=1_000_000, show_default=True,
               help="State budget of the exhaustive exploration.")
+@click.option("--method", type=click.Choice(METHODS), default="states", show_default=True,
+              help="How --exhaustive covers every order: enumerate the states, or decide by "
+                   "confluence (one run per site and level; for large structures).")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
 @report_errors
 def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_states: int,
-           as_json: bool) -> None:
+           method: str, as_json: bool) -> None:
     """Check STRUCTPATH (JSON) against STRUCTURE and the robot rules of the TERMES model.
 
     Exit codes: 0 safe, 1 unsafe (each violation with its rule, sites and witness), 3 the files
@@ -74,7 +80,8 @@ def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_stat
     document = load_document(structpath_file)
     progress = _progress_printer() if exhaustive else None
     report = verify_document(structure, document, exhaustive=exhaustive,
-                             max_states=max_states, path=structpath_file, progress=progress)
+                             max_states=max_states, path=structpath_file, progress=progress,
+                             method=method)
     if progress is not None:
         click.echo("\r\033[K", err=True, nl=False)
     if as_json:

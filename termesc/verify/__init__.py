@@ -32,6 +32,7 @@ from termesc.verify.report import RULES, Verdict, VerifyReport, Violation
 from termesc.verify.static import check_static
 
 __all__ = [
+    "METHODS",
     "RULES",
     "ParsedStructpath",
     "Verdict",
@@ -51,23 +52,31 @@ __all__ = [
 STRUCTURAL_CODES = frozenset({"E601", "E602", "E603", "E604", "E605", "E606", "E612"})
 
 
+#: Ways to check every attachment order: enumerate the states, or decide by confluence.
+METHODS = ("states", "confluence")
+
+
 def verify(structure: Structure | None, document: dict[str, Any], *, exhaustive: bool = False,
            max_states: int = 1_000_000, path: str | None = None,
-           progress: Any = None) -> VerifyReport:
+           progress: Any = None, method: str = "states") -> VerifyReport:
     """Verify a structpath document against ``structure`` (or its embedded one).
 
     Raises InputError (E402, E403) when the document cannot be read as a structpath for it.
     With ``exhaustive``, every attachment order the robot rule permits is explored as well, up
     to ``max_states`` states, whenever the structpath is a well-formed DAG (no failure of
-    :data:`STRUCTURAL_CODES`); an exploration violation carries its witness.
+    :data:`STRUCTURAL_CODES`); an exploration violation carries its witness. ``method``
+    "states" enumerates every state (:mod:`termesc.verify.explore`); "confluence" decides the
+    same question with one run per site and level (:mod:`termesc.verify.confluence`), far
+    beyond the reach of enumeration.
     """
     parsed = parse_document(document, structure, path=path)
     return verify_parsed(parsed, exhaustive=exhaustive, max_states=max_states,
-                         progress=progress)
+                         progress=progress, method=method)
 
 
 def verify_parsed(parsed: ParsedStructpath, *, exhaustive: bool = False,
-                  max_states: int = 1_000_000, progress: Any = None) -> VerifyReport:
+                  max_states: int = 1_000_000, progress: Any = None,
+                  method: str = "states") -> VerifyReport:
     """Verify an already parsed structpath (see :func:`verify`)."""
     start = time.perf_counter()
     violations, omitted = check_static(parsed)
@@ -76,12 +85,17 @@ def verify_parsed(parsed: ParsedStructpath, *, exhaustive: bool = False,
     if exhaustive and not any(v.code in STRUCTURAL_CODES for v in violations):
         # the explorer needs a well-formed DAG; broken height, trench or sandwich rules
         # still leave one, and exploring then finds a witness of what goes wrong
+        from termesc.verify.confluence import decide
         from termesc.verify.explore import explore
 
-        outcome = explore(parsed, max_states=max_states, progress=progress)
+        if method not in METHODS:
+            raise ValueError(f"unknown verification method {method!r}; choose from {METHODS}")
+        search = explore if method == "states" else decide
+        outcome = search(parsed, max_states=max_states, progress=progress)
         violations = [*violations, *outcome.violations]
         states = outcome.states_explored
         budget_exhausted = outcome.budget_exhausted
     return VerifyReport.from_violations(
         violations, states_explored=states, seconds=time.perf_counter() - start,
-        exhaustive=exhaustive, budget_exhausted=budget_exhausted, omitted=omitted)
+        exhaustive=exhaustive, budget_exhausted=budget_exhausted, omitted=omitted,
+        method=method)

@@ -80,11 +80,14 @@ class VerifyReport:
     exhaustive: bool
     #: violations left out of ``violations`` per code (only the first few are kept)
     omitted: dict[str, int] = field(default_factory=dict)
+    #: how every order was covered when ``exhaustive``: "states" or "confluence"
+    method: str = "states"
 
     @classmethod
     def from_violations(cls, violations: list[Violation], *, states_explored: int,
                         seconds: float, exhaustive: bool, budget_exhausted: bool = False,
-                        omitted: dict[str, int] | None = None) -> VerifyReport:
+                        omitted: dict[str, int] | None = None,
+                        method: str = "states") -> VerifyReport:
         verdict: Verdict
         if violations:
             verdict = "unsafe"
@@ -93,13 +96,14 @@ class VerifyReport:
         else:
             verdict = "safe"
         return cls(verdict == "safe", verdict, violations, states_explored, seconds,
-                   exhaustive, dict(omitted or {}))
+                   exhaustive, dict(omitted or {}), method)
 
     def to_json(self) -> dict[str, Any]:
         return {
             "verdict": self.verdict,
             "is_safe": self.is_safe,
             "exhaustive": self.exhaustive,
+            "method": self.method if self.exhaustive else None,
             "states_explored": self.states_explored,
             "seconds": round(self.seconds, 6),
             "violations": [v.to_json() for v in self.violations],
