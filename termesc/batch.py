@@ -269,18 +269,27 @@ class LocalExecutor:
                                             initializer=_ignore_sigint)
 
     def run(self, jobs: list[Job]) -> Iterator[JobResult]:
+        broken_pool = self._cf.process.BrokenProcessPool
         queue = list(reversed(jobs))
         while queue or self._window:
-            while queue and len(self._window) < self._jobs:
-                job = queue.pop()
-                self._window[self._pool.submit(self._function, job)] = job
-            done, _ = self._cf.wait(list(self._window), return_when=self._cf.FIRST_COMPLETED)
             broken = False
+            while queue and len(self._window) < self._jobs:
+                try:
+                    future = self._pool.submit(self._function, queue[-1])
+                except broken_pool:  # a worker died since the last wait
+                    broken = True
+                    break
+                self._window[future] = queue.pop()
+            if broken:
+                done = {f for f in self._window if f.done()}
+            else:
+                done = self._cf.wait(list(self._window),
+                                     return_when=self._cf.FIRST_COMPLETED)[0]
             for future in done:
                 job = self._window.pop(future)
                 try:
                     result: JobResult = future.result()
-                except self._cf.process.BrokenProcessPool:
+                except broken_pool:
                     broken = True
                     self._window[future] = job  # a suspect: see below
                     continue
