@@ -169,7 +169,7 @@ def test_documents_that_do_not_fit_are_refused_with_the_place(change: object,
 
 def test_bad_parameters_are_refused() -> None:
     for kwargs in ({"robots": 0}, {"cache_distance_steps": 0}, {"frame_every": 0},
-                   {"max_steps": -1}):
+                   {"max_steps": -1}, {"seed": -1}, {"robots": True}):
         with pytest.raises(InputError):
             simulate(line_document(3), **kwargs)  # type: ignore[arg-type]
 

@@ -75,7 +75,7 @@ def _auto_frame_every(document: dict[str, Any], robots: int, cache_distance: int
 @click.option("--cache-distance", "-L", "cache_distance", type=click.IntRange(min=1),
               default=10, show_default=True,
               help="Steps for the round trip to the block cache.")
-@click.option("--seed", type=int, default=0, show_default=True,
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of the random choices at splits.")
 @click.option("--max-steps", type=click.IntRange(min=0), default=None,
               help="Stop after this many steps (exit 4). Default: a generous multiple of what "

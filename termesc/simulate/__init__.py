@@ -60,6 +60,8 @@ def simulate(
         if not isinstance(value, int) or isinstance(value, bool) or value < least:
             raise InputError("E503", f"{name} must be an integer of at least {least}, "
                              f"not {value!r}")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise InputError("E503", f"seed must be a non-negative integer, not {seed!r}")
     if max_steps is not None and (not isinstance(max_steps, int) or max_steps < 0):
         raise InputError("E503", f"max_steps must be a non-negative integer, not {max_steps!r}")
     if frame_every is not None and (not isinstance(frame_every, int) or frame_every < 1):
