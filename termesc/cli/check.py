@@ -65,11 +65,12 @@ def _design_line(o: Any) -> str:
 def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: Path | None,
           sarif_path: Path | None, github: bool, as_json: bool,
           patterns: tuple[str, ...]) -> None:
-    """Check that every design in PATHS (files, or folders searched recursively) is buildable.
+    """Check that every design in PATHS is buildable (for CI).
 
-    Each design is loaded, compiled and verified; one line per design, then a summary.
-    Exit 0 when all pass, 1 when a design has no structpath, 3 when a design cannot be read
-    (3 wins over 1), 4 when a search gave up and nothing else failed, 70 on an internal error.
+    PATHS are files, or folders searched recursively. Each design is loaded, compiled and
+    verified; one line per design, then a summary. Exit 0 when all pass, 1 when a design has
+    no structpath, 3 when a design cannot be read (3 wins over 1), 4 when a search gave up and
+    nothing else failed, 70 on an internal error, 130 when interrupted. See docs/ci.md.
     """
     from termesc.check import CheckSettings, check_all, counts, discover, overall_exit_code
     from termesc.fileio import atomic_write_text
@@ -150,10 +151,11 @@ def _make_parent(path: Path) -> None:
 @report_errors
 def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s: float,
           render_format: str | None, force: bool, executor: str, scheduler: str | None) -> None:
-    """Compile every structure under IN_DIR into OUT_DIR/<path>.structpath.json, in parallel.
+    """Compile every design under IN_DIR into structpaths, in parallel.
 
-    Up-to-date outputs (same input bytes, options and termesc version) are skipped unless
-    --force. Exit codes as for check; 130 when interrupted (the manifest lists what finished).
+    Writes OUT_DIR/<path>.structpath.json for each, and OUT_DIR/manifest.json. Up-to-date
+    outputs (same input bytes, options and termesc version) are skipped unless --force. Exit
+    codes as for check; 130 when interrupted (the manifest lists what finished).
     """
     from termesc.batch import BatchInterrupted, BatchOptions, run_batch
 
