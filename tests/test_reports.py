@@ -267,3 +267,15 @@ def test_github_no_summary_when_under_the_cap() -> None:
     few = [DesignOutcome(f"d/{i}.hmap", "fail", 1, "E501", "no", line=1) for i in range(10)]
     lines = github_annotations(few)
     assert len(lines) == 10 and not any(ln.startswith("::notice") for ln in lines)
+
+
+def test_the_doctests_of_check_reports_and_batch_hold() -> None:
+    import doctest
+
+    import termesc.batch
+    import termesc.check
+    import termesc.reports
+
+    for module in (termesc.check, termesc.reports, termesc.batch):
+        failed, tried = doctest.testmod(module)
+        assert tried > 0 and failed == 0, module.__name__
