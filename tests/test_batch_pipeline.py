@@ -268,3 +268,22 @@ def test_a_design_that_kills_its_worker_does_not_stop_the_others(tmp_path: Path,
     assert set(statuses.values()) == {"found"} and len(statuses) == 4
     assert result.entries["die.hmap"].code == "E700" and result.exit_code == 70
     assert (out / "z_after.hmap.structpath.json").exists()
+
+
+@pytest.mark.slow
+def test_batch_on_an_existing_cluster_by_its_address(tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    src = tmp_path / "in"
+    shutil.copytree(DATA, src)
+    local = tmp_path / "local"
+    run_batch(src, local, BatchOptions(time_limit_s=10), jobs=1)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        r = CliRunner().invoke(main, ["batch", str(src), "-o", str(tmp_path / "remote"),
+                                      "--executor", "dask", "--scheduler",
+                                      cluster.scheduler_address, "--time-limit", "10"])
+        assert r.exit_code == 3, r.output  # the broken designs
+        # the cluster outlives the run: termesc closes its client, not someone else's cluster
+        assert cluster.scheduler_info["workers"]
+    assert _outputs(local) == _outputs(tmp_path / "remote")
+    assert without_timing(_manifest(local)) == without_timing(_manifest(tmp_path / "remote"))
