@@ -10,7 +10,7 @@ from termesc.errors import UsageError
 from termesc.search import CompileOptions
 from termesc.search.checks import first_proof
 from termesc.search.path import ENGINES, compile_path, engine
-from termesc.search.rules import PathProblem, path_violation
+from termesc.search.rules import PathProblem, opposite_pairs, path_violation
 from termesc.structpath import dumps
 from termesc.structure import Structure
 
@@ -193,3 +193,17 @@ def test_ten_thousand_site_rectangle_is_constructive_and_fast() -> None:
     assert time.perf_counter() - start < 3.0
     assert result.status == "found" and result.engine == "constructive"
     assert result.structpath is not None and len(result.structpath.path or ()) == 10_000
+
+
+def test_a_dip_breaks_the_rule_where_condition_4_holds() -> None:
+    """Condition 4 (no site after both flankers) accepts this path; the no-sandwich rule does
+    not: between (1,0) and (2,0) the path dips to height 1 (see docs/model.md)."""
+    structure = Structure.from_rows([[2, 3, 2, 1], [1, 2, 1, 1]])
+    path = [(0, 1), (0, 0), (1, 0), (1, 1), (2, 1), (2, 0), (3, 0), (3, 1)]
+    order = {s: i for i, s in enumerate(path)}
+    flanked_after_both = [
+        x for x, a, b, _ in opposite_pairs(structure) if order[a] < order[x] > order[b]]
+    assert flanked_after_both == []
+    reason = path_violation(structure, path)
+    assert reason is not None and "(1,0) reaches neither (0,0) nor (2,0)" in reason
+    assert "below level 2" in reason
