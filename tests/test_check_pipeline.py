@@ -153,3 +153,18 @@ def test_a_cancelled_check_still_writes_its_reports(tmp_path: Path, samples_dir:
     root = ET.parse(tmp_path / "check.xml").getroot()
     names = [c.attrib["name"] for c in root.iter("testcase")]
     assert names[0] == "designs/a_first.hmap" and len(names) < 5
+
+
+@pytest.mark.parametrize(("name", "text"), [
+    ("tower.json", '{"name": "tower", "heights": [[1, 1, 1], [1, 5, 1], [1, 1, 1]]}\n'),
+    ("tower.yaml", "name: tower\nheights:\n  - [1, 1, 1]\n  - [1, 5, 1]\n  - [1, 1, 1]\n"),
+])
+def test_a_rejected_design_file_points_at_line_1_and_names_the_cell(tmp_path: Path, name: str,
+                                                                      text: str) -> None:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    o = check_design(path, CheckSettings(time_limit_s=10))
+    assert (o.status, o.code) == ("fail", "E501")
+    # not a plain grid: no column is guessed, but the site is kept for the reports
+    assert (o.line, o.col) == (1, None)
+    assert o.sites and o.where == f"cell({o.sites[0][0]},{o.sites[0][1]})"
