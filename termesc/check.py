@@ -45,6 +45,8 @@ NOT_DESIGNS = (".structpath.json",)
 MANIFEST_NAME = "manifest.json"
 #: Formats (reader names) of text height maps, whose rows and cells map to lines and columns.
 TEXT_GRIDS = ("hmap", "csv")
+#: Formats of design files whose ``heights`` rows, one list per row, map to lines and columns.
+DESIGN_FILES = ("json", "yaml")
 
 
 @dataclass(frozen=True)
@@ -266,6 +268,39 @@ def grid_cells(text: str, *, separator: str | None = None) -> list[list[tuple[in
     return rows
 
 
+_HEIGHTS_KEY = re.compile(r"""(?:^|[\s{,])["']?heights["']?\s*:""")
+_NUMBER_ROW = re.compile(r"\[\s*(-?\d+(?:\s*,\s*-?\d+)*)\s*,?\s*\]")
+_NUMBER = re.compile(r"-?\d+")
+_ROW_FILLER = set(" \t[]{},-")
+
+
+def design_rows(text: str) -> list[list[tuple[int, int]]]:
+    """(line, col) of every cell of the ``heights`` rows of a JSON or YAML design file.
+
+    Rows are the innermost ``[...]`` lists of numbers after the ``heights`` key, up to the next
+    key; a file written another way gives rows of another shape, which the caller refuses.
+
+    >>> design_rows('{"name": "a",\\n "heights": [[1, 2],\\n             [0, 1]]}\\n')
+    [[(2, 15), (2, 18)], [(3, 15), (3, 18)]]
+    """
+    lines = text.splitlines()
+    keys = ((i, _HEIGHTS_KEY.search(ln)) for i, ln in enumerate(lines))
+    start, key = next(((i, m) for i, m in keys if m is not None), (None, None))
+    if start is None or key is None:
+        return []
+    rows: list[list[tuple[int, int]]] = []
+    for index in range(start, len(lines)):
+        line = lines[index]
+        begin = key.end() if index == start else 0
+        found = list(_NUMBER_ROW.finditer(line, begin))
+        if not found and index > start and not set(line) <= _ROW_FILLER:
+            break  # the next key: the heights are over
+        for m in found:
+            rows.append([(index + 1, m.start(1) + n.start() + 1)
+                         for n in _NUMBER.finditer(m.group(1))])
+    return rows
+
+
 def _csv_separator(text: str) -> str | None:
     for raw in text.splitlines():
         if raw.strip() and not raw.lstrip().startswith("#"):
@@ -277,21 +312,26 @@ def _csv_separator(text: str) -> str | None:
 
 
 def locate_site(path: Path, structure: Structure | None, site: Site) -> tuple[int, int] | None:
-    """Line and column of ``site`` in ``path`` when it is a text grid of the structure's shape.
+    """Line and column of ``site`` in ``path`` when it holds a text grid of the structure's shape.
+
+    Text grids are height maps (hmap, CSV) and the ``heights`` rows of design files.
 
     Without a structure (the reader refused the file), the grid must at least be rectangular.
     """
     # read the file as the reader did: its format comes from the content first (a .hmap with
     # tabs in it is read as CSV), so ask the same detector rather than the extension
     fmt = _detect(path)
-    if fmt not in TEXT_GRIDS:
+    if fmt not in TEXT_GRIDS and fmt not in DESIGN_FILES:
         return None
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):
         return None
     is_csv = fmt == "csv"
-    rows = grid_cells(text, separator=_csv_separator(text) if is_csv else None)
+    if fmt in DESIGN_FILES:
+        rows = design_rows(text)
+    else:
+        rows = grid_cells(text, separator=_csv_separator(text) if is_csv else None)
     if not rows:
         return None
     depth, width = (structure.depth, structure.width) if structure is not None \

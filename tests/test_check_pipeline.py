@@ -155,16 +155,31 @@ def test_a_cancelled_check_still_writes_its_reports(tmp_path: Path, samples_dir:
     assert names[0] == "designs/a_first.hmap" and len(names) < 5
 
 
+R0, R1, R2 = "[1, 1, 1]", "[1, 5, 1]", "[1, 1, 1]"
+
+
 @pytest.mark.parametrize(("name", "text"), [
-    ("tower.json", '{"name": "tower", "heights": [[1, 1, 1], [1, 5, 1], [1, 1, 1]]}\n'),
-    ("tower.yaml", "name: tower\nheights:\n  - [1, 1, 1]\n  - [1, 5, 1]\n  - [1, 1, 1]\n"),
+    ("one-line.json", f'{{"name": "tower", "heights": [{R0}, {R1}, {R2}]}}\n'),
+    ("rows.json", f'{{\n  "name": "tower",\n  "heights": [\n    {R0},\n    {R1},\n'
+                  f'    {R2}\n  ]\n}}\n'),
+    ("tower.yaml", f"name: tower\nheights:\n  - {R0}\n  - {R1}\n  - {R2}\ndescription: x\n"),
 ])
-def test_a_rejected_design_file_points_at_line_1_and_names_the_cell(tmp_path: Path, name: str,
-                                                                      text: str) -> None:
+def test_a_rejected_design_file_points_at_the_cell(tmp_path: Path, name: str,
+                                                   text: str) -> None:
     path = tmp_path / name
     path.write_text(text, encoding="utf-8")
     o = check_design(path, CheckSettings(time_limit_s=10))
     assert (o.status, o.code) == ("fail", "E501")
-    # not a plain grid: no column is guessed, but the site is kept for the reports
-    assert (o.line, o.col) == (1, None)
     assert o.sites and o.where == f"cell({o.sites[0][0]},{o.sites[0][1]})"
+    x, y = o.sites[0]
+    lines = text.splitlines()
+    assert o.line is not None and o.col is not None
+    # the column holds the height of the named site, in the row written y-th
+    assert lines[o.line - 1][o.col - 1] == str(load(str(path)).heights[y][x])
+
+
+def test_a_design_file_written_another_way_points_at_line_1(tmp_path: Path) -> None:
+    path = tmp_path / "block.yaml"
+    path.write_text("name: tower\nheights:\n  - - 1\n    - 3\n", encoding="utf-8")
+    o = check_design(path, CheckSettings(time_limit_s=10))
+    assert o.status == "fail" and (o.line, o.col) == (1, None)
