@@ -108,7 +108,10 @@ def test_locate_site_maps_rows_to_lines_and_cells_to_columns(tmp_path: Path) -> 
     tabbed = _write(tmp_path / "tabs.hmap", ".\t\t1\n")
     assert locate_site(tabbed, Structure.from_rows([[0, 0, 1]]), (2, 0)) == (1, 4)
     assert locate_site(_write(tmp_path / "n.json", '{"heights": [[1]]}'),
-                       Structure.from_rows([[1]]), (0, 0)) is None
+                       Structure.from_rows([[1]]), (0, 0)) == (1, 15)
+    # voxel layers are no grid of heights: no place is guessed
+    layers = _write(tmp_path / "w.layers", "# layer 0\n##\n# layer 1\n#.\n")
+    assert locate_site(layers, Structure.from_rows([[2, 1]]), (0, 0)) is None
 
 
 # -- one design -----------------------------------------------------------------------------------
