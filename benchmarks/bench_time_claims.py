@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import sys
 import time
@@ -137,21 +138,28 @@ def measure(quick: bool) -> tuple[list[Row], list[Row]]:
     return rows, varied
 
 
-def speed(quick: bool) -> list[tuple[str, int, float, float]]:
-    """Robot-steps per second with 100 robots on the largest cases (median of three runs)."""
+Speed = tuple[str, int, float, float, float]
+
+
+def speed(quick: bool) -> list[Speed]:
+    """Robot-steps per wall-clock and per CPU second, and steps per wall-clock second, with
+    100 robots on the largest cases (median of three runs). CPU time is shown beside wall time
+    because the machine may be shared: it is less sensitive to other people's load."""
     out = []
     for family in (FAMILIES[0], FAMILIES[1]):
         size = family.sizes[QUICK_SIZES - 1] if quick else family.sizes[-1]
         doc = family.build(size)
-        rates, step_rates = [], []
+        rates, cpu_rates, step_rates = [], [], []
         for _ in range(3):
-            clock = time.perf_counter()
+            clock, cpu = time.perf_counter(), time.process_time()
             report = simulate(doc, robots=100, cache_distance_steps=CACHE_L)
             seconds = time.perf_counter() - clock
+            cpu_seconds = max(time.process_time() - cpu, 1e-9)
             rates.append(report.robot_steps / seconds)
+            cpu_rates.append(report.robot_steps / cpu_seconds)
             step_rates.append(report.steps_run / seconds)
         out.append((family.name, blocks(doc), statistics.median(rates),
-                    statistics.median(step_rates)))
+                    statistics.median(cpu_rates), statistics.median(step_rates)))
     return out
 
 
@@ -208,7 +216,9 @@ def svg_plot(rows: list[Row]) -> str:
              ("ramp", None, "#2ca02c", "ramp, K = N"), ("line", None, "#bcbd22", "line, K = N")]
     all_t = [r.steps for r in rows]
     all_n = [r.n for r in rows]
-    x0, x1 = math.floor(math.log10(min(all_n))), math.ceil(math.log10(max(all_n)))
+    # The N axis in half decades round the data (it spans only two and a half decades).
+    x0 = math.floor(2 * math.log10(min(all_n))) / 2
+    x1 = math.ceil(2 * math.log10(max(all_n))) / 2
     y0, y1 = math.floor(math.log10(min(all_t))), math.ceil(math.log10(max(all_t)))
 
     def px(n: float) -> float:
@@ -220,7 +230,7 @@ def svg_plot(rows: list[Row]) -> str:
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
            f'viewBox="0 0 {width} {height}" font-family="sans-serif" font-size="12">',
            f'<rect width="{width}" height="{height}" fill="white"/>']
-    for e in range(x0, x1 + 1):
+    for e in range(math.ceil(x0), math.floor(x1) + 1):
         x = px(10**e)
         out.append(f'<line x1="{x:.1f}" y1="{top}" x2="{x:.1f}" y2="{top + plot_h}" '
                    'stroke="#ddd"/>')
@@ -264,17 +274,17 @@ def svg_plot(rows: list[Row]) -> str:
                    f'stroke="{colour}" stroke-width="2"/>')
         out.append(f'<text x="{lx + 24}" y="{legend_y + 4}">{label}</text>')
         legend_y += 18
-    for slope, dash in (("slope 1", "2,3"), ("slope 1.5", "6,3"), ("slope 2", "10,4")):
+    for slope_label, dash in (("slope 1", "2,3"), ("slope 1.5", "6,3"), ("slope 2", "10,4")):
         lx = left + plot_w + 12
         out.append(f'<line x1="{lx}" y1="{legend_y}" x2="{lx + 18}" y2="{legend_y}" '
                    f'stroke="#888" stroke-dasharray="{dash}"/>')
-        out.append(f'<text x="{lx + 24}" y="{legend_y + 4}">{slope}</text>')
+        out.append(f'<text x="{lx + 24}" y="{legend_y + 4}">{slope_label}</text>')
         legend_y += 18
     out.append("</svg>")
     return "\n".join(out) + "\n"
 
 
-def markdown(rows: list[Row], varied: list[Row], speeds: list[tuple[str, int, float, float]],
+def markdown(rows: list[Row], varied: list[Row], speeds: list[Speed],
              graphs: list[tuple[int, int, float, int, int]], seconds: float,
              discussion: str) -> str:
     lines = ["# The paper's time claims, measured", "",
@@ -325,11 +335,11 @@ def markdown(rows: list[Row], varied: list[Row], speeds: list[tuple[str, int, fl
     lines += ["", "## Varying the cache distance L", "",
               "| series | N | K | L=1 | L=10 | L=100 | L=1000 |", "|---|---:|---:|---:|---:|"
               "---:|---:|"]
-    for family in sorted({r.family for r in varied}):
+    for fam_name in sorted({r.family for r in varied}):
         for k in sorted({r.robots for r in varied}):
-            pts = sorted((r for r in varied if r.family == family and r.robots == k),
+            pts = sorted((r for r in varied if r.family == fam_name and r.robots == k),
                          key=lambda r: r.cache)
-            lines.append(f"| {family} | {pts[0].n} | {k} | "
+            lines.append(f"| {fam_name} | {pts[0].n} | {k} | "
                          + " | ".join(str(r.steps) for r in pts) + " |")
     lines += ["", "## A graph: where the seed matters", "",
               "Not a single path: a flat 2 x w band entered at its top-left corner, every site "
@@ -338,12 +348,17 @@ def markdown(rows: list[Row], varied: list[Row], speeds: list[tuple[str, int, fl
               f"{GRAPH_SEEDS.stop - 1}, L = {CACHE_L}.", "",
               "| N | K | median T | min | max |", "|---:|---:|---:|---:|---:|"]
     lines += [f"| {n} | {k} | {med:.0f} | {lo} | {hi} |" for n, k, med, lo, hi in graphs]
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     lines += ["", "## The simulator's speed", "",
               "100 robots on the largest cases, median of three runs on this machine "
-              "(robot-steps count every robot every step, those away at the cache too):", "",
-              "| case | N | robot-steps/s | steps/s |", "|---|---:|---:|---:|"]
-    lines += [f"| {name} | {n} | {rate:,.0f} | {steps:,.0f} |"
-              for name, n, rate, steps in speeds]
+              f"({os.cpu_count()} cores, load average {load:.1f} when the benchmark ended: "
+              "the machine is shared, so wall-clock rates vary with other people's work; CPU "
+              "time varies less). Robot-steps count every robot every step, those away at the "
+              "cache too.", "",
+              "| case | N | robot-steps/s (wall) | robot-steps/s (CPU) | steps/s (wall) |",
+              "|---|---:|---:|---:|---:|"]
+    lines += [f"| {name} | {n} | {rate:,.0f} | {cpu_rate:,.0f} | {steps:,.0f} |"
+              for name, n, rate, cpu_rate, steps in speeds]
     lines += ["", f"The whole benchmark took {seconds:.0f} s.", "", "## Discussion", "",
               discussion.strip(), ""]
     return "\n".join(lines)

@@ -74,10 +74,11 @@ def test_different_seeds_can_differ_at_splits() -> None:
                                  boustrophedon_document(6, 4)],
                          ids=lambda d: d["structure"]["name"])
 def test_many_robots_finish_faster_than_one(doc: dict[str, object]) -> None:
-    times = []
+    times: list[int] = []
     for k in (1, 4, 16):
         report = simulate(doc, robots=k, cache_distance_steps=10)
         assert report.is_clean, report.summary()
+        assert report.completion_time_steps is not None
         times.append(report.completion_time_steps)
     assert times[0] > times[1] > times[2]
 
@@ -171,7 +172,7 @@ def test_bad_parameters_are_refused() -> None:
     for kwargs in ({"robots": 0}, {"cache_distance_steps": 0}, {"frame_every": 0},
                    {"max_steps": -1}, {"seed": -1}, {"robots": True}):
         with pytest.raises(InputError):
-            simulate(line_document(3), **kwargs)  # type: ignore[arg-type]
+            simulate(line_document(3), **kwargs)
 
 
 def test_ring_goes_round_a_courtyard_from_outside() -> None:
