@@ -211,6 +211,8 @@ def test_long_waits_are_reported_with_place_and_reason(monkeypatch: pytest.Monke
         on_grid = 0 <= entry.x < 7 and entry.y == 0
         assert on_grid == entry.is_on_structure
     assert report.to_json()["stuck"][0]["position"] == [report.stuck[0].x, report.stuck[0].y]
+    # Waiting on the structure counts in a row too (a queue behind a robot attaching).
+    assert any(entry.is_on_structure for entry in report.stuck)
 
 
 def test_progress_is_reported_up_to_the_last_block() -> None:

@@ -263,9 +263,9 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
         x = site[r]
         t = nxt[r]
         can_attach = carrying[r] and rule_holds(x)
-        walked[r] += 1
-        wait[r] = 0
         if t == GROUND:
+            walked[r] += 1
+            wait[r] = 0
             occ[x] = -1
             if can_attach:
                 state[r] = DOWN
@@ -280,9 +280,10 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
                 on_structure.discard(r)
             return True
         if occ[t] >= 0 or reserved[t] or abs(h[t] - h[x]) >= 2 or r in losers:
-            walked[r] -= 1
             wait_one(r)
             return False
+        walked[r] += 1
+        wait[r] = 0
         occ[x] = -1
         if can_attach:
             reserved[x] = 1
