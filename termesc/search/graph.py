@@ -30,7 +30,8 @@ from termesc.search.graph_rules import BoolArray, SiteGrid, check_orientation
 
 if TYPE_CHECKING:
     from termesc.search import CompileOptions, CompileResult
-    from termesc.structure import Structure
+    from termesc.structpath import Edge
+    from termesc.structure import Site, Structure
 
 SOLVERS: tuple[str, ...] = ("auto", "constructive", "cpsat")
 #: In auto mode, CP-SAT runs after the constructive engine on structures with at most this
@@ -115,6 +116,21 @@ def _describe_attempts(attempts: list[Any]) -> str:
             f"{'y' if entries == 1 else 'ies'} all break a rule ({rules}); e.g. {example}")
 
 
+def _edge_tuples(grid: SiteGrid, out: BoolArray
+                 ) -> tuple[tuple[Edge, ...], tuple[Site, ...]]:
+    """Edges in the order of :meth:`Structpath.from_edges`, and the exits in row-major order."""
+    src = np.concatenate([np.flatnonzero(out[d]) for d in range(4)])
+    dst = np.concatenate([grid.nbr[d, np.flatnonzero(out[d])] for d in range(4)])
+    order = np.lexsort((grid.xs[dst], grid.ys[dst], grid.xs[src], grid.ys[src]))
+    src, dst = src[order], dst[order]
+    tails = zip(grid.xs[src].tolist(), grid.ys[src].tolist(), strict=True)
+    heads = zip(grid.xs[dst].tolist(), grid.ys[dst].tolist(), strict=True)
+    edges = tuple(zip(tails, heads, strict=True))
+    # site indices are row-major, the order of Structure.sites
+    exits = grid.sites(np.flatnonzero(~out.any(axis=0)))
+    return edges, exits
+
+
 def _found(structure: Structure, grid: SiteGrid, out: BoolArray, entry: int, engine: str,
            options: CompileOptions, tried: list[str], start: float,
            stats: dict[str, Any]) -> CompileResult:
@@ -126,22 +142,15 @@ def _found(structure: Structure, grid: SiteGrid, out: BoolArray, entry: int, eng
     if violations:
         raise TermescError("E609", f"internal error: {engine} offered a graph that breaks a "
                            f"rule: {violations[0].message}")
-    src_parts, dst_parts = [], []
-    for d in range(4):
-        src = np.flatnonzero(out[d])
-        src_parts.append(src)
-        dst_parts.append(grid.nbr[d, src])
-    src_all = np.concatenate(src_parts)
-    dst_all = np.concatenate(dst_parts)
-    xs, ys = grid.xs.tolist(), grid.ys.tolist()
-    edges = [((xs[a], ys[a]), (xs[b], ys[b]))
-             for a, b in zip(src_all.tolist(), dst_all.tolist(), strict=True)]
+    edges, exits = _edge_tuples(grid, out)
     stats["edges"] = len(edges)
     seconds = time.perf_counter() - start
     info_options: dict[str, Any] = {"mode": "graph", "solver": options.solver}
     if options.entry is not None:
         info_options["entry"] = list(options.entry)
     info = CompilerInfo(__version__, engine, seconds, options.seed, info_options)
-    structpath = Structpath.from_edges(structure, grid.site(entry), edges, info)
+    # the same value Structpath.from_edges builds (edges sorted by tail then head, row-major;
+    # exits the sites without a successor), made with array sorts for large structures
+    structpath = Structpath(structure, "graph", grid.site(entry), exits, edges, None, info)
     return CompileResult("found", structpath, reason="", engine=engine, tried=tried,
                          seconds=time.perf_counter() - start, stats=stats)
