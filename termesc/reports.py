@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import platform
+import re
 import urllib.parse
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -66,6 +67,18 @@ def describe(o: DesignOutcome) -> str:
 
 
 # -- JUnit XML ------------------------------------------------------------------------------------
+#: Characters XML 1.0 cannot hold at all, not even escaped (controls, lone surrogates, ...).
+_NOT_XML = re.compile("[^\t\n\r\u0020-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+
+
+def xml_safe(text: str) -> str:
+    r"""``text`` with the characters XML cannot hold written as ``\xNN`` escapes.
+
+    >>> xml_safe("bad \x01 token")
+    'bad \\x01 token'
+    """
+    return _NOT_XML.sub(lambda m: f"\\x{ord(m.group(0)):02x}", text)
+
 def junit_xml(outcomes: Sequence[DesignOutcome], *, suite_name: str = "termesc check",
               timestamp: datetime | None = None) -> str:
     """A JUnit XML document: one ``testsuite``, one ``testcase`` per design.
@@ -90,7 +103,8 @@ def junit_xml(outcomes: Sequence[DesignOutcome], *, suite_name: str = "termesc c
     props = ET.SubElement(suite, "properties")
     ET.SubElement(props, "property", {"name": "termesc.version", "value": __version__})
     for o in outcomes:
-        attrs = {"name": o.path, "classname": _classname(o.path), "file": o.path,
+        path = xml_safe(o.path)
+        attrs = {"name": path, "classname": _classname(path), "file": path,
                  "time": f"{o.seconds:.3f}"}
         if o.line is not None:
             attrs["line"] = str(o.line)
@@ -100,9 +114,9 @@ def junit_xml(outcomes: Sequence[DesignOutcome], *, suite_name: str = "termesc c
             out.text = f"kind={o.kind} engine={o.engine} verdict={o.verdict}"
             continue
         tag = "error" if o.status == "error" else "failure"
-        element = ET.SubElement(case, tag, {"message": f"{_headline(o)}: {o.message}",
+        element = ET.SubElement(case, tag, {"message": xml_safe(f"{_headline(o)}: {o.message}"),
                                             "type": o.code or "unknown"})
-        element.text = describe(o)
+        element.text = xml_safe(describe(o))
     ET.indent(root)
     body = ET.tostring(root, encoding="unicode")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + body + "\n"
@@ -184,7 +198,16 @@ def sarif_uri(path: str) -> str:
     >>> sarif_uri("designs/my tower.hmap")
     'designs/my%20tower.hmap'
     """
-    return urllib.parse.quote(path, safe="/._-~")
+    # a file name that is not UTF-8 reaches Python with surrogate escapes: keep its bytes
+    try:
+        data = path.encode("utf-8")
+    except UnicodeEncodeError:
+        data = path.encode("utf-8", "surrogateescape" if _only_escapes(path) else "replace")
+    return urllib.parse.quote(data, safe="/._-~")
+
+
+def _only_escapes(text: str) -> bool:
+    return all(not 0xD800 <= ord(c) <= 0xDFFF or 0xDC80 <= ord(c) <= 0xDCFF for c in text)
 
 
 # -- GitHub workflow commands ---------------------------------------------------------------------

@@ -89,8 +89,31 @@ def test_github_annotations_are_one_line_and_decode_back(path: str, message: str
 def test_sarif_uris_decode_back_to_the_path(parts: list[str]) -> None:
     path = "/".join(parts)
     uri = sarif_uri(path)
+    assert uri.isascii() and not re.search(r"[\s#?]", uri)
+    try:
+        path.encode("utf-8")
+    except UnicodeEncodeError:  # a name that is not UTF-8: its bytes are kept where they can be
+        return
     assert urllib.parse.unquote(uri) == path
-    assert not re.search(r"[\s#?]", uri)
+
+
+def test_a_file_name_that_is_not_utf8_keeps_its_bytes() -> None:
+    name = b"d\xe9sign.hmap".decode("utf-8", "surrogateescape")  # as os.listdir gives it
+    assert sarif_uri(name) == "d%E9sign.hmap"
+
+
+@given(st.text(max_size=30), st.text(max_size=60))
+def test_junit_holds_any_path_and_message(path: str, message: str) -> None:
+    import xml.etree.ElementTree as ET
+
+    from termesc.reports import junit_xml
+
+    o = DesignOutcome(path or "x", "fail", 1, "E501", message, line=1)
+    root = ET.fromstring(junit_xml([o]))
+    failure = root.find("testsuite/testcase/failure")
+    assert failure is not None
+    if all(c in "\t\n" or " " <= c <= "~" for c in message):
+        assert failure.attrib["message"].endswith(message)
 
 
 @given(st.lists(st.tuples(st.integers(0, 999), st.integers(0, 999)), max_size=5))
