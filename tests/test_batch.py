@@ -269,3 +269,49 @@ def test_a_folder_without_designs_is_an_input_error(tmp_path: Path) -> None:
         run_batch(tmp_path / "in", tmp_path / "out", BatchOptions())
     assert err.value.code == "E003"
     assert not (tmp_path / "out").exists()
+
+
+_ENTRY_SCHEMA = {
+    "type": "object",
+    "required": ["path", "sha256", "options", "termesc_version", "status", "exit_code", "kind",
+                 "engine", "code", "reason", "output", "output_sha256", "render",
+                 "render_sha256", "seconds"],
+    "additionalProperties": False,
+    "properties": {
+        "path": {"type": "string", "pattern": "^[^/]"},
+        "sha256": {"type": "string", "pattern": "^[0-9a-f]{64}$"},
+        "options": {"type": "object", "required": ["mode", "time_limit_s", "render",
+                                                   "cpsat_workers"]},
+        "status": {"enum": ["found", "infeasible", "gave_up", "error"]},
+        "exit_code": {"enum": [0, 1, 3, 4, 70]},
+        "output": {"type": ["string", "null"]},
+        "output_sha256": {"type": ["string", "null"], "pattern": "^[0-9a-f]{64}$"},
+        "seconds": {"type": "number", "minimum": 0},
+    },
+}
+MANIFEST_SCHEMA = {
+    "type": "object",
+    "required": ["format", "format_version", "termesc_version", "input_dir", "summary",
+                 "inputs", "run"],
+    "properties": {
+        "format": {"const": "termesc.batch-manifest"},
+        "format_version": {"const": "1.0"},
+        "inputs": {"type": "array", "items": _ENTRY_SCHEMA},
+        "run": {"type": "object", "required": ["compiled", "up_to_date", "interrupted",
+                                               "seconds"]},
+    },
+}
+
+
+def test_the_manifest_keeps_its_documented_shape(inline: InlineExecutor, tree: Path,
+                                                 tmp_path: Path) -> None:
+    import jsonschema
+
+    out = tmp_path / "out"
+    run_batch(tree, out, BatchOptions(time_limit_s=5))
+    doc = _manifest(out)
+    jsonschema.validate(doc, MANIFEST_SCHEMA)
+    for e in doc["inputs"]:
+        # an output exactly when something was found
+        assert (e["output"] is not None) == (e["status"] == "found")
+        assert (e["output_sha256"] is None) == (e["output"] is None)
