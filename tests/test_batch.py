@@ -287,6 +287,13 @@ _ENTRY_SCHEMA = {
         "output": {"type": ["string", "null"]},
         "output_sha256": {"type": ["string", "null"], "pattern": "^[0-9a-f]{64}$"},
         "seconds": {"type": "number", "minimum": 0},
+        "termesc_version": {"type": "string"},
+        "kind": {"enum": ["path", "graph", None]},
+        "engine": {"type": ["string", "null"]},
+        "code": {"type": ["string", "null"], "pattern": "^E[0-9]{3}$"},
+        "reason": {"type": "string"},
+        "render": {"type": ["string", "null"]},
+        "render_sha256": {"type": ["string", "null"]},
     },
 }
 MANIFEST_SCHEMA = {
