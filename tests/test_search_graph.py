@@ -111,15 +111,17 @@ def test_ring_with_high_corners_needs_the_exact_model() -> None:
     exact = compile_graph(structure, CompileOptions(mode="graph", solver="cpsat"))
     assert exact.status == "infeasible"
     assert "CP-SAT proved" in exact.reason
-    assert _brute_force_exists(structure) is False
+    # every full orientation fails (and by the argument of docs/graph-mode.md, if any graph
+    # existed, a full orientation would); the property tests also try partial ones
+    assert _brute_force_exists(structure, choices=(1, 2)) is False
 
 
-def _brute_force_exists(structure: Structure) -> bool:
+def _brute_force_exists(structure: Structure, choices: tuple[int, ...] = (0, 1, 2)) -> bool:
     """Every choice (none, one way, the other) for every walkable pair, checked exactly."""
     grid = SiteGrid.from_structure(structure)
     pairs = [(i, d) for d in (1, 2) for i in np.flatnonzero(grid.walkable[d]).tolist()]
     assert len(pairs) <= 9, "too many pairs for brute force"
-    for choice in itertools.product((0, 1, 2), repeat=len(pairs)):
+    for choice in itertools.product(choices, repeat=len(pairs)):
         out = np.zeros((4, grid.size), dtype=bool)
         for (i, d), c in zip(pairs, choice, strict=True):
             if c == 1:
