@@ -187,7 +187,13 @@ class _Run:
         if self.low - len(near) >= 1 and near:
             return near if len(near) == 1 and near[0] in allowed else []
         cands = [u for u in cands if u in allowed]
-        cands.sort(key=lambda u: (free[u], rank[u]))
+        status, pairs, flanks = self.tracker.status, self.tracker.pairs, self.tracker.flanks
+
+        def settles(u: int) -> int:
+            """How many pending pairs placing u would settle (closing them keeps options)."""
+            return sum(1 for pid in flanks[u] if status[pid] == 1)
+
+        cands.sort(key=lambda u: (free[u], -settles(u), rank[u]))
         return cands
 
     # -- the search -------------------------------------------------------------------------

@@ -35,8 +35,8 @@ if TYPE_CHECKING:
 #: ``AUTO_DFS_BASE_S + AUTO_DFS_PER_SITE_S * sites``, before CP-SAT takes over: the DFS finds
 #: paths quickly when they are plentiful, CP-SAT proves their absence far better.
 AUTO_DFS_SHARE = 0.25
-AUTO_DFS_BASE_S = 0.5
-AUTO_DFS_PER_SITE_S = 0.002
+AUTO_DFS_BASE_S = 0.3
+AUTO_DFS_PER_SITE_S = 0.001
 
 
 @dataclass(frozen=True)

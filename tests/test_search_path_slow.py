@@ -1,0 +1,69 @@
+"""Large and peer structures through the single-path compiler (slow: run with -m slow)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from termesc.formats import load
+from termesc.search import CompileOptions, compile_structure
+from termesc.search.path import compile_path
+from termesc.search.rules import path_violation
+from termesc.structure import Structure
+
+pytestmark = pytest.mark.slow
+
+OPTIONS = CompileOptions(mode="path", time_limit_s=30.0, workers=1)
+
+# what the compiler concludes for each peer structure, and the proof's opening words
+PEER_OUTCOMES = {
+    "Castle_small": ("infeasible", "4 dead ends"),
+    "Vittoria_complete": ("infeasible", "chessboard colours"),
+    "samurai_small_structure": ("infeasible", "CP-SAT proved"),
+    "zh_12LayerCurvedWall": ("found", ""),
+    "zh_3LayerL": ("found", ""),
+    "zh_3LayerTShape": ("infeasible", "3 dead ends"),
+    "zh_5LayerTShape": ("infeasible", "exhaustive search"),
+    "zh_5LayerWall": ("found", ""),
+    "zh_6LayerCrossShape": ("infeasible", "4 dead ends"),
+    "zh_6LayerTshape": ("infeasible", "3 dead ends"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(PEER_OUTCOMES))
+def test_peer_structures(peer_dir: Path, name: str) -> None:
+    structure = load(str(peer_dir / f"{name}.csv"))
+    result = compile_structure(structure, OPTIONS)
+    status, phrase = PEER_OUTCOMES[name]
+    assert result.status == status, result.reason
+    assert result.reason.startswith(phrase) or phrase in result.reason
+    if result.structpath is not None:
+        assert path_violation(structure, result.structpath.path or ()) is None
+
+
+def test_two_thousand_site_courtyard_is_quick() -> None:
+    grid = np.ones((104, 104), dtype=np.int64)
+    grid[5:99, 5:99] = 0
+    structure = Structure(grid)
+    start = time.perf_counter()
+    result = compile_structure(structure, OPTIONS)
+    assert time.perf_counter() - start < 10.0
+    assert result.status == "found" and result.engine == "constructive"
+
+
+def test_two_hundred_site_pyramid_is_proven_impossible() -> None:
+    n = 14
+    rows = [[1 + min(x, y, n - 1 - x, n - 1 - y) for x in range(n)] for y in range(n)]
+    result = compile_path(Structure.from_rows(rows), OPTIONS)
+    assert result.status == "infeasible"
+    assert result.engine == "cpsat"
+
+
+def test_terraced_ten_thousand_sites() -> None:
+    rows = [[1 + min(y, 99 - y) // 3] * 100 for y in range(100)]
+    structure = Structure.from_rows(rows)
+    result = compile_structure(structure, OPTIONS)
+    assert result.status == "found" and result.engine == "constructive"
