@@ -187,7 +187,7 @@ class _Run:
         if self.low - len(near) >= 1 and near:
             return near if len(near) == 1 and near[0] in allowed else []
         cands = [u for u in cands if u in allowed]
-        status, pairs, flanks = self.tracker.status, self.tracker.pairs, self.tracker.flanks
+        status, flanks = self.tracker.status, self.tracker.flanks
 
         def settles(u: int) -> int:
             """How many pending pairs placing u would settle (closing them keeps options)."""
