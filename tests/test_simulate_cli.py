@@ -102,3 +102,22 @@ def test_document_that_does_not_fit_names_file_and_place(tmp_path: Path) -> None
     assert result.exit_code == 3
     assert result.stderr.startswith(path)
     assert "E40" in result.stderr
+
+
+def test_same_bytes_in_fresh_processes_whatever_the_hash_seed(tmp_path: Path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    from termesc.simulate.examples import band_document
+
+    path = _write(tmp_path, band_document(4, 3))
+    outputs = set()
+    for hash_seed in ("1", "2"):
+        env = {**os.environ, "PYTHONHASHSEED": hash_seed}
+        done = subprocess.run([sys.executable, "-m", "termesc", "simulate", path, "-k", "9",
+                               "--seed", "5", "--json"], capture_output=True, text=True,
+                              env=env, timeout=60, check=False)
+        assert done.returncode == 0, done.stderr
+        outputs.add(done.stdout)
+    assert len(outputs) == 1
