@@ -23,6 +23,7 @@ from termesc.structure import Structure
 from termesc.verify.document import (
     ParsedStructpath,
     document_for,
+    gc_paused,
     load_document,
     locate,
     parse_document,
@@ -69,9 +70,10 @@ def verify(structure: Structure | None, document: dict[str, Any], *, exhaustive:
     same question with one run per site and level (:mod:`termesc.verify.confluence`), far
     beyond the reach of enumeration.
     """
-    parsed = parse_document(document, structure, path=path)
-    return verify_parsed(parsed, exhaustive=exhaustive, max_states=max_states,
-                         progress=progress, method=method)
+    with gc_paused():
+        parsed = parse_document(document, structure, path=path)
+        return verify_parsed(parsed, exhaustive=exhaustive, max_states=max_states,
+                             progress=progress, method=method)
 
 
 def verify_parsed(parsed: ParsedStructpath, *, exhaustive: bool = False,

@@ -16,8 +16,10 @@ a fast test fails, so that the reported place is exact.
 
 from __future__ import annotations
 
+import gc
 import json
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from itertools import chain
@@ -101,6 +103,23 @@ class ParsedStructpath:
 
 # -- reading -----------------------------------------------------------------------------------
 
+@contextmanager
+def gc_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector (JSON documents hold millions of small lists).
+
+    Allocating them with the collector running makes it walk every live object again and
+    again: parsing and checking a million-site structpath takes two to four times longer.
+    Nothing here makes reference cycles, so collecting afterwards loses nothing.
+    """
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
 def load_document(path: str | Path) -> dict[str, Any]:
     """Read a structpath JSON file and check it against the schema.
 
@@ -119,14 +138,15 @@ def load_document(path: str | Path) -> dict[str, Any]:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputError("E004", f"not UTF-8 text (byte {exc.start})", path=name) from exc
-    try:
-        document = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError("E401", f"not valid JSON: {exc.msg}", path=name, line=exc.lineno,
-                         col=exc.colno) from exc
-    except RecursionError as exc:
-        raise InputError("E401", "not valid JSON: nested too deeply", path=name) from exc
-    validate_schema(document, path=name, text=text)
+    with gc_paused():
+        try:
+            document = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise InputError("E401", f"not valid JSON: {exc.msg}", path=name, line=exc.lineno,
+                             col=exc.colno) from exc
+        except RecursionError as exc:
+            raise InputError("E401", "not valid JSON: nested too deeply", path=name) from exc
+        validate_schema(document, path=name, text=text)
     return dict(document)
 
 
