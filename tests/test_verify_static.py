@@ -260,3 +260,59 @@ def test_e604_entry_other_than_the_structures_fixed_entry() -> None:
     report = verify(fixed, doc)
     assert [v.sites for v in report.violations if v.code == "E604"] == [[(0, 0), (2, 0)]]
     assert verify(Structure(heights=[[1, 1, 1]], entry=(0, 0)), doc).is_safe
+
+
+def brute_force_sandwich_breaks(structure: Structure, doc: dict[str, object]
+                                ) -> set[tuple[Site, Site, Site]]:
+    """The no-sandwich rule by a breadth-first search per query (the definition, slowly)."""
+    edges = [(tuple(a), tuple(b)) for a, b in doc["edges"]]  # type: ignore[attr-defined]
+    succ: dict[Site, list[Site]] = {}
+    for a, b in edges:
+        succ.setdefault(a, []).append(b)
+
+    def reaches(x: Site, y: Site, m: int) -> bool:
+        seen, queue = {x}, [x]
+        for v in queue:
+            for w in succ.get(v, []):
+                if w == y:
+                    return True
+                if w not in seen and structure.height(w) >= m:
+                    seen.add(w)
+                    queue.append(w)
+        return False
+
+    breaks = set()
+    for x in structure.sites:
+        for (ax, ay), (bx, by) in (((0, -1), (0, 1)), ((-1, 0), (1, 0))):
+            a, b = (x[0] + ax, x[1] + ay), (x[0] + bx, x[1] + by)
+            if structure.is_site(a) and structure.is_site(b):
+                m = min(structure.height(x), structure.height(a), structure.height(b))
+                if not (reaches(x, a, m) or reaches(x, b, m)):
+                    breaks.add((x, a, b))
+    return breaks
+
+
+@pytest.mark.parametrize("limit", [0, 4096])
+def test_no_sandwich_rule_matches_its_definition(monkeypatch: pytest.MonkeyPatch,
+                                                 limit: int) -> None:
+    spec = importlib.util.spec_from_file_location(
+        "random_structpaths", Path(__file__).parent / "data" / "verify" / "random_structpaths.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setattr(static, "LOCAL_SEARCH_MAX_QUERIES", limit)
+    monkeypatch.setattr(static, "MAX_PER_CODE", 10_000)
+    rng = random.Random(limit + 11)
+    with_breaks = 0
+    for _ in range(120):
+        case = module.random_case(rng, rng.choice([4, 5, 6]), rng.choice([3, 4, 5]))
+        if case is None:
+            continue
+        structure, doc = case
+        report = verify(structure, doc)
+        if any(v.code == "E603" for v in report.violations):
+            continue
+        found = {tuple(v.sites) for v in report.violations if v.code == "E609"}
+        assert found == brute_force_sandwich_breaks(structure, doc)
+        with_breaks += bool(found)
+    assert with_breaks > 10
