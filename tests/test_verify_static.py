@@ -316,3 +316,31 @@ def test_no_sandwich_rule_matches_its_definition(monkeypatch: pytest.MonkeyPatch
         assert found == brute_force_sandwich_breaks(structure, doc)
         with_breaks += bool(found)
     assert with_breaks > 10
+
+
+@pytest.mark.parametrize("kind", ["path", "graph"])
+def test_no_sandwich_rule_on_chains_matches_its_definition(monkeypatch: pytest.MonkeyPatch,
+                                                           kind: str) -> None:
+    monkeypatch.setattr(static, "MAX_PER_CODE", 10_000)
+    rng = random.Random(5)
+    with_breaks = 0
+    for _ in range(150):
+        width, depth = rng.choice([3, 4, 5]), rng.choice([3, 4])
+        walk = [(rng.randrange(width), rng.randrange(depth))]
+        while True:  # a random self-avoiding walk is the path
+            x, y = walk[-1]
+            steps = [(x + dx, y + dy) for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))
+                     if 0 <= x + dx < width and 0 <= y + dy < depth
+                     and (x + dx, y + dy) not in walk]
+            if not steps:
+                break
+            walk.append(rng.choice(steps))
+        rows = [[0] * width for _ in range(depth)]
+        for x, y in walk:
+            rows[y][x] = rng.choice([1, 2, 3])
+        structure = Structure.from_rows(rows)
+        doc = document_for(rows, chain(walk), kind=kind, path=walk if kind == "path" else None)
+        found = {tuple(v.sites) for v in verify(structure, doc).violations if v.code == "E609"}
+        assert found == brute_force_sandwich_breaks(structure, doc)
+        with_breaks += bool(found)
+    assert with_breaks > 10
