@@ -11,6 +11,10 @@ for a single chain by segment numbers along it (vectorised); otherwise by depth-
 the subgraph of sites with targets >= m (a tree descendant is reachable; a later post-order
 number or one below the lowest post-order number reachable from X is not), and the few
 queries left undecided by a depth-first search pruned by those same labels.
+
+For a well-formed DAG with steps of at most 1, this rule holds exactly when no order of
+attachments sandwiches a block (docs/verify.md proves it from the persistence of the rule);
+the explorers check the same independently.
 """
 
 from __future__ import annotations
