@@ -170,3 +170,21 @@ def test_documents_written_by_the_compiler_are_read() -> None:
     text = dumps(Structpath.from_path(structure, [(0, 0), (1, 0), (2, 0)]))
     report = verify(structure, json.loads(text), exhaustive=True)
     assert report.is_safe and report.states_explored > 0
+
+
+def test_the_collector_is_restored_after_reading(tmp_path: Path) -> None:
+    import gc
+
+    good = write(tmp_path, json.dumps(line_doc()), "good.json")
+    bad = write(tmp_path, "{", "bad.json")
+    assert gc.isenabled()
+    load_document(good)
+    assert gc.isenabled()
+    assert raised(load_document, bad).code == "E401"
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        load_document(good)
+        assert not gc.isenabled()  # left as the caller had it
+    finally:
+        gc.enable()
