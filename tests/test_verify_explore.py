@@ -229,3 +229,11 @@ def test_static_and_explorer_agree_on_many_random_cases() -> None:
         assert bool(found) == bool(codes) or full.verdict == "budget_exhausted"
         agreed += 1
     assert agreed > 100
+
+
+def test_long_flat_lines_keep_states_apart() -> None:
+    # 100 sites of target 1: the state key needs 2**100, beyond 64-bit integers
+    n = 100
+    doc = document_for([[1] * n], chain([(x, 0) for x in range(n)]))
+    outcome = explore(parse_document(doc))
+    assert outcome.violations == () and outcome.states_explored == n

@@ -30,8 +30,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from termesc.structure import Site
 from termesc.verify.document import ParsedStructpath
 from termesc.verify.report import RULES, Violation
@@ -120,11 +118,9 @@ def explore(parsed: ParsedStructpath, *, max_states: int = 1_000_000,
     model = Model.from_parsed(parsed)
     n = len(model.sites)
     target = model.target
-    weight = [int(w) for w in np.cumprod([1, *[t + 1 for t in target[:-1]]]).tolist()]
-    if max(target, default=0) ** n > 2**62:  # numpy products overflow: exact Python ints
-        weight = [1] * n
-        for i in range(1, n):
-            weight[i] = weight[i - 1] * (target[i - 1] + 1)
+    weight = [1] * n  # mixed radix: exact Python ints, however many sites
+    for i in range(1, n):
+        weight[i] = weight[i - 1] * (target[i - 1] + 1)
     affected = [tuple(sorted({i, *model.successors[i], *model.predecessors[i]}))
                 for i in range(n)]
     opposite = model.opposite
