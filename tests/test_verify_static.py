@@ -344,3 +344,13 @@ def test_no_sandwich_rule_on_chains_matches_its_definition(monkeypatch: pytest.M
         assert found == brute_force_sandwich_breaks(structure, doc)
         with_breaks += bool(found)
     assert with_breaks > 10
+
+
+def test_chain_with_a_site_left_out_still_checks_the_sandwich_rule() -> None:
+    # (1,1) is on no edge; it still sits between (0,1) and (2,1), which the chain never orders
+    walk = [(0, 0), (0, 1), (0, 2), (1, 2), (2, 2), (2, 1), (2, 0), (1, 0)]
+    doc = document_for([[1, 1, 1], [1, 1, 1], [1, 1, 1]], chain(walk), entry=(0, 0))
+    doc["exits"] = [[1, 0]]
+    codes = {(v.code, tuple(v.sites)) for v in verify(None, doc).violations}
+    assert ("E602", ((1, 1),)) in codes
+    assert ("E609", ((1, 1), (0, 1), (2, 1))) in codes

@@ -177,8 +177,10 @@ def check_static(parsed: ParsedStructpath) -> tuple[list[Violation], dict[str, i
             for i in np.flatnonzero(is_site & ~reached & ~isolated).tolist():
                 out.add("E606", f"site {at(i)} cannot be reached from the entry", [at(i)])
         # E609: no sandwich, at every level
+        # one chain through every site (isolated sites would sit at its start in ``topo``)
         is_chain = chain_order is not None or (
-            len(sources) == 1 and int(graph.indeg.max(initial=0)) <= 1
+            len(sources) == 1 and not isolated.any()
+            and int(graph.indeg.max(initial=0)) <= 1
             and int(graph.outdeg.max(initial=0)) <= 1)
         _check_sandwiches(target, width, depth, graph, np.asarray(topo, dtype=np.int64),
                           is_chain, out)
