@@ -168,11 +168,22 @@ def test_single_site() -> None:
     assert result.structpath is not None and result.structpath.exits == ((0, 0),)
 
 
-def test_flat_rectangle_uses_every_walkable_edge() -> None:
+def test_flat_rectangle_gets_two_serpentines_from_the_middle() -> None:
     structure = Structure.from_rows([[1] * 6 for _ in range(5)])
+    result = compile_structure(structure, mode="graph", solver="constructive")
+    sp = result.structpath
+    assert sp is not None and result.verification is not None
+    splits = [site for site, succ in sp.successors().items() if len(succ) >= 2]
+    assert splits == [sp.entry]
+    assert sp.entry[0] in (2, 3) and sp.entry[1] in (0, 4)
+    assert len(sp.exits) == 2
+
+
+def test_large_flat_rectangle_uses_every_walkable_edge() -> None:
+    structure = Structure.from_rows([[1] * 150 for _ in range(140)])
     result = compile_graph(structure, CompileOptions(mode="graph", solver="constructive"))
     assert result.structpath is not None
-    assert len(result.structpath.edges) == 5 * 5 + 4 * 6
+    assert len(result.structpath.edges) == 140 * 149 + 139 * 150
 
 
 def _peer_files(peer_dir: Path, pattern: str) -> list[Path]:

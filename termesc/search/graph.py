@@ -26,6 +26,7 @@ import numpy as np
 from termesc.errors import TermescError, UsageError
 from termesc.search.graph_constructive import orient_constructive
 from termesc.search.graph_proofs import cut_proof, forced_proof, quick_proof
+from termesc.search.graph_prune import balanced_design
 from termesc.search.graph_rules import BoolArray, SiteGrid, check_orientation
 
 if TYPE_CHECKING:
@@ -66,8 +67,10 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
         outcome = orient_constructive(grid, entry, seed=options.seed, deadline=deadline)
         stats["constructive_attempts"] = len(outcome.attempts)
         if outcome.out is not None:
-            stats["method"] = outcome.method
-            return _found(structure, grid, outcome.out, outcome.entry, "graph-constructive",
+            out, found_entry, method = _balance(grid, outcome.out, outcome.entry, entry,
+                                                outcome.method, deadline)
+            stats["method"] = method
+            return _found(structure, grid, out, found_entry, "graph-constructive",
                           options, tried, start, stats)
         reasons.append(_describe_attempts(outcome.attempts))
     proof = cut_proof(grid, entry) or forced_proof(grid, entry)
@@ -86,7 +89,10 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
                              seed=options.seed, workers=options.workers)
         stats["cpsat"] = result.stats
         if result.out is not None and result.entry is not None:
-            return _found(structure, grid, result.out, result.entry, "graph-cpsat", options,
+            out, found_entry, method = _balance(grid, result.out, result.entry, entry, "model",
+                                                deadline)
+            stats["method"] = method
+            return _found(structure, grid, out, found_entry, "graph-cpsat", options,
                           tried, start, stats)
         if result.status == "infeasible":
             return CompileResult("infeasible", reason=result.reason, engine="graph-cpsat",
@@ -97,6 +103,20 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
                        f"{AUTO_CPSAT_MAX_SITES}")
     return CompileResult("gave_up", reason="; ".join(reasons), engine=tried[-1] if tried else "",
                          tried=tried, seconds=time.perf_counter() - start, stats=stats)
+
+
+def _balance(grid: SiteGrid, out: BoolArray, found_entry: int, fixed_entry: int | None,
+             method: str, deadline: float) -> tuple[BoolArray, int, str]:
+    """Prefer two serpentines from the entry where they keep every rule.
+
+    Robots choose at random at splits, so a graph that splits at nearly every site is slow to
+    build (docs/throughput.md); two branches running away from each other are faster than a
+    single path. The full orientation stays when no such design is valid.
+    """
+    design = balanced_design(grid, found_entry, fixed_entry is not None, deadline=deadline)
+    if design is None:
+        return out, found_entry, method
+    return design[0], design[1], design[2]
 
 
 def _describe_attempts(attempts: list[Any]) -> str:

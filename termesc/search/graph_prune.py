@@ -24,7 +24,14 @@ import time
 
 import numpy as np
 
-from termesc.search.graph_rules import OPPOSITE, BoolArray, SiteGrid, check_orientation
+from termesc.search.graph_rules import (
+    OPPOSITE,
+    BoolArray,
+    IntArray,
+    SiteGrid,
+    check_orientation,
+    orient_by_potential,
+)
 
 
 def prune(grid: SiteGrid, out: BoolArray, entry: int, *, max_splits: int | None = None,
@@ -59,3 +66,109 @@ def prune(grid: SiteGrid, out: BoolArray, entry: int, *, max_splits: int | None 
             if check_orientation(grid, thinned, entry, max_violations=1):
                 thinned[d, i] = True
     return thinned
+
+
+def serpentine_order(grid: SiteGrid, entry: int, axis: int) -> IntArray:
+    """A rank per site: the entry, then two serpentines running away from each other.
+
+    ``axis`` 0 splits by columns (the line x = entry's x): the columns from the entry's column
+    outwards to the west, each walked in alternate directions (starting away from the entry's
+    row), then the same to the east; ``axis`` 1 does the same with rows.
+    """
+    major = grid.xs if axis == 0 else grid.ys
+    minor = grid.ys if axis == 0 else grid.xs
+    e_major, e_minor = int(major[entry]), int(minor[entry])
+    low = major <= e_major
+    # distance of the column from the split line, per side; alternate the walking direction
+    band = np.where(low, e_major - major, major - e_major - 1)
+    flip = band % 2 == 1
+    lo_minor, hi_minor = int(minor.min()), int(minor.max())
+    towards_far = minor if e_minor - lo_minor <= hi_minor - e_minor else -minor
+    within = np.where(flip, -towards_far, towards_far)
+    side = np.where(low, 0, 1)
+    keys = np.lexsort((within, band, side))
+    rank = np.empty(grid.size, dtype=np.int64)
+    rank[keys] = np.arange(grid.size, dtype=np.int64) + 1
+    rank[entry] = 0
+    return rank
+
+
+def thin_by_order(grid: SiteGrid, out: BoolArray, entry: int, rank: IntArray, *,
+                  branch_heads: tuple[int, ...] = (),
+                  one_by_one_max_sites: int = 400,
+                  deadline: float | None = None) -> BoolArray | None:
+    """Keep the edges between sites consecutive in ``rank``, the entry's edges to
+    ``branch_heads``, and those the rules need.
+
+    All other edges are dropped at once if the exact checker allows; otherwise, for small
+    structures, one at a time. None when the result is not valid.
+    """
+    ordered = np.argsort(rank, kind="stable")
+    successor = np.full(grid.size, -1, dtype=np.int64)
+    successor[ordered[:-1]] = ordered[1:]
+    keep = np.zeros_like(out)
+    for d in range(4):
+        keep[d] = out[d] & (grid.nbr[d] == successor)
+    # both branches leave from the entry
+    for d in range(4):
+        if int(grid.nbr[d, entry]) in branch_heads:
+            keep[d, entry] = out[d, entry]
+    if not check_orientation(grid, keep, entry, max_violations=1):
+        return keep
+    if grid.size > one_by_one_max_sites:
+        return None
+    thinned = out.copy()
+    for d in range(4):
+        for i in np.flatnonzero(out[d] & ~keep[d]).tolist():
+            if deadline is not None and time.perf_counter() > deadline:
+                return thinned
+            thinned[d, i] = False
+            if check_orientation(grid, thinned, entry, max_violations=1):
+                thinned[d, i] = True
+    return thinned
+
+
+def balanced_design(grid: SiteGrid, entry: int, fixed_entry: bool, *,
+                    max_sites: int = 20_000,
+                    deadline: float | None = None) -> tuple[BoolArray, int, str] | None:
+    """The best valid two-serpentine design: (edges, entry, description), or None.
+
+    Tries the given entry and, when the entry is free, the height-1 perimeter sites nearest the
+    middles of the bounding box's sides; both split axes each. Prefers a design with splits, then
+    the smaller larger branch (the time to finish is bounded by the longer branch), then fewer
+    splits.
+    """
+    if grid.size > max_sites or grid.size < 4:
+        return None
+    entries = [entry]
+    if not fixed_entry:
+        cands = np.flatnonzero(grid.is_candidate)
+        x0, x1 = int(grid.xs.min()), int(grid.xs.max())
+        y0, y1 = int(grid.ys.min()), int(grid.ys.max())
+        for mx, my in (((x0 + x1) / 2, y0), ((x0 + x1) / 2, y1), (x0, (y0 + y1) / 2),
+                       (x1, (y0 + y1) / 2)):
+            dist = np.abs(grid.xs[cands] - mx) + np.abs(grid.ys[cands] - my)
+            pick = int(cands[int(np.argmin(dist))])
+            if pick not in entries:
+                entries.append(pick)
+    best: tuple[tuple[int, int, int], BoolArray, int, str] | None = None
+    for e in entries:
+        for axis in (0, 1):
+            if deadline is not None and time.perf_counter() > deadline:
+                break
+            rank = serpentine_order(grid, e, axis)
+            full = orient_by_potential(grid, rank)
+            if check_orientation(grid, full, e, max_violations=1):
+                continue
+            major = grid.xs if axis == 0 else grid.ys
+            far = np.flatnonzero(major > major[e])
+            heads = (int(far[int(np.argmin(rank[far]))]),) if far.size else ()
+            thinned = thin_by_order(grid, full, e, rank, branch_heads=heads, deadline=deadline)
+            if thinned is None or check_orientation(grid, thinned, e, max_violations=1):
+                continue
+            splits = int((thinned.sum(axis=0) >= 2).sum())
+            low = int((major <= major[e]).sum())
+            score = (0 if splits else 1, max(low, grid.size - low), splits)
+            if best is None or score < best[0]:
+                best = (score, thinned, e, f"serpentines split on {'xy'[axis]}")
+    return None if best is None else (best[1], best[2], best[3])
