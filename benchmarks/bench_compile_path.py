@@ -70,6 +70,14 @@ def smooth(w: int, d: int, seed: int) -> Structure:
     grid = 1 + np.floor(field).astype(np.int64)
     rim = np.minimum(np.minimum(xs, w - 1 - xs), np.minimum(ys, d - 1 - ys))
     grid = np.minimum(grid, 1 + rim)
+    while True:  # lower cells until every step is at most 1 (no cliffs)
+        padded = np.pad(grid, 1, constant_values=1 << 30)
+        lowest = np.minimum.reduce([padded[:-2, 1:-1], padded[2:, 1:-1],
+                                    padded[1:-1, :-2], padded[1:-1, 2:]])
+        lowered = np.minimum(grid, lowest + 1)
+        if np.array_equal(lowered, grid):
+            break
+        grid = lowered
     return Structure(grid, name=f"smooth {w}x{d} seed {seed}")
 
 
@@ -196,7 +204,10 @@ def render(results: list[dict[str, object]], wall_s: float) -> str:
             limit = float(target.split("<")[1].split()[0])
             wants_proof = target.startswith("proof")
             met = total < limit and (not wants_proof or r["outcome"] != "gave up")
-            target = f"{target}: {'met' if met else 'missed'}"
+            if wants_proof and r["outcome"] == "found":
+                target = "(a path exists)"
+            else:
+                target = f"{target}: {'met' if met else 'missed'}"
         lines.append(
             f"| {case.group} | {case.name} | {r['sites']} | {r['blocks']} | {r['outcome']} "
             f"| {r['engine']} | {float(r['engine_s']):.3f} | {float(r['verify_s']):.3f} "  # type: ignore[arg-type]

@@ -97,6 +97,9 @@ def _solve(model: cp_model.CpModel, time_limit_s: float, workers: int,
            seed: int) -> tuple[cp_model.CpSolver, Any]:
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = max(0.01, time_limit_s)
+    # CP-SAT's deterministic time (a work measure) stops it first on a normal machine, so the
+    # answer does not depend on the load; the wall-clock limit stays as the hard bound
+    solver.parameters.max_deterministic_time = max(0.01, time_limit_s)
     solver.parameters.num_workers = workers
     solver.parameters.random_seed = seed
     status = solver.solve(model)

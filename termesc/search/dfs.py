@@ -238,8 +238,14 @@ class _Run:
 
 
 def run_dfs(problem: PathProblem, deadline_s: float, seed: int = 0,
-            first_node_limit: int = FIRST_NODE_LIMIT) -> DfsOutcome:
-    """Search with restarts until a path is found, the search is exhaustive, or time is up."""
+            first_node_limit: int = FIRST_NODE_LIMIT,
+            max_nodes: int | None = None) -> DfsOutcome:
+    """Search with restarts until a path is found, the search is exhaustive, or time is up.
+
+    ``max_nodes`` bounds the total work: unlike the time limit it gives the same answer on a
+    loaded machine, so callers that want reproducible output set it (the time limit then only
+    guards against slow machines).
+    """
     deadline = time.perf_counter() + deadline_s
     rng = random.Random(seed)
     limit: int | None = first_node_limit
@@ -251,6 +257,12 @@ def run_dfs(problem: PathProblem, deadline_s: float, seed: int = 0,
     while True:
         rank = [rng.random() for _ in range(problem.n)]
         roots = sorted(problem.starts, key=lambda i: (len(problem.moves[i]), rank[i]))
+        if max_nodes is not None:
+            assert limit is not None
+            limit = min(limit, max_nodes - total)
+            if limit <= 0:
+                return DfsOutcome("gave_up", None, total, restarts,
+                                  {"nodes": total, "restarts": restarts})
         run = _Run(problem, rank, limit, deadline)
         path = run.run(roots)
         total += run.nodes

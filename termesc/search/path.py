@@ -20,7 +20,7 @@ from __future__ import annotations
 import importlib
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, cast
 
 from termesc.errors import TermescError, UsageError
@@ -37,6 +37,10 @@ if TYPE_CHECKING:
 AUTO_DFS_SHARE = 0.25
 AUTO_DFS_BASE_S = 0.3
 AUTO_DFS_PER_SITE_S = 0.001
+#: ... and at most this many nodes (plus ``AUTO_DFS_NODES_PER_SITE`` per site): a work bound
+#: gives the same answer on a busy machine, the time bound only guards a slow one.
+AUTO_DFS_NODES = 10_000
+AUTO_DFS_NODES_PER_SITE = 30
 
 
 @dataclass(frozen=True)
@@ -90,7 +94,10 @@ def run_dfs_engine(problem: PathProblem, time_limit_s: float,
     """The restarting depth-first search of :mod:`termesc.search.dfs`."""
     from termesc.search.dfs import run_dfs
 
-    out = run_dfs(problem, time_limit_s, seed=options.seed)
+    max_nodes = None
+    if options.solver == "auto":
+        max_nodes = AUTO_DFS_NODES + AUTO_DFS_NODES_PER_SITE * problem.n
+    out = run_dfs(problem, time_limit_s, seed=options.seed, max_nodes=max_nodes)
     if out.status == "found":
         return EngineOutcome("found", out.path, "", out.stats)
     if out.status == "infeasible":
@@ -159,8 +166,9 @@ def compile_path(structure: Structure, options: CompileOptions) -> CompileResult
             break
         budget = left
         if options.solver == "auto" and name == "dfs":
+            # the node bound decides; this time bound is generous and only guards slow machines
             budget = max(0.05, min(left * AUTO_DFS_SHARE,
-                                   AUTO_DFS_BASE_S + AUTO_DFS_PER_SITE_S * problem.n))
+                                   4 * (AUTO_DFS_BASE_S + AUTO_DFS_PER_SITE_S * problem.n)))
         tried.append(name)
         out = engine(name)(problem, budget, options)
         stats[name] = out.stats
@@ -169,6 +177,18 @@ def compile_path(structure: Structure, options: CompileOptions) -> CompileResult
                            problem=problem, reason=out.reason, tried=tried, start=start,
                            stats=stats)
         notes.append(out.reason)
+    left = deadline - time.perf_counter()
+    if options.solver == "auto" and "dfs" in tried and left > AUTO_DFS_BASE_S:
+        # CP-SAT gave up early (or was not run on a huge model): the DFS gets the rest
+        tried.append("dfs")
+        out = run_dfs_engine(problem, left, replace(options, seed=options.seed + 1,
+                                                    solver="dfs"))
+        stats["dfs_again"] = out.stats
+        if out.status in ("found", "infeasible"):
+            return _result(structure, options, out.status, engine_name="dfs", path=out.path,
+                           problem=problem, reason=out.reason, tried=tried, start=start,
+                           stats=stats)
+        notes.append(out.reason.replace("DFS:", "DFS again:"))
     if not directed_checked:
         proof = first_proof(problem, DIRECTED_CHECKS)
         if proof is not None:
