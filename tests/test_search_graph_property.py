@@ -88,3 +88,59 @@ def test_constructive_and_cpsat_agree_on_existence(structure: Structure) -> None
             for a, b in result.structpath.edges:
                 out[offsets[(b[0] - a[0], b[1] - a[1])], grid.index_of(a)] = True
             assert check_orientation(grid, out, grid.index_of(result.structpath.entry)) == []
+
+
+@st.composite
+def medium_structures(draw: st.DrawFn) -> Structure:
+    """Mostly gentle slopes (each site within one of the site above it), some holes, and
+    occasional cliffs between neighbours in a row."""
+    width = draw(st.integers(2, 6))
+    depth = draw(st.integers(2, 5))
+    steps = draw(st.lists(st.integers(-1, 1), min_size=width * depth,
+                          max_size=width * depth))
+    holes = draw(st.lists(st.integers(0, 7), min_size=width * depth,
+                          max_size=width * depth))
+    rows = [[0] * width for _ in range(depth)]
+    for y in range(depth):
+        for x in range(width):
+            base = rows[y - 1][x] if y else (rows[0][x - 1] if x else 1)
+            rows[y][x] = min(4, max(1, base + steps[y * width + x]))
+    for k, hole in enumerate(holes):
+        if hole == 0:
+            rows[k // width][k % width] = 0
+    structure = Structure.from_rows(rows)
+    try:
+        structure.validate()
+    except InputError:
+        assume(False)
+    return structure
+
+
+@settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+          deadline=None, max_examples=40)
+@given(medium_structures())
+def test_proofs_agree_with_the_exact_model(structure: Structure) -> None:
+    """Every proof of the cheap analyses is confirmed by the exact model run without them."""
+    from termesc.search.graph_cpsat import solve_cpsat
+    from termesc.search.graph_proofs import cut_proof, forced_proof, quick_proof
+
+    grid = SiteGrid.from_structure(structure)
+    proof = quick_proof(grid, None) or cut_proof(grid, None) or forced_proof(grid, None)
+    # the trench rule is not part of the model (it holds or fails whatever the structpath)
+    assume(proof is None or proof.rule not in ("trench", "no-entry"))
+    exact = solve_cpsat(grid, None, time_limit_s=20)
+    if proof is not None:
+        assert exact.status != "found", f"proof {proof.rule} but the model found a graph"
+    if exact.status == "found":
+        assert exact.out is not None and exact.entry is not None
+        assert check_orientation(grid, exact.out, exact.entry) == []
+
+
+@settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+          deadline=None, max_examples=30)
+@given(medium_structures())
+def test_medium_structures_never_get_a_wrong_answer(structure: Structure) -> None:
+    result = compile_structure(structure, mode="graph", time_limit_s=20)
+    assert result.status in ("found", "infeasible"), result.reason
+    if result.status == "found":
+        assert result.verification is not None and result.verification["is_safe"]
