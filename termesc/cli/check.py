@@ -91,7 +91,7 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
     outcomes = []
     interrupted = False
     try:
-        with _sigterm_as_interrupt():
+        with _signals_as_cancel():
             for outcome in check_all(designs, settings):
                 outcomes.append(outcome)
                 if not as_json:
@@ -165,7 +165,7 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
     options = BatchOptions(mode=mode, time_limit_s=time_limit_s, render=render_format)
     progress = _Progress()
     try:
-        with _sigterm_as_interrupt(), progress:
+        with _signals_as_cancel(), progress:
             result = run_batch(in_dir, out_dir, options, jobs=n_jobs, force=force,
                                executor=executor, scheduler=scheduler,
                                on_plan=progress.start, on_result=progress.advance)
@@ -178,18 +178,34 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
     sys.exit(result.exit_code)
 
 
-def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
+class Cancelled(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM during a run.
+
+    A subclass, not KeyboardInterrupt itself: CPython remembers a bare KeyboardInterrupt that
+    passed through code run from a string and then ends the process by SIGINT whatever exit
+    code was chosen; this type keeps the documented exit code 130.
+    """
+
+
+def _raise_cancelled(signum: int, frame: object) -> None:
+    raise Cancelled
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """A CI runner cancels a job with SIGTERM: stop as cleanly as on Ctrl-C."""
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+def _signals_as_cancel() -> Iterator[None]:
+    """A CI runner cancels a job with SIGTERM: stop as cleanly as on Ctrl-C (SIGINT)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers belong to the main thread
+        return
+    wanted = (signal.SIGINT, signal.SIGTERM)
+    previous = {signum: signal.signal(signum, _raise_cancelled) for signum in wanted}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 class _Progress:
