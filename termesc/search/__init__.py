@@ -23,6 +23,8 @@ Status = Literal["found", "infeasible", "gave_up"]
 MODES: tuple[str, ...] = ("auto", "path", "graph")
 #: Structures with at most this many blocks are also verified exhaustively before output.
 EXHAUSTIVE_MAX_BLOCKS = 40
+#: State budget of the exhaustive check before the confluence method takes over.
+VERIFY_MAX_STATES = 200_000
 #: In auto mode, how long the single-path search may try before the graph compiler takes over.
 AUTO_PATH_TIME_S = 2.0
 
@@ -97,7 +99,11 @@ def verify_result(structure: Structure, structpath: Structpath,
     document = json.loads(dumps(structpath))
     exhaustive = structure.block_count + structure.temporary_count \
         <= options.verify_exhaustive_max_blocks
-    report = verify(structure, document, exhaustive=exhaustive)
+    report = verify(structure, document, exhaustive=exhaustive, max_states=VERIFY_MAX_STATES)
+    if exhaustive and report.verdict == "budget_exhausted":
+        # wide parallel branches can outgrow enumeration; the confluence method decides the
+        # same question with one run per site and level
+        report = verify(structure, document, exhaustive=True, method="confluence")
     if not report.is_safe:
         first = report.violations[0] if report.violations else None
         what = first.message if first is not None else report.verdict
