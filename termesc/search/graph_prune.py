@@ -151,24 +151,33 @@ def balanced_design(grid: SiteGrid, entry: int, fixed_entry: bool, *,
             pick = int(cands[int(np.argmin(dist))])
             if pick not in entries:
                 entries.append(pick)
-    best: tuple[tuple[int, int, int], BoolArray, int, str] | None = None
+    # candidates by balance first: the first valid single-split design is then the best one
+    options: list[tuple[int, int, int]] = []
     for e in entries:
         for axis in (0, 1):
-            if deadline is not None and time.perf_counter() > deadline:
-                break
-            rank = serpentine_order(grid, e, axis)
-            full = orient_by_potential(grid, rank)
-            if check_orientation(grid, full, e, max_violations=1):
-                continue
             major = grid.xs if axis == 0 else grid.ys
-            far = np.flatnonzero(major > major[e])
-            heads = (int(far[int(np.argmin(rank[far]))]),) if far.size else ()
-            thinned = thin_by_order(grid, full, e, rank, branch_heads=heads, deadline=deadline)
-            if thinned is None or check_orientation(grid, thinned, e, max_violations=1):
-                continue
-            splits = int((thinned.sum(axis=0) >= 2).sum())
             low = int((major <= major[e]).sum())
-            score = (0 if splits else 1, max(low, grid.size - low), splits)
-            if best is None or score < best[0]:
-                best = (score, thinned, e, f"serpentines split on {'xy'[axis]}")
+            options.append((max(low, grid.size - low), e, axis))
+    options.sort()
+    best: tuple[tuple[int, int, int], BoolArray, int, str] | None = None
+    for larger, e, axis in options:
+        if deadline is not None and time.perf_counter() > deadline:
+            break
+        rank = serpentine_order(grid, e, axis)
+        full = orient_by_potential(grid, rank)
+        if check_orientation(grid, full, e, max_violations=1):
+            continue
+        major = grid.xs if axis == 0 else grid.ys
+        far = np.flatnonzero(major > major[e])
+        heads = (int(far[int(np.argmin(rank[far]))]),) if far.size else ()
+        # thin_by_order returns only graphs the exact checker accepted
+        thinned = thin_by_order(grid, full, e, rank, branch_heads=heads, deadline=deadline)
+        if thinned is None:
+            continue
+        splits = int((thinned.sum(axis=0) >= 2).sum())
+        score = (0 if splits else 1, larger, splits)
+        if best is None or score < best[0]:
+            best = (score, thinned, e, f"serpentines split on {'xy'[axis]}")
+        if splits == 1:
+            break
     return None if best is None else (best[1], best[2], best[3])
