@@ -135,6 +135,9 @@ def cases() -> list[Case]:
     out.append(Case("cliff", "tower 3 in 9x9", lambda: tower(9), target="proof < 5 s"))
     out.append(Case("infeasible", "plus", rows([[0, 1, 0], [1, 1, 1], [0, 1, 0]], "plus"),
                     target="proof < 5 s"))
+    out.append(Case("infeasible", "three rooms at one cut site",
+                    rows([[1, 1, 0, 1, 1], [1, 1, 1, 1, 1], [0, 0, 1, 0, 0], [0, 1, 1, 1, 0],
+                          [0, 1, 1, 1, 0]], "rooms"), target="proof < 5 s"))
     out.append(Case("infeasible", "trench", rows([[4, 1, 4], [3, 1, 3], [1, 1, 1]], "trench"),
                     target="proof < 5 s"))
     out.append(Case("infeasible", "no site can be last",

@@ -41,13 +41,15 @@ STATIC_INFEASIBLE: list[tuple[str, list[list[int]], str]] = [
     ("trench", [[4, 1, 4], [3, 1, 3], [1, 1, 1]], "trench at (1,0)"),
     ("no last", [[2, 1, 2]], "no site can be last"),
     ("dead end", [[1, 1, 1, 2], [0, 0, 0, 2], [0, 0, 2, 2]], "dead end at"),
+    ("three rooms", [[1, 1, 0, 1, 1], [1, 1, 1, 1, 1], [0, 0, 1, 0, 0], [0, 1, 1, 1, 0],
+                     [0, 1, 1, 1, 0]], "cut site (2,1): removing it leaves 3"),
 ]
 
 # no static proof applies; only an exhaustive search shows that no path exists
 SEARCH_INFEASIBLE: list[list[list[int]]] = [
-    [[1, 1, 2, 3], [2, 1, 3, 2]],
     [[2, 1], [2, 2], [1, 0]],
     [[2, 2, 0, 1], [1, 1, 1, 1], [2, 1, 2, 0]],
+    [[1, 2, 3, 2], [2, 1, 3, 2], [1, 0, 0, 1]],
 ]
 
 

@@ -155,6 +155,81 @@ def _why_not_end(problem: PathProblem, i: int) -> str:
     return "the fixed entry and exit are elsewhere"
 
 
+def cut_sites(problem: PathProblem) -> str | None:
+    """A path passes a cut site once: removing it may leave at most two parts, and then each
+    part must hold one end of the path."""
+    n = problem.n
+    if n <= 2:
+        return None
+    moves = problem.moves
+    disc = [-1] * n
+    low = [0] * n
+    finish = [0] * n
+    parent = [-1] * n
+    order: list[int] = []
+    clock = 0
+    disc[0] = low[0] = clock
+    order.append(0)
+    stack: list[tuple[int, int]] = [(0, 0)]
+    while stack:  # iterative depth-first search with discovery and finish times
+        u, i = stack[-1]
+        if i < len(moves[u]):
+            stack[-1] = (u, i + 1)
+            v = moves[u][i]
+            if disc[v] < 0:
+                clock += 1
+                disc[v] = low[v] = clock
+                parent[v] = u
+                order.append(v)
+                stack.append((v, 0))
+            elif v != parent[u]:
+                low[u] = min(low[u], disc[v])
+        else:
+            stack.pop()
+            finish[u] = clock
+            if parent[u] >= 0:
+                low[parent[u]] = min(low[parent[u]], low[u])
+    starts_before = [0] * (n + 1)
+    ends_before = [0] * (n + 1)
+    is_start, is_end = set(problem.starts), set(problem.ends)
+    for k, u in enumerate(order):  # ends counted along discovery order, for subtree sums
+        starts_before[k + 1] = starts_before[k] + (u in is_start)
+        ends_before[k + 1] = ends_before[k] + (u in is_end)
+    total_starts, total_ends = starts_before[n], ends_before[n]
+
+    def in_subtree(c: int) -> tuple[int, int]:
+        return (starts_before[finish[c] + 1] - starts_before[disc[c]],
+                ends_before[finish[c] + 1] - ends_before[disc[c]])
+
+    children: list[list[int]] = [[] for _ in range(n)]
+    for v in range(n):
+        if parent[v] >= 0:
+            children[parent[v]].append(v)
+    for u in range(n):
+        if parent[u] < 0:
+            cut_children = children[u]
+        else:
+            cut_children = [c for c in children[u] if low[c] >= disc[u]]
+        parts = [in_subtree(c) for c in cut_children]
+        if parent[u] >= 0 and cut_children:
+            inside = [sum(p[0] for p in parts), sum(p[1] for p in parts)]
+            rest = (total_starts - inside[0] - (u in is_start),
+                    total_ends - inside[1] - (u in is_end))
+            parts.append(rest)
+        if len(parts) < 2:
+            continue
+        site = fmt(problem.sites[u])
+        if len(parts) > 2:
+            return (f"cut site {site}: removing it leaves {len(parts)} separate parts, and a "
+                    "path passes through it once, so it can join only two")
+        (s1, e1), (s2, e2) = parts
+        if not ((s1 and e2) or (s2 and e1)):
+            return (f"cut site {site}: the path crosses it once, so one of the two parts it "
+                    "separates holds the entry and the other the exit, and no such pair of "
+                    "sites exists")
+    return None
+
+
 def forced_steps(problem: PathProblem) -> str | None:
     """Directed steps (:func:`~termesc.search.rules.step_allowed`), propagated to a fixpoint.
 
@@ -219,7 +294,7 @@ def forced_steps(problem: PathProblem) -> str | None:
 
 #: The cheap proofs, run before anything else.
 CHEAP_CHECKS: tuple[Check, ...] = (no_entry, trench, disconnected, no_last_site,
-                                   single_site_ends, chessboard, dead_ends)
+                                   single_site_ends, chessboard, dead_ends, cut_sites)
 #: Proofs that need the directed steps; run after the constructive orders had their chance.
 DIRECTED_CHECKS: tuple[Check, ...] = (forced_steps,)
 CHECKS: tuple[Check, ...] = CHEAP_CHECKS + DIRECTED_CHECKS
