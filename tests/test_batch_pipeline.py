@@ -20,6 +20,7 @@ from termesc.batch import (
     Job,
     JobResult,
     is_up_to_date,
+    output_name,
     read_manifest,
     run_batch,
     run_job,
@@ -120,26 +121,21 @@ def test_dask_local_cluster_gives_the_same_files_as_the_process_pool(tree: Path,
     options = BatchOptions(time_limit_s=10)
     a = run_batch(tree, local, options, jobs=2)
     b = run_batch(tree, dask, options, jobs=2, executor="dask")
-    assert a.exit_code == b.exit_code
     doc_a, doc_b = _manifest(local), _manifest(dask)
     shaky = _time_sensitive(doc_a) | _time_sensitive(doc_b)
+    entries_a = {e["path"]: e for e in without_timing(doc_a)["inputs"]}
+    entries_b = {e["path"]: e for e in without_timing(doc_b)["inputs"]}
+    assert entries_a.keys() == entries_b.keys()
     files_a, files_b = _outputs(local), _outputs(dask)
-    assert files_a.keys() - {f"{p}.structpath.json" for p in shaky} \
-        == files_b.keys() - {f"{p}.structpath.json" for p in shaky}
-    compared = 0
-    for name, data in files_a.items():
-        if name.removesuffix(".structpath.json") not in shaky:
-            assert files_b[name] == data, name
-            compared += 1
-    assert compared >= len(doc_a["inputs"]) // 2, shaky
-
-    def steady(doc: dict[str, Any]) -> dict[str, Any]:
-        out = without_timing(doc)
-        out["inputs"] = [e for e in out["inputs"] if e["path"] not in shaky]
-        out.pop("summary")
-        return out
-
-    assert steady(doc_a) == steady(doc_b)
+    differ = sorted(p for p in entries_a if p not in shaky and (
+        entries_a[p] != entries_b[p]
+        or files_a.get(output_name(p)) != files_b.get(output_name(p))))
+    # on failure, show both runs' records of the designs that differ
+    assert not differ, [(entries_a[p], entries_b[p]) for p in differ]
+    assert a.exit_code == b.exit_code
+    compared = sum(output_name(p) in files_a for p in entries_a if p not in shaky)
+    assert compared >= len(entries_a) // 2, shaky
+    assert without_timing(doc_a)["input_dir"] == without_timing(doc_b)["input_dir"]
     assert "seconds" in doc_a["inputs"][0] and "seconds" not in without_timing(doc_a)["inputs"][0]
 
 
