@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from termesc.search.graph_rules import OPPOSITE, SiteGrid, trench_sites
+from termesc.search.graph_rules import SiteGrid, trench_sites
 from termesc.structure import Site
 
 IntArray = npt.NDArray[np.int64]
@@ -216,11 +216,6 @@ def _covered_by_route(blocks: list[list[int]], vertex_blocks: list[list[int]], s
             covered[np.array(blocks[node - offset], dtype=np.int64)] = True
         node = parent[node]
     return covered
-
-
-def opposite(d: int) -> int:
-    """The direction opposite ``d``."""
-    return OPPOSITE[d]
 
 
 def level_components(grid: SiteGrid, level: int) -> IntArray:
