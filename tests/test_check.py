@@ -311,3 +311,35 @@ def test_exclude_globs_skip_files_in_folders(fake: None, tmp_path: Path) -> None
     assert r.output.count("PASS") == 1
     assert "tool.json: excluded by --exclude" in r.output and "b.hmap: excluded" in r.output
     assert _run(["check", str(tmp_path)]).exit_code == 3  # the JSON is not a design
+
+
+def _ci_examples() -> list[tuple[dict[str, Any], list[str]]]:
+    import re as _re
+    import shlex
+
+    import yaml
+
+    text = (Path(__file__).parent.parent / "docs" / "ci.md").read_text(encoding="utf-8")
+    found = []
+    for block in _re.findall(r"```yaml\n(.*?)```", text, flags=_re.S):
+        doc = yaml.safe_load(block)
+        commands = [ln.split("#", 1)[0].strip() for ln in _re.findall(
+            r"(?:run:|- )\s*(termesc check [^\n]+)", block)]
+        found.append((doc, [shlex.split(c)[1:] for c in commands]))
+    return found
+
+
+def test_the_ci_examples_in_the_docs_parse_and_run(fake: None, tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    examples = _ci_examples()
+    assert len(examples) == 2  # GitHub Actions and GitLab
+    github, gitlab = examples[0][0], examples[1][0]
+    assert "check" in github["jobs"] and "script" in gitlab["check-designs"]
+    shutil.copytree(DATA / "good", tmp_path / "designs")
+    monkeypatch.chdir(tmp_path)
+    for _, commands in examples:
+        assert commands
+        for args in commands:
+            r = _run(args)
+            assert r.exit_code == 0, (args, r.output)
+    assert (tmp_path / "reports" / "check.sarif").exists() and (tmp_path / "check.xml").exists()
