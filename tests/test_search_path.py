@@ -31,6 +31,8 @@ FEASIBLE: list[tuple[str, list[list[int]], bool]] = [
     ("odd ring", [[1] * 5, [1, 0, 0, 0, 1], [1, 0, 0, 0, 1], [1] * 5], True),
     ("thick ring", [[1] * 6, [1] * 6, [1, 1, 0, 0, 1, 1], [1, 1, 0, 0, 1, 1], [1] * 6, [1] * 6],
      True),
+    ("odd thick ring", [[1] * 7, [1] * 7, [1, 1, 0, 0, 0, 1, 1], [1, 1, 0, 0, 0, 1, 1],
+                        [1, 1, 0, 0, 0, 1, 1], [1] * 7, [1] * 7], True),
 ]
 
 # (name, rows, a phrase of the reason)
@@ -209,3 +211,16 @@ def test_a_dip_breaks_the_rule_where_condition_4_holds() -> None:
     reason = path_violation(structure, path)
     assert reason is not None and "(1,0) reaches neither (0,0) nor (2,0)" in reason
     assert "below level 2" in reason
+
+
+@pytest.mark.parametrize(("width", "depth"), [(7, 7), (9, 8), (12, 12), (13, 11), (31, 31)])
+@pytest.mark.parametrize("band", [1, 2, 3])
+def test_ring_sweeps_fit_uniform_courtyards(width: int, depth: int, band: int) -> None:
+    from termesc.search.constructive import ring_sweeps
+
+    grid = [[0 if band <= x < width - band and band <= y < depth - band else 1
+             for x in range(width)] for y in range(depth)]
+    structure = Structure.from_rows(grid)
+    orders = list(ring_sweeps(structure))
+    assert orders
+    assert all(path_violation(structure, order) is None for order in orders)

@@ -123,6 +123,34 @@ def _ring_order(width: int, depth: int, top: int, bottom: int, left: int,
     return order
 
 
+def _ring_order_loops(width: int, depth: int, top: int, bottom: int, left: int,
+                      right: int) -> list[Site] | None:
+    """A second ring sweep, for rings whose top, right and bottom bands are equally thick.
+
+    The left band by columns, then U-shaped lanes (a top row, a right column and a bottom row
+    of one ring), innermost first, alternating direction, each joining the next at the left
+    edge; the outermost ends on a left corner. It fits rings of any parity.
+    """
+    k = top
+    if not (top == right == bottom) or depth - 2 * k < 1:
+        return None
+    order: list[Site] = []
+    for x in range(left):                      # columns, ending at the bottom of column left-1
+        down = (left - 1 - x) % 2 == 0
+        ys = range(k, depth - k + 1) if down else range(depth - k, k - 1, -1)
+        order.extend((x, y) for y in ys)
+    forward = True                             # bottom row -> right column -> top row
+    for j in range(k - 1, -1, -1):
+        col = width - 1 - j
+        first_x = left if j == k - 1 else 0
+        lane = [(x, depth - 1 - j) for x in range(first_x, col + 1)] + \
+            [(col, y) for y in range(depth - 2 - j, j, -1)] + \
+            [(x, j) for x in range(col, -1, -1)]
+        order.extend(lane if forward else reversed(lane))
+        forward = not forward
+    return order
+
+
 def ring_sweeps(structure: Structure) -> Iterator[list[Site]]:
     """Sweeps of a rectangular courtyard ring, in each of the 8 orientations that fit."""
     x_min, y_min, x_max, y_max = structure.bounding_box
@@ -136,17 +164,18 @@ def ring_sweeps(structure: Structure) -> Iterator[list[Site]]:
                 if shape is None:
                     return
                 depth, width = view.shape
-                order = _ring_order(width, depth, *shape)
-                if order is None:
-                    continue
-                out: list[Site] = []
-                for x, y in order:
-                    gx = width - 1 - x if flip_x else x
-                    gy = depth - 1 - y if flip_y else y
-                    if transpose:
-                        gx, gy = gy, gx
-                    out.append((gx + x_min, gy + y_min))
-                yield out
+                for family in (_ring_order, _ring_order_loops):
+                    order = family(width, depth, *shape)
+                    if order is None:
+                        continue
+                    out: list[Site] = []
+                    for x, y in order:
+                        gx = width - 1 - x if flip_x else x
+                        gy = depth - 1 - y if flip_y else y
+                        if transpose:
+                            gx, gy = gy, gx
+                        out.append((gx + x_min, gy + y_min))
+                    yield out
 
 
 def candidates(structure: Structure) -> Iterator[tuple[str, list[Site]]]:
