@@ -18,15 +18,15 @@ import contextlib
 import hashlib
 import json
 import os
-import signal
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
 from termesc import __version__
+from termesc.batch_executors import JobFunction, make_executor
 from termesc.check import discover
 from termesc.errors import (
     EXIT_GAVE_UP,
@@ -226,189 +226,6 @@ def _error_result(job: Job, err: TermescError, local_path: str) -> JobResult:
         status = "error"
     return JobResult(job.rel_path, status, code=err.code, reason=err.render(),
                      exit_code=err.exit_code)
-
-
-def _ignore_sigint() -> None:
-    # Ctrl-C reaches the whole process group; the parent alone decides how to stop.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-# -- executors -----------------------------------------------------------------------------------
-JobFunction = Callable[[Job], JobResult]
-
-
-def _lost(job: Job, why: str) -> JobResult:
-    return JobResult(job.rel_path, "error", code="E700", exit_code=EXIT_INTERNAL,
-                     reason=f"internal error: {why} while compiling this design")
-
-
-class LocalExecutor:
-    """A process pool (forkserver, so no state leaks in from the parent).
-
-    At most ``jobs`` designs are in the pool at once, so that if a worker process dies (killed,
-    out of memory, a crash in native code) the designs it may have been running are known: each
-    is then run again alone in a fresh pool, the one that kills its worker again is reported as
-    an error, and the rest of the batch goes on.
-    """
-
-    def __init__(self, jobs: int, job_function: JobFunction = run_job) -> None:
-        import concurrent.futures
-        import multiprocessing
-
-        self._cf = concurrent.futures
-        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() \
-            else "spawn"
-        self._context = multiprocessing.get_context(method)
-        self._jobs = jobs
-        self._function = job_function
-        self._pool = self._new_pool(jobs)
-        self._window: dict[Any, Job] = {}
-
-    def _new_pool(self, workers: int) -> Any:
-        return self._cf.ProcessPoolExecutor(max_workers=workers, mp_context=self._context,
-                                            initializer=_ignore_sigint)
-
-    def run(self, jobs: list[Job]) -> Iterator[JobResult]:
-        broken_pool = self._cf.process.BrokenProcessPool
-        queue = list(reversed(jobs))
-        while queue or self._window:
-            broken = False
-            while queue and len(self._window) < self._jobs:
-                try:
-                    future = self._pool.submit(self._function, queue[-1])
-                except broken_pool:  # a worker died since the last wait
-                    broken = True
-                    break
-                self._window[future] = queue.pop()
-            if broken:
-                done = {f for f in self._window if f.done()}
-            else:
-                done = self._cf.wait(list(self._window),
-                                     return_when=self._cf.FIRST_COMPLETED)[0]
-            for future in done:
-                job = self._window.pop(future)
-                try:
-                    result: JobResult = future.result()
-                except broken_pool:
-                    broken = True
-                    self._window[future] = job  # a suspect: see below
-                    continue
-                except Exception as exc:  # e.g. a result that cannot be sent back
-                    result = _lost(job, f"{type(exc).__name__}: {exc}")
-                yield result
-            if broken:
-                suspects = list(self._window.values())
-                self._window.clear()
-                self._pool.shutdown(wait=True, cancel_futures=True)
-                for job in suspects:
-                    yield self._alone(job)
-                self._pool = self._new_pool(self._jobs)
-
-    def _alone(self, job: Job) -> JobResult:
-        # the solo pool is the current pool, so that stop() can end it on Ctrl-C
-        self._pool = self._new_pool(1)
-        future = self._pool.submit(self._function, job)
-        self._window = {future: job}
-        try:
-            result: JobResult = future.result()
-        except self._cf.process.BrokenProcessPool:
-            result = _lost(job, "the worker process died (killed, out of memory, or a crash)")
-        except Exception as exc:
-            result = _lost(job, f"{type(exc).__name__}: {exc}")
-        self._window = {}
-        self._pool.shutdown(wait=True)
-        return result
-
-    def stop(self) -> None:
-        for future in self._window:
-            future.cancel()
-        # Workers write nothing but temp files of their own, so they may simply be stopped.
-        # ProcessPoolExecutor has no public way to stop a running job before Python 3.14
-        # (terminate_workers); the process table is the documented-in-source fallback.
-        terminate = getattr(self._pool, "terminate_workers", None)
-        if callable(terminate):
-            terminate()
-        else:
-            for proc in list(getattr(self._pool, "_processes", {}).values()):
-                with contextlib.suppress(Exception):
-                    proc.terminate()
-        self._pool.shutdown(wait=True, cancel_futures=True)
-
-    def close(self) -> None:
-        self._pool.shutdown(wait=True)
-
-
-class DaskExecutor:
-    """A dask.distributed client: on ``scheduler`` if given, else on a loopback LocalCluster."""
-
-    def __init__(self, jobs: int, scheduler: str | None,
-                 job_function: JobFunction = run_job) -> None:
-        import importlib
-
-        self._function = job_function
-
-        try:
-            # typed as Any: distributed's annotations are partial, and this is its one boundary
-            distributed: Any = importlib.import_module("distributed")
-        except ImportError as exc:
-            raise UsageError("E504", "the dask executor needs dask.distributed: "
-                                     "pip install termesc[dask]") from exc
-        self._distributed = distributed
-        self._cluster: Any = None
-        try:
-            if scheduler:
-                self._client = distributed.Client(scheduler, timeout=30)
-            else:
-                import logging
-
-                self._cluster = distributed.LocalCluster(
-                    n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address=None, silence_logs=logging.ERROR)
-                self._client = distributed.Client(self._cluster)
-        except (OSError, TimeoutError) as exc:
-            self.close()
-            raise UsageError("E505", f"cannot reach the Dask scheduler at "
-                                     f"{scheduler or 'a local cluster'}: {exc}") from exc
-        self._futures: list[Any] = []
-
-    def run(self, jobs: list[Job]) -> Iterator[JobResult]:
-        by_key: dict[str, Job] = {}
-        for job in jobs:
-            future = self._client.submit(self._function, job, pure=False)
-            by_key[future.key] = job
-            self._futures.append(future)
-        for future in self._distributed.as_completed(self._futures):
-            try:
-                result: JobResult = future.result()
-            except Exception as exc:  # a worker died on it again and again (KilledWorker)
-                result = _lost(by_key[future.key], f"{type(exc).__name__} on the cluster")
-            yield result
-
-    def stop(self) -> None:
-        with contextlib.suppress(Exception):
-            self._client.cancel(self._futures, force=True)
-        self.close()
-
-    def close(self) -> None:
-        client = getattr(self, "_client", None)
-        if client is not None:
-            with contextlib.suppress(Exception):
-                client.close()
-        if self._cluster is not None:
-            with contextlib.suppress(Exception):
-                self._cluster.close()
-
-
-def make_executor(name: str, jobs: int, scheduler: str | None,
-                  job_function: JobFunction = run_job) -> LocalExecutor | DaskExecutor:
-    """The executor named ``name``; ``job_function`` is the per-design function it runs."""
-    if name == "local":
-        if scheduler:
-            raise UsageError("E503", "--scheduler needs --executor dask")
-        return LocalExecutor(jobs, job_function)
-    if name == "dask":
-        return DaskExecutor(jobs, scheduler, job_function)
-    raise UsageError("E503", f"unknown executor {name!r}: choose local or dask")
 
 
 # -- the manifest --------------------------------------------------------------------------------
