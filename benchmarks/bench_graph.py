@@ -45,6 +45,9 @@ from termesc.verify import verify  # noqa: E402
 
 PEER = ROOT.parent / "shared" / "benchmarks" / "peer-structures"
 OUT = ROOT / "docs" / "performance-graph.md"
+#: The growth exponent is fitted on cases at least this large: below 20,000 sites the compiler
+#: also spends up to 2 s on the two-serpentine design, which would hide the growth.
+FIT_MIN_SITES = 50_000
 
 
 @dataclass(frozen=True)
@@ -158,7 +161,8 @@ def run_case(case: Case, json_rate: list[float], json_max_sites: int) -> dict[st
 def fit_exponent(rows: list[dict[str, Any]], key: Callable[[dict[str, Any]], float]
                  ) -> float | None:
     pts = [(math.log(r["sites"]), math.log(key(r))) for r in rows
-           if r["case"].generated and r["status"] == "found" and key(r) > 0]
+           if r["case"].generated and r["status"] == "found" and key(r) > 0
+           and r["sites"] >= FIT_MIN_SITES]
     if len(pts) < 3:
         return None
     xs, ys = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
@@ -212,8 +216,12 @@ def render(rows: list[dict[str, Any]], wall_s: float) -> str:
     lines += ["", "## Growth", ""]
     if graph_exp is not None and core_exp is not None:
         lines.append(f"Least-squares fit of log(time) against log(sites) over the generated "
-                     f"cases that compiled: `compile_graph` grows as sites^{graph_exp:.2f}, "
-                     f"`compile_graph` plus static verification as sites^{core_exp:.2f}.")
+                     f"cases of at least {FIT_MIN_SITES:,} sites that compiled (all by the "
+                     f"wavefront): `compile_graph` grows as sites^{graph_exp:.2f}, "
+                     f"`compile_graph` plus static verification as sites^{core_exp:.2f}. "
+                     "Smaller structures (up to 20,000 sites) also get the two-serpentine "
+                     "design, up to 2 s more; times vary with the load of the shared machine "
+                     "(an earlier run of this benchmark measured up to 4 times slower).")
     lines.append("")
     return "\n".join(lines)
 

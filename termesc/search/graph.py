@@ -38,6 +38,8 @@ SOLVERS: tuple[str, ...] = ("auto", "constructive", "cpsat")
 #: In auto mode, CP-SAT runs after the constructive engine on structures with at most this
 #: many sites (and declines by itself when its cliff conditions would make the model too big).
 AUTO_CPSAT_MAX_SITES = 1000
+#: Time the two-serpentine design may take after an orientation is found.
+DESIGN_TIME_S = 2.0
 
 
 def compile_graph(structure: Structure, options: CompileOptions) -> CompileResult:
@@ -113,7 +115,9 @@ def _balance(grid: SiteGrid, out: BoolArray, found_entry: int, fixed_entry: int 
     build (docs/throughput.md); two branches running away from each other are faster than a
     single path. The full orientation stays when no such design is valid.
     """
-    design = balanced_design(grid, found_entry, fixed_entry is not None, deadline=deadline)
+    # a bounded effort: the design is an improvement, not a requirement
+    budget = min(deadline, time.perf_counter() + DESIGN_TIME_S)
+    design = balanced_design(grid, found_entry, fixed_entry is not None, deadline=budget)
     if design is None:
         return out, found_entry, method
     return design[0], design[1], design[2]
