@@ -12,7 +12,7 @@ from termesc.search import CompileOptions
 from termesc.search.checks import first_proof
 from termesc.search.dfs import run_dfs
 from termesc.search.path import compile_path, engine
-from termesc.search.rules import OrderingTracker, PathProblem, path_violation
+from termesc.search.rules import OrderingTracker, PathProblem, ReverseTracker, path_violation
 from termesc.structpath import Structpath, dumps
 from termesc.structure import Structure
 
@@ -88,6 +88,12 @@ def test_every_answer_is_a_safe_path_or_a_true_proof(structure: Structure) -> No
             assert _verified(structure, sites)
     result = compile_path(structure, OPTIONS)
     assert (result.status == "found") == exists
+    for directions in ((False,), (True,)):  # each direction alone is complete
+        alone = run_dfs(problem, 10.0, directions=directions)
+        assert alone.status in ("found", "infeasible")
+        assert (alone.status == "found") == exists
+        if alone.path is not None:
+            assert path_violation(structure, problem.to_sites(alone.path)) is None
 
 
 @settings(max_examples=80, deadline=None)
@@ -112,5 +118,8 @@ def test_tracker_agrees_with_the_whole_path_check(structure: Structure, rnd: obj
     incremental_ok = all(fresh.place(v) for v in order)
     sites = problem.to_sites(order)
     whole = path_violation(structure, sites)
+    backwards = ReverseTracker(problem.n, problem.targets, problem.pairs)
+    backwards_ok = all(backwards.place(v) for v in reversed(order))
     if whole is None or "no-sandwich" in whole:
         assert incremental_ok == (whole is None)
+        assert backwards_ok == (whole is None)

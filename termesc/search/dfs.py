@@ -8,8 +8,11 @@ The search grows the path from an entry, one site at a time, iteratively (no rec
 - the unvisited sites must stay connected to the current end (a breadth-first search, skipped
   when the old end was not a local cut point) and must still hold a site that can be last;
 - candidates are tried fewest-onward-moves first (Warnsdorff), ties broken by a seeded shuffle;
-- runs restart with node limits that grow fourfold. A run that finishes within its limit has
-  seen every path, so "none found" is then a proof.
+- runs restart with node limits that grow fourfold, alternating direction: a forward run
+  grows from an entry, a reverse run from an exit. Backwards the rule needs no pending pairs
+  (:class:`~termesc.search.rules.ReverseTracker`: whether X may precede what is built is known
+  at once), which prunes earlier on flat and terraced shapes. A run that finishes within its
+  limit has seen every path, so "none found" is then a proof.
 
 >>> from termesc.structure import Structure
 >>> from termesc.search.rules import PathProblem
@@ -26,7 +29,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
-from termesc.search.rules import OrderingTracker, PathProblem
+from termesc.search.rules import OrderingTracker, PathProblem, ReverseTracker
 
 FIRST_NODE_LIMIT = 4_000
 GROWTH = 4
@@ -47,21 +50,26 @@ class _Run:
     """One depth-first run with a node limit."""
 
     def __init__(self, problem: PathProblem, rank: list[float], node_limit: int | None,
-                 deadline: float) -> None:
+                 deadline: float, reverse: bool = False) -> None:
         self.p = problem
         self.n = problem.n
         self.moves = problem.moves
-        self.succ = [frozenset(v) for v in problem.succ]
+        # a reverse run grows the path from its exit: steps go against the arcs, the rule is
+        # checked by ReverseTracker, and the run ends at a possible entry
+        self.reverse = reverse
+        self.succ = [frozenset(v) for v in (problem.pred if reverse else problem.succ)]
         self.rank = rank
         self.node_limit = node_limit
         self.deadline = deadline
-        self.tracker = OrderingTracker(self.n, problem.targets, problem.pairs)
+        self.tracker: OrderingTracker | ReverseTracker = (
+            ReverseTracker if reverse else OrderingTracker)(self.n, problem.targets, problem.pairs)
         self.visited = [False] * self.n
         self.free = [len(m) for m in self.moves]  # unvisited walkable neighbours
+        finals = problem.starts if reverse else problem.ends
         self.is_end = [False] * self.n
-        for i in problem.ends:
+        for i in finals:
             self.is_end[i] = True
-        self.ends_left = len(problem.ends)
+        self.ends_left = len(finals)
         # unvisited sites with at most one free neighbour (each must be next to the head, or last)
         self.low = sum(1 for f in self.free if f <= 1)
         self.path: list[int] = []
@@ -187,13 +195,17 @@ class _Run:
         if self.low - len(near) >= 1 and near:
             return near if len(near) == 1 and near[0] in allowed else []
         cands = [u for u in cands if u in allowed]
-        status, flanks = self.tracker.status, self.tracker.flanks
+        tracker = self.tracker
+        if isinstance(tracker, OrderingTracker):
+            status, flanks = tracker.status, tracker.flanks
 
-        def settles(u: int) -> int:
-            """How many pending pairs placing u would settle (closing them keeps options)."""
-            return sum(1 for pid in flanks[u] if status[pid] == 1)
+            def settles(u: int) -> int:
+                """How many pending pairs placing u would settle (closing them keeps options)."""
+                return sum(1 for pid in flanks[u] if status[pid] == 1)
 
-        cands.sort(key=lambda u: (free[u], -settles(u), rank[u]))
+            cands.sort(key=lambda u: (free[u], -settles(u), rank[u]))
+        else:
+            cands.sort(key=lambda u: (free[u], rank[u]))
         return cands
 
     # -- the search -------------------------------------------------------------------------
@@ -239,12 +251,14 @@ class _Run:
 
 def run_dfs(problem: PathProblem, deadline_s: float, seed: int = 0,
             first_node_limit: int = FIRST_NODE_LIMIT,
-            max_nodes: int | None = None) -> DfsOutcome:
+            max_nodes: int | None = None,
+            directions: tuple[bool, ...] = (False, True)) -> DfsOutcome:
     """Search with restarts until a path is found, the search is exhaustive, or time is up.
 
     ``max_nodes`` bounds the total work: unlike the time limit it gives the same answer on a
     loaded machine, so callers that want reproducible output set it (the time limit then only
-    guards against slow machines).
+    guards against slow machines). ``directions`` lists the run directions in turn (False:
+    forward from an entry, True: backwards from an exit).
     """
     deadline = time.perf_counter() + deadline_s
     rng = random.Random(seed)
@@ -256,15 +270,19 @@ def run_dfs(problem: PathProblem, deadline_s: float, seed: int = 0,
                           (0,) if problem.ends and problem.starts else None)
     while True:
         rank = [rng.random() for _ in range(problem.n)]
-        roots = sorted(problem.starts, key=lambda i: (len(problem.moves[i]), rank[i]))
+        reverse = directions[restarts % len(directions)]
+        firsts = problem.ends if reverse else problem.starts
+        roots = sorted(firsts, key=lambda i: (len(problem.moves[i]), rank[i]))
         if max_nodes is not None:
             assert limit is not None
             limit = min(limit, max_nodes - total)
             if limit <= 0:
                 return DfsOutcome("gave_up", None, total, restarts,
                                   {"nodes": total, "restarts": restarts})
-        run = _Run(problem, rank, limit, deadline)
+        run = _Run(problem, rank, limit, deadline, reverse=reverse)
         path = run.run(roots)
+        if path is not None and reverse:
+            path.reverse()
         total += run.nodes
         stats = {"nodes": total, "restarts": restarts}
         if path is not None:
@@ -275,4 +293,5 @@ def run_dfs(problem: PathProblem, deadline_s: float, seed: int = 0,
             return DfsOutcome("infeasible", None, total, restarts, stats)
         restarts += 1
         assert limit is not None
-        limit *= GROWTH
+        if restarts % len(directions) == 0:  # every direction had this limit
+            limit *= GROWTH

@@ -366,3 +366,59 @@ class OrderingTracker:
 
     def pending_count(self) -> int:
         return sum(self.pending_at)
+
+
+class ReverseTracker:
+    """The no-sandwich rule checked while a path grows backwards, from its exit.
+
+    Placing X before the part already built is allowed when, for each pair (X, A, B, m), A or B
+    is already placed and no site lower than m was placed after it: everything is decided from
+    what is already placed, so nothing stays pending (unlike :class:`OrderingTracker`).
+
+    >>> t = ReverseTracker(3, (1, 1, 1), [(1, 0, 2, 1)])
+    >>> t.place(1), t.place(0), t.place(1)
+    (False, True, True)
+    """
+
+    def __init__(self, n: int, targets: Sequence[int], pairs: Sequence[Pair]) -> None:
+        self.targets = list(targets)
+        self.top = max(self.targets, default=0)
+        self.own: list[list[Pair]] = [[] for _ in range(n)]
+        for pair in pairs:
+            self.own[pair[0]].append(pair)
+        self.placed_at = [-1] * n
+        #: per level, the index of the last placed site lower than that level (-1: none)
+        self.last_low = [-1] * (self.top + 2)
+        self.count = 0
+        self._log: list[tuple[int, list[int]]] = []
+
+    def allows(self, v: int) -> bool:
+        placed_at, last_low = self.placed_at, self.last_low
+        for _, a, b, m in self.own[v]:
+            if not (placed_at[a] > last_low[m] or placed_at[b] > last_low[m]):
+                return False
+        return True
+
+    def place(self, v: int) -> bool:
+        if self.placed_at[v] >= 0 or not self.allows(v):
+            return False
+        index = self.count
+        self.placed_at[v] = index
+        self.count += 1
+        t = self.targets[v]
+        saved = self.last_low[t + 1:]
+        for level in range(t + 1, self.top + 2):
+            self.last_low[level] = index
+        self._log.append((v, saved))
+        return True
+
+    def undo(self) -> int:
+        v, saved = self._log.pop()
+        t = self.targets[v]
+        self.last_low[t + 1:] = saved
+        self.placed_at[v] = -1
+        self.count -= 1
+        return v
+
+    def pending_count(self) -> int:
+        return 0
