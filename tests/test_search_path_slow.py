@@ -22,7 +22,7 @@ OPTIONS = CompileOptions(mode="path", time_limit_s=30.0, workers=1)
 PEER_OUTCOMES = {
     "Castle_small": ("infeasible", "4 dead ends"),
     "Vittoria_complete": ("infeasible", "chessboard colours"),
-    "samurai_small_structure": ("infeasible", "CP-SAT proved"),
+    "samurai_small_structure": ("infeasible", "exhaustive search"),
     "zh_12LayerCurvedWall": ("found", ""),
     "zh_3LayerL": ("found", ""),
     "zh_3LayerTShape": ("infeasible", "3 dead ends"),
@@ -59,7 +59,7 @@ def test_two_hundred_site_pyramid_is_proven_impossible() -> None:
     rows = [[1 + min(x, y, n - 1 - x, n - 1 - y) for x in range(n)] for y in range(n)]
     result = compile_path(Structure.from_rows(rows), OPTIONS)
     assert result.status == "infeasible"
-    assert result.engine == "cpsat"
+    assert result.engine in ("dfs", "cpsat")
 
 
 def test_terraced_ten_thousand_sites() -> None:
@@ -67,3 +67,12 @@ def test_terraced_ten_thousand_sites() -> None:
     structure = Structure.from_rows(rows)
     result = compile_structure(structure, OPTIONS)
     assert result.status == "found" and result.engine == "constructive"
+
+
+@pytest.mark.parametrize("n", [10, 14])
+def test_cpsat_alone_proves_pyramids_impossible(n: int) -> None:
+    """An independent check of the DFS proofs on the same structures."""
+    rows = [[1 + min(x, y, n - 1 - x, n - 1 - y) for x in range(n)] for y in range(n)]
+    options = CompileOptions(mode="path", solver="cpsat", time_limit_s=30.0, workers=1)
+    result = compile_path(Structure.from_rows(rows), options)
+    assert result.status == "infeasible" and result.engine == "cpsat"

@@ -252,7 +252,7 @@ class _Run:
 def run_dfs(problem: PathProblem, deadline_s: float, seed: int = 0,
             first_node_limit: int = FIRST_NODE_LIMIT,
             max_nodes: int | None = None,
-            directions: tuple[bool, ...] = (False, True)) -> DfsOutcome:
+            directions: tuple[bool, ...] = (True, False)) -> DfsOutcome:
     """Search with restarts until a path is found, the search is exhaustive, or time is up.
 
     ``max_nodes`` bounds the total work: unlike the time limit it gives the same answer on a
@@ -284,12 +284,13 @@ def run_dfs(problem: PathProblem, deadline_s: float, seed: int = 0,
         if path is not None and reverse:
             path.reverse()
         total += run.nodes
-        stats = {"nodes": total, "restarts": restarts}
+        stats: dict[str, Any] = {"nodes": total, "restarts": restarts}
         if path is not None:
             return DfsOutcome("found", tuple(path), total, restarts, stats)
         if run.timed_out:
             return DfsOutcome("gave_up", None, total, restarts, stats)
         if not run.hit_limit:
+            stats["proof_direction"] = "reverse" if reverse else "forward"
             return DfsOutcome("infeasible", None, total, restarts, stats)
         restarts += 1
         assert limit is not None

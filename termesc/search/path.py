@@ -101,10 +101,12 @@ def run_dfs_engine(problem: PathProblem, time_limit_s: float,
     if out.status == "found":
         return EngineOutcome("found", out.path, "", out.stats)
     if out.status == "infeasible":
+        where = ("backwards from every possible exit"
+                 if out.stats.get("proof_direction") == "reverse"
+                 else "from every possible entry")
         return EngineOutcome("infeasible", None,
-                             f"exhaustive search: none of the partial paths from any possible "
-                             f"entry ({out.nodes} nodes) completes without breaking a rule",
-                             out.stats)
+                             f"exhaustive search {where} ({out.nodes} nodes): no partial path "
+                             "completes without breaking a rule", out.stats)
     return EngineOutcome("gave_up", None, f"DFS: {out.nodes} nodes in {out.restarts + 1} runs "
                          "without a path", out.stats)
 
