@@ -107,6 +107,25 @@ def tower(w: int) -> Structure:
     return Structure(grid, name=f"tower in {w}x{w}")
 
 
+def blob(n: int, seed: int, hole_share: float = 0.1) -> Structure:
+    """A flat shape of 2x2 blocks with random holes (balanced colours, no serpentine)."""
+    rng = np.random.default_rng(seed)
+    blocks = (rng.random((n // 2, n // 2)) > hole_share).astype(np.int64)
+    grid = np.kron(blocks, np.ones((2, 2), dtype=np.int64))
+    keep = set(Structure(grid).components[0])
+    for y in range(grid.shape[0]):
+        for x in range(grid.shape[1]):
+            if (x, y) not in keep:
+                grid[y, x] = 0
+    return Structure(grid, name=f"blob {n}x{n} seed {seed}")
+
+
+def stepped(n: int, step: int) -> Structure:
+    """A pyramid whose levels are ``step`` cells wide."""
+    grid = [[1 + min(x, y, n - 1 - x, n - 1 - y) // step for x in range(n)] for y in range(n)]
+    return Structure(np.array(grid, dtype=np.int64), name=f"stepped pyramid {n}x{n} step {step}")
+
+
 def rows(r: list[list[int]], name: str) -> Callable[[], Structure]:
     return lambda: Structure(np.array(r, dtype=np.int64), name=name)
 
@@ -126,6 +145,14 @@ def cases() -> list[Case]:
         out.append(Case("smooth random", f"{n}x{n} seed {seed}",
                         lambda n=n, seed=seed: smooth(n, n, seed), time_limit_s=15.0,
                         target="proof < 5 s" if n * n <= 200 else ""))
+    for n, step in ((12, 2), (12, 3), (30, 3), (60, 5)):
+        out.append(Case("stepped pyramid", f"{n}x{n} step {step}",
+                        lambda n=n, step=step: stepped(n, step), time_limit_s=15.0,
+                        target="proof < 5 s" if n * n <= 200 else ""))
+    for n, seed in ((20, 1), (20, 2), (20, 4), (40, 1), (40, 2), (60, 3)):
+        out.append(Case("flat blob", f"{n}x{n} seed {seed}",
+                        lambda n=n, seed=seed: blob(n, seed), time_limit_s=15.0,
+                        target="proof < 5 s" if n * n <= 400 else ""))
     for n, arm in ((10, 4), (20, 7), (100, 40)):
         out.append(Case("L shape", f"{n}x{n} arm {arm}", lambda n=n, arm=arm: ell(n, arm)))
     for w, k in ((12, 3), (31, 4), (104, 5), (120, 3)):

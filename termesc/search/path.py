@@ -39,8 +39,8 @@ AUTO_DFS_BASE_S = 0.3
 AUTO_DFS_PER_SITE_S = 0.001
 #: ... and at most this many nodes (plus ``AUTO_DFS_NODES_PER_SITE`` per site): a work bound
 #: gives the same answer on a busy machine, the time bound only guards a slow one.
-AUTO_DFS_NODES = 10_000
-AUTO_DFS_NODES_PER_SITE = 30
+AUTO_DFS_NODES = 50_000
+AUTO_DFS_NODES_PER_SITE = 200
 
 
 @dataclass(frozen=True)
