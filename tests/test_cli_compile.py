@@ -113,3 +113,15 @@ def test_fixed_entry_in_the_file_is_honoured(tmp_path: Path) -> None:
     code, out, err = _run(src, "--mode", "path")
     assert code == 0, err
     assert json.loads(out)["entry"] == [2, 1]
+
+
+def test_several_cpsat_workers_still_give_the_same_bytes(tmp_path: Path) -> None:
+    src = _write(tmp_path, "pyr.hmap", PYRAMID)
+    outs = []
+    for name in ("a.json", "b.json"):
+        target = tmp_path / name
+        code, _, err = _run(src, "--mode", "path", "--solver", "cpsat", "--workers", "2",
+                            "-o", str(target))
+        assert code == 0, err
+        outs.append(target.read_bytes())
+    assert outs[0] == outs[1]

@@ -75,7 +75,8 @@ class _Progress:
 @click.option("--entry", "entry_text", default=None, help="Fixed entry site X,Y.")
 @click.option("--exit", "exit_text", default=None, help="Fixed exit site X,Y.")
 @click.option("--workers", type=int, default=1, show_default=True,
-              help="CP-SAT worker threads (1 keeps the output deterministic).")
+              help="CP-SAT worker threads (a path found by several is solved again by one, so "
+                   "output stays deterministic).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print a machine-readable summary on stdout (the structpath needs -o).")
 @click.option("--format", "fmt", default=None, help="Input format (default: detected).")
