@@ -211,3 +211,17 @@ def test_large_peer_structures_compile_or_say_why(peer_dir: Path, name: str) -> 
         assert result.verification is not None and result.verification["verdict"] == "safe"
     else:
         assert result.reason
+
+
+def test_cut_reachability_regions_never_claim_a_proof(peer_dir: Path) -> None:
+    from termesc.formats import load
+    from termesc.search.graph_cpsat import solve_cpsat
+
+    grid = SiteGrid.from_structure(load(str(peer_dir / "Castle_small.csv")))
+    result = solve_cpsat(grid, None, time_limit_s=30, region_limit=6)
+    assert result.status in ("found", "gave_up")
+    if result.status == "found":
+        assert result.out is not None and result.entry is not None
+        assert check_orientation(grid, result.out, result.entry) == []
+    else:
+        assert "not a proof" in result.reason

@@ -44,19 +44,23 @@ class CpsatOutcome:
     stats: dict[str, Any] = field(default_factory=dict)
 
 
-def _level_component(grid: SiteGrid, start: int, level: int) -> list[int]:
-    """Sites walkably connected to ``start`` through sites of target at least ``level``."""
+def _level_component(grid: SiteGrid, start: int, level: int,
+                     limit: int | None = None) -> list[int]:
+    """Sites walkably connected to ``start`` through sites of target at least ``level``; with
+    ``limit``, only the ``limit`` nearest ones (breadth first)."""
     seen = {start}
-    stack = [start]
+    queue = [start]
+    head = 0
     nbr = grid.nbr
-    while stack:
-        cur = stack.pop()
+    while head < len(queue) and (limit is None or len(queue) < limit):
+        cur = queue[head]
+        head += 1
         for d in range(4):
             nb = int(nbr[d, cur])
             if nb >= 0 and grid.walkable[d, cur] and nb not in seen \
                     and int(grid.height[nb]) >= level:
                 seen.add(nb)
-                stack.append(nb)
+                queue.append(nb)
     return sorted(seen)
 
 
@@ -67,10 +71,13 @@ MAX_REACH_BOOLEANS = 400_000
 Query = tuple[int, tuple[int, int], list[int], dict[int, list[int]]]
 
 
-def _queries(grid: SiteGrid) -> list[Query]:
+def _queries(grid: SiteGrid, region_limit: int | None = None) -> tuple[list[Query], bool]:
     """Every no-sandwich condition: site, opposite pair, and for each neighbour across a cliff
-    the region (at or above the level, walkably connected) its reachability lives in."""
+    the region (at or above the level, walkably connected) its reachability lives in; and
+    whether every region is whole (with ``region_limit`` some may be cut to their nearest
+    sites, which keeps found structpaths correct but makes INFEASIBLE no proof)."""
     found: list[Query] = []
+    whole = True
     for i in range(grid.size):
         for a, b in AXES:
             ia, ib = int(grid.nbr[a, i]), int(grid.nbr[b, i])
@@ -81,21 +88,24 @@ def _queries(grid: SiteGrid) -> list[Query]:
             regions: dict[int, list[int]] = {}
             for g, d in ((ia, a), (ib, b)):
                 if not grid.walkable[d, i]:
-                    region = _level_component(grid, i, level)
+                    region = _level_component(grid, i, level, region_limit)
+                    if region_limit is not None and len(region) >= region_limit:
+                        whole = False
                     regions[g] = region if g in set(region) else []
             found.append((i, (ia, ib), direct, regions))
-    return found
+    return found, whole
 
 
 def solve_cpsat(grid: SiteGrid, fixed_entry: int | None, *, time_limit_s: float,
-                seed: int = 0, workers: int = 1, explain: bool = True) -> CpsatOutcome:
+                seed: int = 0, workers: int = 1, explain: bool = True,
+                region_limit: int | None = None) -> CpsatOutcome:
     """Solve the exact model.
 
     With ``explain``, each no-sandwich condition is switched on by an assumption, so that an
     INFEASIBLE answer names a set of conditions (sites) that cannot hold together.
     """
     n = grid.size
-    queries = _queries(grid)
+    queries, exact = _queries(grid, region_limit)
     size = sum(len(r) for q in queries for r in q[3].values())
     if size > MAX_REACH_BOOLEANS:
         return CpsatOutcome("gave_up", reason=f"CP-SAT not run: the exact model would need "
@@ -171,6 +181,13 @@ def solve_cpsat(grid: SiteGrid, fixed_entry: int | None, *, time_limit_s: float,
         if entry is None:
             entry = next(c for c, v in is_entry.items() if solver.boolean_value(v))
         return CpsatOutcome("found", out, entry, "", stats)
+    if status == cp_model.INFEASIBLE and not exact:
+        core = _core_sites(grid, queries, switches, solver)
+        stats["core"] = [list(grid.site(i)) for i in core]
+        return CpsatOutcome("gave_up", None, None,
+                            f"CP-SAT with reachability limited to the {region_limit} nearest "
+                            "sites found no structpath (not a proof: longer routes were left "
+                            "out)", stats)
     if status == cp_model.INFEASIBLE:
         where = "with the fixed entry" if fixed_entry is not None else "from any entry"
         core = _core_sites(grid, queries, switches, solver)
