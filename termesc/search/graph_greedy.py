@@ -21,7 +21,6 @@ until the sites along it are placed, which is what the no-sandwich rule asks the
 >>> result = greedy_order(grid, 0, np.arange(6))
 >>> result.complete, check_orientation(grid, orient_by_order(grid, result.rank), 0)
 (True, [])
-[]
 """
 
 from __future__ import annotations
