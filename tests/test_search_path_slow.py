@@ -76,3 +76,35 @@ def test_cpsat_alone_proves_pyramids_impossible(n: int) -> None:
     options = CompileOptions(mode="path", solver="cpsat", time_limit_s=30.0, workers=1)
     result = compile_path(Structure.from_rows(rows), options)
     assert result.status == "infeasible" and result.engine == "cpsat"
+
+
+def test_dfs_and_cpsat_agree_on_medium_structures() -> None:
+    """Random 16-64 site structures: the DFS proofs and CP-SAT's never contradict."""
+    import random
+
+    from termesc.search.checks import first_proof
+    from termesc.search.cpsat import run_cpsat
+    from termesc.search.dfs import run_dfs
+    from termesc.search.rules import PathProblem
+
+    rng = random.Random(21)
+    decided = 0
+    for _ in range(150):
+        width, depth = rng.randint(4, 8), rng.randint(4, 8)
+        grid = np.ones((depth, width), dtype=np.int64)
+        for _ in range(rng.randint(1, 4)):
+            x0, y0 = rng.randrange(width), rng.randrange(depth)
+            x1, y1 = rng.randrange(x0, width), rng.randrange(y0, depth)
+            grid[y0:y1 + 1, x0:x1 + 1] += 1
+        structure = Structure(grid)
+        problem = PathProblem.build(structure)
+        if first_proof(problem) is not None:
+            continue
+        dfs = run_dfs(problem, 10.0)
+        cpsat = run_cpsat(problem, 20.0, CompileOptions(workers=1))
+        assert {dfs.status, cpsat.status} != {"found", "infeasible"}, grid.tolist()
+        for out in (dfs, cpsat):
+            if out.path is not None:
+                assert path_violation(structure, problem.to_sites(out.path)) is None
+        decided += dfs.status != "gave_up" and cpsat.status != "gave_up"
+    assert decided > 20
