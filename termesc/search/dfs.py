@@ -273,13 +273,17 @@ def run_dfs(problem: PathProblem, deadline_s: float, seed: int = 0,
         reverse = directions[restarts % len(directions)]
         firsts = problem.ends if reverse else problem.starts
         roots = sorted(firsts, key=lambda i: (len(problem.moves[i]), rank[i]))
+        assert limit is not None
+        # forward runs are the weaker direction (the rule waits on the future there), so
+        # they get a quarter of the limit
+        run_limit = limit if reverse or len(set(directions)) == 1 \
+            else max(first_node_limit, limit // GROWTH)
         if max_nodes is not None:
-            assert limit is not None
-            limit = min(limit, max_nodes - total)
-            if limit <= 0:
+            run_limit = min(run_limit, max_nodes - total)
+            if run_limit <= 0:
                 return DfsOutcome("gave_up", None, total, restarts,
                                   {"nodes": total, "restarts": restarts})
-        run = _Run(problem, rank, limit, deadline, reverse=reverse)
+        run = _Run(problem, rank, run_limit, deadline, reverse=reverse)
         path = run.run(roots)
         if path is not None and reverse:
             path.reverse()

@@ -31,16 +31,16 @@ if TYPE_CHECKING:
     from termesc.search import CompileOptions, CompileResult, Status
     from termesc.structure import Structure
 
-#: In auto mode the DFS may use this share of the time left, and at most
-#: ``AUTO_DFS_BASE_S + AUTO_DFS_PER_SITE_S * sites``, before CP-SAT takes over: the DFS finds
-#: paths quickly when they are plentiful, CP-SAT proves their absence far better.
-AUTO_DFS_SHARE = 0.25
+#: In auto mode the DFS may use this share of the time left, and at most four times
+#: ``AUTO_DFS_BASE_S + AUTO_DFS_PER_SITE_S * sites``, before CP-SAT takes over (the backward
+#: DFS settles most structures; CP-SAT is the second opinion for what it cannot finish).
+AUTO_DFS_SHARE = 0.6
 AUTO_DFS_BASE_S = 0.3
 AUTO_DFS_PER_SITE_S = 0.001
 #: ... and at most this many nodes (plus ``AUTO_DFS_NODES_PER_SITE`` per site): a work bound
 #: gives the same answer on a busy machine, the time bound only guards a slow one.
-AUTO_DFS_NODES = 50_000
-AUTO_DFS_NODES_PER_SITE = 200
+AUTO_DFS_NODES = 100_000
+AUTO_DFS_NODES_PER_SITE = 400
 
 
 @dataclass(frozen=True)
