@@ -91,7 +91,7 @@ class Structpath:
             succ[a].append(b)
         return succ
 
-    def to_json(self, *, include_time: bool = True) -> dict[str, Any]:
+    def to_json(self, *, include_time: bool = True, include_edges: bool = True) -> dict[str, Any]:
         s = self.structure
         struct_doc: dict[str, Any] = {
             "name": s.name,
@@ -108,28 +108,77 @@ class Structpath:
             "kind": self.kind,
             "entry": list(self.entry),
             "exits": [list(e) for e in self.exits],
-            "edges": [[list(a), list(b)] for a, b in self.edges],
         }
+        if include_edges:
+            doc["edges"] = [[list(a), list(b)] for a, b in self.edges]
         if self.path is not None:
-            doc["path"] = [list(p) for p in self.path]
+            doc["path"] = [list(p) for p in self.path] if include_edges else []
         if self.compiler is not None:
             doc["compiler"] = self.compiler.to_json(include_time=include_time)
         return doc
 
 
-def _compact_lists(text: str) -> str:
-    """Keep JSON small and readable: innermost lists of numbers on one line."""
-    import re
+def _is_int_list(value: object) -> bool:
+    return isinstance(value, list) and all(
+        isinstance(v, int) and not isinstance(v, bool) for v in value)
 
-    pattern = re.compile(r"\[\s*(-?\d+(?:\s*,\s*-?\d+)*)\s*\]")
-    return pattern.sub(lambda m: "[" + ", ".join(p.strip() for p in m.group(1).split(",")) + "]",
-                       text)
+
+def _int_list(values: Sequence[int]) -> str:
+    return "[" + ", ".join(map(str, values)) + "]"
+
+
+def _encode(value: Any, indent: str) -> str:
+    """JSON text with two-space indents; lists of numbers, and edges, each on one line."""
+    inner = indent + "  "
+    if isinstance(value, dict):
+        if not value:
+            return "{}"
+        items = [f"{inner}{json.dumps(k)}: {_encode(v, inner)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + indent + "}"
+    if isinstance(value, list):
+        if not value:
+            return "[]"
+        if _is_int_list(value):
+            return _int_list(value)
+        lines = [inner + _encode_row(v, inner) for v in value]
+        return "[\n" + ",\n".join(lines) + "\n" + indent + "]"
+    return json.dumps(value)
+
+
+def _encode_row(value: Any, indent: str) -> str:
+    if isinstance(value, list) and value and all(_is_int_list(v) for v in value):
+        return "[" + ", ".join(_int_list(v) for v in value) + "]"
+    return _encode(value, indent)
+
+
+def _edge_lines(edges: Sequence[Edge]) -> str:
+    if not edges:
+        return "[]"
+    rows = ",\n".join(f"    [[{a[0]}, {a[1]}], [{b[0]}, {b[1]}]]" for a, b in edges)
+    return "[\n" + rows + "\n  ]"
+
+
+def _site_lines(sites: Sequence[Site]) -> str:
+    if not sites:
+        return "[]"
+    return "[\n" + ",\n".join(f"    [{x}, {y}]" for x, y in sites) + "\n  ]"
 
 
 def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
     """Deterministic JSON text for ``structpath`` (same input, same bytes).
 
-    Wall-clock time is left out unless asked for, so that output is reproducible.
+    Wall-clock time is left out unless asked for, so that output is reproducible. Rows of
+    numbers and edges stand one to a line, which keeps files of millions of edges small and
+    fast to write.
     """
-    doc = structpath.to_json(include_time=include_time)
-    return _compact_lists(json.dumps(doc, indent=2, sort_keys=False)) + "\n"
+    doc = structpath.to_json(include_time=include_time, include_edges=False)
+    parts = []
+    for key, value in doc.items():
+        if key == "exits":
+            parts.append(f'  "exits": {_site_lines(structpath.exits)}')
+            parts.append(f'  "edges": {_edge_lines(structpath.edges)}')
+        elif key == "path" and structpath.path is not None:
+            parts.append(f'  "path": {_site_lines(structpath.path)}')
+        else:
+            parts.append(f"  {json.dumps(key)}: {_encode(value, '  ')}")
+    return "{\n" + ",\n".join(parts) + "\n}\n"
