@@ -64,7 +64,7 @@ def header_field(line: str) -> tuple[str, str] | None:
     return match.group(1).lower(), match.group(2)
 
 
-CELL = re.compile(r"^(?:(\.)|(\d+))(?:\+(\d+))?(\*)?$")
+CELL = re.compile(r"^(?:(\.)|([0-9]+))(?:\+([0-9]+))?(\*)?$")
 
 
 @dataclass(frozen=True)
@@ -115,37 +115,75 @@ def format_cell(height: int, temporary: int, is_entry: bool, zero: str) -> str:
 
 
 @dataclass(frozen=True)
-class PlacedCell:
-    cell: Cell
+class GridRow:
+    """One data line of a text height map: its cells' values and where its cells are written.
+
+    Columns are found only when an error needs them: finding the place of every cell of a
+    million-cell map costs more than reading it.
+    """
+
     line: int
-    col: int
+    heights: list[int]
+    #: Temporary blocks per cell, or None when the line has none.
+    temporary: list[int] | None
+    #: The x of every cell marked ``*``.
+    entries: tuple[int, ...]
+    #: The 1-based column of every cell of the line.
+    columns: Callable[[], list[int]]
 
 
-def grid_to_parsed(rows: list[list[PlacedCell]], path: str, *, name: str | None,
+#: A line of plain heights (``.`` or digits), as its tokens joined by single blanks.
+PLAIN_ROW = re.compile(r"(?:[0-9]+|\.)(?: (?:[0-9]+|\.))*")
+
+
+def parse_row(tokens: list[str], columns: Callable[[], list[int]], path: str,
+              line: int) -> GridRow:
+    """The cells of one line; plain heights take a fast path, the rest go cell by cell.
+
+    >>> row = parse_row(["1", ".", "2+1", "1*"], lambda: [1, 3, 5, 9], "a", 1)
+    >>> row.heights, row.temporary, row.entries
+    ([1, 0, 2, 1], [0, 0, 1, 0], (3,))
+    """
+    joined = " ".join(tokens)
+    if PLAIN_ROW.fullmatch(joined):
+        # Every "." is a cell of its own here, so replacing it cannot change another cell.
+        heights = list(map(int, joined.replace(".", "0").split(" ")))
+        if max(heights) <= MAX_HEIGHT:
+            return GridRow(line, heights, None, (), columns)
+    cols = columns()
+    cells = [parse_cell(t, path, line, c) for t, c in zip(tokens, cols, strict=True)]
+    temporary = [c.temporary for c in cells]
+    return GridRow(line, [c.height for c in cells], temporary if any(temporary) else None,
+                   tuple(x for x, c in enumerate(cells) if c.is_entry), columns)
+
+
+def grid_to_parsed(rows: list[GridRow], path: str, *, name: str | None,
                    description: str) -> Parsed:
-    """Rows of placed cells (already checked for equal length) into heights and the entry."""
+    """Rows of cells (already checked for equal length) into heights and the entry."""
     if not rows:
         raise InputError("E201", "empty structure: no rows of cells", path=path)
-    heights = np.array([[c.cell.height for c in row] for row in rows], dtype=np.int64)
-    temporary = np.array([[c.cell.temporary for c in row] for row in rows], dtype=np.int64)
-    entries = [(x, y, c) for y, row in enumerate(rows) for x, c in enumerate(row)
-               if c.cell.is_entry]
+    check_side((len(rows), len(rows[0].heights)), path)
+    heights = np.array([r.heights for r in rows], dtype=np.int64)
+    temporary: IntArray | None = None
+    if any(r.temporary is not None for r in rows):
+        temporary = np.zeros_like(heights)
+        for y, r in enumerate(rows):
+            if r.temporary is not None:
+                temporary[y] = r.temporary
+    entries = [(x, y) for y, r in enumerate(rows) for x in r.entries]
     if len(entries) > 1:
-        _, _, second = entries[1]
+        x, y = entries[1]
         raise InputError(
             "E108",
             f"more than one fixed entry ({len(entries)} cells marked '*'); mark only one",
-            path=path, line=second.line, col=second.col,
+            path=path, line=rows[y].line, col=rows[y].columns()[x],
         )
-    entry = (entries[0][0], entries[0][1]) if entries else None
-    check_side(heights.shape, path)
+    entry = entries[0] if entries else None
 
     def locate_cell(x: int, y: int) -> tuple[int | None, int | None]:
-        cell = rows[y][x]
-        return cell.line, cell.col
+        return rows[y].line, rows[y].columns()[x]
 
-    return Parsed(heights, temporary if temporary.any() else None, entry, name, description,
-                  locate_cell)
+    return Parsed(heights, temporary, entry, name, description, locate_cell)
 
 
 def check_side(shape: tuple[int, ...], path: str, where: str | None = None) -> None:

@@ -11,14 +11,16 @@ height-map notation (``3+2``, ``1*``). Lines starting with ``#`` are comments
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from termesc.errors import InputError
 from termesc.formats._common import (
+    GridRow,
     Parsed,
-    PlacedCell,
     decode_text,
     grid_to_parsed,
     header_field,
-    parse_cell,
+    parse_row,
 )
 from termesc.formats.hmap import cell_texts, header_lines
 from termesc.structure import Structure
@@ -71,7 +73,7 @@ def parse(text: str, path: str) -> Parsed:
     sep = _separator(text)
     name: str | None = None
     description = ""
-    rows: list[list[PlacedCell]] = []
+    rows: list[GridRow] = []
     for number, raw in enumerate(text.splitlines(), start=1):
         if _is_comment(raw):
             field = header_field(raw)
@@ -83,18 +85,26 @@ def parse(text: str, path: str) -> Parsed:
             continue
         if not raw.strip():
             continue
-        row = [PlacedCell(parse_cell(tok or ".", path, number, col), number, col)
-               for tok, col in _split(raw, sep)]
-        if rows and len(row) != len(rows[0]):
-            col = row[len(rows[0])].col if len(row) > len(rows[0]) else len(raw.rstrip()) + 1
+        if '"' in raw:
+            tokens = [tok for tok, _ in _split(raw, sep)]
+        else:
+            tokens = [piece.strip() for piece in raw.split(sep)]
+        row = parse_row([tok or "." for tok in tokens], _columns(raw, sep), path, number)
+        width = len(rows[0].heights) if rows else len(tokens)
+        if len(tokens) != width:
+            col = row.columns()[width] if len(tokens) > width else len(raw.rstrip()) + 1
             raise InputError(
                 "E102",
-                f"ragged row: {len(row)} cells, but the first row (line {rows[0][0].line}) "
-                f"has {len(rows[0])}",
+                f"ragged row: {len(tokens)} cells, but the first row (line {rows[0].line}) "
+                f"has {width}",
                 path=path, line=number, col=col,
             )
         rows.append(row)
     return grid_to_parsed(rows, path, name=name, description=description)
+
+
+def _columns(raw: str, sep: str) -> Callable[[], list[int]]:
+    return lambda: [col for _, col in _split(raw, sep)]
 
 
 def read(data: bytes, path: str) -> Parsed:

@@ -12,24 +12,26 @@ Grammar: ``grammars/hmap.ebnf``. A cell is ``.`` or an integer (the height), opt
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 
 from termesc.errors import InputError
 from termesc.formats._common import (
+    GridRow,
     Parsed,
-    PlacedCell,
     decode_text,
     format_cell,
     grid_to_parsed,
     header_field,
-    parse_cell,
+    parse_row,
 )
 from termesc.structure import Structure
 
 NAME = "hmap"
 EXTENSIONS = (".hmap", ".txt")
 TOKEN = re.compile(r"\S+")
-#: What a data token can look like at all; sniffing uses it, the reader then checks each cell.
-LOOSE_TOKEN = re.compile(r"^[-+*.\d]+$")
+#: What a data line can look like at all (cell-like tokens and blanks); sniffing uses it, the
+#: reader then checks each cell.
+LOOSE_LINE = re.compile(r"[-+*.\d\s]*")
 
 
 def _data_lines(text: str) -> list[tuple[int, str]]:
@@ -44,15 +46,13 @@ def _data_lines(text: str) -> list[tuple[int, str]]:
 def sniff(text: str) -> bool:
     """True when every data line is blank-separated cell-like tokens."""
     lines = _data_lines(text)
-    return bool(lines) and all(
-        LOOSE_TOKEN.match(tok) for _, body in lines for tok in body.split()
-    )
+    return bool(lines) and all(LOOSE_LINE.fullmatch(body) for _, body in lines)
 
 
 def parse(text: str, path: str) -> Parsed:
     name: str | None = None
     description = ""
-    rows: list[list[PlacedCell]] = []
+    rows: list[GridRow] = []
     for number, raw in enumerate(text.splitlines(), start=1):
         body, _, comment = raw.partition("#")
         if comment and not body.strip():
@@ -62,20 +62,25 @@ def parse(text: str, path: str) -> Parsed:
                     name = field[1]
                 else:
                     description = field[1]
-        row = [PlacedCell(parse_cell(m.group(), path, number, m.start() + 1), number,
-                          m.start() + 1) for m in TOKEN.finditer(body)]
-        if not row:
+        tokens = body.split()
+        if not tokens:
             continue
-        if rows and len(row) != len(rows[0]):
-            col = row[len(rows[0])].col if len(row) > len(rows[0]) else len(body.rstrip()) + 1
+        row = parse_row(tokens, _columns(body), path, number)
+        width = len(rows[0].heights) if rows else len(tokens)
+        if len(tokens) != width:
+            col = row.columns()[width] if len(tokens) > width else len(body.rstrip()) + 1
             raise InputError(
                 "E102",
-                f"ragged row: {len(row)} cells, but the first row (line {rows[0][0].line}) "
-                f"has {len(rows[0])}",
+                f"ragged row: {len(tokens)} cells, but the first row (line {rows[0].line}) "
+                f"has {width}",
                 path=path, line=number, col=col,
             )
         rows.append(row)
     return grid_to_parsed(rows, path, name=name, description=description)
+
+
+def _columns(body: str) -> Callable[[], list[int]]:
+    return lambda: [m.start() + 1 for m in TOKEN.finditer(body)]
 
 
 def read(data: bytes, path: str) -> Parsed:

@@ -1,0 +1,67 @@
+"""Inputs a new user is likely to try: odd text encodings, odd layouts, odd sizes.
+
+Each test reads a file that none of the golden tests use and checks what termesc makes of it:
+the heights read, or the code and place of the error.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from termesc.errors import InputError
+from termesc.formats import load
+
+
+def _write(tmp_path: Path, name: str, data: bytes) -> Path:
+    path = tmp_path / name
+    path.write_bytes(data)
+    return path
+
+
+def _error(path: Path) -> InputError:
+    with pytest.raises(InputError) as info:
+        load(path)
+    return info.value
+
+
+@pytest.mark.parametrize("name", ["a.hmap", "a.csv"])
+def test_plain_and_marked_rows_mix(tmp_path: Path, name: str) -> None:
+    sep = "," if name.endswith(".csv") else " "
+    rows = [["1*", "2", "."], ["1", "2+1", "1"], ["1", "1", "1"]]
+    path = _write(tmp_path, name, "\n".join(sep.join(r) for r in rows).encode() + b"\n")
+    s = load(path)
+    assert s.heights.tolist() == [[1, 2, 0], [1, 2, 1], [1, 1, 1]]
+    assert s.temporary is not None and s.temporary.tolist() == [[0, 0, 0], [0, 1, 0], [0, 0, 0]]
+    assert s.entry == (0, 0)
+
+
+@pytest.mark.parametrize(("text", "code", "line", "col"), [
+    (b"1 1 1\n1 1 1 1\n", "E102", 2, 7),
+    (b"1  1\n1  5000\n", "E107", 2, 4),
+    (b"1 1\n1 \xd9\xa3\n", "E101", 2, 3),  # an Arabic-Indic digit is not a height
+    (b"1 1\n1 1.\n", "E101", 2, 3),
+    (b"1* 1\n1 1*\n", "E108", 2, 3),
+])
+def test_errors_after_plain_rows_keep_their_place(tmp_path: Path, text: bytes, code: str,
+                                                  line: int, col: int) -> None:
+    err = _error(_write(tmp_path, "a.hmap", text))
+    assert (err.code, err.location.line, err.location.col) == (code, line, col)
+
+
+def test_csv_quoted_and_spaced_cells(tmp_path: Path) -> None:
+    path = _write(tmp_path, "a.csv", b'1, 2 ,"3"\n" 1 ",,1\n')
+    assert load(path).heights.tolist() == [[1, 2, 3], [1, 0, 1]]
+    err = _error(_write(tmp_path, "b.csv", b'1, 2 ,"3"\n1, 2 ,"x"\n'))
+    assert (err.code, err.location.line, err.location.col) == ("E101", 2, 8)
+
+
+def test_disconnected_large_map_points_into_the_file(tmp_path: Path) -> None:
+    heights = np.ones((200, 300), dtype=np.int64)
+    heights[:, 150] = 0
+    text = "\n".join(" ".join(map(str, row)) for row in heights.tolist()) + "\n"
+    err = _error(_write(tmp_path, "a.hmap", text.encode()))
+    # The second part starts at x=151 of row 0: column 2*151+1 of line 1.
+    assert (err.code, err.location.line, err.location.col) == ("E202", 1, 303)
