@@ -26,7 +26,7 @@ EXHAUSTIVE_MAX_BLOCKS = 40
 #: State budget of the exhaustive check before the confluence method takes over.
 VERIFY_MAX_STATES = 200_000
 #: In auto mode, how long the single-path search may try before the graph compiler takes over.
-AUTO_PATH_TIME_S = 2.0
+AUTO_PATH_TIME_S = 5.0
 
 
 @dataclass(frozen=True)
