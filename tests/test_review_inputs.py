@@ -65,3 +65,35 @@ def test_disconnected_large_map_points_into_the_file(tmp_path: Path) -> None:
     err = _error(_write(tmp_path, "a.hmap", text.encode()))
     # The second part starts at x=151 of row 0: column 2*151+1 of line 1.
     assert (err.code, err.location.line, err.location.col) == ("E202", 1, 303)
+
+
+@pytest.mark.parametrize(("name", "text", "line", "col"), [
+    ("a.json", b'{"heights": [[1]],\n "heights": [[1, 1]]}', 2, 2),
+    ("a.yaml", b"heights: [[1]]\nname: a\nheights: [[1, 1]]\n", 3, 1),
+    ("b.yaml", b"heights:\n  - [1, 1]\nentry: {x: 0, x: 1}\n", 3, 15),
+])
+def test_a_key_written_twice_is_refused(tmp_path: Path, name: str, text: bytes, line: int,
+                                        col: int) -> None:
+    err = _error(_write(tmp_path, name, text))
+    assert (err.code, err.location.line, err.location.col) == ("E301", line, col)
+    assert "written twice" in err.message
+
+
+def test_yaml_anchors_and_merge_keys_still_load(tmp_path: Path) -> None:
+    path = _write(tmp_path, "a.yaml", b"heights:\n  - &row [1, 2, 1]\n  - *row\n")
+    assert load(path).heights.tolist() == [[1, 2, 1], [1, 2, 1]]
+
+
+@pytest.mark.parametrize(("name", "fmt"), [("a.hmap", "hmap"), ("a.txt", "hmap"),
+                                           ("a.csv", "csv"), ("a", "csv")])
+def test_tabs_follow_the_extension_when_both_fit(tmp_path: Path, name: str, fmt: str) -> None:
+    from termesc.formats import detect
+
+    path = _write(tmp_path, name, b"1\t1\t1\n1\t1\t1\n")
+    assert detect(path) == fmt
+    assert load(path).heights.tolist() == [[1, 1, 1], [1, 1, 1]]
+
+
+def test_an_hmap_mixing_tabs_and_blanks_reads_as_hmap(tmp_path: Path) -> None:
+    path = _write(tmp_path, "a.hmap", b"1\t1 1\n1 1\t1\n")
+    assert load(path).heights.tolist() == [[1, 1, 1], [1, 1, 1]]

@@ -96,11 +96,11 @@ def detect_bytes(data: bytes, path: str | os.PathLike[str]) -> str:
         text = decode_text(data, str(path))
     except InputError:
         text = None
+    by_ext = _by_extension(path)
     if text is not None:
         for fmt in REGISTRY:
             if fmt.sniff_text is not None and fmt.sniff_text(text):
-                return fmt.name
-    by_ext = _by_extension(path)
+                return _tie_break(fmt, by_ext, text)
     if by_ext is not None:
         return by_ext
     raise InputError(
@@ -109,6 +109,19 @@ def detect_bytes(data: bytes, path: str | os.PathLike[str]) -> str:
         f"use --format ({', '.join(FORMAT_NAMES)})",
         path=str(path),
     )
+
+
+#: Text formats whose shapes overlap: an hmap with tabs is also a tab-separated CSV.
+LOOSE_TEXT = ("csv", "layers", "hmap")
+
+
+def _tie_break(found: Format, by_ext: str | None, text: str) -> str:
+    """The extension's format instead of ``found`` when both are loose and both fit the text."""
+    if found.name in LOOSE_TEXT and by_ext in LOOSE_TEXT and by_ext != found.name:
+        named = BY_NAME[by_ext]
+        if named.sniff_text is not None and named.sniff_text(text):
+            return named.name
+    return found.name
 
 
 def detect(path: str | os.PathLike[str]) -> str:

@@ -35,6 +35,39 @@ SAFE_LOADER: type[yaml.SafeLoader] = getattr(yaml, "CSafeLoader", yaml.SafeLoade
 YAML_START = re.compile(r"^(---|%YAML|- |-$|[A-Za-z_][\w-]*\s*:(\s|$)|[\"'][^\"']*[\"']\s*:)")
 
 
+class _UniqueKeyLoader(SAFE_LOADER):  # type: ignore[valid-type,misc]
+    """The safe loader, refusing a key written twice in one mapping (YAML keeps the last)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: set[tuple[str, str]] = set()
+        for key_node, _ in node.value:
+            if isinstance(key_node, yaml.ScalarNode) and key_node.tag != MERGE_TAG:
+                key = (key_node.tag, key_node.value)
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"key {key_node.value!r} is written twice",
+                        key_node.start_mark)
+                seen.add(key)
+        result: dict[Any, Any] = super().construct_mapping(node, deep=deep)
+        return result
+
+
+MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+class _DuplicateKey(ValueError):
+    pass
+
+
+def _unique_pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKey(key)
+        out[key] = value
+    return out
+
+
 def sniff_json(text: str) -> bool:
     return text.lstrip().startswith("{")
 
@@ -199,7 +232,7 @@ def _from_layers(layers: list[list[str]], text: str, path: str, name: str | None
 
 def parse_yaml(text: str, path: str) -> Parsed:
     try:
-        document = yaml.load(text, Loader=SAFE_LOADER)
+        document = yaml.load(text, Loader=_UniqueKeyLoader)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         raise InputError(
@@ -214,11 +247,27 @@ def parse_yaml(text: str, path: str) -> Parsed:
 
 def parse_json(text: str, path: str) -> Parsed:
     try:
-        document = json.loads(text)
+        document = json.loads(text, object_pairs_hook=_unique_pairs)
     except json.JSONDecodeError as exc:
         raise InputError("E301", f"not valid JSON: {exc.msg}", path=path, line=exc.lineno,
                          col=exc.colno) from exc
+    except _DuplicateKey as exc:
+        line, col = _duplicate_place(text)
+        raise InputError("E301", f"not valid JSON: key {exc.args[0]!r} is written twice",
+                         path=path, line=line, col=col) from None
     return build(document, text, path)
+
+
+def _duplicate_place(text: str) -> tuple[int | None, int | None]:
+    """Where a JSON text writes a key the second time, found by the YAML reader if it can."""
+    try:
+        yaml.load(text, Loader=_UniqueKeyLoader)
+    except yaml.MarkedYAMLError as exc:
+        if exc.problem_mark is not None and "twice" in (exc.problem or ""):
+            return exc.problem_mark.line + 1, exc.problem_mark.column + 1
+    except yaml.YAMLError:
+        pass
+    return None, None
 
 
 def read_yaml(data: bytes, path: str) -> Parsed:
