@@ -97,3 +97,35 @@ def test_tabs_follow_the_extension_when_both_fit(tmp_path: Path, name: str, fmt:
 def test_an_hmap_mixing_tabs_and_blanks_reads_as_hmap(tmp_path: Path) -> None:
     path = _write(tmp_path, "a.hmap", b"1\t1 1\n1 1\t1\n")
     assert load(path).heights.tolist() == [[1, 1, 1], [1, 1, 1]]
+
+
+def test_npy_uint64_above_the_limit_is_not_called_negative(tmp_path: Path) -> None:
+    path = tmp_path / "a.npy"
+    np.save(path, np.array([[1, 2**63]], dtype=np.uint64))
+    err = _error(path)
+    assert (err.code, err.location.where) == ("E107", "cell(1,0)")
+    assert str(2**63) in err.message
+    np.save(path, np.array([[[1, 2**63]]], dtype=np.uint64))
+    err = _error(path)
+    assert (err.code, err.location.where) == ("E305", "voxel(1,0,0)")
+    assert str(2**63) in err.message
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.int16, ">i4", np.uint64, np.bool_])
+def test_npy_integer_types_load(tmp_path: Path, dtype: object) -> None:
+    path = tmp_path / "a.npy"
+    np.save(path, np.array([[1, 1], [0, 1]], dtype=dtype))
+    assert load(path).heights.tolist() == [[1, 1], [0, 1]]
+
+
+@pytest.mark.parametrize("cut", [8, 12, 20, 33, 40, 60])
+def test_a_png_cut_anywhere_before_its_end_is_truncated(tmp_path: Path, cut: int) -> None:
+    from PIL import Image
+
+    whole = tmp_path / "whole.png"
+    grey = np.random.default_rng(0).integers(1, 5, size=(50, 50)).astype(np.uint8)
+    Image.fromarray(grey).save(whole)
+    path = _write(tmp_path, "a.png", whole.read_bytes()[:cut])
+    err = _error(path)
+    assert err.code == "E303"
+    assert err.location.where == f"byte({cut})"

@@ -94,7 +94,8 @@ def read(data: bytes, path: str) -> Parsed:
             path=path, where=f"byte({len(data)})",
         )
     flat = np.frombuffer(data, dtype=dtype, count=count, offset=offset)
-    array = flat.reshape(shape, order="F" if fortran else "C").astype(np.int64)
+    # Checks run on the file's own type: a uint64 above 2**63 would turn negative as int64.
+    array = flat.reshape(shape, order="F" if fortran else "C")
     if len(shape) == 2:
         return _heights(array, path)
     bad = np.argwhere((array < 0) | (array > 2))
@@ -103,7 +104,8 @@ def read(data: bytes, path: str) -> Parsed:
         raise InputError("E305", f"occupancy value {int(array[z, y, x])} at voxel "
                          f"(x={x}, y={y}, z={z}): use 0 empty, 1 block, 2 temporary block",
                          path=path, where=f"voxel({x},{y},{z})")
-    return voxels_to_parsed(array, path, lambda x, y, z: {"where": f"voxel({x},{y},{z})"})
+    return voxels_to_parsed(array.astype(np.int64), path,
+                            lambda x, y, z: {"where": f"voxel({x},{y},{z})"})
 
 
 def _heights(array: np.ndarray[Any, Any], path: str) -> Parsed:
@@ -117,7 +119,7 @@ def _heights(array: np.ndarray[Any, Any], path: str) -> Parsed:
         y, x = (int(v) for v in high[0])
         raise InputError("E107", f"height {int(array[y, x])} at (x={x}, y={y}) is above "
                          f"the limit of {MAX_HEIGHT}", path=path, where=f"cell({x},{y})")
-    return Parsed(np.ascontiguousarray(array))
+    return Parsed(np.ascontiguousarray(array, dtype=np.int64))
 
 
 def write(structure: Structure) -> bytes:

@@ -42,6 +42,11 @@ def read(data: bytes, path: str) -> Parsed:
                                  "on a side", path=path, where="byte(16)")
             image.load()
     except UnidentifiedImageError as exc:
+        if b"IEND" not in data and b"IHDR".startswith(data[12:16]):
+            # Cut off inside the header chunks: Pillow only says it cannot identify it.
+            raise InputError("E303", f"truncated PNG: the file ends at byte {len(data)}, "
+                             "before its image data", path=path,
+                             where=f"byte({len(data)})") from exc
         raise InputError("E304", "corrupt PNG: Pillow cannot identify it", path=path,
                          where="byte(0)") from exc
     except (OSError, SyntaxError, ValueError, Image.DecompressionBombError) as exc:
