@@ -78,6 +78,8 @@ class Job:
     data: bytes
     sha256: str
     options: BatchOptions
+    #: Why the file could not be read (then ``data`` is empty): the job reports it as an error.
+    read_error: str | None = None
 
 
 @dataclass(frozen=True)
@@ -169,6 +171,10 @@ def sha256_of(data: bytes) -> str:
 def run_job(job: Job) -> JobResult:
     """Compile one design from its bytes; every failure becomes a result, never an exception."""
     start = time.perf_counter()
+    if job.read_error is not None:
+        err = InputError("E002", f"cannot read: {job.read_error}", path=job.rel_path)
+        return JobResult(job.rel_path, "error", code=err.code, reason=err.render(),
+                         exit_code=err.exit_code, seconds=time.perf_counter() - start)
     with tempfile.TemporaryDirectory(prefix="termesc-job-") as tmp:
         local = Path(tmp) / job.file_name
         local.write_bytes(job.data)
@@ -285,6 +291,8 @@ def is_up_to_date(entry: Entry | None, sha256: str, options: BatchOptions,
 
     Results that depend on time (gave up) and internal errors are always redone.
     """
+    if not sha256:
+        return False  # the input could not be read: try again
     if entry is None or entry.sha256 != sha256 or entry.options != options.to_json() \
             or entry.termesc_version != __version__:
         return False
@@ -354,7 +362,13 @@ def plan(in_dir: Path, out_dir: Path, options: BatchOptions) -> tuple[list[Job],
         try:
             data = path.read_bytes()
         except OSError as exc:
-            raise InputError("E002", f"cannot read: {exc.strerror}", path=str(path)) from exc
+            # one unreadable design (a broken link, no permission) must not stop the others:
+            # it becomes an error outcome of its own
+            reason = exc.strerror or str(exc)
+            if path.is_symlink() and not path.exists():
+                reason = f"broken symbolic link to {os.readlink(path)}"
+            jobs.append(Job(rel, path.name, b"", "", options, read_error=reason))
+            continue
         jobs.append(Job(rel, path.name, data, sha256_of(data), options))
     return jobs, [s.path.relative_to(in_dir).as_posix() for s in skipped]
 
