@@ -142,7 +142,17 @@ def _dispatch(structure: Structure, opts: CompileOptions) -> CompileResult:
     if opts.mode == "path":
         return compile_path(structure, opts)
     if opts.mode == "graph":
+        if opts.exit is not None:
+            raise UsageError("E503", "--exit fixes the end of a single path (--mode path); "
+                                     "a graph structpath's exits are the sites it leaves from")
         return compile_graph(structure, opts)
+    if opts.exit is not None:
+        # a fixed exit asks for a single path: a graph would not honour it
+        result = compile_path(structure, opts)
+        if result.status != "found":
+            result.reason = f"{result.reason} (a fixed --exit asks for a single path; " \
+                            f"graph mode was not tried)"
+        return result
     # auto: a single path when one is found quickly, else a graph
     path_opts = replace(opts, time_limit_s=min(opts.time_limit_s, AUTO_PATH_TIME_S),
                         solver="auto" if opts.solver == "auto" else opts.solver)
