@@ -19,7 +19,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check termesc tests benchmarks
 
 types: $(STAMP)
-	$(BIN)/mypy termesc
+	$(BIN)/mypy --strict termesc
 
 pytest: $(STAMP)
 	$(BIN)/python -m pytest -q -p no:cacheprovider
