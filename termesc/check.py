@@ -131,15 +131,19 @@ def design_extensions() -> frozenset[str]:
 
 
 def walk(root: Path, exclude: Sequence[Path] = ()) -> Iterator[Path]:
-    """Every file under ``root`` in a stable order, hidden files and folders left out."""
+    """Every file under ``root`` in a stable order, hidden files and folders left out.
+
+    Symbolic links to folders are not entered (a link back up would loop) but are yielded
+    themselves, so that the caller can say it passed over them.
+    """
     excluded = {p.resolve() for p in exclude}
     for dirpath, dirnames, filenames in os.walk(root):
         here = Path(dirpath)
-        dirnames[:] = sorted(
-            d for d in dirnames
-            if not d.startswith(".") and (here / d).resolve() not in excluded
-        )
-        for name in sorted(filenames):
+        kept = sorted(d for d in dirnames
+                      if not d.startswith(".") and (here / d).resolve() not in excluded)
+        dirnames[:] = [d for d in kept if not (here / d).is_symlink()]
+        linked = [d for d in kept if (here / d).is_symlink()]
+        for name in sorted([*filenames, *linked]):
             if not name.startswith("."):
                 yield here / name
 
@@ -157,13 +161,16 @@ def discover(paths: Iterable[str | os.PathLike[str]], exclude: Sequence[Path] = 
     designs: list[Path] = []
     skipped: list[Skipped] = []
     extensions = design_extensions()
-    seen: set[Path] = set()
+    seen: dict[Path, Path] = {}
 
     def add(p: Path) -> None:
         key = p.resolve()
         if key not in seen:
-            seen.add(key)
+            seen[key] = p
             designs.append(p)
+        elif seen[key] != p and all(s.path != p for s in skipped):
+            # a second name for a file already checked (a symbolic link): say so, not silence
+            skipped.append(Skipped(p, f"same file as {seen[key].as_posix()}, checked once"))
 
     for raw in paths:
         p = Path(raw)
@@ -174,6 +181,9 @@ def discover(paths: Iterable[str | os.PathLike[str]], exclude: Sequence[Path] = 
             below = f.relative_to(p).as_posix()
             if any(fnmatch.fnmatch(below, g) or fnmatch.fnmatch(f.name, g) for g in patterns):
                 skipped.append(Skipped(f, "excluded by --exclude"))
+            elif f.is_dir():
+                skipped.append(Skipped(f, "symbolic link to a folder, not followed (name it "
+                                          "on the command line to check it)"))
             elif f.name.endswith(NOT_DESIGNS):
                 skipped.append(Skipped(f, "structpath file, not a design"))
             elif f.name == MANIFEST_NAME and _is_batch_manifest(f):
@@ -204,7 +214,8 @@ def display_path(path: Path, base: Path | None = None) -> str:
     """
     base = base or Path.cwd()
     try:
-        return Path(os.path.relpath(path.resolve(), base.resolve())).as_posix()
+        # absolute, not resolved: a symbolic link is shown by its own name, not its target's
+        return Path(os.path.relpath(os.path.abspath(path), os.path.abspath(base))).as_posix()
     except ValueError:  # another drive (Windows): no relative form exists
         return path.as_posix()
 
@@ -318,8 +329,8 @@ def locate_site(path: Path, structure: Structure | None, site: Site) -> tuple[in
 
     Without a structure (the reader refused the file), the grid must at least be rectangular.
     """
-    # read the file as the reader did: its format comes from the content first (a .hmap with
-    # tabs in it is read as CSV), so ask the same detector rather than the extension
+    # read the file as the reader did: its format comes from the content and the extension
+    # together, so ask the same detector rather than guess from the extension alone
     fmt = _detect(path)
     if fmt not in TEXT_GRIDS and fmt not in DESIGN_FILES:
         return None
@@ -362,6 +373,10 @@ def check_design(path: Path, settings: CheckSettings, *, shown_as: str | None = 
     shown = shown_as or display_path(path)
     start = time.perf_counter()
     structure: Structure | None = None
+    if path.is_symlink() and not path.exists():
+        return DesignOutcome(shown, "error", EXIT_INPUT, "E001",
+                             f"broken symbolic link to {os.readlink(path)}",
+                             seconds=time.perf_counter() - start, line=1)
     try:
         structure = load(str(path))
         options = CompileOptions(mode=settings.mode,  # type: ignore[arg-type]

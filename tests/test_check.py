@@ -104,9 +104,15 @@ def test_locate_site_maps_rows_to_lines_and_cells_to_columns(tmp_path: Path) -> 
     assert locate_site(hmap, Structure.from_rows([[1, 1]]), (0, 0)) is None
     assert locate_site(tmp_path / "missing.hmap", s, (0, 0)) is None
     assert grid_cells("1,,1,\n", separator=",") == [[(1, 1), (1, 3), (1, 4), (1, 6)]]
-    # the reader's format decides, not the extension: tabs make a .hmap file tab-separated
-    tabbed = _write(tmp_path / "tabs.hmap", ".\t\t1\n")
-    assert locate_site(tabbed, Structure.from_rows([[0, 0, 1]]), (2, 0)) == (1, 4)
+    # the grid is read as the reader reads it: a .hmap file with tabs is blank-separated (two
+    # cells), the same text in a .csv file is tab-separated (three cells, one empty)
+    from termesc.formats import load
+
+    for name, width in (("tabs.hmap", 2), ("tabs.csv", 3)):
+        tabbed = _write(tmp_path / name, ".\t\t1\n")
+        read = load(str(tabbed))
+        assert read.width == width
+        assert locate_site(tabbed, read, (width - 1, 0)) == (1, 4)
     assert locate_site(_write(tmp_path / "n.json", '{"heights": [[1]]}'),
                        Structure.from_rows([[1]]), (0, 0)) == (1, 15)
     # voxel layers are no grid of heights: no place is guessed

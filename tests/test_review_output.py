@@ -13,9 +13,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from click.testing import CliRunner
 
 from termesc import batch
 from termesc.batch import BatchOptions, Job, JobResult, run_batch, run_job
+from termesc.check import discover, display_path
+from termesc.cli import main
 
 DATA = Path(__file__).parent / "data" / "check"
 needs_symlinks = pytest.mark.skipif(not hasattr(os, "symlink") or os.name == "nt",
@@ -80,3 +83,46 @@ def test_batch_retries_an_unreadable_design_once_it_can_be_read(inline: None,
     second = run_batch(root, out, BatchOptions(time_limit_s=5))
     assert second.compiled == ["later.hmap"]  # the good design stays up to date
     assert second.entries["later.hmap"].status == "found"
+
+
+# -- check: symbolic links are named as the user sees them, and never dropped in silence -------
+@needs_symlinks
+def test_display_path_keeps_the_name_of_a_link(tmp_path: Path) -> None:
+    (tmp_path / "real").mkdir()
+    (tmp_path / "real" / "a.hmap").write_text("1\n")
+    (tmp_path / "alias.hmap").symlink_to(tmp_path / "real" / "a.hmap")
+    (tmp_path / "gone.hmap").symlink_to(tmp_path / "nowhere" / "b.hmap")
+    assert display_path(tmp_path / "alias.hmap", tmp_path) == "alias.hmap"
+    assert display_path(tmp_path / "gone.hmap", tmp_path) == "gone.hmap"
+
+
+@needs_symlinks
+def test_discover_lists_linked_files_and_folders_it_passes_over(tmp_path: Path) -> None:
+    root = tmp_path / "designs"
+    (root / "sub").mkdir(parents=True)
+    (root / "a.hmap").write_text("1\n")
+    (root / "sub" / "same.hmap").symlink_to(root / "a.hmap")
+    (root / "sub" / "up").symlink_to(root)  # a loop, if it were followed
+    designs, skipped = discover([root])
+    assert designs == [root / "a.hmap"]
+    reasons = {s.path.relative_to(root).as_posix(): s.reason for s in skipped}
+    assert reasons["sub/same.hmap"].startswith("same file as ")
+    assert reasons["sub/up"].startswith("symbolic link to a folder, not followed")
+    # named twice, reported once
+    _, again = discover([root, root / "sub" / "same.hmap"])
+    assert [s.path for s in again].count(root / "sub" / "same.hmap") == 1
+
+
+@needs_symlinks
+def test_check_names_a_broken_link_by_its_own_path(tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "designs").mkdir()
+    shutil.copy(DATA / "good" / "line.hmap", tmp_path / "designs" / "line.hmap")
+    (tmp_path / "designs" / "gone.hmap").symlink_to(tmp_path / "elsewhere" / "gone.hmap")
+    r = CliRunner().invoke(main, ["check", "designs", "--github", "--junit", "out.xml"])
+    assert r.exit_code == 3, r.output
+    assert "ERROR    designs/gone.hmap:1  [E001]" in r.output
+    assert "broken symbolic link to " in r.output
+    assert "::error file=designs/gone.hmap,line=1,title=termesc E001::" in r.output
+    assert "elsewhere" not in (tmp_path / "out.xml").read_text().split("broken symbolic")[0]
