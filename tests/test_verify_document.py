@@ -79,7 +79,7 @@ def test_schema_break_names_pointer_and_line(tmp_path: Path) -> None:
     (lambda d: d.update(entry=[0]), "/entry"),
     (lambda d: d["structure"].update(width="3"), "/structure/width"),
     (lambda d: d["structure"]["heights"][0].__setitem__(1, 1.5), "/structure/heights/0/1"),
-    (lambda d: d.update(extra=1), "/"),
+    (lambda d: d.update(extra=1), "/extra"),
     (lambda d: d.update(exits=[]), "/exits"),
 ])
 def test_schema_breaks(change: Any, pointer: str) -> None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import gc
 import json
+import re
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -39,6 +40,9 @@ _BIG_ARRAYS = (("structure", "heights"), ("structure", "temporary"), ("edges",),
                ("exits",))
 
 IdArray = npt.NDArray[np.int64]
+#: The schema's bounds: heights as the readers allow, coordinates within a 4096-cell side.
+MAX_HEIGHT = 4096
+MAX_COORDINATE = 4095
 
 
 @lru_cache(maxsize=1)
@@ -140,7 +144,11 @@ def load_document(path: str | Path) -> dict[str, Any]:
         raise InputError("E004", f"not UTF-8 text (byte {exc.start})", path=name) from exc
     with gc_paused():
         try:
-            document = json.loads(text)
+            document = json.loads(text, object_pairs_hook=_unique_keys)
+        except _DuplicateKey as exc:
+            line, col = _second_key_place(text, exc.args[0])
+            raise InputError("E401", f"not valid JSON: key {exc.args[0]!r} is written twice",
+                             path=name, line=line, col=col) from None
         except json.JSONDecodeError as exc:
             raise InputError("E401", f"not valid JSON: {exc.msg}", path=name, line=exc.lineno,
                              col=exc.colno) from exc
@@ -148,6 +156,36 @@ def load_document(path: str | Path) -> dict[str, Any]:
             raise InputError("E401", "not valid JSON: nested too deeply", path=name) from exc
         validate_schema(document, path=name, text=text)
     return dict(document)
+
+
+class _DuplicateKey(ValueError):
+    pass
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    # json keeps the last of two equal keys; a hand-edited structpath then says one thing
+    # and means another.
+    out = dict(pairs)
+    if len(out) != len(pairs):
+        seen: set[str] = set()
+        for key, _ in pairs:
+            if key in seen:
+                raise _DuplicateKey(key)
+            seen.add(key)
+    return out
+
+
+def _second_key_place(text: str, key: str) -> tuple[int | None, int | None]:
+    """Line and column of the second ``"key":`` in ``text``, when the key is written just twice.
+
+    With more copies (the key may be legal in another object) the place is left unknown rather
+    than guessed.
+    """
+    found = list(re.finditer(re.escape(json.dumps(key)) + r"\s*:", text))
+    if len(found) != 2:
+        return None, None
+    pos = found[1].start()
+    return text.count("\n", 0, pos) + 1, pos - (text.rfind("\n", 0, pos) + 1) + 1
 
 
 def validate_schema(document: Any, *, path: str | None = None, text: str | None = None) -> None:
@@ -205,7 +243,28 @@ def _full_validation(document: Any, path: str | None, text: str | None) -> None:
     if errors:
         # the deepest error names the place best (a wrong item, not the array holding it)
         error = max(errors, key=lambda e: len(e.absolute_path))
-        _schema_error(error.message, list(error.absolute_path), path, text)
+        message, parts = _plain_words(error)
+        _schema_error(message, parts, path, text)
+
+
+def _plain_words(error: Any) -> tuple[str, list[str | int]]:
+    """The schema error's message and place, reworded where jsonschema would dump a document."""
+    parts: list[str | int] = list(error.absolute_path)
+    instance = error.instance
+    if error.validator == "additionalProperties" and isinstance(instance, dict):
+        allowed = error.schema.get("properties", {})
+        extra = sorted(str(k) for k in instance if k not in allowed)
+        if extra:
+            return (f"unknown key {extra[0]!r}; allowed here: "
+                    f"{', '.join(repr(k) for k in allowed)}", [*parts, extra[0]])
+    if error.validator == "not" and isinstance(instance, dict) and "path" in instance:
+        return ('kind "graph" takes no "path"; a single path says kind "path"',
+                [*parts, "path"])
+    if error.validator == "required" and isinstance(instance, dict):
+        missing = [k for k in error.validator_value if k not in instance]
+        if missing:
+            return f"the key {missing[0]!r} is missing", parts
+    return error.message, parts
 
 
 def _is_int_list(values: Sequence[Any], length: int | None) -> bool:
@@ -227,7 +286,8 @@ def _big_arrays_follow_schema(document: dict[str, Any]) -> bool:
         if set(map(type, rows)) != {list} or min(map(len, rows)) == 0:
             return False
         if set(map(type, chain.from_iterable(rows))) != {int} \
-                or min(chain.from_iterable(rows)) < 0:
+                or min(chain.from_iterable(rows)) < 0 \
+                or max(chain.from_iterable(rows)) > MAX_HEIGHT:
             return False
     edges = document.get("edges", [])
     if edges and (set(map(type, edges)) != {list} or set(map(len, edges)) != {2}):
@@ -240,16 +300,19 @@ def _big_arrays_follow_schema(document: dict[str, Any]) -> bool:
         if set(map(type, sites)) != {list} or set(map(len, sites)) != {2}:
             return False
         if set(map(type, chain.from_iterable(sites))) != {int} \
-                or min(chain.from_iterable(sites)) < 0:
+                or min(chain.from_iterable(sites)) < 0 \
+                or max(chain.from_iterable(sites)) > MAX_COORDINATE:
             return False
     return True
 
 
-def _bad_number(value: Any) -> str | None:
+def _bad_number(value: Any, maximum: int) -> str | None:
     if type(value) is not int:
         return f"{value!r} is not of type 'integer'"
     if value < 0:
         return f"{value} is less than the minimum of 0"
+    if value > maximum:
+        return f"{value} is greater than the maximum of {maximum}"
     return None
 
 
@@ -257,7 +320,7 @@ def _bad_site(value: Any, where: list[str | int]) -> tuple[list[str | int], str]
     if type(value) is not list or len(value) != 2:
         return where, f"{value!r} is not a site [x, y]"
     for k, number in enumerate(value):
-        problem = _bad_number(number)
+        problem = _bad_number(number, MAX_COORDINATE)
         if problem:
             return [*where, k], problem
     return None
@@ -271,7 +334,7 @@ def _first_bad_item(document: dict[str, Any]) -> tuple[list[str | int], str] | N
             if type(row) is not list or not row:
                 return ["structure", key, y], f"{row!r} is not a non-empty array"
             for x, value in enumerate(row):
-                problem = _bad_number(value)
+                problem = _bad_number(value, MAX_HEIGHT)
                 if problem:
                     return ["structure", key, y, x], problem
     for i, edge in enumerate(document.get("edges", [])):

@@ -1,0 +1,100 @@
+"""Hand-edited structpath files a new user might write: what the reader and verifier say."""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from termesc.errors import InputError
+from termesc.verify import document_for, load_document, parse_document
+from termesc.verify.document import FULL_SCHEMA_MAX_ITEMS, validate_schema
+
+
+def line_doc(n: int = 3) -> dict[str, Any]:
+    path = [(x, 0) for x in range(n)]
+    return document_for([[1] * n], list(itertools.pairwise(path)), kind="path",
+                        path=path, name="line")
+
+
+def raised(func: Any, *args: Any, **kwargs: Any) -> InputError:
+    with pytest.raises(InputError) as info:
+        func(*args, **kwargs)
+    return info.value
+
+
+def test_a_key_written_twice_is_e401_at_the_second(tmp_path: Path) -> None:
+    text = json.dumps(line_doc(), indent=1)[:-2] + ',\n "kind": "graph"\n}'
+    target = tmp_path / "sp.json"
+    target.write_text(text, encoding="utf-8")
+    err = raised(load_document, target)
+    assert err.code == "E401" and "'kind' is written twice" in err.message
+    assert (err.location.line, err.location.col) == (len(text.splitlines()) - 1, 2)
+
+
+def test_a_repeated_key_in_two_objects_is_fine_but_twice_in_one_has_no_guessed_place(
+        tmp_path: Path) -> None:
+    doc = line_doc()
+    doc["compiler"] = {"version": "1", "engine": "hand", "options": {"name": "x"}}
+    text = json.dumps(doc, indent=1)
+    target = tmp_path / "sp.json"
+    target.write_text(text, encoding="utf-8")
+    assert load_document(target)["structure"]["name"] == "line"
+    # "name" now appears three times; the duplicate is refused, with no place guessed.
+    target.write_text(text.replace('"name": "line"', '"name": "line", "name": "a"'),
+                      encoding="utf-8")
+    err = raised(load_document, target)
+    assert err.code == "E401" and err.location.line is None
+
+
+@pytest.mark.parametrize(("where", "value", "pointer"), [
+    (("entry",), [99999999999999999999, 0], "/entry/0"),
+    (("entry",), [4096, 0], "/entry/0"),
+    (("structure", "width"), 10**30, "/structure/width"),
+    (("structure", "heights"), [[1, 2**70, 1]], "/structure/heights/0/1"),
+    (("edges",), [[[0, 0], [0, 10**19]]], "/edges/0/1/1"),
+])
+def test_huge_numbers_are_schema_errors(where: tuple[str, ...], value: Any,
+                                        pointer: str) -> None:
+    doc = line_doc()
+    holder: Any = doc
+    for key in where[:-1]:
+        holder = holder[key]
+    holder[where[-1]] = value
+    err = raised(parse_document, doc, path="sp.json")
+    assert err.code == "E402" and err.details["pointer"] == pointer
+
+
+def test_huge_numbers_in_large_documents_are_found_by_the_fast_checks() -> None:
+    n = 50
+    rows = [[1] * n for _ in range(n)]
+    edges = [((x, y), (x + 1, y)) for y in range(n) for x in range(n - 1)]
+    doc = document_for(rows, edges)
+    assert n * n > FULL_SCHEMA_MAX_ITEMS
+    broken = copy.deepcopy(doc)
+    broken["edges"][1200][1] = [2**64, 0]
+    err = raised(validate_schema, broken)
+    assert err.details["pointer"] == "/edges/1200/1/0"
+    broken = copy.deepcopy(doc)
+    broken["structure"]["heights"][7][3] = 5000
+    err = raised(validate_schema, broken)
+    assert err.details["pointer"] == "/structure/heights/7/3"
+
+
+@pytest.mark.parametrize(("change", "pointer", "words"), [
+    (lambda d: d.update(bogus=1), "/bogus", "unknown key 'bogus'"),
+    (lambda d: d["structure"].update(colour="red"), "/structure/colour", "unknown key 'colour'"),
+    (lambda d: d.update(kind="graph"), "/path", 'kind "graph" takes no "path"'),
+    (lambda d: d.pop("entry"), "/", "the key 'entry' is missing"),
+])
+def test_schema_messages_name_the_key(change: Any, pointer: str, words: str) -> None:
+    doc = line_doc()
+    change(doc)
+    err = raised(parse_document, doc, path="sp.json")
+    assert err.code == "E402" and err.details["pointer"] == pointer
+    assert words in err.message
+    assert len(err.message) < 300  # never the whole document
