@@ -98,3 +98,56 @@ def test_schema_messages_name_the_key(change: Any, pointer: str, words: str) -> 
     assert err.code == "E402" and err.details["pointer"] == pointer
     assert words in err.message
     assert len(err.message) < 300  # never the whole document
+
+
+def _cli(*args: str) -> Any:
+    from click.testing import CliRunner
+
+    from termesc.cli import main
+
+    return CliRunner().invoke(main, list(args))
+
+
+@pytest.fixture
+def line_files(tmp_path: Path) -> tuple[Path, Path]:
+    structure = tmp_path / "line.hmap"
+    structure.write_text("1 1 1\n", encoding="utf-8")
+    structpath = tmp_path / "line.structpath.json"
+    structpath.write_text(json.dumps(line_doc()), encoding="utf-8")
+    return structure, structpath
+
+
+def test_verify_with_the_files_swapped_says_which_is_which(line_files: tuple[Path, Path]
+                                                           ) -> None:
+    structure, structpath = line_files
+    result = _cli("verify", str(structpath), str(structure))
+    assert result.exit_code == 3
+    assert f"{structpath}:1:12: error[E302]: this is a structpath file" in result.output
+    result = _cli("verify", str(structure), str(structure))
+    assert result.exit_code == 3
+    assert "error[E401]" in result.output and "is this the structure file?" in result.output
+    assert "Traceback" not in result.output
+
+
+def test_a_structpath_for_another_structure_names_both(line_files: tuple[Path, Path],
+                                                       tmp_path: Path) -> None:
+    _, structpath = line_files
+    other = tmp_path / "plus.hmap"
+    other.write_text(". 1 .\n1 1 1\n. 1 .\n", encoding="utf-8")
+    result = _cli("verify", str(other), str(structpath))
+    assert result.exit_code == 3
+    assert "error[E403]" in result.output
+    assert "the structpath is for 'line', the structure is 'plus'" in result.output
+
+
+@pytest.mark.parametrize("fmt", ["csv", "npy", "json", "vox", "layers"])
+def test_verify_reads_the_structure_in_any_format(line_files: tuple[Path, Path],
+                                                  tmp_path: Path, fmt: str) -> None:
+    from termesc.formats import load, save
+
+    structure, structpath = line_files
+    other = tmp_path / f"line.{fmt}"
+    save(load(structure), other)
+    result = _cli("verify", str(other), str(structpath), "--exhaustive")
+    assert result.exit_code == 0, result.output
+    assert "safe" in result.output

@@ -164,6 +164,12 @@ def _schema_error(err: jsonschema.ValidationError, text: str, path: str) -> Inpu
 
 def build(document: Any, text: str, path: str) -> Parsed:
     """A parsed YAML/JSON document, checked against the schema, into a :class:`Parsed`."""
+    if isinstance(document, dict) and document.get("format") == "termesc.structpath":
+        line, col = _locate(text, ["format"])
+        raise InputError(
+            "E302", "this is a structpath file, not a structure: give the structure file "
+            "(the one it was compiled from) where a structure is expected",
+            path=path, line=line, col=col)
     errors = sorted(_validator().iter_errors(document),
                     key=lambda e: (len(list(e.absolute_path)), list(map(str, e.absolute_path))))
     if errors:

@@ -150,8 +150,12 @@ def load_document(path: str | Path) -> dict[str, Any]:
             raise InputError("E401", f"not valid JSON: key {exc.args[0]!r} is written twice",
                              path=name, line=line, col=col) from None
         except json.JSONDecodeError as exc:
-            raise InputError("E401", f"not valid JSON: {exc.msg}", path=name, line=exc.lineno,
-                             col=exc.colno) from exc
+            hint = ""
+            if exc.pos == len(text) - len(text.lstrip()) and not text.lstrip().startswith("{"):
+                hint = ("; a structpath is the JSON file termesc compile writes (is this the "
+                        "structure file? it goes first)")
+            raise InputError("E401", f"not valid JSON: {exc.msg}{hint}", path=name,
+                             line=exc.lineno, col=exc.colno) from exc
         except RecursionError as exc:
             raise InputError("E401", "not valid JSON: nested too deeply", path=name) from exc
         validate_schema(document, path=name, text=text)
@@ -430,10 +434,13 @@ def _grid(rows: list[list[int]], width: int, depth: int, key: str,
 
 
 def _compare(embedded: npt.NDArray[np.int64], actual: npt.NDArray[np.int64], key: str,
-             path: str | None) -> None:
+             path: str | None, names: tuple[str, str] = ("", "")) -> None:
     if embedded.shape != actual.shape:
+        own, given = names
+        whose = (f" (the structpath is for {own!r}, the structure is {given!r})"
+                 if own and given and own != given else "")
         raise _fit_error(f"the structure is {actual.shape[1]} x {actual.shape[0]}, the "
-                         f"structpath's {embedded.shape[1]} x {embedded.shape[0]}",
+                         f"structpath's {embedded.shape[1]} x {embedded.shape[0]}{whose}",
                          "/structure", path)
     differ = np.argwhere(embedded != actual)
     if len(differ):
@@ -476,7 +483,8 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
                               name=str(embedded["name"]),
                               description=str(embedded.get("description", "")), source=path)
     else:
-        _compare(heights, structure.heights, "heights", path)
+        _compare(heights, structure.heights, "heights", path,
+                 (str(embedded["name"]), structure.name))
         actual_temp = (structure.temporary if structure.temporary is not None
                        else np.zeros_like(structure.heights))
         _compare(temporary, actual_temp, "temporary", path)
