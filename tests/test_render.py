@@ -201,11 +201,12 @@ def test_iso_view_of_a_tall_tower_keeps_its_top_on_the_canvas(tmp_path: Path) ->
     assert ys and min(ys) >= 0 and max(ys) < 4 + 4 * 3  # the top face is near the top margin
 
 
-def test_iso_is_png_only_and_unknown_extensions_are_usage_errors(tmp_path: Path) -> None:
+def test_iso_is_png_only_and_unknown_extensions_are_refused(tmp_path: Path) -> None:
     with pytest.raises(UsageError):
         render(RING, str(tmp_path / "x.svg"), view="iso")
-    with pytest.raises(UsageError):
+    with pytest.raises(InputError) as unknown:  # E006: exit 3, as docs/errors.md says
         render(RING, str(tmp_path / "x.jpg"))
+    assert unknown.value.code == "E006"
     with pytest.raises(UsageError):
         render(RING, str(tmp_path / "x.png"), view="side")
     assert list(tmp_path.iterdir()) == []
@@ -307,7 +308,7 @@ def test_cli_errors_exit_codes(tmp_path: Path) -> None:
     src.write_text(json.dumps(RING), encoding="utf-8")
     runner = CliRunner()
     result = runner.invoke(main, ["render", str(src), "-o", str(tmp_path / "x.bmp")])
-    assert result.exit_code == 2
+    assert result.exit_code == 3  # E006 is an input error, as for every unwritable format
     assert "error[E006]" in result.output
     result = runner.invoke(main, ["render", str(src), "-o", str(tmp_path / "x.svg"),
                                   "--view", "iso"])

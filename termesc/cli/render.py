@@ -30,7 +30,7 @@ def render(file: str, output: str, view: str, cell_px: int | None,
 
     output_format(output)  # a wrong extension is a usage error before any reading
     if view == "iso" and Path(output).suffix.lower() != ".png":
-        raise UsageError("E503", "the iso view is drawn as PNG only: use an .png output",
+        raise UsageError("E503", "the iso view is drawn as PNG only: use a .png output",
                          path=output)
     source = read_picture_source(file)
     try:

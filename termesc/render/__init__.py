@@ -19,7 +19,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from termesc.errors import UsageError
+from termesc.errors import InputError, UsageError
 from termesc.fileio import atomic_write_bytes, atomic_write_text
 from termesc.render.model import PictureInput, picture_input
 from termesc.structpath import Structpath
@@ -30,11 +30,16 @@ EXTENSIONS: tuple[str, ...] = (".svg", ".png")
 
 
 def output_format(path: str | os.PathLike[str]) -> str:
-    """``"svg"`` or ``"png"`` from the extension; :class:`UsageError` for anything else."""
+    """``"svg"`` or ``"png"`` from the extension; :class:`InputError` (E006) for anything else.
+
+    >>> output_format("a/b.PNG")
+    'png'
+    """
     suffix = Path(path).suffix.lower()
     if suffix not in EXTENSIONS:
-        raise UsageError("E006", f"cannot write pictures as {suffix or 'a file without an '}"
-                         f"{' extension' if not suffix else ''}: use .svg or .png",
+        # E006 like every other output format termesc cannot write (exit 3, docs/errors.md)
+        what = suffix or "a file without an extension"
+        raise InputError("E006", f"cannot write pictures as {what}: use .svg or .png",
                          path=str(path))
     return suffix[1:]
 
@@ -60,7 +65,7 @@ def picture_bytes(pic: PictureInput, fmt: str, *, view: str = "top", cell_px: in
         raise UsageError("E503", f"cell size must be at least 1 pixel, not {cell_px}")
     if view == "iso":
         if fmt != "png":
-            raise UsageError("E503", "the iso view is drawn as PNG only: use an .png output")
+            raise UsageError("E503", "the iso view is drawn as PNG only: use a .png output")
         from termesc.render.iso import default_iso_cell_px, iso_image, iso_size
         from termesc.render.raster import png_bytes
 
