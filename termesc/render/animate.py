@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 from PIL import Image, ImageDraw
 
-from termesc.errors import UsageError
+from termesc.errors import InputError, UsageError
 from termesc.fileio import atomic_write_bytes
 from termesc.render import colours as c
 from termesc.render.model import PictureInput, picture_input
@@ -219,6 +219,10 @@ def write_gif(frames: list[Frame], document: dict[str, Any], path: str, *,
     When the file would exceed ``max_bytes``, frames are dropped evenly (the first and last are
     kept) down to :data:`MIN_FRAMES_BEFORE_SHRINKING`, then cells shrink, then more frames go.
     """
+    if not path.lower().endswith(".gif"):
+        # a GIF under another name (out.png) would mislead whatever opens it by its extension
+        raise InputError("E006", "animations are written as GIF only: use a .gif output",
+                         path=path)
     pic = picture_input(document)
     data, count = gif_bytes(frames, pic, cell_px=cell_px, max_bytes=max_bytes)
     atomic_write_bytes(path, data)
