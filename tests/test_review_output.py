@@ -126,3 +126,66 @@ def test_check_names_a_broken_link_by_its_own_path(tmp_path: Path,
     assert "broken symbolic link to " in r.output
     assert "::error file=designs/gone.hmap,line=1,title=termesc E001::" in r.output
     assert "elsewhere" not in (tmp_path / "out.xml").read_text().split("broken symbolic")[0]
+
+
+# -- render: thin and tiny grids, and the documented exit codes ---------------------------------
+def test_a_long_thin_wall_gets_cells_big_enough_for_its_arrows(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from termesc.render import render
+    from termesc.render.scene import BORDERS_MIN_CELL_PX, canvas_size, default_cell_px
+    from termesc.structpath import Structpath
+    from termesc.structure import Structure
+
+    wall = Structure.from_rows([[1] * 200], name="wall")
+    cell = default_cell_px(200, 1)
+    assert cell >= BORDERS_MIN_CELL_PX  # cell borders and arrows are drawn at this size
+    # a square grid of the same length keeps the small cells it always had
+    assert default_cell_px(200, 200) < cell
+    out = tmp_path / "wall.svg"
+    render(Structpath.from_path(wall, [(x, 0) for x in range(200)]), str(out))
+    text = out.read_text()
+    assert text.count('class="edge"') == 199
+    png = tmp_path / "wall.png"
+    render(wall, str(png))
+    with Image.open(png) as image:
+        assert image.size == canvas_size(200, 1, cell)
+
+
+def test_one_site_title_is_singular(tmp_path: Path) -> None:
+    from termesc.render import render
+    from termesc.structure import Structure
+
+    out = tmp_path / "one.svg"
+    render(Structure.from_rows([[1]], name="one"), str(out))
+    assert "one: 1 site, 1 block<" in out.read_text()
+
+
+def test_render_unknown_extension_is_e006_exit_3_and_writes_nothing(tmp_path: Path) -> None:
+    src = tmp_path / "a.hmap"
+    src.write_text("1 1\n")
+    for name in ("a.jpg", "noext"):
+        r = CliRunner().invoke(main, ["render", str(src), "-o", str(tmp_path / name)])
+        assert r.exit_code == 3, r.output
+        assert f"{tmp_path / name}: error[E006]: cannot write pictures as " in r.output
+        assert "  " not in r.output.split("error[E006]")[1]
+    r = CliRunner().invoke(main, ["render", str(src), "-o", str(tmp_path / "a.svg"),
+                                  "--view", "iso"])
+    assert r.exit_code == 2 and "use a .png output" in r.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.hmap"]
+
+
+def test_an_animation_under_another_extension_is_refused(tmp_path: Path) -> None:
+    import numpy as np
+
+    from termesc.errors import InputError
+    from termesc.render.animate import write_gif
+    from termesc.simulate.frames import Frame
+
+    doc = {"structure": {"name": "row", "heights": [[1, 1]]}, "kind": "path",
+           "entry": [0, 0], "exits": [[1, 0]], "edges": [[[0, 0], [1, 0]]]}
+    frames = [Frame(0, np.array([[1, 1]]), ())]
+    with pytest.raises(InputError) as err:
+        write_gif(frames, doc, str(tmp_path / "run.png"))
+    assert err.value.code == "E006" and not (tmp_path / "run.png").exists()
+    assert write_gif(frames, doc, str(tmp_path / "run.GIF")) == 1

@@ -71,11 +71,11 @@ def sample_files(samples_dir: Path) -> list[Path]:
 def _facts(structure: Structure | dict[str, Any]) -> str:
     pic = picture_input(structure)
     sites = int((pic.target > 0).sum())
-    text = (f"{pic.width} x {pic.depth} grid, {sites} sites, {int(pic.heights.sum())} blocks, "
-            f"height {pic.max_height}")
+    text = (f"{pic.width} x {pic.depth} grid, {_count(sites, 'site')}, "
+            f"{_count(int(pic.heights.sum()), 'block')}, height {pic.max_height}")
     temporary = int(pic.temporary.sum())
     if temporary:
-        text += f", {temporary} temporary blocks"
+        text += f", {_count(temporary, 'temporary block')}"
     return text
 
 

@@ -15,6 +15,7 @@ so the legend fits; a narrower grid is centred.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from termesc.render import colours as c
@@ -28,6 +29,8 @@ NUMBERS_MIN_CELL_PX = 14
 BORDERS_MIN_CELL_PX = 10
 #: Default cell size: the grid's longer side aims at this many pixels.
 TARGET_GRID_PX = 720
+#: A long thin grid's longer side may grow up to this, to keep its cells legible.
+MAX_GRID_PX = 4 * TARGET_GRID_PX
 MIN_CELL_PX = 4
 MAX_CELL_PX = 48
 LEGEND_FONT_PX = 13
@@ -104,13 +107,21 @@ class Scene:
 
 
 def default_cell_px(width: int, depth: int) -> int:
-    """A cell size that keeps the grid near :data:`TARGET_GRID_PX` on its longer side.
+    """A cell size that gives the grid about the area of a :data:`TARGET_GRID_PX` square.
+
+    A square grid gets :data:`TARGET_GRID_PX` on each side. A long thin grid (a 1 x 200 wall)
+    gets bigger cells than its longer side alone would allow, so its arrows and heights stay
+    legible, with that side growing up to :data:`MAX_GRID_PX`.
 
     >>> default_cell_px(3, 3), default_cell_px(20, 20), default_cell_px(100, 100)
     (48, 36, 7)
+    >>> default_cell_px(200, 1), default_cell_px(300, 10)
+    (14, 9)
     """
     longest = max(width, depth, 1)
-    return max(MIN_CELL_PX, min(MAX_CELL_PX, TARGET_GRID_PX // longest))
+    by_area = math.isqrt(TARGET_GRID_PX * TARGET_GRID_PX // max(width * depth, 1))
+    by_side = max(MAX_GRID_PX // longest, TARGET_GRID_PX // longest)
+    return max(MIN_CELL_PX, min(MAX_CELL_PX, by_area, by_side))
 
 
 def canvas_size(width: int, depth: int, cell_px: int) -> tuple[int, int]:
@@ -243,6 +254,11 @@ def _arrow_colour(pic: PictureInput, a: Site, b: Site) -> str:
     return c.INK if sum(shade) / 2 > 0.45 else "#ffffff"
 
 
+def _count(n: int, noun: str) -> str:
+    """``1 site``, ``3 sites``."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[Site],
             merges: frozenset[Site]) -> list[Item]:
     """Three lines: a title, the height scale, and a key to the marks."""
@@ -253,7 +269,7 @@ def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[S
     title = f"{pic.name}: "
     if pic.kind is not None:
         title += f"{pic.kind}" + (f" ({pic.engine})" if pic.engine else "") + ", "
-    title += f"{sites} sites, {int(pic.heights.sum())} blocks"
+    title += f"{_count(sites, 'site')}, {_count(int(pic.heights.sum()), 'block')}"
     max_chars = int((width_px - 2 * left) / (0.52 * font))
     if len(title) > max_chars:
         title = title[: max(0, max_chars - 1)] + "~"
