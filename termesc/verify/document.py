@@ -151,7 +151,7 @@ def load_document(path: str | Path) -> dict[str, Any]:
                              path=name, line=line, col=col) from None
         except json.JSONDecodeError as exc:
             hint = ""
-            if exc.pos == len(text) - len(text.lstrip()) and not text.lstrip().startswith("{"):
+            if not text.lstrip().startswith("{"):  # so it cannot be a structpath at all
                 hint = ("; a structpath is the JSON file termesc compile writes (is this the "
                         "structure file? it goes first)")
             raise InputError("E401", f"not valid JSON: {exc.msg}{hint}", path=name,
