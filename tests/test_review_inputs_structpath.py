@@ -151,3 +151,50 @@ def test_verify_reads_the_structure_in_any_format(line_files: tuple[Path, Path],
     result = _cli("verify", str(other), str(structpath), "--exhaustive")
     assert result.exit_code == 0, result.output
     assert "safe" in result.output
+
+
+def test_verify_json_puts_input_errors_on_stdout_as_json(line_files: tuple[Path, Path],
+                                                         tmp_path: Path) -> None:
+    structure, _ = line_files
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"format": "termesc.structpath"', encoding="utf-8")
+    from click.testing import CliRunner
+
+    from termesc.cli import main
+
+    result = CliRunner().invoke(
+        main, ["verify", "--json", str(structure), str(broken)])
+    assert result.exit_code == 3
+    record = json.loads(result.stdout)
+    assert record["error"]["code"] == "E401" and record["error"]["exit_code"] == 3
+    assert "error[E401]" in result.stderr
+
+
+def test_simulate_json_puts_input_errors_on_stdout_as_json(tmp_path: Path) -> None:
+    doc = line_doc()
+    doc["edges"].append([[2, 0], [1, 0]])  # a cycle
+    target = tmp_path / "cycle.json"
+    target.write_text(json.dumps(doc), encoding="utf-8")
+    from click.testing import CliRunner
+
+    from termesc.cli import main
+
+    result = CliRunner().invoke(main, ["simulate", "--json", str(target)])
+    assert result.exit_code == 3
+    assert json.loads(result.stdout)["error"]["code"] == "E403"
+    assert "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("option", ["--report", "--animate"])
+def test_simulate_refuses_a_missing_output_folder_before_running(line_files: tuple[Path, Path],
+                                                                 tmp_path: Path,
+                                                                 option: str) -> None:
+    _, structpath = line_files
+    out = tmp_path / "no" / "such" / "out.file"
+    result = _cli("simulate", str(structpath), option, str(out), "--max-steps", "10**9")
+    assert result.exit_code == 2  # "10**9" is not an integer: options are read first
+    result = _cli("simulate", str(structpath), option, str(out))
+    assert result.exit_code == 3
+    assert f"{out}: error[E005]: cannot write here: the folder" in result.output
+    assert "does not exist" in result.output
+    assert not out.parent.exists()

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import click
 
@@ -12,6 +14,21 @@ from termesc.formats import FORMAT_NAMES, WRITABLE, detect, load, save
 from termesc.structure import Structure
 
 FORMAT_CHOICE = click.Choice(FORMAT_NAMES, case_sensitive=False)
+
+
+@contextmanager
+def json_errors(as_json: bool) -> Iterator[None]:
+    """With ``--json``, a termesc error also goes to stdout as ``{"error": {...}}``.
+
+    Machines reading stdout then always get JSON; the rendered message still goes to stderr
+    (``report_errors`` prints it) and the exit code is the error's.
+    """
+    try:
+        yield
+    except TermescError as err:
+        if as_json:
+            click.echo(json.dumps({"error": err.to_json()}, indent=2))
+        raise
 
 
 def info_record(structure: Structure, fmt: str) -> dict[str, object]:
@@ -61,12 +78,8 @@ def info(file: str, fmt: str | None, as_json: bool) -> None:
     Exit codes: 0 ok, 3 the file cannot be read or makes no sense (with --json, the error
     is also printed on stdout as {"error": {...}}).
     """
-    try:
+    with json_errors(as_json):
         structure = load(file, format=fmt)
-    except TermescError as err:
-        if as_json:  # machines get the error as data too; the message still goes to stderr
-            click.echo(json.dumps({"error": err.to_json()}, indent=2))
-        raise
     record = info_record(structure, fmt.lower() if fmt else detect(file))
     if as_json:
         click.echo(json.dumps(record, indent=2))

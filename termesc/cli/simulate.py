@@ -7,6 +7,7 @@ stdout. Progress goes to stderr, and only when stderr is a terminal.
 from __future__ import annotations
 
 import json
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -52,6 +53,17 @@ def read_document(path: str) -> dict[str, Any]:
     return document
 
 
+def check_output_folder(path: str) -> None:
+    """E005 now, rather than after a long run, when ``path`` cannot be written."""
+    folder = Path(path).parent
+    if not folder.is_dir():
+        raise InputError("E005", f"cannot write here: the folder {str(folder)!r} does not "
+                         "exist", path=path)
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError("E005", f"cannot write here: the folder {str(folder)!r} is not "
+                         "writable", path=path)
+
+
 def exit_code(report: SimulationReport) -> int:
     """0 built cleanly, 1 a violation or deadlock was seen, 4 the steps ran out first."""
     if report.violations_total:
@@ -94,10 +106,11 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
     """Simulate ROBOTS robots building the structure of STRUCTPATH by the robot rule.
 
     Exit codes: 0 finished with no violation, 1 a violation or deadlock was seen (robots that
-    waited a long time are reported but do not fail a finished run), 3 the file cannot be used,
-    4 --max-steps ran out first.
+    waited a long time are reported but do not fail a finished run), 3 the file cannot be used
+    or an output cannot be written (checked before the run; with --json the error is also
+    printed on stdout as {"error": {...}}), 4 --max-steps ran out first.
     """
-    from termesc.simulate import simulate as run_simulation
+    from termesc.cli.info import json_errors
 
     if frame_every is not None and animate_path is None:
         raise UsageError("E503", "--frame-every only makes sense with --animate")
@@ -109,7 +122,35 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
             raise UsageError("E503", "--animate needs termesc.render.animate, which this "
                              "installation does not have") from exc
         write_gif = animate.write_gif
-    document = read_document(structpath)
+    with json_errors(as_json):
+        for output in (report_path, animate_path):
+            if output is not None:
+                check_output_folder(output)
+        document = read_document(structpath)
+        report = _run(document, structpath, robots, cache_distance, seed, max_steps,
+                      animate_path, frame_every)
+        if report_path is not None:
+            atomic_write_text(report_path, report.dumps())
+        if animate_path is not None and write_gif is not None:
+            written = write_gif(report.frames, document, animate_path)
+            if not as_json:
+                click.echo(f"animation: {animate_path} ({written} frames)", err=True)
+    if as_json:
+        click.echo(report.dumps(), nl=False)
+    else:
+        click.echo(report.summary())
+        rate = report.robot_steps / report.wall_time_s if report.wall_time_s > 0 else 0.0
+        k = len(report.robots)
+        click.echo(f"simulated {report.steps_run} steps x {k} robot{'s' * (k != 1)} in "
+                   f"{report.wall_time_s:.2f} s ({rate:,.0f} robot-steps/s)")
+    sys.exit(exit_code(report))
+
+
+def _run(document: dict[str, Any], structpath: str, robots: int, cache_distance: int,
+         seed: int, max_steps: int | None, animate_path: str | None,
+         frame_every: int | None) -> SimulationReport:
+    from termesc.simulate import simulate as run_simulation
+
     try:
         if animate_path is not None and frame_every is None:
             frame_every = _auto_frame_every(document, robots, cache_distance)
@@ -125,21 +166,7 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
             click.echo("", err=True)
     except InputError as err:
         raise err.with_path(structpath) from None
-    if report_path is not None:
-        atomic_write_text(report_path, report.dumps())
-    if animate_path is not None and write_gif is not None:
-        written = write_gif(report.frames, document, animate_path)
-        if not as_json:
-            click.echo(f"animation: {animate_path} ({written} frames)", err=True)
-    if as_json:
-        click.echo(report.dumps(), nl=False)
-    else:
-        click.echo(report.summary())
-        rate = report.robot_steps / report.wall_time_s if report.wall_time_s > 0 else 0.0
-        k = len(report.robots)
-        click.echo(f"simulated {report.steps_run} steps x {k} robot{'s' * (k != 1)} in "
-                   f"{report.wall_time_s:.2f} s ({rate:,.0f} robot-steps/s)")
-    sys.exit(exit_code(report))
+    return report
 
 
 COMMANDS: list[click.Command] = [simulate]

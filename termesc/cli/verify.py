@@ -71,17 +71,20 @@ def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_stat
     """Check STRUCTPATH (JSON) against STRUCTURE and the robot rules of the TERMES model.
 
     Exit codes: 0 safe, 1 unsafe (each violation with its rule, sites and witness), 3 the files
-    cannot be read or do not fit each other, 4 the state budget ran out before a verdict.
+    cannot be read or do not fit each other (with --json, also printed on stdout as
+    {"error": {...}}), 4 the state budget ran out before a verdict.
     """
+    from termesc.cli.info import json_errors
     from termesc.formats import load
 
-    structure = load(structure_file)
-    structure.validate()
-    document = load_document(structpath_file)
-    progress = _progress_printer() if exhaustive else None
-    report = verify_document(structure, document, exhaustive=exhaustive,
-                             max_states=max_states, path=structpath_file, progress=progress,
-                             method=method)
+    with json_errors(as_json):
+        structure = load(structure_file)
+        structure.validate()
+        document = load_document(structpath_file)
+        progress = _progress_printer() if exhaustive else None
+        report = verify_document(structure, document, exhaustive=exhaustive,
+                                 max_states=max_states, path=structpath_file,
+                                 progress=progress, method=method)
     if progress is not None:
         click.echo("\r\033[K", err=True, nl=False)
     if as_json:
