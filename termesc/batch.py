@@ -352,6 +352,10 @@ def plan(in_dir: Path, out_dir: Path, options: BatchOptions) -> tuple[list[Job],
     if not in_dir.is_dir():
         raise InputError("E002" if in_dir.exists() else "E001",
                          "batch needs a folder of designs", path=str(in_dir))
+    if in_dir.resolve() == out_dir.resolve():
+        # outputs next to the inputs would be read as designs by the next run (pictures)
+        raise UsageError("E503", "the output folder must not be the input folder: use a "
+                                 "folder of its own (a subfolder is fine)", path=str(out_dir))
     designs, skipped = discover([in_dir], exclude=[out_dir])
     if not designs:
         raise InputError("E003", "no design files found (no reader recognises any file here)",

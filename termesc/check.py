@@ -133,17 +133,18 @@ def design_extensions() -> frozenset[str]:
 def walk(root: Path, exclude: Sequence[Path] = ()) -> Iterator[Path]:
     """Every file under ``root`` in a stable order, hidden files and folders left out.
 
-    Symbolic links to folders are not entered (a link back up would loop) but are yielded
-    themselves, so that the caller can say it passed over them.
+    Symbolic links to folders (a link back up would loop) and the output folders of
+    ``termesc batch`` (they hold its manifest; their pictures are no designs) are not entered
+    but are yielded themselves, so that the caller can say it passed over them.
     """
     excluded = {p.resolve() for p in exclude}
     for dirpath, dirnames, filenames in os.walk(root):
         here = Path(dirpath)
         kept = sorted(d for d in dirnames
                       if not d.startswith(".") and (here / d).resolve() not in excluded)
-        dirnames[:] = [d for d in kept if not (here / d).is_symlink()]
-        linked = [d for d in kept if (here / d).is_symlink()]
-        for name in sorted([*filenames, *linked]):
+        passed_over = [d for d in kept if (here / d).is_symlink() or is_batch_output(here / d)]
+        dirnames[:] = [d for d in kept if d not in passed_over]
+        for name in sorted([*filenames, *passed_over]):
             if not name.startswith("."):
                 yield here / name
 
@@ -181,9 +182,12 @@ def discover(paths: Iterable[str | os.PathLike[str]], exclude: Sequence[Path] = 
             below = f.relative_to(p).as_posix()
             if any(fnmatch.fnmatch(below, g) or fnmatch.fnmatch(f.name, g) for g in patterns):
                 skipped.append(Skipped(f, "excluded by --exclude"))
-            elif f.is_dir():
+            elif f.is_dir() and f.is_symlink():
                 skipped.append(Skipped(f, "symbolic link to a folder, not followed (name it "
                                           "on the command line to check it)"))
+            elif f.is_dir():
+                skipped.append(Skipped(f, "output folder of termesc batch (holds its "
+                                          "manifest), not designs"))
             elif f.name.endswith(NOT_DESIGNS):
                 skipped.append(Skipped(f, "structpath file, not a design"))
             elif f.name == MANIFEST_NAME and _is_batch_manifest(f):
@@ -197,6 +201,11 @@ def discover(paths: Iterable[str | os.PathLike[str]], exclude: Sequence[Path] = 
                 # it would let CI pass without looking at it
                 add(f)
     return designs, skipped
+
+
+def is_batch_output(folder: Path) -> bool:
+    """Whether ``folder`` is an output folder of ``termesc batch`` (it holds the manifest)."""
+    return _is_batch_manifest(folder / MANIFEST_NAME)
 
 
 def _is_batch_manifest(path: Path) -> bool:

@@ -80,11 +80,12 @@ def test_discover_keeps_explicit_files_and_skips_batch_outputs(tmp_path: Path) -
     _write(tmp_path / "out" / "a.hmap.structpath.json", '{"format": "termesc.structpath"}\n')
     _write(tmp_path / "out" / "manifest.json", '{"format": "termesc.batch-manifest"}\n')
     _write(tmp_path / ".hidden" / "b.hmap", "1\n")
+    _write(tmp_path / "loose.structpath.json", '{"format": "termesc.structpath"}\n')
     notes = _write(tmp_path / "notes.md", "# notes\nhello\n")
     designs, skipped = discover([tmp_path, notes])
     assert designs == [tmp_path / "a.hmap", notes]
-    assert sorted(s.path.name for s in skipped) == ["a.hmap.structpath.json", "manifest.json",
-                                                    "notes.md"]
+    # the batch output folder is passed over whole (its pictures would pass for designs)
+    assert sorted(s.path.name for s in skipped) == ["loose.structpath.json", "notes.md", "out"]
 
 
 # -- places ---------------------------------------------------------------------------------------

@@ -189,3 +189,31 @@ def test_an_animation_under_another_extension_is_refused(tmp_path: Path) -> None
         write_gif(frames, doc, str(tmp_path / "run.png"))
     assert err.value.code == "E006" and not (tmp_path / "run.png").exists()
     assert write_gif(frames, doc, str(tmp_path / "run.GIF")) == 1
+
+
+# -- a batch output folder inside the designs is never read as designs -------------------------
+def test_check_passes_over_a_rendered_batch_output_inside_the_designs(
+        inline: None, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    root = _good_tree(tmp_path)
+    run_batch(root, root / "out", BatchOptions(time_limit_s=5, render="png"))
+    assert (root / "out" / "line.hmap.png").is_file()  # a colour PNG: no height map
+    designs, skipped = discover([root])
+    assert designs == [root / "line.hmap"]
+    assert [(s.path, s.reason.split(" (")[0]) for s in skipped] == \
+        [(root / "out", "output folder of termesc batch")]
+    # a second batch into another folder does not take the first one's pictures for designs
+    other = run_batch(root, tmp_path / "other", BatchOptions(time_limit_s=5))
+    assert sorted(other.entries) == ["line.hmap"] and other.skipped_files == ["out"]
+    monkeypatch.chdir(tmp_path)
+    r = CliRunner().invoke(main, ["check", "in"])
+    assert r.exit_code == 0, r.output
+    assert "SKIP     in/out: output folder of termesc batch" in r.output
+
+
+def test_batch_refuses_to_write_into_its_input_folder(tmp_path: Path) -> None:
+    root = _good_tree(tmp_path)
+    before = sorted(p.name for p in root.iterdir())
+    r = CliRunner().invoke(main, ["batch", str(root), "-o", str(root / "." / "")])
+    assert r.exit_code == 2, r.output
+    assert "error[E503]: the output folder must not be the input folder" in r.output
+    assert sorted(p.name for p in root.iterdir()) == before
