@@ -123,8 +123,17 @@ def junit_xml(outcomes: Sequence[DesignOutcome], *, suite_name: str = "termesc c
 
 
 def _classname(path: str) -> str:
-    folder = path.rsplit("/", 1)[0] if "/" in path else ""
-    return "termesc.check" + ("." + folder.replace("/", ".") if folder else "")
+    """The JUnit class of a design: its folder, one dotted part per folder name.
+
+    Report viewers split class names at dots, so dots inside a folder name become ``_`` and
+    ``..`` steps (a file outside the working directory) become ``parent``.
+
+    >>> _classname("designs/v1.2/a.hmap"), _classname("../x/a.hmap"), _classname("a.hmap")
+    ('termesc.check.designs.v1_2', 'termesc.check.parent.x', 'termesc.check')
+    """
+    folders = path.split("/")[:-1]
+    parts = ["parent" if f == ".." else f.replace(".", "_") for f in folders if f not in ("", ".")]
+    return ".".join(["termesc.check", *parts])
 
 
 # -- SARIF 2.1.0 ----------------------------------------------------------------------------------

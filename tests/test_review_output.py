@@ -217,3 +217,16 @@ def test_batch_refuses_to_write_into_its_input_folder(tmp_path: Path) -> None:
     assert r.exit_code == 2, r.output
     assert "error[E503]: the output folder must not be the input folder" in r.output
     assert sorted(p.name for p in root.iterdir()) == before
+
+
+def test_junit_class_names_have_one_part_per_folder() -> None:
+    import xml.etree.ElementTree as ET
+
+    from termesc.check import DesignOutcome
+    from termesc.reports import junit_xml
+
+    outcomes = [DesignOutcome("../../elsewhere/a.hmap", "error", 3, "E001", "no such file"),
+                DesignOutcome("designs/v1.2/b.hmap", "pass", 0)]
+    cases = ET.fromstring(junit_xml(outcomes)).iter("testcase")
+    assert [c.get("classname") for c in cases] == ["termesc.check.parent.parent.elsewhere",
+                                                   "termesc.check.designs.v1_2"]
