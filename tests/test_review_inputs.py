@@ -129,3 +129,26 @@ def test_a_png_cut_anywhere_before_its_end_is_truncated(tmp_path: Path, cut: int
     err = _error(path)
     assert err.code == "E303"
     assert err.location.where == f"byte({cut})"
+
+
+@pytest.mark.parametrize(("target", "lost"), [
+    ("a.npy", ["fixed entry (x=0, y=0)", "description"]),
+    ("a.vox", ["fixed entry (x=0, y=0)", "description"]),
+    ("a.layers", ["fixed entry (x=0, y=0)"]),
+    ("a.csv", []),
+    ("a.yaml", []),
+])
+def test_convert_says_what_the_target_format_drops(tmp_path: Path, target: str,
+                                                   lost: list[str]) -> None:
+    from click.testing import CliRunner
+
+    from termesc.cli import main
+
+    source = _write(tmp_path, "a.hmap", b"# description: two cells\n1* 1\n")
+    result = CliRunner().invoke(main, ["convert", str(source), str(tmp_path / target)])
+    assert result.exit_code == 0, result.output
+    notes = [line for line in result.stderr.splitlines() if ": note: " in line]
+    assert len(notes) == len(lost)
+    for note, what in zip(notes, lost, strict=True):
+        assert what in note and note.endswith("it is dropped")
+    assert load(tmp_path / target).heights.tolist() == [[1, 1]]

@@ -101,7 +101,21 @@ def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None) 
     TARGET is written to a temporary file and renamed, so a failure never leaves half a file.
     """
     structure = load(source, format=from_fmt)
-    save(structure, target, format=to_fmt.lower() if to_fmt else None)
+    out_fmt = to_fmt.lower() if to_fmt else None
+    save(structure, target, format=out_fmt)
+    for note in lost_in_conversion(structure, load(target, format=out_fmt)):
+        click.echo(f"{target}: note: {note}", err=True)
+
+
+def lost_in_conversion(before: Structure, after: Structure) -> list[str]:
+    """What the written file does not hold that the source did (some formats cannot)."""
+    notes = []
+    if before.entry is not None and after.entry != before.entry:
+        x, y = before.entry
+        notes.append(f"this format cannot mark the fixed entry (x={x}, y={y}); it is dropped")
+    if before.description and not after.description:
+        notes.append("this format cannot hold the description; it is dropped")
+    return notes
 
 
 COMMANDS: list[click.Command] = [info, convert]
