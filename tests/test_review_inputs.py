@@ -152,3 +152,26 @@ def test_convert_says_what_the_target_format_drops(tmp_path: Path, target: str,
     for note, what in zip(notes, lost, strict=True):
         assert what in note and note.endswith("it is dropped")
     assert load(tmp_path / target).heights.tolist() == [[1, 1]]
+
+
+@pytest.mark.parametrize(("text", "code", "line", "col"), [
+    (b"##\n##\n\n###\n###\n", "E106", 4, 3),   # a whole layer drawn wider
+    (b"##\n##\n\n#\n#\n", "E106", 4, 2),       # a whole layer drawn narrower
+    (b"##\n##\n\n##\n###\n", "E102", 5, 3),    # one row unlike its layer
+    (b"##\n##\n\n#\n", "E106", 4, 2),
+    (b"##\n##\n\n##\n", "E106", 4, 1),         # fewer rows
+])
+def test_layers_of_another_size_are_not_called_ragged(tmp_path: Path, text: bytes, code: str,
+                                                      line: int, col: int) -> None:
+    err = _error(_write(tmp_path, "a.layers", text))
+    assert (err.code, err.location.line, err.location.col) == (code, line, col)
+
+
+@pytest.mark.parametrize("name", ["a.layers", "b.hmap", "c.csv"])
+def test_windows_line_endings_and_a_bom_change_nothing(tmp_path: Path, name: str) -> None:
+    text = {"a.layers": "##\n#.\n\n#.\n..\n", "b.hmap": "2 1\n1 .\n",
+            "c.csv": "2,1\n1,0\n"}[name]
+    plain = load(_write(tmp_path, "plain" + name, text.encode()))
+    windows = load(_write(tmp_path, "win" + name,
+                          b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode()))
+    assert windows.heights.tolist() == plain.heights.tolist() == [[2, 1], [1, 0]]

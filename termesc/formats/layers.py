@@ -77,13 +77,23 @@ def parse(text: str, path: str) -> Parsed:
     first = slices[0]
     width = len(first[0][1])
     for z, layer in enumerate(slices):
+        # Rows are checked against their own layer first: a layer drawn wider than the
+        # ground layer is E106 (layers of different sizes), a row unlike its neighbours E102.
+        layer_width = len(layer[0][1])
         for number, row in layer:
-            if len(row) != width:
+            if len(row) != layer_width:
                 raise InputError(
                     "E102",
-                    f"ragged row in layer z={z}: {len(row)} cells, expected {width}",
-                    path=path, line=number, col=min(len(row), width) + 1,
+                    f"ragged row in layer z={z}: {len(row)} cells, expected {layer_width}",
+                    path=path, line=number, col=min(len(row), layer_width) + 1,
                 )
+        if layer_width != width:
+            raise InputError(
+                "E106",
+                f"layer z={z} is {layer_width} cells wide, but layer z=0 (line "
+                f"{first[0][0]}) is {width}",
+                path=path, line=layer[0][0], col=min(layer_width, width) + 1,
+            )
         if len(layer) != len(first):
             number = layer[0][0]
             raise InputError(
