@@ -80,28 +80,32 @@ def xml_safe(text: str) -> str:
     return _NOT_XML.sub(lambda m: f"\\x{ord(m.group(0)):02x}", text)
 
 def junit_xml(outcomes: Sequence[DesignOutcome], *, suite_name: str = "termesc check",
-              timestamp: datetime | None = None) -> str:
+              timestamp: datetime | None = None, not_checked: Sequence[str] = ()) -> str:
     """A JUnit XML document: one ``testsuite``, one ``testcase`` per design.
 
     Rejected designs and searches that gave up are ``failure`` elements; unreadable designs and
-    internal errors are ``error`` elements.
+    internal errors are ``error`` elements. ``not_checked`` are the designs an interrupted run
+    did not reach: each is a ``skipped`` test case, so the report does not look complete.
     """
     tally = counts(outcomes)
     failures = tally["fail"] + tally["gave_up"]
     errors = tally["error"]
     total_s = sum(o.seconds for o in outcomes)
+    tests = str(len(outcomes) + len(not_checked))
     stamp = (timestamp or datetime.now(UTC)).strftime("%Y-%m-%dT%H:%M:%S")
     root = ET.Element("testsuites", {
-        "name": suite_name, "tests": str(len(outcomes)), "failures": str(failures),
-        "errors": str(errors), "skipped": "0", "time": f"{total_s:.3f}",
+        "name": suite_name, "tests": tests, "failures": str(failures),
+        "errors": str(errors), "skipped": str(len(not_checked)), "time": f"{total_s:.3f}",
     })
     suite = ET.SubElement(root, "testsuite", {
-        "name": suite_name, "tests": str(len(outcomes)), "failures": str(failures),
-        "errors": str(errors), "skipped": "0", "time": f"{total_s:.3f}",
+        "name": suite_name, "tests": tests, "failures": str(failures),
+        "errors": str(errors), "skipped": str(len(not_checked)), "time": f"{total_s:.3f}",
         "timestamp": stamp, "hostname": platform.node() or "localhost",
     })
     props = ET.SubElement(suite, "properties")
     ET.SubElement(props, "property", {"name": "termesc.version", "value": __version__})
+    if not_checked:
+        ET.SubElement(props, "property", {"name": "termesc.interrupted", "value": "true"})
     for o in outcomes:
         path = xml_safe(o.path)
         attrs = {"name": path, "classname": _classname(path), "file": path,
@@ -117,6 +121,11 @@ def junit_xml(outcomes: Sequence[DesignOutcome], *, suite_name: str = "termesc c
         element = ET.SubElement(case, tag, {"message": xml_safe(f"{_headline(o)}: {o.message}"),
                                             "type": o.code or "unknown"})
         element.text = xml_safe(describe(o))
+    for raw in not_checked:
+        path = xml_safe(raw)
+        case = ET.SubElement(suite, "testcase", {"name": path, "classname": _classname(path),
+                                                 "file": path, "time": "0.000"})
+        ET.SubElement(case, "skipped", {"message": "not checked: the run was interrupted"})
     ET.indent(root)
     body = ET.tostring(root, encoding="unicode")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + body + "\n"
@@ -137,10 +146,13 @@ def _classname(path: str) -> str:
 
 
 # -- SARIF 2.1.0 ----------------------------------------------------------------------------------
-def sarif_log(outcomes: Sequence[DesignOutcome]) -> dict[str, Any]:
+def sarif_log(outcomes: Sequence[DesignOutcome], *,
+              not_checked: Sequence[str] = ()) -> dict[str, Any]:
     """A SARIF 2.1.0 log with one run; one result per design that did not pass.
 
     ``rules`` lists the error codes the results use, described from ``termesc.errors.CODES``.
+    ``not_checked`` (designs an interrupted run did not reach) makes the invocation
+    unsuccessful, with a notification that says how many were left.
     """
     used = sorted({o.code for o in outcomes if not o.is_pass and o.code})
     rules = [{
@@ -190,15 +202,28 @@ def sarif_log(outcomes: Sequence[DesignOutcome]) -> dict[str, Any]:
             "rules": rules,
         }},
         "artifacts": [{"location": {"uri": uri}} for uri in artifacts],
-        "invocations": [{"executionSuccessful": not any(o.exit_code == 70 for o in outcomes)}],
+        "invocations": [_invocation(outcomes, not_checked)],
         "columnKind": "unicodeCodePoints",
         "results": results,
     }
     return {"$schema": SARIF_SCHEMA, "version": SARIF_VERSION, "runs": [run]}
 
 
-def sarif_text(outcomes: Sequence[DesignOutcome]) -> str:
-    return json.dumps(sarif_log(outcomes), indent=2) + "\n"
+def _invocation(outcomes: Sequence[DesignOutcome], not_checked: Sequence[str]) -> dict[str, Any]:
+    invocation: dict[str, Any] = {
+        "executionSuccessful": not not_checked and not any(o.exit_code == 70 for o in outcomes),
+    }
+    if not_checked:
+        invocation["toolExecutionNotifications"] = [{
+            "level": "error",
+            "message": {"text": f"interrupted: {len(not_checked)} of "
+                                f"{len(outcomes) + len(not_checked)} design(s) not checked"},
+        }]
+    return invocation
+
+
+def sarif_text(outcomes: Sequence[DesignOutcome], *, not_checked: Sequence[str] = ()) -> str:
+    return json.dumps(sarif_log(outcomes, not_checked=not_checked), indent=2) + "\n"
 
 
 def sarif_uri(path: str) -> str:

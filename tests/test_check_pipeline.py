@@ -152,7 +152,11 @@ def test_a_cancelled_check_still_writes_its_reports(tmp_path: Path, samples_dir:
     assert "interrupted after" in err
     root = ET.parse(tmp_path / "check.xml").getroot()
     names = [c.attrib["name"] for c in root.iter("testcase")]
-    assert names[0] == "designs/a_first.hmap" and len(names) < 5
+    not_reached = [c.attrib["name"] for c in root.iter("testcase")
+                   if c.find("skipped") is not None]
+    assert names[0] == "designs/a_first.hmap" and len(names) == 5
+    assert 0 < len(not_reached) < 5  # listed as skipped, so the report does not look complete
+    assert not_reached == names[len(names) - len(not_reached):]
 
 
 R0, R1, R2 = "[1, 1, 1]", "[1, 5, 1]", "[1, 1, 1]"

@@ -230,3 +230,31 @@ def test_junit_class_names_have_one_part_per_folder() -> None:
     cases = ET.fromstring(junit_xml(outcomes)).iter("testcase")
     assert [c.get("classname") for c in cases] == ["termesc.check.parent.parent.elsewhere",
                                                    "termesc.check.designs.v1_2"]
+
+
+def test_an_interrupted_check_reports_the_designs_it_did_not_reach(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import xml.etree.ElementTree as ET
+
+    from termesc import check as check_module
+    from termesc.check import DesignOutcome
+
+    def first_then_ctrl_c(designs: list[Path], settings: object) -> Iterator[DesignOutcome]:
+        yield DesignOutcome(display_path(designs[0]), "pass", 0, kind="path")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(check_module, "check_all", first_then_ctrl_c)
+    monkeypatch.chdir(tmp_path)
+    for name in ("a.hmap", "b.hmap", "c.hmap"):
+        (tmp_path / name).write_text("1 1\n")
+    r = CliRunner().invoke(main, ["check", ".", "--junit", "r.xml", "--sarif", "r.sarif"])
+    assert r.exit_code == 130, r.output
+    suite = ET.parse(tmp_path / "r.xml").getroot().find("testsuite")
+    assert suite is not None
+    assert (suite.get("tests"), suite.get("skipped")) == ("3", "2")
+    skipped = [c.get("name") for c in suite.iter("testcase") if c.find("skipped") is not None]
+    assert skipped == ["b.hmap", "c.hmap"]
+    invocation = json.loads((tmp_path / "r.sarif").read_text())["runs"][0]["invocations"][0]
+    assert invocation["executionSuccessful"] is False
+    assert "2 of 3 design(s) not checked" in \
+        invocation["toolExecutionNotifications"][0]["message"]["text"]

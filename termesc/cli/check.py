@@ -72,7 +72,14 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
     no structpath, 3 when a design cannot be read (3 wins over 1), 4 when a search gave up and
     nothing else failed, 70 on an internal error, 130 when interrupted. See docs/ci.md.
     """
-    from termesc.check import CheckSettings, check_all, counts, discover, overall_exit_code
+    from termesc.check import (
+        CheckSettings,
+        check_all,
+        counts,
+        discover,
+        display_path,
+        overall_exit_code,
+    )
     from termesc.fileio import atomic_write_text
     from termesc.reports import github_annotations, junit_xml, sarif_text
 
@@ -116,11 +123,13 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
                    f"{tally['pass']} passed, "
                    f"{tally['fail']} rejected, {tally['error']} unreadable or errored, "
                    f"{tally['gave_up']} gave up; {len(skipped)} file(s) skipped; exit {code}")
-    # reports last, so that a report that cannot be written loses nothing printed above
+    # reports last, so that a report that cannot be written loses nothing printed above; an
+    # interrupted run lists the designs it did not reach, so its report does not look complete
+    not_checked = [display_path(p) for p in designs[len(outcomes):]] if interrupted else []
     for report_path, text in ((junit_path, junit_xml), (sarif_path, sarif_text)):
         if report_path is not None:
             _make_parent(report_path)
-            atomic_write_text(report_path, text(outcomes))
+            atomic_write_text(report_path, text(outcomes, not_checked=not_checked))
     sys.exit(code)
 
 
