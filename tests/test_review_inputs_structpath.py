@@ -198,3 +198,22 @@ def test_simulate_refuses_a_missing_output_folder_before_running(line_files: tup
     assert f"{out}: error[E005]: cannot write here: the folder" in result.output
     assert "does not exist" in result.output
     assert not out.parent.exists()
+
+
+def test_simulate_places_a_bad_edge_at_its_line(tmp_path: Path) -> None:
+    doc = line_doc(4)
+    doc["edges"].append([[0, 0], [2, 0]])  # not 4-adjacent
+    text = json.dumps(doc, indent=2)
+    target = tmp_path / "jump.json"
+    target.write_text(text, encoding="utf-8")
+    result = _cli("simulate", str(target))
+    assert result.exit_code == 3
+    from termesc.verify import locate
+
+    found = locate(text, ["edges", 3])
+    assert found is not None
+    assert result.output.strip().splitlines()[-1].startswith(
+        f"{target}:{found[0]}:{found[1]}: error[E403]: structpath does not fit together at "
+        "/edges/3: edge [0, 0] -> [2, 0] joins sites that are not 4-adjacent")
+    # the place is where the fourth edge is written: after the three before it
+    assert found[0] > text.splitlines().index('  "edges": [') + 3 * 4

@@ -149,13 +149,13 @@ def test_temporary_blocks_are_built_with_the_rest() -> None:
 
 
 @pytest.mark.parametrize(("change", "where"), [
-    (lambda d: d.__setitem__("entry", [1, 0]), "entry"),
-    (lambda d: d["edges"].append([[1, 0], [0, 0]]), "edges"),  # a cycle
-    (lambda d: d["edges"].append([[0, 0], [2, 0]]), "edges[3]"),
-    (lambda d: d.__setitem__("exits", [[1, 0]]), "exits"),
-    (lambda d: d["structure"].__setitem__("heights", [[1, 1]]), "structure.heights[0]"),
+    (lambda d: d.__setitem__("entry", [1, 0]), "/entry"),
+    (lambda d: d["edges"].append([[1, 0], [0, 0]]), "/edges"),  # a cycle
+    (lambda d: d["edges"].append([[0, 0], [2, 0]]), "/edges/3"),
+    (lambda d: d.__setitem__("exits", [[1, 0]]), "/exits"),
+    (lambda d: d["structure"].__setitem__("heights", [[1, 1]]), "/structure/heights/0"),
     (lambda d: d.update(edges=[[[0, 0], [1, 0]]], exits=[[1, 0], [2, 0], [3, 0]]),
-     "edges"),  # sites nobody reaches
+     "/edges"),  # sites nobody reaches
 ])
 def test_documents_that_do_not_fit_are_refused_with_the_place(change: object,
                                                                where: str) -> None:
@@ -165,7 +165,8 @@ def test_documents_that_do_not_fit_are_refused_with_the_place(change: object,
     with pytest.raises(InputError) as info:
         simulate(doc)
     assert info.value.code == "E403"
-    assert info.value.location.where == where
+    assert info.value.details["pointer"] == where
+    assert f"at {where}: " in info.value.message
 
 
 def test_bad_parameters_are_refused() -> None:

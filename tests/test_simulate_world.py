@@ -116,7 +116,7 @@ def test_exit_facing_only_a_courtyard_is_refused() -> None:
     doc = graph_document("thick", heights, (0, 0), edges)
     with pytest.raises(InputError) as info:
         build_world(doc)
-    assert info.value.location.where == "exits"
+    assert info.value.details["pointer"] == "/exits"
     assert "[2, 1]" in info.value.message
 
 

@@ -66,8 +66,10 @@ class World:
         return any(len(p) > 1 for p in self.pred)
 
 
-def _fail(message: str, where: str) -> InputError:
-    return InputError("E403", message, where=where)
+def _fail(message: str, pointer: str) -> InputError:
+    """E403 at a JSON pointer (``/edges/3``), written as the verifier's reader writes it."""
+    return InputError("E403", f"structpath does not fit together at {pointer}: {message}",
+                      details={"pointer": pointer})
 
 
 def _cell(value: Any, where: str) -> Cell:
@@ -83,10 +85,10 @@ def _grid(rows: Any, width: int, depth: int, where: str) -> list[list[int]]:
     out: list[list[int]] = []
     for y, row in enumerate(rows):
         if not isinstance(row, list) or len(row) != width:
-            raise _fail(f"row {y} must have {width} cells", f"{where}[{y}]")
+            raise _fail(f"row {y} must have {width} cells", f"{where}/{y}")
         for x, v in enumerate(row):
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
-                raise _fail(f"expected a non-negative integer, found {v!r}", f"{where}[{y}][{x}]")
+                raise _fail(f"expected a non-negative integer, found {v!r}", f"{where}/{y}/{x}")
         out.append([int(v) for v in row])
     return out
 
@@ -94,14 +96,14 @@ def _grid(rows: Any, width: int, depth: int, where: str) -> list[list[int]]:
 def _targets(doc: dict[str, Any]) -> tuple[str, list[list[int]], int, int]:
     struct = doc.get("structure")
     if not isinstance(struct, dict):
-        raise _fail("missing 'structure' object", "structure")
+        raise _fail("missing 'structure' object", "/structure")
     width, depth = struct.get("width"), struct.get("depth")
     if not isinstance(width, int) or not isinstance(depth, int) or width < 1 or depth < 1:
-        raise _fail("width and depth must be positive integers", "structure")
-    heights = _grid(struct.get("heights"), width, depth, "structure.heights")
+        raise _fail("width and depth must be positive integers", "/structure")
+    heights = _grid(struct.get("heights"), width, depth, "/structure/heights")
     temporary = struct.get("temporary")
     if temporary is not None:
-        temp = _grid(temporary, width, depth, "structure.temporary")
+        temp = _grid(temporary, width, depth, "/structure/temporary")
         heights = [[h + t for h, t in zip(hr, tr, strict=True)]
                    for hr, tr in zip(heights, temp, strict=True)]
     return str(struct.get("name", "")), heights, width, depth
@@ -123,7 +125,7 @@ def _topological_order(succ: Sequence[Sequence[int]], coords: Sequence[Cell]) ->
                 queue.append(s)
     if len(order) != len(succ):
         stuck = next(i for i, d in enumerate(indegree) if d > 0)
-        raise _fail(f"structpath has a cycle through {list(coords[stuck])}", "edges")
+        raise _fail(f"structpath has a cycle through {list(coords[stuck])}", "/edges")
     return order
 
 
@@ -206,31 +208,31 @@ def build_world(doc: dict[str, Any]) -> World:
     Raises :class:`InputError` (E403) naming the place when the document does not fit together.
     """
     if not isinstance(doc, dict):
-        raise _fail("a structpath document must be a JSON object", "document")
+        raise _fail("a structpath document must be a JSON object", "/")
     name, grid, width, depth = _targets(doc)
     coords = tuple((x, y) for y in range(depth) for x in range(width) if grid[y][x] > 0)
     if not coords:
-        raise _fail("the structure has no site", "structure.heights")
+        raise _fail("the structure has no site", "/structure/heights")
     index = {c: i for i, c in enumerate(coords)}
     target = tuple(grid[y][x] for x, y in coords)
-    entry_cell = _cell(doc.get("entry"), "entry")
+    entry_cell = _cell(doc.get("entry"), "/entry")
     if entry_cell not in index:
-        raise _fail(f"entry {list(entry_cell)} is not a site", "entry")
+        raise _fail(f"entry {list(entry_cell)} is not a site", "/entry")
     edges = doc.get("edges")
     if not isinstance(edges, list):
-        raise _fail("missing 'edges' list", "edges")
+        raise _fail("missing 'edges' list", "/edges")
     succ_sets: list[list[int]] = [[] for _ in coords]
     pred_sets: list[list[int]] = [[] for _ in coords]
     for k, edge in enumerate(edges):
         if not isinstance(edge, list | tuple) or len(edge) != 2:
-            raise _fail("an edge is [[x, y], [x, y]]", f"edges[{k}]")
-        a, b = _cell(edge[0], f"edges[{k}][0]"), _cell(edge[1], f"edges[{k}][1]")
+            raise _fail("an edge is [[x, y], [x, y]]", f"/edges/{k}")
+        a, b = _cell(edge[0], f"/edges/{k}/0"), _cell(edge[1], f"/edges/{k}/1")
         for c in (a, b):
             if c not in index:
-                raise _fail(f"edge end {list(c)} is not a site", f"edges[{k}]")
+                raise _fail(f"edge end {list(c)} is not a site", f"/edges/{k}")
         if abs(a[0] - b[0]) + abs(a[1] - b[1]) != 1:
             raise _fail(f"edge {list(a)} -> {list(b)} joins sites that are not 4-adjacent",
-                        f"edges[{k}]")
+                        f"/edges/{k}")
         ia, ib = index[a], index[b]
         if ib not in succ_sets[ia]:
             succ_sets[ia].append(ib)
@@ -241,24 +243,24 @@ def build_world(doc: dict[str, Any]) -> World:
         topo[i] = pos
     entry = index[entry_cell]
     if pred_sets[entry]:
-        raise _fail(f"entry {list(entry_cell)} has a predecessor", "entry")
+        raise _fail(f"entry {list(entry_cell)} has a predecessor", "/entry")
     if target[entry] != 1:
-        raise _fail(f"entry {list(entry_cell)} must have target height 1", "entry")
+        raise _fail(f"entry {list(entry_cell)} must have target height 1", "/entry")
     # Robots leave from sites without a successor; the entry of a one-site structure is one.
     exits = tuple(i for i in range(len(coords)) if not succ_sets[i])
     declared = doc.get("exits")
     if declared is not None:
         if not isinstance(declared, list):
-            raise _fail("'exits' must be a list", "exits")
-        named = {_cell(e, f"exits[{k}]") for k, e in enumerate(declared)}
+            raise _fail("'exits' must be a list", "/exits")
+        named = {_cell(e, f"/exits/{k}") for k, e in enumerate(declared)}
         actual = {coords[i] for i in exits}
         if named != actual:
             raise _fail(f"exits {sorted(map(list, named))} are not the sites without a "
-                        f"successor {sorted(map(list, actual))}", "exits")
+                        f"successor {sorted(map(list, actual))}", "/exits")
     unreached = set(range(len(coords))) - _reachable(entry, succ_sets)
     if unreached:
         first = coords[min(unreached)]
-        raise _fail(f"site {list(first)} is not reachable from the entry", "edges")
+        raise _fail(f"site {list(first)} is not reachable from the entry", "/edges")
 
     def site_at(x: int, y: int) -> int:
         return index.get((x, y), -1)
@@ -268,7 +270,7 @@ def build_world(doc: dict[str, Any]) -> World:
     full = ring_tour(grid, width, depth)
     placed = _walk_and_doors(full, _prune_spurs(list(full)), coords, entry, exits, pred_sets)
     if isinstance(placed, int):
-        role, where = ("entry", "entry") if placed == entry else ("exit", "exits")
+        role, where = ("entry", "/entry") if placed == entry else ("exit", "/exits")
         raise _fail(f"{role} {list(coords[placed])} has no empty ground cell beside it outside "
                     "the structure: robots could not "
                     + ("climb onto it" if role == "entry" else "step off it"), where)
