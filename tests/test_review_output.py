@@ -258,3 +258,25 @@ def test_an_interrupted_check_reports_the_designs_it_did_not_reach(
     assert invocation["executionSuccessful"] is False
     assert "2 of 3 design(s) not checked" in \
         invocation["toolExecutionNotifications"][0]["message"]["text"]
+
+
+# -- a folder where a file is wanted, and the other way round: our own message, exit 3 ----------
+@pytest.mark.parametrize(("args", "expected"), [
+    (["render", "{d}/a.hmap", "-o", "{d}/sub"], "sub: error[E005]: is a folder"),
+    (["render", "{d}/sub", "-o", "{d}/x.png"], "sub: error[E002]: "),
+    (["check", "{d}/a.hmap", "--junit", "{d}/sub"], "sub: error[E005]: is a folder"),
+    (["check", "{d}/a.hmap", "--sarif", "{d}/sub"], "sub: error[E005]: is a folder"),
+    (["batch", "{d}/sub", "-o", "{d}/a.hmap"], "a.hmap: error[E005]: is a file"),
+    (["batch", "{d}/a.hmap", "-o", "{d}/out"], "a.hmap: error[E002]: "),
+])
+def test_wrong_kind_of_path_is_an_input_error_in_the_usual_form(
+        tmp_path: Path, args: list[str], expected: str) -> None:
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "b.hmap").write_text("1\n")
+    (tmp_path / "a.hmap").write_text("1 1\n")
+    before = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*"))
+    r = CliRunner().invoke(main, [a.format(d=tmp_path) for a in args])
+    assert r.exit_code == 3, r.output
+    assert expected in r.output and "Usage:" not in r.output
+    assert "Traceback" not in r.output
+    assert sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*")) == before

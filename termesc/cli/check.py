@@ -51,9 +51,9 @@ def _design_line(o: Any) -> str:
               help="Compile a single path, a branching graph, or whichever is found (auto).")
 @click.option("--time-limit", "time_limit_s", type=float, default=60.0, show_default=True,
               help="Seconds the search may take per design.")
-@click.option("--junit", "junit_path", type=click.Path(path_type=Path, dir_okay=False),
+@click.option("--junit", "junit_path", type=click.Path(path_type=Path),
               help="Write a JUnit XML report here.")
-@click.option("--sarif", "sarif_path", type=click.Path(path_type=Path, dir_okay=False),
+@click.option("--sarif", "sarif_path", type=click.Path(path_type=Path),
               help="Write a SARIF 2.1.0 report here.")
 @click.option("--github", "github", is_flag=True,
               help="Print GitHub Actions error annotations (capped as GitHub caps them).")
@@ -87,6 +87,11 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
         raise UsageError("E503", "--json and --github both write to stdout: choose one")
     if time_limit_s <= 0:
         raise UsageError("E503", "--time-limit must be positive")
+    for report_path in (junit_path, sarif_path):
+        # refused before the run, not after it: a long CI run must not end without its report
+        if report_path is not None and report_path.is_dir():
+            raise InputError("E005", "is a folder: give the report a file name",
+                             path=str(report_path))
     designs, skipped = discover(paths, patterns=patterns)
     if not as_json:
         for s in skipped:
@@ -142,9 +147,8 @@ def _make_parent(path: Path) -> None:
 
 
 @click.command("batch")
-@click.argument("in_dir", type=click.Path(path_type=Path, file_okay=False))
-@click.option("-o", "--output", "out_dir", required=True,
-              type=click.Path(path_type=Path, file_okay=False),
+@click.argument("in_dir", type=click.Path(path_type=Path))
+@click.option("-o", "--output", "out_dir", required=True, type=click.Path(path_type=Path),
               help="Folder for the structpaths (mirrors IN_DIR) and manifest.json.")
 @click.option("--jobs", "-j", type=int, default=None,
               help="Designs compiled at once [default: the number of CPUs].")
@@ -170,6 +174,8 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
 
     if time_limit_s <= 0:
         raise UsageError("E503", "--time-limit must be positive")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError("E005", "is a file: the output must be a folder", path=str(out_dir))
     n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     options = BatchOptions(mode=mode, time_limit_s=time_limit_s, render=render_format)
     progress = _Progress()

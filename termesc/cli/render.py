@@ -11,8 +11,8 @@ from termesc.errors import InputError, TermescError, UsageError
 
 
 @click.command("render")
-@click.argument("file", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", "output", required=True, type=click.Path(dir_okay=False),
+@click.argument("file", type=click.Path())
+@click.option("-o", "--output", "output", required=True, type=click.Path(),
               help="Picture to write: .svg or .png.")
 @click.option("--view", type=click.Choice(["top", "iso"]), default="top", show_default=True,
               help="top: heights and the structpath (Fig. 5A); iso: blocks in 3D (PNG only).")
@@ -28,7 +28,9 @@ def render(file: str, output: str, view: str, cell_px: int | None,
     from termesc.render import render as draw
     from termesc.render.source import read_picture_source
 
-    output_format(output)  # a wrong extension is a usage error before any reading
+    if Path(output).is_dir():
+        raise InputError("E005", "is a folder: give the picture a file name", path=output)
+    output_format(output)  # a wrong extension is refused before any reading
     if view == "iso" and Path(output).suffix.lower() != ".png":
         raise UsageError("E503", "the iso view is drawn as PNG only: use a .png output",
                          path=output)
