@@ -225,3 +225,57 @@ def test_cut_reachability_regions_never_claim_a_proof(peer_dir: Path) -> None:
         assert check_orientation(grid, result.out, result.entry) == []
     else:
         assert "not a proof" in result.reason
+
+
+#: a ridge of 2s between a wall of 4s (up and right) and a basin of 1s: at level 2 the ridge is
+#: cut off, so the wall beyond a cliff can never be reached from the ridge's corner (2,2); the
+#: no-sandwich rule then makes both of its walkable neighbours successors, and it is left with no
+#: predecessor (the shape of Vittoria's 8-high ridge between the 15 wall and the 7 basin)
+RIDGE = [[4, 4, 4, 4, 4, 4, 3, 2, 1],
+         [4, 4, 4, 4, 4, 4, 0, 0, 0],
+         [1, 2, 2, 4, 4, 4, 0, 0, 0],
+         [1, 1, 2, 4, 4, 4, 0, 0, 0],
+         [1, 1, 1, 3, 2, 1, 0, 0, 0],
+         [1, 1, 1, 1, 1, 1, 0, 0, 0]]
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_ridge_corner_without_a_possible_predecessor_is_proven_at_once(engine: str) -> None:
+    result = compile_graph(Structure.from_rows(RIDGE), CompileOptions(mode="graph",
+                                                                      solver=engine))
+    assert result.status == "infeasible"
+    assert result.engine == "graph-proofs"
+    assert result.tried == ["graph-proofs"]
+    assert "site (2,2) (target 2) has no possible predecessor" in result.reason
+    assert "(3,2) can never be reached at level 2" in result.reason
+    assert "(2,1) can never be reached at level 2" in result.reason
+
+
+def test_ridge_proof_agrees_with_the_exact_model() -> None:
+    from termesc.search.graph_cpsat import solve_cpsat
+
+    grid = SiteGrid.from_structure(Structure.from_rows(RIDGE))
+    assert solve_cpsat(grid, None, time_limit_s=30).status == "infeasible"
+
+
+def test_ridge_proof_needs_the_cut_off_ridge() -> None:
+    from termesc.search.graph_proofs import forced_proof
+
+    # a step of 3 beside the corner joins the ridge to the wall at level 2: no local proof
+    joined = [row[:] for row in RIDGE]
+    joined[2][3] = 3
+    assert forced_proof(SiteGrid.from_structure(Structure.from_rows(joined)), None) is None
+
+
+@pytest.mark.slow
+def test_vittoria_is_proven_infeasible_within_its_target(peer_dir: Path) -> None:
+    import time
+
+    from termesc.formats import load
+
+    start = time.perf_counter()
+    result = compile_structure(load(str(peer_dir / "Vittoria_complete.csv")), mode="graph")
+    assert time.perf_counter() - start < 10
+    assert result.status == "infeasible"
+    assert "has no possible predecessor" in result.reason
+    assert "can never be reached at level 8" in result.reason

@@ -38,6 +38,9 @@ SOLVERS: tuple[str, ...] = ("auto", "constructive", "cpsat")
 #: In auto mode, CP-SAT runs after the constructive engine on structures with at most this
 #: many sites (and declines by itself when its cliff conditions would make the model too big).
 AUTO_CPSAT_MAX_SITES = 1000
+#: Up to this many sites the forced-edge and cut proofs run before the constructive engine
+#: (they are linear per level but pure Python; above it they run only after it fails).
+EARLY_PROOF_MAX_SITES = 50_000
 #: Time the two-serpentine design may take after an orientation is found.
 DESIGN_TIME_S = 2.0
 
@@ -58,6 +61,11 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
     tried: list[str] = []
 
     proof = quick_proof(grid, entry)
+    early = proof is None and grid.size <= EARLY_PROOF_MAX_SITES
+    if early:
+        # cheap and exact: a structure the no-sandwich rule rules out locally is answered in
+        # a fraction of a second instead of after every constructive attempt
+        proof = cut_proof(grid, entry) or forced_proof(grid, entry)
     if proof is not None:
         stats["proof"] = proof.rule
         return CompileResult("infeasible", reason=proof.message, engine="graph-proofs",
@@ -75,7 +83,7 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
             return _found(structure, grid, out, found_entry, "graph-constructive",
                           options, tried, start, stats)
         reasons.append(_describe_attempts(outcome.attempts))
-    proof = cut_proof(grid, entry) or forced_proof(grid, entry)
+    proof = None if early else cut_proof(grid, entry) or forced_proof(grid, entry)
     if proof is not None:
         stats["proof"] = proof.rule
         tried.append("graph-proofs")

@@ -2,8 +2,10 @@
 
 Each proof names the rule and the sites: no entry candidate, a trench, sites that no step of at
 most one block reaches, a dead end (a site with a single walkable neighbour that cannot be an
-exit), or a part of the structure that no entry-to-exit path can pass through (behind a cut site,
-with no exit of its own).
+exit), a part of the structure that no entry-to-exit path can pass through (behind a cut site,
+with no exit of its own), or edges the no-sandwich rule forces (a neighbour across a cliff that is
+outside a site's walkable part at the level of the rule makes the opposite neighbour a successor)
+that contradict each other or leave a site without any possible predecessor or successor.
 
 >>> from termesc.structure import Structure
 >>> from termesc.search.graph_rules import SiteGrid
@@ -269,7 +271,14 @@ def forced_edges(grid: SiteGrid) -> tuple[list[tuple[int, int]], Proof | None]:
     fails whatever the structpath; if only B is, A must be a direct successor of X (a walkable
     neighbour that is not a successor is a predecessor, which a DAG cannot reach).
     """
-    forced: list[tuple[int, int]] = []
+    forced, proof = _forced_with_reasons(grid)
+    return [(i, j) for i, j, _, _ in forced], proof
+
+
+def _forced_with_reasons(grid: SiteGrid
+                         ) -> tuple[list[tuple[int, int, int, int]], Proof | None]:
+    """Forced edges ``(X, A, B, m)``: X -> A because B can never be reached at level m."""
+    forced: list[tuple[int, int, int, int]] = []
     cache: dict[int, IntArray] = {}
     for a, b in ((0, 2), (1, 3)):
         na, nb = grid.nbr[a], grid.nbr[b]
@@ -292,17 +301,77 @@ def forced_edges(grid: SiteGrid) -> tuple[list[tuple[int, int]], Proof | None]:
                     f"{grid.site(ib)}, and neither can ever be reached from it through sites of "
                     f"target at least {level}")
             if never[1] and grid.walkable[a, i]:
-                forced.append((i, ia))
+                forced.append((i, ia, ib, level))
             elif never[0] and grid.walkable[b, i]:
-                forced.append((i, ib))
+                forced.append((i, ib, ia, level))
     return forced, None
 
 
+def _site_text(grid: SiteGrid, i: int) -> str:
+    x, y = grid.site(i)
+    return f"({x},{y})"
+
+
+def _all_forced_proof(grid: SiteGrid, entry: int | None,
+                      forced: list[tuple[int, int, int, int]]) -> Proof | None:
+    """A site whose every walkable neighbour is a forced successor (a second source), or a
+    forced predecessor (a sink that cannot be an exit)."""
+    degree = grid.walkable.sum(axis=0).tolist()
+    outs: dict[int, list[tuple[int, int, int, int]]] = {}
+    ins: dict[int, list[tuple[int, int, int, int]]] = {}
+    for f in forced:
+        outs.setdefault(f[0], []).append(f)
+        ins.setdefault(f[1], []).append(f)
+    cand = grid.is_candidate.tolist()
+    for i in sorted(outs):
+        may_be_entry = cand[i] and (entry is None or entry == i)
+        heads = {f[1] for f in outs[i]}
+        if may_be_entry or degree[i] == 0 or len(heads) < degree[i]:
+            continue
+        why = "; ".join(f"{_site_text(grid, j)} must be a successor since "
+                        f"{_site_text(grid, k)} can never be reached at level {m}"
+                        for _, j, k, m in sorted(outs[i]))
+        rule = "cannot be the entry" if cand[i] else "is not a height-1 outer-perimeter site"
+        return Proof("sandwich", (grid.site(i), *grid.sites(np.array(sorted(heads)))),
+                     f"no-sandwich rule: site {_site_text(grid, i)} (target "
+                     f"{int(grid.height[i])}) has no possible predecessor: {why} (the sites "
+                     f"across the cliffs lie outside its walkable part at or above that "
+                     f"level); only the entry lacks a predecessor, and this site {rule}")
+    for j in sorted(ins):
+        tails = {f[0] for f in ins[j]}
+        if cand[j] or degree[j] == 0 or len(tails) < degree[j]:
+            continue
+        why = "; ".join(f"it must be a successor of {_site_text(grid, i)} since "
+                        f"{_site_text(grid, k)} can never be reached from there at level {m}"
+                        for i, _, k, m in sorted(ins[j]))
+        return Proof("sandwich", (grid.site(j), *grid.sites(np.array(sorted(tails)))),
+                     f"no-sandwich rule: site {_site_text(grid, j)} (target "
+                     f"{int(grid.height[j])}) has no possible successor: {why}; a site without "
+                     "a successor is an exit, and this one is not a height-1 outer-perimeter "
+                     "site")
+    return None
+
+
 def forced_proof(grid: SiteGrid, entry: int | None) -> Proof | None:
-    """Contradictions among the forced edges: both directions, a cycle, or into the entry."""
-    forced, proof = forced_edges(grid)
+    """Contradictions among the forced edges: both directions, a cycle, into the entry, or a
+    site whose walkable neighbours are all forced successors (a second source) or all forced
+    predecessors (a sink that is not a height-1 outer-perimeter site).
+
+    >>> from termesc.structure import Structure
+    >>> ridge = Structure.from_rows([[4, 4, 4, 4, 4, 4, 3, 2, 1], [4, 4, 4, 4, 4, 4, 0, 0, 0],
+    ...     [1, 2, 2, 4, 4, 4, 0, 0, 0], [1, 1, 2, 4, 4, 4, 0, 0, 0],
+    ...     [1, 1, 1, 3, 2, 1, 0, 0, 0], [1, 1, 1, 1, 1, 1, 0, 0, 0]])
+    >>> proof = forced_proof(SiteGrid.from_structure(ridge), None)
+    >>> proof.sites
+    ((2, 2), (1, 2), (2, 3))
+    """
+    reasons, proof = _forced_with_reasons(grid)
     if proof is not None:
         return proof
+    proof = _all_forced_proof(grid, entry, reasons)
+    if proof is not None:
+        return proof
+    forced = [(i, j) for i, j, _, _ in reasons]
     pairs = set(forced)
     for i, j in forced:
         if (j, i) in pairs:
