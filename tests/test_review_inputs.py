@@ -175,3 +175,18 @@ def test_windows_line_endings_and_a_bom_change_nothing(tmp_path: Path, name: str
     windows = load(_write(tmp_path, "win" + name,
                           b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode()))
     assert windows.heights.tolist() == plain.heights.tolist() == [[2, 1], [1, 0]]
+
+
+def test_an_empty_file_name_is_not_called_a_directory() -> None:
+    with pytest.raises(InputError) as info:
+        load("")
+    assert info.value.code == "E001" and "empty" in info.value.message
+
+
+def test_a_grid_too_wide_names_width_and_depth(tmp_path: Path) -> None:
+    err = _error(_write(tmp_path, "a.hmap", (" ".join(["1"] * 4097) + "\n").encode()))
+    assert err.code == "E107"
+    assert "a 4097 x 1 grid (width x depth)" in err.message
+    wide = tmp_path / "b.npy"
+    np.save(wide, np.ones((2, 3, 4097), dtype=np.uint8))
+    assert "a 4097 x 3 x 2 grid (width x depth x height)" in _error(wide).message

@@ -77,6 +77,8 @@ def _check_name(name: str, path: str) -> Format:
 
 def _read_bytes(path: str | os.PathLike[str]) -> bytes:
     where = str(path)
+    if not where:  # Path("") is the current folder: "it is a directory" would mislead
+        raise InputError("E001", "no file name given (the name is empty)")
     try:
         return Path(path).read_bytes()
     except FileNotFoundError as exc:

@@ -187,9 +187,19 @@ def grid_to_parsed(rows: list[GridRow], path: str, *, name: str | None,
 
 
 def check_side(shape: tuple[int, ...], path: str, where: str | None = None) -> None:
+    """E107 when an array shape (``(depth, width)`` or ``(z, depth, width)``) is too large.
+
+    >>> try:
+    ...     check_side((1, 5000), "a.hmap")
+    ... except InputError as err:
+    ...     print(err.render())
+    a.hmap: error[E107]: a 5000 x 1 grid (width x depth) is larger than 4096 on a side
+    """
     if any(n > MAX_SIDE for n in shape):
-        raise InputError("E107", f"grid of {shape} is larger than {MAX_SIDE} on a side",
-                         path=path, where=where)
+        sides = " x ".join(str(n) for n in reversed(shape))
+        names = "width x depth" if len(shape) == 2 else "width x depth x height"
+        raise InputError("E107", f"a {sides} grid ({names}) is larger than {MAX_SIDE} on a "
+                         "side", path=path, where=where)
 
 
 def voxels_to_parsed(occupancy: npt.NDArray[np.int64], path: str, locate: Locate, *,

@@ -131,6 +131,8 @@ def load_document(path: str | Path) -> dict[str, Any]:
     line and column), E402 (schema break, with the JSON pointer and its line).
     """
     name = str(path)
+    if not name:  # Path("") is the current folder: "it is a directory" would mislead
+        raise InputError("E001", "no structpath file name given (the name is empty)")
     try:
         data = Path(path).read_bytes()
     except FileNotFoundError as exc:
