@@ -190,3 +190,26 @@ def test_a_grid_too_wide_names_width_and_depth(tmp_path: Path) -> None:
     wide = tmp_path / "b.npy"
     np.save(wide, np.ones((2, 3, 4097), dtype=np.uint8))
     assert "a 4097 x 3 x 2 grid (width x depth x height)" in _error(wide).message
+
+
+def test_info_and_convert_read_standard_input(tmp_path: Path) -> None:
+    import json
+
+    from click.testing import CliRunner
+
+    from termesc.cli import main
+
+    runner = CliRunner()
+    result = runner.invoke(main, ["info", "--json", "-"], input=b"1 2 1\n")
+    assert result.exit_code == 0, result.output
+    record = json.loads(result.stdout)
+    assert (record["format"], record["name"], record["blocks"]) == ("hmap", "stdin", 4)
+    result = runner.invoke(main, ["info", "-"], input=b"1 x\n")
+    assert result.exit_code == 3 and "<stdin>: error[E003]" in result.stderr
+    result = runner.invoke(main, ["info", "--format", "hmap", "-"], input=b"1 x\n")
+    assert result.exit_code == 3 and "<stdin>:1:3: error[E101]" in result.stderr
+    target = tmp_path / "out.yaml"
+    result = runner.invoke(main, ["convert", "-", str(target)], input=b"# name: w\n1* 1\n")
+    assert result.exit_code == 0, result.output
+    s = load(target)
+    assert (s.name, s.entry, s.heights.tolist()) == ("w", (0, 0), [[1, 1]])

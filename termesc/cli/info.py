@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import json
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 
 import click
 
 from termesc.cli import report_errors
 from termesc.errors import TermescError
-from termesc.formats import FORMAT_NAMES, WRITABLE, detect, load, save
+from termesc.formats import FORMAT_NAMES, WRITABLE, detect, detect_bytes, load, load_bytes, save
 from termesc.structure import Structure
 
 FORMAT_CHOICE = click.Choice(FORMAT_NAMES, case_sensitive=False)
@@ -66,8 +68,25 @@ def _text(record: dict[str, object]) -> str:
     return "\n".join(lines)
 
 
+#: The file name that means standard input.
+STDIN = "-"
+
+
+def read_structure(file: str, fmt: str | None) -> tuple[Structure, str]:
+    """The structure in ``file`` (``-``: standard input) and the name of its format."""
+    if file == STDIN:
+        data = sys.stdin.buffer.read()
+        found = fmt.lower() if fmt else detect_bytes(data, "<stdin>")
+        structure = load_bytes(data, "<stdin>", format=found)
+        if structure.name == "<stdin>":  # no name in the content: not the file stem "<stdin>"
+            structure = replace(structure, name="stdin")
+        return structure, found
+    structure = load(file, format=fmt)
+    return structure, fmt.lower() if fmt else detect(file)
+
+
 @click.command()
-@click.argument("file", type=click.Path(dir_okay=True, path_type=str))
+@click.argument("file", type=click.Path(dir_okay=True, allow_dash=True, path_type=str))
 @click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
               help="Force the input format instead of sniffing it.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
@@ -75,12 +94,14 @@ def _text(record: dict[str, object]) -> str:
 def info(file: str, fmt: str | None, as_json: bool) -> None:
     """Show what FILE holds: sites, blocks, heights, bounding box, perimeter, entries.
 
+    FILE may be - to read standard input (the format is then sniffed from the content).
+
     Exit codes: 0 ok, 3 the file cannot be read or makes no sense (with --json, the error
     is also printed on stdout as {"error": {...}}).
     """
     with json_errors(as_json):
-        structure = load(file, format=fmt)
-    record = info_record(structure, fmt.lower() if fmt else detect(file))
+        structure, found = read_structure(file, fmt)
+    record = info_record(structure, found)
     if as_json:
         click.echo(json.dumps(record, indent=2))
     else:
@@ -88,7 +109,7 @@ def info(file: str, fmt: str | None, as_json: bool) -> None:
 
 
 @click.command()
-@click.argument("source", type=click.Path(dir_okay=True, path_type=str))
+@click.argument("source", type=click.Path(dir_okay=True, allow_dash=True, path_type=str))
 @click.argument("target", type=click.Path(dir_okay=False, path_type=str))
 @click.option("--from", "from_fmt", type=FORMAT_CHOICE, default=None,
               help="Force the input format instead of sniffing it.")
@@ -99,8 +120,9 @@ def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None) 
     """Convert SOURCE (any readable format) to TARGET (hmap, csv, yaml, json, npy, vox, layers).
 
     TARGET is written to a temporary file and renamed, so a failure never leaves half a file.
+    SOURCE may be - to read standard input.
     """
-    structure = load(source, format=from_fmt)
+    structure, _ = read_structure(source, from_fmt)
     out_fmt = to_fmt.lower() if to_fmt else None
     save(structure, target, format=out_fmt)
     for note in lost_in_conversion(structure, load(target, format=out_fmt)):

@@ -133,11 +133,19 @@ def detect(path: str | os.PathLike[str]) -> str:
 
 def load(path: str | os.PathLike[str], format: str | None = None) -> Structure:
     """Read and validate the structure in ``path``; ``format`` forces the format."""
-    where = str(path)
+    return load_bytes(_read_bytes(path), str(path), format)
+
+
+def load_bytes(data: bytes, source: str, format: str | None = None) -> Structure:
+    """Read and validate a structure from ``data``; ``source`` names it in errors.
+
+    >>> load_bytes(b"1 2 1\\n", "<stdin>").heights.tolist()
+    [[1, 2, 1]]
+    """
+    where = source
     fmt = _check_name(format, where) if format is not None else None
-    data = _read_bytes(path)
     if fmt is None:
-        fmt = BY_NAME[detect_bytes(data, path)]
+        fmt = BY_NAME[detect_bytes(data, source)]
     parsed = fmt.read(data, where)
     structure = structure_from(parsed, where)
     try:
