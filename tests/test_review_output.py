@@ -280,3 +280,30 @@ def test_wrong_kind_of_path_is_an_input_error_in_the_usual_form(
     assert expected in r.output and "Usage:" not in r.output
     assert "Traceback" not in r.output
     assert sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*")) == before
+
+
+# -- small cells: marks and arrows leave the height colours readable ----------------------------
+def test_small_cells_mark_splits_and_merges_in_corners_and_tone_the_arrows(
+        samples_dir: Path) -> None:
+    from termesc.render import colours
+    from termesc.render.model import picture_input
+    from termesc.render.scene import BORDERS_MIN_CELL_PX, Arrow, Rect, top_scene
+    from termesc.verify import load_document
+
+    doc = load_document(str(samples_dir / "structpaths" / "wide_branches.structpath.json"))
+    pic = picture_input(doc)
+    assert pic.split_sites() and pic.merge_sites()
+    small = top_scene(pic, 6)
+    marks = [i for i in small.items if isinstance(i, Rect) and i.cls in ("split", "merge")]
+    assert len(marks) == len(pic.split_sites()) + len(pic.merge_sites())
+    for m in marks:
+        assert m.fill in (colours.SPLIT, colours.MERGE) and m.w * m.h <= 6 * 6 / 9
+    arrows = {i.colour for i in small.items if isinstance(i, Arrow) and i.cls == "edge"}
+    assert arrows and not arrows & {colours.INK, "#ffffff"}
+    # big cells keep the paper's frames and black or white arrows
+    big = top_scene(pic, 2 * BORDERS_MIN_CELL_PX)
+    frames = [i for i in big.items if isinstance(i, Rect) and i.cls in ("split", "merge")]
+    assert frames and all(f.fill is None and f.stroke in (colours.SPLIT, colours.MERGE)
+                          for f in frames)
+    assert {i.colour for i in big.items if isinstance(i, Arrow) and i.cls == "edge"} <= \
+        {colours.INK, "#ffffff"}

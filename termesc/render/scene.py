@@ -179,6 +179,16 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
     splits, merges = pic.split_sites(), pic.merge_sites()
     for site in sorted(splits | merges, key=lambda s: (s[1], s[0])):
         px, py = corner(site)
+        if cell < BORDERS_MIN_CELL_PX:
+            # a frame in a small cell would cover it (and its height colour) whole: mark the
+            # lower corners instead, split left and merge right
+            mark = max(2, round(cell * 0.3))
+            if site in splits:
+                items.append(Rect(px, py + cell - mark, mark, mark, c.SPLIT, cls="split"))
+            if site in merges:
+                items.append(Rect(px + cell - mark, py + cell - mark, mark, mark, c.MERGE,
+                                  cls="merge"))
+            continue
         inset = frame_px / 2 + line_px
         if site in splits:
             items.append(Rect(_round(px + inset), _round(py + inset), _round(cell - 2 * inset),
@@ -215,7 +225,8 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
         dx, dy = bx - ax, by - ay
         items.append(Arrow(_round(ax + dx * reach), _round(ay + dy * reach),
                            _round(bx - dx * reach), _round(by - dy * reach),
-                           _arrow_colour(pic, a, b), arrow_px, head_px))
+                           _arrow_colour(pic, a, b, quiet=cell < BORDERS_MIN_CELL_PX),
+                           arrow_px, head_px))
 
     outside = pic.outside()
     ground_px = max(1.5, round(cell / 10, 2))
@@ -247,11 +258,19 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
     return Scene(width_px, height_px, c.BACKGROUND, tuple(items))
 
 
-def _arrow_colour(pic: PictureInput, a: Site, b: Site) -> str:
-    """Black over light cells, white over dark ones (the arrow crosses both)."""
+def _arrow_colour(pic: PictureInput, a: Site, b: Site, quiet: bool = False) -> str:
+    """Black over light cells, white over dark ones (the arrow crosses both).
+
+    ``quiet`` (small cells, where arrows cover much of each cell): a darker or lighter tone of
+    the cell's own colour instead, so the heights still read under a dense field of arrows.
+    """
     shade = [c.luminance(c.height_colour(int(pic.target[y, x]), pic.max_height))
              for x, y in (a, b)]
-    return c.INK if sum(shade) / 2 > 0.45 else "#ffffff"
+    light = sum(shade) / 2 > 0.45
+    if quiet:
+        own = c.height_colour(int(pic.target[a[1], a[0]]), pic.max_height)
+        return c.shade(own, 0.45) if light else c.shade(own, 1.55)
+    return c.INK if light else "#ffffff"
 
 
 def _count(n: int, noun: str) -> str:
