@@ -307,3 +307,19 @@ def test_small_cells_mark_splits_and_merges_in_corners_and_tone_the_arrows(
                           for f in frames)
     assert {i.colour for i in big.items if isinstance(i, Arrow) and i.cls == "edge"} <= \
         {colours.INK, "#ffffff"}
+
+
+@pytest.mark.skipif(os.name == "nt", reason="a newline in a file name")
+def test_check_prints_one_line_per_design_whatever_the_file_name(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "d").mkdir()
+    (tmp_path / "d" / "new\nline.hmap").write_text("1 1\n")
+    (tmp_path / "d" / "bad\tname.hmap").write_text("1 \x1b[31m\n")
+    r = CliRunner().invoke(main, ["check", "d"])
+    assert r.exit_code == 3, r.output
+    lines = r.output.splitlines()
+    assert len(lines) == 3  # two designs and the summary
+    assert lines[0].startswith("ERROR    d/bad\\tname.hmap:1:3  [E101]")
+    assert "\x1b" not in r.output
+    assert lines[1].startswith("PASS     d/new\\nline.hmap  ")

@@ -26,8 +26,20 @@ TABLE_ROWS = 50
 _LABEL = {"pass": "PASS", "fail": "FAIL", "error": "ERROR", "gave_up": "GAVE-UP"}
 
 
+def _one_line(text: str) -> str:
+    r"""``text`` with control characters escaped: one design, one line of output.
+
+    >>> _one_line("a\nb.hmap")
+    'a\\nb.hmap'
+    """
+    if text.isprintable():
+        return text
+    return "".join(ch if ch.isprintable() else ch.encode("unicode_escape").decode("ascii")
+                   for ch in text)
+
+
 def _design_line(o: Any) -> str:
-    place = o.path
+    place = _one_line(o.path)
     if not o.is_pass and o.line is not None:
         place += f":{o.line}" + (f":{o.col}" if o.col is not None else "")
     parts = [f"{_LABEL[o.status]:<7}", place]
@@ -41,7 +53,7 @@ def _design_line(o: Any) -> str:
             parts.append(f"engine={o.engine}")
     parts.append(f"{o.seconds:.2f}s")
     if not o.is_pass:
-        parts.append(f"- {o.message}")
+        parts.append(f"- {_one_line(o.message)}")
     return "  ".join(parts)
 
 
@@ -95,7 +107,7 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
     designs, skipped = discover(paths, patterns=patterns)
     if not as_json:
         for s in skipped:
-            click.echo(f"SKIP     {s.path.as_posix()}: {s.reason}")
+            click.echo(f"SKIP     {_one_line(s.path.as_posix())}: {s.reason}")
     if not designs:
         raise InputError("E003", "no design files found (no reader recognises any file here)",
                          path=", ".join(p.as_posix() for p in paths))
