@@ -213,3 +213,35 @@ def test_info_and_convert_read_standard_input(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     s = load(target)
     assert (s.name, s.entry, s.heights.tolist()) == ("w", (0, 0), [[1, 1]])
+
+
+def _laughs(levels: int) -> bytes:
+    lines = ["a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    for i in range(1, levels + 1):
+        lines.append(f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]")
+    lines.append(f"heights: *a{levels}")
+    return ("\n".join(lines) + "\n").encode()
+
+
+def test_a_yaml_alias_bomb_is_refused_at_once(tmp_path: Path) -> None:
+    import time
+
+    start = time.perf_counter()
+    err = _error(_write(tmp_path, "bomb.yaml", _laughs(9)))  # 10**10 values expanded
+    assert time.perf_counter() - start < 5
+    assert err.code == "E302" and "aliases" in err.message
+
+
+def test_error_messages_do_not_repeat_a_huge_value(tmp_path: Path) -> None:
+    err = _error(_write(tmp_path, "nested.yaml", _laughs(3)))
+    assert err.code == "E101" and len(err.message) < 200
+
+
+@pytest.mark.parametrize(("name", "text"), [
+    ("a.json", '{"heights": ' + "[" * 5000 + "]" * 5000 + "}"),
+    ("b.json", '{"heights": ' + "[" * 900 + "]" * 900 + "}"),
+    ("c.yaml", "heights: " + "[" * 900 + "]" * 900 + "\n"),
+])
+def test_deep_nesting_is_an_input_error(tmp_path: Path, name: str, text: str) -> None:
+    err = _error(_write(tmp_path, name, text.encode()))
+    assert err.code == "E301"

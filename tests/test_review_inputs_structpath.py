@@ -217,3 +217,10 @@ def test_simulate_places_a_bad_edge_at_its_line(tmp_path: Path) -> None:
         "/edges/3: edge [0, 0] -> [2, 0] joins sites that are not 4-adjacent")
     # the place is where the fourth edge is written: after the three before it
     assert found[0] > text.splitlines().index('  "edges": [') + 3 * 4
+
+
+def test_schema_messages_are_cut_short() -> None:
+    doc = line_doc()
+    doc["entry"] = [[[[[[[[[[[[1] * 200]]]]]]]]]], 0]
+    err = raised(parse_document, doc, path="sp.json")
+    assert err.code == "E402" and len(err.message) < 300 and err.message.endswith(" ...")

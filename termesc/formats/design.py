@@ -146,7 +146,7 @@ def _schema_error(err: jsonschema.ValidationError, text: str, path: str) -> Inpu
             message = f"{value} is above the limit of {MAX_HEIGHT}"
         elif err.validator == "type":
             code = "E101"
-            message = f"not an integer height: {json.dumps(value)}"
+            message = f"not an integer height: {_short(json.dumps(value))}"
     elif err.validator == "additionalProperties" and isinstance(value, dict):
         known = SCHEMA["properties"] if not parts else {}
         extra = sorted(str(k) for k in value if k not in known)
@@ -158,8 +158,52 @@ def _schema_error(err: jsonschema.ValidationError, text: str, path: str) -> Inpu
         message = "a design needs exactly one of 'heights' or 'layers'"
     elif err.validator == "then":
         message = "'temporary' goes with 'heights'; in 'layers' mark temporary blocks with '+'"
-    return InputError(code, f"{where}: {message}", path=path, line=line, col=col,
+    return InputError(code, f"{where}: {_short(message, 300)}", path=path, line=line, col=col,
                       details={"json_path": where})
+
+
+def _short(text: str, limit: int = 60) -> str:
+    """``text`` cut to ``limit`` characters: a message never repeats a whole document.
+
+    >>> _short("[" + "1, " * 40 + "1]")
+    '[1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1 ...'
+    """
+    return text if len(text) <= limit else text[:limit - 4].rstrip(", ") + " ..."
+
+
+#: More values than any design the readers accept can hold (a 4096 x 4096 map, or its layers).
+MAX_VALUES = 2 * 4096 * 4096
+
+
+def expanded_size(document: Any, limit: int = MAX_VALUES) -> int:
+    """How many values ``document`` holds once YAML aliases are expanded (stops past ``limit``).
+
+    Aliases share one object, so the count is kept per object: a "billion laughs" document of
+    a few lines is measured in time linear in its text, not in its expansion.
+
+    >>> row = [1, 1, 1]
+    >>> expanded_size({"heights": [row, row]})
+    10
+    """
+    sizes: dict[int, int] = {}
+
+    def size(value: Any) -> int:
+        if not isinstance(value, list | dict):
+            return 1
+        known = sizes.get(id(value))
+        if known is not None:
+            return known
+        children = value.values() if isinstance(value, dict) else value
+        total = 1
+        for child in children:
+            total += size(child)
+            if total > limit:
+                break
+        sizes[id(value)] = total
+        return total
+
+    return size(document)
+
 
 
 def build(document: Any, text: str, path: str) -> Parsed:
@@ -170,6 +214,10 @@ def build(document: Any, text: str, path: str) -> Parsed:
             "E302", "this is a structpath file, not a structure: give the structure file "
             "(the one it was compiled from) where a structure is expected",
             path=path, line=line, col=col)
+    if expanded_size(document) > MAX_VALUES:
+        raise InputError("E302", f"the document holds more than {MAX_VALUES:,} values once "
+                         "its YAML aliases are expanded; no design is that large",
+                         path=path, line=1, col=1)
     errors = sorted(_validator().iter_errors(document),
                     key=lambda e: (len(list(e.absolute_path)), list(map(str, e.absolute_path))))
     if errors:
@@ -248,7 +296,21 @@ def parse_yaml(text: str, path: str) -> Parsed:
         ) from exc
     except yaml.YAMLError as exc:
         raise InputError("E301", f"not valid YAML: {exc}", path=path) from exc
-    return build(document, text, path)
+    except RecursionError as exc:
+        raise _too_deep(path) from exc
+    return _build_guarded(document, text, path)
+
+
+def _too_deep(path: str) -> InputError:
+    return InputError("E301", "nested too deeply: a design holds lists of lists, no deeper",
+                      path=path)
+
+
+def _build_guarded(document: Any, text: str, path: str) -> Parsed:
+    try:
+        return build(document, text, path)
+    except RecursionError as exc:  # deep nesting the parser accepted, in the schema checks
+        raise _too_deep(path) from exc
 
 
 def parse_json(text: str, path: str) -> Parsed:
@@ -261,7 +323,9 @@ def parse_json(text: str, path: str) -> Parsed:
         line, col = _duplicate_place(text)
         raise InputError("E301", f"not valid JSON: key {exc.args[0]!r} is written twice",
                          path=path, line=line, col=col) from None
-    return build(document, text, path)
+    except RecursionError as exc:
+        raise _too_deep(path) from exc
+    return _build_guarded(document, text, path)
 
 
 def _duplicate_place(text: str) -> tuple[int | None, int | None]:

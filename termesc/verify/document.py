@@ -368,6 +368,8 @@ def _schema_error(message: str, pointer_parts: list[str | int], path: str | None
         if found is not None:
             line, col = found
     where = f"at {pointer}" if pointer else "at the document root"
+    if len(message) > 200:  # jsonschema quotes the bad value whole; it may be huge
+        message = message[:196].rstrip() + " ..."
     raise InputError("E402", f"structpath breaks its schema {where}: {message}", path=path,
                      line=line, col=col, details={"pointer": pointer or "/"})
 
