@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
 import tempfile
 import time
@@ -393,6 +394,9 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
     start = time.perf_counter()
     if jobs < 1:
         raise UsageError("E503", "--jobs must be at least 1")
+    if not math.isfinite(options.time_limit_s) or options.time_limit_s <= 0:
+        raise UsageError("E503", "the time limit must be a positive number of seconds, "
+                                 f"not {options.time_limit_s}")
     all_jobs, skipped = plan(in_dir, out_dir, options)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)

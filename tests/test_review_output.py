@@ -323,3 +323,26 @@ def test_check_prints_one_line_per_design_whatever_the_file_name(
     assert lines[0].startswith("ERROR    d/bad\\tname.hmap:1:3  [E101]")
     assert "\x1b" not in r.output
     assert lines[1].startswith("PASS     d/new\\nline.hmap  ")
+
+
+@pytest.mark.parametrize("command", ["check", "batch"])
+@pytest.mark.parametrize("limit", ["nan", "inf", "-1", "0"])
+def test_time_limit_must_be_a_finite_positive_number(tmp_path: Path, command: str,
+                                                     limit: str) -> None:
+    root = _good_tree(tmp_path)
+    args = [command, str(root), "--time-limit", limit]
+    if command == "batch":
+        args += ["-o", str(tmp_path / "out")]
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 2, r.output
+    assert "error[E503]: --time-limit must be a positive number of seconds" in r.output
+    assert not (tmp_path / "out").exists()
+
+
+def test_run_batch_refuses_a_time_limit_json_cannot_hold(tmp_path: Path) -> None:
+    from termesc.errors import UsageError
+
+    root = _good_tree(tmp_path)
+    with pytest.raises(UsageError):
+        run_batch(root, tmp_path / "out", BatchOptions(time_limit_s=float("nan")))
+    assert not (tmp_path / "out").exists()

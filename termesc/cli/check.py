@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import signal
 import sys
@@ -97,8 +98,10 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
 
     if as_json and github:
         raise UsageError("E503", "--json and --github both write to stdout: choose one")
-    if time_limit_s <= 0:
-        raise UsageError("E503", "--time-limit must be positive")
+    if not math.isfinite(time_limit_s) or time_limit_s <= 0:
+        # nan passes a "<= 0" test, and nan or inf would make the manifest invalid JSON
+        raise UsageError("E503", f"--time-limit must be a positive number of seconds, "
+                                 f"not {time_limit_s}")
     for report_path in (junit_path, sarif_path):
         # refused before the run, not after it: a long CI run must not end without its report
         if report_path is not None and report_path.is_dir():
@@ -184,8 +187,10 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
     """
     from termesc.batch import BatchInterrupted, BatchOptions, run_batch
 
-    if time_limit_s <= 0:
-        raise UsageError("E503", "--time-limit must be positive")
+    if not math.isfinite(time_limit_s) or time_limit_s <= 0:
+        # nan passes a "<= 0" test, and nan or inf would make the manifest invalid JSON
+        raise UsageError("E503", f"--time-limit must be a positive number of seconds, "
+                                 f"not {time_limit_s}")
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError("E005", "is a file: the output must be a folder", path=str(out_dir))
     n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
