@@ -224,3 +224,27 @@ def test_schema_messages_are_cut_short() -> None:
     doc["entry"] = [[[[[[[[[[[[1] * 200]]]]]]]]]], 0]
     err = raised(parse_document, doc, path="sp.json")
     assert err.code == "E402" and len(err.message) < 300 and err.message.endswith(" ...")
+
+
+def test_exhaustive_says_when_it_did_not_explore(tmp_path: Path) -> None:
+    structure = tmp_path / "tall.hmap"
+    structure.write_text("2\n", encoding="utf-8")
+    structpath = tmp_path / "tall.json"
+    structpath.write_text(json.dumps(document_for([[2]], [], kind="path", path=[(0, 0)])),
+                          encoding="utf-8")
+    result = _cli("verify", str(structure), str(structpath), "--exhaustive")
+    assert result.exit_code == 1
+    assert "not explored: a structural rule fails" in result.output
+    assert "every attachment order" not in result.output
+    result = _cli("verify", str(structure), str(structpath), "--exhaustive", "--json")
+    assert json.loads(result.stdout)["exhaustive"] is False
+
+
+def test_one_state_is_singular(tmp_path: Path) -> None:
+    structure = tmp_path / "one.hmap"
+    structure.write_text("1\n", encoding="utf-8")
+    structpath = tmp_path / "one.json"
+    structpath.write_text(json.dumps(document_for([[1]], [], kind="path", path=[(0, 0)])),
+                          encoding="utf-8")
+    result = _cli("verify", str(structure), str(structpath), "--exhaustive")
+    assert result.exit_code == 0 and "(1 state)" in result.output

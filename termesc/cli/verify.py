@@ -25,18 +25,26 @@ def _progress_printer() -> Callable[[int], None] | None:
     return show
 
 
-def _text(report: VerifyReport, structpath: str) -> str:
+def _states(count: int) -> str:
+    return f"{count:,} state{'s' * (count != 1)}"
+
+
+def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False) -> str:
     lines: list[str] = []
-    how = (f"static rules and every attachment order ({report.states_explored:,} states)"
+    how = (f"static rules and every attachment order ({_states(report.states_explored)})"
            if report.exhaustive else "static rules")
     if report.exhaustive and report.method == "confluence":
         how = (f"static rules and every attachment order, by confluence "
-               f"({report.states_explored:,} states in the runs)")
+               f"({_states(report.states_explored)} in the runs)")
+    if asked_exhaustive and not report.exhaustive:
+        how = ("static rules; not explored: a structural rule fails (edges, coverage, "
+               "cycle, entry, exits, reachability or path shape), so there is no process "
+               "to explore")
     if report.verdict == "safe":
         lines.append(f"{structpath}: safe ({how}, {report.seconds:.3f} s)")
     elif report.verdict == "budget_exhausted":
         lines.append(f"{structpath}: not proven: the static rules hold, but the state budget "
-                     f"ran out after {report.states_explored:,} states")
+                     f"ran out after {_states(report.states_explored)}")
     else:
         count = len(report.violations) + sum(report.omitted.values())
         lines.append(f"{structpath}: unsafe: {count} violation{'s' * (count != 1)} ({how})")
@@ -92,7 +100,7 @@ def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_stat
                   **report.to_json()}
         click.echo(json.dumps(record, indent=2))
     else:
-        click.echo(_text(report, structpath_file))
+        click.echo(_text(report, structpath_file, exhaustive))
     if report.verdict == "budget_exhausted":
         if not as_json:
             click.echo(f"{structpath_file}: error[E613]: state budget of {max_states:,} states "

@@ -84,7 +84,8 @@ def verify_parsed(parsed: ParsedStructpath, *, exhaustive: bool = False,
     violations, omitted = check_static(parsed)
     states = 0
     budget_exhausted = False
-    if exhaustive and not any(v.code in STRUCTURAL_CODES for v in violations):
+    explored = exhaustive and not any(v.code in STRUCTURAL_CODES for v in violations)
+    if explored:
         # the explorer needs a well-formed DAG; broken height, trench or sandwich rules
         # still leave one, and exploring then finds a witness of what goes wrong
         from termesc.verify.confluence import decide
@@ -99,5 +100,5 @@ def verify_parsed(parsed: ParsedStructpath, *, exhaustive: bool = False,
         budget_exhausted = outcome.budget_exhausted
     return VerifyReport.from_violations(
         violations, states_explored=states, seconds=time.perf_counter() - start,
-        exhaustive=exhaustive, budget_exhausted=budget_exhausted, omitted=omitted,
+        exhaustive=explored, budget_exhausted=budget_exhausted, omitted=omitted,
         method=method)
