@@ -346,3 +346,20 @@ def test_run_batch_refuses_a_time_limit_json_cannot_hold(tmp_path: Path) -> None
     with pytest.raises(UsageError):
         run_batch(root, tmp_path / "out", BatchOptions(time_limit_s=float("nan")))
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("max_height", [1, 5, 40, 300, 5000])
+def test_height_scale_fits_the_picture_and_ends_at_the_top_height(max_height: int) -> None:
+    import numpy as np
+
+    from termesc.render.model import picture_input
+    from termesc.render.scene import Rect, Text, top_scene
+    from termesc.structure import Structure
+
+    heights = np.linspace(1, max_height, 100).round().astype(np.int64).reshape(10, 10)
+    scene = top_scene(picture_input(Structure(heights=heights, name="tall")))
+    swatches = [i for i in scene.items if isinstance(i, Rect) and i.cls == "legend-swatch"]
+    assert swatches and max(s.x + s.w for s in swatches) <= scene.width_px
+    assert all(s.w >= 1 for s in swatches)
+    labels = [i.text for i in scene.items if isinstance(i, Text) and i.cls == "legend"]
+    assert labels[-1] == str(max_height) and "1" in labels

@@ -300,20 +300,25 @@ def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[S
     items.append(Text(left, row_y + 10, label, font, c.INK, anchor="start", cls="legend"))
     x0 = left + text_width_px(label, font) + 8
     max_h = max(pic.max_height, 1)
-    swatch = max(2.0, min(18.0, (width_px - x0 - 12) / max_h))
+    room = width_px - x0 - 12
+    # one swatch per height while each gets 2 px; beyond that, evenly spaced heights from 1 to
+    # the top (a tall structure's scale must still end at its top height, inside the picture)
+    n = max(2, min(max_h, int(room // 2))) if max_h > 1 else 1
+    shown = [1 + round(i * (max_h - 1) / (n - 1)) for i in range(n)] if n > 1 else [1]
+    swatch = min(18.0, room / n)
     label_every = 1
     while label_every * swatch < text_width_px(str(max_h), font - 2) + 5:
         label_every += 1
-    labelled = set(range(1, max_h + 1, label_every))
-    if max_h not in labelled:
+    labelled = set(range(0, n, label_every))
+    if n - 1 not in labelled:
         # the top height always gets its label; the one before goes if they would touch
         labelled.discard(max(labelled))
-        labelled.add(max_h)
-    for h in range(1, max_h + 1):
-        sx = x0 + (h - 1) * swatch
+        labelled.add(n - 1)
+    for i, h in enumerate(shown):
+        sx = x0 + i * swatch
         items.append(Rect(_round(sx), row_y, _round(swatch), 12, c.height_colour(h, max_h),
                           cls="legend-swatch"))
-        if h in labelled:
+        if i in labelled:
             items.append(Text(_round(sx + swatch / 2), row_y + 20, str(h), font - 2, c.INK,
                               cls="legend"))
 
