@@ -279,3 +279,57 @@ def test_vittoria_is_proven_infeasible_within_its_target(peer_dir: Path) -> None
     assert result.status == "infeasible"
     assert "has no possible predecessor" in result.reason
     assert "can never be reached at level 8" in result.reason
+
+
+#: no single forced edge decides it, but forcing edges in turn does: the 5s cannot be entered
+#: from the low side, and (2,1) is left with no possible predecessor
+FORCED_IN_TURN = [[2, 3, 3, 3, 1], [2, 5, 5, 2, 1], [3, 5, 5, 1, 2], [4, 5, 5, 3, 2],
+                  [4, 5, 5, 4, 1]]
+
+
+def test_propagation_proves_what_the_single_step_proofs_miss() -> None:
+    from termesc.search.graph_proofs import cut_proof, forced_proof, quick_proof
+    from termesc.search.graph_propagate import propagation_proof
+
+    grid = SiteGrid.from_structure(Structure.from_rows(FORCED_IN_TURN))
+    assert quick_proof(grid, None) is None
+    assert cut_proof(grid, None) is None
+    assert forced_proof(grid, None) is None
+    proof = propagation_proof(grid, None)
+    assert proof is not None and proof.rule == "propagation"
+    assert proof.sites[0] == (2, 1)
+    assert "left without a predecessor" in proof.message
+    assert "edges the rules force in turn" in proof.message
+
+
+def test_propagation_proof_agrees_with_the_exact_model() -> None:
+    from termesc.search.graph_cpsat import solve_cpsat
+
+    grid = SiteGrid.from_structure(Structure.from_rows(FORCED_IN_TURN))
+    assert solve_cpsat(grid, None, time_limit_s=30).status == "infeasible"
+
+
+@pytest.mark.parametrize("name", sorted(FEASIBLE))
+def test_propagation_finds_nothing_where_a_graph_exists(name: str) -> None:
+    from termesc.search.graph_propagate import propagation_proof
+
+    grid = SiteGrid.from_structure(Structure.from_rows(FEASIBLE[name]))
+    assert propagation_proof(grid, None) is None
+
+
+def test_compile_reports_the_propagation_proof() -> None:
+    result = compile_graph(Structure.from_rows(FORCED_IN_TURN), CompileOptions(mode="graph"))
+    assert result.status == "infeasible"
+    assert result.engine == "graph-proofs"
+    assert "(2,1)" in result.reason
+
+
+@pytest.mark.slow
+def test_samurai_is_proven_infeasible_by_propagation(peer_dir: Path) -> None:
+    from termesc.formats import load
+
+    result = compile_structure(load(str(peer_dir / "samurai_small_structure.csv")),
+                               mode="graph", time_limit_s=60)
+    assert result.status == "infeasible"
+    assert result.engine == "graph-proofs"
+    assert "site (9,16) (target 18) lies between (9,15) and (9,17)" in result.reason

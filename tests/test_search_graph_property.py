@@ -137,6 +137,22 @@ def test_proofs_agree_with_the_exact_model(structure: Structure) -> None:
 
 
 @settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+          deadline=None, max_examples=40)
+@given(medium_structures())
+def test_propagation_proofs_agree_with_the_exact_model(structure: Structure) -> None:
+    """A proof by forcing edges in turn is never contradicted by the exact model."""
+    from termesc.search.graph_cpsat import solve_cpsat
+    from termesc.search.graph_propagate import propagation_proof
+
+    grid = SiteGrid.from_structure(structure)
+    proof = propagation_proof(grid, None)
+    if proof is None:
+        return
+    exact = solve_cpsat(grid, None, time_limit_s=20)
+    assert exact.status != "found", f"propagation proof but the model found a graph: {proof}"
+
+
+@settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
           deadline=None, max_examples=30)
 @given(medium_structures())
 def test_medium_structures_never_get_a_wrong_answer(structure: Structure) -> None:

@@ -26,6 +26,7 @@ import numpy as np
 from termesc.errors import TermescError, UsageError
 from termesc.search.graph_constructive import orient_constructive
 from termesc.search.graph_proofs import cut_proof, forced_proof, quick_proof
+from termesc.search.graph_propagate import propagation_proof
 from termesc.search.graph_prune import balanced_design
 from termesc.search.graph_rules import BoolArray, SiteGrid, check_orientation
 
@@ -84,6 +85,9 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
                           options, tried, start, stats)
         reasons.append(_describe_attempts(outcome.attempts))
     proof = None if early else cut_proof(grid, entry) or forced_proof(grid, entry)
+    if proof is None and options.solver in ("auto", "cpsat"):
+        # far cheaper than the exact model, and its proofs can be followed step by step
+        proof = propagation_proof(grid, entry, deadline=deadline)
     if proof is not None:
         stats["proof"] = proof.rule
         tried.append("graph-proofs")
