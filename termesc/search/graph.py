@@ -39,8 +39,9 @@ SOLVERS: tuple[str, ...] = ("auto", "constructive", "cpsat")
 #: In auto mode, CP-SAT runs after the constructive engine on structures with at most this
 #: many sites (and declines by itself when its cliff conditions would make the model too big).
 AUTO_CPSAT_MAX_SITES = 1000
-#: Up to this many sites the forced-edge and cut proofs run before the constructive engine
-#: (they are linear per level but pure Python; above it they run only after it fails).
+#: Up to this many sites the forced-edge, cut and propagation proofs run before the
+#: constructive engine (pure Python; above it the first two run only after it fails, and the
+#: propagation, which searches once per no-sandwich condition, not at all).
 EARLY_PROOF_MAX_SITES = 50_000
 #: Time the two-serpentine design may take after an orientation is found.
 DESIGN_TIME_S = 2.0
@@ -66,7 +67,8 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
     if early:
         # cheap and exact: a structure the no-sandwich rule rules out locally is answered in
         # a fraction of a second instead of after every constructive attempt
-        proof = cut_proof(grid, entry) or forced_proof(grid, entry)
+        proof = (cut_proof(grid, entry) or forced_proof(grid, entry)
+                 or propagation_proof(grid, entry, deadline=deadline))
     if proof is not None:
         stats["proof"] = proof.rule
         return CompileResult("infeasible", reason=proof.message, engine="graph-proofs",
@@ -85,9 +87,6 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
                           options, tried, start, stats)
         reasons.append(_describe_attempts(outcome.attempts))
     proof = None if early else cut_proof(grid, entry) or forced_proof(grid, entry)
-    if proof is None and options.solver in ("auto", "cpsat"):
-        # far cheaper than the exact model, and its proofs can be followed step by step
-        proof = propagation_proof(grid, entry, deadline=deadline)
     if proof is not None:
         stats["proof"] = proof.rule
         tried.append("graph-proofs")

@@ -189,22 +189,35 @@ class _Propagation:
         for x, ia, wa, ib, wb, level in self.conditions:
             if (wa and self.forward(x, ia)) or (wb and self.forward(x, ib)):
                 continue  # a direct successor serves
+            if wa and wb:
+                # two walkable neighbours: each is a successor or a predecessor, no search needed
+                back_a, back_b = self.forward(x, ia) is False, self.forward(x, ib) is False
+                if back_a and back_b:
+                    self._both_out_of_reach(x, ia, ib, level)
+                if back_a:
+                    changed = self.force(x, ib, "sandwich", ia, level) or changed
+                elif back_b:
+                    changed = self.force(x, ia, "sandwich", ib, level) or changed
+                continue
             before = self._ancestors(x, preds)
             seen = self._reach(x, level, before)
             ok_a = ia in seen and not (wa and self.forward(x, ia) is False)
             ok_b = ib in seen and not (wb and self.forward(x, ib) is False)
             if not ok_a and not ok_b:
-                sx, sa, sb = self.site(x), self.site(ia), self.site(ib)
-                raise _Contradiction((sx, sa, sb), (
-                    f"no-sandwich rule: site ({sx[0]},{sx[1]}) (target {self.height[x]}) lies "
-                    f"between ({sa[0]},{sa[1]}) and ({sb[0]},{sb[1]}), and neither can be "
-                    f"reached from it through sites of target at least {level} (a neighbour "
-                    "forced to come before it, or out of reach)"))
+                self._both_out_of_reach(x, ia, ib, level)
             if not ok_a and wb:
                 changed = self.force(x, ib, "sandwich", ia, level) or changed
             elif not ok_b and wa:
                 changed = self.force(x, ia, "sandwich", ib, level) or changed
         return changed
+
+    def _both_out_of_reach(self, x: int, ia: int, ib: int, level: int) -> None:
+        sx, sa, sb = self.site(x), self.site(ia), self.site(ib)
+        raise _Contradiction((sx, sa, sb), (
+            f"no-sandwich rule: site ({sx[0]},{sx[1]}) (target {self.height[x]}) lies "
+            f"between ({sa[0]},{sa[1]}) and ({sb[0]},{sb[1]}), and neither can be "
+            f"reached from it through sites of target at least {level} (a neighbour "
+            "forced to come before it, or out of reach)"))
 
     def _ancestors(self, x: int, preds: list[list[int]]) -> set[int]:
         before: set[int] = set()
