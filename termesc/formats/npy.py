@@ -78,8 +78,9 @@ def read(data: bytes, path: str) -> Parsed:
                          "or booleans (pickled objects are never loaded)", path=path,
                          where="byte(0)")
     if dtype.kind not in "biu":
-        raise InputError("E305", f"unsupported .npy data type {dtype}: heights are integers",
-                         path=path, where="byte(0)")
+        # numpy makes float arrays by default (np.zeros, np.ones): say how to save integers.
+        raise InputError("E305", f"unsupported .npy data type {dtype}: heights are integers "
+                         "(save the array with .astype(int))", path=path, where="byte(0)")
     if len(shape) not in (2, 3):
         raise InputError("E305", f"unsupported array shape {shape}: need 2-D heights[y][x] "
                          "or 3-D occupancy[z][y][x]", path=path, where="byte(0)")
