@@ -363,3 +363,29 @@ def test_height_scale_fits_the_picture_and_ends_at_the_top_height(max_height: in
     assert all(s.w >= 1 for s in swatches)
     labels = [i.text for i in scene.items if isinstance(i, Text) and i.cls == "legend"]
     assert labels[-1] == str(max_height) and "1" in labels
+
+
+def test_an_exit_on_the_entry_site_gets_its_own_side() -> None:
+    from termesc.render.model import picture_input
+    from termesc.render.scene import Arrow, top_scene
+
+    doc = {"format": "termesc.structpath", "structure": {"name": "one", "heights": [[1]]},
+           "kind": "path", "entry": [0, 0], "exits": [[0, 0]], "edges": [], "path": [[0, 0]]}
+    scene = top_scene(picture_input(doc))
+    ground = {i.cls: i for i in scene.items if isinstance(i, Arrow) and i.cls in ("entry",
+                                                                                    "exit")}
+    entry, leave = ground["entry"], ground["exit"]
+    # the entry arrow points into the cell, the exit arrow away from it, on different sides
+    entry_dir = (entry.x1 - entry.x2, entry.y1 - entry.y2)
+    exit_dir = (leave.x2 - leave.x1, leave.y2 - leave.y1)
+    assert entry_dir[0] * exit_dir[0] + entry_dir[1] * exit_dir[1] == 0  # perpendicular
+
+
+def test_an_animation_of_a_long_wall_has_visible_cells() -> None:
+    from termesc.render.animate import MIN_CELL_PX, default_gif_cell_px, gif_size
+
+    cell = default_gif_cell_px(200, 1)
+    assert cell > 2 * MIN_CELL_PX
+    width, height = gif_size(200, 1, cell)
+    assert width <= 4 * 480 and height > 3 * cell
+    assert default_gif_cell_px(30, 30) == 480 // 32  # square grids are as before

@@ -52,11 +52,16 @@ MAX_SHADES = 240
 def default_gif_cell_px(width: int, depth: int) -> int:
     """Cell size for a ``width`` x ``depth`` grid (padded by one cell on each side).
 
-    >>> default_gif_cell_px(3, 3), default_gif_cell_px(82, 65)
-    (32, 5)
+    The padded grid gets about the area of a :data:`TARGET_PX` square, its longer side at most
+    four times that: a long thin wall gets cells big enough to see its robots.
+
+    >>> default_gif_cell_px(3, 3), default_gif_cell_px(82, 65), default_gif_cell_px(200, 1)
+    (32, 6, 9)
     """
     longest = max(width, depth) + 2
-    return max(MIN_CELL_PX, min(MAX_CELL_PX, TARGET_PX // longest))
+    by_area = math.isqrt(TARGET_PX * TARGET_PX // ((width + 2) * (depth + 2)))
+    by_side = max(4 * TARGET_PX // longest, TARGET_PX // longest)
+    return max(MIN_CELL_PX, min(MAX_CELL_PX, by_area, by_side))
 
 
 def gif_size(width: int, depth: int, cell_px: int) -> tuple[int, int]:

@@ -95,13 +95,17 @@ class PictureInput:
                     queue.append((nx, ny))
         return out
 
-    def ground_direction(self, site: Site, outside: npt.NDArray[np.bool_]) -> Site | None:
-        """An offset from ``site`` to an outside ground cell (N, E, S, W order), if any."""
+    def ground_direction(self, site: Site, outside: npt.NDArray[np.bool_],
+                         avoid: Site | None = None) -> Site | None:
+        """An offset from ``site`` to an outside ground cell (N, E, S, W order), if any.
+
+        ``avoid`` is taken only when no other side is open (an exit on the entry site draws
+        its arrow on another side than the entry's, so the two do not overlap).
+        """
         x, y = site
-        for dx, dy in OFFSETS:
-            if outside[y + dy + 1, x + dx + 1]:
-                return (dx, dy)
-        return None
+        open_sides = [(dx, dy) for dx, dy in OFFSETS if outside[y + dy + 1, x + dx + 1]]
+        preferred = [d for d in open_sides if d != avoid] or open_sides
+        return preferred[0] if preferred else None
 
 
 def _fail(message: str, where: str | None = None) -> InputError:

@@ -231,9 +231,10 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
     outside = pic.outside()
     ground_px = max(1.5, round(cell / 10, 2))
     ground_head = max(3.0, round(cell * 0.28, 2))
+    entry_side = None
     if pic.entry is not None:
         ex, ey = centre(pic.entry)
-        d = pic.ground_direction(pic.entry, outside)
+        d = entry_side = pic.ground_direction(pic.entry, outside)
         if d is not None:
             items.append(Arrow(_round(ex + d[0] * cell * 0.95), _round(ey + d[1] * cell * 0.95),
                                _round(ex + d[0] * cell * 0.3), _round(ey + d[1] * cell * 0.3),
@@ -244,7 +245,8 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
                             _round(r), c.ENTRY, cls="entry-marker"))
     for site in pic.exits:
         ex, ey = centre(site)
-        d = pic.ground_direction(site, outside)
+        d = pic.ground_direction(site, outside,
+                                 avoid=entry_side if site == pic.entry else None)
         if d is not None:
             items.append(Arrow(_round(ex + d[0] * cell * 0.3), _round(ey + d[1] * cell * 0.3),
                                _round(ex + d[0] * cell * 0.95), _round(ey + d[1] * cell * 0.95),
