@@ -389,3 +389,15 @@ def test_an_animation_of_a_long_wall_has_visible_cells() -> None:
     width, height = gif_size(200, 1, cell)
     assert width <= 4 * 480 and height > 3 * cell
     assert default_gif_cell_px(30, 30) == 480 // 32  # square grids are as before
+
+
+@pytest.mark.parametrize("extra", [["--junit", "{d}/a.hmap"], ["--sarif", "{d}/a.hmap"],
+                                   ["--junit", "{d}/r.xml", "--sarif", "{d}/r.xml"]])
+def test_check_never_writes_a_report_over_a_design_or_over_the_other_report(
+        tmp_path: Path, extra: list[str]) -> None:
+    design = tmp_path / "a.hmap"
+    design.write_text("1 1\n")
+    r = CliRunner().invoke(main, ["check", str(tmp_path), *[a.format(d=tmp_path) for a in extra]])
+    assert r.exit_code == 2, r.output
+    assert "error[E503]: " in r.output
+    assert design.read_text() == "1 1\n" and not (tmp_path / "r.xml").exists()

@@ -108,6 +108,14 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
             raise InputError("E005", "is a folder: give the report a file name",
                              path=str(report_path))
     designs, skipped = discover(paths, patterns=patterns)
+    inputs = {p.resolve() for p in designs}
+    for report_path in (junit_path, sarif_path):
+        if report_path is not None and report_path.resolve() in inputs:
+            raise UsageError("E503", "the report would overwrite a design being checked",
+                             path=str(report_path))
+    if junit_path is not None and sarif_path is not None \
+            and junit_path.resolve() == sarif_path.resolve():
+        raise UsageError("E503", "--junit and --sarif name the same file", path=str(junit_path))
     if not as_json:
         for s in skipped:
             click.echo(f"SKIP     {_one_line(s.path.as_posix())}: {s.reason}")
