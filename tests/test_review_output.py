@@ -401,3 +401,13 @@ def test_check_never_writes_a_report_over_a_design_or_over_the_other_report(
     assert r.exit_code == 2, r.output
     assert "error[E503]: " in r.output
     assert design.read_text() == "1 1\n" and not (tmp_path / "r.xml").exists()
+
+
+def test_render_never_draws_over_its_own_input(tmp_path: Path, samples_dir: Path) -> None:
+    src = tmp_path / "pyramid.png"
+    shutil.copy(samples_dir / "pyramid.png", src)
+    before = src.read_bytes()
+    r = CliRunner().invoke(main, ["render", str(src), "-o", str(tmp_path / "." / "pyramid.png")])
+    assert r.exit_code == 2, r.output
+    assert "error[E503]: the picture would overwrite the file it is drawn from" in r.output
+    assert src.read_bytes() == before

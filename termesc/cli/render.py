@@ -28,6 +28,9 @@ def render(file: str, output: str, view: str, cell_px: int | None,
     from termesc.render import render as draw
     from termesc.render.source import read_picture_source
 
+    if Path(output).resolve() == Path(file).resolve():
+        raise UsageError("E503", "the picture would overwrite the file it is drawn from",
+                         path=output)
     if Path(output).is_dir():
         raise InputError("E005", "is a folder: give the picture a file name", path=output)
     output_format(output)  # a wrong extension is refused before any reading
