@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -170,14 +171,17 @@ def fit_exponent(rows: list[dict[str, Any]], key: Callable[[dict[str, Any]], flo
     return slope
 
 
-def render(rows: list[dict[str, Any]], wall_s: float) -> str:
+def render(rows: list[dict[str, Any]], wall_s: float,
+           load: tuple[float, float] | None = None) -> str:
     lines = [
         "# Graph compiler performance",
         "",
         "Written by `benchmarks/bench_graph.py` (do not edit by hand; rerun it). "
         f"Machine: {platform.machine()}, {platform.python_implementation()} "
         f"{platform.python_version()}, 2 shared cores, each step run once. "
-        f"Whole run: {wall_s:.0f} s.",
+        f"Whole run: {wall_s:.0f} s"
+        + (f"; load average {load[0]:.2f} at the start, {load[1]:.2f} at the end (other work "
+           "shares the machine)." if load is not None else "."),
         "",
         "Columns (seconds): *graph* is `compile_graph` alone; *verify* the independent static "
         "verifier on the document (exhaustive only for <= 40 blocks); *json* the "
@@ -232,6 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json-max-sites", type=int, default=150_000)
     parser.add_argument("--out", default=str(OUT))
     args = parser.parse_args(argv)
+    load_start = os.getloadavg()[0]
     start = time.perf_counter()
     rows: list[dict[str, Any]] = []
     json_rate: list[float] = []
@@ -243,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{case.group:10} {case.name:36} {row['sites']:>9,} {row['status']:10} "
               f"graph {row['graph_s']:7.2f}s verify {row['verify_s']:6.2f}s "
               f"json {row['json_s']:7.2f}s", flush=True)
-    text = render(rows, time.perf_counter() - start)
+    text = render(rows, time.perf_counter() - start, (load_start, os.getloadavg()[0]))
     if not args.only:
         atomic_write_text(Path(args.out), text)
     else:
