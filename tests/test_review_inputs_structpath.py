@@ -248,3 +248,22 @@ def test_one_state_is_singular(tmp_path: Path) -> None:
                           encoding="utf-8")
     result = _cli("verify", str(structure), str(structpath), "--exhaustive")
     assert result.exit_code == 0 and "(1 state)" in result.output
+
+
+def test_verify_places_a_misfit_at_its_line(line_files: tuple[Path, Path],
+                                            tmp_path: Path) -> None:
+    _, structpath = line_files
+    doc = line_doc()
+    text = json.dumps(doc, indent=2)
+    structpath.write_text(text, encoding="utf-8")
+    other = tmp_path / "bump.hmap"
+    other.write_text("1 2 1\n", encoding="utf-8")
+    result = _cli("verify", str(other), str(structpath))
+    assert result.exit_code == 3
+    from termesc.verify import locate
+
+    found = locate(text, ["structure", "heights", 0, 1])
+    assert found is not None
+    assert (f"{structpath}:{found[0]}:{found[1]}: error[E403]: structpath does not fit its "
+            "structure at /structure/heights/0/1: heights of (x=1, y=0) is 1 here but 2 in "
+            "the structure (1 cell differs)") in result.output

@@ -21,7 +21,6 @@ from termesc.errors import (
     EXIT_OK,
     EXIT_REJECTED,
     InputError,
-    TermescError,
     UsageError,
 )
 from termesc.fileio import atomic_write_text
@@ -172,27 +171,10 @@ def _run(document: dict[str, Any], structpath: str, robots: int, cache_distance:
         if progress is not None:
             click.echo("", err=True)
     except InputError as err:
-        raise _placed(err.with_path(structpath), structpath) from None
+        from termesc.verify.document import placed_in_file
+
+        raise placed_in_file(err.with_path(structpath), structpath) from None
     return report
-
-
-def _placed(err: TermescError, structpath: str) -> TermescError:
-    """The error with the line and column of its JSON pointer in the structpath file."""
-    pointer = (err.details or {}).get("pointer")
-    if not isinstance(pointer, str) or err.location.line is not None:
-        return err
-    from termesc.errors import Location
-    from termesc.verify import locate
-
-    try:
-        text = Path(structpath).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
-        return err
-    parts: list[str | int] = [int(p) if p.isdigit() else p for p in pointer.split("/")[1:]]
-    found = locate(text, parts)
-    if found is not None:
-        err.location = Location(err.location.path, found[0], found[1], err.location.where)
-    return err
 
 
 COMMANDS: list[click.Command] = [simulate]

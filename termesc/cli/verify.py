@@ -9,9 +9,10 @@ from collections.abc import Callable
 import click
 
 from termesc.cli import report_errors
-from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED
+from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, InputError
 from termesc.verify import METHODS, VerifyReport, load_document
 from termesc.verify import verify as verify_document
+from termesc.verify.document import placed_in_file
 
 
 def _progress_printer() -> Callable[[int], None] | None:
@@ -90,9 +91,12 @@ def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_stat
         structure.validate()
         document = load_document(structpath_file)
         progress = _progress_printer() if exhaustive else None
-        report = verify_document(structure, document, exhaustive=exhaustive,
-                                 max_states=max_states, path=structpath_file,
-                                 progress=progress, method=method)
+        try:
+            report = verify_document(structure, document, exhaustive=exhaustive,
+                                     max_states=max_states, path=structpath_file,
+                                     progress=progress, method=method)
+        except InputError as err:
+            raise placed_in_file(err, structpath_file) from None
     if progress is not None:
         click.echo("\r\033[K", err=True, nl=False)
     if as_json:

@@ -25,12 +25,12 @@ from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from itertools import chain
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 
-from termesc.errors import InputError
+from termesc.errors import InputError, Location, TermescError
 from termesc.structure import Site, Structure
 
 SCHEMA_PATH = Path(__file__).resolve().parents[2] / "grammars" / "structpath.schema.json"
@@ -40,6 +40,7 @@ _BIG_ARRAYS = (("structure", "heights"), ("structure", "temporary"), ("edges",),
                ("exits",))
 
 IdArray = npt.NDArray[np.int64]
+ErrorT = TypeVar("ErrorT", bound=TermescError)
 #: The schema's bounds: heights as the readers allow, coordinates within a 4096-cell side.
 MAX_HEIGHT = 4096
 MAX_COORDINATE = 4095
@@ -418,6 +419,24 @@ def locate(text: str, pointer_parts: Sequence[str | int]) -> tuple[int, int] | N
     return line, pos - (text.rfind("\n", 0, pos) + 1) + 1
 
 
+def placed_in_file(err: ErrorT, path: str | Path) -> ErrorT:
+    """``err`` with the line and column of its JSON pointer (``details["pointer"]``) in the
+    file at ``path``, when it has a pointer and no line yet and the file can be read."""
+    pointer = (err.details or {}).get("pointer")
+    if not isinstance(pointer, str) or err.location.line is not None:
+        return err
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return err
+    parts: list[str | int] = [int(p) if p.isdigit() else p.replace("~1", "/").replace("~0", "~")
+                              for p in pointer.split("/")[1:] if p != ""]
+    found = locate(text, parts)
+    if found is not None:
+        err.location = Location(err.location.path, found[0], found[1], err.location.where)
+    return err
+
+
 # -- parsing ------------------------------------------------------------------------------------
 
 def _fit_error(message: str, pointer: str, path: str | None) -> InputError:
@@ -449,8 +468,9 @@ def _compare(embedded: npt.NDArray[np.int64], actual: npt.NDArray[np.int64], key
     differ = np.argwhere(embedded != actual)
     if len(differ):
         y, x = (int(v) for v in differ[0])
+        count = f"{len(differ)} cell{'s differ' if len(differ) != 1 else ' differs'}"
         raise _fit_error(f"{key} of (x={x}, y={y}) is {embedded[y, x]} here but "
-                         f"{actual[y, x]} in the structure ({len(differ)} cells differ)",
+                         f"{actual[y, x]} in the structure ({count})",
                          f"/structure/{key}/{y}/{x}", path)
 
 
