@@ -411,3 +411,15 @@ def test_render_never_draws_over_its_own_input(tmp_path: Path, samples_dir: Path
     assert r.exit_code == 2, r.output
     assert "error[E503]: the picture would overwrite the file it is drawn from" in r.output
     assert src.read_bytes() == before
+
+
+def test_github_annotation_escapes_carriage_returns_in_file_and_message() -> None:
+    from termesc.check import DesignOutcome
+    from termesc.reports import github_annotation
+
+    o = DesignOutcome("d/a\r,b:c.hmap", "fail", 1, "E501", "first\r\nsecond: 100%", line=2,
+                      col=3)
+    line = github_annotation(o)
+    assert line == ("::error file=d/a%0D%2Cb%3Ac.hmap,line=2,col=3,title=termesc E501"
+                    "::first%0D%0Asecond: 100%25")
+    assert "\r" not in line and "\n" not in line
