@@ -423,3 +423,25 @@ def test_github_annotation_escapes_carriage_returns_in_file_and_message() -> Non
     assert line == ("::error file=d/a%0D%2Cb%3Ac.hmap,line=2,col=3,title=termesc E501"
                     "::first%0D%0Asecond: 100%25")
     assert "\r" not in line and "\n" not in line
+
+
+@pytest.mark.parametrize("cell_px", [12, 25, 48])
+def test_png_hatching_stays_inside_the_temporary_cells(cell_px: int) -> None:
+    import numpy as np
+
+    from termesc.render import colours
+    from termesc.render.model import picture_input
+    from termesc.render.raster import draw_scene
+    from termesc.render.scene import Hatch, top_scene
+    from termesc.structure import Structure
+
+    s = Structure(heights=np.array([[1, 1, 1]]), temporary=np.array([[0, 2, 1]]), name="t")
+    scene = top_scene(picture_input(s), cell_px, show_numbers=False)
+    hatches = [i for i in scene.items if isinstance(i, Hatch)]  # two cells and the legend key
+    assert len(hatches) == 3
+    pixels = np.asarray(draw_scene(scene))
+    ink = np.all(pixels == colours.hex_to_rgb(colours.HATCH), axis=2)
+    inside = np.zeros_like(ink)
+    for h in hatches:
+        inside[int(h.y):int(h.y + h.h), int(h.x):int(h.x + h.w)] = True
+    assert ink.any() and not (ink & ~inside).any()

@@ -35,7 +35,8 @@ def _rgb(colour: str) -> RGB:
 def _hatch(draw: ImageDraw.ImageDraw, item: Hatch) -> None:
     """Lines x + y = s across the rectangle, ``spacing_px`` apart (perpendicular distance)."""
     step = item.spacing_px * math.sqrt(2.0)
-    x0, y0, x1, y1 = item.x, item.y, item.x + item.w, item.y + item.h
+    # the last pixel row and column of the rectangle, as for Rect: the lines stay inside it
+    x0, y0, x1, y1 = item.x, item.y, item.x + item.w - 1, item.y + item.h - 1
     width = max(1, round(item.spacing_px / 7))
     s = x0 + y0 + step / 2
     colour = _rgb(item.colour)
