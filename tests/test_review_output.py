@@ -425,7 +425,7 @@ def test_github_annotation_escapes_carriage_returns_in_file_and_message() -> Non
     assert "\r" not in line and "\n" not in line
 
 
-@pytest.mark.parametrize("cell_px", [12, 25, 48])
+@pytest.mark.parametrize("cell_px", [12, 25, 48, 100])
 def test_png_hatching_stays_inside_the_temporary_cells(cell_px: int) -> None:
     import numpy as np
 

@@ -32,19 +32,23 @@ def _rgb(colour: str) -> RGB:
     return hex_to_rgb(colour)
 
 
-def _hatch(draw: ImageDraw.ImageDraw, item: Hatch) -> None:
-    """Lines x + y = s across the rectangle, ``spacing_px`` apart (perpendicular distance)."""
+def _hatch(image: Image.Image, item: Hatch) -> None:
+    """Lines x + y = s across the rectangle, ``spacing_px`` apart (perpendicular distance).
+
+    Drawn into a mask of the rectangle's own size, so that thick lines are cut at its edges.
+    """
+    left, top = round(item.x), round(item.y)
+    w, h = max(1, round(item.w)), max(1, round(item.h))
+    mask = Image.new("L", (w, h), 0)
+    pen = ImageDraw.Draw(mask)
     step = item.spacing_px * math.sqrt(2.0)
-    # the last pixel row and column of the rectangle, as for Rect: the lines stay inside it
-    x0, y0, x1, y1 = item.x, item.y, item.x + item.w - 1, item.y + item.h - 1
     width = max(1, round(item.spacing_px / 7))
-    s = x0 + y0 + step / 2
-    colour = _rgb(item.colour)
-    while s < x1 + y1:
-        lo, hi = max(x0, s - y1), min(x1, s - y0)
-        if lo <= hi:
-            draw.line([(lo, s - lo), (hi, s - hi)], fill=colour, width=width)
+    s = step / 2
+    while s < w + h:
+        # the segment of x + y = s that crosses the mask, extended past it: the mask cuts it
+        pen.line([(s + width, -width), (-width, s + width)], fill=255, width=width)
         s += step
+    image.paste(_rgb(item.colour), (left, top, left + w, top + h), mask)
 
 
 def _arrow(draw: ImageDraw.ImageDraw, item: Arrow) -> None:
@@ -80,7 +84,7 @@ def draw_scene(scene: Scene) -> Image.Image:
                 draw.rectangle(outer, outline=_rgb(item.stroke),
                                width=max(1, round(item.stroke_px)))
         elif isinstance(item, Hatch):
-            _hatch(draw, item)
+            _hatch(image, item)
         elif isinstance(item, Arrow):
             _arrow(draw, item)
         elif isinstance(item, Circle):
