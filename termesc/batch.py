@@ -261,6 +261,8 @@ def manifest_document(result: BatchResult, in_dir: str) -> dict[str, Any]:
         "input_dir": in_dir,
         "summary": result.counts(),
         "inputs": entries,
+        # files in the input folder that are not designs (as `termesc check` skips them)
+        "skipped": sorted(result.skipped_files),
         "run": {"compiled": len(result.compiled), "up_to_date": len(result.up_to_date),
                 "interrupted": result.interrupted, "seconds": round(result.seconds, 3)},
     }

@@ -445,3 +445,13 @@ def test_png_hatching_stays_inside_the_temporary_cells(cell_px: int) -> None:
     for h in hatches:
         inside[int(h.y):int(h.y + h.h), int(h.x):int(h.x + h.w)] = True
     assert ink.any() and not (ink & ~inside).any()
+
+
+def test_the_manifest_lists_the_files_that_are_not_designs(inline: None, tmp_path: Path) -> None:
+    root = _good_tree(tmp_path)
+    (root / "notes.md").write_text("# notes\n")
+    (root / "old.hmap.structpath.json").write_text("{}\n")
+    run_batch(root, tmp_path / "out", BatchOptions(time_limit_s=5))
+    doc = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert doc["skipped"] == ["notes.md", "old.hmap.structpath.json"]
+    assert [e["path"] for e in doc["inputs"]] == ["line.hmap"]
