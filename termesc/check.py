@@ -188,6 +188,9 @@ def discover(paths: Iterable[str | os.PathLike[str]], exclude: Sequence[Path] = 
             elif f.is_dir():
                 skipped.append(Skipped(f, "output folder of termesc batch (holds its "
                                           "manifest), not designs"))
+            elif f.exists() and not f.is_file():
+                # reading a named pipe would wait for a writer forever: CI would hang
+                skipped.append(Skipped(f, "not a regular file (a pipe, socket or device)"))
             elif f.name.endswith(NOT_DESIGNS):
                 skipped.append(Skipped(f, "structpath file, not a design"))
             elif f.name == MANIFEST_NAME and _is_batch_manifest(f):
@@ -385,6 +388,10 @@ def check_design(path: Path, settings: CheckSettings, *, shown_as: str | None = 
     if path.is_symlink() and not path.exists():
         return DesignOutcome(shown, "error", EXIT_INPUT, "E001",
                              f"broken symbolic link to {os.readlink(path)}",
+                             seconds=time.perf_counter() - start, line=1)
+    if path.exists() and not path.is_file() and not path.is_dir():
+        return DesignOutcome(shown, "error", EXIT_INPUT, "E002",
+                             "not a regular file (a pipe, socket or device): not read",
                              seconds=time.perf_counter() - start, line=1)
     try:
         structure = load(str(path))

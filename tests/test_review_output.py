@@ -455,3 +455,18 @@ def test_the_manifest_lists_the_files_that_are_not_designs(inline: None, tmp_pat
     doc = json.loads((tmp_path / "out" / "manifest.json").read_text())
     assert doc["skipped"] == ["notes.md", "old.hmap.structpath.json"]
     assert [e["path"] for e in doc["inputs"]] == ["line.hmap"]
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="named pipes")
+def test_a_named_pipe_is_never_read(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "d").mkdir()
+    (tmp_path / "d" / "a.hmap").write_text("1 1\n")
+    os.mkfifo(tmp_path / "d" / "pipe.hmap")
+    designs, skipped = discover([tmp_path / "d"])
+    assert designs == [tmp_path / "d" / "a.hmap"]
+    assert [s.reason for s in skipped] == ["not a regular file (a pipe, socket or device)"]
+    # named on the command line, it is an error of its own, not a hang
+    r = CliRunner().invoke(main, ["check", "d/pipe.hmap", "d/a.hmap"])
+    assert r.exit_code == 3, r.output
+    assert "ERROR    d/pipe.hmap:1  [E002]" in r.output
