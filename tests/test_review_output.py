@@ -470,3 +470,12 @@ def test_a_named_pipe_is_never_read(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     r = CliRunner().invoke(main, ["check", "d/pipe.hmap", "d/a.hmap"])
     assert r.exit_code == 3, r.output
     assert "ERROR    d/pipe.hmap:1  [E002]" in r.output
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="named pipes")
+def test_render_refuses_a_named_pipe(tmp_path: Path) -> None:
+    os.mkfifo(tmp_path / "pipe.hmap")
+    r = CliRunner().invoke(main, ["render", str(tmp_path / "pipe.hmap"), "-o",
+                                  str(tmp_path / "x.png")])
+    assert r.exit_code == 3, r.output
+    assert "pipe.hmap: error[E002]: not a regular file" in r.output

@@ -43,6 +43,9 @@ def read_picture_source(path: str | Path) -> Structure | dict[str, Any]:
         raise InputError("E001", "file not found", path=name)
     if p.is_dir():
         raise InputError("E002", "is a directory, not a file", path=name)
+    if not p.is_file():
+        # a named pipe would wait for a writer forever
+        raise InputError("E002", "not a regular file (a pipe, socket or device)", path=name)
     if is_structpath_file(p):
         from termesc.verify import load_document
 
