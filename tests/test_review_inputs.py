@@ -245,3 +245,11 @@ def test_error_messages_do_not_repeat_a_huge_value(tmp_path: Path) -> None:
 def test_deep_nesting_is_an_input_error(tmp_path: Path, name: str, text: str) -> None:
     err = _error(_write(tmp_path, name, text.encode()))
     assert err.code == "E301"
+
+
+def test_a_layer_written_with_blanks_gets_a_hint(tmp_path: Path) -> None:
+    err = _error(_write(tmp_path, "a.layers", b"# name: t\n# # #\n#\t.\n"))
+    assert (err.code, err.location.line) == ("E201", 2)
+    assert "write rows without blanks" in err.message
+    err = _error(_write(tmp_path, "b.layers", b"# only a comment\n"))
+    assert err.code == "E201" and "blanks" not in err.message

@@ -29,6 +29,8 @@ ROW = re.compile(r"^[#+.]+$")
 SYMBOLS = {"#": 1, "+": 2, ".": 0}
 #: A ``# z=N`` comment also starts a new layer, blank line or not.
 LAYER_MARK = re.compile(r"^#\s*z\s*=", re.IGNORECASE)
+#: A comment that looks like a row written with blanks between its cells (``# # #``).
+ROWLIKE_COMMENT = re.compile(r"^#(?:[ \t]+[#+.])+$")
 
 
 def _is_comment(raw: str) -> bool:
@@ -73,7 +75,12 @@ def parse(text: str, path: str) -> Parsed:
         slices[-1].append((number, row))
     slices = [s for s in slices if s]
     if not slices:
-        raise InputError("E201", "empty structure: no voxel layers", path=path)
+        rowlike = next((number for number, raw in enumerate(text.splitlines(), start=1)
+                        if ROWLIKE_COMMENT.match(raw.rstrip())), None)
+        hint = ("; a line that starts with '#' and a blank is a comment, so write rows "
+                "without blanks" if rowlike is not None else "")
+        raise InputError("E201", f"empty structure: no voxel layers{hint}", path=path,
+                         line=rowlike, col=1 if rowlike is not None else None)
     first = slices[0]
     width = len(first[0][1])
     for z, layer in enumerate(slices):
