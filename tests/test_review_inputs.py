@@ -253,3 +253,12 @@ def test_a_layer_written_with_blanks_gets_a_hint(tmp_path: Path) -> None:
     assert "write rows without blanks" in err.message
     err = _error(_write(tmp_path, "b.layers", b"# only a comment\n"))
     assert err.code == "E201" and "blanks" not in err.message
+
+
+def test_a_csv_header_row_gets_a_hint(tmp_path: Path) -> None:
+    err = _error(_write(tmp_path, "a.csv", b"x,y,z\n1,1,1\n"))
+    assert (err.code, err.location.line, err.location.col) == ("E101", 1, 1)
+    assert "looks like a header" in err.message
+    assert load(_write(tmp_path, "b.csv", b"# x,y,z\n1,1,1\n")).heights.tolist() == [[1, 1, 1]]
+    err = _error(_write(tmp_path, "c.csv", b"1,x,1\n"))
+    assert err.code == "E101" and "header" not in err.message

@@ -89,7 +89,16 @@ def parse(text: str, path: str) -> Parsed:
             tokens = [tok for tok, _ in _split(raw, sep)]
         else:
             tokens = [piece.strip() for piece in raw.split(sep)]
-        row = parse_row([tok or "." for tok in tokens], _columns(raw, sep), path, number)
+        try:
+            row = parse_row([tok or "." for tok in tokens], _columns(raw, sep), path, number)
+        except InputError as err:
+            if not rows and err.code == "E101" and not any(t[:1].isdigit() for t in tokens):
+                # a spreadsheet's header row: say what to do with it
+                raise InputError("E101", f"{err.message}; the first row looks like a header: "
+                                 "a height map has none (make it a '# ' comment)",
+                                 path=path, line=err.location.line,
+                                 col=err.location.col) from None
+            raise
         width = len(rows[0].heights) if rows else len(tokens)
         if len(tokens) != width:
             col = row.columns()[width] if len(tokens) > width else len(raw.rstrip()) + 1
