@@ -333,3 +333,24 @@ def test_samurai_is_proven_infeasible_by_propagation(peer_dir: Path) -> None:
     assert result.status == "infeasible"
     assert result.engine == "graph-proofs"
     assert "site (9,16) (target 18) lies between (9,15) and (9,17)" in result.reason
+
+
+#: the corner (2,3) of a 4-high band: each of its walkable neighbours has, on the far side, a
+#: 2 that is cut off at level 2, so each must lead into the corner, which is left without a
+#: successor (the shape of Vittoria's 15 wall at (27,37))
+BAND_CORNER = [[1, 1, 1, 1, 1, 1], [1, 2, 1, 1, 1, 1], [1, 3, 1, 1, 1, 1], [2, 4, 4, 1, 1, 1],
+               [1, 1, 4, 3, 2, 1], [1, 1, 2, 1, 1, 1], [1, 1, 1, 1, 1, 1]]
+
+
+def test_band_corner_without_a_possible_successor_is_proven() -> None:
+    from termesc.search.graph_cpsat import solve_cpsat
+    from termesc.search.graph_proofs import cut_proof, forced_proof, quick_proof
+
+    grid = SiteGrid.from_structure(Structure.from_rows(BAND_CORNER))
+    assert quick_proof(grid, None) is None and cut_proof(grid, None) is None
+    proof = forced_proof(grid, None)
+    assert proof is not None
+    assert proof.sites == ((2, 3), (1, 3), (2, 4))
+    assert "has no possible successor" in proof.message
+    assert "(0,3) can never be reached from there at level 2" in proof.message
+    assert solve_cpsat(grid, None, time_limit_s=30).status == "infeasible"
