@@ -267,3 +267,24 @@ def test_verify_places_a_misfit_at_its_line(line_files: tuple[Path, Path],
     assert (f"{structpath}:{found[0]}:{found[1]}: error[E403]: structpath does not fit its "
             "structure at /structure/heights/0/1: heights of (x=1, y=0) is 1 here but 2 in "
             "the structure (1 cell differs)") in result.output
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "mkfifo"), reason="named pipes")
+@pytest.mark.parametrize("command", ["info", "verify-structure", "verify-structpath",
+                                     "simulate", "convert"])
+def test_a_named_pipe_is_refused_not_waited_on(line_files: tuple[Path, Path], tmp_path: Path,
+                                               command: str) -> None:
+    import os
+
+    structure, structpath = line_files
+    pipe = tmp_path / "pipe.json"
+    os.mkfifo(pipe)
+    args = {"info": ["info", str(pipe)],
+            "verify-structure": ["verify", str(pipe), str(structpath)],
+            "verify-structpath": ["verify", str(structure), str(pipe)],
+            "simulate": ["simulate", str(pipe)],
+            "convert": ["convert", str(pipe), str(tmp_path / "out.csv")]}[command]
+    result = _cli(*args)
+    assert result.exit_code == 3
+    assert f"{pipe}: error[E002]: not a regular file" in result.output
+    assert not (tmp_path / "out.csv").exists()

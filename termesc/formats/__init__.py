@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import re
+import stat
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -79,6 +80,7 @@ def _read_bytes(path: str | os.PathLike[str]) -> bytes:
     where = str(path)
     if not where:  # Path("") is the current folder: "it is a directory" would mislead
         raise InputError("E001", "no file name given (the name is empty)")
+    _refuse_special(path)
     try:
         return Path(path).read_bytes()
     except FileNotFoundError as exc:
@@ -87,6 +89,18 @@ def _read_bytes(path: str | os.PathLike[str]) -> bytes:
         raise InputError("E002", "cannot read: it is a directory", path=where) from exc
     except OSError as exc:
         raise InputError("E002", f"cannot read: {exc.strerror or exc}", path=where) from exc
+
+
+def _refuse_special(path: str | os.PathLike[str]) -> None:
+    """E002 for a named pipe, socket or device: reading one could wait for a writer forever
+    (standard input is read through ``-`` in the command line instead)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return  # reading reports it (missing, no permission)
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        raise InputError("E002", "not a regular file (a pipe, socket or device)",
+                         path=str(path))
 
 
 def detect_bytes(data: bytes, path: str | os.PathLike[str]) -> str:

@@ -135,6 +135,9 @@ def load_document(path: str | Path) -> dict[str, Any]:
     if not name:  # Path("") is the current folder: "it is a directory" would mislead
         raise InputError("E001", "no structpath file name given (the name is empty)")
     try:
+        if not Path(path).is_file() and Path(path).exists() and not Path(path).is_dir():
+            # a named pipe would wait for a writer forever
+            raise InputError("E002", "not a regular file (a pipe, socket or device)", path=name)
         data = Path(path).read_bytes()
     except FileNotFoundError as exc:
         raise InputError("E001", "structpath file not found", path=name) from exc
