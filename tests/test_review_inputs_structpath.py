@@ -288,3 +288,9 @@ def test_a_named_pipe_is_refused_not_waited_on(line_files: tuple[Path, Path], tm
     assert result.exit_code == 3
     assert f"{pipe}: error[E002]: not a regular file" in result.output
     assert not (tmp_path / "out.csv").exists()
+
+
+def test_an_absurd_robot_count_is_a_usage_error(line_files: tuple[Path, Path]) -> None:
+    _, structpath = line_files
+    result = _cli("simulate", str(structpath), "--robots", "100000000")
+    assert result.exit_code == 2 and "--robots" in result.output

@@ -28,6 +28,8 @@ from termesc.simulate import SimulationReport, build_world
 from termesc.simulate.engine import default_step_limit
 from termesc.simulate.report import STEP_LIMIT
 
+#: More robots than this would only fill memory (each is simulated): a typo, not a study.
+MAX_ROBOTS = 1_000_000
 #: Frames an animation aims for when ``--frame-every`` is not given.
 TARGET_FRAMES = 300
 
@@ -88,8 +90,8 @@ def _auto_frame_every(document: dict[str, Any], robots: int, cache_distance: int
 
 @click.command()
 @click.argument("structpath", type=click.Path(dir_okay=False, path_type=str))
-@click.option("--robots", "-k", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Number of robots.")
+@click.option("--robots", "-k", type=click.IntRange(min=1, max=MAX_ROBOTS), default=1,
+              show_default=True, help=f"Number of robots (at most {MAX_ROBOTS:,}).")
 @click.option("--cache-distance", "-L", "cache_distance", type=click.IntRange(min=1),
               default=10, show_default=True,
               help="Steps for the round trip to the block cache.")
