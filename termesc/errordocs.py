@@ -36,6 +36,8 @@ def render() -> str:
         "| 3 | input error: a file cannot be read or does not make sense |",
         "| 4 | search gave up: time limit or state budget ran out without a verdict |",
         "| 70 | internal error: a bug in termesc (please report it) |",
+        "| 130 | interrupted (Ctrl-C or SIGTERM); nothing half-written is left |",
+        "| 141 | the reader of standard output closed it early (e.g. piped into `head`) |",
         "",
     ]
     for prefix, (title, exit_code) in GROUPS.items():

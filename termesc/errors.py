@@ -20,6 +20,8 @@ EXIT_USAGE = 2
 EXIT_INPUT = 3
 EXIT_GAVE_UP = 4
 EXIT_INTERNAL = 70
+EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141
 
 #: Every error code termesc emits, with a one-line meaning. ``docs/errors.md`` lists them all
 #: (a test keeps the two in step). Codes are grouped by hundreds:

@@ -14,7 +14,13 @@ from typing import Any, TypeVar
 import click
 
 from termesc import __version__
-from termesc.errors import EXIT_INTERNAL, EXIT_USAGE, TermescError
+from termesc.errors import (
+    EXIT_BROKEN_PIPE,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_USAGE,
+    TermescError,
+)
 
 COMMAND_MODULES = ("info", "compile", "verify", "simulate", "render", "check")
 
@@ -41,7 +47,13 @@ def report_errors(func: F) -> F:
             raise
         except KeyboardInterrupt:
             click.echo("termesc: interrupted", err=True)
-            sys.exit(130)
+            sys.exit(EXIT_INTERRUPTED)
+        except BrokenPipeError:
+            # the reader of our output went away (e.g. `termesc check | head`): stop quietly,
+            # and keep Python from complaining again when it flushes stdout at exit
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            sys.exit(EXIT_BROKEN_PIPE)
         except Exception as exc:  # the last line of defence: no traceback for users
             if os.environ.get("TERMESC_DEBUG"):
                 raise

@@ -9,6 +9,7 @@ CP-SAT model) import ortools.
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
@@ -77,8 +78,9 @@ class CompileResult:
 def _check_options(structure: Structure, options: CompileOptions) -> None:
     if options.mode not in MODES:
         raise UsageError("E503", f"unknown mode {options.mode!r}; choose one of {MODES}")
-    if options.time_limit_s <= 0:
-        raise UsageError("E503", "time limit must be positive")
+    if not math.isfinite(options.time_limit_s) or options.time_limit_s <= 0:
+        raise UsageError("E503", f"time limit must be a positive number of seconds, "
+                                 f"not {options.time_limit_s}")
     for label, site in (("entry", options.entry), ("exit", options.exit)):
         if site is not None and site not in structure.entry_candidates:
             raise UsageError(

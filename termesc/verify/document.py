@@ -33,7 +33,8 @@ import numpy.typing as npt
 from termesc.errors import InputError, Location, TermescError
 from termesc.structure import Site, Structure
 
-SCHEMA_PATH = Path(__file__).resolve().parents[2] / "grammars" / "structpath.schema.json"
+# termesc/grammars links to the top-level grammars/ folder and is shipped as package data
+SCHEMA_PATH = Path(__file__).resolve().parents[1] / "grammars" / "structpath.schema.json"
 #: Documents with fewer array items than this are validated by jsonschema alone.
 FULL_SCHEMA_MAX_ITEMS = 2_000
 _BIG_ARRAYS = (("structure", "heights"), ("structure", "temporary"), ("edges",), ("path",),
