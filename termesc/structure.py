@@ -152,52 +152,73 @@ class Structure:
     # -- connectivity ----------------------------------------------------------------------------
     @cached_property
     def component_labels(self) -> IntArray:
-        """Per cell: 0 for empty, else the 1-based index of its component in :attr:`components`."""
-        return self._label_components()[0]
+        """Per cell: 0 for empty, else the 1-based index of its component in :attr:`components`.
+
+        Components are numbered largest first, ties by their first cell in row-major order.
+        """
+        return self._component_data[0]
+
+    @cached_property
+    def component_sizes(self) -> tuple[int, ...]:
+        """Sites per component, in the order of :attr:`components`."""
+        return self._component_data[1]
 
     @cached_property
     def components(self) -> tuple[tuple[Site, ...], ...]:
         """4-connected components of the footprint, largest first, each in row-major order."""
-        return self._label_components()[1]
-
-    def _label_components(self) -> tuple[IntArray, tuple[tuple[Site, ...], ...]]:
-        # Flood fill over flat cell indices: much faster than tuples and sets on large maps.
+        labels = self.component_labels.ravel()
+        # a stable sort by label keeps each component's cells in row-major order; the empty
+        # cells (label 0) come first
+        order = np.argsort(labels, kind="stable")
+        bounds = np.cumsum((int(np.count_nonzero(labels == 0)), *self.component_sizes))
         width = self.width
-        occupied_arr = (self.target > 0).ravel()
-        occupied = occupied_arr.tolist()
-        size = len(occupied)
-        labels_list = [0] * size
-        label = 0
-        for start in np.flatnonzero(occupied_arr).tolist():
-            if labels_list[start]:
-                continue
-            label += 1
-            labels_list[start] = label
-            stack = [start]
-            while stack:
-                cur = stack.pop()
-                x = cur % width
-                for nxt, ok in ((cur - width, cur >= width), (cur + width, True),
-                                (cur - 1, x > 0), (cur + 1, x < width - 1)):
-                    if ok and 0 <= nxt < size and occupied[nxt] and not labels_list[nxt]:
-                        labels_list[nxt] = label
-                        stack.append(nxt)
-        raw = np.asarray(labels_list, dtype=np.int64)
-        sizes = np.bincount(raw, minlength=label + 1)
-        firsts: dict[int, int] = {}
-        for index, lab in enumerate(labels_list):
-            if lab and lab not in firsts:
-                firsts[lab] = index
-        order = sorted(range(1, label + 1), key=lambda lab: (-int(sizes[lab]), firsts[lab]))
-        relabel = np.zeros(label + 1, dtype=np.int64)
         parts: list[tuple[Site, ...]] = []
-        for new_label, old in enumerate(order, start=1):
-            relabel[old] = new_label
-            cells = np.flatnonzero(raw == old)
+        for k in range(len(self.component_sizes)):
+            cells = order[bounds[k]:bounds[k + 1]]
             parts.append(tuple(zip((cells % width).tolist(), (cells // width).tolist(),
                                    strict=True)))
-        labels = relabel[raw].reshape(self.target.shape)
-        return labels, tuple(parts)
+        return tuple(parts)
+
+    @cached_property
+    def _component_data(self) -> tuple[IntArray, tuple[int, ...]]:
+        # Runs of occupied cells along each row are joined to the runs they touch in the next
+        # row; a union-find over runs (not cells) keeps this fast on large maps.
+        occupied = self.target > 0
+        depth, width = occupied.shape
+        padded = np.zeros((depth, width + 2), dtype=np.int8)
+        padded[:, 1:-1] = occupied
+        starts = np.diff(padded, axis=1) == 1  # (depth, width + 1): a run starts at column x
+        run_of_cell = np.cumsum(starts[:, :-1].ravel()).reshape(depth, width) - 1
+        run_count = int(starts.sum())
+        parent = list(range(run_count))
+
+        def find(run: int) -> int:
+            while parent[run] != run:
+                parent[run] = parent[parent[run]]
+                run = parent[run]
+            return run
+
+        touching = occupied[:-1] & occupied[1:]
+        keys = np.unique(run_of_cell[:-1][touching] * run_count + run_of_cell[1:][touching])
+        for a, b in zip((keys // run_count).tolist(), (keys % run_count).tolist(), strict=True):
+            root_a, root_b = find(a), find(b)
+            if root_a != root_b:
+                parent[max(root_a, root_b)] = min(root_a, root_b)
+        roots = np.asarray([find(r) for r in range(run_count)], dtype=np.int64)
+        flat_occupied = occupied.ravel()
+        cell_root = np.full(occupied.size, -1, dtype=np.int64)
+        cell_root[flat_occupied] = roots[run_of_cell.ravel()[flat_occupied]]
+        unique_roots, first_cell, sizes = np.unique(cell_root[flat_occupied], return_index=True,
+                                                    return_counts=True)
+        first_index = np.flatnonzero(flat_occupied)[first_cell]
+        order = sorted(range(len(unique_roots)), key=lambda k: (-int(sizes[k]),
+                                                               int(first_index[k])))
+        relabel = np.zeros(run_count + 1, dtype=np.int64)
+        for new_label, k in enumerate(order, start=1):
+            relabel[unique_roots[k]] = new_label
+        labels = np.zeros(occupied.size, dtype=np.int64)
+        labels[flat_occupied] = relabel[cell_root[flat_occupied]]
+        return labels.reshape(occupied.shape), tuple(int(sizes[k]) for k in order)
 
     @cached_property
     def outside(self) -> npt.NDArray[np.bool_]:
@@ -244,7 +265,7 @@ class Structure:
         """
         if self.site_count == 0:
             raise InputError("E201", "empty structure: no cell has a block", path=self.source)
-        if len(self.components) > 1:
+        if len(self.component_sizes) > 1:
             parts = "; ".join(
                 f"part {i + 1}: {len(p)} sites from (x={p[0][0]}, y={p[0][1]})"
                 for i, p in enumerate(self.components)
@@ -279,7 +300,7 @@ class Structure:
             "temporary_blocks": self.temporary_count,
             "max_height": self.max_height,
             "bounding_box": {"x_min": x0, "y_min": y0, "x_max": x1, "y_max": y1},
-            "components": len(self.components),
+            "components": len(self.component_sizes),
             "outer_perimeter_sites": len(self.outer_perimeter),
             "entry_candidates": sorted([list(s) for s in self.entry_candidates],
                                        key=lambda s: (s[1], s[0])),
