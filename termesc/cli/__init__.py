@@ -82,7 +82,8 @@ def main() -> None:
     """termesc: compile, verify and simulate structpaths for TERMES robot construction.
 
     Exit codes: 0 ok, 1 design rejected, 2 usage, 3 input error, 4 search gave up,
-    70 internal error.
+    70 internal error, 130 interrupted, 141 standard output closed early. Error codes:
+    docs/errors.md.
     """
 
 

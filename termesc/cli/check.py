@@ -175,7 +175,8 @@ def _make_parent(path: Path) -> None:
               help="Folder for the structpaths (mirrors IN_DIR) and manifest.json.")
 @click.option("--jobs", "-j", type=int, default=None,
               help="Designs compiled at once [default: the number of CPUs].")
-@click.option("--mode", type=click.Choice(MODES), default="auto", show_default=True)
+@click.option("--mode", type=click.Choice(MODES), default="auto", show_default=True,
+              help="Compile a single path, a branching graph, or whichever is found (auto).")
 @click.option("--time-limit", "time_limit_s", type=float, default=60.0, show_default=True,
               help="Seconds the search may take per design.")
 @click.option("--render", "render_format", type=click.Choice(["svg", "png"]),

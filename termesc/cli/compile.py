@@ -68,12 +68,13 @@ class _Progress:
 @click.option("--mode", type=click.Choice(["auto", "path", "graph"]), default="auto",
               show_default=True, help="A single path, a branching graph, or whichever works.")
 @click.option("--solver", default="auto", show_default=True,
-              help="Engine: auto, constructive, dfs or cpsat (path mode), or a graph engine.")
+              help="Engine: auto, constructive, dfs or cpsat (path mode); auto, constructive or "
+                   "cpsat (graph mode).")
 @click.option("--time-limit", "time_limit_s", type=float, default=60.0, show_default=True,
               help="Overall time limit in seconds.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 @click.option("--entry", "entry_text", default=None, help="Fixed entry site X,Y.")
-@click.option("--exit", "exit_text", default=None, help="Fixed exit site X,Y.")
+@click.option("--exit", "exit_text", default=None, help="Fixed exit site X,Y (a single path only).")
 @click.option("--workers", type=int, default=1, show_default=True,
               help="CP-SAT worker threads (a path found by several is solved again by one, so "
                    "output stays deterministic).")
@@ -84,7 +85,11 @@ class _Progress:
 def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
                     seed: int, entry_text: str | None, exit_text: str | None, workers: int,
                     as_json: bool, fmt: str | None) -> None:
-    """Compile FILE into a structpath, verify it, and write it."""
+    """Compile FILE into a structpath, verify it, and write it.
+
+    Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof), 2 bad
+    options (E503), 3 FILE cannot be read, 4 the search gave up (E502).
+    """
     from termesc.fileio import atomic_write_text
     from termesc.formats import load
     from termesc.search import CompileOptions, compile_structure
