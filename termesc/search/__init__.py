@@ -125,6 +125,12 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
     ('found', 'path')
     """
     opts = replace(options or CompileOptions(), **overrides)
+    if structure.entry is not None and opts.entry not in (None, structure.entry):
+        # the verifier holds a structpath to the file's fixed entry, so another one would be
+        # refused by every later `termesc verify` of the same file
+        raise UsageError("E503", f"--entry {opts.entry[0]},{opts.entry[1]} contradicts the "
+                                 f"fixed entry ({structure.entry[0]},{structure.entry[1]}) of "
+                                 f"the structure file; drop --entry or the file's mark")
     if opts.entry is None and structure.entry is not None:
         opts = replace(opts, entry=structure.entry)
     structure.validate()

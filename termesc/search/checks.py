@@ -104,20 +104,30 @@ def chessboard(problem: PathProblem) -> str | None:
     if dark != light:
         major = 0 if dark > light else 1
         name = "dark" if major == 0 else "light"
+        counts = f"chessboard colours: {max(dark, light)} {name} vs {min(dark, light)} others"
         if not any(_colour(problem, i) == major for i in problem.starts):
-            return (f"chessboard colours: {max(dark, light)} {name} vs {min(dark, light)} "
-                    f"others, so the path must start on a {name} site, and no possible "
+            if problem.fixed_entry is not None:
+                return (f"{counts}, so the path must start on a {name} site, and the fixed "
+                        f"entry {fmt(problem.fixed_entry)} is not one")
+            return (f"{counts}, so the path must start on a {name} site, and no possible "
                     "entry is one")
         if not any(_colour(problem, i) == major for i in problem.ends):
-            return (f"chessboard colours: {max(dark, light)} {name} vs {min(dark, light)} "
-                    f"others, so the path must end on a {name} site, and no site that can be "
+            if problem.fixed_exit is not None:
+                return (f"{counts}, so the path must end on a {name} site, and the fixed exit "
+                        f"{fmt(problem.fixed_exit)} is not one")
+            return (f"{counts}, so the path must end on a {name} site, and no site that can be "
                     "last is one")
         return None
     start_colours = {_colour(problem, i) for i in problem.starts}
     end_colours = {_colour(problem, i) for i in problem.ends}
     if not any(1 - c in end_colours for c in start_colours):
+        fixed = [f"{label} {fmt(site)}" for label, site in
+                 (("fixed entry", problem.fixed_entry), ("fixed exit", problem.fixed_exit))
+                 if site is not None]
+        which = f" (with the {' and '.join(fixed)})" if fixed else ""
         return (f"chessboard colours: {dark} dark and {light} light sites, so the ends must "
-                "differ in colour, and every possible entry and exit has the same colour")
+                f"differ in colour, and every possible entry and exit{which} has the same "
+                "colour")
     return None
 
 
