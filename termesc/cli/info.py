@@ -121,6 +121,9 @@ def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None) 
 
     TARGET is written to a temporary file and renamed, so a failure never leaves half a file.
     SOURCE may be - to read standard input.
+
+    Exit codes: 0 written, 3 SOURCE cannot be read or TARGET cannot be written (E005, or E006
+    for a format with no writer, such as png).
     """
     structure, _ = read_structure(source, from_fmt)
     out_fmt = to_fmt.lower() if to_fmt else None

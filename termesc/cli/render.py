@@ -23,7 +23,11 @@ from termesc.errors import InputError, TermescError, UsageError
 @report_errors
 def render(file: str, output: str, view: str, cell_px: int | None,
            show_numbers: bool | None) -> None:
-    """Draw FILE (a structure in any readable format, or a structpath JSON) to OUTPUT."""
+    """Draw FILE (a structure in any readable format, or a structpath JSON) to OUTPUT.
+
+    Exit codes: 0 written, 2 bad options (the iso view to .svg), 3 FILE cannot be read or
+    OUTPUT cannot be written.
+    """
     from termesc.render import output_format
     from termesc.render import render as draw
     from termesc.render.source import read_picture_source
