@@ -148,7 +148,9 @@ def parse_row(tokens: list[str], columns: Callable[[], list[int]], path: str,
     if PLAIN_ROW.fullmatch(joined):
         # Every "." is a cell of its own here, so replacing it cannot change another cell.
         heights = list(map(int, joined.replace(".", "0").split(" ")))
-        if max(heights) <= MAX_HEIGHT:
+        # a cell with a blank inside ("2 3" in a CSV) splits into two: leave it to the slow
+        # path, which names it
+        if len(heights) == len(tokens) and max(heights) <= MAX_HEIGHT:
             return GridRow(line, heights, None, (), columns)
     cols = columns()
     cells = [parse_cell(t, path, line, c) for t, c in zip(tokens, cols, strict=True)]

@@ -10,6 +10,7 @@ Schema errors name the JSON path of the offending value and its line and column 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from collections.abc import Sequence
@@ -225,8 +226,13 @@ def build(document: Any, text: str, path: str) -> Parsed:
         raise _schema_error(max(errors, key=lambda e: len(list(e.absolute_path))), text, path)
     name = document.get("name")
     description = document.get("description", "")
+    entry = None
+    if "entry" in document:
+        x, y = document["entry"]
+        entry = (int(x), int(y))
     if "layers" in document:
-        return _from_layers(document["layers"], text, path, name, description)
+        parsed = _from_layers(document["layers"], text, path, name, description)
+        return dataclasses.replace(parsed, entry=entry)
     heights = _grid(document["heights"], "heights", text, path)
     temporary = None
     if "temporary" in document:
@@ -239,10 +245,6 @@ def build(document: Any, text: str, path: str) -> Parsed:
                 f"but $.heights is {heights.shape[1]}x{heights.shape[0]}",
                 path=path, line=line, col=col,
             )
-    entry = None
-    if "entry" in document:
-        x, y = document["entry"]
-        entry = (int(x), int(y))
     return Parsed(heights, temporary, entry, name, description,
                   lambda x, y: _locate(text, ["heights", y, x]))
 
