@@ -6,6 +6,13 @@ import sys
 
 from termesc.errors import CODES
 
+#: Codes whose exit code is not their group's.
+EXIT_OF = {
+    "E005": 3, "E006": 3,
+    "E501": 1, "E502": 4, "E503": 2, "E504": 2, "E505": 2,
+    "E613": 4,
+}
+
 GROUPS = {
     "E0": ("Files and formats", 3),
     "E1": ("Text syntax", 3),
@@ -14,6 +21,7 @@ GROUPS = {
     "E4": ("Structpath files", 3),
     "E5": ("Compile results", None),
     "E6": ("Verification rules", 1),
+    "E7": ("Internal", 70),
 }
 
 
@@ -45,10 +53,8 @@ def render() -> str:
         if not codes:
             continue
         lines += [f"## {title}", ""]
-        if exit_code is not None:
-            lines += [f"Exit code {exit_code} unless stated otherwise.", ""]
-        lines += ["| code | meaning |", "|---|---|"]
-        lines += [f"| {c} | {CODES[c]} |" for c in codes]
+        lines += ["| code | exit | meaning |", "|---|---|---|"]
+        lines += [f"| {c} | {EXIT_OF.get(c, exit_code)} | {CODES[c]} |" for c in codes]
         lines.append("")
     return "\n".join(lines)
 
