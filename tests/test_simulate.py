@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from termesc.errors import InputError
+from termesc.errors import InputError, UsageError
 from termesc.simulate import build_world, simulate
 from termesc.simulate.examples import (
     band_document,
@@ -172,8 +172,9 @@ def test_documents_that_do_not_fit_are_refused_with_the_place(change: object,
 def test_bad_parameters_are_refused() -> None:
     for kwargs in ({"robots": 0}, {"cache_distance_steps": 0}, {"frame_every": 0},
                    {"max_steps": -1}, {"seed": -1}, {"robots": True}):
-        with pytest.raises(InputError):
+        with pytest.raises(UsageError) as info:
             simulate(line_document(3), **kwargs)
+        assert info.value.code == "E503" and info.value.exit_code == 2
 
 
 def test_ring_goes_round_a_courtyard_from_outside() -> None:

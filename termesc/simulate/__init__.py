@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from termesc.errors import InputError
+from termesc.errors import UsageError
 from termesc.simulate.engine import run
 from termesc.simulate.frames import Frame, RobotMark
 from termesc.simulate.report import RobotStats, SimulationReport, StuckRobot, Violation
@@ -52,20 +52,20 @@ def simulate(
     for a long time, or after ``max_steps`` steps (by default a generous multiple of what one
     robot alone needs). ``frame_every=k`` records a :class:`Frame` every k steps and at the end;
     ``progress(blocks_placed, blocks_expected)`` is called every 1024 steps and at the end. The
-    same arguments always give the same report. Raises :class:`InputError` (E403) when the
-    document does not fit together, or E503 for a bad parameter.
+    same arguments always give the same report. Raises ``InputError`` (E403) when the
+    document does not fit together, or :class:`UsageError` (E503) for a bad parameter.
     """
     for name, value, least in (("robots", robots, 1), ("cache_distance_steps",
                                                        cache_distance_steps, 1)):
         if not isinstance(value, int) or isinstance(value, bool) or value < least:
-            raise InputError("E503", f"{name} must be an integer of at least {least}, "
+            raise UsageError("E503", f"{name} must be an integer of at least {least}, "
                              f"not {value!r}")
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise InputError("E503", f"seed must be a non-negative integer, not {seed!r}")
+        raise UsageError("E503", f"seed must be a non-negative integer, not {seed!r}")
     if max_steps is not None and (not isinstance(max_steps, int) or max_steps < 0):
-        raise InputError("E503", f"max_steps must be a non-negative integer, not {max_steps!r}")
+        raise UsageError("E503", f"max_steps must be a non-negative integer, not {max_steps!r}")
     if frame_every is not None and (not isinstance(frame_every, int) or frame_every < 1):
-        raise InputError("E503", f"frame_every must be a positive integer, not {frame_every!r}")
+        raise UsageError("E503", f"frame_every must be a positive integer, not {frame_every!r}")
     world = build_world(document)
     return run(world, robots=robots, cache_distance_steps=cache_distance_steps, seed=seed,
                max_steps=max_steps, frame_every=frame_every, progress=progress)
