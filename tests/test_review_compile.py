@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
+import numpy as np
 from click.testing import CliRunner
 
 from termesc.cli import main
+from termesc.structure import Structure
 
 
 def _write(tmp_path: Path, name: str, text: str) -> str:
@@ -53,3 +56,66 @@ def test_entry_option_equal_to_the_file_mark_is_fine(tmp_path: Path) -> None:
     code, _, err = _run(src, "--entry", "1,0", "-o", str(tmp_path / "out.json"))
     assert code == 0, err
     assert "graph over 9 sites" in err
+
+
+# smooth random terrain (a seeded generator, 156 sites) on which no two-serpentine design is valid
+SMOOTH = """\
+1,1,1,1,1,1,1,1,1,1,1,1,1
+1,2,2,2,2,2,2,2,2,2,2,2,1
+1,2,3,3,3,3,3,3,3,3,2,2,1
+1,2,3,3,3,3,3,3,3,3,2,2,1
+1,2,2,2,2,3,3,3,3,3,3,3,1
+1,2,2,2,2,2,2,2,3,3,3,3,1
+1,2,2,2,1,1,2,2,2,3,3,3,1
+1,2,2,1,1,1,1,2,3,3,3,3,1
+1,2,1,1,1,1,2,2,3,3,3,3,1
+1,2,2,2,2,2,3,3,3,3,3,3,1
+1,2,2,2,3,3,3,3,3,3,3,3,1
+1,1,1,1,1,1,1,1,1,1,1,1,1
+"""
+
+
+def test_full_orientation_is_thinned_so_rare_sites_are_reached() -> None:
+    import time
+
+    from termesc.search import compile_structure
+    from termesc.search.graph_constructive import orient_constructive
+    from termesc.search.graph_prune import reach_probabilities
+    from termesc.search.graph_rules import SiteGrid, check_orientation
+    from termesc.simulate import simulate
+    from termesc.structpath import dumps
+
+    rows = [[int(v) for v in line.split(",")] for line in SMOOTH.splitlines()]
+    structure = Structure.from_rows(rows)
+    grid = SiteGrid.from_structure(structure)
+    full = orient_constructive(grid, None, seed=0, deadline=time.perf_counter() + 30)
+    assert full.out is not None and full.entry is not None
+    result = compile_structure(structure, mode="graph")
+    assert result.status == "found" and result.structpath is not None
+    assert "thinned for reach" in result.stats["method"]
+    sp = result.structpath
+    out = np.zeros((4, grid.size), dtype=bool)
+    for (ax, ay), (bx, by) in sp.edges:
+        i, j = grid.index_of((ax, ay)), grid.index_of((bx, by))
+        out[next(d for d in range(4) if int(grid.nbr[d, i]) == j), i] = True
+    entry = grid.index_of(sp.entry)
+    assert check_orientation(grid, out, entry) == []
+    before = min(reach_probabilities(grid, full.out, full.entry))
+    after = min(reach_probabilities(grid, out, entry))
+    assert after > 4 * before
+    # and robots finish it: before, 5 robots on a 156-site terrain ran out of steps
+    report = simulate(json.loads(dumps(sp)), robots=5, seed=0)
+    assert report.is_finished and report.is_clean
+
+
+def test_thinned_graph_is_the_same_bytes_every_time() -> None:
+    from termesc.search import compile_structure
+    from termesc.structpath import dumps
+
+    rows = [[int(v) for v in line.split(",")] for line in SMOOTH.splitlines()]
+    texts = set()
+    for _ in range(2):
+        result = compile_structure(Structure.from_rows(rows), mode="graph", seed=3)
+        assert result.structpath is not None
+        texts.add(dumps(result.structpath))
+    assert len(texts) == 1

@@ -27,7 +27,7 @@ from termesc.errors import TermescError, UsageError
 from termesc.search.graph_constructive import orient_constructive
 from termesc.search.graph_proofs import cut_proof, forced_proof, quick_proof
 from termesc.search.graph_propagate import propagation_proof
-from termesc.search.graph_prune import balanced_design
+from termesc.search.graph_prune import balanced_design, thin_for_reach
 from termesc.search.graph_rules import BoolArray, SiteGrid, check_orientation
 
 if TYPE_CHECKING:
@@ -130,6 +130,9 @@ def _balance(grid: SiteGrid, out: BoolArray, found_entry: int, fixed_entry: int 
     budget = min(deadline, time.perf_counter() + DESIGN_TIME_S)
     design = balanced_design(grid, found_entry, fixed_entry is not None, deadline=budget)
     if design is None:
+        thinned = thin_for_reach(grid, out, found_entry, deadline=deadline)
+        if thinned.sum() < out.sum():
+            return thinned, found_entry, f"{method}, thinned for reach"
         return out, found_entry, method
     return design[0], design[1], design[2]
 

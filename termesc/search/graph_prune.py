@@ -31,6 +31,8 @@ from termesc.search.graph_rules import (
     SiteGrid,
     check_orientation,
     orient_by_potential,
+    successor_lists,
+    topological_layers,
 )
 
 
@@ -181,3 +183,82 @@ def balanced_design(grid: SiteGrid, entry: int, fixed_entry: bool, *,
         if splits == 1:
             break
     return None if best is None else (best[1], best[2], best[3])
+
+
+def reach_probabilities(grid: SiteGrid, out: BoolArray, entry: int) -> list[float]:
+    """The chance that a robot walking from ``entry``, choosing uniformly at every split,
+    passes each site (robots attach at the first site they may, so this bounds how often a
+    site is offered a block).
+
+    >>> from termesc.structure import Structure
+    >>> from termesc.search.graph_rules import SiteGrid, orient_by_potential
+    >>> grid = SiteGrid.from_structure(Structure.from_rows([[1, 1], [1, 1]]))
+    >>> reach_probabilities(grid, orient_by_potential(grid, grid.xs + grid.ys), 0)
+    [1.0, 0.5, 0.5, 1.0]
+    """
+    layer = topological_layers(grid, out)
+    succ = successor_lists(grid, out)
+    prob = [0.0] * grid.size
+    prob[entry] = 1.0
+    order = np.argsort(layer, kind="stable").tolist() if layer is not None else [entry]
+    for u in order:
+        if succ[u]:
+            share = prob[u] / len(succ[u])
+            for v in succ[u]:
+                prob[v] += share
+    return prob
+
+
+def _cost(prob: list[float]) -> float:
+    # about the trips needed to offer every site a block once: rare sites dominate
+    return sum(1.0 / p for p in prob if p > 0)
+
+
+#: Work budget of :func:`thin_for_reach`: removals tried times sites. A count, not a time, so
+#: the same input gives the same graph on any machine (about 2 s at 150 or 600 sites).
+REACH_WORK = 300_000
+
+
+def thin_for_reach(grid: SiteGrid, out: BoolArray, entry: int, *,
+                   max_sites: int = 1000, work: int = REACH_WORK,
+                   deadline: float | None = None) -> BoolArray:
+    """A copy of ``out`` with split edges dropped where that makes rarely reached sites more
+    likely, each drop kept only if the exact checker still accepts the graph.
+
+    Where every site splits, a site far along one side is reached by an unlikely run of random
+    choices and holds up every site before it (a site takes a block only once its successors
+    are level with it). So each successor edge of a split is tried for removal, splits most
+    often reached first, and a removal is kept when the graph stays valid and the sum of 1/p
+    over the sites (about the trips needed to offer each site a block) goes down; passes
+    repeat while something improves and ``work // sites`` removals have not all been tried
+    (``deadline``, the user's time limit, also stops it). Above ``max_sites`` sites: unchanged.
+    """
+    thinned = out.copy()
+    if grid.size > max_sites or check_orientation(grid, thinned, entry, max_violations=1):
+        return thinned
+    cost = _cost(reach_probabilities(grid, thinned, entry))
+    tries_left = work // grid.size
+    improved = True
+    while improved:
+        improved = False
+        prob = reach_probabilities(grid, thinned, entry)
+        splits = sorted((u for u in range(grid.size) if int(thinned[:, u].sum()) >= 2),
+                        key=lambda u: (-prob[u], u))
+        for u in splits:
+            for d in range(4):
+                if deadline is not None and time.perf_counter() > deadline:
+                    return thinned
+                if not thinned[d, u] or int(thinned[:, u].sum()) < 2:
+                    continue
+                if tries_left <= 0:
+                    return thinned
+                tries_left -= 1
+                thinned[d, u] = False
+                if not check_orientation(grid, thinned, entry, max_violations=1):
+                    new = _cost(reach_probabilities(grid, thinned, entry))
+                    if new < cost:
+                        cost = new
+                        improved = True
+                        continue
+                thinned[d, u] = True
+    return thinned
