@@ -119,3 +119,22 @@ def test_thinned_graph_is_the_same_bytes_every_time() -> None:
         assert result.structpath is not None
         texts.add(dumps(result.structpath))
     assert len(texts) == 1
+
+
+def test_json_error_goes_to_stdout_as_json(tmp_path: Path) -> None:
+    # as verify and simulate do: a script reading --json output always gets JSON
+    code, out, err = _run(str(tmp_path / "missing.csv"), "--json")
+    assert code == 3
+    assert json.loads(out)["error"]["code"] == "E001"
+    assert "error[" in err
+    src = _write(tmp_path, "flat.hmap", "1 1\n1 1\n")
+    code, out, _ = _run(src, "--json", "--entry", "5,5")
+    assert code == 2 and json.loads(out)["error"]["code"] == "E503"
+
+
+def test_json_without_error_has_no_error_key(tmp_path: Path) -> None:
+    src = _write(tmp_path, "flat.hmap", "1 1\n1 1\n")
+    code, out, _ = _run(src, "--json", "-o", str(tmp_path / "o.json"))
+    assert code == 0
+    doc = json.loads(out)
+    assert "error" not in doc and doc["status"] == "found"

@@ -90,27 +90,30 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof), 2 bad
     options (E503), 3 FILE cannot be read, 4 the search gave up (E502).
     """
+    from termesc.cli.info import json_errors
     from termesc.fileio import atomic_write_text
     from termesc.formats import load
     from termesc.search import CompileOptions, compile_structure
     from termesc.structpath import dumps
 
-    if workers < 1:
-        raise UsageError("E503", "--workers must be at least 1")
-    entry = parse_site(entry_text, "--entry")
-    exit_site = parse_site(exit_text, "--exit")
-    structure = load(file, format=fmt)
-    options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
-                             time_limit_s=time_limit_s, seed=seed, entry=entry,
-                             exit=exit_site, workers=workers,
-                             show_progress=sys.stderr.isatty())
-    with _Progress(options.show_progress, file):
-        result = compile_structure(structure, options)
+    with json_errors(as_json):
+        if workers < 1:
+            raise UsageError("E503", "--workers must be at least 1")
+        entry = parse_site(entry_text, "--entry")
+        exit_site = parse_site(exit_text, "--exit")
+        structure = load(file, format=fmt)
+        options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
+                                 time_limit_s=time_limit_s, seed=seed, entry=entry,
+                                 exit=exit_site, workers=workers,
+                                 show_progress=sys.stderr.isatty())
+        with _Progress(options.show_progress, file):
+            result = compile_structure(structure, options)
     summary: dict[str, Any] = {"file": file, **result.to_json()}
     if result.status == "found" and result.structpath is not None:
         text = dumps(result.structpath)
         if output is not None:
-            atomic_write_text(output, text)
+            with json_errors(as_json):
+                atomic_write_text(output, text)
             summary["output"] = output
         elif not as_json:
             click.echo(text, nl=False)
