@@ -138,3 +138,34 @@ def test_json_without_error_has_no_error_key(tmp_path: Path) -> None:
     assert code == 0
     doc = json.loads(out)
     assert "error" not in doc and doc["status"] == "found"
+
+
+def _smooth_terrain(seed: int, size: int, top: int) -> list[list[int]]:
+    """Smooth random heights from 1 (the rim) to ``top``, steps mostly of at most 1."""
+    rng = np.random.default_rng(seed)
+    g = rng.normal(size=(size, size))
+    for _ in range(4):
+        g = (g + np.roll(g, 1, 0) + np.roll(g, -1, 0) + np.roll(g, 1, 1) + np.roll(g, -1, 1)) / 5
+    g = (g - g.min()) / (g.max() - g.min() + 1e-9) * (top - 1) + 1
+    h = np.round(g).astype(int)
+    h[0, :] = h[-1, :] = h[:, 0] = h[:, -1] = 1
+    for _ in range(10):
+        for axis in (0, 1):
+            h = np.minimum(h, np.roll(h, 1, axis) + 1)
+    return [[int(v) for v in row] for row in np.clip(h, 1, None)]
+
+
+def test_graph_cpsat_time_limit_covers_building_the_model() -> None:
+    import time
+
+    from termesc.search import compile_structure
+
+    # 1,600 sites of terrain: the exact model has ~100,000 reachability booleans and took
+    # about 5 s to build before the solver was even started with the full limit
+    structure = Structure.from_rows(_smooth_terrain(99, 40, 6))
+    start = time.perf_counter()
+    result = compile_structure(structure, mode="graph", solver="cpsat", time_limit_s=1.0)
+    elapsed = time.perf_counter() - start
+    assert result.status == "gave_up"
+    assert "time limit" in result.reason and "no-sandwich conditions" in result.reason
+    assert elapsed < 2.5

@@ -24,6 +24,7 @@ INFEASIBLE from this model is a proof that no graph structpath exists.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -104,6 +105,8 @@ def solve_cpsat(grid: SiteGrid, fixed_entry: int | None, *, time_limit_s: float,
     With ``explain``, each no-sandwich condition is switched on by an assumption, so that an
     INFEASIBLE answer names a set of conditions (sites) that cannot hold together.
     """
+    # the time limit covers building the model too (millions of literals take seconds)
+    deadline = time.perf_counter() + time_limit_s
     n = grid.size
     queries, exact = _queries(grid, region_limit)
     size = sum(len(r) for q in queries for r in q[3].values())
@@ -147,7 +150,12 @@ def solve_cpsat(grid: SiteGrid, fixed_entry: int | None, *, time_limit_s: float,
         if not grid.is_candidate[i]:
             model.add_bool_or(succs[i])
     switches: list[Any] = []
-    for i, _, direct, regions in queries:
+    for done, (i, _, direct, regions) in enumerate(queries):
+        if time.perf_counter() > deadline:
+            return CpsatOutcome("gave_up", reason=f"CP-SAT not run: the time limit ran out "
+                                f"while building the model ({done} of {len(queries)} "
+                                f"no-sandwich conditions, {size} reachability booleans)",
+                                stats={"reach_booleans": size, "queries": len(queries)})
         lits = [edge[(i, g)] for g in direct]
         for g, region in regions.items():
             if region:
@@ -161,7 +169,7 @@ def solve_cpsat(grid: SiteGrid, fixed_entry: int | None, *, time_limit_s: float,
     if switches:
         model.add_assumptions(switches)
     solver = cp_model.CpSolver()
-    solver.parameters.max_time_in_seconds = float(time_limit_s)
+    solver.parameters.max_time_in_seconds = max(0.1, deadline - time.perf_counter())
     solver.parameters.random_seed = int(seed)
     solver.parameters.num_workers = max(1, int(workers))
     # the interleaved search is deterministic whatever the number of workers, so the same
