@@ -169,3 +169,12 @@ def test_graph_cpsat_time_limit_covers_building_the_model() -> None:
     assert result.status == "gave_up"
     assert "time limit" in result.reason and "no-sandwich conditions" in result.reason
     assert elapsed < 2.5
+
+
+def test_gave_up_names_sites_as_x_y_without_spaces(tmp_path: Path) -> None:
+    # a ring with high corners: the constructive engine cannot orient it (CP-SAT proves why)
+    src = _write(tmp_path, "ring.csv", "2,1,2\n1,0,1\n2,1,2\n")
+    code, out, err = _run(src, "--mode", "graph", "--solver", "constructive")
+    assert code == 4 and out == ""
+    assert "error[E502]: search gave up: constructive: 28 orientations from 4 entries" in err
+    assert "greedy order from (1,0) stuck after 6 of 8 sites" in err

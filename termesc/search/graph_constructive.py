@@ -106,9 +106,10 @@ def _greedy_refined(grid: SiteGrid, entry: int, attempts: list[Attempt],
         if not greedy.complete:
             stuck = grid.sites(np.array(greedy.stuck, dtype=np.int64))
             shown = ", ".join(f"({x},{y})" for x, y in stuck[:8])
+            ex, ey = grid.site(entry)
             attempts.append(Attempt(entry, "greedy", [Violation(
                 "stuck", "E609", stuck,
-                f"greedy order from {grid.site(entry)} stuck after {greedy.placed} of "
+                f"greedy order from ({ex},{ey}) stuck after {greedy.placed} of "
                 f"{grid.size} sites: placing any of the {len(stuck)} waiting sites (e.g. "
                 f"{shown}) would leave a neighbour without a successor or with a sandwich")]))
             return last
