@@ -1,6 +1,6 @@
 """Cheap static proofs that no single path exists; each returns a reason, or None.
 
-They run before any search. Every one is a necessary condition of MODEL.md's rules, so a
+They run before any search. Every one is a necessary condition of docs/robot-model.md's rules, so a
 reason is a proof. :func:`first_proof` runs them in order, cheapest first.
 
 >>> from termesc.structure import Structure

@@ -163,7 +163,7 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
                                robot, (s, n))
 
     def rule_holds(x: int) -> bool:
-        """MODEL.md's attachment rule at ``x``; blocks being attached count as placed."""
+        """docs/robot-model.md's attachment rule at ``x``; blocks being attached count as placed."""
         hx = h[x]
         if hx >= target[x] or (is_exit[x] and hx != 0):
             return False

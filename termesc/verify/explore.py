@@ -1,7 +1,7 @@
 """Exhaustive verification: every order of attachments the robot rule permits.
 
 A state is the height vector ``h`` over the sites; the start has the marker block at the entry
-(``h[entry] = 1``) and nothing else. From a state, any site X whose rule holds (MODEL.md:
+(``h[entry] = 1``) and nothing else. From a state, any site X whose rule holds (docs/robot-model.md:
 ``h[X] < t[X]``; every successor at ``h[X]``, the ground beyond an exit counting as a successor
 of height 0; every predecessor at ``h[X] + 1`` or finished at ``h[X]``) may receive the next
 block. Robots are abstracted away: whatever the number of robots and their timing, the
@@ -92,7 +92,7 @@ class Model:
         return heights
 
     def may_attach(self, heights: list[int], i: int) -> bool:
-        """The robot rule of MODEL.md at site ``i``."""
+        """The robot rule of docs/robot-model.md at site ``i``."""
         level = heights[i]
         if level >= self.target[i]:
             return False

@@ -1,4 +1,4 @@
-"""MODEL.md's robot rule written out again, for tests to replay witnesses independently."""
+"""docs/robot-model.md's robot rule written out again, for tests to replay witnesses independently."""
 
 from __future__ import annotations
 
