@@ -1,6 +1,6 @@
 """The target structure: heights, temporary blocks, footprint, perimeter, neighbours.
 
-Coordinates follow docs/robot-model.md: ``heights[y][x]``, ``x`` the column, ``y`` the row, both 0-based;
+Coordinates as in the model: ``heights[y][x]``, ``x`` the column, ``y`` the row, both 0-based;
 a site is written ``(x, y)``.
 
 >>> s = Structure.from_rows([[1, 2, 1], [0, 1, 0]], name="bump")

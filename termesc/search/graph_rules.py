@@ -2,7 +2,7 @@
 
 A structpath over a grid is held as an edge mask ``out[d, i]``: site ``i`` has an edge to its
 neighbour in direction ``d`` (N, E, S, W as in :data:`termesc.structure.OFFSETS`). Every rule of
-docs/robot-model.md is checked on these arrays; only the no-sandwich queries that no direct successor answers
+the robot model is checked on these arrays; only no-sandwich queries no direct successor answers
 fall back to a search, restricted to the sites at or above the query's level.
 
 >>> from termesc.structure import Structure

@@ -1,4 +1,4 @@
-"""Static verification: the rules of docs/robot-model.md that a structpath must meet, checked on the graph.
+"""Static verification: the robot model's rules for a structpath, checked on the graph.
 
 Everything is computed on flat cell indices ``y * width + x`` with numpy where it can be; the
 few whole-graph passes (topological order, per-level depth-first labels for the no-sandwich

@@ -1,4 +1,4 @@
-"""docs/robot-model.md's robot rule written out again, for tests to replay witnesses independently."""
+"""the robot model's robot rule written out again, for tests to replay witnesses independently."""
 
 from __future__ import annotations
 
