@@ -41,7 +41,7 @@ def folded_dip() -> dict[str, Any]:
 
 
 def rule_holds(doc: dict[str, Any], h: dict[Site, int], x: Site) -> bool:
-    """the robot model's robot rule, written out again here so the replay checks the explorer."""
+    """The robot model's rule, written out again here so the replay checks the explorer."""
     t = {(i, j): v for j, row in enumerate(doc["structure"]["heights"]) for i, v in
          enumerate(row) if v}
     succ = [tuple(b) for a, b in doc["edges"] if tuple(a) == x]

@@ -1,6 +1,6 @@
 """The rules a compiled path must satisfy, and the shared helpers the engines search with.
 
-the robot model's no-sandwich rule, for a site X with opposite neighbours A and B (both sites) and
+The robot model's no-sandwich rule, for a site X with opposite neighbours A and B (both sites) and
 ``m = min(t[X], t[A], t[B])``: one of A, B must be reachable from X through sites whose targets
 are all at least ``m``. On a single path "reachable" means *later on the path, with no site lower
 than m in between*. This module gives three views of that one rule:

@@ -1,4 +1,4 @@
-"""the robot model's robot rule written out again, for tests to replay witnesses independently."""
+"""The robot model's rule written out again, for tests to replay witnesses independently."""
 
 from __future__ import annotations
 
