@@ -159,6 +159,24 @@ def parse_row(tokens: list[str], columns: Callable[[], list[int]], path: str,
                    tuple(x for x, c in enumerate(cells) if c.is_entry), columns)
 
 
+def append_row(rows: list[GridRow], row: GridRow, cell_count: int, end_col: int,
+               path: str) -> None:
+    """Add ``row`` to ``rows``, or raise E102 when its cell count differs from the first row's.
+
+    ``end_col`` is the column just past the line's last cell, where a missing cell is reported.
+    """
+    width = len(rows[0].heights) if rows else cell_count
+    if cell_count != width:
+        col = row.columns()[width] if cell_count > width else end_col
+        raise InputError(
+            "E102",
+            f"ragged row: {cell_count} cells, but the first row (line {rows[0].line}) "
+            f"has {width}",
+            path=path, line=row.line, col=col,
+        )
+    rows.append(row)
+
+
 def grid_to_parsed(rows: list[GridRow], path: str, *, name: str | None,
                    description: str) -> Parsed:
     """Rows of cells (already checked for equal length) into heights and the entry."""

@@ -17,6 +17,7 @@ from termesc.errors import InputError
 from termesc.formats._common import (
     GridRow,
     Parsed,
+    append_row,
     decode_text,
     grid_to_parsed,
     header_field,
@@ -99,16 +100,7 @@ def parse(text: str, path: str) -> Parsed:
                                  path=path, line=err.location.line,
                                  col=err.location.col) from None
             raise
-        width = len(rows[0].heights) if rows else len(tokens)
-        if len(tokens) != width:
-            col = row.columns()[width] if len(tokens) > width else len(raw.rstrip()) + 1
-            raise InputError(
-                "E102",
-                f"ragged row: {len(tokens)} cells, but the first row (line {rows[0].line}) "
-                f"has {width}",
-                path=path, line=number, col=col,
-            )
-        rows.append(row)
+        append_row(rows, row, len(tokens), len(raw.rstrip()) + 1, path)
     return grid_to_parsed(rows, path, name=name, description=description)
 
 

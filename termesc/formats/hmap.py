@@ -14,10 +14,10 @@ from __future__ import annotations
 import re
 from collections.abc import Callable
 
-from termesc.errors import InputError
 from termesc.formats._common import (
     GridRow,
     Parsed,
+    append_row,
     decode_text,
     format_cell,
     grid_to_parsed,
@@ -66,16 +66,7 @@ def parse(text: str, path: str) -> Parsed:
         if not tokens:
             continue
         row = parse_row(tokens, _columns(body), path, number)
-        width = len(rows[0].heights) if rows else len(tokens)
-        if len(tokens) != width:
-            col = row.columns()[width] if len(tokens) > width else len(body.rstrip()) + 1
-            raise InputError(
-                "E102",
-                f"ragged row: {len(tokens)} cells, but the first row (line {rows[0].line}) "
-                f"has {width}",
-                path=path, line=number, col=col,
-            )
-        rows.append(row)
+        append_row(rows, row, len(tokens), len(body.rstrip()) + 1, path)
     return grid_to_parsed(rows, path, name=name, description=description)
 
 
