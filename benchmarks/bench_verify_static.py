@@ -1,6 +1,6 @@
 """Static verification speed on large structpaths (the numbers in docs/verify.md).
 
-Run: ``.venv/bin/python tests/data/verify/bench_static.py [SIDE]``. Cases: a SIDE x SIDE flat
+Run: ``.venv/bin/python benchmarks/bench_verify_static.py [SIDE]``. Cases: a SIDE x SIDE flat
 boustrophedon as kind "path" and as kind "graph" (1,000,000 sites for SIDE 1000), and a
 SIDE/2 x SIDE/2 height-4 boustrophedon with extra downward edges in every other column, a DAG
 with merges whose no-sandwich queries need the per-level depth-first labels.
