@@ -16,6 +16,7 @@ that contradict each other or leave a site without any possible predecessor or s
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -247,6 +248,19 @@ def reachable_beyond_cliffs(grid: SiteGrid) -> npt.NDArray[np.bool_]:
     """``maybe[d, i]``: the neighbour of ``i`` in direction ``d`` is across a cliff yet could be
     reached from ``i`` at the level of its no-sandwich pair (same walkable component)."""
     maybe = np.zeros((4, grid.size), dtype=bool)
+    for i, pair, _level, comp in _cliff_pairs(grid):
+        for j, d in pair:
+            maybe[d, i] = not bool(grid.walkable[d, i]) and comp[j] == comp[i]
+    return maybe
+
+
+def _cliff_pairs(grid: SiteGrid) -> Iterator[tuple[int, tuple[tuple[int, int], tuple[int, int]],
+                                                   int, IntArray]]:
+    """Sites whose opposite site neighbours are not both walkable from them.
+
+    Yields ``(X, ((A, dA), (B, dB)), m, comp)``: ``m`` is the pair's level and ``comp`` the
+    walkable components of the sites at or above ``m`` (computed once per level).
+    """
     cache: dict[int, IntArray] = {}
     for a, b in ((0, 2), (1, 3)):
         na, nb = grid.nbr[a], grid.nbr[b]
@@ -257,10 +271,7 @@ def reachable_beyond_cliffs(grid: SiteGrid) -> npt.NDArray[np.bool_]:
             level = int(min(grid.height[i], grid.height[ia], grid.height[ib]))
             if level not in cache:
                 cache[level] = level_components(grid, level)
-            comp = cache[level]
-            for j, d in ((ia, a), (ib, b)):
-                maybe[d, i] = not bool(grid.walkable[d, i]) and comp[j] == comp[i]
-    return maybe
+            yield i, ((ia, a), (ib, b)), level, cache[level]
 
 
 def forced_edges(grid: SiteGrid) -> tuple[list[tuple[int, int]], Proof | None]:
@@ -279,31 +290,20 @@ def _forced_with_reasons(grid: SiteGrid
                          ) -> tuple[list[tuple[int, int, int, int]], Proof | None]:
     """Forced edges ``(X, A, B, m)``: X -> A because B can never be reached at level m."""
     forced: list[tuple[int, int, int, int]] = []
-    cache: dict[int, IntArray] = {}
-    for a, b in ((0, 2), (1, 3)):
-        na, nb = grid.nbr[a], grid.nbr[b]
-        both = (na >= 0) & (nb >= 0)
-        cliff = both & ~(grid.walkable[a] & grid.walkable[b])
-        for i in np.flatnonzero(cliff).tolist():
-            ia, ib = int(na[i]), int(nb[i])
-            level = int(min(grid.height[i], grid.height[ia], grid.height[ib]))
-            if level not in cache:
-                cache[level] = level_components(grid, level)
-            comp = cache[level]
-            never: list[bool] = []
-            for j, d in ((ia, a), (ib, b)):
-                never.append(not bool(grid.walkable[d, i]) and comp[j] != comp[i])
-            if never[0] and never[1]:
-                x, y = grid.site(i)
-                return forced, Proof(
-                    "sandwich", (grid.site(i), grid.site(ia), grid.site(ib)),
-                    f"no-sandwich rule: site ({x},{y}) lies between {grid.site(ia)} and "
-                    f"{grid.site(ib)}, and neither can ever be reached from it through sites of "
-                    f"target at least {level}")
-            if never[1] and grid.walkable[a, i]:
-                forced.append((i, ia, ib, level))
-            elif never[0] and grid.walkable[b, i]:
-                forced.append((i, ib, ia, level))
+    for i, pair, level, comp in _cliff_pairs(grid):
+        (ia, a), (ib, b) = pair
+        never = [not bool(grid.walkable[d, i]) and comp[j] != comp[i] for j, d in pair]
+        if never[0] and never[1]:
+            x, y = grid.site(i)
+            return forced, Proof(
+                "sandwich", (grid.site(i), grid.site(ia), grid.site(ib)),
+                f"no-sandwich rule: site ({x},{y}) lies between {grid.site(ia)} and "
+                f"{grid.site(ib)}, and neither can ever be reached from it through sites of "
+                f"target at least {level}")
+        if never[1] and grid.walkable[a, i]:
+            forced.append((i, ia, ib, level))
+        elif never[0] and grid.walkable[b, i]:
+            forced.append((i, ib, ia, level))
     return forced, None
 
 
