@@ -64,6 +64,18 @@ def header_field(line: str) -> tuple[str, str] | None:
     return match.group(1).lower(), match.group(2)
 
 
+def read_header(line: str, name: str | None, description: str) -> tuple[str | None, str]:
+    """``(name, description)`` updated by ``line`` when it is a header comment.
+
+    >>> read_header("# name: tower", None, "")
+    ('tower', '')
+    """
+    field = header_field(line)
+    if field is None:
+        return name, description
+    return (field[1], description) if field[0] == "name" else (name, field[1])
+
+
 CELL = re.compile(r"^(?:(\.)|([0-9]+))(?:\+([0-9]+))?(\*)?$")
 
 

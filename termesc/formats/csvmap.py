@@ -20,8 +20,8 @@ from termesc.formats._common import (
     append_row,
     decode_text,
     grid_to_parsed,
-    header_field,
     parse_row,
+    read_header,
 )
 from termesc.formats.hmap import cell_texts, header_lines
 from termesc.structure import Structure
@@ -77,12 +77,7 @@ def parse(text: str, path: str) -> Parsed:
     rows: list[GridRow] = []
     for number, raw in enumerate(text.splitlines(), start=1):
         if _is_comment(raw):
-            field = header_field(raw)
-            if field is not None:
-                if field[0] == "name":
-                    name = field[1]
-                else:
-                    description = field[1]
+            name, description = read_header(raw, name, description)
             continue
         if not raw.strip():
             continue

@@ -21,8 +21,8 @@ from termesc.formats._common import (
     decode_text,
     format_cell,
     grid_to_parsed,
-    header_field,
     parse_row,
+    read_header,
 )
 from termesc.structure import Structure
 
@@ -56,12 +56,7 @@ def parse(text: str, path: str) -> Parsed:
     for number, raw in enumerate(text.splitlines(), start=1):
         body, _, comment = raw.partition("#")
         if comment and not body.strip():
-            field = header_field(raw)
-            if field is not None:
-                if field[0] == "name":
-                    name = field[1]
-                else:
-                    description = field[1]
+            name, description = read_header(raw, name, description)
         tokens = body.split()
         if not tokens:
             continue

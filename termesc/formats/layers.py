@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from termesc.errors import InputError
-from termesc.formats._common import Parsed, decode_text, header_field, voxels_to_parsed
+from termesc.formats._common import Parsed, decode_text, read_header, voxels_to_parsed
 from termesc.structure import Structure
 
 NAME = "layers"
@@ -53,12 +53,7 @@ def parse(text: str, path: str) -> Parsed:
         if _is_comment(row):
             if LAYER_MARK.match(row) and slices[-1]:
                 slices.append([])
-            field = header_field(row)
-            if field is not None:
-                if field[0] == "name":
-                    name = field[1]
-                else:
-                    description = field[1]
+            name, description = read_header(row, name, description)
             continue
         if not row:
             if slices[-1]:
