@@ -40,7 +40,7 @@ demo: $(STAMP)
 	@echo "demo outputs in $(DEMO_OUT)/"
 
 gallery: $(STAMP)
-	$(BIN)/python -m termesc.render.gallery
+	$(BIN)/python -m termesc.gallery
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

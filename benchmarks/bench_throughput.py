@@ -39,8 +39,8 @@ sys.path.insert(0, str(ROOT))
 
 from termesc.fileio import atomic_write_text  # noqa: E402
 from termesc.search import compile_structure  # noqa: E402
-from termesc.search.graph_constructive import orient_constructive  # noqa: E402
-from termesc.search.graph_rules import SiteGrid  # noqa: E402
+from termesc.search.graph.constructive import orient_constructive  # noqa: E402
+from termesc.search.grid_rules import SiteGrid  # noqa: E402
 from termesc.simulate import simulate  # noqa: E402
 from termesc.structpath import Edge, Structpath, dumps  # noqa: E402
 from termesc.structure import Site, Structure  # noqa: E402

@@ -28,6 +28,7 @@ from typing import Any, Literal
 
 from termesc import __version__
 from termesc.batch_executors import JobFunction, make_executor
+from termesc.batch_jobs import BatchOptions, BatchStatus, Job, JobResult
 from termesc.check import discover
 from termesc.errors import (
     EXIT_GAVE_UP,
@@ -50,53 +51,10 @@ TIMING_FIELDS = ("seconds", "run")
 #: How often the manifest is rewritten while a long run goes on (it is always written at the end).
 MANIFEST_EVERY_S = 5.0
 
-BatchStatus = Literal["found", "infeasible", "gave_up", "error"]
 ExecutorName = Literal["local", "dask"]
 
 _EXIT_OF = {"found": EXIT_OK, "infeasible": EXIT_REJECTED, "gave_up": EXIT_GAVE_UP,
             "error": EXIT_INPUT}
-
-
-@dataclass(frozen=True)
-class BatchOptions:
-    """Options that change what a job produces (all recorded in the manifest)."""
-
-    mode: str = "auto"
-    time_limit_s: float = 60.0
-    render: str | None = None  # "svg", "png" or None
-
-    def to_json(self) -> dict[str, Any]:
-        return {"mode": self.mode, "time_limit_s": self.time_limit_s, "render": self.render,
-                "cpsat_workers": 1}
-
-
-@dataclass(frozen=True)
-class Job:
-    """One design to compile: its bytes travel with it, so any worker can run it."""
-
-    rel_path: str
-    file_name: str
-    data: bytes
-    sha256: str
-    options: BatchOptions
-    #: Why the file could not be read (then ``data`` is empty): the job reports it as an error.
-    read_error: str | None = None
-
-
-@dataclass(frozen=True)
-class JobResult:
-    """What a worker sends back: the outcome and the output bytes (None when there is none)."""
-
-    rel_path: str
-    status: BatchStatus
-    kind: str | None = None
-    engine: str | None = None
-    code: str | None = None
-    reason: str = ""
-    exit_code: int = EXIT_OK
-    structpath: bytes | None = None
-    picture: bytes | None = None
-    seconds: float = 0.0
 
 
 @dataclass(frozen=True)

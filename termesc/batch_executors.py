@@ -9,12 +9,10 @@ from __future__ import annotations
 import contextlib
 import signal
 from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from termesc.batch_jobs import Job, JobResult
 from termesc.errors import EXIT_INTERNAL, UsageError
-
-if TYPE_CHECKING:
-    from termesc.batch import Job, JobResult
 
 
 def _ignore_sigint() -> None:
@@ -22,12 +20,10 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-JobFunction = Callable[["Job"], "JobResult"]
+JobFunction = Callable[[Job], JobResult]
 
 
 def _lost(job: Job, why: str) -> JobResult:
-    from termesc.batch import JobResult
-
     return JobResult(job.rel_path, "error", code="E700", exit_code=EXIT_INTERNAL,
                      reason=f"internal error: {why} while compiling this design")
 

@@ -32,6 +32,16 @@ def test_verifier_and_simulator_do_not_import_the_compiler() -> None:
     assert offenders == []
 
 
+def test_render_only_draws_and_batch_layers_do_not_cycle() -> None:
+    offenders = []
+    for path in sorted((ROOT / "termesc" / "render").rglob("*.py")):
+        offenders += [f"{path.name} imports {n}" for n in _imports(path)
+                      if n.startswith(("termesc.search", "termesc.verify"))]
+    executors = _imports(ROOT / "termesc" / "batch_executors.py")
+    offenders += [f"batch_executors.py imports {n}" for n in executors if n == "termesc.batch"]
+    assert offenders == []
+
+
 def test_only_cpsat_modules_import_ortools() -> None:
     offenders = []
     for path in sorted((ROOT / "termesc").rglob("*.py")):

@@ -345,12 +345,13 @@ def test_odd_shapes_render(tmp_path: Path, rows: list[list[int]]) -> None:
 
 
 @pytest.mark.parametrize("module", ["colours", "model", "scene", "svg", "iso", "animate",
-                                    "gallery", "__init__"])
+                                    "__init__", "termesc.gallery"])
 def test_render_doctests(module: str) -> None:
     import doctest
     import importlib
 
-    name = "termesc.render" if module == "__init__" else f"termesc.render.{module}"
+    name = ("termesc.render" if module == "__init__" else module if "." in module
+            else f"termesc.render.{module}")
     result = doctest.testmod(importlib.import_module(name))
     assert result.failed == 0
     assert result.attempted > 0

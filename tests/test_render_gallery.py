@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from termesc.render.gallery import page, regenerate, sample_files, slug
+from termesc.gallery import page, regenerate, sample_files, slug
 
 STRUCTPATH = {
     "format": "termesc.structpath",
@@ -72,7 +72,7 @@ def test_sample_order_and_slugs_are_stable(tmp_path: Path) -> None:
 
 
 def test_page_of_an_empty_gallery_says_so_without_sections() -> None:
-    from termesc.render.gallery import Gallery
+    from termesc.gallery import Gallery
 
     text = page(Gallery())
     assert text.startswith("# Gallery")

@@ -79,9 +79,9 @@ def test_full_orientation_is_thinned_so_rare_sites_are_reached() -> None:
     import time
 
     from termesc.search import compile_structure
-    from termesc.search.graph_constructive import orient_constructive
-    from termesc.search.graph_prune import reach_probabilities
-    from termesc.search.graph_rules import SiteGrid, check_orientation
+    from termesc.search.graph.constructive import orient_constructive
+    from termesc.search.graph.prune import reach_probabilities
+    from termesc.search.grid_rules import SiteGrid, check_orientation
     from termesc.simulate import simulate
     from termesc.structpath import dumps
 

@@ -12,7 +12,7 @@ import pytest
 from termesc.errors import UsageError
 from termesc.search import CompileOptions, compile_structure
 from termesc.search.graph import compile_graph
-from termesc.search.graph_rules import SiteGrid, check_orientation
+from termesc.search.grid_rules import SiteGrid, check_orientation
 from termesc.structpath import dumps
 from termesc.structure import Structure
 
@@ -215,7 +215,7 @@ def test_large_peer_structures_compile_or_say_why(peer_dir: Path, name: str) -> 
 
 def test_cut_reachability_regions_never_claim_a_proof(peer_dir: Path) -> None:
     from termesc.formats import load
-    from termesc.search.graph_cpsat import solve_cpsat
+    from termesc.search.graph.cpsat import solve_cpsat
 
     grid = SiteGrid.from_structure(load(str(peer_dir / "Castle_small.csv")))
     result = solve_cpsat(grid, None, time_limit_s=30, region_limit=6)
@@ -252,14 +252,14 @@ def test_ridge_corner_without_a_possible_predecessor_is_proven_at_once(engine: s
 
 
 def test_ridge_proof_agrees_with_the_exact_model() -> None:
-    from termesc.search.graph_cpsat import solve_cpsat
+    from termesc.search.graph.cpsat import solve_cpsat
 
     grid = SiteGrid.from_structure(Structure.from_rows(RIDGE))
     assert solve_cpsat(grid, None, time_limit_s=30).status == "infeasible"
 
 
 def test_ridge_proof_needs_the_cut_off_ridge() -> None:
-    from termesc.search.graph_proofs import forced_proof
+    from termesc.search.graph.proofs import forced_proof
 
     # a step of 3 beside the corner joins the ridge to the wall at level 2: no local proof
     joined = [row[:] for row in RIDGE]
@@ -288,8 +288,8 @@ FORCED_IN_TURN = [[2, 3, 3, 3, 1], [2, 5, 5, 2, 1], [3, 5, 5, 1, 2], [4, 5, 5, 3
 
 
 def test_propagation_proves_what_the_single_step_proofs_miss() -> None:
-    from termesc.search.graph_proofs import cut_proof, forced_proof, quick_proof
-    from termesc.search.graph_propagate import propagation_proof
+    from termesc.search.graph.proofs import cut_proof, forced_proof, quick_proof
+    from termesc.search.graph.propagate import propagation_proof
 
     grid = SiteGrid.from_structure(Structure.from_rows(FORCED_IN_TURN))
     assert quick_proof(grid, None) is None
@@ -303,7 +303,7 @@ def test_propagation_proves_what_the_single_step_proofs_miss() -> None:
 
 
 def test_propagation_proof_agrees_with_the_exact_model() -> None:
-    from termesc.search.graph_cpsat import solve_cpsat
+    from termesc.search.graph.cpsat import solve_cpsat
 
     grid = SiteGrid.from_structure(Structure.from_rows(FORCED_IN_TURN))
     assert solve_cpsat(grid, None, time_limit_s=30).status == "infeasible"
@@ -311,7 +311,7 @@ def test_propagation_proof_agrees_with_the_exact_model() -> None:
 
 @pytest.mark.parametrize("name", sorted(FEASIBLE))
 def test_propagation_finds_nothing_where_a_graph_exists(name: str) -> None:
-    from termesc.search.graph_propagate import propagation_proof
+    from termesc.search.graph.propagate import propagation_proof
 
     grid = SiteGrid.from_structure(Structure.from_rows(FEASIBLE[name]))
     assert propagation_proof(grid, None) is None
@@ -343,8 +343,8 @@ BAND_CORNER = [[1, 1, 1, 1, 1, 1], [1, 2, 1, 1, 1, 1], [1, 3, 1, 1, 1, 1], [2, 4
 
 
 def test_band_corner_without_a_possible_successor_is_proven() -> None:
-    from termesc.search.graph_cpsat import solve_cpsat
-    from termesc.search.graph_proofs import cut_proof, forced_proof, quick_proof
+    from termesc.search.graph.cpsat import solve_cpsat
+    from termesc.search.graph.proofs import cut_proof, forced_proof, quick_proof
 
     grid = SiteGrid.from_structure(Structure.from_rows(BAND_CORNER))
     assert quick_proof(grid, None) is None and cut_proof(grid, None) is None

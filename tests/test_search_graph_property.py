@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from termesc.errors import InputError
 from termesc.search import CompileOptions, compile_structure
 from termesc.search.graph import compile_graph
-from termesc.search.graph_rules import SiteGrid, check_orientation
+from termesc.search.grid_rules import SiteGrid, check_orientation
 from termesc.structure import Structure
 
 #: brute force tries 3**pairs orientations (none, one way, the other) per entry candidate
@@ -121,8 +121,8 @@ def medium_structures(draw: st.DrawFn) -> Structure:
 @given(medium_structures())
 def test_proofs_agree_with_the_exact_model(structure: Structure) -> None:
     """Every proof of the cheap analyses is confirmed by the exact model run without them."""
-    from termesc.search.graph_cpsat import solve_cpsat
-    from termesc.search.graph_proofs import cut_proof, forced_proof, quick_proof
+    from termesc.search.graph.cpsat import solve_cpsat
+    from termesc.search.graph.proofs import cut_proof, forced_proof, quick_proof
 
     grid = SiteGrid.from_structure(structure)
     proof = quick_proof(grid, None) or cut_proof(grid, None) or forced_proof(grid, None)
@@ -141,8 +141,8 @@ def test_proofs_agree_with_the_exact_model(structure: Structure) -> None:
 @given(medium_structures())
 def test_propagation_proofs_agree_with_the_exact_model(structure: Structure) -> None:
     """A proof by forcing edges in turn is never contradicted by the exact model."""
-    from termesc.search.graph_cpsat import solve_cpsat
-    from termesc.search.graph_propagate import propagation_proof
+    from termesc.search.graph.cpsat import solve_cpsat
+    from termesc.search.graph.propagate import propagation_proof
 
     grid = SiteGrid.from_structure(structure)
     proof = propagation_proof(grid, None)

@@ -8,8 +8,8 @@ import pytest
 
 from termesc.errors import UsageError
 from termesc.search import CompileOptions
-from termesc.search.checks import first_proof
 from termesc.search.path import ENGINES, compile_path, engine
+from termesc.search.path.checks import first_proof
 from termesc.search.rules import PathProblem, opposite_pairs, path_violation
 from termesc.structpath import dumps
 from termesc.structure import Structure
@@ -216,7 +216,7 @@ def test_a_dip_breaks_the_rule_where_condition_4_holds() -> None:
 @pytest.mark.parametrize(("width", "depth"), [(7, 7), (9, 8), (12, 12), (13, 11), (31, 31)])
 @pytest.mark.parametrize("band", [1, 2, 3])
 def test_ring_sweeps_fit_uniform_courtyards(width: int, depth: int, band: int) -> None:
-    from termesc.search.constructive import ring_sweeps
+    from termesc.search.path.constructive import ring_sweeps
 
     grid = [[0 if band <= x < width - band and band <= y < depth - band else 1
              for x in range(width)] for y in range(depth)]

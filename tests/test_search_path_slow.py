@@ -82,9 +82,9 @@ def test_dfs_and_cpsat_agree_on_medium_structures() -> None:
     """Random 16-64 site structures: the DFS proofs and CP-SAT's never contradict."""
     import random
 
-    from termesc.search.checks import first_proof
-    from termesc.search.cpsat import run_cpsat
-    from termesc.search.dfs import run_dfs
+    from termesc.search.path.checks import first_proof
+    from termesc.search.path.cpsat import run_cpsat
+    from termesc.search.path.dfs import run_dfs
     from termesc.search.rules import PathProblem
 
     rng = random.Random(21)

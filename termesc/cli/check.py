@@ -194,7 +194,8 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
     outputs (same input bytes, options and termesc version) are skipped unless --force. Exit
     codes as for check; 130 when interrupted (the manifest lists what finished).
     """
-    from termesc.batch import BatchInterrupted, BatchOptions, run_batch
+    from termesc.batch import BatchInterrupted, run_batch
+    from termesc.batch_jobs import BatchOptions
 
     if not math.isfinite(time_limit_s) or time_limit_s <= 0:
         # nan passes a "<= 0" test, and nan or inf would make the manifest invalid JSON

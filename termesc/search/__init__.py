@@ -2,7 +2,7 @@
 
 :func:`compile_structure` picks the mode (a single path, a branching graph, or auto), runs the
 engines of :mod:`termesc.search.path` or :mod:`termesc.search.graph`, and checks what they found
-with the independent verifier before returning it. Only ``termesc.search.cpsat`` (and the graph
+with the independent verifier before returning it. Only ``termesc.search.path.cpsat`` (and the graph
 CP-SAT model) import ortools.
 """
 

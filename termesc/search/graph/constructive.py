@@ -8,7 +8,7 @@ higher value, and keeps the first orientation that :func:`check_orientation` acc
 * the L1 distance from ``e`` (convex along every row and column, so no site ever has both
   opposite neighbours as predecessors; it may leave extra sources or sinks in non-convex parts);
 * the wavefront again, repaired where the checker says a rule fails (see
-  :mod:`termesc.search.graph_repair`).
+  :mod:`termesc.search.graph.repair`).
 
 All arrays are flat, one entry per site; the work is linear in the number of sites per try.
 """
@@ -23,10 +23,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from termesc.search.graph_greedy import greedy_order, orient_by_order
-from termesc.search.graph_proofs import bfs_distance, reachable_beyond_cliffs
-from termesc.search.graph_repair import repair
-from termesc.search.graph_rules import (
+from termesc.search.graph.greedy import greedy_order, orient_by_order
+from termesc.search.graph.proofs import bfs_distance, reachable_beyond_cliffs
+from termesc.search.graph.repair import repair
+from termesc.search.grid_rules import (
     BoolArray,
     IntArray,
     SiteGrid,

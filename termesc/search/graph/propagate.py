@@ -1,7 +1,7 @@
 """A proof by propagation: edges the rules force, one after another, until one rule cannot hold.
 
 If any graph structpath exists, one exists in which every walkable pair is an edge (see
-``graph_cpsat``), so a walkable neighbour that is not a successor is a predecessor. Starting from
+``graph.cpsat``), so a walkable neighbour that is not a successor is a predecessor. Starting from
 nothing (or from the fixed entry, whose edges all point out), the rules below are applied until
 nothing changes; each step forces one edge for a local reason that can be checked by hand:
 
@@ -19,7 +19,7 @@ or predecessor, a no-sandwich pair with both sides out of reach) proves that no 
 exists; the steps that led to it are kept so the proof can be followed.
 
 >>> from termesc.structure import Structure
->>> from termesc.search.graph_rules import SiteGrid
+>>> from termesc.search.grid_rules import SiteGrid
 >>> propagation_proof(SiteGrid.from_structure(Structure.from_rows([[1, 1, 1]])), None) is None
 True
 """
@@ -29,8 +29,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from termesc.search.graph_proofs import Proof
-from termesc.search.graph_rules import AXES, SiteGrid
+from termesc.search.graph.proofs import Proof
+from termesc.search.grid_rules import AXES, SiteGrid
 from termesc.structure import Site
 
 #: Above this many sites the propagation is not tried (each round searches once per condition).

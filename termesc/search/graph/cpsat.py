@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from ortools.sat.python import cp_model
 
-from termesc.search.graph_rules import AXES, BoolArray, SiteGrid
+from termesc.search.grid_rules import AXES, BoolArray, SiteGrid
 
 
 @dataclass

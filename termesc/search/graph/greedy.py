@@ -16,7 +16,7 @@ distance from the entry by default) goes first. Near a cliff this defers the sit
 until the sites along it are placed, which is what the no-sandwich rule asks there.
 
 >>> from termesc.structure import Structure
->>> from termesc.search.graph_rules import SiteGrid, check_orientation
+>>> from termesc.search.grid_rules import SiteGrid, check_orientation
 >>> grid = SiteGrid.from_structure(Structure.from_rows([[1, 1, 1], [1, 1, 1]]))
 >>> result = greedy_order(grid, 0, np.arange(6))
 >>> result.complete, check_orientation(grid, orient_by_order(grid, result.rank), 0)
@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from termesc.search.graph_rules import AXES, BoolArray, IntArray, SiteGrid, orient_by_potential
+from termesc.search.grid_rules import AXES, BoolArray, IntArray, SiteGrid, orient_by_potential
 
 
 def orient_by_order(grid: SiteGrid, order: IntArray) -> BoolArray:

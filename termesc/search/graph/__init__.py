@@ -1,8 +1,8 @@
 """Graph compilation: branching and merging structpaths (Sec. V), one interface, two engines.
 
 ``solver="constructive"`` orients the walkable graph by potentials and repairs it
-(:mod:`termesc.search.graph_constructive`); ``solver="cpsat"`` solves an exact model over edge
-orientations (:mod:`termesc.search.graph_cpsat`, the only graph module that imports ortools);
+(:mod:`termesc.search.graph.constructive`); ``solver="cpsat"`` solves an exact model over edge
+orientations (:mod:`termesc.search.graph.cpsat`, the only graph module that imports ortools);
 ``solver="auto"`` runs the cheap proofs, the constructive engine, and CP-SAT for structures small
 enough to model. Every orientation is checked by :func:`check_orientation` before it is returned.
 
@@ -24,11 +24,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from termesc.errors import TermescError, UsageError
-from termesc.search.graph_constructive import orient_constructive
-from termesc.search.graph_proofs import cut_proof, forced_proof, quick_proof
-from termesc.search.graph_propagate import propagation_proof
-from termesc.search.graph_prune import balanced_design, thin_for_reach
-from termesc.search.graph_rules import BoolArray, SiteGrid, check_orientation
+from termesc.search.graph.constructive import orient_constructive
+from termesc.search.graph.proofs import cut_proof, forced_proof, quick_proof
+from termesc.search.graph.propagate import propagation_proof
+from termesc.search.graph.prune import balanced_design, thin_for_reach
+from termesc.search.grid_rules import BoolArray, SiteGrid, check_orientation
 
 if TYPE_CHECKING:
     from termesc.search import CompileOptions, CompileResult
@@ -95,7 +95,7 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
     use_cpsat = options.solver == "cpsat" or (
         options.solver == "auto" and grid.size <= AUTO_CPSAT_MAX_SITES)
     if use_cpsat and time.perf_counter() < deadline:
-        from termesc.search.graph_cpsat import solve_cpsat
+        from termesc.search.graph.cpsat import solve_cpsat
 
         tried.append("graph-cpsat")
         result = solve_cpsat(grid, entry, time_limit_s=max(0.1, deadline - time.perf_counter()),

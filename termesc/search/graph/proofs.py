@@ -8,7 +8,7 @@ outside a site's walkable part at the level of the rule makes the opposite neigh
 that contradict each other or leave a site without any possible predecessor or successor.
 
 >>> from termesc.structure import Structure
->>> from termesc.search.graph_rules import SiteGrid
+>>> from termesc.search.grid_rules import SiteGrid
 >>> proof = quick_proof(SiteGrid.from_structure(Structure.from_rows([[1, 3, 1]])), None)
 >>> proof.rule
 'unreachable'
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from termesc.search.graph_rules import SiteGrid, trench_sites
+from termesc.search.grid_rules import SiteGrid, trench_sites
 from termesc.structure import Site
 
 IntArray = npt.NDArray[np.int64]

@@ -10,7 +10,7 @@ both neighbours on an axis needs a successor on that axis), so little is dropped
 This is quadratic (one exact check per edge tried), meant for structures of a few thousand sites.
 
 >>> from termesc.structure import Structure
->>> from termesc.search.graph_rules import SiteGrid, orient_by_potential
+>>> from termesc.search.grid_rules import SiteGrid, orient_by_potential
 >>> import numpy as np
 >>> grid = SiteGrid.from_structure(Structure.from_rows([[1, 1, 1], [1, 1, 1], [1, 1, 1]]))
 >>> out = orient_by_potential(grid, grid.xs + grid.ys)
@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from termesc.search.graph_rules import (
+from termesc.search.grid_rules import (
     OPPOSITE,
     BoolArray,
     IntArray,
@@ -191,7 +191,7 @@ def reach_probabilities(grid: SiteGrid, out: BoolArray, entry: int) -> list[floa
     site is offered a block).
 
     >>> from termesc.structure import Structure
-    >>> from termesc.search.graph_rules import SiteGrid, orient_by_potential
+    >>> from termesc.search.grid_rules import SiteGrid, orient_by_potential
     >>> grid = SiteGrid.from_structure(Structure.from_rows([[1, 1], [1, 1]]))
     >>> reach_probabilities(grid, orient_by_potential(grid, grid.xs + grid.ys), 0)
     [1.0, 0.5, 0.5, 1.0]

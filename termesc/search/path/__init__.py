@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, cast
 
 from termesc.errors import TermescError, UsageError
-from termesc.search.checks import CHEAP_CHECKS, DIRECTED_CHECKS, first_proof
+from termesc.search.path.checks import CHEAP_CHECKS, DIRECTED_CHECKS, first_proof
 from termesc.search.rules import PathProblem, path_violation
 
 if TYPE_CHECKING:
@@ -59,7 +59,7 @@ Engine = Callable[[PathProblem, float, "CompileOptions"], EngineOutcome]
 ENGINES: dict[str, str] = {
     "constructive": "termesc.search.path:run_constructive",
     "dfs": "termesc.search.path:run_dfs_engine",
-    "cpsat": "termesc.search.cpsat:run_cpsat",
+    "cpsat": "termesc.search.path.cpsat:run_cpsat",
 }
 SOLVERS: tuple[str, ...] = ("auto", *ENGINES)
 
@@ -76,7 +76,7 @@ def engine(name: str) -> Engine:
 def run_constructive(problem: PathProblem, time_limit_s: float,
                      options: CompileOptions) -> EngineOutcome:
     """Serpentines and other fixed orders, the first one that keeps every rule."""
-    from termesc.search.constructive import candidates
+    from termesc.search.path.constructive import candidates
 
     tried = 0
     structure = problem.structure
@@ -91,8 +91,8 @@ def run_constructive(problem: PathProblem, time_limit_s: float,
 
 def run_dfs_engine(problem: PathProblem, time_limit_s: float,
                    options: CompileOptions) -> EngineOutcome:
-    """The restarting depth-first search of :mod:`termesc.search.dfs`."""
-    from termesc.search.dfs import run_dfs
+    """The restarting depth-first search of :mod:`termesc.search.path.dfs`."""
+    from termesc.search.path.dfs import run_dfs
 
     max_nodes = None
     if options.solver == "auto":

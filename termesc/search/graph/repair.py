@@ -9,7 +9,7 @@ wavefronts to a place where merges come from orthogonal sides. A chain is kept o
 lowers the count of locally broken sites and leaves the graph acyclic.
 
 >>> from termesc.structure import Structure
->>> from termesc.search.graph_rules import SiteGrid, orient_by_potential
+>>> from termesc.search.grid_rules import SiteGrid, orient_by_potential
 >>> grid = SiteGrid.from_structure(Structure.from_rows([[1, 1, 1]]))
 >>> out = orient_by_potential(grid, np.array([0, 1, 0]))   # two sources, merge in the middle
 >>> local_badness(grid, out, 0)
@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from termesc.search.graph_rules import AXES, OPPOSITE, BoolArray, SiteGrid, topological_layers
+from termesc.search.grid_rules import AXES, OPPOSITE, BoolArray, SiteGrid, topological_layers
 
 
 def bad_sites(grid: SiteGrid, out: BoolArray, entry: int, *, soft_cliffs: bool = False
