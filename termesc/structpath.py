@@ -18,15 +18,19 @@ from __future__ import annotations
 import itertools
 import json
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from termesc.structure import Site, Structure
 
 FORMAT = "termesc.structpath"
+#: The version written when a document uses nothing newer; 1.1 adds split probabilities.
 FORMAT_VERSION = "1.0"
+FORMAT_VERSION_PROBABILITIES = "1.1"
 
 Edge = tuple[Site, Site]
+#: An edge out of a split and the chance that a robot at its start takes it.
+WeightedEdge = tuple[Site, Site, float]
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,8 @@ class Structpath:
     edges: tuple[Edge, ...]
     path: tuple[Site, ...] | None = None
     compiler: CompilerInfo | None = None
+    #: Per edge out of a split, the chance robots take it (format 1.1); None: uniform.
+    probabilities: tuple[WeightedEdge, ...] | None = None
 
     @classmethod
     def from_path(
@@ -85,6 +91,33 @@ class Structpath:
         exits = tuple(s for s in structure.sites if s not in has_succ)
         return cls(structure, "graph", entry, exits, tuple(edge_list), None, compiler)
 
+    def with_probabilities(self, weights: dict[Site, Sequence[tuple[Site, float]]]
+                           ) -> Structpath:
+        """This structpath with split probabilities: ``weights[site]`` lists each successor of a
+        split with a positive weight (normalised here). Sites left out stay uniform.
+
+        >>> from termesc.structure import Structure
+        >>> s = Structure.from_rows([[1, 1], [1, 1]])
+        >>> sp = Structpath.from_edges(s, (0, 0), [((0, 0), (1, 0)), ((0, 0), (0, 1)),
+        ...                                        ((1, 0), (1, 1)), ((0, 1), (1, 1))])
+        >>> sp.with_probabilities({(0, 0): [((1, 0), 3.0), ((0, 1), 1.0)]}).probabilities
+        (((0, 0), (1, 0), 0.75), ((0, 0), (0, 1), 0.25))
+        """
+        succ = self.successors()
+        rows: list[WeightedEdge] = []
+        for site in sorted(weights, key=lambda c: (c[1], c[0])):
+            options = weights[site]
+            if len(succ.get(site, [])) < 2:
+                continue  # not a split: robots have no choice to make there
+            if sorted(b for b, _ in options) != sorted(succ[site]):
+                raise ValueError(f"weights at {site} do not name its successors {succ[site]}")
+            if not all(w > 0 for _, w in options):
+                raise ValueError(f"weights at {site} must be positive")
+            total = float(sum(w for _, w in options))
+            rows += [(site, b, float(w) / total)
+                     for b, w in sorted(options, key=lambda o: (o[0][1], o[0][0]))]
+        return replace(self, probabilities=tuple(rows) if rows else None)
+
     def successors(self) -> dict[Site, list[Site]]:
         succ: dict[Site, list[Site]] = {s: [] for s in self.structure.sites}
         for a, b in self.edges:
@@ -103,7 +136,8 @@ class Structpath:
             struct_doc["temporary"] = s.temporary.tolist()
         doc: dict[str, Any] = {
             "format": FORMAT,
-            "format_version": FORMAT_VERSION,
+            "format_version": (FORMAT_VERSION if self.probabilities is None
+                               else FORMAT_VERSION_PROBABILITIES),
             "structure": struct_doc,
             "kind": self.kind,
             "entry": list(self.entry),
@@ -113,6 +147,9 @@ class Structpath:
             doc["edges"] = [[list(a), list(b)] for a, b in self.edges]
         if self.path is not None:
             doc["path"] = [list(p) for p in self.path] if include_edges else []
+        if self.probabilities is not None:
+            doc["probabilities"] = ([[list(a), list(b), p] for a, b, p in self.probabilities]
+                                    if include_edges else [])
         if self.compiler is not None:
             doc["compiler"] = self.compiler.to_json(include_time=include_time)
         return doc
@@ -164,6 +201,12 @@ def _site_lines(sites: Sequence[Site]) -> str:
     return "[\n" + ",\n".join(f"    [{x}, {y}]" for x, y in sites) + "\n  ]"
 
 
+def _weighted_lines(rows: Sequence[WeightedEdge]) -> str:
+    # repr of a float is the shortest text that reads back to the same number
+    body = ",\n".join(f"    [[{a[0]}, {a[1]}], [{b[0]}, {b[1]}], {p!r}]" for a, b, p in rows)
+    return "[\n" + body + "\n  ]"
+
+
 def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
     """Deterministic JSON text for ``structpath`` (same input, same bytes).
 
@@ -179,6 +222,8 @@ def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
             parts.append(f'  "edges": {_edge_lines(structpath.edges)}')
         elif key == "path" and structpath.path is not None:
             parts.append(f'  "path": {_site_lines(structpath.path)}')
+        elif key == "probabilities" and structpath.probabilities is not None:
+            parts.append(f'  "probabilities": {_weighted_lines(structpath.probabilities)}')
         else:
             parts.append(f"  {json.dumps(key)}: {_encode(value, '  ')}")
     return "{\n" + ",\n".join(parts) + "\n}\n"

@@ -88,13 +88,22 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
     # The next site when there is no choice to make; SPLIT where a random choice is needed.
     only_next = [(s[0] if len(s) == 1 else GROUND if not s else SPLIT) for s in succ]
 
+    cumulative = world.cumulative or (None,) * n_sites
+
     def choose(site: int) -> int:
         options = succ[site]
         if len(options) < 2:
             return options[0] if options else GROUND
         if not randoms:
             randoms.extend(rng.random(RANDOM_BATCH).tolist()[::-1])
-        return options[int(randoms.pop() * len(options))]
+        u = randoms.pop()
+        cum = cumulative[site]
+        if cum is None:
+            return options[int(u * len(options))]
+        k = 0
+        while u >= cum[k]:
+            k += 1
+        return options[k]
 
     state = [AWAY] * robots
     site = [-1] * robots

@@ -51,6 +51,9 @@ class World:
     tour: tuple[Cell, ...]  # ground ring cells in clockwise walking order (cyclic)
     entry_ground_pos: int  # tour index of the ground cell robots climb onto the entry from
     exit_ground_pos: dict[int, int]  # exit site -> tour index robots come back to after it
+    # Per site, the cumulative chances of its successors (in ``succ`` order) where the document
+    # gives split probabilities (format 1.1); None where robots choose uniformly.
+    cumulative: tuple[tuple[float, ...] | None, ...] = ()
 
     @property
     def sites(self) -> int:
@@ -275,13 +278,57 @@ def build_world(doc: dict[str, Any]) -> World:
                     "the structure: robots could not "
                     + ("climb onto it" if role == "entry" else "step off it"), where)
     tour, entry_pos, exit_pos = placed
+    cumulative = _cumulative_chances(doc.get("probabilities"), index, succ_sets)
     return World(
         name=name, kind=str(doc.get("kind", "graph")), width=width, depth=depth, coords=coords,
         index=index, target=target, succ=tuple(tuple(s) for s in succ_sets),
         pred=tuple(tuple(p) for p in pred_sets), topo=tuple(topo), entry=entry, exits=exits,
         opposite=opposite, tour=tuple(tour), entry_ground_pos=entry_pos,
-        exit_ground_pos=exit_pos,
+        exit_ground_pos=exit_pos, cumulative=cumulative,
     )
+
+
+def _cumulative_chances(rows: Any, index: dict[Cell, int], succ: Sequence[Sequence[int]],
+                        ) -> tuple[tuple[float, ...] | None, ...]:
+    """Cumulative split chances per site from the document's ``probabilities`` rows.
+
+    The verifier's reader checks the rows in full (every edge of a listed split, sums of 1);
+    here a row that names no edge is refused too, and each split's chances are scaled to sum to
+    exactly 1 so that the last successor closes the interval.
+    """
+    table: list[tuple[float, ...] | None] = [None] * len(succ)
+    if rows is None:
+        return tuple(table)
+    if not isinstance(rows, list):
+        raise _fail("'probabilities' must be a list", "/probabilities")
+    chances: dict[int, dict[int, float]] = {}
+    for k, row in enumerate(rows):
+        where = f"/probabilities/{k}"
+        if not isinstance(row, list) or len(row) != 3:
+            raise _fail("a row is [[x, y], [x, y], p]", where)
+        a, b = _cell(row[0], f"{where}/0"), _cell(row[1], f"{where}/1")
+        p = row[2]
+        if isinstance(p, bool) or not isinstance(p, int | float) or not 0 < p <= 1:
+            raise _fail(f"a chance is a number in (0, 1], not {p!r}", f"{where}/2")
+        ia, ib = index.get(a, -1), index.get(b, -1)
+        if ia < 0 or ib not in succ[ia]:
+            raise _fail(f"{list(a)} -> {list(b)} is not an edge", where)
+        chances.setdefault(ia, {})[ib] = float(p)
+    for ia, given in chances.items():
+        if len(succ[ia]) < 2:
+            continue
+        if set(given) != set(succ[ia]):
+            raise _fail(f"the split at {list(next(c for c, i in index.items() if i == ia))} "
+                        "does not list every edge out of it", "/probabilities")
+        total = sum(given.values())
+        running = 0.0
+        cum: list[float] = []
+        for ib in succ[ia]:
+            running += given[ib] / total
+            cum.append(running)
+        cum[-1] = 1.0
+        table[ia] = tuple(cum)
+    return tuple(table)
 
 
 def _reachable(start: int, succ: Sequence[Sequence[int]]) -> set[int]:
