@@ -135,3 +135,24 @@ def test_straight_lines_of_any_profile_are_built_exactly(heights: list[int], rob
     assert report.blocks_placed == sum(heights) - 1
     assert report.frames[-1].heights.tolist() == [heights]
     assert sum(r.blocks_placed for r in report.robots) == report.blocks_placed
+
+
+def test_a_block_being_attached_next_door_is_no_step_of_two() -> None:
+    """Regression: robot A decides at n (its block pending) while robot B, at the split s just
+    before it, decides on the other branch; B acts first in the next step (its site is later in
+    the topological order than A's), and its block at s was compared with n's placed height, not
+    with the pending block the rule had counted: a false "step of two". The structpath is
+    verified safe; seed 39 with 3 robots and L = 1 showed it."""
+    from termesc.structure import Structure
+    from termesc.verify import verify
+
+    rows = [[1, 1, 0, 0], [1, 2, 1, 1], [1, 1, 0, 0]]
+    edges = [((1, 0), (1, 1)), ((1, 0), (0, 0)), ((0, 0), (0, 1)), ((0, 1), (0, 2)),
+             ((0, 2), (1, 2)), ((1, 1), (1, 2)), ((1, 1), (2, 1)), ((2, 1), (3, 1))]
+    doc = graph_document("pending-neighbour", rows, (1, 0), edges)
+    assert verify(Structure.from_rows(rows), doc, exhaustive=True).is_safe
+    for cache in (1, 2, 3):
+        for seed in range(40):
+            report = simulate(doc, robots=3, cache_distance_steps=cache, seed=seed)
+            assert report.is_finished
+            assert report.violations == (), (cache, seed, report.violations)

@@ -163,11 +163,14 @@ def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
                        f"{list(coords[a])} and {list(coords[b])}", robot, (a, s, b))
         if blocks_placed < blocks_expected:
             for n in succ[s] + pred[s]:
-                if abs(h[n] - level) >= 2:
+                # a block being attached at n counts as placed, as in the rule: its robot has
+                # already moved on and places it this step or the next
+                hn = h[n] + reserved[n]
+                if abs(hn - level) >= 2:
                     key = (min(n, s), max(n, s), h[min(n, s)], h[max(n, s)])
                     if key not in seen_steps:
                         seen_steps.add(key)
-                        record("step_of_two", f"height step {level} -> {h[n]} between "
+                        record("step_of_two", f"height step {level} -> {hn} between "
                                f"{list(coords[s])} and {list(coords[n])} before completion",
                                robot, (s, n))
 
