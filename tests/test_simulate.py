@@ -239,7 +239,7 @@ def test_report_json_keys() -> None:
     assert list(data) == ["format", "format_version", "is_finished", "stop_reason",
                           "completion_time_steps", "steps_run", "blocks_placed",
                           "blocks_expected", "seed", "parameters", "violations_total",
-                          "violations", "stuck", "robots"]
+                          "violations", "stuck_total", "stuck", "robots"]
     # Walked: climb, one site, on to the exit, step down (4); the ring (6); climb, two sites,
     # step down (4). Attaching and the cache trip are not walking.
     assert data["robots"][0] == {"robot": 0, "trips": 2, "blocks_placed": 2,

@@ -17,7 +17,7 @@ from collections.abc import Callable
 from typing import Any
 
 from termesc.errors import UsageError
-from termesc.simulate.engine import run
+from termesc.simulate.engine import Implementation, run
 from termesc.simulate.frames import Frame, RobotMark
 from termesc.simulate.report import RobotStats, SimulationReport, StuckRobot, Violation
 from termesc.simulate.world import World, build_world
@@ -44,6 +44,7 @@ def simulate(
     max_steps: int | None = None,
     frame_every: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    implementation: Implementation = "auto",
 ) -> SimulationReport:
     """Run ``robots`` robots on the structpath ``document`` until the target is built.
 
@@ -52,7 +53,9 @@ def simulate(
     for a long time, or after ``max_steps`` steps (by default a generous multiple of what one
     robot alone needs). ``frame_every=k`` records a :class:`Frame` every k steps and at the end;
     ``progress(blocks_placed, blocks_expected)`` is called every 1024 steps and at the end. The
-    same arguments always give the same report. Raises ``InputError`` (E403) when the
+    same arguments always give the same report. ``implementation`` picks the step loop:
+    "compiled" (the C loop), "python" (the specification, tens of times slower) or "auto"
+    (compiled where it is built); they give the same report. Raises ``InputError`` (E403) when the
     document does not fit together, or :class:`UsageError` (E503) for a bad parameter.
     """
     for name, value, least in (("robots", robots, 1), ("cache_distance_steps",
@@ -67,5 +70,9 @@ def simulate(
     if frame_every is not None and (not isinstance(frame_every, int) or frame_every < 1):
         raise UsageError("E503", f"frame_every must be a positive integer, not {frame_every!r}")
     world = build_world(document)
+    if implementation not in ("auto", "compiled", "python"):
+        raise UsageError("E503", f"implementation must be auto, compiled or python, not "
+                         f"{implementation!r}")
     return run(world, robots=robots, cache_distance_steps=cache_distance_steps, seed=seed,
-               max_steps=max_steps, frame_every=frame_every, progress=progress)
+               max_steps=max_steps, frame_every=frame_every, progress=progress,
+               implementation=implementation)

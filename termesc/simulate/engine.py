@@ -1,20 +1,25 @@
-"""The step loop: K robots fetch, circle, climb, follow the structpath and attach by the rule.
+"""Running the build phase: the compiled step loop when it is built, else the Python one.
 
-Every choice of the model is written down in ``docs/simulation.md``. In short, each step
-processes robots in order of progress (robots beyond an exit, then robots on the structure from
-the latest site in topological order back to the entry, then robots on the ground ring from the
-one nearest the entry, then robots coming back from the cache), so that a queue moves up in a
-single step, and a robot only steps onto a free site.
+:mod:`termesc.simulate.build` is the step loop in Python and the specification; the C loop in
+``_buildloop.c`` computes the same states step for step, tens of times faster. This module holds
+what both share (the step limits, the event codes and their wording, frames, the report) and
+drives the compiled loop: it owns the state as numpy arrays, hands the loop random numbers from
+the seeded generator in the order the Python loop draws them, and takes a frame or reports
+progress each time the loop returns at a step it was asked to stop at.
 """
 
 from __future__ import annotations
 
-import heapq
+import enum
+import importlib
 import time
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Sequence
+from functools import lru_cache
+from types import ModuleType
+from typing import Any, Literal
 
 import numpy as np
+import numpy.typing as npt
 
 from termesc.simulate.frames import Frame, RobotMark
 from termesc.simulate.report import (
@@ -31,9 +36,34 @@ from termesc.simulate.world import World
 
 AWAY, REJOIN, RING, ON, DOWN = range(5)
 MAX_STORED_VIOLATIONS = 1000
+MAX_STORED_STUCK = 1000
 GROUND = -1  # "next site" of a robot on an exit: the ground beyond it
 SPLIT = -2
 RANDOM_BATCH = 4096
+EV_OVER_TARGET, EV_SANDWICH, EV_STEP_OF_TWO, EV_DEADLOCK, EV_STALLED = range(1, 6)
+#: numbers per event row: kind, step, robot, site a, site b, site c, value 1, value 2
+EVENT_WIDTH = 8
+#: numbers per stuck row: robot, step, on the structure, site or ring position, next site,
+#: height here, height of the next site
+STUCK_WIDTH = 7
+
+Implementation = Literal["auto", "compiled", "python"]
+IntArray = npt.NDArray[np.int64]
+
+
+class StopCode(enum.IntEnum):
+    """Why a run stopped, as the compiled loop returns it (0 and 5 mean: call again)."""
+
+    RUNNING = 0
+    FINISHED = 1
+    DEADLOCK = 2
+    STALLED = 3
+    STEP_LIMIT = 4
+    NEED_RANDOM = 5
+
+
+STOP_REASONS = {StopCode.FINISHED: FINISHED, StopCode.DEADLOCK: DEADLOCK,
+                StopCode.STALLED: STALLED, StopCode.STEP_LIMIT: STEP_LIMIT}
 
 
 def default_step_limit(world: World, robots: int, cache_distance_steps: int) -> int:
@@ -47,444 +77,295 @@ def stuck_limit(world: World, cache_distance_steps: int) -> int:
     return 2 * (world.sites + len(world.tour) + cache_distance_steps) + 100
 
 
+def random_batch(rng: np.random.Generator) -> npt.NDArray[np.float64]:
+    """The next random numbers for choices at splits, in the order robots use them."""
+    return rng.random(RANDOM_BATCH)
+
+
+@lru_cache(maxsize=1)
+def compiled_loop() -> ModuleType | None:
+    """The compiled step loop, or None where the extension was not built."""
+    try:
+        return importlib.import_module("termesc.simulate._buildloop")
+    except ImportError:
+        return None
+
+
 def run(world: World, *, robots: int, cache_distance_steps: int, seed: int,
         max_steps: int | None, frame_every: int | None,
-        progress: Callable[[int, int], None] | None) -> SimulationReport:
+        progress: Callable[[int, int], None] | None,
+        implementation: Implementation = "auto") -> SimulationReport:
     """Simulate ``robots`` robots on ``world``; see :func:`termesc.simulate.simulate`."""
-    clock = time.perf_counter()
-    n_sites = world.sites
-    tour_len = len(world.tour)
-    big_l = cache_distance_steps
-    limit = max_steps if max_steps is not None else default_step_limit(world, robots, big_l)
-    stuck_after = stuck_limit(world, big_l)
-    stall_check_after = stuck_after  # steps without an attachment before looking for one
-    blocks_expected = world.blocks_expected
+    loop = compiled_loop()
+    if implementation == "python" or (implementation == "auto" and loop is None):
+        from termesc.simulate.build import run_python
 
-    target = list(world.target)
-    succ = world.succ
-    pred = world.pred
-    topo = world.topo
-    coords = world.coords
-    opposite = world.opposite
-    is_exit = [not s for s in succ]
-    entry = world.entry
-    entry_pos = world.entry_ground_pos
-    exit_pos = world.exit_ground_pos
-    has_merges = world.has_merges
-    is_merge = [len(p) > 1 for p in pred]
+        return run_python(world, robots=robots, cache_distance_steps=cache_distance_steps,
+                          seed=seed, max_steps=max_steps, frame_every=frame_every,
+                          progress=progress)
+    if loop is None:
+        raise RuntimeError("the compiled step loop (termesc.simulate._buildloop) is not built")
+    return _run_compiled(loop, world, robots=robots, cache_distance_steps=cache_distance_steps,
+                         seed=seed, max_steps=max_steps, frame_every=frame_every,
+                         progress=progress)
 
-    pad_w = world.width + 2
-    tour_cell = [(y + 1) * pad_w + (x + 1) for x, y in world.tour]
-    ground_occ = [-1] * (pad_w * (world.depth + 2))
 
-    h = [0] * n_sites
-    h[entry] = 1  # the marker block
-    occ = [-1] * n_sites  # robot standing on a site
-    reserved = [0] * n_sites  # 1 while a block is being attached there (no robot may enter)
+# -- shared by both loops -------------------------------------------------------------------
 
-    rng = np.random.default_rng(seed)
-    randoms: list[float] = []
-
-    # The next site when there is no choice to make; SPLIT where a random choice is needed.
-    only_next = [(s[0] if len(s) == 1 else GROUND if not s else SPLIT) for s in succ]
-
-    cumulative = world.cumulative or (None,) * n_sites
-
-    def choose(site: int) -> int:
-        options = succ[site]
-        if len(options) < 2:
-            return options[0] if options else GROUND
-        if not randoms:
-            randoms.extend(rng.random(RANDOM_BATCH).tolist()[::-1])
-        u = randoms.pop()
-        cum = cumulative[site]
-        if cum is None:
-            return options[int(u * len(options))]
-        k = 0
-        while u >= cum[k]:
-            k += 1
-        return options[k]
-
-    state = [AWAY] * robots
-    site = [-1] * robots
-    nxt = [GROUND] * robots
-    pos = [0] * robots
-    carrying = [True] * robots
-    pending = [-1] * robots
-    rejoin = [entry_pos] * robots
-    wait = [0] * robots
-    trips = [0] * robots
-    placed = [0] * robots
-    waited = [0] * robots
-    walked = [0] * robots
-    # Every robot starts at the cache with a block, as if it had just left the ring beside the
-    # entry: it is back there after L steps.
-    away: list[tuple[int, int]] = [(big_l, r) for r in range(robots)]
-    heapq.heapify(away)
-    rejoining: list[int] = []
-    on_structure: set[int] = set()
-    on_ring: set[int] = set()
-
-    violations: list[Violation] = []
-    violations_total = 0
-    seen_steps: set[tuple[int, int, int, int]] = set()
-    stuck: list[StuckRobot] = []
-    frames: list[Frame] = []
-    blocks_placed = 0
-    last_attach = 0
-    last_stall_check = 0
-    step = 0
-    stop_reason = STEP_LIMIT
-    completion: int | None = None
-
-    def record(kind: str, message: str, robot: int | None, where: tuple[int, ...]) -> None:
-        nonlocal violations_total
-        violations_total += 1
-        if len(violations) < MAX_STORED_VIOLATIONS:
-            violations.append(Violation(kind, step, message, robot,
-                                        tuple(coords[s] for s in where)))
-
-    def attach(robot: int, s: int) -> None:
-        """Place the block at ``s`` and check the invariants the placement could break."""
-        nonlocal blocks_placed, last_attach
-        h[s] += 1
-        reserved[s] = 0
-        carrying[robot] = False
-        placed[robot] += 1
-        blocks_placed += 1
-        last_attach = step
-        level = h[s]
-        if level > target[s]:
-            record("over_target", f"site {list(coords[s])} raised to {level}, target "
-                   f"{target[s]}", robot, (s,))
-        for a, b in opposite[s]:
-            if a >= 0 and b >= 0 and h[a] >= level and h[b] >= level:
-                record("sandwich", f"block {level} at {list(coords[s])} pushed between "
-                       f"{list(coords[a])} and {list(coords[b])}", robot, (a, s, b))
-        if blocks_placed < blocks_expected:
-            for n in succ[s] + pred[s]:
-                # a block being attached at n counts as placed, as in the rule: its robot has
-                # already moved on and places it this step or the next
-                hn = h[n] + reserved[n]
-                if abs(hn - level) >= 2:
-                    key = (min(n, s), max(n, s), h[min(n, s)], h[max(n, s)])
-                    if key not in seen_steps:
-                        seen_steps.add(key)
-                        record("step_of_two", f"height step {level} -> {hn} between "
-                               f"{list(coords[s])} and {list(coords[n])} before completion",
-                               robot, (s, n))
-
-    def rule_holds(x: int) -> bool:
-        """docs/robot-model.md's attachment rule at ``x``; blocks being attached count as placed."""
-        hx = h[x]
-        if hx >= target[x] or (is_exit[x] and hx != 0):
-            return False
-        for y in succ[x]:
-            if h[y] + reserved[y] != hx:
-                return False
-        for p in pred[x]:
-            hp = h[p] + reserved[p]
-            if hp != hx + 1 and not (hp == hx and hp == target[p]):
-                return False
-        return True
-
-    def frame() -> None:
-        grid = np.zeros((world.depth, world.width), dtype=np.int64)
-        for s, (x, y) in enumerate(coords):
-            grid[y, x] = h[s]
-        marks = []
-        for r in range(robots):
-            st = state[r]
-            if st == ON:
-                x, y = coords[site[r]]
-                marks.append(RobotMark(r, x, y, carrying[r], True))
-            elif st == RING:
-                x, y = world.tour[pos[r]]
-                marks.append(RobotMark(r, x, y, carrying[r], False))
-            elif st == DOWN:  # on the ground just off the exit it is attaching at (reserved)
-                x, y = coords[pending[r]]
-                marks.append(RobotMark(r, x, y, carrying[r], False))
-        frames.append(Frame(step, grid, tuple(marks)))
-
-    def why_waiting(r: int) -> tuple[int, int, bool, str]:
-        st = state[r]
+def frame_of(world: World, step: int, h: Sequence[int] | IntArray, state: Sequence[int],
+             site: Sequence[int], pos: Sequence[int], pending: Sequence[int],
+             carrying: Sequence[int] | Sequence[bool]) -> Frame:
+    """A snapshot: the heights and where each robot is that can be seen."""
+    xs, ys = _coordinate_arrays(world)
+    grid = np.zeros((world.depth, world.width), dtype=np.int64)
+    grid[ys, xs] = np.asarray(h, dtype=np.int64)
+    marks = []
+    for r, st in enumerate(state):
+        has_block = bool(carrying[r])
         if st == ON:
-            x, y = coords[site[r]]
-            t = nxt[r]
-            if t != GROUND and abs(h[t] - h[site[r]]) >= 2:
-                return x, y, True, (f"height step {h[site[r]]} -> {h[t]} ahead to "
-                                    f"{list(coords[t])}")
-            return x, y, True, f"next site {list(coords[t])} is occupied"
-        p = pos[r] if st == RING else rejoin[r]
-        x, y = world.tour[p]
-        return x, y, False, "ground cell ahead is occupied"
+            x, y = world.coords[site[r]]
+            marks.append(RobotMark(r, x, y, has_block, True))
+        elif st == RING:
+            x, y = world.tour[pos[r]]
+            marks.append(RobotMark(r, x, y, has_block, False))
+        elif st == DOWN:  # on the ground just off the exit it is attaching at (reserved)
+            x, y = world.coords[pending[r]]
+            marks.append(RobotMark(r, x, y, has_block, False))
+    return Frame(step, grid, tuple(marks))
 
-    def wait_one(r: int) -> None:
-        waited[r] += 1
-        wait[r] += 1
-        if wait[r] == stuck_after:
-            x, y, on, reason = why_waiting(r)
-            stuck.append(StuckRobot(r, step, x, y, on, stuck_after, reason))
 
-    losers: set[int] = set()
+def _coordinate_arrays(world: World) -> tuple[IntArray, IntArray]:
+    cached: tuple[IntArray, IntArray] | None = world.__dict__.get("_coordinate_arrays")
+    if cached is None:
+        xy = np.array(world.coords, dtype=np.int64).reshape(-1, 2)
+        cached = (xy[:, 0], xy[:, 1])
+        object.__setattr__(world, "_coordinate_arrays", cached)
+    return cached
 
-    def merge_losers() -> set[int]:
-        """Robots that yield this step: where several want the same free merge site, the one
-        that has waited longest goes first (ties: the lowest robot id)."""
-        out: set[int] = set()
-        best: dict[int, int] = {}
-        for r in on_structure:
-            t = nxt[r]
-            if (state[r] == ON and pending[r] < 0 and t != GROUND and is_merge[t]
-                    and abs(h[t] - h[site[r]]) < 2):
-                other = best.get(t)
-                if other is None:
-                    best[t] = r
-                elif (wait[r], -r) > (wait[other], -other):
-                    out.add(other)
-                    best[t] = r
-                else:
-                    out.add(r)
-        return out
 
-    # Order of play within a step, kept up to date as robots move (sorting by a list's
-    # __getitem__ is much cheaper than by a Python key function): on the structure minus the
-    # topological position of the site (robots beyond an exit first), on the ring the cells
-    # still to walk to the entry.
-    order_key = [0] * robots
-    beyond_exit_key = -n_sites - 1
-    neg_topo = [-t for t in topo]
+def _violation(world: World, row: Sequence[int]) -> Violation:
+    kind, step, robot, a, b, c, v1, v2 = row
+    coords = world.coords
+    who = robot if robot >= 0 else None
+    if kind == EV_OVER_TARGET:
+        return Violation("over_target", step, f"site {list(coords[a])} raised to {v1}, target "
+                         f"{v2}", who, (coords[a],))
+    if kind == EV_SANDWICH:
+        return Violation("sandwich", step, f"block {v1} at {list(coords[b])} pushed between "
+                         f"{list(coords[a])} and {list(coords[c])}", who,
+                         (coords[a], coords[b], coords[c]))
+    if kind == EV_STEP_OF_TWO:
+        return Violation("step_of_two", step, f"height step {v1} -> {v2} between "
+                         f"{list(coords[a])} and {list(coords[b])} before completion", who,
+                         (coords[a], coords[b]))
+    expected = world.blocks_expected
+    if kind == EV_DEADLOCK:
+        return Violation("deadlock", step, f"no robot can act: {v1} of {expected} blocks "
+                         "placed")
+    return Violation("stalled", step, f"the rule holds at no unfinished site: {v1} of "
+                     f"{expected} blocks placed, nothing can be attached")
 
-    def act_structure(r: int) -> bool:
-        """One step of a robot on the structure (or just beyond an exit); False if it waits."""
-        if state[r] == DOWN:  # stepped off an exit: attach its block, then off to the cache
-            x = pending[r]
-            attach(r, x)
-            pending[r] = -1
-            state[r] = AWAY
-            rejoin[r] = exit_pos[x]
-            heapq.heappush(away, (step + big_l, r))
-            on_structure.discard(r)
-            wait[r] = 0
-            return True
-        if pending[r] >= 0:  # moved on last step: attach behind
-            attach(r, pending[r])
-            pending[r] = -1
-            wait[r] = 0
-            return True
-        x = site[r]
-        t = nxt[r]
-        can_attach = carrying[r] and rule_holds(x)
-        if t == GROUND:
-            walked[r] += 1
-            wait[r] = 0
-            occ[x] = -1
-            if can_attach:
-                state[r] = DOWN
-                order_key[r] = beyond_exit_key
-                pending[r] = x
-                reserved[x] = 1
-                pos[r] = exit_pos[x]
-            else:
-                state[r] = AWAY
-                rejoin[r] = exit_pos[x]
-                heapq.heappush(away, (step + big_l, r))
-                on_structure.discard(r)
-            return True
-        if occ[t] >= 0 or reserved[t] or abs(h[t] - h[x]) >= 2 or r in losers:
-            wait_one(r)
-            return False
-        walked[r] += 1
-        wait[r] = 0
-        occ[x] = -1
-        if can_attach:
-            reserved[x] = 1
-            pending[r] = x
-        occ[t] = r
-        site[r] = t
-        order_key[r] = neg_topo[t]
-        o = only_next[t]
-        nxt[r] = o if o != SPLIT else choose(t)
-        return True
 
-    def act_ring(r: int) -> bool:
-        """One step of a robot on the ground ring; False if it waits."""
-        p = pos[r]
-        if p == entry_pos:
-            if occ[entry] >= 0 or reserved[entry]:
-                wait_one(r)
-                return False
-            ground_occ[tour_cell[p]] = -1
-            on_ring.discard(r)
-            on_structure.add(r)
-            state[r] = ON
-            site[r] = entry
-            order_key[r] = neg_topo[entry]
-            occ[entry] = r
-            nxt[r] = choose(entry)
-            trips[r] += 1
-        else:
-            q = p + 1 if p + 1 < tour_len else 0
-            cell = tour_cell[q]
-            if ground_occ[cell] >= 0:
-                wait_one(r)
-                return False
-            ground_occ[tour_cell[p]] = -1
-            ground_occ[cell] = r
-            pos[r] = q
-            order_key[r] -= 1
-        walked[r] += 1
-        wait[r] = 0
-        return True
-
-    if frame_every:
-        frame()
-    while blocks_placed < blocks_expected:
-        if step >= limit:
-            stop_reason = STEP_LIMIT
-            break
-        if not on_structure and not on_ring and not rejoining and away:
-            # Everyone is away at the cache: jump to the next arrival (no state changes).
-            jump_to = min(away[0][0] - 1, limit)
-            if frame_every:
-                for f in range((step // frame_every + 1) * frame_every, jump_to + 1,
-                               frame_every):
-                    step = f
-                    frame()
-            step = max(step, jump_to)
-            if step >= limit:
-                continue
-        if not frame_every and not rejoining and len(on_structure) + len(on_ring) == 1:
-            # A lone robot: nobody else can get in its way before the next arrival, so step it
-            # without the bookkeeping of the general loop (the same states, only faster).
-            horizon = min(away[0][0] - 1, limit) if away else limit
-            if on_ring:
-                (r,) = on_ring
-                d = (entry_pos - pos[r]) % tour_len
-                if d > 0 and step + d <= horizon:
-                    ground_occ[tour_cell[pos[r]]] = -1
-                    ground_occ[tour_cell[entry_pos]] = r
-                    pos[r] = entry_pos
-                    order_key[r] = 0
-                    walked[r] += d
-                    wait[r] = 0
-                    step += d
-                    continue
-            else:
-                (r,) = on_structure
-                moved = True
-                start = step
-                while (moved and step < horizon and r in on_structure
-                       and blocks_placed < blocks_expected):
-                    step += 1
-                    moved = act_structure(r)
-                if step > start:
-                    if not moved and not away:
-                        stop_reason = DEADLOCK
-                        record("deadlock", f"no robot can act: {blocks_placed} of "
-                               f"{blocks_expected} blocks placed", None, ())
-                        break
-                    if progress is not None:
-                        progress(blocks_placed, blocks_expected)
-                    continue
-        step += 1
-        changed = False
-
-        if len(on_structure) > 1:
-            losers = merge_losers() if has_merges else set()
-            for r in sorted(on_structure, key=order_key.__getitem__):
-                if act_structure(r):
-                    changed = True
-            losers = set()
-        elif on_structure:
-            for r in list(on_structure):
-                changed = act_structure(r)
-
-        if len(on_ring) > 1:
-            for r in sorted(on_ring, key=order_key.__getitem__):
-                if act_ring(r):
-                    changed = True
-        elif on_ring:
-            for r in list(on_ring):
-                if act_ring(r):
-                    changed = True
-
-        while away and away[0][0] <= step:
-            rejoining.append(heapq.heappop(away)[1])
-        if rejoining:
-            still: list[int] = []
-            for r in rejoining:
-                cell = tour_cell[rejoin[r]]
-                if ground_occ[cell] >= 0:
-                    wait_one(r)
-                    still.append(r)
-                    continue
-                ground_occ[cell] = r
-                state[r] = RING
-                carrying[r] = True  # back from the cache with a block
-                pos[r] = rejoin[r]
-                order_key[r] = (entry_pos - pos[r]) % tour_len
-                on_ring.add(r)
-                wait[r] = 0
-                changed = True
-            rejoining = still
-            for r in still:
-                state[r] = REJOIN
-
-        if frame_every and step % frame_every == 0:
-            frame()
-        if progress is not None and step % 1024 == 0:
-            progress(blocks_placed, blocks_expected)
-        if not changed and not away:
-            stop_reason = DEADLOCK
-            record("deadlock", f"no robot can act: {blocks_placed} of {blocks_expected} "
-                   "blocks placed", None, ())
-            break
-        if step - max(last_attach, last_stall_check) > stall_check_after:
-            # Long without an attachment: is there still a site where the rule holds? If so the
-            # robots have only not got there yet (random choices at splits can take long);
-            # if not, and nobody is attaching, nothing will ever change the heights again.
-            last_stall_check = step
-            if not any(pending[r] >= 0 for r in on_structure) and not any(
-                    h[x] < target[x] and not reserved[x] and rule_holds(x)
-                    for x in range(n_sites)):
-                stop_reason = STALLED
-                record("stalled", f"the rule holds at no unfinished site: {blocks_placed} of "
-                       f"{blocks_expected} blocks placed, nothing can be attached", None, ())
-                break
+def _stuck(world: World, row: Sequence[int], waited: int) -> StuckRobot:
+    robot, step, on, where, t, h_here, h_next = row
+    if not on:
+        x, y = world.tour[where]
+        return StuckRobot(robot, step, x, y, False, waited, "ground cell ahead is occupied")
+    x, y = world.coords[where]
+    if t != GROUND and abs(h_next - h_here) >= 2:
+        reason = f"height step {h_here} -> {h_next} ahead to {list(world.coords[t])}"
     else:
-        stop_reason = FINISHED
-        completion = step
+        reason = f"next site {list(world.coords[t])} is occupied"
+    return StuckRobot(robot, step, x, y, True, waited, reason)
 
-    if frame_every and (not frames or frames[-1].step != step):
-        frame()
-    if progress is not None:
-        progress(blocks_placed, blocks_expected)
+
+def assemble_report(world: World, *, robots: int, cache_distance_steps: int, seed: int,
+                    limit: int, stuck_after: int, frame_every: int | None, stop: StopCode,
+                    step: int, blocks_placed: int, events: Sequence[Sequence[int]],
+                    events_total: int, stuck_rows: Sequence[Sequence[int]], stuck_total: int,
+                    per_robot: tuple[Sequence[int], ...], frames: list[Frame],
+                    wall_time_s: float, implementation: str) -> SimulationReport:
+    """The report of a run, from the counters and event rows either loop keeps."""
     parameters: dict[str, Any] = {
         "structure": world.name,
         "kind": world.kind,
-        "sites": n_sites,
-        "ring_cells": tour_len,
+        "sites": world.sites,
+        "ring_cells": len(world.tour),
         "robots": robots,
-        "cache_distance_steps": big_l,
+        "cache_distance_steps": cache_distance_steps,
         "max_steps": limit,
         "stuck_after_steps": stuck_after,
         "frame_every": frame_every,
     }
+    trips, placed, waited, walked = (list(map(int, column)) for column in per_robot)
+    finished = stop == StopCode.FINISHED
     return SimulationReport(
-        is_finished=stop_reason == FINISHED,
-        completion_time_steps=completion,
+        is_finished=finished,
+        completion_time_steps=step if finished else None,
         steps_run=step,
-        stop_reason=stop_reason,
+        stop_reason=STOP_REASONS[stop],
         blocks_placed=blocks_placed,
-        blocks_expected=blocks_expected,
+        blocks_expected=world.blocks_expected,
         robots=tuple(RobotStats(r, trips[r], placed[r], waited[r], walked[r])
                      for r in range(robots)),
-        violations=tuple(violations),
-        violations_total=violations_total,
-        stuck=tuple(stuck),
+        violations=tuple(_violation(world, row) for row in events),
+        violations_total=events_total,
+        stuck=tuple(_stuck(world, row, stuck_after) for row in stuck_rows),
+        stuck_total=stuck_total,
         seed=seed,
         parameters=parameters,
         frames=frames,
-        wall_time_s=time.perf_counter() - clock,
+        wall_time_s=wall_time_s,
+        implementation=implementation,
     )
+
+
+# -- the compiled loop's driver ---------------------------------------------------------------
+
+#: The order of the compiled loop's scalars and parameters (``_buildloop.c`` lists the same).
+SCALARS = ("step", "blocks_placed", "last_attach", "last_stall_check", "stop", "heap_size",
+           "rejoin_n", "n_struct", "n_ring", "rand_idx", "rand_len", "events_total",
+           "events_stored", "stuck_total", "stuck_stored")
+PARAMETERS = ("sites", "robots", "cache", "limit", "stuck_after", "stall_after",
+              "blocks_expected", "entry", "entry_pos", "tour_len", "has_merges", "events_cap",
+              "stuck_cap")
+_SC = {name: i for i, name in enumerate(SCALARS)}
+
+
+def world_arrays(world: World) -> dict[str, npt.NDArray[Any]]:
+    """The world as flat arrays (successors and predecessors as offset tables), made once."""
+    cached: dict[str, npt.NDArray[Any]] | None = world.__dict__.get("_arrays")
+    if cached is not None:
+        return cached
+    n = world.sites
+    succ_count = np.fromiter(map(len, world.succ), dtype=np.int64, count=n)
+    pred_count = np.fromiter(map(len, world.pred), dtype=np.int64, count=n)
+    succ_start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(succ_count, out=succ_start[1:])
+    pred_start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(pred_count, out=pred_start[1:])
+    succ = np.fromiter((b for ss in world.succ for b in ss), dtype=np.int64,
+                       count=int(succ_start[-1]))
+    pred = np.fromiter((a for ps in world.pred for a in ps), dtype=np.int64,
+                       count=int(pred_start[-1]))
+    # each predecessor entry's edge, as its position in `succ` (edge ids for "report once")
+    edge_from = np.repeat(np.arange(n, dtype=np.int64), succ_count)
+    edge_keys = edge_from * n + succ
+    by_key = np.argsort(edge_keys, kind="stable")
+    pred_keys = pred * n + np.repeat(np.arange(n, dtype=np.int64), pred_count)
+    pred_edge = by_key[np.searchsorted(edge_keys[by_key], pred_keys)].astype(np.int64)
+    has_cum = np.zeros(n, dtype=np.int64)
+    cum = np.zeros(len(succ), dtype=np.float64)
+    for s, chances in enumerate(world.cumulative):
+        if chances is not None:
+            has_cum[s] = 1
+            cum[succ_start[s]:succ_start[s + 1]] = chances
+    exit_pos = np.full(n, -1, dtype=np.int64)
+    for e, p in world.exit_ground_pos.items():
+        exit_pos[e] = p
+    only_next = np.full(n, SPLIT, dtype=np.int64)
+    only_next[succ_count == 0] = GROUND
+    single = succ_count == 1
+    only_next[single] = succ[succ_start[:-1][single]]
+    pad_w = world.width + 2
+    tour_cell = np.array([(y + 1) * pad_w + (x + 1) for x, y in world.tour], dtype=np.int64)
+    arrays: dict[str, npt.NDArray[Any]] = {
+        "target": np.array(world.target, dtype=np.int64),
+        "succ_start": succ_start, "succ": succ, "pred_start": pred_start, "pred": pred,
+        "pred_edge": pred_edge, "topo": np.array(world.topo, dtype=np.int64),
+        "opposite": np.array(world.opposite, dtype=np.int64).reshape(-1),
+        "exit_pos": exit_pos, "only_next": only_next, "tour_cell": tour_cell,
+        "has_cum": has_cum, "cum": cum,
+    }
+    object.__setattr__(world, "_arrays", arrays)
+    return arrays
+
+
+def _run_compiled(loop: ModuleType, world: World, *, robots: int, cache_distance_steps: int,
+                  seed: int, max_steps: int | None, frame_every: int | None,
+                  progress: Callable[[int, int], None] | None) -> SimulationReport:
+    clock = time.perf_counter()
+    w = world_arrays(world)
+    n, k, big_l = world.sites, robots, cache_distance_steps
+    limit = max_steps if max_steps is not None else default_step_limit(world, robots, big_l)
+    stuck_after = stuck_limit(world, big_l)
+    tour_len = len(world.tour)
+
+    def full(size: int, value: int) -> IntArray:
+        return np.full(size, value, dtype=np.int64)
+
+    rng = np.random.default_rng(seed)
+    randoms = random_batch(rng)
+    sc = full(len(SCALARS), 0)
+    sc[_SC["heap_size"]] = k
+    sc[_SC["rand_len"]] = len(randoms)
+    h = full(n, 0)
+    h[world.entry] = 1  # the marker block
+    state, site, pos = full(k, AWAY), full(k, -1), full(k, 0)
+    carrying, pending = full(k, 1), full(k, -1)
+    trips, placed, waited, walked = full(k, 0), full(k, 0), full(k, 0), full(k, 0)
+    events = full(MAX_STORED_VIOLATIONS * EVENT_WIDTH, 0)
+    stuck = full(MAX_STORED_STUCK * STUCK_WIDTH, 0)
+    scratch = np.concatenate([full(3 * k, 0), full(n, -1)])
+    ground = full((world.width + 2) * (world.depth + 2), -1)
+    heap_t, heap_r = full(k, big_l), np.arange(k, dtype=np.int64)
+    buffers = [w["target"], w["succ_start"], w["succ"], w["pred_start"], w["pred"],
+               w["pred_edge"], w["topo"], w["opposite"], w["exit_pos"], w["only_next"],
+               w["tour_cell"], w["has_cum"], w["cum"], randoms,
+               sc, h, full(n, -1), full(n, 0), ground, full(len(w["succ"]), 0),
+               state, site, full(k, GROUND), pos, carrying, pending,
+               full(k, world.entry_ground_pos), full(k, 0), trips, placed, waited, walked,
+               full(k, 0), full(k, 0), full(k, -1), full(k, 0), full(k, -1),
+               heap_t, heap_r, full(k, 0), events, stuck, scratch]
+    params = np.array([n, k, big_l, limit, stuck_after, stuck_after, world.blocks_expected,
+                       world.entry, world.entry_ground_pos, tour_len, int(world.has_merges),
+                       MAX_STORED_VIOLATIONS, MAX_STORED_STUCK], dtype=np.int64)
+    frames: list[Frame] = []
+
+    def frame() -> None:
+        frames.append(frame_of(world, int(sc[0]), h, state.tolist(), site.tolist(),
+                               pos.tolist(), pending.tolist(), carrying.tolist()))
+
+    if frame_every:
+        frame()
+    while True:
+        step = int(sc[0])
+        until = limit
+        if frame_every:
+            until = min(until, (step // frame_every + 1) * frame_every)
+        if progress is not None:
+            until = min(until, (step // 1024 + 1) * 1024)
+        status = StopCode(loop.advance(tuple(buffers), params, until))
+        if status == StopCode.NEED_RANDOM:
+            left = randoms[int(sc[_SC["rand_idx"]]):int(sc[_SC["rand_len"]])]
+            randoms = np.concatenate([left, random_batch(rng)])
+            while len(randoms) < k:
+                randoms = np.concatenate([randoms, random_batch(rng)])
+            buffers[13] = randoms
+            sc[_SC["rand_idx"]] = 0
+            sc[_SC["rand_len"]] = len(randoms)
+            continue
+        if status != StopCode.RUNNING:
+            break
+        step = int(sc[0])
+        if frame_every and step % frame_every == 0:
+            frame()
+        if progress is not None and step % 1024 == 0:
+            progress(int(sc[1]), world.blocks_expected)
+    step = int(sc[0])
+    if frame_every and (not frames or frames[-1].step != step):
+        frame()
+    if progress is not None:
+        progress(int(sc[1]), world.blocks_expected)
+    stored = int(sc[_SC["events_stored"]])
+    stuck_stored = int(sc[_SC["stuck_stored"]])
+    return assemble_report(
+        world, robots=k, cache_distance_steps=big_l, seed=seed, limit=limit,
+        stuck_after=stuck_after, frame_every=frame_every, stop=status, step=step,
+        blocks_placed=int(sc[1]),
+        events=events[:stored * EVENT_WIDTH].reshape(-1, EVENT_WIDTH).tolist(),
+        events_total=int(sc[_SC["events_total"]]),
+        stuck_rows=stuck[:stuck_stored * STUCK_WIDTH].reshape(-1, STUCK_WIDTH).tolist(),
+        stuck_total=int(sc[_SC["stuck_total"]]),
+        per_robot=(trips.tolist(), placed.tolist(), waited.tolist(), walked.tolist()),
+        frames=frames, wall_time_s=time.perf_counter() - clock, implementation="compiled")

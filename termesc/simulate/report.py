@@ -88,6 +88,10 @@ class SimulationReport:
     frames: list[Frame] = field(default_factory=list, compare=False)
     #: Wall-clock seconds; not part of the JSON so that reports are reproducible byte for byte.
     wall_time_s: float = field(default=0.0, compare=False)
+    #: Times a robot was found stuck (``stuck`` keeps the first 1000).
+    stuck_total: int = 0
+    #: Which step loop ran ("compiled" or "python"); both give the same report.
+    implementation: str = field(default="python", compare=False)
 
     @property
     def is_clean(self) -> bool:
@@ -114,6 +118,7 @@ class SimulationReport:
             "parameters": self.parameters,
             "violations_total": self.violations_total,
             "violations": [v.to_json() for v in self.violations],
+            "stuck_total": self.stuck_total,
             "stuck": [s.to_json() for s in self.stuck],
             "robots": [r.to_json() for r in self.robots],
         }
