@@ -237,7 +237,7 @@ def test_a_single_site_structure_is_finished_at_once() -> None:
 def test_report_json_keys() -> None:
     data = simulate(line_document(3)).to_json()
     assert list(data) == ["format", "format_version", "is_finished", "stop_reason",
-                          "completion_time_steps", "steps_run", "blocks_placed",
+                          "completion_time_steps", "lower_bound", "steps_run", "blocks_placed",
                           "blocks_expected", "seed", "parameters", "violations_total",
                           "violations", "stuck_total", "stuck", "robots"]
     # Walked: climb, one site, on to the exit, step down (4); the ring (6); climb, two sites,

@@ -9,14 +9,18 @@ judges what the compiler wrote. The model and every choice in it are in ``docs/s
 >>> report = simulate(doc, robots=1, cache_distance_steps=10)
 >>> report.is_finished, report.completion_time_steps, report.blocks_placed
 (True, 36, 2)
+>>> report.lower_bound["steps"], round(report.bound_ratio, 2)
+(35, 1.03)
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 from termesc.errors import UsageError
+from termesc.simulate.bounds import structpath_bound
 from termesc.simulate.engine import Implementation, run
 from termesc.simulate.frames import Frame, RobotMark
 from termesc.simulate.report import RobotStats, SimulationReport, StuckRobot, Violation
@@ -73,6 +77,8 @@ def simulate(
     if implementation not in ("auto", "compiled", "python"):
         raise UsageError("E503", f"implementation must be auto, compiled or python, not "
                          f"{implementation!r}")
-    return run(world, robots=robots, cache_distance_steps=cache_distance_steps, seed=seed,
-               max_steps=max_steps, frame_every=frame_every, progress=progress,
-               implementation=implementation)
+    report = run(world, robots=robots, cache_distance_steps=cache_distance_steps, seed=seed,
+                 max_steps=max_steps, frame_every=frame_every, progress=progress,
+                 implementation=implementation)
+    bound = structpath_bound(world, robots=robots, cache_distance_steps=cache_distance_steps)
+    return replace(report, lower_bound=bound.to_json())

@@ -499,9 +499,87 @@ done:
     return result;
 }
 
+/* Shortest distances with unit steps from sources that start at distances of their own:
+ * dist[v] >= 0 marks a source at that distance, -1 a node still to reach. Sources are taken in
+ * order of their distance and merged with the breadth-first queue, which keeps its distances
+ * in order, so each node is settled once: O(nodes + edges) after sorting the sources. */
+static PyObject *distances(PyObject *self, PyObject *args) {
+    Py_buffer vs[3];
+    int got = 0;
+    PyObject *items[3], *result = NULL;
+    if (!PyArg_ParseTuple(args, "OOO", &items[0], &items[1], &items[2])) return NULL;
+    for (int i = 0; i < 3; i++) {
+        if (PyObject_GetBuffer(items[i], &vs[i], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0)
+            goto out;
+        got = i + 1;
+        if (vs[i].itemsize != 8) {
+            PyErr_SetString(PyExc_ValueError, "items of 8 bytes expected");
+            goto out;
+        }
+    }
+    {
+        const i64 *start = vs[0].buf, *adj = vs[1].buf;
+        i64 *dist = vs[2].buf;
+        i64 n = (i64)(vs[2].len / 8);
+        if ((i64)(vs[0].len / 8) != n + 1) {
+            PyErr_SetString(PyExc_ValueError, "offsets must have one entry more than nodes");
+            goto out;
+        }
+        i64 *sources = malloc((size_t)(n > 0 ? n : 1) * sizeof(i64));
+        i64 *queue = malloc((size_t)(n > 0 ? n : 1) * sizeof(i64));
+        if (!sources || !queue) {
+            free(sources); free(queue);
+            PyErr_NoMemory();
+            goto out;
+        }
+        i64 ns = 0, head = 0, tail = 0, next_source = 0;
+        for (i64 v = 0; v < n; v++)
+            if (dist[v] >= 0) sources[ns++] = dist[v] * (n + 1) + v;
+        qsort(sources, (size_t)ns, sizeof(i64), cmp_i64);
+        for (i64 i = 0; i < ns; i++) sources[i] %= (n + 1);
+        /* a source's own distance may be improved by the queue: settle by value on pop */
+        i64 *best = dist;
+        char *done = calloc((size_t)(n > 0 ? n : 1), 1);
+        if (!done) { free(sources); free(queue); PyErr_NoMemory(); goto out; }
+        Py_BEGIN_ALLOW_THREADS
+        for (;;) {
+            i64 v;
+            if (head < tail && (next_source >= ns
+                                || best[queue[head]] <= best[sources[next_source]])) {
+                v = queue[head++];
+            } else if (next_source < ns) {
+                v = sources[next_source++];
+            } else {
+                break;
+            }
+            if (done[v]) continue;
+            done[v] = 1;
+            for (i64 j = start[v]; j < start[v + 1]; j++) {
+                i64 w = adj[j];
+                if (done[w]) continue;
+                if (best[w] < 0 || best[v] + 1 < best[w]) {
+                    best[w] = best[v] + 1;
+                    /* pops come in order of distance, so a node is improved (and queued) at
+                     * most once: the queue never holds more than n nodes */
+                    queue[tail++] = w;
+                }
+            }
+        }
+        Py_END_ALLOW_THREADS
+        free(done); free(sources); free(queue);
+        Py_INCREF(Py_None);
+        result = Py_None;
+    }
+out:
+    for (int i = 0; i < got; i++) PyBuffer_Release(&vs[i]);
+    return result;
+}
+
 static PyMethodDef methods[] = {
     {"advance", advance, METH_VARARGS,
      "advance(buffers, parameters, until) -> status: run build steps (see build.py)."},
+    {"distances", distances, METH_VARARGS,
+     "distances(offsets, targets, dist): shortest unit-step distances, in place."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -92,6 +92,16 @@ class SimulationReport:
     stuck_total: int = 0
     #: Which step loop ran ("compiled" or "python"); both give the same report.
     implementation: str = field(default="python", compare=False)
+    #: The structpath's lower bound on completion time (termesc.simulate.bounds), JSON form.
+    lower_bound: dict[str, Any] | None = None
+
+    @property
+    def bound_ratio(self) -> float | None:
+        """Completion time over the lower bound (1.0 is the best any run could do)."""
+        if self.completion_time_steps is None or not self.lower_bound:
+            return None
+        steps = int(self.lower_bound["steps"])
+        return self.completion_time_steps / steps if steps > 0 else None
 
     @property
     def is_clean(self) -> bool:
@@ -111,6 +121,9 @@ class SimulationReport:
             "is_finished": self.is_finished,
             "stop_reason": self.stop_reason,
             "completion_time_steps": self.completion_time_steps,
+            "lower_bound": None if self.lower_bound is None else {
+                **self.lower_bound,
+                "ratio": None if self.bound_ratio is None else round(self.bound_ratio, 4)},
             "steps_run": self.steps_run,
             "blocks_placed": self.blocks_placed,
             "blocks_expected": self.blocks_expected,
@@ -132,6 +145,10 @@ class SimulationReport:
         k = len(self.robots)
         head = (f"finished in {self.completion_time_steps} steps" if self.is_finished
                 else f"not finished ({self.stop_reason}) after {self.steps_run} steps")
+        if self.lower_bound is not None:
+            ratio = self.bound_ratio
+            head += (f" (lower bound {self.lower_bound['steps']}"
+                     + (f", {ratio:.2f}x" if ratio is not None else "") + ")")
         lines = [f"{self.parameters.get('structure', '')}: {k} robot{'s' * (k != 1)}, "
                  f"L={self.parameters.get('cache_distance_steps')}, seed {self.seed}: {head}",
                  f"blocks placed {self.blocks_placed}/{self.blocks_expected}; "

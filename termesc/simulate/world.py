@@ -205,6 +205,26 @@ def ring_tour(heights: list[list[int]], width: int, depth: int) -> list[Cell]:
     return tour
 
 
+def walk_positions(heights: list[list[int]], width: int, depth: int
+                   ) -> tuple[int, dict[Cell, int]]:
+    """The length of the walk robots make round the structure (dead ends pruned) and, for each
+    ground-ring cell, its place on that walk, or for a cell in a pruned dead end the place of the
+    dead end's mouth: the cells robots rejoin at and set off from."""
+    full = ring_tour(heights, width, depth)
+    pruned = _prune_spurs(list(full))
+    place: dict[Cell, int] = {}
+    for i, c in enumerate(pruned):
+        place.setdefault(c, i)
+    for i, c in enumerate(full):
+        if c in place:
+            continue
+        j = i - 1
+        while full[j % len(full)] not in place:
+            j -= 1
+        place[c] = place[full[j % len(full)]]
+    return len(pruned), place
+
+
 def build_world(doc: dict[str, Any]) -> World:
     """Read a structpath document (the parsed JSON) into a :class:`World`.
 
