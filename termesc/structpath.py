@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import itertools
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -91,7 +91,7 @@ class Structpath:
         exits = tuple(s for s in structure.sites if s not in has_succ)
         return cls(structure, "graph", entry, exits, tuple(edge_list), None, compiler)
 
-    def with_probabilities(self, weights: dict[Site, Sequence[tuple[Site, float]]]
+    def with_probabilities(self, weights: Mapping[Site, Sequence[tuple[Site, float]]]
                            ) -> Structpath:
         """This structpath with split probabilities: ``weights[site]`` lists each successor of a
         split with a positive weight (normalised here). Sites left out stay uniform.

@@ -81,11 +81,24 @@ class _Progress:
 @click.option("--json", "as_json", is_flag=True,
               help="Print a machine-readable summary on stdout (the structpath needs -o).")
 @click.option("--format", "fmt", default=None, help="Input format (default: detected).")
+@click.option("--optimize", "objective", type=click.Choice(["build-time"]), default=None,
+              help="Search for the structpath that --robots robots build fastest, judged by "
+                   "simulation (slower to compile).")
+@click.option("--robots", "-k", type=click.IntRange(min=1), default=5, show_default=True,
+              help="Robots the build is optimised for (with --optimize).")
+@click.option("--cache-distance", "-L", "cache_distance", type=click.IntRange(min=1),
+              default=10, show_default=True,
+              help="Steps of the round trip to the block cache (with --optimize).")
 @report_errors
 def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
                     seed: int, entry_text: str | None, exit_text: str | None, workers: int,
-                    as_json: bool, fmt: str | None) -> None:
+                    as_json: bool, fmt: str | None, objective: str | None, robots: int,
+                    cache_distance: int) -> None:
     """Compile FILE into a structpath, verify it, and write it.
+
+    With --optimize build-time the search goes on past the first structpath: it tries other
+    entries, orientations and split probabilities and keeps the one --robots robots finish
+    fastest in simulation (the median of a few seeded runs), reported with the lower bound.
 
     Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof), 2 bad
     options (E503), 3 FILE cannot be read, 4 the search gave up (E502).
@@ -105,7 +118,8 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
         options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
                                  time_limit_s=time_limit_s, seed=seed, entry=entry,
                                  exit=exit_site, workers=workers,
-                                 show_progress=sys.stderr.isatty())
+                                 show_progress=sys.stderr.isatty(), optimize=objective,
+                                 robots=robots, cache_distance=cache_distance)
         with _Progress(options.show_progress, file):
             result = compile_structure(structure, options)
     summary: dict[str, Any] = {"file": file, **result.to_json()}
@@ -121,6 +135,8 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
         click.echo(f"{file}: {sp.kind} over {structure.site_count} sites found by "
                    f"{result.engine} in {result.seconds:.3f} s, verified"
                    + (f"; written to {output}" if output else ""), err=True)
+        if "optimize" in result.stats:
+            click.echo(f"{file}: {_optimized(result.stats['optimize'])}", err=True)
         code = EXIT_OK
     elif result.status == "infeasible":
         click.echo(f"{file}: error[E501]: no structpath exists: {result.reason}", err=True)
@@ -131,6 +147,21 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     if as_json:
         click.echo(json.dumps(summary, indent=2, sort_keys=True))
     sys.exit(code)
+
+
+def _optimized(found: dict[str, Any]) -> str:
+    """One line on what --optimize found."""
+    k = found["robots"]
+    steps, base = found["simulated_steps"], found["baseline"]["simulated_steps"]
+    if steps is None:
+        return (f"no design finished in simulation with {k} robot{'s' * (k != 1)}; the "
+                "default design was kept")
+    line = (f"{found['design']}: {k} robot{'s' * (k != 1)} finish in {steps} steps "
+            f"(median of {found['runs_per_design']} runs; lower bound {found['lower_bound_steps']} "
+            f"for this structpath, {found['structure_lower_bound_steps']} for any)")
+    if base is None:
+        return line + "; the default design did not finish in simulation"
+    return line + f"; the default design takes {base} steps ({found['speedup_over_baseline']}x)"
 
 
 COMMANDS: list[click.Command] = [compile_command]

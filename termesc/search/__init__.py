@@ -43,6 +43,11 @@ class CompileOptions:
     workers: int = 2
     verify_exhaustive_max_blocks: int = EXHAUSTIVE_MAX_BLOCKS
     show_progress: bool = False
+    #: "build-time": search for the structpath ``robots`` robots build fastest (see
+    #: :mod:`termesc.search.optimize`); None: the first valid structpath, as fast as possible.
+    optimize: str | None = None
+    robots: int = 5
+    cache_distance: int = 10
 
 
 @dataclass
@@ -81,6 +86,15 @@ def _check_options(structure: Structure, options: CompileOptions) -> None:
     if not math.isfinite(options.time_limit_s) or options.time_limit_s <= 0:
         raise UsageError("E503", f"time limit must be a positive number of seconds, "
                                  f"not {options.time_limit_s}")
+    if options.optimize is not None:
+        from termesc.search.optimize import OBJECTIVES
+
+        if options.optimize not in OBJECTIVES:
+            raise UsageError("E503", f"unknown objective {options.optimize!r}; choose one of "
+                             f"{', '.join(OBJECTIVES)}")
+    for name, value in (("robots", options.robots), ("cache distance", options.cache_distance)):
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise UsageError("E503", f"{name} must be a positive integer, not {value!r}")
     for label, site in (("entry", options.entry), ("exit", options.exit)):
         if site is not None and site not in structure.entry_candidates:
             raise UsageError(
@@ -136,7 +150,12 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
     structure.validate()
     _check_options(structure, opts)
     start = time.perf_counter()
-    result = _dispatch(structure, opts)
+    if opts.optimize is not None:
+        from termesc.search.optimize import optimize_build_time
+
+        result = optimize_build_time(structure, opts)
+    else:
+        result = _dispatch(structure, opts)
     if result.structpath is not None:
         result.verification = verify_result(structure, result.structpath, opts)
     result.seconds = time.perf_counter() - start

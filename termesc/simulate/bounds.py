@@ -175,8 +175,21 @@ def structure_bound(target: Sequence[Sequence[int]] | IntArray, *, robots: int,
                     cache_distance_steps: int, entry: tuple[int, int] | None = None
                     ) -> LowerBound:
     """The bound over every structpath of the height map ``target`` (heights plus temporary):
-    the least, over the entries (``entry`` if the structure fixes one), of the bound with
-    walkable distances, every site that could be an exit as an exit, and the best doors.
+    the least over the entries (``entry`` if the structure fixes one) of :func:`entry_bounds`.
+    """
+    bounds = entry_bounds(target, robots=robots, cache_distance_steps=cache_distance_steps,
+                          entry=entry)
+    if not bounds:
+        return LowerBound(0, 0, 0, 0.0)
+    return min(bounds.values(), key=lambda b: (b.steps, b.entry))
+
+
+def entry_bounds(target: Sequence[Sequence[int]] | IntArray, *, robots: int,
+                 cache_distance_steps: int, entry: tuple[int, int] | None = None
+                 ) -> dict[tuple[int, int], LowerBound]:
+    """For each site that can be the entry (only ``entry`` if given), the bound over every
+    structpath entered there: walkable distances, every site that could be an exit as an exit,
+    and the best doors.
 
     An exit must be a height-1 site on the outer perimeter without sites on two opposite sides:
     an exit reaches nothing, so a site flanked on an axis would have its block pushed between
@@ -220,13 +233,14 @@ def structure_bound(target: Sequence[Sequence[int]] | IntArray, *, robots: int,
     if entry is not None:
         entries = [int(index[entry[1], entry[0]])]
     exits = [i for i in range(n) if can_end[i] and doors[i]]
-    best: LowerBound | None = None
+    out: dict[tuple[int, int], LowerBound] = {}
     for e in entries:
         to_site = np.full(n, UNREACHED, dtype=np.int64)
         to_site[e] = 0
         distances(offsets, adj, to_site)
         site_blocks = blocks.copy()
         site_blocks[e] -= 1
+        best: LowerBound | None = None
         for door in doors[e]:
             way_out = np.full(n, UNREACHED, dtype=np.int64)
             for x in exits:
@@ -239,8 +253,7 @@ def structure_bound(target: Sequence[Sequence[int]] | IntArray, *, robots: int,
                                                 cache_distance_steps)
             if best is None or steps < best.steps:
                 work = _work_only(site_blocks, to_site, way_out, robots, cache_distance_steps)
-                best = LowerBound(steps, work, entry_steps, mean,
-                                  (int(xs[e]), int(ys[e])))
-    if best is None:
-        return LowerBound(0, 0, 0, 0.0)
-    return best
+                best = LowerBound(steps, work, entry_steps, mean, (int(xs[e]), int(ys[e])))
+        if best is not None:
+            out[(int(xs[e]), int(ys[e]))] = best
+    return out
