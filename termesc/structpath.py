@@ -29,8 +29,6 @@ FORMAT_VERSION = "1.0"
 FORMAT_VERSION_PROBABILITIES = "1.1"
 
 Edge = tuple[Site, Site]
-#: An edge out of a split and the chance that a robot at its start takes it.
-WeightedEdge = tuple[Site, Site, float]
 
 
 @dataclass(frozen=True)
@@ -64,8 +62,9 @@ class Structpath:
     edges: tuple[Edge, ...]
     path: tuple[Site, ...] | None = None
     compiler: CompilerInfo | None = None
-    #: Per edge out of a split, the chance robots take it (format 1.1); None: uniform.
-    probabilities: tuple[WeightedEdge, ...] | None = None
+    #: The chance robots take each edge, aligned with ``edges`` (1.0 where a site has one
+    #: successor; format 1.1); None: every split uniform.
+    probabilities: tuple[float, ...] | None = None
 
     @classmethod
     def from_path(
@@ -94,29 +93,30 @@ class Structpath:
     def with_probabilities(self, weights: Mapping[Site, Sequence[tuple[Site, float]]]
                            ) -> Structpath:
         """This structpath with split probabilities: ``weights[site]`` lists each successor of a
-        split with a positive weight (normalised here). Sites left out stay uniform.
+        split with a positive weight (normalised here). Splits left out stay uniform.
 
         >>> from termesc.structure import Structure
         >>> s = Structure.from_rows([[1, 1], [1, 1]])
         >>> sp = Structpath.from_edges(s, (0, 0), [((0, 0), (1, 0)), ((0, 0), (0, 1)),
         ...                                        ((1, 0), (1, 1)), ((0, 1), (1, 1))])
         >>> sp.with_probabilities({(0, 0): [((1, 0), 3.0), ((0, 1), 1.0)]}).probabilities
-        (((0, 0), (1, 0), 0.75), ((0, 0), (0, 1), 0.25))
+        (0.75, 0.25, 1.0, 1.0)
         """
         succ = self.successors()
-        rows: list[WeightedEdge] = []
-        for site in sorted(weights, key=lambda c: (c[1], c[0])):
-            options = weights[site]
-            if len(succ.get(site, [])) < 2:
-                continue  # not a split: robots have no choice to make there
-            if sorted(b for b, _ in options) != sorted(succ[site]):
+        for site, options in weights.items():
+            if len(succ.get(site, [])) >= 2 and sorted(b for b, _ in options) != sorted(
+                    succ[site]):
                 raise ValueError(f"weights at {site} do not name its successors {succ[site]}")
             if not all(w > 0 for _, w in options):
                 raise ValueError(f"weights at {site} must be positive")
+        share: dict[Edge, float] = {}
+        for site, options in weights.items():
             total = float(sum(w for _, w in options))
-            rows += [(site, b, float(w) / total)
-                     for b, w in sorted(options, key=lambda o: (o[0][1], o[0][0]))]
-        return replace(self, probabilities=tuple(rows) if rows else None)
+            share.update(((site, b), float(w) / total) for b, w in options)
+        chances = tuple(share.get((a, b), 1.0 / len(succ[a])) if len(succ[a]) > 1 else 1.0
+                        for a, b in self.edges)
+        has_split = any(len(v) > 1 for v in succ.values())
+        return replace(self, probabilities=chances if has_split else None)
 
     def successors(self) -> dict[Site, list[Site]]:
         succ: dict[Site, list[Site]] = {s: [] for s in self.structure.sites}
@@ -148,8 +148,7 @@ class Structpath:
         if self.path is not None:
             doc["path"] = [list(p) for p in self.path] if include_edges else []
         if self.probabilities is not None:
-            doc["probabilities"] = ([[list(a), list(b), p] for a, b, p in self.probabilities]
-                                    if include_edges else [])
+            doc["probabilities"] = list(self.probabilities) if include_edges else []
         if self.compiler is not None:
             doc["compiler"] = self.compiler.to_json(include_time=include_time)
         return doc
@@ -201,10 +200,17 @@ def _site_lines(sites: Sequence[Site]) -> str:
     return "[\n" + ",\n".join(f"    [{x}, {y}]" for x, y in sites) + "\n  ]"
 
 
-def _weighted_lines(rows: Sequence[WeightedEdge]) -> str:
-    # repr of a float is the shortest text that reads back to the same number
-    body = ",\n".join(f"    [[{a[0]}, {a[1]}], [{b[0]}, {b[1]}], {p!r}]" for a, b, p in rows)
-    return "[\n" + body + "\n  ]"
+#: Chances per line of the written file, and their significant digits (the reader accepts
+#: sums within 1e-6 of 1, far more than nine digits' rounding can move them).
+CHANCES_PER_LINE = 16
+CHANCE_DIGITS = 9
+
+
+def _chance_lines(chances: Sequence[float]) -> str:
+    text = [f"{p:.{CHANCE_DIGITS}g}" for p in chances]
+    rows = [", ".join(text[i:i + CHANCES_PER_LINE])
+            for i in range(0, len(text), CHANCES_PER_LINE)]
+    return "[\n" + ",\n".join(f"    {row}" for row in rows) + "\n  ]" if rows else "[]"
 
 
 def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
@@ -223,7 +229,7 @@ def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
         elif key == "path" and structpath.path is not None:
             parts.append(f'  "path": {_site_lines(structpath.path)}')
         elif key == "probabilities" and structpath.probabilities is not None:
-            parts.append(f'  "probabilities": {_weighted_lines(structpath.probabilities)}')
+            parts.append(f'  "probabilities": {_chance_lines(structpath.probabilities)}')
         else:
             parts.append(f"  {json.dumps(key)}: {_encode(value, '  ')}")
     return "{\n" + ",\n".join(parts) + "\n}\n"

@@ -21,11 +21,12 @@ T_ROWS = [[0, 0, 1], [1, 1, 1]]
 T_EDGES = [((1, 1), (0, 1)), ((1, 1), (2, 1)), ((2, 1), (2, 0))]
 
 
-def t_document(rows: list[list[Any]] | None = None) -> dict[str, Any]:
+def t_document(chances: list[Any] | None = None) -> dict[str, Any]:
+    """The T, with ``chances`` one per edge of T_EDGES (west arm, east arm, on to (2,0))."""
     doc = graph_document("tee", T_ROWS, (1, 1), T_EDGES)
-    if rows is not None:
+    if chances is not None:
         doc["format_version"] = "1.1"
-        doc["probabilities"] = rows
+        doc["probabilities"] = chances
     return doc
 
 
@@ -39,39 +40,49 @@ def test_written_probabilities_read_back_and_verify(tmp_path: Path) -> None:
     doc = load_document(path)
     assert doc["format_version"] == "1.1"
     parsed = parse_document(doc)
-    assert parsed.probabilities == (((1, 1), (0, 1), 1 / 3), ((1, 1), (2, 1), 2 / 3))
+    by_edge = dict(zip(parsed.edges, parsed.probabilities or (), strict=True))
+    assert by_edge[((1, 1), (0, 1))] == pytest.approx(1 / 3)
+    assert by_edge[((1, 1), (2, 1))] == pytest.approx(2 / 3)
+    assert by_edge[((2, 1), (2, 0))] == 1.0
     assert verify(structure, doc).is_safe
     # without probabilities the writer keeps format 1.0
     assert json.loads(dumps(sp))["format_version"] == "1.0"
 
 
 def test_probabilities_need_format_1_1() -> None:
-    doc = t_document([[[1, 1], [0, 1], 0.5], [[1, 1], [2, 1], 0.5]])
+    doc = t_document([0.5, 0.5, 1])
     doc["format_version"] = "1.0"
     with pytest.raises(InputError) as info:
         parse_document(doc)
     assert info.value.code == "E402"
 
 
-@pytest.mark.parametrize(("rows", "pointer", "words"), [
-    ([[[1, 1], [0, 1], 0.5], [[1, 1], [1, 0], 0.5]], "/probabilities/1", "not an edge"),
-    ([[[2, 1], [2, 0], 1.0]], "/probabilities/0", "one successor"),
-    ([[[1, 1], [0, 1], 0.5]], "/probabilities/0", "no chance for its edge to [2, 1]"),
-    ([[[1, 1], [0, 1], 0.5], [[1, 1], [2, 1], 0.4]], "/probabilities/0", "sum to 0.9"),
-    ([[[1, 1], [0, 1], 0.5], [[1, 1], [0, 1], 0.5]], "/probabilities/1", "listed twice"),
+@pytest.mark.parametrize(("chances", "pointer", "words"), [
+    ([0.5, 0.5], "/probabilities", "2 chances for 3 edges"),
+    ([0.5, 0.4, 1], "/probabilities/0", "sum to 0.9"),
+    ([0.5, 0.5, 0.5], "/probabilities/2", "out of [2, 1] sum to 0.5"),
 ])
-def test_bad_probabilities_are_located(rows: list[list[Any]], pointer: str, words: str) -> None:
+def test_bad_probabilities_are_located(chances: list[Any], pointer: str, words: str) -> None:
     with pytest.raises(InputError) as info:
-        parse_document(t_document(rows))
+        parse_document(t_document(chances))
     assert info.value.code == "E403"
     assert info.value.details["pointer"] == pointer
     assert words in info.value.message
 
 
+def test_an_edge_written_twice_makes_its_chance_ambiguous() -> None:
+    doc = t_document([0.5, 0.5, 1, 1])
+    doc["edges"].append([[2, 1], [2, 0]])
+    with pytest.raises(InputError) as info:
+        parse_document(doc)
+    assert info.value.code == "E403"
+    assert info.value.details["pointer"] == "/edges/3"
+
+
 @pytest.mark.parametrize("chance", [0, -0.1, 1.5, "half", True])
 def test_a_chance_outside_zero_one_breaks_the_schema(chance: Any) -> None:
     with pytest.raises(InputError) as info:
-        parse_document(t_document([[[1, 1], [0, 1], chance], [[1, 1], [2, 1], 0.5]]))
+        parse_document(t_document([chance, 0.5, 1]))
     assert info.value.code == "E402"
 
 
@@ -84,18 +95,19 @@ def test_the_big_array_check_agrees_with_the_schema_on_probabilities() -> None:
     edges += [((x, 1), (x + 1, 1)) for x in range(width - 1)]
     doc = graph_document("wide", rows, (0, 0), edges)
     doc["format_version"] = "1.1"
-    doc["probabilities"] = [[[x, 0], [x + 1, 0], 0.5] for x in range(width - 1)]
-    doc["probabilities"] += [[[x, 0], [x, 1], 0.5] for x in range(width - 1)]
+    # row 0 splits east and south (but its last site), row 1 goes east
+    doc["probabilities"] = ([0.5] * (width - 1) + [0.5] * (width - 1) + [1.0]
+                            + [1.0] * (width - 1))
     assert parse_document(doc).probabilities is not None
-    doc["probabilities"][700][2] = 0
+    doc["probabilities"][700] = 0
     with pytest.raises(InputError) as info:
         parse_document(doc)
     assert info.value.code == "E402"
-    assert info.value.details["pointer"] == "/probabilities/700/2"
+    assert info.value.details["pointer"] == "/probabilities/700"
 
 
 def test_the_simulator_reads_cumulative_chances() -> None:
-    world = build_world(t_document([[[1, 1], [0, 1], 0.25], [[1, 1], [2, 1], 0.75]]))
+    world = build_world(t_document([0.25, 0.75, 1]))
     entry = world.index[(1, 1)]
     order = [world.coords[s] for s in world.succ[entry]]
     cum = world.cumulative[entry]
@@ -114,9 +126,8 @@ def test_the_simulator_honours_a_tiny_chance() -> None:
     uniform = simulate(t_document(), robots=1, cache_distance_steps=5, max_steps=budget)
     assert uniform.is_finished
     for tiny_to in ((0, 1), (2, 1)):
-        other = (2, 1) if tiny_to == (0, 1) else (0, 1)
-        rows = [[[1, 1], list(tiny_to), 1e-9], [[1, 1], list(other), 1 - 1e-9]]
-        report = simulate(t_document(rows), robots=1, cache_distance_steps=5,
+        chances = [1e-9, 1 - 1e-9, 1] if tiny_to == (0, 1) else [1 - 1e-9, 1e-9, 1]
+        report = simulate(t_document(chances), robots=1, cache_distance_steps=5,
                           max_steps=budget)
         assert not report.is_finished
         assert report.stop_reason == "step_limit"

@@ -81,19 +81,20 @@ def random_document(seed: int, *, weighted: bool) -> dict[str, Any]:
             edges.append((min(earlier, key=order.__getitem__), site))
     doc = graph_document(f"random-{seed}", rows, entry, edges)
     if weighted:
-        succ: dict[tuple[int, int], list[tuple[int, int]]] = {}
-        for a, b in edges:
-            succ.setdefault(a, []).append(b)
-        table = []
-        for a, options in succ.items():
-            if len(options) > 1 and rng.random() < 0.7:
-                chances = rng.random(len(options)) + 0.05
-                chances /= chances.sum()
-                table += [[list(a), list(b), float(p)] for b, p in zip(options, chances,
-                                                                       strict=True)]
-        if table:
-            doc["format_version"] = "1.1"
-            doc["probabilities"] = table
+        succ: dict[tuple[int, int], list[int]] = {}
+        for k, (a, _) in enumerate(edges):
+            succ.setdefault(a, []).append(k)
+        chances = [1.0] * len(edges)
+        for ks in succ.values():
+            if len(ks) > 1 and rng.random() < 0.7:
+                raw = rng.random(len(ks)) + 0.05
+                for k, p in zip(ks, raw / raw.sum(), strict=True):
+                    chances[k] = float(p)
+            elif len(ks) > 1:
+                for k in ks:
+                    chances[k] = 1.0 / len(ks)
+        doc["format_version"] = "1.1"
+        doc["probabilities"] = chances
     return doc
 
 

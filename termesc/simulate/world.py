@@ -246,6 +246,7 @@ def build_world(doc: dict[str, Any]) -> World:
         raise _fail("missing 'edges' list", "/edges")
     succ_sets: list[list[int]] = [[] for _ in coords]
     pred_sets: list[list[int]] = [[] for _ in coords]
+    pairs: list[tuple[int, int]] = []
     for k, edge in enumerate(edges):
         if not isinstance(edge, list | tuple) or len(edge) != 2:
             raise _fail("an edge is [[x, y], [x, y]]", f"/edges/{k}")
@@ -257,6 +258,7 @@ def build_world(doc: dict[str, Any]) -> World:
             raise _fail(f"edge {list(a)} -> {list(b)} joins sites that are not 4-adjacent",
                         f"/edges/{k}")
         ia, ib = index[a], index[b]
+        pairs.append((ia, ib))
         if ib not in succ_sets[ia]:
             succ_sets[ia].append(ib)
             pred_sets[ib].append(ia)
@@ -298,7 +300,7 @@ def build_world(doc: dict[str, Any]) -> World:
                     "the structure: robots could not "
                     + ("climb onto it" if role == "entry" else "step off it"), where)
     tour, entry_pos, exit_pos = placed
-    cumulative = _cumulative_chances(doc.get("probabilities"), index, succ_sets)
+    cumulative = _cumulative_chances(doc.get("probabilities"), pairs, succ_sets, coords)
     return World(
         name=name, kind=str(doc.get("kind", "graph")), width=width, depth=depth, coords=coords,
         index=index, target=target, succ=tuple(tuple(s) for s in succ_sets),
@@ -308,48 +310,41 @@ def build_world(doc: dict[str, Any]) -> World:
     )
 
 
-def _cumulative_chances(rows: Any, index: dict[Cell, int], succ: Sequence[Sequence[int]],
+def _cumulative_chances(chances: Any, pairs: Sequence[tuple[int, int]],
+                        succ: Sequence[Sequence[int]], coords: Sequence[Cell],
                         ) -> tuple[tuple[float, ...] | None, ...]:
-    """Cumulative split chances per site from the document's ``probabilities`` rows.
+    """Cumulative split chances per site (in ``succ`` order) from the document's
+    ``probabilities``, one per edge in the order of ``edges`` (format 1.1).
 
-    The verifier's reader checks the rows in full (every edge of a listed split, sums of 1);
-    here a row that names no edge is refused too, and each split's chances are scaled to sum to
-    exactly 1 so that the last successor closes the interval.
+    The verifier's reader checks them in full (sums of 1, no edge twice); here a list that does
+    not fit the edges is refused too, and each split's chances are scaled to sum to exactly 1
+    so that the last successor closes the interval.
     """
     table: list[tuple[float, ...] | None] = [None] * len(succ)
-    if rows is None:
+    if chances is None:
         return tuple(table)
-    if not isinstance(rows, list):
-        raise _fail("'probabilities' must be a list", "/probabilities")
-    chances: dict[int, dict[int, float]] = {}
-    for k, row in enumerate(rows):
-        where = f"/probabilities/{k}"
-        if not isinstance(row, list) or len(row) != 3:
-            raise _fail("a row is [[x, y], [x, y], p]", where)
-        a, b = _cell(row[0], f"{where}/0"), _cell(row[1], f"{where}/1")
-        p = row[2]
+    if not isinstance(chances, list) or len(chances) != len(pairs):
+        raise _fail("'probabilities' must hold one chance per edge", "/probabilities")
+    given: dict[tuple[int, int], float] = {}
+    for k, (p, edge) in enumerate(zip(chances, pairs, strict=True)):
         if isinstance(p, bool) or not isinstance(p, int | float) or not 0 < p <= 1:
-            raise _fail(f"a chance is a number in (0, 1], not {p!r}", f"{where}/2")
-        ia, ib = index.get(a, -1), index.get(b, -1)
-        if ia < 0 or ib not in succ[ia]:
-            raise _fail(f"{list(a)} -> {list(b)} is not an edge", where)
-        chances.setdefault(ia, {})[ib] = float(p)
-    for ia, given in chances.items():
-        if len(succ[ia]) < 2:
+            raise _fail(f"a chance is a number in (0, 1], not {p!r}", f"/probabilities/{k}")
+        if edge in given:
+            raise _fail(f"the edge {list(coords[edge[0]])} -> {list(coords[edge[1]])} is "
+                        "listed twice", f"/edges/{k}")
+        given[edge] = float(p)
+    for a, options in enumerate(succ):
+        if len(options) < 2:
             continue
-        if set(given) != set(succ[ia]):
-            raise _fail(f"the split at {list(next(c for c, i in index.items() if i == ia))} "
-                        "does not list every edge out of it", "/probabilities")
-        total = sum(given.values())
+        total = sum(given[(a, b)] for b in options)
         running = 0.0
         cum: list[float] = []
-        for ib in succ[ia]:
-            running += given[ib] / total
+        for b in options:
+            running += given[(a, b)] / total
             cum.append(running)
         cum[-1] = 1.0
-        table[ia] = tuple(cum)
+        table[a] = tuple(cum)
     return tuple(table)
-
 
 def _reachable(start: int, succ: Sequence[Sequence[int]]) -> set[int]:
     seen = {start}

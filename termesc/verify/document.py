@@ -72,8 +72,8 @@ class ParsedStructpath:
     edge_ids: IdArray = field(repr=False)
     #: the ``path`` of kind "path" as flat cell indices, in visiting order
     path_ids: IdArray | None = field(default=None, repr=False)
-    #: format 1.1: (split, successor, chance) per edge out of a listed split; None: all uniform
-    probabilities: tuple[tuple[Site, Site, float], ...] | None = None
+    #: format 1.1: the chance of each edge, aligned with ``edge_ids``; None: splits uniform
+    probabilities: tuple[float, ...] | None = None
 
     @cached_property
     def path(self) -> tuple[Site, ...] | None:
@@ -307,16 +307,11 @@ def _big_arrays_follow_schema(document: dict[str, Any]) -> bool:
     edges = document.get("edges", [])
     if edges and (set(map(type, edges)) != {list} or set(map(len, edges)) != {2}):
         return False
-    weighted = document.get("probabilities", [])
-    if weighted:
-        if set(map(type, weighted)) != {list} or set(map(len, weighted)) != {3}:
-            return False
-        chances = [row[2] for row in weighted]
-        if not set(map(type, chances)) <= {int, float} or min(chances) <= 0 \
-                or max(chances) > 1:
-            return False
-    groups = [chain.from_iterable(edges), document.get("path", []), document.get("exits", []),
-              chain.from_iterable(row[:2] for row in weighted)]
+    chances = document.get("probabilities", [])
+    if chances and (not set(map(type, chances)) <= {int, float} or min(chances) <= 0
+                    or max(chances) > 1):
+        return False
+    groups = [chain.from_iterable(edges), document.get("path", []), document.get("exits", [])]
     for sites_group in groups:
         sites = list(sites_group)
         if not sites:
@@ -373,16 +368,9 @@ def _first_bad_item(document: dict[str, Any]) -> tuple[list[str | int], str] | N
             found = _bad_site(site, [key, i])
             if found:
                 return found
-    for i, row in enumerate(document.get("probabilities", [])):
-        if type(row) is not list or len(row) != 3:
-            return ["probabilities", i], f"{row!r} is not a row [[x, y], [x, y], p]"
-        for j in (0, 1):
-            found = _bad_site(row[j], ["probabilities", i, j])
-            if found:
-                return found
-        chance = row[2]
+    for i, chance in enumerate(document.get("probabilities", [])):
         if type(chance) not in (int, float) or not 0 < chance <= 1:
-            return ["probabilities", i, 2], f"{chance!r} is not a number in (0, 1]"
+            return ["probabilities", i], f"{chance!r} is not a number in (0, 1]"
     return None
 
 
@@ -547,6 +535,9 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
     path_ids: IdArray | None = None
     if document["kind"] == "path":
         path_ids = _site_ids(document["path"], width, depth, "/path", path)
+    probabilities = None
+    if "probabilities" in document:
+        probabilities = _edge_chances(document["probabilities"], edge_ids, width, depth, path)
     if len(edge_ids):
         keys = edge_ids[:, 0] * (width * depth) + edge_ids[:, 1]
         order = np.argsort(keys, kind="stable")
@@ -555,9 +546,6 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
         first[1:] = ordered[1:] != ordered[:-1]
         if not first.all():  # duplicates: keep each edge once, in document order
             edge_ids = edge_ids[np.sort(order[first])]
-    probabilities = None
-    if "probabilities" in document:
-        probabilities = _split_chances(document["probabilities"], edge_ids, width, depth, path)
     return ParsedStructpath(
         structure=structure,
         kind=str(document["kind"]),
@@ -569,45 +557,35 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
     )
 
 
-def _split_chances(rows: list[list[Any]], edge_ids: IdArray, width: int, depth: int,
-                   path: str | None) -> tuple[tuple[Site, Site, float], ...]:
-    """The ``probabilities`` rows, checked: each an edge out of a split, every edge of a
-    listed split present once, each split's chances summing to 1."""
-    ends = _site_ids(list(chain.from_iterable(row[:2] for row in rows)), width, depth,
-                     "/probabilities", path, per_item=2).reshape(-1, 2)
-    out_edges: dict[int, set[int]] = {}
-    for a, b in edge_ids.tolist():
-        out_edges.setdefault(a, set()).add(b)
-    given: dict[int, dict[int, float]] = {}
-    first_row: dict[int, int] = {}
-    for i, (a, b) in enumerate(ends.tolist()):
-        site, succ = (a % width, a // width), (b % width, b // width)
-        if b not in out_edges.get(a, ()):
-            raise _fit_error(f"{list(site)} -> {list(succ)} is not an edge of the structpath",
-                             f"/probabilities/{i}", path)
-        if len(out_edges[a]) < 2:
-            raise _fit_error(f"{list(site)} has one successor: robots have no choice to make "
-                             "there", f"/probabilities/{i}", path)
-        first_row.setdefault(a, i)
-        chances = given.setdefault(a, {})
-        if b in chances:
-            raise _fit_error(f"the edge {list(site)} -> {list(succ)} is listed twice",
-                             f"/probabilities/{i}", path)
-        chances[b] = float(rows[i][2])
-    for a, chances in given.items():
-        site = (a % width, a // width)
-        first = first_row[a]
-        missing = sorted(out_edges[a] - chances.keys())
-        if missing:
-            b = missing[0]
-            raise _fit_error(f"the split at {list(site)} lists no chance for its edge to "
-                             f"{[b % width, b // width]}", f"/probabilities/{first}", path)
-        total = sum(chances.values())
-        if abs(total - 1.0) > PROBABILITY_SUM_TOLERANCE:
-            raise _fit_error(f"the chances out of the split at {list(site)} sum to {total:.9g}, "
-                             "not 1", f"/probabilities/{first}", path)
-    return tuple(((a % width, a // width), (b % width, b // width), float(rows[i][2]))
-                 for i, (a, b) in enumerate(ends.tolist()))
+def _edge_chances(chances: list[float], edge_ids: IdArray, width: int, depth: int,
+                  path: str | None) -> tuple[float, ...]:
+    """The ``probabilities``, checked against the edges: one per edge, no edge listed twice,
+    and the chances out of each site summing to 1 (whole-array tests; the first offending
+    entry is named)."""
+    if len(chances) != len(edge_ids):
+        raise _fit_error(f"{len(chances)} chances for {len(edge_ids)} edges: one per edge, in "
+                         "the order of edges", "/probabilities", path)
+    if not len(chances):
+        return ()
+    cells = width * depth
+    keys = edge_ids[:, 0] * cells + edge_ids[:, 1]
+    order = np.argsort(keys, kind="stable")
+    repeated = np.flatnonzero(keys[order][1:] == keys[order][:-1])
+    if repeated.size:
+        i = int(order[repeated + 1].min())
+        a, b = (int(v) for v in edge_ids[i])
+        raise _fit_error(f"the edge {[a % width, a // width]} -> {[b % width, b // width]} "
+                         "is listed twice, so its chance is ambiguous", f"/edges/{i}", path)
+    values = np.asarray(chances, dtype=np.float64)
+    tails = edge_ids[:, 0]
+    totals = np.bincount(tails, weights=values, minlength=cells)
+    off = np.abs(totals[tails] - 1.0) > PROBABILITY_SUM_TOLERANCE
+    if off.any():
+        i = int(np.flatnonzero(off)[0])
+        a = int(tails[i])
+        raise _fit_error(f"the chances of the edges out of {[a % width, a // width]} sum to "
+                         f"{totals[a]:.9g}, not 1", f"/probabilities/{i}", path)
+    return tuple(values.tolist())
 
 
 def document_for(heights: Sequence[Sequence[int]], edges: Sequence[tuple[Site, Site]], *,

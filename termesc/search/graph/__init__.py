@@ -188,7 +188,12 @@ def _found(structure: Structure, grid: SiteGrid, out: BoolArray, entry: int, eng
         info_options["entry"] = list(options.entry)
     info = CompilerInfo(__version__, engine, seconds, options.seed, info_options)
     # the same value Structpath.from_edges builds (edges sorted by tail then head, row-major;
-    # exits the sites without a successor), made with array sorts for large structures
-    structpath = Structpath(structure, "graph", grid.site(entry), exits, edges, None, info)
+    # exits the sites without a successor), made with array sorts for large structures; with
+    # split chances that spread robots over the work (uniform choices leave far sites waiting)
+    from termesc.search.optimize.designs import edge_chances, edge_pairs
+
+    chances = edge_chances(grid, edge_pairs(grid, out), entry)
+    structpath = Structpath(structure, "graph", grid.site(entry), exits, edges, None, info,
+                            probabilities=chances)
     return CompileResult("found", structpath, reason="", engine=engine, tried=tried,
                          seconds=time.perf_counter() - start, stats=stats)

@@ -76,7 +76,7 @@ class Trial:
         return {
             "design": self.name,
             "kind": self.structpath.kind,
-            "splits_with_chances": len({a for a, _, _ in self.structpath.probabilities or ()}),
+            "has_chances": self.structpath.probabilities is not None,
             "estimate_steps": round(self.estimate_steps),
             "simulated_steps": None if math.isinf(median) else int(median),
             "runs": list(self.runs),

@@ -44,6 +44,13 @@ class Dag:
     #: edge indices grouped by the layer of their head (forward pass) and of their tail
     by_head: tuple[IntArray, ...]
     by_tail: tuple[IntArray, ...]
+    #: per head group: the distinct heads, and each edge's place among them (so that a pass
+    #: sums with bincount instead of the much slower unbuffered add.at)
+    head_sites: tuple[IntArray, ...]
+    head_slot: tuple[IntArray, ...]
+    #: the same per tail group, for the backward pass
+    tail_sites: tuple[IntArray, ...]
+    tail_slot: tuple[IntArray, ...]
     #: for each edge, the index of its tail's split in ``splits`` (-1 for a single successor)
     split_of: IntArray
     out_degree: IntArray
@@ -59,7 +66,12 @@ class Dag:
         by_head = _groups(layer[dst])
         by_tail = _groups(layer[src])
         split_of = np.where(out_degree[src] > 1, src, -1)
-        return cls(n, entry, src, dst, layer, by_head, by_tail, split_of, out_degree)
+        heads = [np.unique(dst[g], return_inverse=True) for g in by_head]
+        tails = [np.unique(src[g], return_inverse=True) for g in by_tail]
+        return cls(n, entry, src, dst, layer, by_head, by_tail,
+                   tuple(h[0] for h in heads), tuple(h[1] for h in heads),
+                   tuple(t[0] for t in tails), tuple(t[1] for t in tails),
+                   split_of, out_degree)
 
     def uniform(self) -> FloatArray:
         """Every edge out of a site equally likely."""
@@ -70,8 +82,11 @@ class Dag:
         """The chance that a robot's route from the entry passes each site."""
         pi = np.zeros(self.n)
         pi[self.entry] = 1.0
-        for edges in self.by_head:
-            np.add.at(pi, self.dst[edges], pi[self.src[edges]] * chances[edges])
+        for edges, heads, slot in zip(self.by_head, self.head_sites, self.head_slot,
+                                      strict=True):
+            # every edge into these heads is in this group: their visits are complete
+            pi[heads] = np.bincount(slot, weights=pi[self.src[edges]] * chances[edges],
+                                    minlength=len(heads))
         return pi
 
     def expected_sites_walked(self, chances: FloatArray) -> float:
@@ -132,8 +147,10 @@ def _gradient(dag: Dag, chances: FloatArray, weights: FloatArray) -> tuple[float
     pi = dag.visits(chances)
     safe = np.maximum(pi, 1e-300)
     g = np.where(weights > 0, -weights / safe ** 2, 0.0)
-    for edges in reversed(dag.by_tail):
-        np.add.at(g, dag.src[edges], chances[edges] * g[dag.dst[edges]])
+    for edges, tails, slot in zip(reversed(dag.by_tail), reversed(dag.tail_sites),
+                                  reversed(dag.tail_slot), strict=True):
+        g[tails] += np.bincount(slot, weights=chances[edges] * g[dag.dst[edges]],
+                                minlength=len(tails))
     value = float((weights[weights > 0] / safe[weights > 0]).sum())
     return value, pi[dag.src] * g[dag.dst]
 
@@ -178,13 +195,22 @@ def _split_totals(dag: Dag, chances: FloatArray) -> FloatArray:
     return total
 
 
-def fitted_chances(dag: Dag, weights: FloatArray, *, rounds: int = 40) -> FloatArray:
+#: Rounds of :func:`fitted_chances`: each is one forward pass, and passes over a million sites
+#: take a tenth of a second or more each, so large graphs get fewer.
+FIT_ROUNDS = 40
+FIT_ROUNDS_LARGE = 12
+FIT_LARGE_SITES = 100_000
+
+
+def fitted_chances(dag: Dag, weights: FloatArray, *, rounds: int | None = None) -> FloatArray:
     """A fast stand-in for :func:`balanced_chances` on very large graphs: chances that make the
     visits of each layer (longest path from the entry) proportional to the work there, fitted
     by rescaling each site's pull a few times (one forward pass a round)."""
     chances = dag.uniform()
     if not (dag.split_of >= 0).any():
         return chances
+    if rounds is None:
+        rounds = FIT_ROUNDS if dag.n <= FIT_LARGE_SITES else FIT_ROUNDS_LARGE
     layer_work = np.zeros(int(dag.layer.max()) + 1)
     np.add.at(layer_work, dag.layer, np.maximum(weights, 1e-9))
     want = np.maximum(weights, 1e-9) / layer_work[dag.layer]
@@ -200,7 +226,9 @@ def fitted_chances(dag: Dag, weights: FloatArray, *, rounds: int = 40) -> FloatA
         reach = np.zeros_like(layer_work)
         np.add.at(reach, dag.layer, pi)
         target = want * reach[dag.layer]
-        pull *= np.sqrt(np.maximum(target, 1e-300) / np.maximum(pi, 1e-300))
+        pull *= np.maximum(target, 1e-300) / np.maximum(pi, 1e-300)
+        # only ratios between siblings matter: keep the numbers in range
+        pull = np.clip(pull / pull.max(), 1e-12, 1.0)
     return chances
 
 
@@ -208,9 +236,29 @@ def fitted_chances(dag: Dag, weights: FloatArray, *, rounds: int = 40) -> FloatA
 OPTIMISE_MAX_SITES = 20_000
 
 
+def tree_chances(dag: Dag, weights: FloatArray) -> FloatArray:
+    """For a graph without merges: each branch's chance in proportion to the blocks beyond it,
+    so that, on average, branches are finished together (a branch is built one site after the
+    other, so its time is its work over the share of robots it gets)."""
+    below = np.maximum(weights, 0.0).copy()
+    for edges, tails, slot in zip(reversed(dag.by_tail), reversed(dag.tail_sites),
+                                  reversed(dag.tail_slot), strict=True):
+        below[tails] += np.bincount(slot, weights=below[dag.dst[edges]], minlength=len(tails))
+    pull = np.maximum(below[dag.dst], 1e-9)
+    total = np.zeros(dag.n)
+    np.add.at(total, dag.src, pull)
+    chances = np.maximum(pull / total[dag.src], MIN_CHANCE)
+    result: FloatArray = chances / _split_totals(dag, chances)[dag.src]
+    return result
+
+
 def good_chances(dag: Dag, weights: FloatArray) -> FloatArray:
-    """:func:`balanced_chances` where it is affordable, else :func:`fitted_chances`; the work
-    is a fixed count of passes, so the same graph always gets the same chances."""
+    """Chances for ``dag``: in proportion to the work beyond each branch where nothing merges
+    (:func:`tree_chances`), else :func:`balanced_chances` where it is affordable and
+    :func:`fitted_chances` above that. The work is a fixed count of passes, so the same graph
+    always gets the same chances."""
+    if int(np.bincount(dag.dst, minlength=dag.n).max(initial=0)) <= 1:
+        return tree_chances(dag, weights)
     start = fitted_chances(dag, weights)
     if dag.n <= OPTIMISE_MAX_SITES:
         return balanced_chances(dag, weights, iterations=200 if dag.n <= 5_000 else 60,

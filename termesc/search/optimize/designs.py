@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -58,20 +58,30 @@ def site_weights(structure: Structure, grid: SiteGrid, entry: int) -> FloatArray
     return weights
 
 
-def with_chances(structure: Structure, grid: SiteGrid, structpath: Structpath) -> Structpath:
-    """``structpath`` with good split chances (unchanged when it has no split)."""
-    entry = grid.index_of(structpath.entry)
-    pairs = np.array([(grid.index_of(a), grid.index_of(b)) for a, b in structpath.edges],
-                     dtype=np.int64).reshape(-1, 2)
+def edge_chances(grid: SiteGrid, pairs: npt.NDArray[np.int64], entry: int
+                 ) -> tuple[float, ...] | None:
+    """Good split chances for the edges ``pairs`` (tail, head site indices), one per edge in
+    the order of a structpath's edges (by tail, then head, both row-major), or None when
+    nothing splits. Vectorised: a million-site graph takes seconds."""
     dag = Dag.from_edges(grid.size, pairs, entry)
     if not (dag.out_degree > 1).any():
-        return structpath
-    chances = good_chances(dag, site_weights(structure, grid, entry))
-    table: dict[Site, list[tuple[Site, float]]] = {}
-    for e in np.flatnonzero(dag.out_degree[dag.src] > 1).tolist():
-        table.setdefault(grid.site(int(dag.src[e])), []).append(
-            (grid.site(int(dag.dst[e])), float(chances[e])))
-    return structpath.with_probabilities(table)
+        return None
+    weights = grid.height.astype(np.float64).copy()
+    weights[entry] -= 1
+    chances = good_chances(dag, weights)
+    chances[dag.out_degree[dag.src] == 1] = 1.0
+    return tuple(chances.tolist())
+
+
+def with_chances(structure: Structure, grid: SiteGrid, structpath: Structpath) -> Structpath:
+    """``structpath`` with good split chances (unchanged when it has no split)."""
+    pairs = np.array([(grid.index_of(a), grid.index_of(b)) for a, b in structpath.edges],
+                     dtype=np.int64).reshape(-1, 2)
+    order = np.lexsort((pairs[:, 1], pairs[:, 0]))
+    if not (np.diff(order) > 0).all():
+        raise ValueError("structpath edges are not in the order of their sites")
+    chances = edge_chances(grid, pairs, grid.index_of(structpath.entry))
+    return structpath if chances is None else replace(structpath, probabilities=chances)
 
 
 def graph_structpath(structure: Structure, grid: SiteGrid, out: BoolArray, entry: int,
@@ -142,7 +152,8 @@ def thinned(structure: Structure, grid: SiteGrid, design: Structpath, *, budget:
     direction = {(dx, dy): d for d, (dx, dy) in enumerate(((0, -1), (1, 0), (0, 1), (-1, 0)))}
     for a, b in design.edges:
         out[direction[(b[0] - a[0], b[1] - a[1])], grid.index_of(a)] = True
-    rare = sorted((p, a, b) for a, b, p in design.probabilities if p < THIN_BELOW)
+    rare = sorted((p, a, b) for (a, b), p in zip(design.edges, design.probabilities,
+                                                 strict=True) if p < THIN_BELOW)
     dropped = 0
     for _, a, b in rare[:budget]:
         i = grid.index_of(a)
