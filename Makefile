@@ -10,7 +10,7 @@ DEMO_OUT := build/demo
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,dask]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,dask,mesh,minecraft]'
 	touch $(STAMP)
 
 setup: $(STAMP)

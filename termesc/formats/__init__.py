@@ -4,7 +4,10 @@
 file extension second; ``format=`` forces a format. :func:`load` reads and validates;
 :func:`save` writes atomically. ``docs/formats.md`` describes every format.
 
->>> FORMAT_NAMES
+Meshes, Minecraft files and binvox are read with :class:`ReadOptions` (pitch, up axis,
+overhangs...); :func:`read_file` also says how the file was read.
+
+>>> FORMAT_NAMES[:8]
 ('hmap', 'csv', 'yaml', 'json', 'layers', 'npy', 'png', 'vox')
 """
 
@@ -19,14 +22,21 @@ from pathlib import Path
 
 from termesc.errors import InputError, Location
 from termesc.fileio import atomic_write_bytes
-from termesc.formats import csvmap, design, hmap, layers, npy, png, vox
+from termesc.formats import binvox, csvmap, design, hmap, layers, mesh, minecraft, npy, png, vox
 from termesc.formats._common import Parsed, decode_text
+from termesc.formats.options import DEFAULTS, ReadOptions
 from termesc.structure import Structure
+
+ReadWith = Callable[[bytes, str, ReadOptions], Parsed]
 
 
 @dataclass(frozen=True)
 class Format:
-    """A file format: its name, extensions, content sniffer, reader and (maybe) writer."""
+    """A file format: its name, extensions, content sniffer, reader and (maybe) writer.
+
+    Formats that interpret their content (meshes, Minecraft, binvox) also have ``read_with``,
+    which takes :class:`ReadOptions`, and list the ``options`` they use.
+    """
 
     name: str
     extensions: tuple[str, ...]
@@ -34,6 +44,27 @@ class Format:
     write: Callable[[Structure], bytes] | None
     sniff_bytes: Callable[[bytes], bool] | None = None
     sniff_text: Callable[[str], bool] | None = None
+    read_with: ReadWith | None = None
+    options: frozenset[str] = frozenset()
+
+
+def _interpreting(name: str, extensions: tuple[str, ...], read_with: ReadWith,
+                  write: Callable[[Structure], bytes] | None, sniff: Callable[[bytes], bool],
+                  options: frozenset[str]) -> Format:
+    def read(data: bytes, path: str) -> Parsed:
+        return read_with(data, path, DEFAULTS)
+
+    return Format(name, extensions, read, write, sniff_bytes=sniff, read_with=read_with,
+                  options=options)
+
+
+MESHES = tuple(_interpreting(kind, mesh.KINDS[kind][0], mesh.reader(kind), None,
+                             mesh.SNIFF[kind], mesh.OPTIONS)
+               for kind in ("gltf", "3mf", "ply", "off", "stl", "obj"))
+MINECRAFT = tuple(_interpreting(kind, minecraft.EXTENSIONS[kind], minecraft.reader(kind),
+                                minecraft.write_schem if kind == "schem" else None,
+                                minecraft.sniffer(kind), minecraft.OPTIONS)
+                  for kind in minecraft.KINDS)
 
 
 #: Registry in sniffing order: binary signatures first, then text shapes from the most to the
@@ -42,6 +73,10 @@ REGISTRY: tuple[Format, ...] = (
     Format(png.NAME, png.EXTENSIONS, png.read, None, sniff_bytes=png.sniff),
     Format(npy.NAME, npy.EXTENSIONS, npy.read, npy.write, sniff_bytes=npy.sniff),
     Format(vox.NAME, vox.EXTENSIONS, vox.read, vox.write, sniff_bytes=vox.sniff),
+    _interpreting(binvox.NAME, binvox.EXTENSIONS, binvox.read, binvox.write, binvox.sniff,
+                  binvox.OPTIONS),
+    *MINECRAFT,
+    *MESHES,
     Format(design.JSON_NAME, design.JSON_EXTENSIONS, design.read_json, design.write_json,
            sniff_text=design.sniff_json),
     Format(design.YAML_NAME, design.YAML_EXTENSIONS, design.read_yaml, design.write_yaml,
@@ -55,9 +90,12 @@ REGISTRY: tuple[Format, ...] = (
 BY_NAME: dict[str, Format] = {f.name: f for f in REGISTRY}
 
 #: Readable formats, in the order docs list them.
-FORMAT_NAMES: tuple[str, ...] = ("hmap", "csv", "yaml", "json", "layers", "npy", "png", "vox")
+FORMAT_NAMES: tuple[str, ...] = ("hmap", "csv", "yaml", "json", "layers", "npy", "png", "vox",
+                                 "stl", "obj", "ply", "off", "gltf", "3mf", "schem",
+                                 "litematic", "nbt", "binvox")
 #: Formats :func:`save` can write.
-WRITABLE: tuple[str, ...] = ("hmap", "csv", "yaml", "json", "npy", "vox", "layers")
+WRITABLE: tuple[str, ...] = ("hmap", "csv", "yaml", "json", "npy", "vox", "layers", "schem",
+                             "binvox")
 
 
 def _by_extension(path: str | os.PathLike[str]) -> str | None:
@@ -145,28 +183,64 @@ def detect(path: str | os.PathLike[str]) -> str:
     return detect_bytes(_read_bytes(path), path)
 
 
-def load(path: str | os.PathLike[str], format: str | None = None) -> Structure:
+@dataclass(frozen=True)
+class Loaded:
+    """A structure read from a file, with how it was read."""
+
+    structure: Structure
+    #: The format's name.
+    format: str
+    #: What the reader did (pitch, up axis, bodies, blocks filled...); empty for most formats.
+    reading: dict[str, object]
+    #: Reader options that were given but that this format does not use.
+    ignored: tuple[str, ...] = ()
+
+
+def load(path: str | os.PathLike[str], format: str | None = None,
+         options: ReadOptions | None = None) -> Structure:
     """Read and validate the structure in ``path``; ``format`` forces the format."""
-    return load_bytes(_read_bytes(path), str(path), format)
+    return read_file(path, format, options).structure
 
 
-def load_bytes(data: bytes, source: str, format: str | None = None) -> Structure:
+def load_bytes(data: bytes, source: str, format: str | None = None,
+               options: ReadOptions | None = None) -> Structure:
     """Read and validate a structure from ``data``; ``source`` names it in errors.
 
     >>> load_bytes(b"1 2 1\\n", "<stdin>").heights.tolist()
     [[1, 2, 1]]
     """
+    return read_bytes(data, source, format, options).structure
+
+
+def read_file(path: str | os.PathLike[str], format: str | None = None,
+              options: ReadOptions | None = None) -> Loaded:
+    """:func:`load`, and how the file was read."""
+    return read_bytes(_read_bytes(path), str(path), format, options)
+
+
+def read_bytes(data: bytes, source: str, format: str | None = None,
+               options: ReadOptions | None = None) -> Loaded:
+    """:func:`load_bytes`, and how the data was read.
+
+    >>> read_bytes(b"1 2 1\\n", "a.hmap", options=ReadOptions(pitch=2.0)).ignored
+    ('pitch',)
+    """
     where = source
     fmt = _check_name(format, where) if format is not None else None
     if fmt is None:
         fmt = BY_NAME[detect_bytes(data, source)]
-    parsed = fmt.read(data, where)
+    given = options or DEFAULTS
+    if fmt.read_with is not None:
+        parsed = fmt.read_with(data, where, given)
+    else:
+        parsed = fmt.read(data, where)
     structure = structure_from(parsed, where)
     try:
         structure.validate()
     except InputError as err:
         raise _placed(err, parsed) from None
-    return structure
+    ignored = tuple(n for n in given.given() if n not in fmt.options)
+    return Loaded(structure, fmt.name, dict(parsed.reading), ignored)
 
 
 CELL_PLACE = re.compile(r"cell\((\d+),(\d+)\)")

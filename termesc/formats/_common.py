@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -31,6 +31,9 @@ class Parsed:
     #: Where cell ``(x, y)`` is written (1-based line and column), for text formats; lets
     #: structure-level errors (disconnected, bad entry) point into the file.
     locate_cell: Callable[[int, int], tuple[int | None, int | None]] | None = None
+    #: How the file was read, for formats that interpret (meshes: pitch, up axis, bodies;
+    #: voxel files: blocks filled or dropped). JSON-ready values.
+    reading: dict[str, Any] = field(default_factory=dict)
 
 
 #: A function giving the place of a voxel ``(x, y, z)`` as InputError keyword arguments.
@@ -234,7 +237,7 @@ def check_side(shape: tuple[int, ...], path: str, where: str | None = None) -> N
                          "side", path=path, where=where)
 
 
-def voxels_to_parsed(occupancy: npt.NDArray[np.int64], path: str, locate: Locate, *,
+def voxels_to_parsed(occupancy: npt.NDArray[np.integer[Any]], path: str, locate: Locate, *,
                      name: str | None = None, description: str = "") -> Parsed:
     """Occupancy ``[z][y][x]`` (0 empty, 1 permanent, 2 temporary), bottom first, to heights.
 
