@@ -152,7 +152,7 @@ def _compile_and_render(job: Job, local: Path, tmp: Path) -> JobResult:
     from termesc.search import CompileOptions, compile_structure
     from termesc.structpath import dumps
 
-    structure = load(str(local))
+    structure = load(str(local), options=job.options.reading)
     # one CP-SAT worker per job: the pool already runs one job per core
     options = CompileOptions(mode=job.options.mode,  # type: ignore[arg-type]
                              time_limit_s=job.options.time_limit_s, workers=1)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from termesc.errors import EXIT_OK
+from termesc.formats.options import DEFAULTS, ReadOptions
 
 BatchStatus = Literal["found", "infeasible", "gave_up", "error"]
 
@@ -19,10 +20,15 @@ class BatchOptions:
     mode: str = "auto"
     time_limit_s: float = 60.0
     render: str | None = None  # "svg", "png" or None
+    #: Reader options (meshes, Minecraft, binvox); recorded only when some are given.
+    reading: ReadOptions = DEFAULTS
 
     def to_json(self) -> dict[str, Any]:
-        return {"mode": self.mode, "time_limit_s": self.time_limit_s, "render": self.render,
-                "cpsat_workers": 1}
+        doc = {"mode": self.mode, "time_limit_s": self.time_limit_s, "render": self.render,
+               "cpsat_workers": 1}
+        if self.reading.given():
+            doc["reading"] = self.reading.to_json()
+        return doc
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ from termesc.errors import (
     EXIT_REJECTED,
     TermescError,
 )
+from termesc.formats.options import DEFAULTS, ReadOptions
 from termesc.structure import Site, Structure
 
 Status = Literal["pass", "fail", "error", "gave_up"]
@@ -109,6 +110,8 @@ class CheckSettings:
     mode: str = "auto"
     time_limit_s: float = 60.0
     workers: int = 2
+    #: Reader options (meshes, Minecraft, binvox); formats that use none ignore them.
+    reading: ReadOptions = DEFAULTS
 
 
 # -- finding designs ------------------------------------------------------------------------------
@@ -394,7 +397,7 @@ def check_design(path: Path, settings: CheckSettings, *, shown_as: str | None = 
                              "not a regular file (a pipe, socket or device): not read",
                              seconds=time.perf_counter() - start, line=1)
     try:
-        structure = load(str(path))
+        structure = load(str(path), options=settings.reading)
         options = CompileOptions(mode=settings.mode,  # type: ignore[arg-type]
                                  time_limit_s=settings.time_limit_s, workers=settings.workers)
         result = compile_structure(structure, options)

@@ -49,7 +49,7 @@ def test_info_forced_format(tmp_path: Path) -> None:
 def test_info_bad_format_name_is_a_usage_error(tmp_path: Path) -> None:
     path = tmp_path / "a.hmap"
     path.write_text("1\n", encoding="utf-8")
-    result = CliRunner().invoke(main, ["info", str(path), "--format", "obj"])
+    result = CliRunner().invoke(main, ["info", str(path), "--format", "dwg"])
     assert result.exit_code == 2
 
 

@@ -142,19 +142,28 @@ GOLDEN = Structure(
 )
 #: What each writer keeps (docs/formats.md has the same table).
 KEEPS_ENTRY = {"hmap", "csv", "yaml", "json"}
-KEEPS_NAME = {"hmap", "csv", "yaml", "json", "layers"}
+KEEPS_NAME = {"hmap", "csv", "yaml", "json", "layers", "schem"}
+#: binvox holds filled voxels only: its writer refuses temporary blocks (E006).
+NO_TEMPORARY = {"binvox"}
 EXTENSION = {"hmap": "hmap", "csv": "csv", "yaml": "yaml", "json": "json", "npy": "npy",
-             "vox": "vox", "layers": "layers"}
+             "vox": "vox", "layers": "layers", "schem": "schem", "binvox": "binvox"}
 
 
 @pytest.mark.parametrize("fmt", WRITABLE)
 def test_round_trip_through_every_writer(tmp_path: Path, fmt: str) -> None:
     path = tmp_path / f"out.{EXTENSION[fmt]}"
-    save(GOLDEN, path)
+    golden = GOLDEN
+    if fmt in NO_TEMPORARY:
+        with pytest.raises(InputError) as refused:
+            save(GOLDEN, path)
+        assert refused.value.code == "E006" and not path.exists()
+        golden = Structure(heights=GOLDEN.heights, entry=GOLDEN.entry, name=GOLDEN.name,
+                           description=GOLDEN.description)
+    save(golden, path)
     assert detect(path) == fmt
     back = load(path)
     assert back.heights.tolist() == GOLDEN_HEIGHTS
-    assert _temporary(back) == GOLDEN_TEMPORARY
+    assert _temporary(back) == (None if fmt in NO_TEMPORARY else GOLDEN_TEMPORARY)
     assert back.entry == ((0, 0) if fmt in KEEPS_ENTRY else None)
     if fmt in KEEPS_NAME:
         assert (back.name, back.description) == ("golden", "the golden structure")
@@ -215,7 +224,9 @@ def test_every_sample_loads(samples_dir: Path, name: str) -> None:
     s = load(samples_dir / name)
     assert s.site_count > 0
     assert len(s.components) == 1
-    if (samples_dir / name).suffix not in (".png", ".npy", ".vox"):
+    # formats with no place for a description: pictures, arrays, meshes, binvox, .nbt
+    if (samples_dir / name).suffix not in (".png", ".npy", ".vox", ".stl", ".obj", ".ply",
+                                           ".off", ".glb", ".3mf", ".nbt", ".binvox"):
         assert s.description, f"{name} has no description"
         assert name.split(".")[0] == s.name
 

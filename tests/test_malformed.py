@@ -231,7 +231,7 @@ def test_unknown_forced_format(tmp_path: Path) -> None:
     path = tmp_path / "a.hmap"
     path.write_text("1\n", encoding="utf-8")
     with pytest.raises(InputError) as err:
-        load(path, format="obj")
+        load(path, format="dwg")
     assert err.value.code == "E003"
 
 

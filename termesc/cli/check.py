@@ -15,7 +15,9 @@ from typing import Any
 import click
 
 from termesc.cli import report_errors
+from termesc.cli.reading import reader_options
 from termesc.errors import EXIT_INPUT, InputError, UsageError
+from termesc.formats.options import ReadOptions
 
 MODES = ("auto", "path", "graph")
 #: Exit code of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it).
@@ -75,9 +77,10 @@ def _design_line(o: Any) -> str:
               help="Skip files in the folders searched that match GLOB (path below the folder, "
                    "or file name); may be repeated.")
 @report_errors
+@reader_options
 def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: Path | None,
           sarif_path: Path | None, github: bool, as_json: bool,
-          patterns: tuple[str, ...]) -> None:
+          patterns: tuple[str, ...], reading: ReadOptions) -> None:
     """Check that every design in PATHS is buildable (for CI).
 
     PATHS are files, or folders searched recursively. Each design is loaded, compiled and
@@ -122,7 +125,7 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
     if not designs:
         raise InputError("E003", "no design files found (no reader recognises any file here)",
                          path=", ".join(p.as_posix() for p in paths))
-    settings = CheckSettings(mode=mode, time_limit_s=time_limit_s)
+    settings = CheckSettings(mode=mode, time_limit_s=time_limit_s, reading=reading)
     outcomes = []
     interrupted = False
     try:
@@ -186,8 +189,10 @@ def _make_parent(path: Path) -> None:
               show_default=True, help="Local process pool, or a Dask distributed cluster.")
 @click.option("--scheduler", help="Dask scheduler address (default: start a local cluster).")
 @report_errors
+@reader_options
 def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s: float,
-          render_format: str | None, force: bool, executor: str, scheduler: str | None) -> None:
+          render_format: str | None, force: bool, executor: str, scheduler: str | None,
+          reading: ReadOptions) -> None:
     """Compile every design under IN_DIR into structpaths, in parallel.
 
     Writes OUT_DIR/<path>.structpath.json for each, and OUT_DIR/manifest.json. Up-to-date
@@ -204,7 +209,8 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError("E005", "is a file: the output must be a folder", path=str(out_dir))
     n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
-    options = BatchOptions(mode=mode, time_limit_s=time_limit_s, render=render_format)
+    options = BatchOptions(mode=mode, time_limit_s=time_limit_s, render=render_format,
+                           reading=reading)
     progress = _Progress()
     try:
         with _signals_as_cancel(), progress:

@@ -15,7 +15,9 @@ from typing import Any
 import click
 
 from termesc.cli import report_errors
+from termesc.cli.reading import reader_options
 from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, UsageError
+from termesc.formats.options import ReadOptions
 from termesc.structure import Site
 
 
@@ -82,17 +84,19 @@ class _Progress:
               help="Print a machine-readable summary on stdout (the structpath needs -o).")
 @click.option("--format", "fmt", default=None, help="Input format (default: detected).")
 @report_errors
+@reader_options
 def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
                     seed: int, entry_text: str | None, exit_text: str | None, workers: int,
-                    as_json: bool, fmt: str | None) -> None:
+                    as_json: bool, fmt: str | None, reading: ReadOptions) -> None:
     """Compile FILE into a structpath, verify it, and write it.
 
     Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof), 2 bad
     options (E503), 3 FILE cannot be read, 4 the search gave up (E502).
     """
     from termesc.cli.info import json_errors
+    from termesc.cli.reading import ignored_note
     from termesc.fileio import atomic_write_text
-    from termesc.formats import load
+    from termesc.formats import read_file
     from termesc.search import CompileOptions, compile_structure
     from termesc.structpath import dumps
 
@@ -101,7 +105,11 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
             raise UsageError("E503", "--workers must be at least 1")
         entry = parse_site(entry_text, "--entry")
         exit_site = parse_site(exit_text, "--exit")
-        structure = load(file, format=fmt)
+        loaded = read_file(file, format=fmt, options=reading)
+        note = ignored_note(file, loaded.format, loaded.ignored)
+        if note:
+            click.echo(note, err=True)
+        structure = loaded.structure
         options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
                                  time_limit_s=time_limit_s, seed=seed, entry=entry,
                                  exit=exit_site, workers=workers,

@@ -11,8 +11,10 @@ from dataclasses import replace
 import click
 
 from termesc.cli import report_errors
+from termesc.cli.reading import ignored_note, reader_options
 from termesc.errors import TermescError
-from termesc.formats import FORMAT_NAMES, WRITABLE, detect, detect_bytes, load, load_bytes, save
+from termesc.formats import FORMAT_NAMES, WRITABLE, Loaded, load, read_bytes, read_file, save
+from termesc.formats.options import DEFAULTS, ReadOptions
 from termesc.structure import Structure
 
 FORMAT_CHOICE = click.Choice(FORMAT_NAMES, case_sensitive=False)
@@ -33,11 +35,14 @@ def json_errors(as_json: bool) -> Iterator[None]:
         raise
 
 
-def info_record(structure: Structure, fmt: str) -> dict[str, object]:
-    """The facts ``info --json`` prints: :meth:`Structure.summary` plus format and counts."""
+def info_record(structure: Structure, fmt: str,
+                reading: dict[str, object] | None = None) -> dict[str, object]:
+    """The facts ``info --json`` prints: :meth:`Structure.summary` plus format and counts, and
+    how the file was read (``reading``: pitch, up axis, bodies... for meshes and voxel files)."""
     record = {"format": fmt, **structure.summary()}
     record["description"] = structure.description
     record["entry_candidate_count"] = len(structure.entry_candidates)
+    record["reading"] = reading or {}
     return record
 
 
@@ -65,24 +70,42 @@ def _text(record: dict[str, object]) -> str:
         f"entry candidates: {record['entry_candidate_count']} {shown}{more}".rstrip(),
         f"fixed entry:      {'none' if entry is None else tuple(entry)}",  # type: ignore[arg-type]
     ]
+    reading = record.get("reading")
+    if isinstance(reading, dict) and reading:
+        lines.append("read as:")
+        lines += [f"  {key.replace('_', ' ')}: {_value(value)}" for key, value in reading.items()]
     return "\n".join(lines)
+
+
+def _value(value: object) -> str:
+    if isinstance(value, list):
+        return ", ".join(_value(v) for v in value)
+    if isinstance(value, dict):
+        return "; ".join(f"{k} {_value(v)}" for k, v in value.items())
+    return "none" if value is None else str(value)
 
 
 #: The file name that means standard input.
 STDIN = "-"
 
 
-def read_structure(file: str, fmt: str | None) -> tuple[Structure, str]:
-    """The structure in ``file`` (``-``: standard input) and the name of its format."""
+def read_structure(file: str, fmt: str | None, reading: ReadOptions = DEFAULTS) -> Loaded:
+    """The structure in ``file`` (``-``: standard input), its format and how it was read.
+
+    Reader options the format does not use are noted on stderr.
+    """
     if file == STDIN:
         data = sys.stdin.buffer.read()
-        found = fmt.lower() if fmt else detect_bytes(data, "<stdin>")
-        structure = load_bytes(data, "<stdin>", format=found)
-        if structure.name == "<stdin>":  # no name in the content: not the file stem "<stdin>"
-            structure = replace(structure, name="stdin")
-        return structure, found
-    structure = load(file, format=fmt)
-    return structure, fmt.lower() if fmt else detect(file)
+        loaded = read_bytes(data, "<stdin>", format=fmt.lower() if fmt else None,
+                            options=reading)
+        if loaded.structure.name == "<stdin>":  # no name in the content: not "<stdin>"
+            loaded = replace(loaded, structure=replace(loaded.structure, name="stdin"))
+    else:
+        loaded = read_file(file, format=fmt, options=reading)
+    note = ignored_note(file, loaded.format, loaded.ignored)
+    if note:
+        click.echo(note, err=True)
+    return loaded
 
 
 @click.command()
@@ -91,7 +114,8 @@ def read_structure(file: str, fmt: str | None) -> tuple[Structure, str]:
               help="Force the input format instead of sniffing it.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
 @report_errors
-def info(file: str, fmt: str | None, as_json: bool) -> None:
+@reader_options
+def info(file: str, fmt: str | None, as_json: bool, reading: ReadOptions) -> None:
     """Show what FILE holds: sites, blocks, heights, bounding box, perimeter, entries.
 
     FILE may be - to read standard input (the format is then sniffed from the content).
@@ -100,8 +124,8 @@ def info(file: str, fmt: str | None, as_json: bool) -> None:
     is also printed on stdout as {"error": {...}}).
     """
     with json_errors(as_json):
-        structure, found = read_structure(file, fmt)
-    record = info_record(structure, found)
+        loaded = read_structure(file, fmt, reading)
+    record = info_record(loaded.structure, loaded.format, loaded.reading)
     if as_json:
         click.echo(json.dumps(record, indent=2))
     else:
@@ -116,8 +140,11 @@ def info(file: str, fmt: str | None, as_json: bool) -> None:
 @click.option("--to", "to_fmt", type=click.Choice(WRITABLE, case_sensitive=False),
               default=None, help="Output format (default: from TARGET's extension).")
 @report_errors
-def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None) -> None:
-    """Convert SOURCE (any readable format) to TARGET (hmap, csv, yaml, json, npy, vox, layers).
+@reader_options
+def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None,
+            reading: ReadOptions) -> None:
+    """Convert SOURCE (any readable format) to TARGET (hmap, csv, yaml, json, npy, vox, layers,
+    schem, binvox).
 
     TARGET is written to a temporary file and renamed, so a failure never leaves half a file.
     SOURCE may be - to read standard input.
@@ -125,7 +152,7 @@ def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None) 
     Exit codes: 0 written, 3 SOURCE cannot be read or TARGET cannot be written (E005, or E006
     for a format with no writer, such as png).
     """
-    structure, _ = read_structure(source, from_fmt)
+    structure = read_structure(source, from_fmt, reading).structure
     out_fmt = to_fmt.lower() if to_fmt else None
     save(structure, target, format=out_fmt)
     for note in lost_in_conversion(structure, load(target, format=out_fmt)):

@@ -359,7 +359,6 @@ def read_mesh(data: bytes, path: str, kind: str, options: ReadOptions = DEFAULTS
     parsed = voxels_to_parsed(grid_occ, path, lambda x, y, z: {"where": where(x, y, z)})
     volume = sum(b.volume for b in chosen)
     reading: dict[str, Any] = {
-        "kind": kind,
         "up": up if options.up else f"{up} (default for {kind})",
         "pitch": round(pitch, 9),
         "size": size,
