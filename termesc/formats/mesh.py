@@ -260,7 +260,7 @@ def bodies(data: bytes, path: str, kind: str) -> list[Body]:
 def _what(trimesh: Any, geometry: Any) -> str:
     if isinstance(geometry, trimesh.PointCloud):
         return f"a point cloud of {len(geometry.vertices)} point(s)"
-    if isinstance(geometry, trimesh.path.Path):
+    if hasattr(geometry, "entities"):  # trimesh's Path2D and Path3D: lines and curves
         return "a wireframe (lines, no faces)"
     return f"a {type(geometry).__name__} without faces"
 

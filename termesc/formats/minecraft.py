@@ -207,12 +207,12 @@ def _bad_index(at: int, index: int, count: int, sizes: tuple[int, int, int], dat
 
 
 def _check_sizes(sizes: tuple[int, int, int], where: str, what: str, path: str) -> None:
-    """E318 for a side that is not positive, E313 for a box too large (``sizes`` is x, y, z)."""
+    """E318 for a side that is not positive, E313 for a box too large (Minecraft x, y, z)."""
     text = " x ".join(map(str, sizes))
     if any(v <= 0 for v in sizes):
         raise InputError("E318", f"{what} is {text}: every side must be positive", path=path,
                          where=f"nbt({where})")
-    check_grid((sizes[0], sizes[2], sizes[1]), path, f"{what} of {text}", where=f"nbt({where})")
+    check_grid(sizes, path, what, where=f"nbt({where})")  # any order: it checks sides, volume
 
 
 # -- Sponge schematics ----------------------------------------------------------------------------
@@ -344,7 +344,7 @@ def _litematic(root: Node, temporary_id: str) -> Blocks:
     low_all = tuple(min(p[0][i] for p in placed) for i in range(3))
     high_all = tuple(max(p[0][i] + p[1].shape[(2, 0, 1)[i]] for p in placed) for i in range(3))
     sx, sy, sz = (high_all[i] - low_all[i] for i in range(3))
-    check_grid((sx, sz, sy), root.path, f"the regions together ({sx} x {sy} x {sz})")
+    check_grid((sx, sy, sz), root.path, "the regions together")
     occupancy = np.zeros((sy, sz, sx), dtype=np.int8)
     for low, codes in placed:
         ox, oy, oz = (low[i] - low_all[i] for i in range(3))

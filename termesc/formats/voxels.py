@@ -43,7 +43,7 @@ Describe = Callable[[int, int, int], str]
 
 def check_grid(sides: tuple[int, int, int], path: str, what: str, hint: str = "",
                where: str | None = None) -> None:
-    """E313 when a grid of ``sides`` (x, y, z) blocks would be too large to build.
+    """E313 when a grid of ``sides`` blocks would be too large to build (any axis order).
 
     >>> try:
     ...     check_grid((600, 600, 600), "a.stl", "the grid")
