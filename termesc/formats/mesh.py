@@ -218,17 +218,21 @@ def _short(text: str, limit: int = 160) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-def _body(trimesh: Any, node: str, geometry: str, mesh: Any, transform: Any) -> Body:
-    mesh = mesh.copy()
-    mesh.apply_transform(transform)
+def _body(node: str, geometry: str, mesh: Any, transform: Any) -> Body:
+    # merging is idempotent, so a geometry drawn by several nodes is merged in place once;
+    # the node's transform goes to the triangles only (the mesh itself is shared)
     mesh.merge_vertices(merge_tex=True, merge_norm=True)
-    mesh.remove_unreferenced_vertices()
-    edges = np.sort(mesh.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    _, counts = np.unique(edges, axis=0, return_counts=True)
+    edges = np.sort(mesh.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1).astype(np.int64)
+    # one integer per edge: unique on a flat array is far faster than on rows
+    _, counts = np.unique(edges[:, 0] * (len(mesh.vertices) + 1) + edges[:, 1],
+                          return_counts=True)
     open_edges = int(np.count_nonzero(counts == 1))
     oriented = open_edges == 0 and bool(mesh.is_winding_consistent)
-    triangles = np.asarray(mesh.triangles, dtype=np.float64)
-    volume = float(mesh.volume) if oriented else float("nan")
+    matrix = np.asarray(transform, dtype=np.float64)
+    triangles = np.asarray(mesh.triangles, dtype=np.float64) @ matrix[:3, :3].T + matrix[:3, 3]
+    # a mirroring transform turns the solid inside out: its volume changes sign with it
+    volume = float(mesh.volume) * float(np.linalg.det(matrix[:3, :3])) if oriented \
+        else float("nan")
     return Body(node, geometry, triangles, open_edges, oriented, volume)
 
 
@@ -244,7 +248,7 @@ def bodies(data: bytes, path: str, kind: str) -> list[Body]:
             mesh = scene.geometry.get(geometry)
             if isinstance(mesh, trimesh.Trimesh) and len(mesh.faces):
                 try:
-                    found.append(_body(trimesh, str(node), str(geometry), mesh, transform))
+                    found.append(_body(str(node), str(geometry), mesh, transform))
                 except Exception as exc:  # degenerate geometry a corrupt file can hold
                     raise InputError("E309", f"cannot read the {kind} file: body {node!r}: "
                                      f"{type(exc).__name__}: {_short(str(exc))}",

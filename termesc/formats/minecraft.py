@@ -41,7 +41,7 @@ AIR = "minecraft:air"
 #: Minecraft 1.20.1; editors upgrade older data versions, never the other way.
 DATA_VERSION = 3465
 #: Entries decoded at once from Litematica's packed longs (bounds the working memory).
-UNPACK_CHUNK = 1 << 22
+UNPACK_CHUNK = 1 << 19
 
 
 # -- sniffing -----------------------------------------------------------------------------------
@@ -169,16 +169,19 @@ def varints(data: npt.NDArray[np.uint8], where: Node) -> npt.NDArray[np.int64]:
     if ends.size == 0 or ends[-1] != data.size - 1:
         raise InputError("E315", f"{where.where} ends inside a varint", path=where.path,
                          where=f"nbt({where.where})")
-    starts = np.r_[0, ends[:-1] + 1]
+    ends = ends.astype(np.int32)  # offsets below 2**31: the data is at most 256 MiB
+    starts = np.r_[np.int32(0), ends[:-1] + 1]
     lengths = ends - starts + 1
-    if int(lengths.max()) > 5:
+    longest = int(lengths.max())
+    if longest > 5:
         at = int(starts[np.argmax(lengths > 5)])
         raise InputError("E315", f"{where.where} holds a varint longer than 5 bytes at its "
                                  f"byte {at}", path=where.path, where=f"nbt({where.where})")
-    group = np.repeat(np.arange(ends.size), lengths)
-    shift = (np.arange(data.size) - starts[group]) * 7
-    parts = (data & 0x7F).astype(np.float64) * np.exp2(shift)  # exact: below 2**35
-    return np.bincount(group, weights=parts, minlength=ends.size).astype(np.int64)
+    values = (data[starts] & 0x7F).astype(np.int64)
+    for k in range(1, longest):  # the k-th byte of every varint that has one
+        more = np.flatnonzero(lengths > k)
+        values[more] |= (data[starts[more] + k] & 0x7F).astype(np.int64) << (7 * k)
+    return values
 
 
 def _lookup(indices: npt.NDArray[np.int64], keys: npt.NDArray[np.int64],

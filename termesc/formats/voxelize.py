@@ -36,7 +36,7 @@ FloatArray = npt.NDArray[np.float64]
 Rule = Literal["winding", "parity"]
 
 #: Candidate (triangle, column) pairs handled at once: bounds the working memory.
-CHUNK_CANDIDATES = 1 << 21
+CHUNK_CANDIDATES = 1 << 19
 
 
 @dataclass(frozen=True)
