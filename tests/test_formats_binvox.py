@@ -72,7 +72,8 @@ def test_translate_and_scale_place_the_error_in_model_units() -> None:
     model[0, :, 0] = True
     model[1, 2, 0] = True  # hangs over x=1 at y=2 with y=0..1 empty
     data = binvox_file(model, translate="10 20 30", scale="4")
-    loaded_error = pytest.raises(InputError, load_bytes, data, "a.binvox")
+    with pytest.raises(InputError) as loaded_error:
+        load_bytes(data, "a.binvox")
     err = loaded_error.value
     assert err.code == "E203" and err.location.where == "voxel(1,0,2)"
     # voxel side 4 / 3; the hanging voxel's corner is (10 + 1*4/3, 20 + 2*4/3, 30)

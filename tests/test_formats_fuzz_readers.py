@@ -10,9 +10,20 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from nbt_bytes import BYTE_ARRAY, COMPOUND, INT, SHORT, byte_array, compound, entry, gz, int_
+from nbt_bytes import (
+    BYTE_ARRAY,
+    COMPOUND,
+    INT,
+    SHORT,
+    byte_array,
+    compound,
+    entry,
+    gz,
+    int_,
+    short,
+    varints,
+)
 from nbt_bytes import root as nbt_root
-from nbt_bytes import short, varints
 
 from termesc.errors import CODES, InputError, UsageError
 from termesc.formats import BY_NAME, load_bytes, read_bytes, save

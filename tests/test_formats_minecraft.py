@@ -66,7 +66,7 @@ def grid_of(blocks: dict[Block, str], size: Block, air: str = "minecraft:air"
             ) -> tuple[list[str], list[int]]:
     """A palette and the palette index of every position, in Sponge order x + z*W + y*W*L."""
     w, h, length = size
-    palette = [air] + sorted(set(blocks.values()))
+    palette = [air, *sorted(set(blocks.values()))]
     cells = [palette.index(blocks.get((x, y, z), air))
              for y in range(h) for z in range(length) for x in range(w)]
     return palette, cells
@@ -123,7 +123,7 @@ def region(position: Block, size: Block, blocks: dict[Block, str], *,
            short_by: int = 0, extra_palette: int = 0, longs: list[int] | None = None) -> bytes:
     """A Litematica region; ``blocks`` relative to its minimum corner (or ``longs`` as given)."""
     sx, sy, sz = (abs(v) for v in size)
-    palette = ["minecraft:air"] + sorted(set(blocks.values()))
+    palette = ["minecraft:air", *sorted(set(blocks.values()))]
     palette += [f"minecraft:filler_{i}" for i in range(extra_palette)]
     if longs is None:
         cells = [palette.index(blocks.get((x, y, z), "minecraft:air"))
@@ -149,7 +149,7 @@ def litematic(regions: dict[str, bytes], name: str = "lite") -> bytes:
 
 def structure(blocks: dict[Block, str], size: list[int], *, palettes: bool = False,
               listed_air: bool = True, state_shift: int = 0) -> bytes:
-    states = ["minecraft:air"] + sorted(set(blocks.values()))
+    states = ["minecraft:air", *sorted(set(blocks.values()))]
     w, h, length = (max(v, 1) for v in size)
     positions = ([(x, y, z) for y in range(h) for z in range(length) for x in range(w)]
                  if listed_air else sorted(blocks))
@@ -382,7 +382,7 @@ def test_a_gzip_bomb_stops_at_the_limit(monkeypatch: pytest.MonkeyPatch) -> None
 
 
 def test_data_that_does_not_match_the_sizes() -> None:
-    palette, cells = grid_of(DESIGN, (3, 3, 2))
+    _palette, cells = grid_of(DESIGN, (3, 3, 2))
     err = _error(sponge(3, DESIGN, (3, 3, 2), cells=cells[:-1]), "short.schem")
     assert err.code == "E318" and "holds 17 block(s)" in err.message
     over = varints([0]) + bytes([0x80, 0x80, 0x80, 0x80, 0x80, 0x01])
