@@ -244,6 +244,18 @@ def test_litematica_reads_every_region_negative_sizes_included() -> None:
     assert set(loaded.reading["regions"]) == {"floor", "roof"}  # type: ignore[arg-type]
 
 
+def test_a_litematica_preview_image_before_the_regions_does_not_hide_them() -> None:
+    floor = {(x, 0, z): "minecraft:stone" for x in range(2) for z in range(2)}
+    preview = entry(COMPOUND, "Metadata", compound(
+        entry(INT_ARRAY, "PreviewImageData", int_array(list(range(140 * 140))))))
+    data = gz(root(compound(entry(INT, "Version", int_(6)), preview,
+                            entry(COMPOUND, "Regions",
+                                  compound(entry(COMPOUND, "r",
+                                                 region((0, 0, 0), (2, 1, 2), floor)))))))
+    assert detect_bytes(data, "noext") == "litematic"
+    assert load_bytes(data, "noext").heights.tolist() == [[1, 1], [1, 1]]
+
+
 def test_litematica_packing_across_long_boundaries() -> None:
     # 7 states (3 bits): 64 is no multiple of 3, so entries 21, 42... straddle two longs
     states = [f"minecraft:b{i}" for i in range(6)]

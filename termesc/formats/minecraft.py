@@ -60,11 +60,23 @@ def kind_of(head: bytes) -> str | None:
 
 
 def sniffer(kind: str) -> Callable[[bytes], bool]:
-    """Content sniffer for one layout: gzip-compressed NBT holding that layout's fields."""
+    """Content sniffer for one layout: gzip-compressed NBT holding that layout's fields (a
+    Litematica preview image can put ``Regions`` some way in, so the first MiB is looked at)."""
     def sniff(data: bytes) -> bool:
-        return data.startswith(nbt.GZIP_MAGIC) and kind_of(nbt.peek(data, 1 << 16)) == kind
+        return data.startswith(nbt.GZIP_MAGIC) and kind_of(nbt.peek(data)) == kind
 
     return sniff
+
+
+def layout_of(tree: Any) -> str | None:
+    """Which layout a parsed root compound is, by its fields (whatever their order)."""
+    if "Regions" in tree:
+        return "litematic"
+    if "Schematic" in tree or "BlockData" in tree or ("Palette" in tree and "Width" in tree):
+        return "schem"
+    if "blocks" in tree and ("palette" in tree or "palettes" in tree):
+        return "nbt"
+    return None
 
 
 # -- typed access ---------------------------------------------------------------------------------
@@ -429,7 +441,7 @@ def read_minecraft(data: bytes, path: str, kind: str, options: ReadOptions = DEF
                                  "reads Sponge .schem, Litematica and structure files; save it "
                                  "as .schem", path=path)
     # the content says which layout it is, whatever the extension or --format
-    found = kind_of(raw[:1 << 16])
+    found = layout_of(tree)
     if found is None:
         keys = ", ".join(sorted(str(k) for k in tree)[:8]) or "none"
         raise InputError("E319", f"NBT data that is no Sponge schematic, Litematica or "
