@@ -36,6 +36,7 @@ __all__ = [
     "World",
     "build_world",
     "simulate",
+    "simulate_world",
 ]
 
 
@@ -73,10 +74,21 @@ def simulate(
         raise UsageError("E503", f"max_steps must be a non-negative integer, not {max_steps!r}")
     if frame_every is not None and (not isinstance(frame_every, int) or frame_every < 1):
         raise UsageError("E503", f"frame_every must be a positive integer, not {frame_every!r}")
-    world = build_world(document)
     if implementation not in ("auto", "compiled", "python"):
         raise UsageError("E503", f"implementation must be auto, compiled or python, not "
                          f"{implementation!r}")
+    return simulate_world(build_world(document), robots=robots,
+                          cache_distance_steps=cache_distance_steps, seed=seed,
+                          max_steps=max_steps, frame_every=frame_every, progress=progress,
+                          implementation=implementation)
+
+
+def simulate_world(world: World, *, robots: int, cache_distance_steps: int, seed: int,
+                   max_steps: int | None = None, frame_every: int | None = None,
+                   progress: Callable[[int, int], None] | None = None,
+                   implementation: Implementation = "auto") -> SimulationReport:
+    """:func:`simulate` on a world already read (many runs of one document read it once);
+    the parameters are not checked again."""
     report = run(world, robots=robots, cache_distance_steps=cache_distance_steps, seed=seed,
                  max_steps=max_steps, frame_every=frame_every, progress=progress,
                  implementation=implementation)

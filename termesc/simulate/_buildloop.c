@@ -575,11 +575,59 @@ out:
     return result;
 }
 
+/* Kahn's topological order, exactly as the Python loop in world.py takes it: the sources in
+ * index order, then each site when its last predecessor is taken (first in, first out).
+ * Writes the order and returns how many sites it holds (fewer than n: a cycle). */
+static PyObject *topological_order(PyObject *self, PyObject *args) {
+    Py_buffer vs[3];
+    int got = 0;
+    PyObject *items[3], *result = NULL;
+    if (!PyArg_ParseTuple(args, "OOO", &items[0], &items[1], &items[2])) return NULL;
+    for (int i = 0; i < 3; i++) {
+        if (PyObject_GetBuffer(items[i], &vs[i], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0)
+            goto fail;
+        got = i + 1;
+        if (vs[i].itemsize != 8) {
+            PyErr_SetString(PyExc_ValueError, "items of 8 bytes expected");
+            goto fail;
+        }
+    }
+    {
+        const i64 *start = vs[0].buf, *succ = vs[1].buf;
+        i64 *order = vs[2].buf;
+        i64 n = (i64)(vs[2].len / 8), edges = (i64)(vs[1].len / 8);
+        if ((i64)(vs[0].len / 8) != n + 1) {
+            PyErr_SetString(PyExc_ValueError, "offsets must have one entry more than sites");
+            goto fail;
+        }
+        i64 *indegree = calloc((size_t)(n > 0 ? n : 1), sizeof(i64));
+        if (!indegree) { PyErr_NoMemory(); goto fail; }
+        i64 head = 0, tail = 0;
+        Py_BEGIN_ALLOW_THREADS
+        for (i64 j = 0; j < edges; j++) indegree[succ[j]] += 1;
+        for (i64 v = 0; v < n; v++)
+            if (indegree[v] == 0) order[tail++] = v;
+        while (head < tail) {
+            i64 v = order[head++];
+            for (i64 j = start[v]; j < start[v + 1]; j++)
+                if (--indegree[succ[j]] == 0) order[tail++] = succ[j];
+        }
+        Py_END_ALLOW_THREADS
+        free(indegree);
+        result = PyLong_FromLongLong((long long)tail);
+    }
+fail:
+    for (int i = 0; i < got; i++) PyBuffer_Release(&vs[i]);
+    return result;
+}
+
 static PyMethodDef methods[] = {
     {"advance", advance, METH_VARARGS,
      "advance(buffers, parameters, until) -> status: run build steps (see build.py)."},
     {"distances", distances, METH_VARARGS,
      "distances(offsets, targets, dist): shortest unit-step distances, in place."},
+    {"topological_order", topological_order, METH_VARARGS,
+     "topological_order(offsets, successors, order) -> count: Kahn's order, first in first out."},
     {NULL, NULL, 0, NULL},
 };
 

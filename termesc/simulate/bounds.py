@@ -123,10 +123,10 @@ def _combine(blocks: IntArray, to_site: IntArray, way_out: IntArray, robots: int
 def structpath_bound(world: World, *, robots: int, cache_distance_steps: int) -> LowerBound:
     """The bound for ``world``'s structpath: routes along its edges, its exits and doors."""
     n = world.sites
-    blocks = np.array(world.target, dtype=np.int64)
+    blocks = world.target_array.copy()
     blocks[world.entry] -= 1  # the marker is there from the start
-    succ_off, succ = _csr(world.succ)
-    pred_off, pred = _csr(world.pred)
+    succ_off, succ = world.succ_start, world.succ_list
+    pred_off, pred = world.pred_start, world.pred_list
     to_site = np.full(n, UNREACHED, dtype=np.int64)
     to_site[world.entry] = 0
     distances(succ_off, succ, to_site)

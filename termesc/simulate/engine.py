@@ -135,12 +135,7 @@ def frame_of(world: World, step: int, h: Sequence[int] | IntArray, state: Sequen
 
 
 def _coordinate_arrays(world: World) -> tuple[IntArray, IntArray]:
-    cached: tuple[IntArray, IntArray] | None = world.__dict__.get("_coordinate_arrays")
-    if cached is None:
-        xy = np.array(world.coords, dtype=np.int64).reshape(-1, 2)
-        cached = (xy[:, 0], xy[:, 1])
-        object.__setattr__(world, "_coordinate_arrays", cached)
-    return cached
+    return world.xs, world.ys
 
 
 def _violation(world: World, row: Sequence[int]) -> Violation:
@@ -233,33 +228,24 @@ _SC = {name: i for i, name in enumerate(SCALARS)}
 
 
 def world_arrays(world: World) -> dict[str, npt.NDArray[Any]]:
-    """The world as flat arrays (successors and predecessors as offset tables), made once."""
+    """The world as the compiled loop reads it, made once per world."""
     cached: dict[str, npt.NDArray[Any]] | None = world.__dict__.get("_arrays")
     if cached is not None:
         return cached
     n = world.sites
-    succ_count = np.fromiter(map(len, world.succ), dtype=np.int64, count=n)
-    pred_count = np.fromiter(map(len, world.pred), dtype=np.int64, count=n)
-    succ_start = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(succ_count, out=succ_start[1:])
-    pred_start = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(pred_count, out=pred_start[1:])
-    succ = np.fromiter((b for ss in world.succ for b in ss), dtype=np.int64,
-                       count=int(succ_start[-1]))
-    pred = np.fromiter((a for ps in world.pred for a in ps), dtype=np.int64,
-                       count=int(pred_start[-1]))
+    succ_start, succ = world.succ_start, world.succ_list
+    pred_start, pred = world.pred_start, world.pred_list
+    succ_count = np.diff(succ_start)
+    pred_count = np.diff(pred_start)
     # each predecessor entry's edge, as its position in `succ` (edge ids for "report once")
-    edge_from = np.repeat(np.arange(n, dtype=np.int64), succ_count)
-    edge_keys = edge_from * n + succ
+    edge_keys = np.repeat(np.arange(n, dtype=np.int64), succ_count) * n + succ
     by_key = np.argsort(edge_keys, kind="stable")
     pred_keys = pred * n + np.repeat(np.arange(n, dtype=np.int64), pred_count)
     pred_edge = by_key[np.searchsorted(edge_keys[by_key], pred_keys)].astype(np.int64)
+    cum = world.cumulative_array
     has_cum = np.zeros(n, dtype=np.int64)
-    cum = np.zeros(len(succ), dtype=np.float64)
-    for s, chances in enumerate(world.cumulative):
-        if chances is not None:
-            has_cum[s] = 1
-            cum[succ_start[s]:succ_start[s + 1]] = chances
+    if cum is not None:
+        has_cum[succ_count > 1] = 1
     exit_pos = np.full(n, -1, dtype=np.int64)
     for e, p in world.exit_ground_pos.items():
         exit_pos[e] = p
@@ -270,12 +256,12 @@ def world_arrays(world: World) -> dict[str, npt.NDArray[Any]]:
     pad_w = world.width + 2
     tour_cell = np.array([(y + 1) * pad_w + (x + 1) for x, y in world.tour], dtype=np.int64)
     arrays: dict[str, npt.NDArray[Any]] = {
-        "target": np.array(world.target, dtype=np.int64),
-        "succ_start": succ_start, "succ": succ, "pred_start": pred_start, "pred": pred,
-        "pred_edge": pred_edge, "topo": np.array(world.topo, dtype=np.int64),
-        "opposite": np.array(world.opposite, dtype=np.int64).reshape(-1),
+        "target": world.target_array, "succ_start": succ_start, "succ": succ,
+        "pred_start": pred_start, "pred": pred, "pred_edge": pred_edge,
+        "topo": world.topo_array, "opposite": np.ascontiguousarray(world.opposite_array.ravel()),
         "exit_pos": exit_pos, "only_next": only_next, "tour_cell": tour_cell,
-        "has_cum": has_cum, "cum": cum,
+        "has_cum": has_cum,
+        "cum": np.zeros(len(succ)) if cum is None else np.ascontiguousarray(cum),
     }
     object.__setattr__(world, "_arrays", arrays)
     return arrays

@@ -1,8 +1,11 @@
 """The static world of a simulation, read from a structpath document.
 
-Sites are numbered in row-major order; the DAG, its topological order and the ground ring around
-the structure (the cells robots walk clockwise on) are computed once here so that the step loop
-in :mod:`termesc.simulate.engine` only does list look-ups.
+Sites are numbered in row-major order; the DAG (as offset tables: site ``i``'s successors are
+``succ_list[succ_start[i]:succ_start[i + 1]]``, in the order of the document's edges), its
+topological order and the ground ring around the structure (the cells robots walk clockwise on)
+are computed once here, with whole-array steps, so that a million-site world takes seconds. The
+Python step loop reads the same facts as tuples (``succ``, ``pred``, ``coords``, ...), made from
+the arrays when first asked for.
 
 >>> doc = {"structure": {"name": "line", "width": 3, "depth": 1, "heights": [[1, 1, 1]]},
 ...        "kind": "path", "entry": [0, 0], "exits": [[2, 0]],
@@ -16,20 +19,27 @@ in :mod:`termesc.simulate.engine` only does list look-ups.
 
 from __future__ import annotations
 
+import importlib
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
+from itertools import chain
 from typing import Any
+
+import numpy as np
+import numpy.typing as npt
 
 from termesc.errors import InputError
 
 Cell = tuple[int, int]
+IntArray = npt.NDArray[np.int64]
 
 #: Clockwise on the page (x to the right, y downwards): east, south, west, north.
 DIRECTIONS: tuple[Cell, ...] = ((1, 0), (0, 1), (-1, 0), (0, -1))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class World:
     """Everything about a structure and its structpath that does not change while robots work."""
 
@@ -37,36 +47,118 @@ class World:
     kind: str
     width: int
     depth: int
-    coords: tuple[Cell, ...]  # site index -> (x, y)
-    index: dict[Cell, int]  # (x, y) -> site index
-    target: tuple[int, ...]  # heights + temporary, per site
-    succ: tuple[tuple[int, ...], ...]
-    pred: tuple[tuple[int, ...], ...]
-    topo: tuple[int, ...]  # site index -> position in a topological order (entry is 0)
+    xs: IntArray  # site index -> x
+    ys: IntArray  # site index -> y
+    target_array: IntArray  # heights + temporary, per site
+    succ_start: IntArray
+    succ_list: IntArray
+    pred_start: IntArray
+    pred_list: IntArray
+    #: site index -> position in a topological order (entry is 0)
+    topo_array: IntArray
+    #: per site its west, east, north and south neighbour (site index or -1)
+    opposite_array: IntArray
     entry: int
     exits: tuple[int, ...]
-    # Opposite-neighbour pairs of each site (site index or -1 off the structure), for the
-    # no-sandwich check: ((west, east), (north, south)).
-    opposite: tuple[tuple[tuple[int, int], tuple[int, int]], ...]
     tour: tuple[Cell, ...]  # ground ring cells in clockwise walking order (cyclic)
     entry_ground_pos: int  # tour index of the ground cell robots climb onto the entry from
     exit_ground_pos: dict[int, int]  # exit site -> tour index robots come back to after it
-    # Per site, the cumulative chances of its successors (in ``succ`` order) where the document
-    # gives split probabilities (format 1.1); None where robots choose uniformly.
-    cumulative: tuple[tuple[float, ...] | None, ...] = ()
+    #: the chance of each successor edge (aligned with ``succ_list``) where the document gives
+    #: split probabilities (format 1.1), None where every split is uniform
+    chances: npt.NDArray[np.float64] | None = None
 
     @property
     def sites(self) -> int:
-        return len(self.coords)
+        return int(self.xs.shape[0])
 
     @property
     def blocks_expected(self) -> int:
         """Blocks robots must attach: the whole target minus the marker on the entry."""
-        return sum(self.target) - 1
+        return int(self.target_array.sum()) - 1
 
     @property
     def has_merges(self) -> bool:
-        return any(len(p) > 1 for p in self.pred)
+        return bool((np.diff(self.pred_start) > 1).any())
+
+    @cached_property
+    def coords(self) -> tuple[Cell, ...]:
+        """Site index -> (x, y)."""
+        return tuple(zip(self.xs.tolist(), self.ys.tolist(), strict=True))
+
+    @cached_property
+    def index(self) -> dict[Cell, int]:
+        """(x, y) -> site index."""
+        return {c: i for i, c in enumerate(self.coords)}
+
+    @cached_property
+    def target(self) -> tuple[int, ...]:
+        return tuple(self.target_array.tolist())
+
+    @cached_property
+    def succ(self) -> tuple[tuple[int, ...], ...]:
+        return _groups(self.succ_start, self.succ_list)
+
+    @cached_property
+    def pred(self) -> tuple[tuple[int, ...], ...]:
+        return _groups(self.pred_start, self.pred_list)
+
+    @cached_property
+    def topo(self) -> tuple[int, ...]:
+        return tuple(self.topo_array.tolist())
+
+    @cached_property
+    def opposite(self) -> tuple[tuple[tuple[int, int], tuple[int, int]], ...]:
+        """Opposite-neighbour pairs of each site, for the no-sandwich check:
+        ((west, east), (north, south)), each a site index or -1 off the structure."""
+        rows = self.opposite_array.tolist()
+        return tuple(((w, e), (n, s)) for w, e, n, s in rows)
+
+    @cached_property
+    def cumulative_array(self) -> npt.NDArray[np.float64] | None:
+        """Per successor edge (aligned with ``succ_list``), the running sum of the chances of
+        its site's edges up to it, each split's chances scaled to sum to 1 and its last edge
+        set to exactly 1 (so the last successor closes the interval); None if uniform. Both
+        step loops read these same numbers."""
+        if self.chances is None:
+            return None
+        tails = np.repeat(np.arange(self.sites), np.diff(self.succ_start))
+        total = np.bincount(tails, weights=self.chances, minlength=self.sites)
+        share = self.chances / total[tails]
+        cum = share.copy()
+        place = np.arange(len(tails)) - self.succ_start[tails]
+        for k in range(1, int(place.max(initial=0)) + 1):  # a running sum, in edge order
+            at = np.flatnonzero(place == k)
+            cum[at] = cum[at - 1] + share[at]
+        cum[self.succ_start[1:][np.diff(self.succ_start) > 0] - 1] = 1.0
+        return cum
+
+    @cached_property
+    def cumulative(self) -> tuple[tuple[float, ...] | None, ...]:
+        """Per site, :attr:`cumulative_array` for its successors where it splits and the
+        document gives chances; None where robots choose uniformly."""
+        table: list[tuple[float, ...] | None] = [None] * self.sites
+        cum = self.cumulative_array
+        if cum is None:
+            return tuple(table)
+        starts = self.succ_start.tolist()
+        values = cum.tolist()
+        for a in np.flatnonzero(np.diff(self.succ_start) > 1).tolist():
+            table[a] = tuple(values[starts[a]:starts[a + 1]])
+        return tuple(table)
+
+
+def _groups(start: IntArray, flat: IntArray) -> tuple[tuple[int, ...], ...]:
+    items = flat.tolist()
+    bounds = start.tolist()
+    return tuple(tuple(items[bounds[i]:bounds[i + 1]]) for i in range(len(bounds) - 1))
+
+
+def _loop() -> Any:
+    """The compiled helpers (``_buildloop``), or None where they were not built."""
+    try:
+        return importlib.import_module("termesc.simulate._buildloop")
+    except ImportError:
+        return None
 
 
 def _fail(message: str, pointer: str) -> InputError:
@@ -82,21 +174,24 @@ def _cell(value: Any, where: str) -> Cell:
     return int(value[0]), int(value[1])
 
 
-def _grid(rows: Any, width: int, depth: int, where: str) -> list[list[int]]:
+def _grid(rows: Any, width: int, depth: int, where: str) -> IntArray:
+    """A height grid, checked with whole-array tests (the place is found only on failure)."""
     if not isinstance(rows, list) or len(rows) != depth:
         raise _fail(f"expected {depth} rows", where)
-    out: list[list[int]] = []
+    if set(map(type, rows)) == {list} and set(map(len, rows)) == {width}:
+        values = list(chain.from_iterable(rows))
+        if set(map(type, values)) == {int} and min(values) >= 0:
+            return np.array(values, dtype=np.int64).reshape(depth, width)
     for y, row in enumerate(rows):
         if not isinstance(row, list) or len(row) != width:
             raise _fail(f"row {y} must have {width} cells", f"{where}/{y}")
         for x, v in enumerate(row):
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise _fail(f"expected a non-negative integer, found {v!r}", f"{where}/{y}/{x}")
-        out.append([int(v) for v in row])
-    return out
+    return np.array(rows, dtype=np.int64).reshape(depth, width)
 
 
-def _targets(doc: dict[str, Any]) -> tuple[str, list[list[int]], int, int]:
+def _targets(doc: dict[str, Any]) -> tuple[str, IntArray, int, int]:
     struct = doc.get("structure")
     if not isinstance(struct, dict):
         raise _fail("missing 'structure' object", "/structure")
@@ -106,49 +201,109 @@ def _targets(doc: dict[str, Any]) -> tuple[str, list[list[int]], int, int]:
     heights = _grid(struct.get("heights"), width, depth, "/structure/heights")
     temporary = struct.get("temporary")
     if temporary is not None:
-        temp = _grid(temporary, width, depth, "/structure/temporary")
-        heights = [[h + t for h, t in zip(hr, tr, strict=True)]
-                   for hr, tr in zip(heights, temp, strict=True)]
+        heights = heights + _grid(temporary, width, depth, "/structure/temporary")
     return str(struct.get("name", "")), heights, width, depth
 
 
-def _topological_order(succ: Sequence[Sequence[int]], coords: Sequence[Cell]) -> list[int]:
-    indegree = [0] * len(succ)
-    for ss in succ:
-        for s in ss:
-            indegree[s] += 1
+def _csr(n: int, keys: IntArray, values: IntArray) -> tuple[IntArray, IntArray]:
+    """Offsets and values grouped by key, keeping the given order within each key."""
+    order = np.argsort(keys, kind="stable")
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(keys, minlength=n), out=start[1:])
+    return start, values[order].astype(np.int64)
+
+
+def _topological_order(succ_start: IntArray, succ_list: IntArray) -> IntArray | None:
+    """Kahn's order: sources in index order, then each site as its last predecessor is taken
+    (first in, first out); None if there is a cycle."""
+    n = len(succ_start) - 1
+    loop = _loop()
+    if loop is not None:
+        order = np.empty(n, dtype=np.int64)
+        count = loop.topological_order(succ_start, succ_list, order)
+        return order if count == n else None
+    indegree = np.bincount(succ_list, minlength=n).tolist()
+    starts, flat = succ_start.tolist(), succ_list.tolist()
     queue = deque(i for i, d in enumerate(indegree) if d == 0)
-    order: list[int] = []
+    out: list[int] = []
     while queue:
         i = queue.popleft()
-        order.append(i)
-        for s in succ[i]:
+        out.append(i)
+        for s in flat[starts[i]:starts[i + 1]]:
             indegree[s] -= 1
             if indegree[s] == 0:
                 queue.append(s)
-    if len(order) != len(succ):
-        stuck = next(i for i, d in enumerate(indegree) if d > 0)
-        raise _fail(f"structpath has a cycle through {list(coords[stuck])}", "/edges")
-    return order
+    return np.array(out, dtype=np.int64) if len(out) == n else None
 
 
-def _outside(heights: list[list[int]], width: int, depth: int) -> set[Cell]:
-    """Empty cells (the one-cell border included) connected to the outside of the box."""
-    def empty(c: Cell) -> bool:
-        x, y = c
-        return not (0 <= x < width and 0 <= y < depth) or heights[y][x] == 0
+def _reach(start: IntArray, flat: IntArray, source: int) -> IntArray:
+    """Steps from ``source`` along the edges (-1: not reachable)."""
+    from termesc.simulate.bounds import distances
 
-    start = (-1, -1)
-    seen = {start}
-    queue = deque([start])
-    while queue:
-        x, y = queue.popleft()
-        for dx, dy in DIRECTIONS:
-            n = (x + dx, y + dy)
-            if -1 <= n[0] <= width and -1 <= n[1] <= depth and n not in seen and empty(n):
-                seen.add(n)
-                queue.append(n)
-    return seen
+    dist = np.full(len(start) - 1, -1, dtype=np.int64)
+    dist[source] = 0
+    return distances(start, flat, dist)
+
+
+def _outside_mask(grid: IntArray) -> npt.NDArray[np.bool_]:
+    """Empty cells of the grid padded by one that connect to the outside of the box."""
+    depth, width = grid.shape
+    empty = np.ones((depth + 2, width + 2), dtype=bool)
+    empty[1:-1, 1:-1] = grid == 0
+    cells = np.flatnonzero(empty.ravel())
+    slot = np.full(empty.size, -1, dtype=np.int64)
+    slot[cells] = np.arange(len(cells))
+    w = width + 2
+    heads: list[IntArray] = []
+    tails: list[IntArray] = []
+    for step, ok in ((1, (cells % w) < w - 1), (-1, (cells % w) > 0), (w, cells < empty.size - w),
+                     (-w, cells >= w)):
+        near = cells[ok] + step
+        keep = empty.ravel()[near]
+        tails.append(slot[cells[ok][keep]])
+        heads.append(slot[near[keep]])
+    start, flat = _csr(len(cells), np.concatenate(tails), np.concatenate(heads))
+    dist = _reach(start, flat, int(slot[0]))
+    mask = np.zeros(empty.size, dtype=bool)
+    mask[cells[dist >= 0]] = True
+    return mask.reshape(empty.shape)
+
+
+def ring_tour(heights: Sequence[Sequence[int]] | IntArray, width: int, depth: int
+              ) -> list[Cell]:
+    """The clockwise walk on the ground around the structure, keeping it on the right hand.
+
+    The ring is the set of outside empty cells 8-adjacent to a site; a right-hand wall follower
+    over those cells visits them in order (a cell may repeat where the ring pinches).
+    """
+    grid = np.asarray(heights, dtype=np.int64).reshape(depth, width)
+    outside = _outside_mask(grid)
+    site = np.zeros((depth + 4, width + 4), dtype=bool)
+    site[2:-2, 2:-2] = grid > 0
+    near = np.zeros((depth + 2, width + 2), dtype=bool)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            near |= site[1 + dy:depth + 3 + dy, 1 + dx:width + 3 + dx]
+    ys, xs = np.nonzero(outside & near)
+    ring = set(zip((xs - 1).tolist(), (ys - 1).tolist(), strict=True))
+    first = int(np.flatnonzero(grid.ravel() > 0)[0])
+    top = (first % width, first // width)
+    start, heading = (top[0], top[1] - 1), 0  # above the first site, walking east
+    tour: list[Cell] = []
+    cell, d = start, heading
+    for _ in range(4 * len(ring) + 8):
+        tour.append(cell)
+        for turn in (1, 0, 3, 2):  # right, straight, left, back
+            nd = (d + turn) % 4
+            nxt = (cell[0] + DIRECTIONS[nd][0], cell[1] + DIRECTIONS[nd][1])
+            if nxt in ring:
+                cell, d = nxt, nd
+                break
+        else:  # a ring of one cell cannot happen: a site has at least 8 ring cells around it
+            break
+        if cell == start and d == heading:
+            break
+    return tour
 
 
 def _prune_spurs(tour: list[Cell]) -> list[Cell]:
@@ -173,39 +328,7 @@ def _prune_spurs(tour: list[Cell]) -> list[Cell]:
     return tour
 
 
-def ring_tour(heights: list[list[int]], width: int, depth: int) -> list[Cell]:
-    """The clockwise walk on the ground around the structure, keeping it on the right hand.
-
-    The ring is the set of outside empty cells 8-adjacent to a site; a right-hand wall follower
-    over those cells visits them in order (a cell may repeat where the ring pinches).
-    """
-    outside = _outside(heights, width, depth)
-
-    def is_site(x: int, y: int) -> bool:
-        return 0 <= x < width and 0 <= y < depth and heights[y][x] > 0
-
-    ring = {(x, y) for (x, y) in outside
-            if any(is_site(x + dx, y + dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1))}
-    top = next((x, y) for y in range(depth) for x in range(width) if heights[y][x] > 0)
-    start, heading = (top[0], top[1] - 1), 0  # above the first site, walking east
-    tour: list[Cell] = []
-    cell, d = start, heading
-    for _ in range(4 * len(ring) + 8):
-        tour.append(cell)
-        for turn in (1, 0, 3, 2):  # right, straight, left, back
-            nd = (d + turn) % 4
-            nxt = (cell[0] + DIRECTIONS[nd][0], cell[1] + DIRECTIONS[nd][1])
-            if nxt in ring:
-                cell, d = nxt, nd
-                break
-        else:  # a ring of one cell cannot happen: a site has at least 8 ring cells around it
-            break
-        if cell == start and d == heading:
-            break
-    return tour
-
-
-def walk_positions(heights: list[list[int]], width: int, depth: int
+def walk_positions(heights: Sequence[Sequence[int]] | IntArray, width: int, depth: int
                    ) -> tuple[int, dict[Cell, int]]:
     """The length of the walk robots make round the structure (dead ends pruned) and, for each
     ground-ring cell, its place on that walk, or for a cell in a pruned dead end the place of the
@@ -225,6 +348,47 @@ def walk_positions(heights: list[list[int]], width: int, depth: int
     return len(pruned), place
 
 
+def _edge_ends(edges: list[Any], index: IntArray, width: int, depth: int) -> IntArray:
+    """The edges as (tail, head) site indices, checked; a located E403 at the first bad one."""
+    if edges and set(map(type, edges)) <= {list, tuple} and set(map(len, edges)) == {2}:
+        ends = list(chain.from_iterable(edges))
+        if set(map(type, ends)) <= {list, tuple} and set(map(len, ends)) == {2}:
+            numbers = list(chain.from_iterable(ends))
+            if set(map(type, numbers)) == {int}:
+                xy = np.array(numbers, dtype=np.int64).reshape(-1, 2, 2)
+                x, y = xy[:, :, 0], xy[:, :, 1]
+                inside = (x >= 0) & (x < width) & (y >= 0) & (y < depth)
+                ids = np.where(inside, index[np.clip(y, 0, depth - 1), np.clip(x, 0, width - 1)],
+                               -1)
+                step = np.abs(x[:, 0] - x[:, 1]) + np.abs(y[:, 0] - y[:, 1])
+                if (ids >= 0).all() and (step == 1).all():
+                    return ids
+    for k, edge in enumerate(edges):  # something is wrong: find and name it
+        if not isinstance(edge, list | tuple) or len(edge) != 2:
+            raise _fail("an edge is [[x, y], [x, y]]", f"/edges/{k}")
+        a, b = _cell(edge[0], f"/edges/{k}/0"), _cell(edge[1], f"/edges/{k}/1")
+        for c in (a, b):
+            if not (0 <= c[0] < width and 0 <= c[1] < depth) or index[c[1], c[0]] < 0:
+                raise _fail(f"edge end {list(c)} is not a site", f"/edges/{k}")
+        if abs(a[0] - b[0]) + abs(a[1] - b[1]) != 1:
+            raise _fail(f"edge {list(a)} -> {list(b)} joins sites that are not 4-adjacent",
+                        f"/edges/{k}")
+    return np.zeros((0, 2), dtype=np.int64)
+
+
+def _chances_of(doc: dict[str, Any], count: int) -> npt.NDArray[np.float64] | None:
+    """The document's ``probabilities``, one per edge in document order (format 1.1)."""
+    chances = doc.get("probabilities")
+    if chances is None:
+        return None
+    if not isinstance(chances, list) or len(chances) != count:
+        raise _fail("'probabilities' must hold one chance per edge", "/probabilities")
+    for k, p in enumerate(chances):
+        if isinstance(p, bool) or not isinstance(p, int | float) or not 0 < p <= 1:
+            raise _fail(f"a chance is a number in (0, 1], not {p!r}", f"/probabilities/{k}")
+    return np.array(chances, dtype=np.float64)
+
+
 def build_world(doc: dict[str, Any]) -> World:
     """Read a structpath document (the parsed JSON) into a :class:`World`.
 
@@ -233,133 +397,108 @@ def build_world(doc: dict[str, Any]) -> World:
     if not isinstance(doc, dict):
         raise _fail("a structpath document must be a JSON object", "/")
     name, grid, width, depth = _targets(doc)
-    coords = tuple((x, y) for y in range(depth) for x in range(width) if grid[y][x] > 0)
-    if not coords:
+    ys, xs = np.nonzero(grid > 0)
+    n = len(xs)
+    if not n:
         raise _fail("the structure has no site", "/structure/heights")
-    index = {c: i for i, c in enumerate(coords)}
-    target = tuple(grid[y][x] for x, y in coords)
+    index = np.full((depth, width), -1, dtype=np.int64)
+    index[ys, xs] = np.arange(n)
+    target = grid[ys, xs].astype(np.int64)
     entry_cell = _cell(doc.get("entry"), "/entry")
-    if entry_cell not in index:
+    ex, ey = entry_cell
+    if not (0 <= ex < width and 0 <= ey < depth) or index[ey, ex] < 0:
         raise _fail(f"entry {list(entry_cell)} is not a site", "/entry")
     edges = doc.get("edges")
     if not isinstance(edges, list):
         raise _fail("missing 'edges' list", "/edges")
-    succ_sets: list[list[int]] = [[] for _ in coords]
-    pred_sets: list[list[int]] = [[] for _ in coords]
-    pairs: list[tuple[int, int]] = []
-    for k, edge in enumerate(edges):
-        if not isinstance(edge, list | tuple) or len(edge) != 2:
-            raise _fail("an edge is [[x, y], [x, y]]", f"/edges/{k}")
-        a, b = _cell(edge[0], f"/edges/{k}/0"), _cell(edge[1], f"/edges/{k}/1")
-        for c in (a, b):
-            if c not in index:
-                raise _fail(f"edge end {list(c)} is not a site", f"/edges/{k}")
-        if abs(a[0] - b[0]) + abs(a[1] - b[1]) != 1:
-            raise _fail(f"edge {list(a)} -> {list(b)} joins sites that are not 4-adjacent",
-                        f"/edges/{k}")
-        ia, ib = index[a], index[b]
-        pairs.append((ia, ib))
-        if ib not in succ_sets[ia]:
-            succ_sets[ia].append(ib)
-            pred_sets[ib].append(ia)
-    order = _topological_order(succ_sets, coords)
-    topo = [0] * len(coords)
-    for pos, i in enumerate(order):
-        topo[i] = pos
-    entry = index[entry_cell]
-    if pred_sets[entry]:
+    ends = _edge_ends(edges, index, width, depth)
+    chances = _chances_of(doc, len(ends))
+    # each edge once, in the order it is first written
+    keys = ends[:, 0] * n + ends[:, 1]
+    _, first = np.unique(keys, return_index=True)
+    first.sort()
+    if chances is not None and len(first) != len(ends):
+        k = int(np.setdiff1d(np.arange(len(ends)), first)[0])
+        raise _fail("the edge is listed twice, so its chance is ambiguous", f"/edges/{k}")
+    tails, heads = ends[first, 0], ends[first, 1]
+    succ_start, succ_list = _csr(n, tails, heads)
+    pred_start, pred_list = _csr(n, heads, tails)
+    edge_chance = None if chances is None else chances[first][np.argsort(tails, kind="stable")]
+    order = _topological_order(succ_start, succ_list)
+    if order is None:
+        indegree = np.bincount(succ_list, minlength=n)
+        # a site on a cycle: peel the sources away and report the first site left
+        stuck = _first_on_cycle(succ_start, succ_list, indegree)
+        raise _fail(f"structpath has a cycle through {[int(xs[stuck]), int(ys[stuck])]}",
+                    "/edges")
+    topo = np.empty(n, dtype=np.int64)
+    topo[order] = np.arange(n)
+    entry = int(index[ey, ex])
+    if pred_start[entry + 1] > pred_start[entry]:
         raise _fail(f"entry {list(entry_cell)} has a predecessor", "/entry")
     if target[entry] != 1:
         raise _fail(f"entry {list(entry_cell)} must have target height 1", "/entry")
     # Robots leave from sites without a successor; the entry of a one-site structure is one.
-    exits = tuple(i for i in range(len(coords)) if not succ_sets[i])
+    exits = tuple(np.flatnonzero(np.diff(succ_start) == 0).tolist())
+    coords_of = tuple(zip(xs.tolist(), ys.tolist(), strict=True))
     declared = doc.get("exits")
     if declared is not None:
         if not isinstance(declared, list):
             raise _fail("'exits' must be a list", "/exits")
         named = {_cell(e, f"/exits/{k}") for k, e in enumerate(declared)}
-        actual = {coords[i] for i in exits}
+        actual = {coords_of[i] for i in exits}
         if named != actual:
             raise _fail(f"exits {sorted(map(list, named))} are not the sites without a "
                         f"successor {sorted(map(list, actual))}", "/exits")
-    unreached = set(range(len(coords))) - _reachable(entry, succ_sets)
-    if unreached:
-        first = coords[min(unreached)]
-        raise _fail(f"site {list(first)} is not reachable from the entry", "/edges")
-
-    def site_at(x: int, y: int) -> int:
-        return index.get((x, y), -1)
-
-    opposite = tuple(((site_at(x - 1, y), site_at(x + 1, y)),
-                      (site_at(x, y - 1), site_at(x, y + 1))) for x, y in coords)
+    unreached = np.flatnonzero(_reach(succ_start, succ_list, entry) < 0)
+    if unreached.size:
+        first_site = coords_of[int(unreached[0])]
+        raise _fail(f"site {list(first_site)} is not reachable from the entry", "/edges")
+    padded = np.full((depth + 2, width + 2), -1, dtype=np.int64)
+    padded[1:-1, 1:-1] = index
+    opposite = np.stack([padded[ys + 1, xs], padded[ys + 1, xs + 2], padded[ys, xs + 1],
+                         padded[ys + 2, xs + 1]], axis=1)
     full = ring_tour(grid, width, depth)
-    placed = _walk_and_doors(full, _prune_spurs(list(full)), coords, entry, exits, pred_sets)
+    first_pred = {e: int(pred_list[pred_start[e]:pred_start[e + 1]].min())
+                  for e in exits if pred_start[e + 1] > pred_start[e]}
+    placed = _walk_and_doors(full, _prune_spurs(list(full)), coords_of, entry, exits,
+                             min(succ_list[succ_start[entry]:succ_start[entry + 1]].tolist(),
+                                 default=None), first_pred)
     if isinstance(placed, int):
         role, where = ("entry", "/entry") if placed == entry else ("exit", "/exits")
-        raise _fail(f"{role} {list(coords[placed])} has no empty ground cell beside it outside "
-                    "the structure: robots could not "
+        raise _fail(f"{role} {list(coords_of[placed])} has no empty ground cell beside it "
+                    "outside the structure: robots could not "
                     + ("climb onto it" if role == "entry" else "step off it"), where)
     tour, entry_pos, exit_pos = placed
-    cumulative = _cumulative_chances(doc.get("probabilities"), pairs, succ_sets, coords)
-    return World(
-        name=name, kind=str(doc.get("kind", "graph")), width=width, depth=depth, coords=coords,
-        index=index, target=target, succ=tuple(tuple(s) for s in succ_sets),
-        pred=tuple(tuple(p) for p in pred_sets), topo=tuple(topo), entry=entry, exits=exits,
-        opposite=opposite, tour=tuple(tour), entry_ground_pos=entry_pos,
-        exit_ground_pos=exit_pos, cumulative=cumulative,
-    )
+    world = World(
+        name=name, kind=str(doc.get("kind", "graph")), width=width, depth=depth,
+        xs=xs.astype(np.int64), ys=ys.astype(np.int64), target_array=target,
+        succ_start=succ_start, succ_list=succ_list, pred_start=pred_start,
+        pred_list=pred_list, topo_array=topo, opposite_array=opposite.astype(np.int64),
+        entry=entry, exits=exits, tour=tuple(tour), entry_ground_pos=entry_pos,
+        exit_ground_pos=exit_pos, chances=edge_chance)
+    world.__dict__["coords"] = coords_of  # made anyway: spare the property the work
+    return world
 
 
-def _cumulative_chances(chances: Any, pairs: Sequence[tuple[int, int]],
-                        succ: Sequence[Sequence[int]], coords: Sequence[Cell],
-                        ) -> tuple[tuple[float, ...] | None, ...]:
-    """Cumulative split chances per site (in ``succ`` order) from the document's
-    ``probabilities``, one per edge in the order of ``edges`` (format 1.1).
-
-    The verifier's reader checks them in full (sums of 1, no edge twice); here a list that does
-    not fit the edges is refused too, and each split's chances are scaled to sum to exactly 1
-    so that the last successor closes the interval.
-    """
-    table: list[tuple[float, ...] | None] = [None] * len(succ)
-    if chances is None:
-        return tuple(table)
-    if not isinstance(chances, list) or len(chances) != len(pairs):
-        raise _fail("'probabilities' must hold one chance per edge", "/probabilities")
-    given: dict[tuple[int, int], float] = {}
-    for k, (p, edge) in enumerate(zip(chances, pairs, strict=True)):
-        if isinstance(p, bool) or not isinstance(p, int | float) or not 0 < p <= 1:
-            raise _fail(f"a chance is a number in (0, 1], not {p!r}", f"/probabilities/{k}")
-        if edge in given:
-            raise _fail(f"the edge {list(coords[edge[0]])} -> {list(coords[edge[1]])} is "
-                        "listed twice", f"/edges/{k}")
-        given[edge] = float(p)
-    for a, options in enumerate(succ):
-        if len(options) < 2:
-            continue
-        total = sum(given[(a, b)] for b in options)
-        running = 0.0
-        cum: list[float] = []
-        for b in options:
-            running += given[(a, b)] / total
-            cum.append(running)
-        cum[-1] = 1.0
-        table[a] = tuple(cum)
-    return tuple(table)
-
-def _reachable(start: int, succ: Sequence[Sequence[int]]) -> set[int]:
-    seen = {start}
-    stack = [start]
-    while stack:
-        for s in succ[stack.pop()]:
-            if s not in seen:
-                seen.add(s)
-                stack.append(s)
-    return seen
+def _first_on_cycle(succ_start: IntArray, succ_list: IntArray, indegree: IntArray) -> int:
+    """The lowest-numbered site that peeling away sources never frees (it is on or after a
+    cycle), as the Python loop reported it."""
+    left = indegree.tolist()
+    starts, flat = succ_start.tolist(), succ_list.tolist()
+    queue = deque(i for i, d in enumerate(left) if d == 0)
+    while queue:
+        i = queue.popleft()
+        for s in flat[starts[i]:starts[i + 1]]:
+            left[s] -= 1
+            if left[s] == 0:
+                queue.append(s)
+    return next(i for i, d in enumerate(left) if d > 0)
 
 
 def _walk_and_doors(full: Sequence[Cell], pruned: Sequence[Cell], coords: Sequence[Cell],
-                    entry: int, exits: Sequence[int], pred: Sequence[Sequence[int]],
-                    ) -> tuple[list[Cell], int, dict[int, int]] | int:
+                    entry: int, exits: Sequence[int], entry_succ: int | None,
+                    exit_pred: dict[int, int]) -> tuple[list[Cell], int, dict[int, int]] | int:
     """The cells robots walk, the position of the cell they climb onto the entry from, and
     where they come back to after leaving from each exit; or the first door-less site.
 
@@ -397,13 +536,12 @@ def _walk_and_doors(full: Sequence[Cell], pruned: Sequence[Cell], coords: Sequen
             j -= 1
         return full[j % len(full)], tail[::-1]
 
-    succ_of_entry = [i for i, ps in enumerate(pred) if entry in ps]
-    entry_door = door(entry, min(succ_of_entry) if succ_of_entry else None)
+    entry_door = door(entry, entry_succ)
     if entry_door is None:
         return entry
     exit_doors: dict[int, Cell] = {}
     for e in exits:
-        cell = door(e, min(pred[e]) if pred[e] else None)
+        cell = door(e, exit_pred.get(e))
         if cell is None:
             return e
         exit_doors[e] = cell

@@ -40,23 +40,27 @@ from termesc.search.optimize.estimate import estimated_steps
 
 if TYPE_CHECKING:
     from termesc.search import CompileOptions, CompileResult
+    from termesc.simulate.world import World
     from termesc.structpath import Structpath
     from termesc.structure import Structure
 
 OBJECTIVES: tuple[str, ...] = ("build-time",)
-#: Seeded simulator runs per design; the median judges it.
+#: Seeded simulator runs that judge a finalist; the median counts.
 RUNS_PER_DESIGN = 3
-#: A design whose estimate is this many times the best simulated time is not simulated.
-ESTIMATE_CUTOFF = 3.0
+#: Every design is first screened by one run; this many of the best get the full runs.
+FINALISTS = 3
+#: A design whose estimate is this many times the best estimate so far is not simulated.
+ESTIMATE_CUTOFF = 2.0
 #: Thinned variants are made of this many of the best graph designs.
 THIN_BEST = 2
-#: Edges tried for removal per thinned variant.
-THIN_BUDGET = 400
+#: Checks of the exact checker per thinned variant.
+THIN_BUDGET = 60
 
 
 @dataclass(frozen=True)
 class Trial:
-    """A design judged: its estimate and the simulated completion times (None: not finished)."""
+    """A design judged: its estimate and the simulated completion times (None: not finished;
+    no runs at all: not simulated, the estimate said it could not win)."""
 
     name: str
     structpath: Structpath
@@ -69,7 +73,7 @@ class Trial:
         if not self.runs:
             return math.inf
         times = sorted(math.inf if t is None else float(t) for t in self.runs)
-        return times[len(times) // 2]
+        return times[(len(times) - 1) // 2]
 
     def to_json(self) -> dict[str, Any]:
         median = self.median_steps
@@ -78,6 +82,7 @@ class Trial:
             "kind": self.structpath.kind,
             "has_chances": self.structpath.probabilities is not None,
             "estimate_steps": round(self.estimate_steps),
+            "simulated": bool(self.runs),
             "simulated_steps": None if math.isinf(median) else int(median),
             "runs": list(self.runs),
             "lower_bound_steps": self.lower_bound_steps,
@@ -86,10 +91,19 @@ class Trial:
         }
 
 
-def _judge(design: Design, structure: Structure, grid: SiteGrid, options: CompileOptions,
-           best: float) -> Trial:
-    """Estimate ``design``, and simulate it unless the estimate says it cannot win."""
-    from termesc.simulate import simulate
+@dataclass(frozen=True)
+class _Prepared:
+    """A design with what judging it needs: its document, estimate and bound."""
+
+    design: Design
+    world: World
+    estimate_steps: float
+    lower_bound_steps: int
+
+
+def _prepare(design: Design, structure: Structure, grid: SiteGrid,
+             options: CompileOptions) -> _Prepared:
+    """The design's document, lower bound and analytic estimate."""
     from termesc.simulate.bounds import structpath_bound
     from termesc.simulate.world import build_world
 
@@ -97,35 +111,33 @@ def _judge(design: Design, structure: Structure, grid: SiteGrid, options: Compil
     world = build_world(document)
     k, big_l = options.robots, options.cache_distance
     bound = structpath_bound(world, robots=k, cache_distance_steps=big_l)
-    pairs = np.array([(a, b) for a, ss in enumerate(world.succ) for b in ss],
-                     dtype=np.int64).reshape(-1, 2)
+    tails = np.repeat(np.arange(world.sites, dtype=np.int64), np.diff(world.succ_start))
+    pairs = np.stack([tails, world.succ_list], axis=1)
     dag = Dag.from_edges(world.sites, pairs, world.entry)
-    # the world's site order is row-major, as the grid's: chances map edge for edge
-    chances = np.empty(len(dag.src))
-    cum = world.cumulative
-    for e, (a, b) in enumerate(zip(dag.src.tolist(), dag.dst.tolist(), strict=True)):
-        options_at = world.succ[a]
-        table = cum[a] if cum else None
-        if table is None:
-            chances[e] = 1.0 / len(options_at)
-        else:
-            j = options_at.index(b)
-            chances[e] = table[j] - (table[j - 1] if j else 0.0)
+    # the world's site order is row-major, as the grid's; Dag sorts edges by (tail, head)
+    degree = np.diff(world.succ_start)[tails]
+    per_edge = 1.0 / degree if world.chances is None else world.chances / np.bincount(
+        tails, weights=world.chances, minlength=world.sites)[tails]
+    chances = per_edge[np.lexsort((world.succ_list, tails))]
     ring = np.zeros(world.sites)
     for x, pos in world.exit_ground_pos.items():
         ring[x] = (world.entry_ground_pos - pos) % len(world.tour)
     weights = site_weights(structure, grid, world.entry)
     estimate = estimated_steps(dag, chances, weights, ring, robots=k,
                                cache_distance_steps=big_l, entry_bound_steps=bound.entry_steps)
-    estimate = max(estimate, float(bound.steps))
-    if estimate > ESTIMATE_CUTOFF * best:
-        return Trial(design.name, design.structpath, estimate, (), bound.steps)
-    runs = []
-    for i in range(RUNS_PER_DESIGN):
-        report = simulate(document, robots=k, cache_distance_steps=big_l, seed=options.seed + i)
+    return _Prepared(design, world, max(estimate, float(bound.steps)), bound.steps)
+
+
+def _runs(prepared: _Prepared, options: CompileOptions, seeds: range) -> tuple[int | None, ...]:
+    from termesc.simulate import simulate_world
+
+    out: list[int | None] = []
+    for seed in seeds:
+        report = simulate_world(prepared.world, robots=options.robots,
+                                cache_distance_steps=options.cache_distance, seed=seed)
         finished = report.is_finished and report.violations_total == 0
-        runs.append(report.completion_time_steps if finished else None)
-    return Trial(design.name, design.structpath, estimate, tuple(runs), bound.steps)
+        out.append(report.completion_time_steps if finished else None)
+    return tuple(out)
 
 
 def optimize_build_time(structure: Structure, options: CompileOptions) -> CompileResult:
@@ -145,38 +157,70 @@ def optimize_build_time(structure: Structure, options: CompileOptions) -> Compil
     if base.status != "found" or base.structpath is None:
         return base
     grid = SiteGrid.from_structure(structure)
-    trials: list[Trial] = []
+    prepared: list[_Prepared] = []
+    screened: dict[int, tuple[int | None, ...]] = {}
     stopped = False
+    first_seed = range(options.seed, options.seed + 1)
 
-    def best_so_far() -> float:
-        finished = [t.median_steps for t in trials if not math.isinf(t.median_steps)]
-        return min(finished) if finished else math.inf
+    def best_estimate() -> float:
+        return min((p.estimate_steps for p in prepared), default=math.inf)
 
     def consider(design: Design) -> None:
-        trials.append(_judge(design, structure, grid, options, best_so_far()))
+        """Prepare ``design`` and screen it by one run unless its estimate is far behind."""
+        item = _prepare(design, structure, grid, options)
+        hopeless = item.estimate_steps > ESTIMATE_CUTOFF * best_estimate()
+        prepared.append(item)
+        if not hopeless:
+            screened[len(prepared) - 1] = _runs(item, options, first_seed)
+
+    def over_time() -> bool:
+        return time.perf_counter() > deadline
 
     consider(Design(f"default ({base.engine})", base.structpath))
-    if base.structpath.kind == "graph":
+    if base.structpath.kind == "graph" and base.structpath.probabilities is None:
         consider(Design(f"default ({base.engine}) with chances",
                         with_chances(structure, grid, base.structpath)))
     for design in graph_designs(structure, grid, robots=options.robots,
                                 cache_distance_steps=options.cache_distance,
                                 fixed_entry=options.entry, deadline=deadline):
-        if time.perf_counter() > deadline:
+        if over_time():
             stopped = True
             break
         consider(design)
-    graphs = sorted((t for t in trials if t.structpath.probabilities is not None),
-                    key=lambda t: (t.median_steps, t.estimate_steps))
-    for trial in graphs[:THIN_BEST]:
-        if time.perf_counter() > deadline:
+
+    def screened_order() -> list[int]:
+        def key(i: int) -> tuple[float, float, int]:
+            runs = screened.get(i, ())
+            first = math.inf if not runs or runs[0] is None else float(runs[0])
+            return (first, prepared[i].estimate_steps, i)
+        return sorted(screened, key=key)
+
+    graphs = [i for i in screened_order() if prepared[i].design.structpath.probabilities
+              is not None]
+    for i in graphs[:THIN_BEST]:
+        if over_time():
             stopped = True
             break
-        lean = thinned(structure, grid, trial.structpath, budget=THIN_BUDGET)
+        lean = thinned(structure, grid, prepared[i].design.structpath, budget=THIN_BUDGET)
         if lean is not None:
-            consider(Design(f"{trial.name}, thinned", with_chances(structure, grid, lean)))
+            consider(Design(f"{prepared[i].design.name}, thinned",
+                            with_chances(structure, grid, lean)))
+    finalists = [i for i in screened_order() if screened[i] and screened[i][0] is not None]
+    finalists = finalists[:FINALISTS]
+    if 0 not in finalists:
+        finalists.append(0)  # the baseline is always judged in full, to report it honestly
+    for i in finalists:
+        if over_time() and i != 0:
+            stopped = True
+            continue
+        more = range(options.seed + 1, options.seed + RUNS_PER_DESIGN)
+        screened[i] = screened.get(i, _runs(prepared[i], options, first_seed)) \
+            + _runs(prepared[i], options, more)
+    trials = [Trial(p.design.name, p.design.structpath, p.estimate_steps,
+                    screened.get(i, ()), p.lower_bound_steps) for i, p in enumerate(prepared)]
+    full = [t for t in trials if len(t.runs) == RUNS_PER_DESIGN]
     baseline = trials[0]
-    best = min(trials, key=lambda t: (t.median_steps, t.estimate_steps, trials.index(t)))
+    best = min(full, key=lambda t: (t.median_steps, t.estimate_steps, trials.index(t)))
     if math.isinf(best.median_steps):
         best = baseline  # nothing finished in simulation: keep what compile writes by default
     bound_any = structure_bound(structure.target, robots=options.robots,

@@ -26,7 +26,7 @@ import numpy.typing as npt
 from termesc.search.grid_rules import BoolArray, SiteGrid, check_orientation, orient_by_potential
 from termesc.search.optimize.chances import Dag, good_chances
 from termesc.structpath import CompilerInfo, Structpath
-from termesc.structure import Site, Structure
+from termesc.structure import OFFSETS, Site, Structure
 
 FloatArray = npt.NDArray[np.float64]
 #: Entries tried, at most (the best by their bound first, then the middles of the bounding
@@ -143,28 +143,43 @@ def orientations(grid: SiteGrid, entry: int, *, deadline: float | None
 
 def thinned(structure: Structure, grid: SiteGrid, design: Structpath, *, budget: int
             ) -> Structpath | None:
-    """``design`` without the edges its chances seldom use, dropped one at a time (least
-    likely first) while the exact checker accepts the graph; None if nothing could go."""
+    """``design`` without the edges its chances seldom use, as many as the exact checker
+    allows: a batch of them is dropped at once and, when the checker refuses, split in halves
+    (so mostly-valid batches cost one check). ``budget`` caps the checks; None if nothing could
+    go."""
     if design.probabilities is None:
         return None
     entry = grid.index_of(design.entry)
     out = np.zeros((4, grid.size), dtype=bool)
-    direction = {(dx, dy): d for d, (dx, dy) in enumerate(((0, -1), (1, 0), (0, 1), (-1, 0)))}
+    direction = {offset: d for d, offset in enumerate(OFFSETS)}
     for a, b in design.edges:
         out[direction[(b[0] - a[0], b[1] - a[1])], grid.index_of(a)] = True
-    rare = sorted((p, a, b) for (a, b), p in zip(design.edges, design.probabilities,
-                                                 strict=True) if p < THIN_BELOW)
+    rare = sorted((p, grid.index_of(a), direction[(b[0] - a[0], b[1] - a[1])])
+                  for (a, b), p in zip(design.edges, design.probabilities, strict=True)
+                  if p < THIN_BELOW)
+    checks = 0
     dropped = 0
-    for _, a, b in rare[:budget]:
-        i = grid.index_of(a)
-        d = direction[(b[0] - a[0], b[1] - a[1])]
-        if int(out[:, i].sum()) < 2:
-            continue
-        out[d, i] = False
-        if check_orientation(grid, out, entry, max_violations=1):
+
+    def drop(batch: list[tuple[float, int, int]]) -> None:
+        nonlocal checks, dropped
+        # never leave a site without a successor it had: only edges out of splits go
+        batch = [(p, i, d) for p, i, d in batch if out[d, i] and int(out[:, i].sum()) >= 2]
+        if not batch or checks >= budget:
+            return
+        for _, i, d in batch:
+            out[d, i] = False
+        checks += 1
+        if not check_orientation(grid, out, entry, max_violations=1):
+            dropped += len(batch)
+            return
+        for _, i, d in batch:
             out[d, i] = True
-        else:
-            dropped += 1
+        if len(batch) > 1:
+            half = len(batch) // 2
+            drop(batch[:half])
+            drop(batch[half:])
+
+    drop(rare)
     if not dropped:
         return None
     return graph_structpath(structure, grid, out, entry, "optimize")
