@@ -19,6 +19,7 @@ the arrays when first asked for.
 
 from __future__ import annotations
 
+import gc
 import importlib
 from collections import deque
 from collections.abc import Sequence
@@ -383,6 +384,12 @@ def _chances_of(doc: dict[str, Any], count: int) -> npt.NDArray[np.float64] | No
         return None
     if not isinstance(chances, list) or len(chances) != count:
         raise _fail("'probabilities' must hold one chance per edge", "/probabilities")
+    if not chances:
+        return np.zeros(0)
+    if set(map(type, chances)) <= {int, float}:
+        values = np.array(chances, dtype=np.float64)
+        if values.min() > 0 and values.max() <= 1:
+            return values
     for k, p in enumerate(chances):
         if isinstance(p, bool) or not isinstance(p, int | float) or not 0 < p <= 1:
             raise _fail(f"a chance is a number in (0, 1], not {p!r}", f"/probabilities/{k}")
@@ -394,6 +401,17 @@ def build_world(doc: dict[str, Any]) -> World:
 
     Raises :class:`InputError` (E403) naming the place when the document does not fit together.
     """
+    # millions of small lists and tuples: the cyclic collector would walk them again and again
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _build(doc)
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
+def _build(doc: dict[str, Any]) -> World:
     if not isinstance(doc, dict):
         raise _fail("a structpath document must be a JSON object", "/")
     name, grid, width, depth = _targets(doc)
