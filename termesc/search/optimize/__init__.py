@@ -180,6 +180,14 @@ def optimize_build_time(structure: Structure, options: CompileOptions) -> Compil
     if base.structpath.kind == "graph" and base.structpath.probabilities is None:
         consider(Design(f"default ({base.engine}) with chances",
                         with_chances(structure, grid, base.structpath)))
+    if base.structpath.kind == "path" and options.exit is None:
+        # graph mode's own output (two serpentines, where they fit) is a default too
+        graph = _dispatch(structure, replace(options, optimize=None, mode="graph"))
+        if graph.status == "found" and graph.structpath is not None:
+            consider(Design(f"graph mode ({graph.engine})", graph.structpath))
+            if graph.structpath.probabilities is not None:
+                consider(Design(f"graph mode ({graph.engine}), uniform splits",
+                                replace(graph.structpath, probabilities=None)))
     for design in graph_designs(structure, grid, robots=options.robots,
                                 cache_distance_steps=options.cache_distance,
                                 fixed_entry=options.entry, deadline=deadline):
