@@ -150,3 +150,29 @@ def test_cli_optimize_json(tmp_path: Path) -> None:
     assert doc["compiler"]["options"]["robots"] == 4
     check = CliRunner().invoke(main, ["verify", str(src), str(out), "--exhaustive"])
     assert check.exit_code == 0, check.output
+
+
+def stepped_pyramid(n: int, step: int) -> Structure:
+    grid = [[1 + min(x, y, n - 1 - x, n - 1 - y) // step for x in range(n)] for y in range(n)]
+    return Structure(np.array(grid, dtype=np.int64))
+
+
+def test_graph_mode_writes_chances_that_let_robots_finish() -> None:
+    """Regression: on a 16x16 stepped pyramid graph mode's full orientation with uniform
+    choices does not finish within the simulator's step limit with 5 robots; with the split
+    chances graph mode now writes it finishes well inside it."""
+    from dataclasses import replace
+
+    result = compile_structure(stepped_pyramid(16, 3), mode="graph")
+    assert result.structpath is not None and result.structpath.probabilities is not None
+    assert len(result.structpath.probabilities) == len(result.structpath.edges)
+    doc = json.loads(dumps(result.structpath))
+    assert doc["format_version"] == "1.1"
+    with_chances = simulate(doc, robots=5, cache_distance_steps=10, seed=0)
+    assert with_chances.is_clean
+    limit = with_chances.parameters["max_steps"]
+    assert with_chances.completion_time_steps is not None
+    assert with_chances.completion_time_steps < limit / 10
+    uniform = simulate(json.loads(dumps(replace(result.structpath, probabilities=None))),
+                       robots=5, cache_distance_steps=10, seed=0)
+    assert not uniform.is_finished and uniform.stop_reason == "step_limit"
