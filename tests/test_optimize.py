@@ -25,6 +25,7 @@ from termesc.simulate.bounds import structpath_bound
 from termesc.simulate.examples import line_document
 from termesc.structpath import dumps
 from termesc.structure import Structure
+from termesc.verify import verify
 
 
 def corner_wavefront(width: int, depth: int) -> Dag:
@@ -157,22 +158,35 @@ def stepped_pyramid(n: int, step: int) -> Structure:
     return Structure(np.array(grid, dtype=np.int64))
 
 
-def test_graph_mode_writes_chances_that_let_robots_finish() -> None:
-    """Regression: on a 16x16 stepped pyramid graph mode's full orientation with uniform
-    choices does not finish within the simulator's step limit with 5 robots; with the split
-    chances graph mode now writes it finishes well inside it."""
+def test_chances_let_robots_finish_a_full_orientation() -> None:
+    """Regression: on a 16x16 stepped pyramid oriented away from a corner (every walkable
+    edge, a split at nearly every site) uniform choices do not finish within the simulator's
+    step limit with 5 robots; with the chances graph mode writes they finish well inside it."""
     from dataclasses import replace
 
-    result = compile_structure(stepped_pyramid(16, 3), mode="graph")
-    assert result.structpath is not None and result.structpath.probabilities is not None
-    assert len(result.structpath.probabilities) == len(result.structpath.edges)
-    doc = json.loads(dumps(result.structpath))
+    from termesc.search.optimize.designs import graph_structpath, orientations, with_chances
+
+    structure = stepped_pyramid(16, 3)
+    grid = SiteGrid.from_structure(structure)
+    entry = grid.index_of((0, 0))
+    name, out = next(orientations(grid, entry, deadline=None))
+    assert name.startswith("wavefront")
+    plain = graph_structpath(structure, grid, out, entry, "test")
+    chosen = with_chances(structure, grid, plain)
+    assert chosen.probabilities is not None
+    assert len(chosen.probabilities) == len(chosen.edges)
+    doc = json.loads(dumps(chosen))
     assert doc["format_version"] == "1.1"
-    with_chances = simulate(doc, robots=5, cache_distance_steps=10, seed=0)
-    assert with_chances.is_clean
-    limit = with_chances.parameters["max_steps"]
-    assert with_chances.completion_time_steps is not None
-    assert with_chances.completion_time_steps < limit / 10
-    uniform = simulate(json.loads(dumps(replace(result.structpath, probabilities=None))),
-                       robots=5, cache_distance_steps=10, seed=0)
+    assert verify(structure, doc).is_safe
+    fast = simulate(doc, robots=5, cache_distance_steps=10, seed=0)
+    assert fast.is_clean and fast.completion_time_steps is not None
+    assert fast.completion_time_steps < fast.parameters["max_steps"] / 10
+    uniform = simulate(json.loads(dumps(replace(chosen, probabilities=None))), robots=5,
+                       cache_distance_steps=10, seed=0)
     assert not uniform.is_finished and uniform.stop_reason == "step_limit"
+
+
+def test_graph_mode_writes_chances() -> None:
+    result = compile_structure(stepped_pyramid(12, 2), mode="graph")
+    assert result.structpath is not None and result.structpath.kind == "graph"
+    assert result.structpath.probabilities is not None

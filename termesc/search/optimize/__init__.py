@@ -49,8 +49,10 @@ OBJECTIVES: tuple[str, ...] = ("build-time",)
 RUNS_PER_DESIGN = 3
 #: Every design is first screened by one run; this many of the best get the full runs.
 FINALISTS = 3
-#: A design whose estimate is this many times the best estimate so far is not simulated.
+#: A design whose estimate is this many times the best estimate is not simulated.
 ESTIMATE_CUTOFF = 2.0
+#: A run is stopped once it takes this many times the best screened time (it cannot win).
+SCREEN_CAP = 3.0
 #: Thinned variants are made of this many of the best graph designs.
 THIN_BEST = 2
 #: Checks of the exact checker per thinned variant.
@@ -67,6 +69,8 @@ class Trial:
     estimate_steps: float
     runs: tuple[int | None, ...]
     lower_bound_steps: int
+    #: the step limit its runs had (None: the simulator's own)
+    cap: int | None = None
 
     @property
     def median_steps(self) -> float:
@@ -85,6 +89,7 @@ class Trial:
             "simulated": bool(self.runs),
             "simulated_steps": None if math.isinf(median) else int(median),
             "runs": list(self.runs),
+            "step_cap": self.cap,
             "lower_bound_steps": self.lower_bound_steps,
             "ratio": (None if math.isinf(median) or not self.lower_bound_steps
                       else round(median / self.lower_bound_steps, 4)),
@@ -128,13 +133,16 @@ def _prepare(design: Design, structure: Structure, grid: SiteGrid,
     return _Prepared(design, world, max(estimate, float(bound.steps)), bound.steps)
 
 
-def _runs(prepared: _Prepared, options: CompileOptions, seeds: range) -> tuple[int | None, ...]:
+def _runs(prepared: _Prepared, options: CompileOptions, seeds: range, cap: int | None
+          ) -> tuple[int | None, ...]:
+    """Completion times of seeded runs (None: not finished within ``cap`` steps)."""
     from termesc.simulate import simulate_world
 
     out: list[int | None] = []
     for seed in seeds:
         report = simulate_world(prepared.world, robots=options.robots,
-                                cache_distance_steps=options.cache_distance, seed=seed)
+                                cache_distance_steps=options.cache_distance, seed=seed,
+                                max_steps=cap)
         finished = report.is_finished and report.violations_total == 0
         out.append(report.completion_time_steps if finished else None)
     return tuple(out)
@@ -158,82 +166,100 @@ def optimize_build_time(structure: Structure, options: CompileOptions) -> Compil
         return base
     grid = SiteGrid.from_structure(structure)
     prepared: list[_Prepared] = []
-    screened: dict[int, tuple[int | None, ...]] = {}
+    runs: dict[int, tuple[int | None, ...]] = {}
+    caps: dict[int, int | None] = {}
     stopped = False
-    first_seed = range(options.seed, options.seed + 1)
-
-    def best_estimate() -> float:
-        return min((p.estimate_steps for p in prepared), default=math.inf)
-
-    def consider(design: Design) -> None:
-        """Prepare ``design`` and screen it by one run unless its estimate is far behind."""
-        item = _prepare(design, structure, grid, options)
-        hopeless = item.estimate_steps > ESTIMATE_CUTOFF * best_estimate()
-        prepared.append(item)
-        if not hopeless:
-            screened[len(prepared) - 1] = _runs(item, options, first_seed)
 
     def over_time() -> bool:
         return time.perf_counter() > deadline
 
-    consider(Design(f"default ({base.engine})", base.structpath))
+    def best_time() -> float:
+        done = [float(r[0]) for r in runs.values() if r and r[0] is not None]
+        return min(done, default=math.inf)
+
+    def screen(i: int) -> None:
+        """One run; a design cannot win once it takes SCREEN_CAP times the best, so the run
+        stops there (and the design counts as not finished within that)."""
+        fastest = best_time()
+        cap = None if math.isinf(fastest) else int(SCREEN_CAP * fastest)
+        caps[i] = cap
+        runs[i] = _runs(prepared[i], options, range(options.seed, options.seed + 1), cap)
+
+    designs = [Design(f"default ({base.engine})", base.structpath)]
     if base.structpath.kind == "graph" and base.structpath.probabilities is None:
-        consider(Design(f"default ({base.engine}) with chances",
-                        with_chances(structure, grid, base.structpath)))
+        designs.append(Design(f"default ({base.engine}) with chances",
+                              with_chances(structure, grid, base.structpath)))
     if base.structpath.kind == "path" and options.exit is None:
         # graph mode's own output (two serpentines, where they fit) is a default too
         graph = _dispatch(structure, replace(options, optimize=None, mode="graph"))
         if graph.status == "found" and graph.structpath is not None:
-            consider(Design(f"graph mode ({graph.engine})", graph.structpath))
+            designs.append(Design(f"graph mode ({graph.engine})", graph.structpath))
             if graph.structpath.probabilities is not None:
-                consider(Design(f"graph mode ({graph.engine}), uniform splits",
-                                replace(graph.structpath, probabilities=None)))
+                designs.append(Design(f"graph mode ({graph.engine}), uniform splits",
+                                      replace(graph.structpath, probabilities=None)))
     for design in graph_designs(structure, grid, robots=options.robots,
                                 cache_distance_steps=options.cache_distance,
                                 fixed_entry=options.entry, deadline=deadline):
+        designs.append(design)
         if over_time():
             stopped = True
             break
-        consider(design)
+    prepared = [_prepare(d, structure, grid, options) for d in designs]
+    # screen the most promising first, so that the caps are tight from the start; the default
+    # output always, everything else unless its estimate is far behind the best estimate
+    best_estimate = min(p.estimate_steps for p in prepared)
+    for i in sorted(range(len(prepared)), key=lambda i: (prepared[i].estimate_steps, i)):
+        if i == 0 or prepared[i].estimate_steps <= ESTIMATE_CUTOFF * best_estimate:
+            if over_time() and i != 0:
+                stopped = True
+                continue
+            screen(i)
 
-    def screened_order() -> list[int]:
-        def key(i: int) -> tuple[float, float, int]:
-            runs = screened.get(i, ())
-            first = math.inf if not runs or runs[0] is None else float(runs[0])
-            return (first, prepared[i].estimate_steps, i)
-        return sorted(screened, key=key)
+    def ranked() -> list[int]:
+        return sorted((i for i in runs if runs[i] and runs[i][0] is not None),
+                      key=lambda i: (runs[i][0] or 0, prepared[i].estimate_steps, i))
 
-    graphs = [i for i in screened_order() if prepared[i].design.structpath.probabilities
-              is not None]
+    graphs = [i for i in ranked() if prepared[i].design.structpath.probabilities is not None]
     for i in graphs[:THIN_BEST]:
         if over_time():
             stopped = True
             break
         lean = thinned(structure, grid, prepared[i].design.structpath, budget=THIN_BUDGET)
         if lean is not None:
-            consider(Design(f"{prepared[i].design.name}, thinned",
-                            with_chances(structure, grid, lean)))
-    finalists = [i for i in screened_order() if screened[i] and screened[i][0] is not None]
-    finalists = finalists[:FINALISTS]
+            prepared.append(_prepare(Design(f"{prepared[i].design.name}, thinned",
+                                            with_chances(structure, grid, lean)),
+                                     structure, grid, options))
+            screen(len(prepared) - 1)
+    finalists = ranked()[:FINALISTS]
     if 0 not in finalists:
-        finalists.append(0)  # the baseline is always judged in full, to report it honestly
+        finalists.append(0)  # the default output is always judged in full, to report it
+    fastest = best_time()
+    cap = None if math.isinf(fastest) else int(SCREEN_CAP * fastest)
     for i in finalists:
         if over_time() and i != 0:
             stopped = True
             continue
+        if runs[i][0] is None:
+            continue  # it did not finish within the cap once: it cannot win
         more = range(options.seed + 1, options.seed + RUNS_PER_DESIGN)
-        screened[i] = screened.get(i, _runs(prepared[i], options, first_seed)) \
-            + _runs(prepared[i], options, more)
-    trials = [Trial(p.design.name, p.design.structpath, p.estimate_steps,
-                    screened.get(i, ()), p.lower_bound_steps) for i, p in enumerate(prepared)]
-    full = [t for t in trials if len(t.runs) == RUNS_PER_DESIGN]
+        runs[i] = runs[i] + _runs(prepared[i], options, more, cap)
+        caps[i] = cap if caps[i] is None else caps[i]
+    trials = [Trial(p.design.name, p.design.structpath, p.estimate_steps, runs.get(i, ()),
+                    p.lower_bound_steps, caps.get(i)) for i, p in enumerate(prepared)]
+    # the designs run in full; when the time limit cut the search short, the best of those
+    # that were run at all (a single run judges them then; the summary says it stopped)
+    judged = [t for t in trials if len(t.runs) == RUNS_PER_DESIGN and t.runs[0] is not None]
+    if stopped or not judged:
+        judged = [t for t in trials if t.runs and t.runs[0] is not None]
     baseline = trials[0]
-    best = min(full, key=lambda t: (t.median_steps, t.estimate_steps, trials.index(t)))
-    if math.isinf(best.median_steps):
-        best = baseline  # nothing finished in simulation: keep what compile writes by default
+    best_trial = min(judged, key=lambda t: (t.median_steps, -len(t.runs), t.estimate_steps,
+                                            trials.index(t)), default=baseline)
+    if math.isinf(best_trial.median_steps):
+        best_trial = baseline  # nothing finished: keep what compile writes by default
     bound_any = structure_bound(structure.target, robots=options.robots,
                                 cache_distance_steps=options.cache_distance,
                                 entry=options.entry)
+    best = best_trial
     median = best.median_steps
     summary: dict[str, Any] = {
         "objective": options.optimize,
@@ -250,6 +276,10 @@ def optimize_build_time(structure: Structure, options: CompileOptions) -> Compil
         "baseline": baseline.to_json(),
         "speedup_over_baseline": (None if math.isinf(median) or math.isinf(
             baseline.median_steps) else round(baseline.median_steps / median, 4)),
+        # the default output did not finish within the cap: it is at least this much slower
+        "speedup_over_baseline_at_least": (
+            round(baseline.cap / median, 4) if math.isinf(baseline.median_steps)
+            and baseline.cap and not math.isinf(median) else None),
         "designs": [t.to_json() for t in trials],
         "stopped_by_time_limit": stopped,
     }

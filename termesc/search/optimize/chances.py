@@ -63,15 +63,11 @@ class Dag:
         src, dst = arr[order, 0].copy(), arr[order, 1].copy()
         layer = _longest_path_layers(n, src, dst)
         out_degree = np.bincount(src, minlength=n).astype(np.int64)
-        by_head = _groups(layer[dst])
-        by_tail = _groups(layer[src])
         split_of = np.where(out_degree[src] > 1, src, -1)
-        heads = [np.unique(dst[g], return_inverse=True) for g in by_head]
-        tails = [np.unique(src[g], return_inverse=True) for g in by_tail]
-        return cls(n, entry, src, dst, layer, by_head, by_tail,
-                   tuple(h[0] for h in heads), tuple(h[1] for h in heads),
-                   tuple(t[0] for t in tails), tuple(t[1] for t in tails),
-                   split_of, out_degree)
+        by_head, head_sites, head_slot = _layered(layer[dst], dst)
+        by_tail, tail_sites, tail_slot = _layered(layer[src], src)
+        return cls(n, entry, src, dst, layer, by_head, by_tail, head_sites, head_slot,
+                   tail_sites, tail_slot, split_of, out_degree)
 
     def uniform(self) -> FloatArray:
         """Every edge out of a site equally likely."""
@@ -104,12 +100,24 @@ class Dag:
         return chances
 
 
-def _groups(keys: IntArray) -> tuple[IntArray, ...]:
-    if keys.size == 0:
-        return ()
-    order = np.argsort(keys, kind="stable")
-    bounds = np.flatnonzero(np.diff(keys[order])) + 1
-    return tuple(np.split(order, bounds))
+def _layered(layers: IntArray, sites: IntArray
+             ) -> tuple[tuple[IntArray, ...], tuple[IntArray, ...], tuple[IntArray, ...]]:
+    """Edge indices grouped by layer, and per group its distinct sites and each edge's place
+    among them: one sort for all layers."""
+    if layers.size == 0:
+        return (), (), ()
+    order = np.lexsort((sites, layers))
+    ordered_layers, ordered_sites = layers[order], sites[order]
+    cut = np.flatnonzero(np.diff(ordered_layers)) + 1
+    new_site = np.ones(len(order), dtype=bool)
+    new_site[1:] = (ordered_sites[1:] != ordered_sites[:-1]) | (np.diff(ordered_layers) != 0)
+    rank = np.cumsum(new_site) - 1  # running index of distinct (layer, site) pairs
+    edges = np.split(order, cut)
+    ranks = np.split(rank, cut)
+    distinct = np.split(ordered_sites, cut)
+    firsts = np.split(new_site, cut)
+    return (tuple(edges), tuple(d[f] for d, f in zip(distinct, firsts, strict=True)),
+            tuple(r - r[0] for r in ranks))
 
 
 def _longest_path_layers(n: int, src: IntArray, dst: IntArray) -> IntArray:

@@ -30,8 +30,9 @@ from termesc.structure import OFFSETS, Site, Structure
 
 FloatArray = npt.NDArray[np.float64]
 #: Entries tried, at most (the best by their bound first, then the middles of the bounding
-#: box's sides, then its corners).
-MAX_ENTRIES = 9
+#: box's sides, then its corners), by the number of sites: fewer on large structures, where
+#: each design costs seconds.
+MAX_ENTRIES = ((2_500, 9), (10_000, 6), (None, 4))
 #: Chance below which an edge is a candidate for thinning.
 THIN_BELOW = 0.08
 
@@ -114,7 +115,8 @@ def promising_entries(structure: Structure, grid: SiteGrid, *, robots: int,
     for p in picks:
         if p not in seen:
             seen.append(p)
-    return seen[:MAX_ENTRIES]
+    limit = next(count for size, count in MAX_ENTRIES if size is None or grid.size <= size)
+    return seen[:limit]
 
 
 def orientations(grid: SiteGrid, entry: int, *, deadline: float | None
