@@ -83,6 +83,16 @@ CODES: dict[str, str] = {
     "E611": "construction ends in something other than the target",
     "E612": "a path structpath is not a simple path",
     "E613": "state budget exhausted before the verdict",
+    "E614": "removal path is not a simple 4-connected path holding every temporary block (R0)",
+    "E615": "removal path is not walkable at full height, or does not start and end beside the "
+            "ground (R1)",
+    "E616": "removal path is not walkable at permanent height (R2)",
+    "E617": "a temporary block on the removal path can never be taken (R3, drain)",
+    "E618": "a robot can switch to removal before the build is complete",
+    "E619": "a robot can be stranded behind a drop of 2 or more",
+    "E620": "builders can re-attach removed blocks for ever",
+    "E621": "a permanent block can be taken",
+    "E622": "removal can end other than in the permanent target with every robot off",
     # internal
     "E700": "internal error: termesc failed on this design (a bug; please report it)",
 }

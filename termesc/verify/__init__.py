@@ -16,6 +16,7 @@ exhaustive explorer of every attachment order (:mod:`termesc.verify.explore`).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Any
 
@@ -55,11 +56,14 @@ STRUCTURAL_CODES = frozenset({"E601", "E602", "E603", "E604", "E605", "E606", "E
 
 #: Ways to check every attachment order: enumerate the states, or decide by confluence.
 METHODS = ("states", "confluence")
+#: Robots explored one by one (1..K) through build, hand-over and removal by default.
+DEFAULT_ROBOTS = 3
 
 
 def verify(structure: Structure | None, document: dict[str, Any], *, exhaustive: bool = False,
            max_states: int = 1_000_000, path: str | None = None,
-           progress: Any = None, method: str = "states") -> VerifyReport:
+           progress: Any = None, method: str = "states", robots: int = DEFAULT_ROBOTS,
+           handover: str | None = None) -> VerifyReport:
     """Verify a structpath document against ``structure`` (or its embedded one).
 
     Raises InputError (E402, E403) when the document cannot be read as a structpath for it.
@@ -69,19 +73,40 @@ def verify(structure: Structure | None, document: dict[str, Any], *, exhaustive:
     "states" enumerates every state (:mod:`termesc.verify.explore`); "confluence" decides the
     same question with one run per site and level (:mod:`termesc.verify.confluence`), far
     beyond the reach of enumeration.
+
+    A document with a ``removal`` plan (format 1.1) is also checked for its removal rules R0-R3
+    and its hand-over (:mod:`termesc.verify.removal`, :mod:`termesc.verify.handover`), and with
+    ``exhaustive`` 1, 2, ... ``robots`` explicit robots are explored through build, hand-over
+    and removal (:mod:`termesc.verify.phases`) under the document's hand-over protocol, or
+    ``handover`` when given.
     """
     with gc_paused():
         parsed = parse_document(document, structure, path=path)
         return verify_parsed(parsed, exhaustive=exhaustive, max_states=max_states,
-                             progress=progress, method=method)
+                             progress=progress, method=method, robots=robots,
+                             handover=handover)
 
 
 def verify_parsed(parsed: ParsedStructpath, *, exhaustive: bool = False,
                   max_states: int = 1_000_000, progress: Any = None,
-                  method: str = "states") -> VerifyReport:
+                  method: str = "states", robots: int = DEFAULT_ROBOTS,
+                  handover: str | None = None) -> VerifyReport:
     """Verify an already parsed structpath (see :func:`verify`)."""
+    from termesc.verify.handover import handover_violations
+    from termesc.verify.removal import HANDOVERS, check_removal
+
     start = time.perf_counter()
+    if handover is not None and parsed.removal is not None:
+        if handover not in HANDOVERS:
+            raise ValueError(f"unknown hand-over {handover!r}; choose from {HANDOVERS}")
+        parsed = dataclasses.replace(
+            parsed, removal=dataclasses.replace(parsed.removal, handover=handover))
     violations, omitted = check_static(parsed)
+    removal_rules = check_removal(parsed)
+    violations += removal_rules
+    if not any(v.code in STRUCTURAL_CODES for v in violations) and not any(
+            v.code == "E614" for v in removal_rules):
+        violations += handover_violations(parsed)
     states = 0
     budget_exhausted = False
     explored = exhaustive and not any(v.code in STRUCTURAL_CODES for v in violations)
@@ -98,7 +123,29 @@ def verify_parsed(parsed: ParsedStructpath, *, exhaustive: bool = False,
         violations = [*violations, *outcome.violations]
         states = outcome.states_explored
         budget_exhausted = outcome.budget_exhausted
+    removal: dict[str, Any] | None = None
+    if parsed.removal is not None:
+        removal = {"handover": parsed.removal.handover, "paths": len(parsed.removal.routes),
+                   "robots": None, "states": {}}
+        if explored and not any(v.code == "E614" for v in removal_rules):
+            from termesc.verify.phases import PhaseModel, explore_phases
+
+            model = PhaseModel.from_parsed(parsed)
+            removal["robots"] = robots
+            for k in range(1, robots + 1):
+                phase = explore_phases(model, robots=k, protocol=parsed.removal.handover,
+                                       max_states=max_states, progress=progress)
+                removal["states"][str(k)] = phase.states_explored
+                states += phase.states_explored
+                budget_exhausted = budget_exhausted or phase.budget_exhausted
+                if phase.violations:
+                    violations = [*violations, *(dataclasses.replace(
+                        v, message=f"with {k} robot{'s' * (k != 1)}: {v.message}")
+                        for v in phase.violations)]
+                    break
+                if phase.budget_exhausted:
+                    break
     return VerifyReport.from_violations(
         violations, states_explored=states, seconds=time.perf_counter() - start,
         exhaustive=explored, budget_exhausted=budget_exhausted, omitted=omitted,
-        method=method)
+        method=method, removal=removal)

@@ -35,7 +35,7 @@ from termesc.verify.explore import Exploration, Model
 from termesc.verify.report import RULES, Violation
 
 
-def _run(model: Model, heights: list[int], affected: list[tuple[int, ...]],
+def run_rule(model: Model, heights: list[int], affected: list[tuple[int, ...]],
          held: int = -1, held_level: int = -1, stop_site: int = -1,
          stop_level: int = -1) -> list[int]:
     """Attach blocks until nothing more can go on (or ``stop_site`` reaches ``stop_level``).
@@ -75,7 +75,7 @@ def decide(parsed: ParsedStructpath, *, max_states: int = 1_000_000,
     sites = model.sites
 
     heights = model.start()
-    sequence = _run(model, heights, affected)
+    sequence = run_rule(model, heights, affected)
     states = len(sequence) + 1
     if heights != target:
         short = [j for j in range(n) if heights[j] < target[j]]
@@ -98,14 +98,14 @@ def decide(parsed: ParsedStructpath, *, max_states: int = 1_000_000,
             if states >= max_states:
                 return Exploration((), states, True)
             heights = model.start()
-            held_run = _run(model, heights, affected, held=x, held_level=level - 1)
+            held_run = run_rule(model, heights, affected, held=x, held_level=level - 1)
             states += len(held_run) + 1
             runs += 1
             if progress is not None and runs % 100 == 0:
                 progress(states)
             for a, b in pairs:
                 if heights[a] >= level and heights[b] >= level:
-                    rest = _run(model, heights, affected, stop_site=x, stop_level=level)
+                    rest = run_rule(model, heights, affected, stop_site=x, stop_level=level)
                     witness = [sites[i] for i in [*held_run, *rest]]
                     violation = Violation(
                         "E609", RULES["E609"],

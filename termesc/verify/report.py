@@ -30,6 +30,15 @@ RULES: dict[str, str] = {
     "E611": "final-state",
     "E612": "simple-path",
     "E613": "state-budget",
+    "E614": "removal-path",
+    "E615": "removal-walkable",
+    "E616": "removal-permanent-walkable",
+    "E617": "removal-drain",
+    "E618": "premature-switch",
+    "E619": "strand",
+    "E620": "reattachment-loop",
+    "E621": "permanent-taken",
+    "E622": "removal-end-state",
 }
 
 
@@ -42,7 +51,8 @@ class Violation:
     """One broken rule: its code, rule name, a message, the sites concerned.
 
     ``witness`` is the attachment sequence (sites, in order, from the start state) that leads to
-    the failure; only the exhaustive explorer gives one.
+    the failure; only the exhaustive explorer gives one. ``events`` is the same for the explorer
+    of explicit robots (:mod:`termesc.verify.phases`): what each robot did, in order.
     """
 
     code: str
@@ -50,6 +60,7 @@ class Violation:
     message: str
     sites: list[Site] = field(default_factory=list)
     witness: list[Site] | None = None
+    events: list[str] | None = None
 
     def render(self) -> str:
         where = " ".join(f"({x},{y})" for x, y in self.sites)
@@ -65,6 +76,7 @@ class Violation:
             "message": self.message,
             "sites": _site_list(self.sites),
             "witness": _site_list(self.witness),
+            **({"events": list(self.events)} if self.events is not None else {}),
         }
 
 
@@ -82,12 +94,16 @@ class VerifyReport:
     omitted: dict[str, int] = field(default_factory=dict)
     #: how every order was covered when ``exhaustive``: "states" or "confluence"
     method: str = "states"
+    #: for a structpath with a removal plan: its hand-over, paths, and the states explored per
+    #: number of robots (``{"handover", "paths", "robots", "states"}``); None without a plan
+    removal: dict[str, Any] | None = None
 
     @classmethod
     def from_violations(cls, violations: list[Violation], *, states_explored: int,
                         seconds: float, exhaustive: bool, budget_exhausted: bool = False,
                         omitted: dict[str, int] | None = None,
-                        method: str = "states") -> VerifyReport:
+                        method: str = "states",
+                        removal: dict[str, Any] | None = None) -> VerifyReport:
         verdict: Verdict
         if violations:
             verdict = "unsafe"
@@ -96,7 +112,7 @@ class VerifyReport:
         else:
             verdict = "safe"
         return cls(verdict == "safe", verdict, violations, states_explored, seconds,
-                   exhaustive, dict(omitted or {}), method)
+                   exhaustive, dict(omitted or {}), method, removal)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -108,4 +124,5 @@ class VerifyReport:
             "seconds": round(self.seconds, 6),
             "violations": [v.to_json() for v in self.violations],
             "omitted": dict(self.omitted),
+            **({"removal": self.removal} if self.removal is not None else {}),
         }

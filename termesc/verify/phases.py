@@ -1,0 +1,535 @@
+"""Build, hand-over and removal explored together with explicit robots, every interleaving.
+
+The attachment-order explorer (:mod:`termesc.verify.explore`) abstracts robots away, which is
+exact for building. Removal is not like that: who stands where decides whether a block may be
+taken and whether a robot can still get off. Here every robot is explicit and any robot may act
+next (asynchronous: no timing is assumed). A state is the heights, every robot's place, mode and
+load, and whether a block has been taken yet; robots are identical, so the robots are kept as a
+sorted tuple.
+
+One event is one robot acting (docs/verify.md lists them): a builder climbs onto the entry,
+walks a build edge, or attaches at its site while stepping on (rule of docs/robot-model.md;
+the decision and the placement are one event, as the simulator's reservation makes them); it
+switches to removal at the end of the build path still holding a block (Alg. 2, condition 1)
+or where a removal path leaves the build path and the next build site is an unclimbable cliff
+(condition 2). A remover climbs onto its removal path, walks it, and when it steps down a step
+without a block takes the top block of the site it left, if that block is temporary (robots
+carry the map). It leaves at the end of the path; after a trip on which it saw no temporary
+block on that path it moves on to the next path, and after the last one it retires.
+
+Hand-over protocols (:data:`PROTOCOLS`): ``barrier`` (termesc's): switched robots start removing
+only when no robot is still building; ``paper``: they start at once, as Alg. 2 says; ``literal``:
+as ``paper``, and a remover takes whatever block it just stepped down from, as Alg. 2's words say.
+
+Reported, each with its witness (the events from the start): E618 a premature switch (a robot
+switches while the build is incomplete), E609 a sandwich, E621 a permanent block taken, E619 a
+robot stranded (its next step is a drop of 2 or more that nothing can mend), E620 a re-attachment
+loop (a builder re-attaches a removed block and the states can cycle), E622 a state from which
+the permanent target with every robot retired can no longer be reached.
+"""
+
+from __future__ import annotations
+
+from array import array
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+
+from termesc.structure import Site
+from termesc.verify.document import ParsedStructpath
+from termesc.verify.report import RULES, Violation
+
+#: Hand-over protocols the explorer (and the simulator) know.
+PROTOCOLS = ("barrier", "paper", "literal")
+#: How often (in new states) the progress callback is told the count.
+PROGRESS_EVERY = 20_000
+
+GROUND = -1
+OFF_BUILD = 0
+RETIRED = 1
+
+
+@dataclass(frozen=True)
+class PhaseModel:
+    """A build structpath and its removal paths as small integer tables over the sites.
+
+    ``full`` is permanent plus temporary (what the build reaches), ``permanent`` what stays.
+    ``routes`` are the removal paths (site indices, in walking order); ``leaves[k]`` is the site
+    where route ``k`` leaves the build path, or -1.
+    """
+
+    sites: tuple[Site, ...]
+    full: tuple[int, ...]
+    permanent: tuple[int, ...]
+    successors: tuple[tuple[int, ...], ...]
+    predecessors: tuple[tuple[int, ...], ...]
+    entry: int
+    routes: tuple[tuple[int, ...], ...]
+    leaves: tuple[int, ...]
+    opposite: tuple[tuple[tuple[int, int], ...], ...]
+
+    @classmethod
+    def build(cls, sites: Sequence[Site], full: Sequence[int], permanent: Sequence[int],
+              edges: Sequence[tuple[Site, Site]], entry: Site,
+              routes: Sequence[Sequence[Site]], leaves: Sequence[Site | None]) -> PhaseModel:
+        index = {s: i for i, s in enumerate(sites)}
+        succ: list[list[int]] = [[] for _ in sites]
+        pred: list[list[int]] = [[] for _ in sites]
+        for a, b in edges:
+            succ[index[a]].append(index[b])
+            pred[index[b]].append(index[a])
+        opposite: list[tuple[tuple[int, int], ...]] = []
+        for x, y in sites:
+            pairs = []
+            for (ax, ay), (bx, by) in (((0, -1), (0, 1)), ((-1, 0), (1, 0))):
+                a, b = (x + ax, y + ay), (x + bx, y + by)
+                if a in index and b in index:
+                    pairs.append((index[a], index[b]))
+            opposite.append(tuple(pairs))
+        return cls(tuple(sites), tuple(int(v) for v in full), tuple(int(v) for v in permanent),
+                   tuple(tuple(v) for v in succ), tuple(tuple(v) for v in pred), index[entry],
+                   tuple(tuple(index[s] for s in route) for route in routes),
+                   tuple(-1 if s is None else index[s] for s in leaves), tuple(opposite))
+
+    @classmethod
+    def from_parsed(cls, parsed: ParsedStructpath) -> PhaseModel:
+        """The model of a parsed structpath with a removal plan (R0 must hold)."""
+        structure = parsed.structure
+        plan = parsed.removal
+        routes = [r.sites for r in plan.routes] if plan is not None else []
+        leaves = [r.leaves_from for r in plan.routes] if plan is not None else []
+        sites = structure.sites
+        return cls.build(sites, [structure.height(s) for s in sites],
+                         [int(structure.heights[y, x]) for x, y in sites], parsed.edges,
+                         parsed.entry, routes, leaves)
+
+    def rule_holds(self, h: Sequence[int], x: int) -> bool:
+        """The attachment rule of docs/robot-model.md at site ``x`` over the full target."""
+        level = h[x]
+        if level >= self.full[x]:
+            return False
+        succ = self.successors[x]
+        if not succ and level != 0:
+            return False
+        for y in succ:
+            if h[y] != level:
+                return False
+        for p in self.predecessors[x]:
+            hp = h[p]
+            if hp != level + 1 and not (hp == level == self.full[p]):
+                return False
+        return True
+
+
+@dataclass(frozen=True)
+class PhaseExploration:
+    """The outcome of :func:`explore_phases` for one number of robots."""
+
+    robots: int
+    violations: tuple[Violation, ...]
+    states_explored: int
+    budget_exhausted: bool
+
+
+class _Codes:
+    """Robot states as small integers (so a state is a tuple of ints).
+
+    0 away building (back with a block), 1 retired, ``2 + k`` away before a trip on route k,
+    then builders on a site with or without a block, then removers on route k at position i
+    with or without a block and with or without a temporary block seen on this trip.
+    """
+
+    def __init__(self, model: PhaseModel) -> None:
+        self.routes = len(model.routes)
+        self.n = len(model.sites)
+        self.builder_base = 2 + self.routes
+        self.remover_base = self.builder_base + 2 * self.n
+        offsets = [0]
+        for route in model.routes:
+            offsets.append(offsets[-1] + len(route))
+        self.offsets = offsets
+        self.size = self.remover_base + 4 * offsets[-1]
+        table: list[tuple[str, int, int, int, int]] = [("away", 0, 0, 0, 0),
+                                                       ("retired", 0, 0, 0, 0)]
+        table += [("waiting", k, 0, 0, 0) for k in range(self.routes)]
+        table += [("builder", s, c, 0, 0) for s in range(self.n) for c in (0, 1)]
+        for k, route in enumerate(model.routes):
+            table += [("remover", k, i, c, seen) for i in range(len(route)) for c in (0, 1)
+                      for seen in (0, 1)]
+        self.table = table
+
+    def builder(self, site: int, carrying: int) -> int:
+        return self.builder_base + 2 * site + carrying
+
+    def remover(self, route: int, i: int, carrying: int, seen: int) -> int:
+        return self.remover_base + 4 * (self.offsets[route] + i) + 2 * carrying + seen
+
+
+def _site_text(site: Site) -> str:
+    return f"({site[0]},{site[1]})"
+
+
+class _Explorer:
+    def __init__(self, model: PhaseModel, robots: int, protocol: str) -> None:
+        if protocol not in PROTOCOLS:
+            raise ValueError(f"unknown hand-over protocol {protocol!r}; choose from {PROTOCOLS}")
+        self.model = model
+        self.k = robots
+        self.codes = _Codes(model)
+        self.wait_for_all = protocol == "barrier"
+        self.temporary_only = protocol != "literal"
+        self.route_index = [{s: i for i, s in enumerate(route)} for route in model.routes]
+        self.leaving: dict[int, list[int]] = {}
+        for k, site in enumerate(model.leaves):
+            if site >= 0:
+                self.leaving.setdefault(site, []).append(k)
+
+    # -- one robot's possible events ----------------------------------------------------------
+    def moves(self, h: list[int], robots: tuple[int, ...], taken: int
+              ) -> Iterator[tuple[int, int, int, int, str, str]]:
+        """``(robot code, new code, site changed, change, event kind, text)`` per event.
+
+        ``site changed`` is -1 for a pure move; ``change`` +1 attaches, -1 takes a block.
+        Kinds: "move", "attach", "reattach", "take", "switch", "premature".
+        """
+        model = self.model
+        codes = self.codes
+        table = codes.table
+        occupied = set()
+        building = False
+        for r in robots:
+            kind, a, b, _c, _s = table[r]
+            if kind == "builder":
+                occupied.add(a)
+                building = True
+            elif kind == "remover":
+                occupied.add(model.routes[a][b])
+            elif kind == "away":
+                building = True
+        complete = list(model.full) == h
+        sites = model.sites
+        seen_here = [int(h[i] > model.permanent[i]) for i in range(len(h))]
+        done: set[int] = set()
+        for r in robots:
+            if r in done:
+                continue
+            done.add(r)
+            kind, a, b, c, seen = table[r]
+            if kind == "away":
+                e = model.entry
+                if e not in occupied and h[e] <= 1:
+                    yield r, codes.builder(e, 1), -1, 0, "move", \
+                        f"a builder climbs onto the entry {_site_text(sites[e])}"
+            elif kind == "waiting":
+                route = model.routes[a]
+                s0 = route[0]
+                if (self.wait_for_all and building) or s0 in occupied or h[s0] > 1:
+                    continue
+                yield r, codes.remover(a, 0, 0, seen_here[s0]), -1, 0, "move", \
+                    f"a remover climbs onto {_site_text(sites[s0])}, the start of removal path " \
+                    f"{a + 1}"
+            elif kind == "builder":
+                yield from self._builder_moves(h, r, a, b, occupied, complete, taken)
+            elif kind == "remover":
+                yield from self._remover_moves(h, r, a, b, c, seen, occupied, seen_here)
+
+    def _builder_moves(self, h: list[int], r: int, x: int, carrying: int, occupied: set[int],
+                       complete: bool, taken: int
+                       ) -> Iterator[tuple[int, int, int, int, str, str]]:
+        model = self.model
+        codes = self.codes
+        sites = model.sites
+        here = _site_text(sites[x])
+        succ = model.successors[x]
+        if carrying and model.rule_holds(h, x):
+            kind = "reattach" if taken else "attach"
+            level = h[x] + 1
+            if not succ:
+                yield r, OFF_BUILD, x, 1, kind, \
+                    f"a builder steps off the exit {here} and attaches block {level} there"
+            for y in succ:
+                if y not in occupied:
+                    yield r, codes.builder(y, 0), x, 1, kind, \
+                        f"a builder steps to {_site_text(sites[y])} and attaches block {level} " \
+                        f"at {here}"
+            return
+        switch_kind = "switch" if complete else "premature"
+        for y in succ:
+            step = h[y] - h[x]
+            if -1 <= step <= 1:
+                if y not in occupied:
+                    yield r, codes.builder(y, carrying), -1, 0, "move", \
+                        f"a builder {'with' if carrying else 'without'} a block walks {here} -> " \
+                        f"{_site_text(sites[y])}"
+            else:
+                for k in self.leaving.get(x, ()):
+                    i = self.route_index[k][x]
+                    # it joins the path part-way, so this trip cannot show the path finished
+                    yield r, codes.remover(k, i, carrying, 1), -1, 0, switch_kind, \
+                        f"a builder at {here} meets a cliff to {_site_text(sites[y])} where " \
+                        f"removal path {k + 1} leaves the build path, and switches to removal"
+        if not succ and h[x] <= 1:
+            if carrying:
+                yield r, 2, -1, 0, switch_kind, \
+                    f"a builder reaches the end of the build path at {here} still holding a " \
+                    "block and switches to removal"
+            else:
+                yield r, OFF_BUILD, -1, 0, "move", f"a builder steps off the exit {here}"
+
+    def _remover_moves(self, h: list[int], r: int, k: int, i: int, carrying: int, seen: int,
+                       occupied: set[int], seen_here: list[int]
+                       ) -> Iterator[tuple[int, int, int, int, str, str]]:
+        model = self.model
+        codes = self.codes
+        sites = model.sites
+        route = model.routes[k]
+        x = route[i]
+        here = _site_text(sites[x])
+        floor = model.permanent[x] if self.temporary_only else 0
+        if i == len(route) - 1:
+            if h[x] > 1:
+                return
+            if not carrying and h[x] > floor:
+                yield r, 2 + k, x, -1, "take", \
+                    f"a remover steps off {here} and takes its top block (now {h[x] - 1})"
+            elif carrying or seen:
+                yield r, 2 + k, -1, 0, "move", f"a remover steps off {here}"
+            else:
+                nxt = 2 + k + 1 if k + 1 < len(model.routes) else RETIRED
+                what = "retires" if nxt == RETIRED else f"moves on to removal path {k + 2}"
+                yield r, nxt, -1, 0, "move", \
+                    f"a remover steps off {here}, saw no temporary block and {what}"
+            return
+        y = route[i + 1]
+        if y in occupied or abs(h[y] - h[x]) > 1:
+            return
+        there = _site_text(sites[y])
+        seen_next = seen | seen_here[y]
+        if not carrying and h[x] > h[y] and h[x] > floor:
+            yield r, codes.remover(k, i + 1, 1, seen_next), x, -1, "take", \
+                f"a remover steps down {here} -> {there} and takes the top block of {here} " \
+                f"(now {h[x] - 1})"
+        else:
+            yield r, codes.remover(k, i + 1, carrying, seen_next), -1, 0, "move", \
+                f"a remover {'with' if carrying else 'without'} a block walks {here} -> {there}"
+
+    # -- classification -------------------------------------------------------------------------
+    def stranded(self, h: Sequence[int], robots: tuple[int, ...]) -> str | None:
+        """A robot whose next step is a drop of 2 or more that nothing can undo, if any.
+
+        A builder on X facing a drop to every successor Y: Y's rule wants its predecessor X at
+        ``h[Y] + 1`` at most, and X cannot change while the robot stands on it, so Y never rises.
+        A remover facing a drop when nobody builds any more: heights only fall.
+        """
+        model = self.model
+        table = self.codes.table
+        building = any(table[r][0] in ("builder", "away") for r in robots)
+        for r in robots:
+            kind, a, b, _c, _s = table[r]
+            if kind == "builder":
+                succ = model.successors[a]
+                if succ and all(h[a] - h[y] >= 2 for y in succ) and a not in self.leaving:
+                    return (f"a builder on {_site_text(model.sites[a])} at height {h[a]} is cut "
+                            f"off: the next site is {min(h[a] - h[y] for y in succ)} lower")
+            elif kind == "remover" and not building:
+                route = model.routes[a]
+                x = route[b]
+                below = h[route[b + 1]] if b + 1 < len(route) else 0
+                if h[x] - below >= 2:
+                    return (f"a remover on {_site_text(model.sites[x])} at height {h[x]} is cut "
+                            f"off: the next step of removal path {a + 1} drops to {below}")
+        return None
+
+
+def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
+                   max_states: int = 1_000_000,
+                   progress: Callable[[int], None] | None = None) -> PhaseExploration:
+    """Explore build, hand-over and removal with ``robots`` explicit robots.
+
+    Stops at the first immediate violation (premature switch, sandwich, permanent block taken,
+    strand); otherwise explores every state (up to ``max_states``, then ``budget_exhausted``),
+    and checks that from every state the permanent target with every robot retired can still be
+    reached, and that no re-attachment lies on a cycle.
+    """
+    ex = _Explorer(model, robots, protocol)
+    n = len(model.sites)
+    radix = [f + 1 for f in model.full]
+    start_h = [0] * n
+    start_h[model.entry] = 1
+    start: tuple[int, ...] = (*start_h, 0, *([OFF_BUILD] * robots))
+    keys: dict[tuple[int, ...], int] = {start: 0}
+    states: list[tuple[int, ...]] = [start]
+    parent = array("l", [-1])
+    src = array("l")
+    dst = array("l")
+    reattach_edges: list[tuple[int, int]] = []
+    goal = (*model.permanent, )
+    goals: list[int] = []
+    queue = deque([0])
+    del radix
+
+    def witness(state_id: int, last: str | None = None) -> list[str]:
+        chain = []
+        while state_id > 0:
+            chain.append(state_id)
+            state_id = parent[state_id]
+        events: list[str] = []
+        prev = start
+        for sid in reversed(chain):
+            events.append(_event_between(ex, prev, states[sid]))
+            prev = states[sid]
+        if last is not None:
+            events.append(last)
+        return events
+
+    def violation(code: str, message: str, where: Sequence[int], state_id: int,
+                  last: str | None = None) -> PhaseExploration:
+        v = Violation(code, RULES[code], message, [model.sites[i] for i in where], None,
+                      witness(state_id, last))
+        return PhaseExploration(robots, (v,), len(states), False)
+
+    while queue:
+        sid = queue.popleft()
+        state = states[sid]
+        h = list(state[:n])
+        taken = state[n]
+        robots_now = state[n + 1:]
+        if all(r == RETIRED for r in robots_now) and tuple(h) == goal:
+            goals.append(sid)
+        for r, new, site, change, kind, text in ex.moves(h, robots_now, taken):
+            if kind == "premature":
+                short = [i for i in range(n) if h[i] < model.full[i]]
+                return violation("E618", f"premature switch: {text} while {len(short)} sites "
+                                 "are unfinished", short[:8], sid, text)
+            h2 = h
+            taken2 = taken
+            if site >= 0:
+                h2 = list(h)
+                h2[site] += change
+                if change > 0:
+                    level = h2[site]
+                    for a, b in model.opposite[site]:
+                        if h2[a] >= level and h2[b] >= level:
+                            return violation("E609", f"{text}, between "
+                                             f"{_site_text(model.sites[a])} and "
+                                             f"{_site_text(model.sites[b])}, both already at "
+                                             f">= {level}", [site, a, b], sid, text)
+                else:
+                    taken2 = 1
+                    if h2[site] < model.permanent[site]:
+                        return violation("E621", f"permanent block taken: {text}, below its "
+                                         f"permanent height {model.permanent[site]}", [site],
+                                         sid, text)
+            rest = list(robots_now)
+            rest.remove(r)
+            rest.append(new)
+            rest.sort()
+            nxt = (*h2, taken2, *rest)
+            nid = keys.get(nxt)
+            if nid is None:
+                nid = len(states)
+                if nid >= max_states:
+                    return PhaseExploration(robots, (), nid, True)
+                keys[nxt] = nid
+                states.append(nxt)
+                parent.append(sid)
+                queue.append(nid)
+                if progress is not None and nid % PROGRESS_EVERY == 0:
+                    progress(nid)
+                cut = ex.stranded(h2, tuple(rest))
+                if cut is not None:
+                    return violation("E619", f"strand: {cut}", [], nid)
+            src.append(sid)
+            dst.append(nid)
+            if kind == "reattach":
+                reattach_edges.append((sid, nid))
+    count = len(states)
+    alive = _backward_reach(count, src, dst, goals)
+    trapped = next((i for i in range(count) if not alive[i]), None)
+    if trapped is not None:
+        state = states[trapped]
+        h = list(state[:n])
+        robots_now = state[n + 1:]
+        on = [ex.codes.table[r] for r in robots_now if ex.codes.table[r][0] in ("builder",
+                                                                                  "remover")]
+        short = [i for i in range(n) if h[i] != model.permanent[i]]
+        has_move = next(ex.moves(h, robots_now, state[n]), None) is not None
+        what = ("nothing can act any more" if not has_move else
+                "robots can still move, but never back to the permanent target with every robot "
+                "off")
+        return violation("E622", f"end state: {what}; {len(on)} robots on the structure, "
+                         f"{len(short)} sites away from their permanent height", short[:8],
+                         trapped)
+    if reattach_edges:
+        loop = _reattach_on_cycle(count, src, dst, reattach_edges)
+        if loop is not None:
+            return violation("E620", "re-attachment loop: a builder re-attaches a removed "
+                             "block and the state can come back to where it was, so blocks can "
+                             "go on and off for ever", [], loop[1])
+    return PhaseExploration(robots, (), count, False)
+
+
+def _event_between(ex: _Explorer, before: tuple[int, ...], after: tuple[int, ...]) -> str:
+    n = len(ex.model.sites)
+    h = list(before[:n])
+    robots = before[n + 1:]
+    for r, new, site, change, _kind, text in ex.moves(h, robots, before[n]):
+        h2 = list(h)
+        if site >= 0:
+            h2[site] += change
+        rest = list(robots)
+        rest.remove(r)
+        rest.append(new)
+        rest.sort()
+        if tuple(h2) == after[:n] and tuple(rest) == after[n + 1:]:
+            return text
+    return "?"
+
+
+def _csr(count: int, src: array[int], dst: array[int]) -> tuple[list[int], list[int]]:
+    import numpy as np
+
+    s = np.frombuffer(src, dtype=np.int64) if src.itemsize == 8 else np.asarray(src)
+    d = np.frombuffer(dst, dtype=np.int64) if dst.itemsize == 8 else np.asarray(dst)
+    order = np.argsort(s, kind="stable")
+    ptr = np.zeros(count + 1, dtype=np.int64)
+    np.cumsum(np.bincount(s, minlength=count), out=ptr[1:])
+    return d[order].tolist(), ptr.tolist()
+
+
+def _backward_reach(count: int, src: array[int], dst: array[int], goals: list[int]
+                    ) -> bytearray:
+    """Which states can still reach a goal state (backward search over the edges)."""
+    back, ptr = _csr(count, dst, src)
+    alive = bytearray(count)
+    stack = list(goals)
+    for g in goals:
+        alive[g] = 1
+    while stack:
+        v = stack.pop()
+        for j in range(ptr[v], ptr[v + 1]):
+            u = back[j]
+            if not alive[u]:
+                alive[u] = 1
+                stack.append(u)
+    return alive
+
+
+def _reattach_on_cycle(count: int, src: array[int], dst: array[int],
+                       edges: list[tuple[int, int]]) -> tuple[int, int] | None:
+    """A re-attachment edge u -> v with u reachable again from v, if any."""
+    succ, ptr = _csr(count, src, dst)
+    for u, v in edges:
+        seen = bytearray(count)
+        stack = [v]
+        seen[v] = 1
+        while stack:
+            w = stack.pop()
+            if w == u:
+                return u, v
+            for j in range(ptr[w], ptr[w + 1]):
+                t = succ[j]
+                if not seen[t]:
+                    seen[t] = 1
+                    stack.append(t)
+    return None
