@@ -47,9 +47,10 @@ def plateau() -> np.ndarray:
 
 
 def tower_with_staircase() -> Structure:
-    """A 2x2 tower of 4 beside a two-lane staircase of temporary blocks."""
-    heights = np.array([[1, 0, 0, 4, 4], [1, 0, 0, 4, 4]], dtype=np.int64)
-    temporary = np.array([[0, 2, 3, 0, 0], [0, 2, 3, 0, 0]], dtype=np.int64)
+    """A 2x2 tower of 4 on a base of height 1, with a two-lane staircase of temporary blocks
+    on the base (6 blocks, the lower bound (4 - 1)(4 - 2))."""
+    heights = np.array([[1, 1, 1, 4, 4], [1, 1, 1, 4, 4]], dtype=np.int64)
+    temporary = np.array([[0, 1, 2, 0, 0], [0, 1, 2, 0, 0]], dtype=np.int64)
     return Structure(heights=heights, temporary=temporary, name="tower")
 
 

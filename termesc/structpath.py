@@ -24,7 +24,8 @@ from typing import Any
 from termesc.structure import Site, Structure
 
 FORMAT = "termesc.structpath"
-#: The version written when a document uses nothing newer; 1.1 adds split probabilities.
+#: The version written when a document uses nothing newer; 1.1 adds split probabilities and
+#: the removal of temporary blocks.
 FORMAT_VERSION = "1.0"
 FORMAT_VERSION_PROBABILITIES = "1.1"
 
@@ -53,6 +54,44 @@ class CompilerInfo:
         return doc
 
 
+@dataclass(frozen=True)
+class RemovalPath:
+    """A staircase-only path (Sec. VI): the sites robots walk while taking temporary blocks,
+    and the build-path site where it leaves the build path (None when it does not start on it).
+    """
+
+    path: tuple[Site, ...]
+    leaves_from: Site | None = None
+
+    @property
+    def entry(self) -> Site:
+        return self.path[0]
+
+    @property
+    def exit(self) -> Site:
+        return self.path[-1]
+
+
+@dataclass(frozen=True)
+class Removal:
+    """How the temporary blocks come down (format 1.1): removal paths walked one after the
+    other, and the hand-over protocol robots follow ("barrier": removal starts once every robot
+    has found the build complete; see docs/staircases.md)."""
+
+    paths: tuple[RemovalPath, ...]
+    handover: str = "barrier"
+
+    def to_json(self) -> dict[str, Any]:
+        items = []
+        for route in self.paths:
+            item: dict[str, Any] = {"entry": list(route.entry), "exit": list(route.exit)}
+            if route.leaves_from is not None:
+                item["leaves_from"] = list(route.leaves_from)
+            item["path"] = [list(s) for s in route.path]
+            items.append(item)
+        return {"handover": self.handover, "paths": items}
+
+
 @dataclass(frozen=True, eq=False)
 class Structpath:
     """A structpath for ``structure``: kind "path" or "graph"."""
@@ -66,6 +105,8 @@ class Structpath:
     compiler: CompilerInfo | None = None
     #: Per edge out of a split, the chance robots take it (format 1.1); None: uniform.
     probabilities: tuple[WeightedEdge, ...] | None = None
+    #: How the temporary blocks come down (format 1.1); None: the build alone.
+    removal: Removal | None = None
 
     @classmethod
     def from_path(
@@ -137,7 +178,7 @@ class Structpath:
         doc: dict[str, Any] = {
             "format": FORMAT,
             "format_version": (FORMAT_VERSION if self.probabilities is None
-                               else FORMAT_VERSION_PROBABILITIES),
+                               and self.removal is None else FORMAT_VERSION_PROBABILITIES),
             "structure": struct_doc,
             "kind": self.kind,
             "entry": list(self.entry),
@@ -150,6 +191,8 @@ class Structpath:
         if self.probabilities is not None:
             doc["probabilities"] = ([[list(a), list(b), p] for a, b, p in self.probabilities]
                                     if include_edges else [])
+        if self.removal is not None:
+            doc["removal"] = self.removal.to_json()
         if self.compiler is not None:
             doc["compiler"] = self.compiler.to_json(include_time=include_time)
         return doc
@@ -207,6 +250,20 @@ def _weighted_lines(rows: Sequence[WeightedEdge]) -> str:
     return "[\n" + body + "\n  ]"
 
 
+def _removal_lines(removal: Removal) -> str:
+    items = []
+    for route in removal.paths:
+        head = [f'"entry": [{route.entry[0]}, {route.entry[1]}]',
+                f'"exit": [{route.exit[0]}, {route.exit[1]}]']
+        if route.leaves_from is not None:
+            head.append(f'"leaves_from": [{route.leaves_from[0]}, {route.leaves_from[1]}]')
+        sites = ",\n".join(f"          [{x}, {y}]" for x, y in route.path)
+        items.append("      {" + ", ".join(head) + ',\n        "path": [\n' + sites
+                     + "\n        ]}")
+    return ('{\n    "handover": ' + json.dumps(removal.handover) + ',\n    "paths": [\n'
+            + ",\n".join(items) + "\n    ]\n  }")
+
+
 def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
     """Deterministic JSON text for ``structpath`` (same input, same bytes).
 
@@ -224,6 +281,8 @@ def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
             parts.append(f'  "path": {_site_lines(structpath.path)}')
         elif key == "probabilities" and structpath.probabilities is not None:
             parts.append(f'  "probabilities": {_weighted_lines(structpath.probabilities)}')
+        elif key == "removal" and structpath.removal is not None:
+            parts.append(f'  "removal": {_removal_lines(structpath.removal)}')
         else:
             parts.append(f"  {json.dumps(key)}: {_encode(value, '  ')}")
     return "{\n" + ",\n".join(parts) + "\n}\n"

@@ -28,6 +28,10 @@ class Sample:
     edges: list[tuple[Site, Site]]
     path: list[Site] | None = None
     temporary: list[list[int]] | None = None
+    #: removal paths (format 1.1), where each leaves the build path, and the hand-over
+    removal: list[list[Site]] | None = None
+    leaves: list[Site | None] | None = None
+    handover: str = "barrier"
 
 
 def along(path: list[Site]) -> list[tuple[Site, Site]]:
@@ -35,8 +39,15 @@ def along(path: list[Site]) -> list[tuple[Site, Site]]:
 
 
 def path_sample(name: str, description: str, heights: list[list[int]],
-                path: list[Site], temporary: list[list[int]] | None = None) -> Sample:
-    return Sample(name, description, heights, "path", path[0], along(path), path, temporary)
+                path: list[Site], temporary: list[list[int]] | None = None,
+                **removal: object) -> Sample:
+    return Sample(name, description, heights, "path", path[0], along(path), path, temporary,
+                  **removal)  # type: ignore[arg-type]
+
+
+#: The two-row tower of 3 with a staircase of one block per lane (the lower bound, 2 blocks).
+TOWER_PATH = [(0, 0), (1, 0), (2, 0), (2, 1), (1, 1), (0, 1)]
+TOWER_ROUTE = [(0, 0), (1, 0), (1, 1), (0, 1)]
 
 
 def boustrophedon(width: int, depth: int) -> list[Site]:
@@ -75,8 +86,28 @@ SAMPLES = [
                 [[1, 1, 1, 0], [2, 2, 2, 1]],
                 [(0, 0), (0, 1), (1, 1), (1, 0), (2, 0), (2, 1), (3, 1)]),
     path_sample("tower_with_stairs",
-                "a height-3 tower reached over temporary blocks: 1 1+1 3 1+1 1 builds 1-2-3-2-1",
-                [[1, 1, 3, 1, 1]], [(x, 0) for x in range(5)], temporary=[[0, 1, 0, 1, 0]]),
+                "a 2x1 tower of 3 reached over a two-lane staircase of temporary blocks, "
+                "removed along the lanes once every robot has found the build complete",
+                [[1, 1, 3], [1, 1, 3]], TOWER_PATH, temporary=[[0, 1, 0], [0, 1, 0]],
+                removal=[TOWER_ROUTE], leaves=[(1, 0)]),
+    path_sample("tower_handover_paper_unsafe",
+                "the same tower with Alg. 2's hand-over as the paper gives it: removal starts "
+                "at once, and a robot still building can be cut off on the tower",
+                [[1, 1, 3], [1, 1, 3]], TOWER_PATH, temporary=[[0, 1, 0], [0, 1, 0]],
+                removal=[TOWER_ROUTE], leaves=[(1, 0)], handover="paper"),
+    path_sample("stairs_unremovable",
+                "a tower of 3 between two temporary steps, 1 1+1 3 1+1 1: built 1-2-3-2-1, but "
+                "taking a step opens a drop of 2 beside the tower",
+                [[1, 1, 3, 1, 1]], [(x, 0) for x in range(5)], temporary=[[0, 1, 0, 1, 0]],
+                removal=[[(x, 0) for x in range(5)]], leaves=[None]),
+    Sample("branch_handover_unsafe",
+           "a branching build with a staircase: a robot can leave down the short branch "
+           "holding a block while the tower is unfinished, and switch to removal too early",
+           [[0, 1, 0, 0], [1, 1, 1, 3], [0, 0, 1, 3], [0, 0, 1, 0]], "graph", (0, 1),
+           [((0, 1), (1, 1)), ((1, 1), (1, 0)), ((1, 1), (2, 1)), ((2, 1), (3, 1)),
+            ((3, 1), (3, 2)), ((3, 2), (2, 2)), ((2, 2), (2, 3))],
+           temporary=[[0, 0, 0, 0], [0, 0, 1, 0], [0, 0, 1, 0], [0, 0, 0, 0]],
+           removal=[[(1, 1), (2, 1), (2, 2), (2, 3)]], leaves=[(2, 1)]),
     Sample("plus", "a plus with a height-2 centre: the path splits into three exits",
            [[0, 1, 0], [1, 2, 1], [0, 1, 0]], "graph", (1, 0),
            [((1, 0), (1, 1)), ((1, 1), (0, 1)), ((1, 1), (2, 1)), ((1, 1), (1, 2))]),
@@ -128,6 +159,14 @@ def document(sample: Sample) -> dict[str, object]:
     }
     if sample.path is not None:
         doc["path"] = [list(p) for p in sample.path]
+    if sample.removal is not None:
+        doc["format_version"] = "1.1"
+        leaves = sample.leaves or [None] * len(sample.removal)
+        doc["removal"] = {"handover": sample.handover, "paths": [
+            {"entry": list(route[0]), "exit": list(route[-1]),
+             **({"leaves_from": list(leaf)} if leaf is not None else {}),
+             "path": [list(s) for s in route]}
+            for route, leaf in zip(sample.removal, leaves, strict=True)]}
     return doc
 
 

@@ -78,13 +78,18 @@ class _Progress:
 @click.option("--workers", type=int, default=1, show_default=True,
               help="CP-SAT worker threads (a path found by several is solved again by one, so "
                    "output stays deterministic).")
+@click.option("--staircase", type=click.Choice(["marked", "auto"]), default="marked",
+              show_default=True,
+              help="Temporary staircases: use the blocks the file marks, or place the fewest "
+                   "that make the permanent structure buildable and removable (the grid grows "
+                   "to hold them).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print a machine-readable summary on stdout (the structpath needs -o).")
 @click.option("--format", "fmt", default=None, help="Input format (default: detected).")
 @report_errors
 def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
                     seed: int, entry_text: str | None, exit_text: str | None, workers: int,
-                    as_json: bool, fmt: str | None) -> None:
+                    staircase: str, as_json: bool, fmt: str | None) -> None:
     """Compile FILE into a structpath, verify it, and write it.
 
     Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof), 2 bad
@@ -105,7 +110,8 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
         options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
                                  time_limit_s=time_limit_s, seed=seed, entry=entry,
                                  exit=exit_site, workers=workers,
-                                 show_progress=sys.stderr.isatty())
+                                 show_progress=sys.stderr.isatty(),
+                                 staircase=staircase)  # type: ignore[arg-type]
         with _Progress(options.show_progress, file):
             result = compile_structure(structure, options)
     summary: dict[str, Any] = {"file": file, **result.to_json()}

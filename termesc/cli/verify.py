@@ -10,9 +10,14 @@ import click
 
 from termesc.cli import report_errors
 from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, InputError
-from termesc.verify import METHODS, VerifyReport, load_document
+from termesc.verify import DEFAULT_ROBOTS, METHODS, VerifyReport, load_document
 from termesc.verify import verify as verify_document
 from termesc.verify.document import placed_in_file
+from termesc.verify.removal import HANDOVERS
+
+
+#: Robot events of an explicit-robot witness printed in the text report (the end of it).
+EVENTS_SHOWN = 15
 
 
 def _progress_printer() -> Callable[[int], None] | None:
@@ -34,6 +39,11 @@ def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False)
     lines: list[str] = []
     how = (f"static rules and every attachment order ({_states(report.states_explored)})"
            if report.exhaustive else "static rules")
+    removal = report.removal
+    if report.exhaustive and removal is not None and removal.get("robots"):
+        how = (f"static rules, every attachment order, and build, hand-over and removal with "
+               f"1 to {removal['robots']} explicit robots ({removal['handover']} hand-over; "
+               f"{_states(report.states_explored)} in all)")
     if report.exhaustive and report.method == "confluence":
         how = (f"static rules and every attachment order, by confluence "
                f"({_states(report.states_explored)} in the runs)")
@@ -58,6 +68,12 @@ def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False)
                 steps = " ".join(f"({x},{y})" for x, y in v.witness)
                 lines.append(f"    witness ({len(v.witness)} attachments from the start): "
                              f"{steps}")
+            if v.events is not None:
+                shown = v.events[-EVENTS_SHOWN:]
+                more = (f"; the last {len(shown)} shown, --json has them all"
+                        if len(shown) < len(v.events) else "")
+                lines.append(f"    witness ({len(v.events)} robot events from the start{more}):")
+                lines.extend(f"      {event}" for event in shown)
         for code, more in sorted(report.omitted.items()):
             lines.append(f"  ... and {more} more error[{code}]")
     return "\n".join(lines)
@@ -73,10 +89,18 @@ def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False)
 @click.option("--method", type=click.Choice(METHODS), default="states", show_default=True,
               help="How --exhaustive covers every order: enumerate the states, or decide by "
                    "confluence (one run per site and level; for large structures).")
+@click.option("--robots", type=click.IntRange(min=0, max=8), default=DEFAULT_ROBOTS,
+              show_default=True,
+              help="With --exhaustive and a removal plan: explore 1 to this many explicit "
+                   "robots through build, hand-over and removal (0: the static hand-over rules "
+                   "only).")
+@click.option("--handover", type=click.Choice(HANDOVERS), default=None,
+              help="Check the removal under this hand-over protocol instead of the one the "
+                   "structpath names.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
 @report_errors
 def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_states: int,
-           method: str, as_json: bool) -> None:
+           method: str, robots: int, handover: str | None, as_json: bool) -> None:
     """Check STRUCTPATH (JSON) against STRUCTURE and the robot rules of the TERMES model.
 
     Exit codes: 0 safe, 1 unsafe (each violation with its rule, sites and witness), 3 the files
@@ -94,7 +118,8 @@ def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_stat
         try:
             report = verify_document(structure, document, exhaustive=exhaustive,
                                      max_states=max_states, path=structpath_file,
-                                     progress=progress, method=method)
+                                     progress=progress, method=method, robots=robots,
+                                     handover=handover)
         except InputError as err:
             raise placed_in_file(err, structpath_file) from None
     if progress is not None:

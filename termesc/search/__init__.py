@@ -20,8 +20,11 @@ from termesc.structure import Site, Structure
 
 Mode = Literal["auto", "path", "graph"]
 Status = Literal["found", "infeasible", "gave_up"]
+Staircase = Literal["marked", "auto"]
 
 MODES: tuple[str, ...] = ("auto", "path", "graph")
+#: What to do about temporary staircases: use the blocks the file marks, or place new ones.
+STAIRCASES: tuple[str, ...] = ("marked", "auto")
 #: Structures with at most this many blocks are also verified exhaustively before output.
 EXHAUSTIVE_MAX_BLOCKS = 40
 #: State budget of the exhaustive check before the confluence method takes over.
@@ -43,6 +46,7 @@ class CompileOptions:
     workers: int = 2
     verify_exhaustive_max_blocks: int = EXHAUSTIVE_MAX_BLOCKS
     show_progress: bool = False
+    staircase: Staircase = "marked"
 
 
 @dataclass
@@ -78,6 +82,9 @@ class CompileResult:
 def _check_options(structure: Structure, options: CompileOptions) -> None:
     if options.mode not in MODES:
         raise UsageError("E503", f"unknown mode {options.mode!r}; choose one of {MODES}")
+    if options.staircase not in STAIRCASES:
+        raise UsageError("E503", f"unknown staircase option {options.staircase!r}; choose one "
+                                 f"of {STAIRCASES}")
     if not math.isfinite(options.time_limit_s) or options.time_limit_s <= 0:
         raise UsageError("E503", f"time limit must be a positive number of seconds, "
                                  f"not {options.time_limit_s}")
@@ -104,8 +111,9 @@ def verify_result(structure: Structure, structpath: Structpath,
     report = verify(structure, document, exhaustive=exhaustive, max_states=VERIFY_MAX_STATES)
     if exhaustive and report.verdict == "budget_exhausted":
         # wide parallel branches can outgrow enumeration; the confluence method decides the
-        # same question with one run per site and level
-        report = verify(structure, document, exhaustive=True, method="confluence")
+        # same question with one run per site and level (and the static hand-over rules decide
+        # the removal, which they do exactly for a single build path)
+        report = verify(structure, document, exhaustive=True, method="confluence", robots=0)
     if not report.is_safe:
         first = report.violations[0] if report.violations else None
         what = first.message if first is not None else report.verdict
@@ -136,9 +144,20 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
     structure.validate()
     _check_options(structure, opts)
     start = time.perf_counter()
-    result = _dispatch(structure, opts)
+    if opts.staircase == "auto":
+        from termesc.search.scaffold import compile_auto
+
+        result = compile_auto(structure, opts, _dispatch)
+    elif structure.temporary is not None:
+        from termesc.search.scaffold import compile_marked
+
+        result = compile_marked(structure, opts, _dispatch)
+    else:
+        result = _dispatch(structure, opts)
     if result.structpath is not None:
-        result.verification = verify_result(structure, result.structpath, opts)
+        # with --staircase auto the structure is the grown one, with its staircases
+        compiled = result.structpath.structure
+        result.verification = verify_result(compiled, result.structpath, opts)
     result.seconds = time.perf_counter() - start
     return result
 

@@ -34,6 +34,7 @@ from termesc.verify.report import RULES, Verdict, VerifyReport, Violation
 from termesc.verify.static import check_static
 
 __all__ = [
+    "DEFAULT_ROBOTS",
     "METHODS",
     "RULES",
     "ParsedStructpath",

@@ -32,15 +32,13 @@ import numpy.typing as npt
 
 from termesc.errors import InputError, Location, TermescError
 from termesc.structure import Site, Structure
-from termesc.verify.schema import (  # noqa: F401 (re-exported)
-    FULL_SCHEMA_MAX_ITEMS,
-    MAX_COORDINATE,
-    MAX_HEIGHT,
-    SCHEMA_PATH,
-    locate,
-    schema,
-    validate_schema,
-)
+from termesc.verify.schema import FULL_SCHEMA_MAX_ITEMS as FULL_SCHEMA_MAX_ITEMS
+from termesc.verify.schema import MAX_COORDINATE as MAX_COORDINATE
+from termesc.verify.schema import MAX_HEIGHT as MAX_HEIGHT
+from termesc.verify.schema import SCHEMA_PATH as SCHEMA_PATH
+from termesc.verify.schema import locate as locate
+from termesc.verify.schema import schema as schema
+from termesc.verify.schema import validate_schema as validate_schema
 
 #: How far the probabilities out of one split may sum away from 1 (they are written rounded).
 PROBABILITY_SUM_TOLERANCE = 1e-6

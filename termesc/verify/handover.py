@@ -62,7 +62,7 @@ def premature_switch(parsed: ParsedStructpath) -> Violation | None:
         walk = " -> ".join(_fmt(model.sites[i]) for i in route)
         return Violation(
             "E618", RULES["E618"],
-            f"premature switch: while {_fmt(model.sites[z])} still waits for its top block, a "
+            f"while {_fmt(model.sites[z])} still waits for its top block, a "
             f"builder with a block can walk {walk} over finished sites, reach the exit still "
             "holding it and switch to removal", [model.sites[z], model.sites[route[-1]]],
             [model.sites[i] for i in sequence])
@@ -108,25 +108,26 @@ def early_removal(parsed: ParsedStructpath) -> list[Violation]:
                 s = route.sites[drop]
                 found.append(Violation(
                     "E621", RULES["E621"],
-                    f"permanent block taken: once removal path {k + 1} is down to its permanent "
+                    f"once removal path {k + 1} is down to its permanent "
                     f"heights, a remover stepping down from {_fmt(s)} takes a permanent block "
                     "(protocol \"literal\" takes whatever block it steps down from)", [s]))
-    route = plan.routes[0].sites
-    f = [int(full[y, x]) for x, y in route] + [0]
-    p = [int(perm[y, x]) for x, y in route]
+    first_route = plan.routes[0].sites
+    f = [int(full[y, x]) for x, y in first_route] + [0]
+    p = [int(perm[y, x]) for x, y in first_route]
     floor = p if plan.handover == "paper" else [0] * len(p)
-    first = next((i for i in range(len(route)) if f[i] > f[i + 1] and f[i] > floor[i]), None)
+    first = next((i for i in range(len(first_route)) if f[i] > f[i + 1] and f[i] > floor[i]),
+                 None)
     if first is None:
         return found
-    s = route[first]
+    s = first_route[first]
     lowered = f[first] - 1
-    walked = set(route[:first + 1])
+    walked = set(first_route[:first + 1])
     for u in parsed.predecessors.get(s, ()):
         hu = int(full[u[1], u[0]])
         if hu - lowered >= 2 and u not in walked:
             found.append(Violation(
                 "E619", RULES["E619"],
-                f"strand: with two or more robots, the first remover steps down from {_fmt(s)} "
+                f"with two or more robots, the first remover steps down from {_fmt(s)} "
                 f"and takes its top block (height {f[first]} -> {lowered}) while a builder "
                 f"that arrived after the first switch stands on {_fmt(u)} at {hu}, on the build "
                 f"path just before it: that builder can never get off (protocol "

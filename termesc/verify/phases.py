@@ -375,11 +375,16 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
             state_id = parent[state_id]
         events: list[str] = []
         prev = start
+        # robots are kept anonymous (sorted) in states; a witness follows each one by number
+        who = [OFF_BUILD] * robots
         for sid in reversed(chain):
-            events.append(_event_between(ex, prev, states[sid]))
+            code, new, text = _event_between(ex, prev, states[sid])
+            k = who.index(code) if code in who else 0
+            who[k] = new
+            events.append(f"robot {k + 1}: {text}")
             prev = states[sid]
         if last is not None:
-            events.append(last)
+            events.append(f"then: {last}")
         return events
 
     def violation(code: str, message: str, where: Sequence[int], state_id: int,
@@ -399,7 +404,7 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
         for r, new, site, change, kind, text in ex.moves(h, robots_now, taken):
             if kind == "premature":
                 short = [i for i in range(n) if h[i] < model.full[i]]
-                return violation("E618", f"premature switch: {text} while {len(short)} sites "
+                return violation("E618", f"{text} while {len(short)} sites "
                                  "are unfinished", short[:8], sid, text)
             h2 = h
             taken2 = taken
@@ -417,7 +422,7 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
                 else:
                     taken2 = 1
                     if h2[site] < model.permanent[site]:
-                        return violation("E621", f"permanent block taken: {text}, below its "
+                        return violation("E621", f"{text}, below its "
                                          f"permanent height {model.permanent[site]}", [site],
                                          sid, text)
             rest = list(robots_now)
@@ -438,7 +443,7 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
                     progress(nid)
                 cut = ex.stranded(h2, tuple(rest))
                 if cut is not None:
-                    return violation("E619", f"strand: {cut}", [], nid)
+                    return violation("E619", cut, [], nid)
             src.append(sid)
             dst.append(nid)
             if kind == "reattach":
@@ -457,19 +462,20 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
         what = ("nothing can act any more" if not has_move else
                 "robots can still move, but never back to the permanent target with every robot "
                 "off")
-        return violation("E622", f"end state: {what}; {len(on)} robots on the structure, "
+        return violation("E622", f"{what}; {len(on)} robots on the structure, "
                          f"{len(short)} sites away from their permanent height", short[:8],
                          trapped)
     if reattach_edges:
         loop = _reattach_on_cycle(count, src, dst, reattach_edges)
         if loop is not None:
-            return violation("E620", "re-attachment loop: a builder re-attaches a removed "
+            return violation("E620", "a builder re-attaches a removed "
                              "block and the state can come back to where it was, so blocks can "
                              "go on and off for ever", [], loop[1])
     return PhaseExploration(robots, (), count, False)
 
 
-def _event_between(ex: _Explorer, before: tuple[int, ...], after: tuple[int, ...]) -> str:
+def _event_between(ex: _Explorer, before: tuple[int, ...], after: tuple[int, ...]
+                   ) -> tuple[int, int, str]:
     n = len(ex.model.sites)
     h = list(before[:n])
     robots = before[n + 1:]
@@ -482,8 +488,8 @@ def _event_between(ex: _Explorer, before: tuple[int, ...], after: tuple[int, ...
         rest.append(new)
         rest.sort()
         if tuple(h2) == after[:n] and tuple(rest) == after[n + 1:]:
-            return text
-    return "?"
+            return r, new, text
+    raise AssertionError("a witness step that no event explains")
 
 
 def _csr(count: int, src: array[int], dst: array[int]) -> tuple[list[int], list[int]]:

@@ -28,7 +28,8 @@ explicit-robot explorer of :mod:`termesc.verify.phases` confirms it in the tests
 
 from __future__ import annotations
 
-from collections.abc import Collection, Sequence
+import itertools
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -102,7 +103,7 @@ def _fmt(site: Site) -> str:
 
 def removal_violations(permanent: Sequence[Sequence[int]], temporary: Sequence[Sequence[int]],
                        routes: Sequence[Sequence[Site]], beside_ground: Collection[Site],
-                       successors: dict[Site, Sequence[Site]] | None = None,
+                       successors: Mapping[Site, Sequence[Site]] | None = None,
                        leaves: Sequence[Site | None] | None = None) -> list[Violation]:
     """R0-R3 for removal ``routes`` over ``permanent + temporary`` (rows ``[y][x]``).
 
@@ -153,8 +154,8 @@ def removal_violations(permanent: Sequence[Sequence[int]], temporary: Sequence[S
         return found  # the other rules read the routes as paths over sites
     for k, route in enumerate(routes):
         found += _route_rules(route, k, p, t, beside_ground)
-        if successors is not None and leaves is not None and leaves[k] is not None:
-            site = leaves[k]
+        site = leaves[k] if leaves is not None else None
+        if successors is not None and site is not None:
             i = route.index(site)
             if i == len(route) - 1 or route[i + 1] in successors.get(site, ()):
                 found.append(_violation(
@@ -175,7 +176,7 @@ def _route_rules(route: Sequence[Site], k: int, p: Any, t: Any,
                    else "away from the outer perimeter")
             found.append(_violation("E615", f"{name} {end} at {_fmt(s)} {why}: robots must "
                                     "climb on and step off from the ground", [s]))
-    for a, b in zip(route, route[1:], strict=False):
+    for a, b in itertools.pairwise(route):
         fa, fb = p(a) + t(a), p(b) + t(b)
         if abs(fa - fb) > 1:
             found.append(_violation("E615", f"{name} steps {_fmt(a)} -> {_fmt(b)} from height "

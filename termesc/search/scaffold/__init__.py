@@ -1,0 +1,308 @@
+"""Temporary staircases (Sec. VI): the marked ones made removable, and new ones placed.
+
+``staircase="marked"`` (the default) compiles the full target (permanent plus the temporary
+blocks the file marks) and adds removal paths (:mod:`termesc.search.scaffold.removal`);
+``staircase="auto"`` drops any marked blocks, and where parts of the permanent structure are out
+of reach places the fewest temporary blocks that make it buildable and removable
+(:mod:`termesc.search.scaffold.placement`).
+
+:func:`check_scaffold` is the reusable question "these temporary blocks on this structure:
+buildable and removable?", answered with a structpath or a reason.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from termesc.search.scaffold.paths import rectangle_tour
+from termesc.search.scaffold.placement import (
+    Grid,
+    Staircase,
+    candidates,
+    dead_ends,
+    lower_bound,
+    reach,
+    walkable_reach,
+    why_not,
+    with_staircases,
+)
+from termesc.search.scaffold.removal import RouteSearch, first_problem, search_routes
+from termesc.structpath import Removal, RemovalPath, Structpath
+from termesc.structure import Site, Structure
+
+if TYPE_CHECKING:
+    from termesc.search import CompileOptions, CompileResult
+
+Build = Callable[[Structure, "CompileOptions"], "CompileResult"]
+#: Staircase sets whose full structure is handed to the path engines, at most.
+MAX_BUILD_ATTEMPTS = 400
+#: Time one attempt may give the path engines (the standard path needs none).
+ATTEMPT_TIME_S = 3.0
+
+
+@dataclass
+class ScaffoldCheck:
+    """Whether temporary blocks make a structure buildable and removable: a structpath with
+    its removal plan, or the reason (the first rule that fails, with its place)."""
+
+    structpath: Structpath | None
+    reason: str = ""
+    stats: dict[str, Any] = field(default_factory=dict)
+    #: "found", "infeasible" (a proof or a broken rule) or "gave_up" (a search ran out)
+    status: str = "found"
+
+    @property
+    def ok(self) -> bool:
+        return self.structpath is not None
+
+
+def check_scaffold(structure: Structure, temporary: np.ndarray | None, options: CompileOptions,
+                   build: Build) -> ScaffoldCheck:
+    """Compile ``structure``'s permanent heights with ``temporary`` blocks on top: a build
+    structpath over the full target and removal paths keeping R0-R3, or why not.
+
+    ``build`` compiles a structure into a build structpath (the single-path and graph engines
+    behind :func:`termesc.search.compile_structure`). A branching build is kept only when no
+    robot can switch to removal before it is complete (checked by the verifier).
+    """
+    full = replace(structure, temporary=temporary) if temporary is not None else structure
+    result = build(full, options)
+    if result.structpath is None:
+        return ScaffoldCheck(None, f"no build structpath over the full target: {result.reason}",
+                             {"build": result.status}, result.status)
+    sp = result.structpath
+    routes = search_routes(full, sp.path if sp.kind == "path" else None,
+                           time_limit_s=options.time_limit_s)
+    if routes.routes is None:
+        return ScaffoldCheck(None, _removal_reason(routes), {"build": "found"},
+                             "gave_up" if routes.gave_up else "infeasible")
+    sp = replace(sp, removal=Removal(tuple(RemovalPath(r.sites, r.leaves_from)
+                                           for r in routes.routes)))
+    if sp.kind == "graph":
+        problem = _graph_handover_problem(full, sp)
+        if problem is not None:
+            return ScaffoldCheck(None, problem, {"build": "graph"}, "infeasible")
+    return ScaffoldCheck(sp, "", {"build": sp.kind})
+
+
+def _removal_reason(found: RouteSearch) -> str:
+    where = f" (temporary block at ({found.where[0]},{found.where[1]}))" if found.where else ""
+    return f"the marked staircase cannot be removed{where}: {found.reason}"
+
+
+def _graph_handover_problem(structure: Structure, sp: Structpath) -> str | None:
+    """Why a branching build's hand-over is unsafe, by the verifier's static check."""
+    import json
+
+    from termesc.structpath import dumps
+    from termesc.verify import parse_document
+    from termesc.verify.handover import premature_switch
+
+    parsed = parse_document(json.loads(dumps(sp)), structure)
+    found = premature_switch(parsed)
+    if found is None:
+        return None
+    return (f"the branching build structpath found is unsafe to hand over ({found.message}); "
+            "a staircase needs a single build path here")
+
+
+def compile_marked(structure: Structure, options: CompileOptions, build: Build
+                   ) -> CompileResult:
+    """Compile a structure with marked temporary blocks: build structpath and removal paths."""
+    from termesc.search import CompileResult
+
+    start = time.perf_counter()
+    checked = check_scaffold(structure, structure.temporary, options, build)
+    stats = {"staircase": "marked", "temporary_blocks": structure.temporary_count, **checked.stats}
+    if checked.structpath is None:
+        return CompileResult(checked.status, None, checked.reason,  # type: ignore[arg-type]
+                             "scaffold", ["scaffold"], time.perf_counter() - start, stats)
+    sp = checked.structpath
+    engine = sp.compiler.engine if sp.compiler is not None else "scaffold"
+    return CompileResult("found", sp, "", engine, ["scaffold"], time.perf_counter() - start,
+                         stats)
+
+
+def compile_auto(structure: Structure, options: CompileOptions, build: Build
+                 ) -> CompileResult:
+    """Place staircases where the permanent structure needs them, then compile."""
+    from termesc.search import CompileResult
+
+    start = time.perf_counter()
+    deadline = start + options.time_limit_s
+    permanent = replace(structure, temporary=None)
+    first = build(permanent, options)
+    if first.status == "found":
+        first.stats = {**first.stats, "staircase": "auto", "temporary_blocks": 0,
+                       "lower_bound": 0, "gap": 0}
+        return first
+    found_reach = reach(permanent)
+    bound, each = lower_bound(permanent, found_reach)
+    stats: dict[str, Any] = {"staircase": "auto", "lower_bound": bound, "part_bounds": each,
+                             "parts": [len(p.sites) for p in found_reach.parts]}
+    cannot = why_not(permanent, found_reach)
+    if cannot is not None:
+        return CompileResult("infeasible", None, f"{cannot} (without a staircase: "
+                             f"{first.reason})", "scaffold", [*first.tried, "scaffold"],
+                             time.perf_counter() - start, stats)
+    margin = max(p.height for p in found_reach.parts) + 1
+    grid = Grid(permanent, margin, found_reach)
+    search = _Search(grid, permanent, options, build, deadline)
+    outcome = search.run(found_reach)
+    stats["attempts"] = search.attempts
+    if outcome is None:
+        why = ("time limit" if time.perf_counter() >= deadline else
+               f"{search.attempts} staircase layouts tried")
+        return CompileResult("gave_up" if time.perf_counter() >= deadline else "infeasible",
+                             None, f"no staircase layout found that is buildable and removable "
+                             f"({why}; without a staircase: {first.reason})", "scaffold",
+                             [*first.tried, "scaffold"], time.perf_counter() - start, stats)
+    sp, stairs, offset = outcome
+    blocks = sum(s.blocks for s in stairs)
+    stats.update({"temporary_blocks": blocks, "gap": blocks - bound,
+                  "staircases": len(stairs), "grid": [sp.structure.width, sp.structure.depth],
+                  "offset": list(offset)})
+    engine = sp.compiler.engine if sp.compiler is not None else "scaffold"
+    return CompileResult("found", sp, "", f"scaffold+{engine}", [*first.tried, "scaffold"],
+                         time.perf_counter() - start, stats)
+
+
+class _Search:
+    """Staircases part by part (tallest first), backtracking over each part's candidates."""
+
+    def __init__(self, grid: Grid, permanent: Structure, options: CompileOptions, build: Build,
+                 deadline: float) -> None:
+        self.grid = grid
+        self.permanent = permanent
+        self.options = options
+        self.build = build
+        self.deadline = deadline
+        self.attempts = 0
+
+    def run(self, found_reach: Any) -> tuple[Structpath, list[Staircase], Site] | None:
+        self.parts = found_reach.parts
+        for turns in (1, 2):  # lanes turning at most once, then twice
+            self.max_turns = turns
+            found = self._extend([])
+            if found is not None or time.perf_counter() >= self.deadline:
+                return found
+        return None
+
+    def _shift(self, s: Site) -> Site:
+        return (s[0] + self.grid.margin, s[1] + self.grid.margin)
+
+    def _extend(self, placed: list[Staircase]
+                ) -> tuple[Structpath, list[Staircase], Site] | None:
+        perm, temp = with_staircases(self.grid, placed)
+        reached = walkable_reach(perm, temp)
+        left = [p for p in self.parts if any(self._shift(s) not in reached for s in p.sites)]
+        if not left:
+            return self._try(placed, perm, temp)
+        used = {c for s in placed for c in s.cells}
+        scored: list[tuple[int, int, int, Staircase]] = []
+        for stair in candidates(self.grid, left[0], self.grid.p, used, self.max_turns):
+            if time.perf_counter() >= self.deadline:
+                return None
+            if not _lanes_removable(self.grid, stair):
+                continue
+            p2, t2 = with_staircases(self.grid, [*placed, stair])
+            now = walkable_reach(p2, t2)
+            served = [all(self._shift(s) in now for s in part.sites) for part in left]
+            if not served[0]:
+                continue
+            ends = 0
+            if all(served):
+                # a single path has two ends: lane feet must pair up with other sites
+                ends = dead_ends(p2 + t2)
+                if ends > 2:
+                    continue
+            # a staircase that brings other parts within reach too saves one
+            scored.append((stair.blocks, ends, -sum(served), stair))
+        scored.sort(key=lambda item: item[:3])
+        for *_, stair in scored:
+            if time.perf_counter() >= self.deadline or self.attempts >= MAX_BUILD_ATTEMPTS:
+                return None
+            found = self._extend([*placed, stair])
+            if found is not None:
+                return found
+        return None
+
+    def _try(self, placed: list[Staircase], perm: np.ndarray, temp: np.ndarray
+             ) -> tuple[Structpath, list[Staircase], Site] | None:
+        full = perm + temp
+        ys, xs = np.nonzero(full)
+        x0, y0 = int(xs.min()), int(ys.min())
+        x1, y1 = int(xs.max()), int(ys.max())
+        offset = (self.grid.margin - x0, self.grid.margin - y0)
+        entry = self.permanent.entry
+        structure = Structure(heights=perm[y0:y1 + 1, x0:x1 + 1],
+                              temporary=temp[y0:y1 + 1, x0:x1 + 1],
+                              entry=None if entry is None else (entry[0] + offset[0],
+                                                                entry[1] + offset[1]),
+                              name=self.permanent.name, description=self.permanent.description,
+                              source=self.permanent.source)
+        from termesc.search.rules import trench_site
+
+        if trench_site(structure) is not None:
+            return None
+        self.attempts += 1
+        local = [Staircase(tuple((x - x0, y - y0) for x, y in s.up),
+                           tuple((x - x0, y - y0) for x, y in s.down), s.base,
+                           ((s.joins[0][0] - x0, s.joins[0][1] - y0),
+                            (s.joins[1][0] - x0, s.joins[1][1] - y0)), s.turns)
+                 for s in placed]
+        sp = _standard_structpath(structure, local, self.options)
+        if sp is not None:
+            return sp, local, offset
+        left = self.deadline - time.perf_counter()
+        if left <= 0:
+            return None
+        opts = replace(self.options, mode="path", time_limit_s=min(ATTEMPT_TIME_S, left),
+                       entry=structure.entry)
+        checked = check_scaffold(replace(structure, temporary=None), structure.temporary,
+                                 opts, self.build)
+        if checked.structpath is None:
+            return None
+        return checked.structpath, local, offset
+
+
+def _lanes_removable(grid: Grid, stair: Staircase) -> bool:
+    """Quick check that a staircase on the ground can come down along its own two lanes."""
+    if stair.base != 0:
+        return True  # its removal path also crosses the base; decided after the build path
+    perm, temp = with_staircases(grid, [stair])
+    structure = Structure(heights=perm, temporary=temp)
+    return first_problem(structure, stair.up + stair.down) is None
+
+
+def _standard_structpath(structure: Structure, stairs: list[Staircase],
+                         options: CompileOptions) -> Structpath | None:
+    """Up one lane, over the part, down the other, when that is the whole structure and the
+    part is a rectangle; None otherwise (the engines decide)."""
+    if len(stairs) != 1:
+        return None
+    stair = stairs[0]
+    lanes = set(stair.cells)
+    part = {s for s in structure.sites if s not in lanes}
+    tour = rectangle_tour(part, stair.joins[0], stair.joins[1])
+    if tour is None:
+        return None
+    path = [*stair.up, *tour, *stair.down]
+    from termesc import __version__
+    from termesc.search.rules import path_violation
+    from termesc.structpath import CompilerInfo
+
+    if path_violation(structure, path, options.entry) is not None:
+        return None
+    route = (*stair.up, *stair.down)
+    if stair.base != 0 or first_problem(structure, route) is not None:
+        return None
+    info = CompilerInfo(__version__, "scaffold", 0.0, options.seed,
+                        {"mode": "path", "staircase": "auto"})
+    sp = Structpath.from_path(structure, path, info)
+    return replace(sp, removal=Removal((RemovalPath(route, stair.up[-1]),)))
