@@ -62,6 +62,9 @@ def test_sample_structpaths_behave_as_labelled(samples_dir: Path) -> None:
     for path in sorted(folder.glob("*.structpath.json")):
         doc = json.loads(path.read_text(encoding="utf-8"))
         reports = [simulate(doc, robots=4, cache_distance_steps=5, seed=s) for s in range(12)]
+        if "handover" in path.name:  # a hand-over that strands robots: no run can finish
+            assert not any(r.is_clean for r in reports), path.name
+            continue
         assert all(r.is_finished for r in reports), path.name
         has_sandwich = any(v.kind == "sandwich" for r in reports for v in r.violations)
         if "unsafe" not in path.name:

@@ -95,19 +95,6 @@ SAMPLES = [
                 "at once, and a robot still building can be cut off on the tower",
                 [[1, 1, 3], [1, 1, 3]], TOWER_PATH, temporary=[[0, 1, 0], [0, 1, 0]],
                 removal=[TOWER_ROUTE], leaves=[(1, 0)], handover="paper"),
-    path_sample("stairs_unremovable",
-                "a tower of 3 between two temporary steps, 1 1+1 3 1+1 1: built 1-2-3-2-1, but "
-                "taking a step opens a drop of 2 beside the tower",
-                [[1, 1, 3, 1, 1]], [(x, 0) for x in range(5)], temporary=[[0, 1, 0, 1, 0]],
-                removal=[[(x, 0) for x in range(5)]], leaves=[None]),
-    Sample("branch_handover_unsafe",
-           "a branching build with a staircase: a robot can leave down the short branch "
-           "holding a block while the tower is unfinished, and switch to removal too early",
-           [[0, 1, 0, 0], [1, 1, 1, 3], [0, 0, 1, 3], [0, 0, 1, 0]], "graph", (0, 1),
-           [((0, 1), (1, 1)), ((1, 1), (1, 0)), ((1, 1), (2, 1)), ((2, 1), (3, 1)),
-            ((3, 1), (3, 2)), ((3, 2), (2, 2)), ((2, 2), (2, 3))],
-           temporary=[[0, 0, 0, 0], [0, 0, 1, 0], [0, 0, 1, 0], [0, 0, 0, 0]],
-           removal=[[(1, 1), (2, 1), (2, 2), (2, 3)]], leaves=[(2, 1)]),
     Sample("plus", "a plus with a height-2 centre: the path splits into three exits",
            [[0, 1, 0], [1, 2, 1], [0, 1, 0]], "graph", (1, 0),
            [((1, 0), (1, 1)), ((1, 1), (0, 1)), ((1, 1), (2, 1)), ((1, 1), (1, 2))]),
@@ -129,6 +116,26 @@ SAMPLES = [
             ((0, 1), (1, 1)), *along([(1, 1), (2, 1), (3, 1), (4, 1), (5, 1)]),
             ((5, 0), (5, 1))]),
 ]
+
+
+#: Hazards whose structure itself cannot be compiled safely (so ``termesc check samples/``
+#: would rightly reject them): written to tests/data/staircases/ for the tests.
+FIXTURES = [
+    path_sample("stairs_unremovable",
+                "a tower of 3 between two temporary steps, 1 1+1 3 1+1 1: built 1-2-3-2-1, but "
+                "taking a step opens a drop of 2 beside the tower",
+                [[1, 1, 3, 1, 1]], [(x, 0) for x in range(5)], temporary=[[0, 1, 0, 1, 0]],
+                removal=[[(x, 0) for x in range(5)]], leaves=[None]),
+    Sample("branch_handover_unsafe",
+           "a branching build with a staircase: a robot can leave down the short branch "
+           "holding a block while the tower is unfinished, and switch to removal too early",
+           [[0, 1, 0, 0], [1, 1, 1, 3], [0, 0, 1, 3], [0, 0, 1, 0]], "graph", (0, 1),
+           [((0, 1), (1, 1)), ((1, 1), (1, 0)), ((1, 1), (2, 1)), ((2, 1), (3, 1)),
+            ((3, 1), (3, 2)), ((3, 2), (2, 2)), ((2, 2), (2, 3))],
+           temporary=[[0, 0, 0, 0], [0, 0, 1, 0], [0, 0, 1, 0], [0, 0, 0, 0]],
+           removal=[[(1, 1), (2, 1), (2, 2), (2, 3)]], leaves=[(2, 1)]),
+]
+FIXTURES_DIR = HERE.parent.parent / "tests" / "data" / "staircases"
 
 
 def hmap_text(sample: Sample) -> str:
@@ -177,13 +184,16 @@ def json_text(doc: dict[str, object]) -> str:
                     text) + "\n"
 
 
-def main(out_dir: Path = HERE) -> int:
-    for sample in SAMPLES:
-        (out_dir / f"{sample.name}.hmap").write_text(hmap_text(sample), encoding="utf-8")
-        (out_dir / f"{sample.name}.structpath.json").write_text(json_text(document(sample)),
-                                                                 encoding="utf-8")
+def main(out_dir: Path = HERE, fixtures_dir: Path = FIXTURES_DIR) -> int:
+    for folder, samples in ((out_dir, SAMPLES), (fixtures_dir, FIXTURES)):
+        folder.mkdir(parents=True, exist_ok=True)
+        for sample in samples:
+            (folder / f"{sample.name}.hmap").write_text(hmap_text(sample), encoding="utf-8")
+            (folder / f"{sample.name}.structpath.json").write_text(
+                json_text(document(sample)), encoding="utf-8")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE))
+    sys.exit(main(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE,
+                  Path(sys.argv[2]) if len(sys.argv) > 2 else FIXTURES_DIR))

@@ -15,7 +15,6 @@ from termesc.verify import verify as verify_document
 from termesc.verify.document import placed_in_file
 from termesc.verify.removal import HANDOVERS
 
-
 #: Robot events of an explicit-robot witness printed in the text report (the end of it).
 EVENTS_SHOWN = 15
 

@@ -52,8 +52,11 @@ def simulate(
     for a long time, or after ``max_steps`` steps (by default a generous multiple of what one
     robot alone needs). ``frame_every=k`` records a :class:`Frame` every k steps and at the end;
     ``progress(blocks_placed, blocks_expected)`` is called every 1024 steps and at the end. The
-    same arguments always give the same report. Raises ``InputError`` (E403) when the
-    document does not fit together, or :class:`UsageError` (E503) for a bad parameter.
+    same arguments always give the same report. A document with a removal plan (format 1.1)
+    runs build, hand-over and removal (:mod:`termesc.simulate.removal`): the report's
+    ``removal`` then gives build, removal and total steps and the premature switches seen.
+    Raises ``InputError`` (E403) when the document does not fit together, or
+    :class:`UsageError` (E503) for a bad parameter.
     """
     for name, value, least in (("robots", robots, 1), ("cache_distance_steps",
                                                        cache_distance_steps, 1)):
@@ -67,5 +70,11 @@ def simulate(
     if frame_every is not None and (not isinstance(frame_every, int) or frame_every < 1):
         raise UsageError("E503", f"frame_every must be a positive integer, not {frame_every!r}")
     world = build_world(document)
+    if world.removal is not None:
+        from termesc.simulate.removal import run_with_removal
+
+        return run_with_removal(world, robots=robots, cache_distance_steps=cache_distance_steps,
+                                seed=seed, max_steps=max_steps, frame_every=frame_every,
+                                progress=progress)
     return run(world, robots=robots, cache_distance_steps=cache_distance_steps, seed=seed,
                max_steps=max_steps, frame_every=frame_every, progress=progress)

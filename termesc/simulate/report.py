@@ -88,6 +88,9 @@ class SimulationReport:
     frames: list[Frame] = field(default_factory=list, compare=False)
     #: Wall-clock seconds; not part of the JSON so that reports are reproducible byte for byte.
     wall_time_s: float = field(default=0.0, compare=False)
+    #: For a structpath with a removal plan (format 1.1): build, removal and total steps,
+    #: switches and premature switches, strands (see :mod:`termesc.simulate.removal`).
+    removal: dict[str, Any] | None = None
 
     @property
     def is_clean(self) -> bool:
@@ -116,6 +119,7 @@ class SimulationReport:
             "violations": [v.to_json() for v in self.violations],
             "stuck": [s.to_json() for s in self.stuck],
             "robots": [r.to_json() for r in self.robots],
+            **({"removal": self.removal} if self.removal is not None else {}),
         }
 
     def dumps(self) -> str:
@@ -132,6 +136,13 @@ class SimulationReport:
                  f"blocks placed {self.blocks_placed}/{self.blocks_expected}; "
                  f"trips {sum(r.trips for r in self.robots)}; "
                  f"waiting steps {sum(r.waiting_steps for r in self.robots)}"]
+        if self.removal is not None:
+            rm = self.removal
+            lines.append(f"{rm['handover']} hand-over: build {rm['build_steps']} steps, removal "
+                         f"{rm['removal_steps']}, total {rm['total_steps']}; "
+                         f"{rm['blocks_removed']}/{rm['temporary_blocks']} temporary blocks "
+                         f"taken; {rm['switches']} switches, {rm['premature_switches']} "
+                         f"premature; {rm['robots_retired']}/{len(self.robots)} robots off")
         if self.violations_total:
             lines.append(f"{self.violations_total} violation(s):")
             lines.extend(f"  step {v.step}: {v.kind}: {v.message}" for v in self.violations[:10])

@@ -30,6 +30,19 @@ DIRECTIONS: tuple[Cell, ...] = ((1, 0), (0, 1), (-1, 0), (0, -1))
 
 
 @dataclass(frozen=True)
+class RemovalWorld:
+    """The removal plan of a structpath (format 1.1): the hand-over protocol, the removal paths
+    as site indices, where each leaves the build path (-1: nowhere), and the ring positions
+    robots climb onto each path from and come back to after stepping off its end."""
+
+    handover: str
+    routes: tuple[tuple[int, ...], ...]
+    leaves: tuple[int, ...]
+    entry_pos: tuple[int, ...]
+    exit_pos: tuple[int, ...]
+
+
+@dataclass(frozen=True)
 class World:
     """Everything about a structure and its structpath that does not change while robots work."""
 
@@ -54,6 +67,10 @@ class World:
     # Per site, the cumulative chances of its successors (in ``succ`` order) where the document
     # gives split probabilities (format 1.1); None where robots choose uniformly.
     cumulative: tuple[tuple[float, ...] | None, ...] = ()
+    #: permanent heights per site (without temporary blocks); the removal phase leaves these
+    permanent: tuple[int, ...] = ()
+    #: the removal plan (format 1.1), or None: the document describes the build alone
+    removal: RemovalWorld | None = None
 
     @property
     def sites(self) -> int:
@@ -94,6 +111,71 @@ def _grid(rows: Any, width: int, depth: int, where: str) -> list[list[int]]:
                 raise _fail(f"expected a non-negative integer, found {v!r}", f"{where}/{y}/{x}")
         out.append([int(v) for v in row])
     return out
+
+
+def _permanent(doc: dict[str, Any], coords: Sequence[Cell]) -> tuple[int, ...]:
+    rows = doc["structure"]["heights"]  # checked by _targets already
+    return tuple(int(rows[y][x]) for x, y in coords)
+
+
+def _removal(doc: dict[str, Any], index: dict[Cell, int], walk: Sequence[Cell],
+             ring: set[Cell]) -> RemovalWorld | None:
+    """The document's removal plan with site indices and doors; E403 where it does not fit."""
+    plan = doc.get("removal")
+    if plan is None:
+        return None
+    if not isinstance(plan, dict) or not isinstance(plan.get("paths"), list) or not plan["paths"]:
+        raise _fail("'removal' must hold a non-empty list of 'paths'", "/removal")
+    routes: list[tuple[int, ...]] = []
+    leaves: list[int] = []
+    entry_pos: list[int] = []
+    exit_pos: list[int] = []
+    first: dict[Cell, int] = {}
+    for i, c in enumerate(walk):
+        first.setdefault(c, i)
+    for k, item in enumerate(plan["paths"]):
+        where = f"/removal/paths/{k}"
+        cells = [_cell(c, f"{where}/path/{i}") for i, c in enumerate(item.get("path") or [])]
+        if not cells:
+            raise _fail("a removal path needs at least one site", f"{where}/path")
+        for i, c in enumerate(cells):
+            if c not in index:
+                raise _fail(f"removal path site {list(c)} is not a site", f"{where}/path/{i}")
+            if i and abs(c[0] - cells[i - 1][0]) + abs(c[1] - cells[i - 1][1]) != 1:
+                raise _fail(f"removal path steps {list(cells[i - 1])} -> {list(c)} are not "
+                            "4-adjacent", f"{where}/path/{i}")
+        routes.append(tuple(index[c] for c in cells))
+        leaving = item.get("leaves_from")
+        leaves.append(index.get(_cell(leaving, f"{where}/leaves_from"), -1)
+                      if leaving is not None else -1)
+        for end, towards, out in ((cells[0], cells[1:2], entry_pos),
+                                  (cells[-1], cells[-2:-1], exit_pos)):
+            door = _route_door(end, towards[0] if towards else None, ring, walk, first)
+            if door is None:
+                raise _fail(f"removal path end {list(end)} has no ground cell beside it outside "
+                            "the structure", where)
+            out.append(door)
+    return RemovalWorld(str(plan.get("handover", "barrier")), tuple(routes), tuple(leaves),
+                        tuple(entry_pos), tuple(exit_pos))
+
+
+def _route_door(end: Cell, towards: Cell | None, ring: set[Cell], walk: Sequence[Cell],
+                first: dict[Cell, int]) -> int | None:
+    """The walk position robots climb on at (or come back to beside) a removal path's end:
+    straight on from the path where that cell is on the ring, else the first ring cell beside
+    it; a cell off the pruned walk (a dead end) maps to the nearest walk cell."""
+    x, y = end
+    options: list[Cell] = []
+    if towards is not None:
+        options.append((x - (towards[0] - x), y - (towards[1] - y)))
+    options += [(x + dx, y + dy) for dx, dy in DIRECTIONS]
+    door = next((c for c in options if c in ring), None)
+    if door is None:
+        return None
+    if door in first:
+        return first[door]
+    return min(range(len(walk)), key=lambda i: abs(walk[i][0] - door[0]) + abs(walk[i][1]
+                                                                                - door[1]))
 
 
 def _targets(doc: dict[str, Any]) -> tuple[str, list[list[int]], int, int]:
@@ -279,12 +361,14 @@ def build_world(doc: dict[str, Any]) -> World:
                     + ("climb onto it" if role == "entry" else "step off it"), where)
     tour, entry_pos, exit_pos = placed
     cumulative = _cumulative_chances(doc.get("probabilities"), index, succ_sets)
+    removal = _removal(doc, index, tour, set(full))
     return World(
         name=name, kind=str(doc.get("kind", "graph")), width=width, depth=depth, coords=coords,
         index=index, target=target, succ=tuple(tuple(s) for s in succ_sets),
         pred=tuple(tuple(p) for p in pred_sets), topo=tuple(topo), entry=entry, exits=exits,
         opposite=opposite, tour=tuple(tour), entry_ground_pos=entry_pos,
-        exit_ground_pos=exit_pos, cumulative=cumulative,
+        exit_ground_pos=exit_pos, cumulative=cumulative, permanent=_permanent(doc, coords),
+        removal=removal,
     )
 
 

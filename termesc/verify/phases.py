@@ -206,7 +206,9 @@ class _Explorer:
                 occupied.add(model.routes[a][b])
             elif kind == "away":
                 building = True
-        complete = list(model.full) == h
+        # a switch is premature while the build has never been complete: before any block is
+        # taken the heights only grow, and removal starts only after a switch
+        complete = taken or list(model.full) == h
         sites = model.sites
         seen_here = [int(h[i] > model.permanent[i]) for i in range(len(h))]
         done: set[int] = set()
