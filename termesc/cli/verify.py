@@ -69,9 +69,9 @@ def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False)
                              f"{steps}")
             if v.events is not None:
                 shown = v.events[-EVENTS_SHOWN:]
-                more = (f"; the last {len(shown)} shown, --json has them all"
+                tail = (f"; the last {len(shown)} shown, --json has them all"
                         if len(shown) < len(v.events) else "")
-                lines.append(f"    witness ({len(v.events)} robot events from the start{more}):")
+                lines.append(f"    witness ({len(v.events)} robot events from the start{tail}):")
                 lines.extend(f"      {event}" for event in shown)
         for code, more in sorted(report.omitted.items()):
             lines.append(f"  ... and {more} more error[{code}]")

@@ -208,7 +208,7 @@ class _Explorer:
                 building = True
         # a switch is premature while the build has never been complete: before any block is
         # taken the heights only grow, and removal starts only after a switch
-        complete = taken or list(model.full) == h
+        complete = bool(taken) or list(model.full) == h
         sites = model.sites
         seen_here = [int(h[i] > model.permanent[i]) for i in range(len(h))]
         done: set[int] = set()
