@@ -97,6 +97,12 @@ def _compile(structure: Structure, time_limit_s: float) -> tuple[dict[str, Any] 
         # one worker and a fixed seed: the same samples give the same structpaths
         result = compile_structure(structure, mode="auto", time_limit_s=time_limit_s, seed=0,
                                    workers=1)
+        if result.structpath is None and structure.temporary is None:
+            # out of reach without a staircase: show the one --staircase auto places
+            placed = compile_structure(structure, mode="auto", time_limit_s=time_limit_s,
+                                       seed=0, workers=1, staircase="auto")
+            if placed.structpath is not None:
+                result = placed
     except TermescError as err:
         return None, f"not compiled: {err.render()}"
     if result.structpath is None:
@@ -114,6 +120,14 @@ def _compile(structure: Structure, time_limit_s: float) -> tuple[dict[str, Any] 
     note = (f"structpath: {sp.kind} from the `{result.engine}` engine, "
             f"{_count(len(sp.edges), 'edge')}, {_count(len(sp.exits), 'exit')}{branching} "
             "(verified)")
+    if sp.removal is not None:
+        placed_note = ""
+        if result.stats.get("staircase") == "auto":
+            placed_note = (f"`--staircase auto` placed {result.stats['temporary_blocks']} "
+                           f"temporary blocks (lower bound {result.stats['lower_bound']}), "
+                           "the grid grown to hold them; ")
+        note += (f"; {placed_note}{_count(len(sp.removal.paths), 'removal path')} (blue "
+                 f"arrows), {sp.removal.handover} hand-over")
     return doc, note
 
 
@@ -180,7 +194,10 @@ def build(samples_dir: Path, out_dir: Path, *, time_limit_s: float = COMPILE_TIM
         if doc is not None:
             write(f"{stem}.structpath.svg", picture_bytes(picture_input(doc), "svg"))
             entry.pictures.append(("structpath", f"{stem}.structpath.svg"))
-        write(f"{stem}.iso.png", picture_bytes(pic, "png", view="iso"))
+        built = pic
+        if doc is not None and structure.temporary is None and "temporary" in doc["structure"]:
+            built = picture_input(doc)  # the blocks with the staircase the compiler placed
+        write(f"{stem}.iso.png", picture_bytes(built, "png", view="iso"))
         entry.pictures.append(("blocks", f"{stem}.iso.png"))
         gallery.entries.append(entry)
     return gallery
@@ -203,7 +220,9 @@ def page(gallery: Gallery, gallery_dir_name: str = "gallery") -> str:
         "In a structpath picture every edge is an arrow; the red arrow enters from the ground "
         "at the entry (red dot, the marker block) and leaves at each exit (ring); split sites "
         "are framed green and merge sites blue, as in Fig. 6; temporary blocks are hatched in "
-        "the top view and blue in the block view.",
+        "the top view and blue and hatched in the block view; a removal path (structpath "
+        "format 1.1) is drawn in blue beside the build path, as in Fig. 7A. A sample out of "
+        "reach without a staircase is shown with the one `--staircase auto` places.",
         "",
     ]
     for entry in gallery.entries:

@@ -124,8 +124,15 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
         elif not as_json:
             click.echo(text, nl=False)
         sp = result.structpath
-        click.echo(f"{file}: {sp.kind} over {structure.site_count} sites found by "
-                   f"{result.engine} in {result.seconds:.3f} s, verified"
+        grown = ""
+        if result.stats.get("staircase") == "auto" and result.stats.get("temporary_blocks"):
+            st = result.stats
+            grown = (f"; {st['temporary_blocks']} temporary blocks placed in "
+                     f"{st['staircases']} staircase{'s' * (st['staircases'] != 1)} (lower bound "
+                     f"{st['lower_bound']}, gap {st['gap']}), the grid now "
+                     f"{sp.structure.width} x {sp.structure.depth}")
+        click.echo(f"{file}: {sp.kind} over {sp.structure.site_count} sites found by "
+                   f"{result.engine} in {result.seconds:.3f} s, verified{grown}"
                    + (f"; written to {output}" if output else ""), err=True)
         code = EXIT_OK
     elif result.status == "infeasible":

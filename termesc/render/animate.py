@@ -116,6 +116,12 @@ def _frame_image(frame: Frame, pic: PictureInput, cell: int, palette: _Palette,
         inner = pixels[cell:-cell, cell:-cell]
         inner[::cell, :] = LINE
         inner[:, ::cell] = LINE
+    standing = heights > pic.heights  # temporary blocks in place now: hatched, as in the top view
+    if cell >= 4 and standing.any():
+        offsets = np.add.outer(np.arange(cell), np.arange(cell)) % max(3, cell // 3) == 0
+        for y, x in zip(*np.nonzero(standing), strict=True):
+            block = pixels[(y + 1) * cell:(y + 2) * cell, (x + 1) * cell:(x + 2) * cell]
+            block[offsets] = INK
     width_px, height_px = gif_size(pic.width, pic.depth, cell)
     full = np.full((height_px, width_px), BG, dtype=np.uint8)
     full[HEADER_PX:, :] = pixels
@@ -148,6 +154,9 @@ def _frame_image(frame: Frame, pic: PictureInput, cell: int, palette: _Palette,
     f = font(12)
     parts = [f"step {frame.step}", f"blocks {blocks}/{total}",
              f"carrying {carrying}/{len(frame.robots)}"]
+    if pic.temporary.any():
+        parts.insert(2, f"temporary {int((heights - pic.heights).clip(min=0).sum())}/"
+                        f"{int(pic.temporary.sum())}")
     text = parts[0]
     for part in parts[1:]:
         longer = f"{text}   {part}"

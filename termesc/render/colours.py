@@ -30,6 +30,7 @@ MERGE = "#2166ac"  # Fig. 6: merge sites in blue
 ENTRY = "#b2182b"  # the entry arrow and marker
 EXIT = "#b2182b"
 HATCH = "#505050"  # temporary blocks (top view)
+REMOVAL = "#3b4cc0"  # Fig. 7A: the staircase-only (removal) path, beside the build path
 UNBUILT = "#cdcdcd"  # animation: a site with no block yet
 ROBOT_EMPTY = "#ffffff"
 ROBOT_CARRYING = "#d62728"
@@ -38,6 +39,7 @@ ROBOT_CARRYING = "#d62728"
 ISO_PERMANENT: tuple[str, str, str] = ("#e6c89a", "#c49a63", "#9c7443")
 ISO_TEMPORARY: tuple[str, str, str] = ("#a9cdf0", "#6f9fd3", "#4a77ad")
 ISO_EDGE = "#4d3a22"
+ISO_HATCH = "#2f4f7a"  # lines across temporary faces
 ISO_GROUND = "#ececec"
 
 

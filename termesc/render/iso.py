@@ -1,4 +1,5 @@
-"""Isometric block view (PNG): permanent and temporary blocks in different colours.
+"""Isometric block view (PNG): permanent and temporary blocks in different colours, the
+temporary ones hatched as in the top view.
 
 Columns are drawn back to front (painter's order on ``x + y``); each column is three faces (top,
 front, side) split where temporary blocks start, not one polygon per block, and a side face is
@@ -76,6 +77,7 @@ def iso_image(pic: PictureInput, cell_px: int | None = None) -> Image.Image:
     rgb = {name: tuple(c.hex_to_rgb(v) for v in faces)
            for name, faces in (("p", c.ISO_PERMANENT), ("t", c.ISO_TEMPORARY))}
     edge = c.hex_to_rgb(c.ISO_EDGE)
+    hatch = c.hex_to_rgb(c.ISO_HATCH)
     seams = zpx >= SEAMS_MIN_PX
     padded = np.zeros((d + 2, w + 2), dtype=np.int64)
     padded[1:-1, 1:-1] = target
@@ -99,6 +101,8 @@ def iso_image(pic: PictureInput, cell_px: int | None = None) -> Image.Image:
                     quad = [pt(x + 1, y + 1, z0), pt(x + 1, y, z0), pt(x + 1, y, z1),
                             pt(x + 1, y + 1, z1)]
                 draw.polygon(quad, fill=rgb[key][face], outline=edge)
+                if key == "t":
+                    _hatch(draw, quad, hatch)
             if seams:
                 for z in range(lo + 1, top):
                     if face == 1:
@@ -106,6 +110,21 @@ def iso_image(pic: PictureInput, cell_px: int | None = None) -> Image.Image:
                     else:
                         draw.line([pt(x + 1, y + 1, z), pt(x + 1, y, z)], fill=edge)
         key = "t" if top > p else "p"
-        draw.polygon([pt(x, y, top), pt(x + 1, y, top), pt(x + 1, y + 1, top),
-                      pt(x, y + 1, top)], fill=rgb[key][0], outline=edge)
+        quad = [pt(x, y, top), pt(x + 1, y, top), pt(x + 1, y + 1, top), pt(x, y + 1, top)]
+        draw.polygon(quad, fill=rgb[key][0], outline=edge)
+        if key == "t":
+            _hatch(draw, quad, hatch)
     return image
+
+
+def _hatch(draw: ImageDraw.ImageDraw, quad: list[tuple[float, float]],
+           colour: tuple[int, int, int]) -> None:
+    """Four lines across a face, parallel to its diagonal from corner 1 to corner 3."""
+    q0, q1, q2, q3 = quad
+
+    def lerp(p: tuple[float, float], q: tuple[float, float], f: float) -> tuple[float, float]:
+        return (p[0] + (q[0] - p[0]) * f, p[1] + (q[1] - p[1]) * f)
+
+    for f in (0.4, 0.8):
+        draw.line([lerp(q0, q1, f), lerp(q0, q3, f)], fill=colour)
+        draw.line([lerp(q2, q1, f), lerp(q2, q3, f)], fill=colour)

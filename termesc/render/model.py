@@ -43,6 +43,8 @@ class PictureInput:
     exits: tuple[Site, ...]
     edges: tuple[Edge, ...]
     engine: str | None = None
+    #: removal paths of a format 1.1 structpath (sites in walking order), drawn as Fig. 7A
+    removal_paths: tuple[tuple[Site, ...], ...] = ()
 
     @property
     def target(self) -> IntArray:
@@ -176,6 +178,16 @@ def _from_document(doc: dict[str, Any]) -> PictureInput:
     compiler = doc.get("compiler")
     engine = compiler.get("engine") if isinstance(compiler, dict) else None
     name = struct.get("name")
+    routes: list[tuple[Site, ...]] = []
+    removal = doc.get("removal")
+    items = removal.get("paths") if isinstance(removal, dict) else None
+    for k, item in enumerate(items if isinstance(items, list) else []):
+        raw = item.get("path") if isinstance(item, dict) else None
+        if not isinstance(raw, list):
+            raise _fail(f"removal.paths[{k}] needs a path", where=f"removal.paths[{k}]")
+        routes.append(tuple(_on_grid(_site(s, f"removal.paths[{k}].path[{i}]"), shape,
+                                     f"removal.paths[{k}].path[{i}]")
+                            for i, s in enumerate(raw)))
     return PictureInput(
         name=name if isinstance(name, str) else "structpath",
         heights=heights,
@@ -185,6 +197,7 @@ def _from_document(doc: dict[str, Any]) -> PictureInput:
         exits=exits,
         edges=tuple(edges),
         engine=engine if isinstance(engine, str) else None,
+        removal_paths=tuple(routes),
     )
 
 

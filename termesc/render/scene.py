@@ -15,7 +15,9 @@ so the legend fits; a narrower grid is centred.
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from termesc.render import colours as c
@@ -228,6 +230,8 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
                            _arrow_colour(pic, a, b, quiet=cell < BORDERS_MIN_CELL_PX),
                            arrow_px, head_px))
 
+    items.extend(_removal_arrows(pic, centre, cell, arrow_px, head_px))
+
     outside = pic.outside()
     ground_px = max(1.5, round(cell / 10, 2))
     ground_head = max(3.0, round(cell * 0.28, 2))
@@ -258,6 +262,23 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
 
     items.extend(_legend(pic, width_px, (pic.depth + 2) * cell, splits, merges))
     return Scene(width_px, height_px, c.BACKGROUND, tuple(items))
+
+
+def _removal_arrows(pic: PictureInput, centre: Callable[[Site], tuple[float, float]],
+                    cell: int, width_px: float, head_px: float) -> list[Item]:
+    """The removal paths as in Fig. 7A: arrows in a second colour, shifted to the right of
+    their direction so that they stand beside the build path's arrows on the shared lanes."""
+    items: list[Item] = []
+    shift = 0.22 * cell
+    for route in pic.removal_paths:
+        for a, b in itertools.pairwise(route):
+            (ax, ay), (bx, by) = centre(a), centre(b)
+            dx, dy = (bx - ax) / cell, (by - ay) / cell
+            nx, ny = -dy * shift, dx * shift  # to the right on the page (y grows downwards)
+            items.append(Arrow(_round(ax + dx * cell * 0.2 + nx), _round(ay + dy * cell * 0.2 + ny),
+                               _round(bx - dx * cell * 0.2 + nx), _round(by - dy * cell * 0.2 + ny),
+                               c.REMOVAL, width_px, head_px, cls="removal"))
+    return items
 
 
 def _arrow_colour(pic: PictureInput, a: Site, b: Site, quiet: bool = False) -> str:
@@ -339,6 +360,8 @@ def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[S
     temp_count = int(pic.temporary.sum())
     if temp_count:
         keys.append(("temporary", f"temporary ({temp_count})"))
+    if pic.removal_paths:
+        keys.append(("removal", "removal path"))
     for kind, text in keys:
         if kind == "entry":
             items.append(Circle(x + 6, key_y, 4, c.ENTRY, cls="legend"))
@@ -347,6 +370,8 @@ def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[S
         elif kind in ("split", "merge"):
             items.append(Rect(x + 1, key_y - 5, 10, 10, None,
                               c.SPLIT if kind == "split" else c.MERGE, 2.5, cls="legend"))
+        elif kind == "removal":
+            items.append(Arrow(x, key_y, x + 12, key_y, c.REMOVAL, 2.0, 5.0, cls="legend"))
         else:
             items.append(Rect(x, key_y - 6, 12, 12, c.GRID_EMPTY, c.GRID_LINE, 1, cls="legend"))
             items.append(Hatch(x, key_y - 6, 12, 12, c.HATCH, 3.0, cls="legend"))

@@ -168,7 +168,8 @@ def compile_auto(structure: Structure, options: CompileOptions, build: Build
                   "staircases": len(stairs), "grid": [sp.structure.width, sp.structure.depth],
                   "offset": list(offset)})
     engine = sp.compiler.engine if sp.compiler is not None else "scaffold"
-    return CompileResult("found", sp, "", f"scaffold+{engine}", [*first.tried, "scaffold"],
+    name = engine if engine == "scaffold" else f"scaffold+{engine}"
+    return CompileResult("found", sp, "", name, [*first.tried, "scaffold"],
                          time.perf_counter() - start, stats)
 
 
