@@ -12,6 +12,7 @@ buildable and removable?", answered with a structpath or a reason.
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -43,6 +44,9 @@ Build = Callable[[Structure, "CompileOptions"], "CompileResult"]
 MAX_BUILD_ATTEMPTS = 400
 #: Time one attempt may give the path engines (the standard path needs none).
 ATTEMPT_TIME_S = 3.0
+#: With several parts out of reach, this many candidates per part are ranked by how many
+#: parts they bring within reach.
+SCORED_CANDIDATES = 120
 
 
 @dataclass
@@ -194,40 +198,40 @@ class _Search:
                 return found
         return None
 
-    def _shift(self, s: Site) -> Site:
-        return (s[0] + self.grid.margin, s[1] + self.grid.margin)
+    def _all_in(self, reached: np.ndarray, part: Any) -> bool:
+        m = self.grid.margin
+        return all(bool(reached[y + m, x + m]) for x, y in part.sites)
 
     def _extend(self, placed: list[Staircase]
                 ) -> tuple[Structpath, list[Staircase], Site] | None:
         perm, temp = with_staircases(self.grid, placed)
         reached = walkable_reach(perm, temp)
-        left = [p for p in self.parts if any(self._shift(s) not in reached for s in p.sites)]
+        left = [p for p in self.parts if not self._all_in(reached, p)]
         if not left:
             return self._try(placed, perm, temp)
         used = {c for s in placed for c in s.cells}
-        scored: list[tuple[int, int, int, Staircase]] = []
-        for stair in candidates(self.grid, left[0], self.grid.p, used, self.max_turns):
-            if time.perf_counter() >= self.deadline:
-                return None
-            if not _lanes_removable(self.grid, stair):
-                continue
-            p2, t2 = with_staircases(self.grid, [*placed, stair])
-            now = walkable_reach(p2, t2)
-            served = [all(self._shift(s) in now for s in part.sites) for part in left]
-            if not served[0]:
-                continue
-            ends = 0
-            if all(served):
-                # a single path has two ends: lane feet must pair up with other sites
-                ends = dead_ends(p2 + t2)
-                if ends > 2:
-                    continue
-            # a staircase that brings other parts within reach too saves one
-            scored.append((stair.blocks, ends, -sum(served), stair))
-        scored.sort(key=lambda item: item[:3])
-        for *_, stair in scored:
+        options = (s for s in candidates(self.grid, left[0], self.grid.p, used, self.max_turns)
+                   if _feet_on_ground(self.grid, s))
+        if len(left) > 1:
+            # a staircase that brings other parts within reach too saves one: try those first
+            scored = []
+            for stair in itertools.islice(options, SCORED_CANDIDATES):
+                p2, t2 = with_staircases(self.grid, [*placed, stair])
+                now = walkable_reach(p2, t2)
+                scored.append((stair.blocks, -sum(self._all_in(now, part) for part in left),
+                               stair))
+            scored.sort(key=lambda item: item[:2])
+            options = (stair for *_, stair in scored)
+        for stair in options:
             if time.perf_counter() >= self.deadline or self.attempts >= MAX_BUILD_ATTEMPTS:
                 return None
+            p2, t2 = with_staircases(self.grid, [*placed, stair])
+            now = walkable_reach(p2, t2)
+            served = [self._all_in(now, part) for part in left]
+            # a single path has two ends: when this staircase completes the reach, its lane
+            # feet must pair up with other sites
+            if not served[0] or (all(served) and dead_ends(p2 + t2) > 2):
+                continue
             found = self._extend([*placed, stair])
             if found is not None:
                 return found
@@ -272,13 +276,18 @@ class _Search:
         return checked.structpath, local, offset
 
 
-def _lanes_removable(grid: Grid, stair: Staircase) -> bool:
-    """Quick check that a staircase on the ground can come down along its own two lanes."""
+def _feet_on_ground(grid: Grid, stair: Staircase) -> bool:
+    """A staircase on the ground comes down along its own two lanes (up one, down the other:
+    R0-R3 hold by construction) when both feet have ground beside them to step onto."""
     if stair.base != 0:
         return True  # its removal path also crosses the base; decided after the build path
-    perm, temp = with_staircases(grid, [stair])
-    structure = Structure(heights=perm, temporary=temp)
-    return first_problem(structure, stair.up + stair.down) is None
+    cells = set(stair.cells)
+    for foot in (stair.up[0], stair.down[-1]):
+        x, y = foot
+        if not any(grid.inside(n) and grid.ground[n[1], n[0]] and n not in cells
+                   for n in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1))):
+            return False
+    return True
 
 
 def _standard_structpath(structure: Structure, stairs: list[Staircase],

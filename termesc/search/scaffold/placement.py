@@ -288,19 +288,43 @@ def dead_ends(full: IntArray) -> int:
     return int(((core > 0) & (count <= 1)).sum())
 
 
-def walkable_reach(permanent: IntArray, temporary: IntArray) -> set[Site]:
-    """Sites robots can walk to from the ground over the full heights."""
-    structure = Structure(heights=permanent, temporary=temporary)
-    full = structure.target
-    seen = set(structure.entry_candidates)
-    queue = deque(seen)
-    while queue:
-        s = queue.popleft()
-        for n in structure.neighbours(s):
-            if n not in seen and abs(int(full[n[1], n[0]]) - int(full[s[1], s[0]])) <= 1:
-                seen.add(n)
-                queue.append(n)
-    return seen
+def walkable_reach(permanent: IntArray, temporary: IntArray) -> npt.NDArray[np.bool_]:
+    """Per cell: can robots walk there from the ground over the full heights? (a flood from
+    the height-1 sites beside the ground, across steps of at most 1, whole-array per step)."""
+    full = np.pad(permanent + temporary, 1)
+    site = full > 0
+    outside = np.zeros_like(site)
+    outside[0, :] = outside[-1, :] = outside[:, 0] = outside[:, -1] = True
+    empty = ~site
+    while True:  # empty cells joined to the border
+        grown = outside.copy()
+        grown[1:, :] |= outside[:-1, :]
+        grown[:-1, :] |= outside[1:, :]
+        grown[:, 1:] |= outside[:, :-1]
+        grown[:, :-1] |= outside[:, 1:]
+        grown &= empty
+        if (grown == outside).all():
+            break
+        outside = grown
+    beside = np.zeros_like(site)
+    beside[1:, :] |= outside[:-1, :]
+    beside[:-1, :] |= outside[1:, :]
+    beside[:, 1:] |= outside[:, :-1]
+    beside[:, :-1] |= outside[:, 1:]
+    seen = site & beside & (full == 1)
+    # steps of at most 1 between a site and its neighbour below / above / right / left
+    down = site[1:, :] & site[:-1, :] & (np.abs(full[1:, :] - full[:-1, :]) <= 1)
+    right = site[:, 1:] & site[:, :-1] & (np.abs(full[:, 1:] - full[:, :-1]) <= 1)
+    while True:
+        grown = seen.copy()
+        grown[1:, :] |= seen[:-1, :] & down
+        grown[:-1, :] |= seen[1:, :] & down
+        grown[:, 1:] |= seen[:, :-1] & right
+        grown[:, :-1] |= seen[:, 1:] & right
+        if (grown == seen).all():
+            found: npt.NDArray[np.bool_] = seen[1:-1, 1:-1]
+            return found
+        seen = grown
 
 
 def why_not(structure: Structure, found: Reach) -> str | None:
