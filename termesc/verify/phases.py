@@ -179,6 +179,8 @@ class _Explorer:
         self.wait_for_all = protocol == "barrier"
         self.temporary_only = protocol != "literal"
         self.route_index = [{s: i for i, s in enumerate(route)} for route in model.routes]
+        #: event texts are written only when asked for (a witness): the search needs none
+        self.describe = False
         self.leaving: dict[int, list[int]] = {}
         for k, site in enumerate(model.leaves):
             if site >= 0:
@@ -210,7 +212,7 @@ class _Explorer:
         # taken the heights only grow, and removal starts only after a switch
         complete = bool(taken) or list(model.full) == h
         sites = model.sites
-        seen_here = [int(h[i] > model.permanent[i]) for i in range(len(h))]
+        perm = model.permanent
         done: set[int] = set()
         for r in robots:
             if r in done:
@@ -220,20 +222,22 @@ class _Explorer:
             if kind == "away":
                 e = model.entry
                 if e not in occupied and h[e] <= 1:
-                    yield r, codes.builder(e, 1), -1, 0, "move", \
+                    yield r, codes.builder(e, 1), -1, 0, "move", (
                         f"a builder climbs onto the entry {_site_text(sites[e])}"
+                        if self.describe else "")
             elif kind == "waiting":
                 route = model.routes[a]
                 s0 = route[0]
                 if (self.wait_for_all and building) or s0 in occupied or h[s0] > 1:
                     continue
-                yield r, codes.remover(a, 0, 0, seen_here[s0]), -1, 0, "move", \
-                    f"a remover climbs onto {_site_text(sites[s0])}, the start of removal path " \
+                yield r, codes.remover(a, 0, 0, int(h[s0] > perm[s0])), -1, 0, "move", (
+                    f"a remover climbs onto {_site_text(sites[s0])}, the start of removal path "
                     f"{a + 1}"
+                    if self.describe else "")
             elif kind == "builder":
                 yield from self._builder_moves(h, r, a, b, occupied, complete, taken)
             elif kind == "remover":
-                yield from self._remover_moves(h, r, a, b, c, seen, occupied, seen_here)
+                yield from self._remover_moves(h, r, a, b, c, seen, occupied)
 
     def _builder_moves(self, h: list[int], r: int, x: int, carrying: int, occupied: set[int],
                        complete: bool, taken: int
@@ -241,79 +245,91 @@ class _Explorer:
         model = self.model
         codes = self.codes
         sites = model.sites
-        here = _site_text(sites[x])
+        here = _site_text(sites[x]) if self.describe else ""
         succ = model.successors[x]
         if carrying and model.rule_holds(h, x):
             kind = "reattach" if taken else "attach"
             level = h[x] + 1
             if not succ:
-                yield r, OFF_BUILD, x, 1, kind, \
+                yield r, OFF_BUILD, x, 1, kind, (
                     f"a builder steps off the exit {here} and attaches block {level} there"
+                    if self.describe else "")
             for y in succ:
                 if y not in occupied:
-                    yield r, codes.builder(y, 0), x, 1, kind, \
-                        f"a builder steps to {_site_text(sites[y])} and attaches block {level} " \
+                    yield r, codes.builder(y, 0), x, 1, kind, (
+                        f"a builder steps to {_site_text(sites[y])} and attaches block {level} "
                         f"at {here}"
+                        if self.describe else "")
             return
         switch_kind = "switch" if complete else "premature"
         for y in succ:
             step = h[y] - h[x]
             if -1 <= step <= 1:
                 if y not in occupied:
-                    yield r, codes.builder(y, carrying), -1, 0, "move", \
-                        f"a builder {'with' if carrying else 'without'} a block walks {here} -> " \
+                    yield r, codes.builder(y, carrying), -1, 0, "move", (
+                        f"a builder {'with' if carrying else 'without'} a block walks {here} -> "
                         f"{_site_text(sites[y])}"
+                        if self.describe else "")
             else:
                 for k in self.leaving.get(x, ()):
                     i = self.route_index[k][x]
                     # it joins the path part-way, so this trip cannot show the path finished
-                    yield r, codes.remover(k, i, carrying, 1), -1, 0, switch_kind, \
-                        f"a builder at {here} meets a cliff to {_site_text(sites[y])} where " \
+                    yield r, codes.remover(k, i, carrying, 1), -1, 0, switch_kind, (
+                        f"a builder at {here} meets a cliff to {_site_text(sites[y])} where "
                         f"removal path {k + 1} leaves the build path, and switches to removal"
+                        if self.describe else "")
         if not succ and h[x] <= 1:
             if carrying:
-                yield r, 2, -1, 0, switch_kind, \
-                    f"a builder reaches the end of the build path at {here} still holding a " \
+                yield r, 2, -1, 0, switch_kind, (
+                    f"a builder reaches the end of the build path at {here} still holding a "
                     "block and switches to removal"
+                    if self.describe else "")
             else:
-                yield r, OFF_BUILD, -1, 0, "move", f"a builder steps off the exit {here}"
+                yield r, OFF_BUILD, -1, 0, "move", (
+                    f"a builder steps off the exit {here}"
+                    if self.describe else "")
 
     def _remover_moves(self, h: list[int], r: int, k: int, i: int, carrying: int, seen: int,
-                       occupied: set[int], seen_here: list[int]
-                       ) -> Iterator[tuple[int, int, int, int, str, str]]:
+                       occupied: set[int]) -> Iterator[tuple[int, int, int, int, str, str]]:
         model = self.model
         codes = self.codes
         sites = model.sites
         route = model.routes[k]
         x = route[i]
-        here = _site_text(sites[x])
+        here = _site_text(sites[x]) if self.describe else ""
         floor = model.permanent[x] if self.temporary_only else 0
         if i == len(route) - 1:
             if h[x] > 1:
                 return
             if not carrying and h[x] > floor:
-                yield r, 2 + k, x, -1, "take", \
+                yield r, 2 + k, x, -1, "take", (
                     f"a remover steps off {here} and takes its top block (now {h[x] - 1})"
+                    if self.describe else "")
             elif carrying or seen:
-                yield r, 2 + k, -1, 0, "move", f"a remover steps off {here}"
+                yield r, 2 + k, -1, 0, "move", (
+                    f"a remover steps off {here}"
+                    if self.describe else "")
             else:
                 nxt = 2 + k + 1 if k + 1 < len(model.routes) else RETIRED
                 what = "retires" if nxt == RETIRED else f"moves on to removal path {k + 2}"
-                yield r, nxt, -1, 0, "move", \
+                yield r, nxt, -1, 0, "move", (
                     f"a remover steps off {here}, saw no temporary block and {what}"
+                    if self.describe else "")
             return
         y = route[i + 1]
         if y in occupied or abs(h[y] - h[x]) > 1:
             return
-        there = _site_text(sites[y])
-        seen_next = seen | seen_here[y]
+        there = _site_text(sites[y]) if self.describe else ""
+        seen_next = seen | int(h[y] > model.permanent[y])
         if not carrying and h[x] > h[y] and h[x] > floor:
-            yield r, codes.remover(k, i + 1, 1, seen_next), x, -1, "take", \
-                f"a remover steps down {here} -> {there} and takes the top block of {here} " \
+            yield r, codes.remover(k, i + 1, 1, seen_next), x, -1, "take", (
+                f"a remover steps down {here} -> {there} and takes the top block of {here} "
                 f"(now {h[x] - 1})"
+                if self.describe else "")
         else:
-            yield r, codes.remover(k, i + 1, carrying, seen_next), -1, 0, "move", \
+            yield r, codes.remover(k, i + 1, carrying, seen_next), -1, 0, "move", (
                 f"a remover {'with' if carrying else 'without'} a block walks {here} -> {there}"
+                if self.describe else "")
 
     # -- classification -------------------------------------------------------------------------
     def stranded(self, h: Sequence[int], robots: tuple[int, ...]) -> str | None:
@@ -370,6 +386,19 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
     queue = deque([0])
     del radix
 
+    def described(state_id: int, code: int, new: int) -> str:
+        """The text of one robot's event from a state (texts are not kept while searching)."""
+        state = states[state_id]
+        ex.describe = True
+        try:
+            for r, nxt, _site, _change, _kind, text in ex.moves(list(state[:n]), state[n + 1:],
+                                                                 state[n]):
+                if r == code and nxt == new:
+                    return text
+        finally:
+            ex.describe = False
+        return "?"
+
     def witness(state_id: int, last: str | None = None) -> list[str]:
         chain = []
         while state_id > 0:
@@ -403,8 +432,9 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
         robots_now = state[n + 1:]
         if all(r == RETIRED for r in robots_now) and tuple(h) == goal:
             goals.append(sid)
-        for r, new, site, change, kind, text in ex.moves(h, robots_now, taken):
+        for r, new, site, change, kind, _ in ex.moves(h, robots_now, taken):
             if kind == "premature":
+                text = described(sid, r, new)
                 short = [i for i in range(n) if h[i] < model.full[i]]
                 return violation("E618", f"{text} while {len(short)} sites "
                                  "are unfinished", short[:8], sid, text)
@@ -417,6 +447,7 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
                     level = h2[site]
                     for a, b in model.opposite[site]:
                         if h2[a] >= level and h2[b] >= level:
+                            text = described(sid, r, new)
                             return violation("E609", f"{text}, between "
                                              f"{_site_text(model.sites[a])} and "
                                              f"{_site_text(model.sites[b])}, both already at "
@@ -424,6 +455,7 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
                 else:
                     taken2 = 1
                     if h2[site] < model.permanent[site]:
+                        text = described(sid, r, new)
                         return violation("E621", f"{text}, below its "
                                          f"permanent height {model.permanent[site]}", [site],
                                          sid, text)
@@ -443,7 +475,8 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
                 queue.append(nid)
                 if progress is not None and nid % PROGRESS_EVERY == 0:
                     progress(nid)
-                cut = ex.stranded(h2, tuple(rest))
+                # drops of 2 come only from taking blocks: none while nothing has been taken
+                cut = ex.stranded(h2, tuple(rest)) if taken2 else None
                 if cut is not None:
                     return violation("E619", cut, [], nid)
             src.append(sid)
@@ -478,6 +511,15 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
 
 def _event_between(ex: _Explorer, before: tuple[int, ...], after: tuple[int, ...]
                    ) -> tuple[int, int, str]:
+    ex.describe = True
+    try:
+        return _matching_event(ex, before, after)
+    finally:
+        ex.describe = False
+
+
+def _matching_event(ex: _Explorer, before: tuple[int, ...], after: tuple[int, ...]
+                    ) -> tuple[int, int, str]:
     n = len(ex.model.sites)
     h = list(before[:n])
     robots = before[n + 1:]
