@@ -175,7 +175,8 @@ def page(placement: list[dict[str, Any]], scaling: list[dict[str, Any]],
         lines.append(
             f"| {row['case']} | {row['sites']} | {blocks} | {row['lower_bound']} | "
             f"{'' if row['gap'] is None else row['gap']} | {target} | {_mark(ok)} | "
-            f"{row['seconds']:.2f} | {_mark(row['seconds'] < row['time_target_s'])} | "
+            f"{row['seconds']:.2f} | "
+            f"{_mark(row['seconds'] < row['time_target_s'] and row['status'] == 'found')} | "
             f"{sim.get('build_steps', '')} | {sim.get('removal_steps', '')} | "
             f"{sim.get('total_steps', '')} | {sim.get('extra_steps', '')} |")
     lines += [
@@ -193,6 +194,12 @@ def page(placement: list[dict[str, Any]], scaling: list[dict[str, Any]],
     for row in placement:
         if row["blocks"] is None:
             lines.append(f"- {row['case']}: {row['reason']}")
+    marked = args.marked_wall
+    lines += ["", f"The same wall with the ridge marked by hand (`samples/wall_towers.hmap`): "
+              f"{marked['blocks']} temporary blocks (target <= 40: "
+              f"{_mark(marked['blocks'] <= 40)}), compiled and verified (static rules) in "
+              f"{marked['seconds']:.2f} s. Why the placer finds nothing and the ridge costs more: "
+              "[staircases.md](staircases.md#what-does-not-work)."]
     lines += ["", "## Scaling", "",
               "| structure | sites | blocks placed | lower bound | compile s | < 30 s |",
               "|---|---|---|---|---|---|"]
@@ -231,6 +238,10 @@ def main(argv: list[str] | None = None) -> int:
     for case in TARGETS:
         print(f"placement: {case.name}", file=sys.stderr)
         placement.append(placement_row(case, args.repeats, args.robots))
+    wall = load(str(ROOT / "samples" / "wall_towers.hmap"))
+    result, seconds = timed_compile(wall, args.repeats)
+    args.marked_wall = {"blocks": wall.temporary_count, "seconds": seconds,
+                        "status": result.status}
     scaling = []
     for case in SCALING:
         print(f"scaling: {case.name}", file=sys.stderr)

@@ -131,6 +131,11 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                      f"{st['staircases']} staircase{'s' * (st['staircases'] != 1)} (lower bound "
                      f"{st['lower_bound']}, gap {st['gap']}), the grid now "
                      f"{sp.structure.width} x {sp.structure.depth}")
+            sim = st.get("simulated")
+            if sim:
+                grown += (f"; simulated with {sim['robots']} robots: build {sim['build_steps']}"
+                          f" steps, removal {sim['removal_steps']}, {sim['extra_steps']} steps "
+                          "after the last permanent block")
         click.echo(f"{file}: {sp.kind} over {sp.structure.site_count} sites found by "
                    f"{result.engine} in {result.seconds:.3f} s, verified{grown}"
                    + (f"; written to {output}" if output else ""), err=True)

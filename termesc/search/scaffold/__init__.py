@@ -47,6 +47,11 @@ ATTEMPT_TIME_S = 3.0
 #: With several parts out of reach, this many candidates per part are ranked by how many
 #: parts they bring within reach.
 SCORED_CANDIDATES = 120
+#: Placed staircases are simulated (build, hand-over, removal) for the report when the full
+#: structure has at most this many blocks: with these robots, cache distance and seed.
+SIMULATE_MAX_BLOCKS = 2_000
+SIMULATE_ROBOTS = 10
+SIMULATE_CACHE_DISTANCE = 10
 
 
 @dataclass
@@ -170,11 +175,31 @@ def compile_auto(structure: Structure, options: CompileOptions, build: Build
     blocks = sum(s.blocks for s in stairs)
     stats.update({"temporary_blocks": blocks, "gap": blocks - bound,
                   "staircases": len(stairs), "grid": [sp.structure.width, sp.structure.depth],
-                  "offset": list(offset)})
+                  "offset": list(offset), "simulated": _simulated_time(sp)})
     engine = sp.compiler.engine if sp.compiler is not None else "scaffold"
     name = engine if engine == "scaffold" else f"scaffold+{engine}"
     return CompileResult("found", sp, "", name, [*first.tried, "scaffold"],
                          time.perf_counter() - start, stats)
+
+
+def _simulated_time(sp: Structpath) -> dict[str, Any] | None:
+    """Build, removal and total steps of one simulation, and the steps after the last permanent
+    block (what the staircase adds); None for big structures (the benchmark measures those)."""
+    import json
+
+    from termesc.simulate import simulate
+    from termesc.structpath import dumps
+
+    structure = sp.structure
+    if structure.block_count + structure.temporary_count > SIMULATE_MAX_BLOCKS:
+        return None
+    report = simulate(json.loads(dumps(sp)), robots=SIMULATE_ROBOTS,
+                      cache_distance_steps=SIMULATE_CACHE_DISTANCE, seed=0)
+    removal = report.removal or {}
+    return {"robots": SIMULATE_ROBOTS, "cache_distance_steps": SIMULATE_CACHE_DISTANCE,
+            "seed": 0, "clean": report.is_clean,
+            **{k: removal.get(k) for k in ("build_steps", "removal_steps", "total_steps",
+                                           "extra_steps", "premature_switches")}}
 
 
 class _Search:
