@@ -46,6 +46,11 @@ class CompileOptions:
     workers: int = 2
     verify_exhaustive_max_blocks: int = EXHAUSTIVE_MAX_BLOCKS
     show_progress: bool = False
+    #: "build-time": search for the structpath ``robots`` robots build fastest (see
+    #: :mod:`termesc.search.optimize`); None: the first valid structpath, as fast as possible.
+    optimize: str | None = None
+    robots: int = 5
+    cache_distance: int = 10
     staircase: Staircase = "marked"
 
 
@@ -88,6 +93,15 @@ def _check_options(structure: Structure, options: CompileOptions) -> None:
     if not math.isfinite(options.time_limit_s) or options.time_limit_s <= 0:
         raise UsageError("E503", f"time limit must be a positive number of seconds, "
                                  f"not {options.time_limit_s}")
+    if options.optimize is not None:
+        from termesc.search.optimize import OBJECTIVES
+
+        if options.optimize not in OBJECTIVES:
+            raise UsageError("E503", f"unknown objective {options.optimize!r}; choose one of "
+                             f"{', '.join(OBJECTIVES)}")
+    for name, value in (("robots", options.robots), ("cache distance", options.cache_distance)):
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise UsageError("E503", f"{name} must be a positive integer, not {value!r}")
     for label, site in (("entry", options.entry), ("exit", options.exit)):
         if site is not None and site not in structure.entry_candidates:
             raise UsageError(
@@ -144,6 +158,11 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
     structure.validate()
     _check_options(structure, opts)
     start = time.perf_counter()
+    if opts.optimize is not None and (opts.staircase == "auto"
+                                      or structure.temporary is not None):
+        raise UsageError("E503", "--optimize build-time is for structures without temporary "
+                                 "blocks; a staircase needs a single build path and its "
+                                 "removal (drop --optimize or the staircase)")
     if opts.staircase == "auto":
         from termesc.search.scaffold import compile_auto
 
@@ -152,6 +171,10 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
         from termesc.search.scaffold import compile_marked
 
         result = compile_marked(structure, opts, _dispatch)
+    elif opts.optimize is not None:
+        from termesc.search.optimize import optimize_build_time
+
+        result = optimize_build_time(structure, opts)
     else:
         result = _dispatch(structure, opts)
     if result.structpath is not None:

@@ -88,9 +88,23 @@ class SimulationReport:
     frames: list[Frame] = field(default_factory=list, compare=False)
     #: Wall-clock seconds; not part of the JSON so that reports are reproducible byte for byte.
     wall_time_s: float = field(default=0.0, compare=False)
+    #: Times a robot was found stuck (``stuck`` keeps the first 1000).
+    stuck_total: int = 0
+    #: Which step loop ran ("compiled" or "python"); both give the same report.
+    implementation: str = field(default="python", compare=False)
+    #: The structpath's lower bound on completion time (termesc.simulate.bounds), JSON form.
+    lower_bound: dict[str, Any] | None = None
     #: For a structpath with a removal plan (format 1.1): build, removal and total steps,
     #: switches and premature switches, strands (see :mod:`termesc.simulate.removal`).
     removal: dict[str, Any] | None = None
+
+    @property
+    def bound_ratio(self) -> float | None:
+        """Completion time over the lower bound (1.0 is the best any run could do)."""
+        if self.completion_time_steps is None or not self.lower_bound:
+            return None
+        steps = int(self.lower_bound["steps"])
+        return self.completion_time_steps / steps if steps > 0 else None
 
     @property
     def is_clean(self) -> bool:
@@ -110,6 +124,9 @@ class SimulationReport:
             "is_finished": self.is_finished,
             "stop_reason": self.stop_reason,
             "completion_time_steps": self.completion_time_steps,
+            "lower_bound": None if self.lower_bound is None else {
+                **self.lower_bound,
+                "ratio": None if self.bound_ratio is None else round(self.bound_ratio, 4)},
             "steps_run": self.steps_run,
             "blocks_placed": self.blocks_placed,
             "blocks_expected": self.blocks_expected,
@@ -117,6 +134,7 @@ class SimulationReport:
             "parameters": self.parameters,
             "violations_total": self.violations_total,
             "violations": [v.to_json() for v in self.violations],
+            "stuck_total": self.stuck_total,
             "stuck": [s.to_json() for s in self.stuck],
             "robots": [r.to_json() for r in self.robots],
             **({"removal": self.removal} if self.removal is not None else {}),
@@ -131,6 +149,10 @@ class SimulationReport:
         k = len(self.robots)
         head = (f"finished in {self.completion_time_steps} steps" if self.is_finished
                 else f"not finished ({self.stop_reason}) after {self.steps_run} steps")
+        if self.lower_bound is not None:
+            ratio = self.bound_ratio
+            head += (f" (lower bound {self.lower_bound['steps']}"
+                     + (f", {ratio:.2f}x" if ratio is not None else "") + ")")
         lines = [f"{self.parameters.get('structure', '')}: {k} robot{'s' * (k != 1)}, "
                  f"L={self.parameters.get('cache_distance_steps')}, seed {self.seed}: {head}",
                  f"blocks placed {self.blocks_placed}/{self.blocks_expected}; "

@@ -156,16 +156,11 @@ def _big_arrays_follow_schema(document: dict[str, Any]) -> bool:
     edges = document.get("edges", [])
     if edges and (set(map(type, edges)) != {list} or set(map(len, edges)) != {2}):
         return False
-    weighted = document.get("probabilities", [])
-    if weighted:
-        if set(map(type, weighted)) != {list} or set(map(len, weighted)) != {3}:
-            return False
-        chances = [row[2] for row in weighted]
-        if not set(map(type, chances)) <= {int, float} or min(chances) <= 0 \
-                or max(chances) > 1:
-            return False
+    chances = document.get("probabilities", [])
+    if chances and (not set(map(type, chances)) <= {int, float} or min(chances) <= 0
+                    or max(chances) > 1):
+        return False
     groups = [chain.from_iterable(edges), document.get("path", []), document.get("exits", []),
-              chain.from_iterable(row[:2] for row in weighted),
               chain.from_iterable(r["path"] for r in _removal_routes(document))]
     for sites_group in groups:
         sites = list(sites_group)
@@ -223,16 +218,9 @@ def _first_bad_item(document: dict[str, Any]) -> tuple[list[str | int], str] | N
             found = _bad_site(site, [key, i])
             if found:
                 return found
-    for i, row in enumerate(document.get("probabilities", [])):
-        if type(row) is not list or len(row) != 3:
-            return ["probabilities", i], f"{row!r} is not a row [[x, y], [x, y], p]"
-        for j in (0, 1):
-            found = _bad_site(row[j], ["probabilities", i, j])
-            if found:
-                return found
-        chance = row[2]
+    for i, chance in enumerate(document.get("probabilities", [])):
         if type(chance) not in (int, float) or not 0 < chance <= 1:
-            return ["probabilities", i, 2], f"{chance!r} is not a number in (0, 1]"
+            return ["probabilities", i], f"{chance!r} is not a number in (0, 1]"
     for k, route in enumerate(_removal_routes(document)):
         for i, site in enumerate(route["path"]):
             found = _bad_site(site, ["removal", "paths", k, "path", i])
