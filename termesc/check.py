@@ -112,6 +112,8 @@ class CheckSettings:
     workers: int = 2
     #: Reader options (meshes, Minecraft, binvox); formats that use none ignore them.
     reading: ReadOptions = DEFAULTS
+    #: "auto": a design out of reach that marks no staircase gets one (compile --staircase)
+    staircase: str = "marked"
 
 
 # -- finding designs ------------------------------------------------------------------------------
@@ -399,7 +401,8 @@ def check_design(path: Path, settings: CheckSettings, *, shown_as: str | None = 
     try:
         structure = load(str(path), options=settings.reading)
         options = CompileOptions(mode=settings.mode,  # type: ignore[arg-type]
-                                 time_limit_s=settings.time_limit_s, workers=settings.workers)
+                                 time_limit_s=settings.time_limit_s, workers=settings.workers,
+                                 staircase=settings.staircase)  # type: ignore[arg-type]
         result = compile_structure(structure, options)
         verification = result.verification
         if result.structpath is not None and verification is None:

@@ -39,6 +39,8 @@ def same_run(doc: dict[str, Any], **options: Any) -> None:
 @pytest.mark.parametrize("path", SAMPLES, ids=lambda p: p.name.split(".")[0])
 def test_samples_run_the_same(path: Path) -> None:
     doc = json.loads(path.read_text(encoding="utf-8"))
+    if "removal" in doc:
+        pytest.skip("build, hand-over and removal run in simulate/removal.py, in Python only")
     for robots, cache, seed in ((1, 10, 0), (3, 1, 1), (7, 2, 2), (25, 4, 3)):
         same_run(doc, robots=robots, cache_distance_steps=cache, seed=seed, frame_every=7)
 

@@ -76,11 +76,15 @@ def _design_line(o: Any) -> str:
 @click.option("--exclude", "patterns", multiple=True, metavar="GLOB",
               help="Skip files in the folders searched that match GLOB (path below the folder, "
                    "or file name); may be repeated.")
+@click.option("--staircase", type=click.Choice(["marked", "auto"]), default="marked",
+              show_default=True,
+              help="auto: a design out of reach that marks no temporary staircase passes when "
+                   "compile --staircase auto can place one.")
 @report_errors
 @reader_options
 def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: Path | None,
           sarif_path: Path | None, github: bool, as_json: bool,
-          patterns: tuple[str, ...], reading: ReadOptions) -> None:
+          patterns: tuple[str, ...], staircase: str, reading: ReadOptions) -> None:
     """Check that every design in PATHS is buildable (for CI).
 
     PATHS are files, or folders searched recursively. Each design is loaded, compiled and
@@ -125,7 +129,8 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
     if not designs:
         raise InputError("E003", "no design files found (no reader recognises any file here)",
                          path=", ".join(p.as_posix() for p in paths))
-    settings = CheckSettings(mode=mode, time_limit_s=time_limit_s, reading=reading)
+    settings = CheckSettings(mode=mode, time_limit_s=time_limit_s, reading=reading,
+                             staircase=staircase)
     outcomes = []
     interrupted = False
     try:

@@ -82,9 +82,9 @@ class _Progress:
                    "output stays deterministic).")
 @click.option("--staircase", type=click.Choice(["marked", "auto"]), default="marked",
               show_default=True,
-              help="Temporary staircases: use the blocks the file marks, or place the fewest "
-                   "that make the permanent structure buildable and removable (the grid grows "
-                   "to hold them).")
+              help="Temporary staircases: only the blocks the file marks, or, where it marks "
+                   "none and parts are out of reach, place the fewest that make it buildable "
+                   "and removable (the grid grows to hold them).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print a machine-readable summary on stdout (the structpath needs -o).")
 @click.option("--format", "fmt", default=None, help="Input format (default: detected).")

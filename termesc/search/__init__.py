@@ -158,12 +158,11 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
     structure.validate()
     _check_options(structure, opts)
     start = time.perf_counter()
-    if opts.optimize is not None and (opts.staircase == "auto"
-                                      or structure.temporary is not None):
+    if opts.optimize is not None and structure.temporary is not None:
         raise UsageError("E503", "--optimize build-time is for structures without temporary "
                                  "blocks; a staircase needs a single build path and its "
                                  "removal (drop --optimize or the staircase)")
-    if opts.staircase == "auto":
+    if structure.temporary is None and opts.staircase == "auto":
         from termesc.search.scaffold import compile_auto
 
         result = compile_auto(structure, opts, _dispatch)

@@ -1,10 +1,10 @@
 """Temporary staircases (Sec. VI): the marked ones made removable, and new ones placed.
 
-``staircase="marked"`` (the default) compiles the full target (permanent plus the temporary
-blocks the file marks) and adds removal paths (:mod:`termesc.search.scaffold.removal`);
-``staircase="auto"`` drops any marked blocks, and where parts of the permanent structure are out
-of reach places the fewest temporary blocks that make it buildable and removable
-(:mod:`termesc.search.scaffold.placement`).
+A structure with temporary blocks (the file marks them) is compiled over the full target
+(permanent plus temporary) with removal paths (:mod:`termesc.search.scaffold.removal`). With
+``staircase="auto"`` a structure with none, whose permanent structure has parts out of reach,
+gets the fewest temporary blocks that make it buildable and removable
+(:mod:`termesc.search.scaffold.placement`); marked blocks are always kept.
 
 :func:`check_scaffold` is the reusable question "these temporary blocks on this structure:
 buildable and removable?", answered with a structpath or a reason.
