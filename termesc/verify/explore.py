@@ -27,7 +27,7 @@ explicit stack, which is the witness.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from termesc.structure import Site
@@ -91,22 +91,31 @@ class Model:
         heights[self.entry] = 1
         return heights
 
-    def may_attach(self, heights: list[int], i: int) -> bool:
+    def may_attach(self, heights: Sequence[int], i: int) -> bool:
         """The robot rule of docs/robot-model.md at site ``i``."""
-        level = heights[i]
-        if level >= self.target[i]:
+        return attach_rule(heights, i, self.target, self.successors, self.predecessors)
+
+
+def attach_rule(heights: Sequence[int], i: int, target: Sequence[int],
+                successors: Sequence[Sequence[int]], predecessors: Sequence[Sequence[int]]
+                ) -> bool:
+    """The attachment rule at site ``i``: ``h[i] < t[i]``; every successor at ``h[i]`` (the
+    ground beyond an exit counts as one at 0); every predecessor at ``h[i] + 1`` or finished
+    at ``h[i]``."""
+    level = heights[i]
+    if level >= target[i]:
+        return False
+    succ = successors[i]
+    if not succ and level != 0:
+        return False
+    for j in succ:
+        if heights[j] != level:
             return False
-        succ = self.successors[i]
-        if not succ and level != 0:
+    for p in predecessors[i]:
+        hp = heights[p]
+        if hp != level + 1 and not (hp == level == target[p]):
             return False
-        for j in succ:
-            if heights[j] != level:
-                return False
-        for p in self.predecessors[i]:
-            hp = heights[p]
-            if hp != level + 1 and not (hp == level == self.target[p]):
-                return False
-        return True
+    return True
 
 
 def explore(parsed: ParsedStructpath, *, max_states: int = 1_000_000,

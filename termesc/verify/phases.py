@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 from termesc.structure import Site
 from termesc.verify.document import ParsedStructpath
+from termesc.verify.explore import attach_rule
 from termesc.verify.report import RULES, Violation
 
 #: Hand-over protocols the explorer (and the simulator) know.
@@ -105,20 +106,7 @@ class PhaseModel:
 
     def rule_holds(self, h: Sequence[int], x: int) -> bool:
         """The attachment rule of docs/robot-model.md at site ``x`` over the full target."""
-        level = h[x]
-        if level >= self.full[x]:
-            return False
-        succ = self.successors[x]
-        if not succ and level != 0:
-            return False
-        for y in succ:
-            if h[y] != level:
-                return False
-        for p in self.predecessors[x]:
-            hp = h[p]
-            if hp != level + 1 and not (hp == level == self.full[p]):
-                return False
-        return True
+        return attach_rule(h, x, self.full, self.successors, self.predecessors)
 
 
 @dataclass(frozen=True)
@@ -549,20 +537,28 @@ def _csr(count: int, src: array[int], dst: array[int]) -> tuple[list[int], list[
 
 def _backward_reach(count: int, src: array[int], dst: array[int], goals: list[int]
                     ) -> bytearray:
-    """Which states can still reach a goal state (backward search over the edges)."""
+    """Which states can still reach a goal state (a search over the edges reversed)."""
     back, ptr = _csr(count, dst, src)
-    alive = bytearray(count)
-    stack = list(goals)
-    for g in goals:
-        alive[g] = 1
+    return _reached(count, back, ptr, goals)
+
+
+def _reached(count: int, adjacent: list[int], ptr: list[int], starts: list[int],
+             stop: int = -1) -> bytearray:
+    """The states reached from ``starts`` along a CSR graph (the search ends at ``stop``)."""
+    seen = bytearray(count)
+    stack = list(starts)
+    for v in starts:
+        seen[v] = 1
     while stack:
         v = stack.pop()
+        if v == stop:
+            break
         for j in range(ptr[v], ptr[v + 1]):
-            u = back[j]
-            if not alive[u]:
-                alive[u] = 1
+            u = adjacent[j]
+            if not seen[u]:
+                seen[u] = 1
                 stack.append(u)
-    return alive
+    return seen
 
 
 def _reattach_on_cycle(count: int, src: array[int], dst: array[int],
@@ -570,16 +566,6 @@ def _reattach_on_cycle(count: int, src: array[int], dst: array[int],
     """A re-attachment edge u -> v with u reachable again from v, if any."""
     succ, ptr = _csr(count, src, dst)
     for u, v in edges:
-        seen = bytearray(count)
-        stack = [v]
-        seen[v] = 1
-        while stack:
-            w = stack.pop()
-            if w == u:
-                return u, v
-            for j in range(ptr[w], ptr[w + 1]):
-                t = succ[j]
-                if not seen[t]:
-                    seen[t] = 1
-                    stack.append(t)
+        if _reached(count, succ, ptr, [v], stop=u)[u]:
+            return u, v
     return None
