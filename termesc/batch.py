@@ -160,7 +160,7 @@ def _compile_and_render(job: Job, local: Path, tmp: Path) -> JobResult:
     if result.structpath is None:
         status: BatchStatus = "infeasible" if result.status == "infeasible" else "gave_up"
         return JobResult(job.rel_path, status, engine=result.engine or None,
-                         code="E501" if status == "infeasible" else "E502",
+                         code=result.code or ("E501" if status == "infeasible" else "E502"),
                          reason=result.reason, exit_code=_EXIT_OF[status])
     text = dumps(result.structpath)
     picture = None

@@ -435,7 +435,7 @@ def check_design(path: Path, settings: CheckSettings, *, shown_as: str | None = 
     if result.status == "found":
         return base
     status: Status = "fail" if result.status == "infeasible" else "gave_up"
-    code = "E501" if status == "fail" else "E502"
+    code = result.code or ("E501" if status == "fail" else "E502")
     exit_code = EXIT_REJECTED if status == "fail" else EXIT_GAVE_UP
     sites = _sites_from(result.reason, result.stats)
     line, col = _place(path, structure, sites)

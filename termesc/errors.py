@@ -85,6 +85,9 @@ CODES: dict[str, str] = {
     "E503": "bad option value",
     "E504": "optional extra not installed (pip install termesc[dask])",
     "E505": "cannot reach the Dask scheduler",
+    "E506": "marked temporary blocks cannot be removed (no removal path keeps R0-R3)",
+    "E507": "no staircase layout found that makes the structure buildable and removable",
+    "E508": "a staircase cannot help this structure (a trench, or the obstacle is not reach)",
     # verification rules
     "E601": "edge joins sites that are not 4-adjacent, or a non-site",
     "E602": "site not covered by the structpath",

@@ -45,9 +45,18 @@ def test_a_marked_staircase_that_cannot_come_down_is_refused_with_its_place() ->
     structure = Structure(heights=[[1, 0, 0, 4, 4], [1, 0, 0, 4, 4]],
                           temporary=[[0, 2, 3, 0, 0], [0, 2, 3, 0, 0]])
     result = compile_structure(structure)
-    assert result.status == "infeasible"
+    assert result.status == "infeasible" and result.code == "E506"
     assert "cannot be removed" in result.reason and "R3" in result.reason
     assert "(1," in result.reason
+
+
+def test_the_unremovable_step_names_the_rule_and_the_neighbour() -> None:
+    # 1 1+1 3 1+1 1: a step of one temporary block beside a tower of 3 (R2 at (2,0))
+    structure = Structure(heights=[[1, 1, 3, 1, 1]], temporary=[[0, 1, 0, 1, 0]])
+    result = compile_structure(structure)
+    assert result.code == "E506"
+    assert "(1,0)" in result.reason and "(2,0) is 2 away at permanent height (R2)" \
+        in result.reason
 
 
 @pytest.mark.parametrize(("rows", "blocks"), [
@@ -88,7 +97,7 @@ def test_auto_adds_nothing_where_nothing_is_needed() -> None:
 ])
 def test_auto_says_when_a_staircase_cannot_help(rows: list[list[int]], words: str) -> None:
     result = compile_structure(Structure.from_rows(rows), staircase="auto")
-    assert result.status == "infeasible"
+    assert result.status == "infeasible" and result.code == "E508"
     assert "cannot help" in result.reason and words in result.reason
 
 
@@ -96,6 +105,15 @@ def test_reach_and_bound() -> None:
     found = reach(tower_on_base())
     assert found.base == 1 and [len(p.sites) for p in found.parts] == [4]
     assert lower_bound(tower_on_base())[0] == 20
+
+
+def test_cli_refuses_an_unremovable_staircase_with_its_code(tmp_path: Path) -> None:
+    src = tmp_path / "steps.hmap"
+    src.write_text("1 1+1 3 1+1 1\n", encoding="utf-8")
+    run = subprocess.run([sys.executable, "-m", "termesc", "compile", str(src)],
+                         capture_output=True, text=True, check=False)
+    assert run.returncode == 1
+    assert "error[E506]" in run.stderr and "(R2)" in run.stderr
 
 
 def test_cli_compile_staircase_auto(tmp_path: Path) -> None:

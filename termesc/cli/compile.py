@@ -108,7 +108,8 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     entries, orientations and split probabilities and keeps the one --robots robots finish
     fastest in simulation (the median of a few seeded runs), reported with the lower bound.
 
-    Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof), 2 bad
+    Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof; E506-E508
+    for temporary staircases that cannot be removed or placed), 2 bad
     options (E503), 3 FILE cannot be read, 4 the search gave up (E502).
     """
     from termesc.cli.info import json_errors
@@ -165,7 +166,10 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
             click.echo(f"{file}: {_optimized(result.stats['optimize'])}", err=True)
         code = EXIT_OK
     elif result.status == "infeasible":
-        click.echo(f"{file}: error[E501]: no structpath exists: {result.reason}", err=True)
+        if result.code:  # a staircase's own reason: it says what cannot be done and where
+            click.echo(f"{file}: error[{result.code}]: {result.reason}", err=True)
+        else:
+            click.echo(f"{file}: error[E501]: no structpath exists: {result.reason}", err=True)
         code = EXIT_REJECTED
     else:
         click.echo(f"{file}: error[E502]: search gave up: {result.reason}", err=True)

@@ -70,10 +70,13 @@ class CompileResult:
     seconds: float = 0.0
     stats: dict[str, Any] = field(default_factory=dict)
     verification: dict[str, Any] | None = None
+    #: the error code of a failure when it is more precise than E501/E502 (staircases)
+    code: str = ""
 
     def to_json(self) -> dict[str, Any]:
         return {
             "status": self.status,
+            **({"code": self.code} if self.code else {}),
             "kind": self.structpath.kind if self.structpath else None,
             "engine": self.engine,
             "reason": self.reason,

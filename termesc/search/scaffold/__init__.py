@@ -129,8 +129,10 @@ def compile_marked(structure: Structure, options: CompileOptions, build: Build
     checked = check_scaffold(structure, structure.temporary, options, build)
     stats = {"staircase": "marked", "temporary_blocks": structure.temporary_count, **checked.stats}
     if checked.structpath is None:
+        removable = "cannot be removed" not in checked.reason
         return CompileResult(checked.status, None, checked.reason,  # type: ignore[arg-type]
-                             "scaffold", ["scaffold"], time.perf_counter() - start, stats)
+                             "scaffold", ["scaffold"], time.perf_counter() - start, stats,
+                             code="" if removable or checked.status != "infeasible" else "E506")
     sp = checked.structpath
     engine = sp.compiler.engine if sp.compiler is not None else "scaffold"
     return CompileResult("found", sp, "", engine, ["scaffold"], time.perf_counter() - start,
@@ -158,7 +160,7 @@ def compile_auto(structure: Structure, options: CompileOptions, build: Build
     if cannot is not None:
         return CompileResult("infeasible", None, f"{cannot} (without a staircase: "
                              f"{first.reason})", "scaffold", [*first.tried, "scaffold"],
-                             time.perf_counter() - start, stats)
+                             time.perf_counter() - start, stats, code="E508")
     margin = max(p.height for p in found_reach.parts) + 1
     grid = Grid(permanent, margin, found_reach)
     search = _Search(grid, permanent, options, build, deadline)
@@ -167,10 +169,12 @@ def compile_auto(structure: Structure, options: CompileOptions, build: Build
     if outcome is None:
         why = ("time limit" if time.perf_counter() >= deadline else
                f"{search.attempts} staircase layouts tried")
-        return CompileResult("gave_up" if time.perf_counter() >= deadline else "infeasible",
+        timed_out = time.perf_counter() >= deadline
+        return CompileResult("gave_up" if timed_out else "infeasible",
                              None, f"no staircase layout found that is buildable and removable "
                              f"({why}; without a staircase: {first.reason})", "scaffold",
-                             [*first.tried, "scaffold"], time.perf_counter() - start, stats)
+                             [*first.tried, "scaffold"], time.perf_counter() - start, stats,
+                             code="" if timed_out else "E507")
     sp, stairs, offset = outcome
     blocks = sum(s.blocks for s in stairs)
     stats.update({"temporary_blocks": blocks, "gap": blocks - bound,

@@ -263,24 +263,37 @@ def _next_cells(cell: Site, cells: set[Site], on_path: set[Site],
 
 
 def _hopeless_site(structure: Structure, group: list[Site]) -> RouteSearch | None:
-    """A temporary site that no removal path can take its blocks from, with the rule why."""
+    """A temporary site that no removal path can take its blocks from, with the rule why.
+
+    A site in the middle of a removal path needs two neighbours it can step to and from (steps
+    of at most 1 at full and at permanent heights, R1 and R2), one of them no higher in
+    permanent height (the way on after its last block, R3); an end needs one.
+    """
     for s in group:
         f, p = structure.height(s), _p(structure, s)
         can_end = f <= 1 and s in structure.outer_perimeter
-        onward = []
-        walkable = []
+        usable: list[Site] = []
+        refused: list[str] = []
         for dx, dy in OFFSETS:
             n = (s[0] + dx, s[1] + dy)
             if not structure.is_site(n):
                 continue
-            if abs(structure.height(n) - f) <= 1:
-                walkable.append(n)
-                if abs(_p(structure, n) - p) <= 1 and _p(structure, n) <= p:
-                    onward.append(n)
-        if not walkable and not can_end:
-            return RouteSearch(None, f"the temporary blocks at {fmt(s)} (height {f}) cannot be on "
-                               "any removal path: every neighbour is 2 or more higher or lower "
-                               "(R1)", s)
+            df = abs(structure.height(n) - f)
+            dp = abs(_p(structure, n) - p)
+            if df > 1:
+                refused.append(f"{fmt(n)} is {df} away at full height (R1)")
+            elif dp > 1:
+                refused.append(f"{fmt(n)} is {dp} away at permanent height (R2)")
+            else:
+                usable.append(n)
+        onward = [n for n in usable if _p(structure, n) <= p]
+        need = 1 if can_end else 2
+        why = "; ".join(refused) if refused else "it has no other site beside it"
+        if len(usable) < need:
+            return RouteSearch(None, f"the temporary blocks at {fmt(s)} (height {f}, permanent "
+                               f"{p}) cannot be on any removal path: a path through it needs "
+                               f"{need} neighbour(s) within one step at full and at permanent "
+                               f"height, and it has {len(usable)}: {why}", s)
         if not onward and not can_end:
             return RouteSearch(None, f"the lowest temporary block at {fmt(s)} (on permanent "
                                f"height {p}) can never be taken: a remover must step down from "
