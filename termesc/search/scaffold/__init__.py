@@ -49,7 +49,7 @@ ATTEMPT_TIME_S = 3.0
 SCORED_CANDIDATES = 120
 #: Placed staircases are simulated (build, hand-over, removal) for the report when the full
 #: structure has at most this many blocks: with these robots, cache distance and seed.
-SIMULATE_MAX_BLOCKS = 2_000
+SIMULATE_MAX_BLOCKS = 500
 SIMULATE_ROBOTS = 10
 SIMULATE_CACHE_DISTANCE = 10
 
