@@ -93,10 +93,14 @@ STAIRCASE_SAMPLES = ["fig1g.hmap", "tower6.hmap", "tower.npy", "tower.vox", "wal
                      "structpaths/tower_with_stairs.hmap"]
 
 
-def timed_compile(structure: Structure, repeats: int, **options: Any) -> tuple[Any, float]:
+def timed_compile(make: Callable[[], Structure], repeats: int, **options: Any
+                  ) -> tuple[Any, float]:
+    """The result and the median seconds of ``repeats`` compiles, each of a fresh structure
+    (a Structure caches its perimeter and sites: a second compile of the same one is faster)."""
     seconds = []
     result = None
     for _ in range(repeats):
+        structure = make()
         start = time.perf_counter()
         result = compile_structure(structure, **options)
         seconds.append(time.perf_counter() - start)
@@ -104,8 +108,11 @@ def timed_compile(structure: Structure, repeats: int, **options: Any) -> tuple[A
 
 
 def placement_row(case: Case, repeats: int, simulate_robots: int) -> dict[str, Any]:
-    structure = Structure(heights=case.make(), name=case.name)
-    result, seconds = timed_compile(structure, repeats, staircase="auto", time_limit_s=120.0)
+    def make() -> Structure:
+        return Structure(heights=case.make(), name=case.name)
+
+    structure = make()
+    result, seconds = timed_compile(make, repeats, staircase="auto", time_limit_s=120.0)
     row: dict[str, Any] = {"case": case.name, "sites": structure.site_count,
                            "status": result.status, "seconds": seconds,
                            "lower_bound": result.stats.get("lower_bound"),
@@ -238,8 +245,12 @@ def main(argv: list[str] | None = None) -> int:
     for case in TARGETS:
         print(f"placement: {case.name}", file=sys.stderr)
         placement.append(placement_row(case, args.repeats, args.robots))
-    wall = load(str(ROOT / "samples" / "wall_towers.hmap"))
-    result, seconds = timed_compile(wall, args.repeats)
+    def wall_sample() -> Structure:
+        loaded: Structure = load(str(ROOT / "samples" / "wall_towers.hmap"))
+        return loaded
+
+    wall = wall_sample()
+    result, seconds = timed_compile(wall_sample, args.repeats)
     args.marked_wall = {"blocks": wall.temporary_count, "seconds": seconds,
                         "status": result.status}
     scaling = []
