@@ -63,20 +63,7 @@ class Model:
     def from_parsed(cls, parsed: ParsedStructpath) -> Model:
         structure = parsed.structure
         sites = structure.sites
-        index = {s: i for i, s in enumerate(sites)}
-        succ: list[list[int]] = [[] for _ in sites]
-        pred: list[list[int]] = [[] for _ in sites]
-        for a, b in parsed.edges:
-            succ[index[a]].append(index[b])
-            pred[index[b]].append(index[a])
-        opposite: list[tuple[tuple[int, int], ...]] = []
-        for x, y in sites:
-            pairs = []
-            for (ax, ay), (bx, by) in (((0, -1), (0, 1)), ((-1, 0), (1, 0))):
-                a, b = (x + ax, y + ay), (x + bx, y + by)
-                if a in index and b in index:
-                    pairs.append((index[a], index[b]))
-            opposite.append(tuple(pairs))
+        index, succ, pred, opposite = site_tables(sites, parsed.edges)
         return cls(
             sites=sites,
             target=tuple(int(structure.height(s)) for s in sites),
@@ -94,6 +81,28 @@ class Model:
     def may_attach(self, heights: Sequence[int], i: int) -> bool:
         """The robot rule of docs/robot-model.md at site ``i``."""
         return attach_rule(heights, i, self.target, self.successors, self.predecessors)
+
+
+def site_tables(sites: Sequence[Site], edges: Sequence[tuple[Site, Site]]
+                ) -> tuple[dict[Site, int], list[list[int]], list[list[int]],
+                           list[tuple[tuple[int, int], ...]]]:
+    """Site indices, successor and predecessor lists, and each site's opposite pairs of site
+    neighbours (north-south, west-east), over ``sites`` numbered in order."""
+    index = {s: i for i, s in enumerate(sites)}
+    succ: list[list[int]] = [[] for _ in sites]
+    pred: list[list[int]] = [[] for _ in sites]
+    for a, b in edges:
+        succ[index[a]].append(index[b])
+        pred[index[b]].append(index[a])
+    opposite: list[tuple[tuple[int, int], ...]] = []
+    for x, y in sites:
+        pairs = []
+        for (ax, ay), (bx, by) in (((0, -1), (0, 1)), ((-1, 0), (1, 0))):
+            a, b = (x + ax, y + ay), (x + bx, y + by)
+            if a in index and b in index:
+                pairs.append((index[a], index[b]))
+        opposite.append(tuple(pairs))
+    return index, succ, pred, opposite
 
 
 def attach_rule(heights: Sequence[int], i: int, target: Sequence[int],

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 from termesc.structure import Site
 from termesc.verify.document import ParsedStructpath
-from termesc.verify.explore import attach_rule
+from termesc.verify.explore import attach_rule, site_tables
 from termesc.verify.report import RULES, Violation
 
 #: Hand-over protocols the explorer (and the simulator) know.
@@ -73,20 +73,7 @@ class PhaseModel:
     def build(cls, sites: Sequence[Site], full: Sequence[int], permanent: Sequence[int],
               edges: Sequence[tuple[Site, Site]], entry: Site,
               routes: Sequence[Sequence[Site]], leaves: Sequence[Site | None]) -> PhaseModel:
-        index = {s: i for i, s in enumerate(sites)}
-        succ: list[list[int]] = [[] for _ in sites]
-        pred: list[list[int]] = [[] for _ in sites]
-        for a, b in edges:
-            succ[index[a]].append(index[b])
-            pred[index[b]].append(index[a])
-        opposite: list[tuple[tuple[int, int], ...]] = []
-        for x, y in sites:
-            pairs = []
-            for (ax, ay), (bx, by) in (((0, -1), (0, 1)), ((-1, 0), (1, 0))):
-                a, b = (x + ax, y + ay), (x + bx, y + by)
-                if a in index and b in index:
-                    pairs.append((index[a], index[b]))
-            opposite.append(tuple(pairs))
+        index, succ, pred, opposite = site_tables(sites, edges)
         return cls(tuple(sites), tuple(int(v) for v in full), tuple(int(v) for v in permanent),
                    tuple(tuple(v) for v in succ), tuple(tuple(v) for v in pred), index[entry],
                    tuple(tuple(index[s] for s in route) for route in routes),
