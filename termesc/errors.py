@@ -85,6 +85,9 @@ CODES: dict[str, str] = {
     "E503": "bad option value",
     "E504": "optional extra not installed (pip install termesc[dask])",
     "E505": "cannot reach the Dask scheduler",
+    "E506": "marked temporary blocks cannot be removed (no removal path keeps R0-R3)",
+    "E507": "no staircase layout found that makes the structure buildable and removable",
+    "E508": "a staircase cannot help this structure (a trench, or the obstacle is not reach)",
     # verification rules
     "E601": "edge joins sites that are not 4-adjacent, or a non-site",
     "E602": "site not covered by the structpath",
@@ -99,6 +102,16 @@ CODES: dict[str, str] = {
     "E611": "construction ends in something other than the target",
     "E612": "a path structpath is not a simple path",
     "E613": "state budget exhausted before the verdict",
+    "E614": "removal path is not a simple 4-connected path holding every temporary block (R0)",
+    "E615": "removal path is not walkable at full height, or does not start and end beside the "
+            "ground (R1)",
+    "E616": "removal path is not walkable at permanent height (R2)",
+    "E617": "a temporary block on the removal path can never be taken (R3, drain)",
+    "E618": "a robot can switch to removal before the build is complete",
+    "E619": "a robot can be stranded behind a drop of 2 or more",
+    "E620": "builders can re-attach removed blocks for ever",
+    "E621": "a permanent block can be taken",
+    "E622": "removal can end other than in the permanent target with every robot off",
     # internal
     "E700": "internal error: termesc failed on this design (a bug; please report it)",
 }

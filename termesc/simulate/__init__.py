@@ -60,7 +60,10 @@ def simulate(
     ``progress(blocks_placed, blocks_expected)`` is called every 1024 steps and at the end. The
     same arguments always give the same report. ``implementation`` picks the step loop:
     "compiled" (the C loop), "python" (the specification, tens of times slower) or "auto"
-    (compiled where it is built); they give the same report. Raises ``InputError`` (E403) when the
+    (compiled where it is built); they give the same report. A document with a removal plan
+    (format 1.1) runs build, hand-over and removal (:mod:`termesc.simulate.removal`, in Python
+    whatever ``implementation`` says): the report's ``removal`` then gives build, removal and
+    total steps and the premature switches seen. Raises ``InputError`` (E403) when the
     document does not fit together, or :class:`UsageError` (E503) for a bad parameter.
     """
     for name, value, least in (("robots", robots, 1), ("cache_distance_steps",
@@ -89,6 +92,13 @@ def simulate_world(world: World, *, robots: int, cache_distance_steps: int, seed
                    implementation: Implementation = "auto") -> SimulationReport:
     """:func:`simulate` on a world already read (many runs of one document read it once);
     the parameters are not checked again."""
+    if world.removal is not None:
+        # the build's lower bound would be compared with build plus removal: not attached
+        from termesc.simulate.removal import run_with_removal
+
+        return run_with_removal(world, robots=robots, cache_distance_steps=cache_distance_steps,
+                                seed=seed, max_steps=max_steps, frame_every=frame_every,
+                                progress=progress)
     report = run(world, robots=robots, cache_distance_steps=cache_distance_steps, seed=seed,
                  max_steps=max_steps, frame_every=frame_every, progress=progress,
                  implementation=implementation)
