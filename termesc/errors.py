@@ -88,6 +88,8 @@ CODES: dict[str, str] = {
     "E506": "marked temporary blocks cannot be removed (no removal path keeps R0-R3)",
     "E507": "no staircase layout found that makes the structure buildable and removable",
     "E508": "a staircase cannot help this structure (a trench, or the obstacle is not reach)",
+    "E550": "no site for the marker of a staged build (a height-1 site on the outer perimeter)",
+    "E551": "no staged build found: a level (or part of one) cannot be built in stages",
     # verification rules
     "E601": "edge joins sites that are not 4-adjacent, or a non-site",
     "E602": "site not covered by the structpath",
@@ -112,6 +114,10 @@ CODES: dict[str, str] = {
     "E620": "builders can re-attach removed blocks for ever",
     "E621": "a permanent block can be taken",
     "E622": "removal can end other than in the permanent target with every robot off",
+    # verification rules of staged structpaths
+    "E640": "a staged structpath does not end at the permanent design",
+    "E641": "a stage changes heights the wrong way (a build lowers, a removal raises, or the "
+            "marker is covered or taken)",
     # internal
     "E700": "internal error: termesc failed on this design (a bug; please report it)",
 }

@@ -21,10 +21,13 @@ from termesc.structure import Site, Structure
 Mode = Literal["auto", "path", "graph"]
 Status = Literal["found", "infeasible", "gave_up"]
 Staircase = Literal["marked", "auto"]
+StagesOption = Literal["off", "auto"]
 
 MODES: tuple[str, ...] = ("auto", "path", "graph")
 #: What to do about temporary staircases: use the blocks the file marks, or place new ones.
 STAIRCASES: tuple[str, ...] = ("marked", "auto")
+#: Multi-stage construction: never, or where one structpath cannot build the structure.
+STAGES: tuple[str, ...] = ("off", "auto")
 #: Structures with at most this many blocks are also verified exhaustively before output.
 EXHAUSTIVE_MAX_BLOCKS = 40
 #: State budget of the exhaustive check before the confluence method takes over.
@@ -52,6 +55,7 @@ class CompileOptions:
     robots: int = 5
     cache_distance: int = 10
     staircase: Staircase = "marked"
+    stages: StagesOption = "off"
 
 
 @dataclass
@@ -72,12 +76,15 @@ class CompileResult:
     verification: dict[str, Any] | None = None
     #: the error code of a failure when it is more precise than E501/E502 (staircases)
     code: str = ""
+    #: a staged build (``stages="auto"``): a :class:`termesc.staged.StagedStructpath`
+    staged: Any = None
 
     def to_json(self) -> dict[str, Any]:
         return {
             "status": self.status,
             **({"code": self.code} if self.code else {}),
-            "kind": self.structpath.kind if self.structpath else None,
+            "kind": (self.structpath.kind if self.structpath else
+                     "stages" if self.staged is not None else None),
             "engine": self.engine,
             "reason": self.reason,
             "tried": self.tried,
@@ -90,6 +97,9 @@ class CompileResult:
 def _check_options(structure: Structure, options: CompileOptions) -> None:
     if options.mode not in MODES:
         raise UsageError("E503", f"unknown mode {options.mode!r}; choose one of {MODES}")
+    if options.stages not in STAGES:
+        raise UsageError("E503", f"unknown stages option {options.stages!r}; choose one of "
+                                 f"{STAGES}")
     if options.staircase not in STAIRCASES:
         raise UsageError("E503", f"unknown staircase option {options.staircase!r}; choose one "
                                  f"of {STAIRCASES}")
@@ -140,6 +150,26 @@ def verify_result(structure: Structure, structpath: Structpath,
     return report.to_json()
 
 
+def verify_staged_result(staged: Any, options: CompileOptions) -> dict[str, Any]:
+    """Run the independent verifier on the staged structpath's JSON text (an internal error
+    if it refuses it). Stages of at most ``verify_exhaustive_max_blocks`` blocks are also
+    explored with explicit robots."""
+    from termesc.staged import dumps_staged
+    from termesc.verify import verify
+
+    document = json.loads(dumps_staged(staged))
+    heights = staged.structure.heights
+    small = int(heights.sum()) + staged.temporary_blocks <= options.verify_exhaustive_max_blocks
+    report = verify(staged.structure, document, exhaustive=small, max_states=VERIFY_MAX_STATES)
+    if not report.is_safe and report.verdict != "budget_exhausted":
+        first = report.violations[0] if report.violations else None
+        what = first.message if first is not None else report.verdict
+        raise TermescError("E609" if first is None else first.code,
+                           f"internal error: the compiler produced a staged structpath the "
+                           f"verifier refuses ({what})")
+    return report.to_json()
+
+
 def compile_structure(structure: Structure, options: CompileOptions | None = None,
                       **overrides: Any) -> CompileResult:
     """Compile ``structure``; the result's structpath (if any) has passed the verifier.
@@ -179,6 +209,19 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
         result = optimize_build_time(structure, opts)
     else:
         result = _dispatch(structure, opts)
+    if opts.stages == "auto" and result.status != "found" and structure.temporary is None:
+        from termesc.search.stages import compile_staged
+
+        left = max(opts.time_limit_s - (time.perf_counter() - start), 1.0)
+        staged = compile_staged(structure, replace(opts, time_limit_s=left))
+        staged.tried = [*result.tried, *staged.tried]
+        if staged.status != "found":
+            staged.reason = f"{staged.reason} (in one stage: {result.reason})"
+        else:
+            staged.stats["one_stage"] = result.reason
+        result = staged
+    if result.staged is not None:
+        result.verification = verify_staged_result(result.staged, opts)
     if result.structpath is not None:
         # with --staircase auto the structure is the grown one, with its staircases
         compiled = result.structpath.structure

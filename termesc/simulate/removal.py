@@ -7,8 +7,10 @@ costs L steps, robots walk the ground ring clockwise and act each step in order 
 What it adds, also in docs/simulation.md:
 
 - a builder that reaches the end of the build path still holding a block switches to removal
-  (Alg. 2, condition 1); so does one that meets a drop of 2 or more where a removal path leaves
-  the build path (condition 2), and it walks on along that removal path;
+  (Alg. 2, condition 1) when every site it stood on during the trip was finished (on a single
+  path every such trip is one; a robot that passed an unfinished site steps off and comes round
+  again); so does one that meets a drop of 2 or more where a removal path leaves the build path
+  (condition 2), and it walks on along that removal path;
 - with the ``barrier`` hand-over a switched robot discards its block at the cache and waits
   there until every robot has switched; with ``paper`` and ``literal`` it comes straight back;
 - a remover walks its removal path from the start; when it steps down a step without a block it
@@ -104,6 +106,7 @@ class _Run:
         self.index = [0] * robots
         self.carrying = [True] * robots
         self.seen = [False] * robots
+        self.unfinished_seen = [False] * robots  # this trip passed an unfinished site
         self.pending = [-1] * robots
         self.pos = [0] * robots
         self.goal = [world.entry_ground_pos] * robots
@@ -259,7 +262,7 @@ class _Run:
                 self.pending[r] = x
                 self.reserved[x] = 1
                 self.rejoin[r] = exit_pos
-            elif self.carrying[r]:
+            elif self.carrying[r] and not self.unfinished_seen[r]:
                 self.switch(r, x)  # Alg. 2, condition 1: the block found no place
                 self.go_away(r, exit_pos)
             else:
@@ -286,6 +289,8 @@ class _Run:
         self.occ[t] = r
         self.site[r] = t
         self.nxt[r] = self.choose(t)
+        if self.h[t] < self.full[t]:
+            self.unfinished_seen[r] = True
         return True
 
     def act_remover(self, r: int) -> bool:
@@ -400,6 +405,7 @@ class _Run:
                 self.seen[r] = self.h[target] > self.perm[target]
             else:
                 self.nxt[r] = self.choose(target)
+                self.unfinished_seen[r] = self.h[target] < self.full[target]
             return True
         q = p + 1 if p + 1 < len(world.tour) else 0
         cell = self.tour_cell[q]

@@ -80,8 +80,16 @@ def verify(structure: Structure | None, document: dict[str, Any], *, exhaustive:
     ``exhaustive`` 1, 2, ... ``robots`` explicit robots are explored through build, hand-over
     and removal (:mod:`termesc.verify.phases`) under the document's hand-over protocol, or
     ``handover`` when given.
+
+    A staged structpath (format 1.2, kind "stages") is judged stage by stage
+    (:mod:`termesc.verify.stages`); ``method`` and ``handover`` do not apply to it.
     """
     with gc_paused():
+        if isinstance(document, dict) and document.get("kind") == "stages":
+            from termesc.verify.stages import verify_staged
+
+            return verify_staged(structure, document, exhaustive=exhaustive, robots=robots,
+                                 max_states=max_states, path=path, progress=progress)
         parsed = parse_document(document, structure, path=path)
         return verify_parsed(parsed, exhaustive=exhaustive, max_states=max_states,
                              progress=progress, method=method, robots=robots,

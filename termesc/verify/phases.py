@@ -10,10 +10,13 @@ sorted tuple.
 One event is one robot acting (docs/verify.md lists them): a builder climbs onto the entry,
 walks a build edge, or attaches at its site while stepping on (rule of docs/robot-model.md;
 the decision and the placement are one event, as the simulator's reservation makes them); it
-switches to removal at the end of the build path still holding a block (Alg. 2, condition 1)
-or where a removal path leaves the build path and the next build site is an unclimbable cliff
-(condition 2). A remover climbs onto its removal path, walks it, and when it steps down a step
-without a block takes the top block of the site it left, if that block is temporary (robots
+switches to removal at the end of the build path still holding a block after a trip on which
+every site it stood on was finished (Alg. 2, condition 1; on a single path every trip that ends
+with a block is such a trip, and on a branching one a trip down a finished branch past an
+unfinished merge is not: that robot steps off and comes round again), or where a removal path
+leaves the build path and the next build site is an unclimbable cliff (condition 2). A
+remover climbs onto its removal path, walks it, and when it steps down a step without a
+block takes the top block of the site it left, if that block is temporary (robots
 carry the map). It leaves at the end of the path; after a trip on which it saw no temporary
 block on that path it moves on to the next path, and after the last one it retires.
 
@@ -56,7 +59,11 @@ class PhaseModel:
 
     ``full`` is permanent plus temporary (what the build reaches), ``permanent`` what stays.
     ``routes`` are the removal paths (site indices, in walking order); ``leaves[k]`` is the site
-    where route ``k`` leaves the build path, or -1.
+    where route ``k`` leaves the build path, or -1. ``start`` are the heights the build starts
+    from (empty: the ground, with the marker on the entry; a stage of a staged structpath
+    starts from what the stage before it left); with ``removing_first`` there is no build and
+    every robot starts as a remover (a removal stage). Without routes a robot that switches
+    is done (a build stage).
     """
 
     sites: tuple[Site, ...]
@@ -68,16 +75,28 @@ class PhaseModel:
     routes: tuple[tuple[int, ...], ...]
     leaves: tuple[int, ...]
     opposite: tuple[tuple[tuple[int, int], ...], ...]
+    start: tuple[int, ...] = ()
+    removing_first: bool = False
 
     @classmethod
     def build(cls, sites: Sequence[Site], full: Sequence[int], permanent: Sequence[int],
               edges: Sequence[tuple[Site, Site]], entry: Site,
-              routes: Sequence[Sequence[Site]], leaves: Sequence[Site | None]) -> PhaseModel:
+              routes: Sequence[Sequence[Site]], leaves: Sequence[Site | None],
+              start: Sequence[int] = (), removing_first: bool = False) -> PhaseModel:
         index, succ, pred, opposite = site_tables(sites, edges)
         return cls(tuple(sites), tuple(int(v) for v in full), tuple(int(v) for v in permanent),
                    tuple(tuple(v) for v in succ), tuple(tuple(v) for v in pred), index[entry],
                    tuple(tuple(index[s] for s in route) for route in routes),
-                   tuple(-1 if s is None else index[s] for s in leaves), tuple(opposite))
+                   tuple(-1 if s is None else index[s] for s in leaves), tuple(opposite),
+                   tuple(int(v) for v in start), removing_first)
+
+    def start_heights(self) -> list[int]:
+        """The heights the exploration starts from."""
+        if self.start:
+            return list(self.start)
+        heights = [0] * len(self.sites)
+        heights[self.entry] = 1
+        return heights
 
     @classmethod
     def from_parsed(cls, parsed: ParsedStructpath) -> PhaseModel:
@@ -110,15 +129,16 @@ class _Codes:
     """Robot states as small integers (so a state is a tuple of ints).
 
     0 away building (back with a block), 1 retired, ``2 + k`` away before a trip on route k,
-    then builders on a site with or without a block, then removers on route k at position i
-    with or without a block and with or without a temporary block seen on this trip.
+    then builders on a site with or without a block (and, with one, whether this trip has
+    passed an unfinished site), then removers on route k at position i with or without a block
+    and with or without a temporary block seen on this trip.
     """
 
     def __init__(self, model: PhaseModel) -> None:
         self.routes = len(model.routes)
         self.n = len(model.sites)
         self.builder_base = 2 + self.routes
-        self.remover_base = self.builder_base + 2 * self.n
+        self.remover_base = self.builder_base + 3 * self.n
         offsets = [0]
         for route in model.routes:
             offsets.append(offsets[-1] + len(route))
@@ -127,14 +147,15 @@ class _Codes:
         table: list[tuple[str, int, int, int, int]] = [("away", 0, 0, 0, 0),
                                                        ("retired", 0, 0, 0, 0)]
         table += [("waiting", k, 0, 0, 0) for k in range(self.routes)]
-        table += [("builder", s, c, 0, 0) for s in range(self.n) for c in (0, 1)]
+        table += [("builder", s, c, u, 0) for s in range(self.n) for c, u in ((0, 0), (1, 0),
+                                                                              (1, 1))]
         for k, route in enumerate(model.routes):
             table += [("remover", k, i, c, seen) for i in range(len(route)) for c in (0, 1)
                       for seen in (0, 1)]
         self.table = table
 
-    def builder(self, site: int, carrying: int) -> int:
-        return self.builder_base + 2 * site + carrying
+    def builder(self, site: int, carrying: int, unfinished_seen: int = 0) -> int:
+        return self.builder_base + 3 * site + carrying + (carrying & unfinished_seen)
 
     def remover(self, route: int, i: int, carrying: int, seen: int) -> int:
         return self.remover_base + 4 * (self.offsets[route] + i) + 2 * carrying + seen
@@ -197,7 +218,7 @@ class _Explorer:
             if kind == "away":
                 e = model.entry
                 if e not in occupied and h[e] <= 1:
-                    yield r, codes.builder(e, 1), -1, 0, "move", (
+                    yield r, codes.builder(e, 1, int(h[e] < model.full[e])), -1, 0, "move", (
                         f"a builder climbs onto the entry {_site_text(sites[e])}"
                         if self.describe else "")
             elif kind == "waiting":
@@ -210,12 +231,12 @@ class _Explorer:
                     f"{a + 1}"
                     if self.describe else "")
             elif kind == "builder":
-                yield from self._builder_moves(h, r, a, b, occupied, complete, taken)
+                yield from self._builder_moves(h, r, a, b, c, occupied, complete, taken)
             elif kind == "remover":
                 yield from self._remover_moves(h, r, a, b, c, seen, occupied)
 
-    def _builder_moves(self, h: list[int], r: int, x: int, carrying: int, occupied: set[int],
-                       complete: bool, taken: int
+    def _builder_moves(self, h: list[int], r: int, x: int, carrying: int, unfinished: int,
+                       occupied: set[int], complete: bool, taken: int
                        ) -> Iterator[tuple[int, int, int, int, str, str]]:
         model = self.model
         codes = self.codes
@@ -241,7 +262,8 @@ class _Explorer:
             step = h[y] - h[x]
             if -1 <= step <= 1:
                 if y not in occupied:
-                    yield r, codes.builder(y, carrying), -1, 0, "move", (
+                    seen = unfinished | int(h[y] < model.full[y])
+                    yield r, codes.builder(y, carrying, seen), -1, 0, "move", (
                         f"a builder {'with' if carrying else 'without'} a block walks {here} -> "
                         f"{_site_text(sites[y])}"
                         if self.describe else "")
@@ -254,10 +276,18 @@ class _Explorer:
                         f"removal path {k + 1} leaves the build path, and switches to removal"
                         if self.describe else "")
         if not succ and h[x] <= 1:
-            if carrying:
-                yield r, 2, -1, 0, switch_kind, (
+            if carrying and unfinished:
+                # it passed an unfinished site: no sign that the build is complete
+                yield r, OFF_BUILD, -1, 0, "move", (
+                    f"a builder steps off the exit {here} still holding its block after "
+                    "passing an unfinished site, and comes round again"
+                    if self.describe else "")
+            elif carrying:
+                done = 2 if model.routes else RETIRED
+                yield r, done, -1, 0, switch_kind, (
                     f"a builder reaches the end of the build path at {here} still holding a "
-                    "block and switches to removal"
+                    "block after a trip over finished sites and switches to "
+                    + ("removal" if model.routes else "the next stage")
                     if self.describe else "")
             else:
                 yield r, OFF_BUILD, -1, 0, "move", (
@@ -346,10 +376,9 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
     """
     ex = _Explorer(model, robots, protocol)
     n = len(model.sites)
-    radix = [f + 1 for f in model.full]
-    start_h = [0] * n
-    start_h[model.entry] = 1
-    start: tuple[int, ...] = (*start_h, 0, *([OFF_BUILD] * robots))
+    start_h = model.start_heights()
+    first = 2 if model.removing_first else OFF_BUILD
+    start: tuple[int, ...] = (*start_h, 0, *([first] * robots))
     keys: dict[tuple[int, ...], int] = {start: 0}
     states: list[tuple[int, ...]] = [start]
     parent = array("l", [-1])
@@ -359,7 +388,6 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
     goal = (*model.permanent, )
     goals: list[int] = []
     queue = deque([0])
-    del radix
 
     def described(state_id: int, code: int, new: int) -> str:
         """The text of one robot's event from a state (texts are not kept while searching)."""
@@ -382,7 +410,7 @@ def explore_phases(model: PhaseModel, *, robots: int, protocol: str = "barrier",
         events: list[str] = []
         prev = start
         # robots are kept anonymous (sorted) in states; a witness follows each one by number
-        who = [OFF_BUILD] * robots
+        who = [first] * robots
         for sid in reversed(chain):
             code, new, text = _event_between(ex, prev, states[sid])
             k = who.index(code) if code in who else 0

@@ -39,6 +39,8 @@ RULES: dict[str, str] = {
     "E620": "reattachment-loop",
     "E621": "permanent-taken",
     "E622": "removal-end-state",
+    "E640": "stage-end-state",
+    "E641": "stage-direction",
 }
 
 
@@ -97,13 +99,16 @@ class VerifyReport:
     #: for a structpath with a removal plan: its hand-over, paths, and the states explored per
     #: number of robots (``{"handover", "paths", "robots", "states"}``); None without a plan
     removal: dict[str, Any] | None = None
+    #: for a staged structpath (format 1.2): the stages, hand-over and per-stage counts
+    stages: dict[str, Any] | None = None
 
     @classmethod
     def from_violations(cls, violations: list[Violation], *, states_explored: int,
                         seconds: float, exhaustive: bool, budget_exhausted: bool = False,
                         omitted: dict[str, int] | None = None,
                         method: str = "states",
-                        removal: dict[str, Any] | None = None) -> VerifyReport:
+                        removal: dict[str, Any] | None = None,
+                        stages: dict[str, Any] | None = None) -> VerifyReport:
         verdict: Verdict
         if violations:
             verdict = "unsafe"
@@ -112,7 +117,7 @@ class VerifyReport:
         else:
             verdict = "safe"
         return cls(verdict == "safe", verdict, violations, states_explored, seconds,
-                   exhaustive, dict(omitted or {}), method, removal)
+                   exhaustive, dict(omitted or {}), method, removal, stages)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -125,4 +130,5 @@ class VerifyReport:
             "violations": [v.to_json() for v in self.violations],
             "omitted": dict(self.omitted),
             **({"removal": self.removal} if self.removal is not None else {}),
+            **({"stages": self.stages} if self.stages is not None else {}),
         }

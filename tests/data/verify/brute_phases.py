@@ -10,7 +10,9 @@ removed block from which the state can come back) or the name of the first probl
 
 The model is the one docs/verify.md describes: any robot may act next; a builder climbs onto
 the entry, walks build edges, attaches (moving on in the same event) where the rule holds, and
-switches at the end of the path with a block or at a cliff where a removal path leaves; a
+switches at the end of the path with a block after a trip over finished sites only (after a
+trip that passed an unfinished site it steps off and comes round again) or at a cliff where a
+removal path leaves; a
 remover walks its path, takes the top temporary block of a site it steps down from, retires
 after a trip on which it saw no temporary block; with "barrier" removers start only when no
 robot builds.
@@ -49,7 +51,8 @@ def brute_verdict(sites: Sequence[Site], full: Sequence[int], permanent: Sequenc
             return False
         return all(h[p] == h[x] + 1 or (h[p] == h[x] and h[p] == full[p]) for p in pred[x])
 
-    # a robot: ("away",) ("wait",) ("done",) ("b", site, carrying) ("r", i, carrying, seen)
+    # a robot: ("away",) ("wait",) ("done",) ("b", site, carrying, passed an unfinished site)
+    # ("r", i, carrying, seen)
     start_h = tuple(1 if i == e else 0 for i in range(n))
     start = (start_h, 0, tuple(("away",) for _ in range(robots)))
 
@@ -66,12 +69,12 @@ def brute_verdict(sites: Sequence[Site], full: Sequence[int], permanent: Sequenc
                 out.append(((nh, nt, tuple(new)), note))
             if b[0] == "away":
                 if e not in busy and h[e] <= 1:
-                    put(("b", e, 1))
+                    put(("b", e, 1, int(h[e] < full[e])))
             elif b[0] == "wait":
                 if not (barrier and builders) and path[0] not in busy and h[path[0]] <= 1:
                     put(("r", 0, 0, int(h[path[0]] > permanent[path[0]])))
             elif b[0] == "b":
-                x, c = b[1], b[2]
+                x, c, u = b[1], b[2], b[3]
                 premature = "" if (taken or list(h) == list(full)) else "premature"
                 if c and rule(h, x):
                     nh = tuple(v + 1 if i == x else v for i, v in enumerate(h))
@@ -80,16 +83,17 @@ def brute_verdict(sites: Sequence[Site], full: Sequence[int], permanent: Sequenc
                         put(("away",), nh, note=again)
                     for y in succ[x]:
                         if y not in busy:
-                            put(("b", y, 0), nh, note=again)
+                            put(("b", y, 0, 0), nh, note=again)
                     continue
                 for y in succ[x]:
                     if abs(h[y] - h[x]) <= 1:
                         if y not in busy:
-                            put(("b", y, c))
+                            put(("b", y, c, int(c and (u or h[y] < full[y]))))
                     elif x == leave:
                         put(("r", path.index(x), c, 1), note=premature)
                 if not succ[x] and h[x] <= 1:
-                    put(("wait",) if c else ("away",), note=premature if c else "")
+                    switch = c and not u
+                    put(("wait",) if switch else ("away",), note=premature if switch else "")
             elif b[0] == "r":
                 i, c, seen = b[1], b[2], b[3]
                 x = path[i]

@@ -1,0 +1,121 @@
+"""Multi-stage construction: a structure built over an ordered list of stages.
+
+Where no structpath builds a structure in one go (the proofs of docs/graph-mode.md name the
+obstacle: a site that every safe order must fill between two neighbours already built), the
+order can still be made safe by building in *stages*, each from the heights the one before it
+left, with the barrier hand-over between them (docs/stages.md). This compiler builds level by
+level: stage after stage raises a 4-connected part of one level (:mod:`.layer`), so the
+no-sandwich rule only ever compares neighbours at one level, and the order across levels is
+the order of the stages. Every stage written is a DAG with one entry, one exit and one last
+site that every route passes, so that no robot can find a stage complete before it is.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from termesc.search.stages.layer import LayerPlanner, LayerStage, NoLayerStage
+from termesc.staged import Stage, StagedStructpath
+from termesc.structure import Site, Structure
+
+if TYPE_CHECKING:
+    from termesc.search import CompileOptions, CompileResult
+
+#: At most this many marker sites are tried (each a full plan).
+MARKERS_TRIED = 4
+
+
+def marker_candidates(structure: Structure) -> list[Site]:
+    """Where the marker may stand: a fixed entry, else the height-1 outer-perimeter sites,
+    those nearest a corner of the bounding box first (a sweep then starts beside it)."""
+    if structure.entry is not None:
+        return [structure.entry]
+    x0, y0, x1, y1 = structure.bounding_box
+    corners = ((x0, y0), (x1, y0), (x0, y1), (x1, y1))
+    found = [s for s in structure.entry_candidates if structure.heights[s[1], s[0]] == 1]
+    return sorted(found, key=lambda s: (min(abs(s[0] - cx) + abs(s[1] - cy)
+                                            for cx, cy in corners), s[1], s[0]))
+
+
+def plan_levels(structure: Structure, marker: Site, *, seed: int = 0,
+                deadline: float | None = None) -> list[LayerStage]:
+    """The layer stages that build ``structure`` level by level from ``marker``; raises
+    :class:`NoLayerStage` with what was tried where a level cannot be built."""
+    target = np.asarray(structure.heights, dtype=np.int64)
+    heights = np.zeros_like(target)
+    heights[marker[1], marker[0]] = 1
+
+    def over() -> bool:
+        return deadline is not None and time.perf_counter() > deadline
+
+    stages: list[LayerStage] = []
+    for level in range(1, int(target.max()) + 1):
+        planner = LayerPlanner(heights, target, level, structure.outer_perimeter, marker, seed,
+                               over)
+        stages += planner.plan()
+    return stages
+
+
+def to_staged(structure: Structure, layers: list[LayerStage]) -> StagedStructpath:
+    """The planned layer stages as a staged structpath."""
+    stages = []
+    counts: dict[int, int] = {}
+    for layer in layers:
+        counts[layer.level] = counts.get(layer.level, 0) + 1
+    seen: dict[int, int] = {}
+    for layer in layers:
+        seen[layer.level] = seen.get(layer.level, 0) + 1
+        label = f"level {layer.level}"
+        if counts[layer.level] > 1:
+            label += f", part {seen[layer.level]} of {counts[layer.level]}"
+        kind = "path" if layer.path is not None else "graph"
+        stages.append(Stage(kind, tuple((s, layer.level) for s in layer.sites), layer.entry,
+                            (layer.exit,), tuple(layer.edges),
+                            tuple(layer.path) if layer.path is not None else None,
+                            label=label))
+    return StagedStructpath(structure, tuple(stages))
+
+
+def compile_staged(structure: Structure, options: CompileOptions) -> CompileResult:
+    """Build ``structure`` in layer stages; the result's ``staged`` holds the plan."""
+    from termesc import __version__
+    from termesc.search import CompileResult
+    from termesc.structpath import CompilerInfo
+
+    start = time.perf_counter()
+    deadline = start + options.time_limit_s
+    tried: list[str] = []
+    markers = marker_candidates(structure)
+    if not markers:
+        return CompileResult("infeasible", None, "no height-1 site on the outer perimeter for "
+                             "the marker, which must stay in sight at height 1 while stages "
+                             "remain", "stages", ["stages"], time.perf_counter() - start,
+                             {"stages": "auto"}, code="E550")
+    for marker in markers[:MARKERS_TRIED]:
+        try:
+            layers = plan_levels(structure, marker, seed=options.seed, deadline=deadline)
+        except NoLayerStage as failure:
+            tried.append(f"marker at ({marker[0]},{marker[1]}): {failure.reason}")
+            if time.perf_counter() > deadline:
+                break
+            continue
+        staged = to_staged(structure, layers)
+        seconds = time.perf_counter() - start
+        info = CompilerInfo(__version__, "stages", seconds, options.seed,
+                            {"stages": "auto", "method": "layers"})
+        staged = replace(staged, compiler=info)
+        stats: dict[str, Any] = {"stages": len(staged.stages), "levels": int(
+            structure.heights.max()), "marker": list(marker), "method": "layers",
+            "temporary_blocks": staged.temporary_blocks}
+        result = CompileResult("found", None, "", "stages", ["stages"], seconds, stats)
+        result.staged = staged
+        return result
+    timed_out = time.perf_counter() > deadline
+    reason = "no staged build found: " + "; ".join(tried)
+    return CompileResult("gave_up" if timed_out else "infeasible", None, reason, "stages",
+                         ["stages"], time.perf_counter() - start, {"stages": "auto"},
+                         code="" if timed_out else "E551")

@@ -1,0 +1,310 @@
+"""Layer stages: one level of a structure, built over one or more stages.
+
+At level ``k`` the sites of target at least ``k`` (the *layer*) are all at ``k - 1``, and each
+gets one block. Within the layer every pair of neighbours is walkable, so the only rules left
+are the no-sandwich rule between neighbours of the layer, and what the hand-over asks of a
+branching stage: one last site (*sink*) that every route passes, every other site with a
+successor in the stage. One stage builds one 4-connected part of the layer; where that fails,
+or the part is large, it is cut into *bands* of lines (rows or columns, swept in one direction),
+each band built after the one before it. A band never traps a site: a site of a later band has
+at most one neighbour per axis in earlier bands (the one on the side the sweep comes from).
+
+Each stage is oriented by the exact model of :mod:`termesc.search.stages.cpsat`, then given its
+walkways (:mod:`termesc.search.stages.walkway`): a tree from an entry to a feeder of each first
+site, and a path from a site one below the sink to an exit.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections import deque
+from collections.abc import Callable, Collection
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from termesc.search.stages.cpsat import orient_layer
+from termesc.search.stages.walkway import Walkway, disjoint_pair, neighbours
+from termesc.structpath import Edge
+from termesc.structure import Site
+
+IntArray = npt.NDArray[np.int64]
+
+#: A layer part with at most this many sites is first tried as one stage.
+WHOLE_MAX_SITES = 500
+#: Bands hold at most this many sites.
+BAND_MAX_SITES = 300
+#: Sinks tried per band before it is cut smaller.
+SINKS_PER_BAND = 6
+#: Sweep directions (the line index of a site): rows top down, bottom up, columns left to
+#: right, right to left.
+SWEEPS: tuple[tuple[str, Callable[[Site], int]], ...] = (
+    ("rows, top down", lambda s: s[1]), ("rows, bottom up", lambda s: -s[1]),
+    ("columns, left to right", lambda s: s[0]), ("columns, right to left", lambda s: -s[0]))
+
+
+@dataclass
+class LayerStage:
+    """One stage of a layer: the sites it raises to ``level`` and its structpath."""
+
+    level: int
+    sites: list[Site]
+    entry: Site
+    exit: Site
+    edges: list[Edge]
+    path: list[Site] | None = None
+
+
+@dataclass
+class Attempt:
+    """What was tried on a part of a layer, for the account when it fails."""
+
+    level: int
+    part: int
+    start: Site
+    tried: list[str] = field(default_factory=list)
+
+
+class NoLayerStage(Exception):
+    """A part of a layer could not be built in stages (with what was tried)."""
+
+    def __init__(self, attempt: Attempt, reason: str) -> None:
+        super().__init__(reason)
+        self.attempt = attempt
+        self.reason = reason
+
+
+def components(sites: Collection[Site]) -> list[list[Site]]:
+    """4-connected components of ``sites``, each in row-major order, ordered by first site."""
+    left = set(sites)
+    parts = []
+    for s in sorted(left, key=lambda c: (c[1], c[0])):
+        if s not in left:
+            continue
+        part = [s]
+        left.discard(s)
+        queue = deque([s])
+        while queue:
+            c = queue.popleft()
+            for n in neighbours(c):
+                if n in left:
+                    left.discard(n)
+                    part.append(n)
+                    queue.append(n)
+        parts.append(sorted(part, key=lambda c: (c[1], c[0])))
+    return parts
+
+
+class LayerPlanner:
+    """Plans the stages of one level; ``heights`` (the current heights) is updated as stages
+    are planned, ``beside_ground`` are the sites robots step on and off from the ground."""
+
+    def __init__(self, heights: IntArray, target: IntArray, level: int,
+                 beside_ground: Collection[Site], marker: Site | None, seed: int,
+                 deadline: Callable[[], bool]) -> None:
+        self.heights = heights
+        self.target = target
+        self.level = level
+        self.beside_ground = frozenset(beside_ground)
+        self.marker = marker
+        self.seed = seed
+        self.over = deadline
+        ys, xs = np.nonzero(target >= level)
+        self.layer = set(zip(xs.tolist(), ys.tolist(), strict=True))
+        self.built: set[Site] = set()
+        if level == 1 and marker is not None:
+            self.built.add(marker)
+
+    def plan(self) -> list[LayerStage]:
+        stages: list[LayerStage] = []
+        for number, part in enumerate(components(self.layer), start=1):
+            stages += self._part(part, number)
+        return stages
+
+    # -- one part -------------------------------------------------------------------------------
+    def _part(self, part: list[Site], number: int) -> list[LayerStage]:
+        attempt = Attempt(self.level, number, part[0])
+        todo = {s for s in part if s not in self.built}
+        if not todo:
+            return []
+        if len(todo) <= WHOLE_MAX_SITES:
+            stage = self._stage(sorted(todo, key=lambda c: (c[1], c[0])), todo, attempt,
+                                "whole part")
+            if stage is not None:
+                return [stage]
+        for name, line in SWEEPS:
+            saved = (set(self.built), self.heights.copy())
+            try:
+                return self._sweep(todo, line, name, attempt)
+            except NoLayerStage:
+                self.built, self.heights[:] = saved[0], saved[1]
+        raise NoLayerStage(attempt, f"level {self.level}, part {number} (from "
+                           f"({part[0][0]},{part[0][1]}), {len(todo)} sites): no stage found "
+                           f"({'; '.join(attempt.tried[-6:])})")
+
+    def _sweep(self, todo: set[Site], line: Callable[[Site], int], name: str,
+               attempt: Attempt) -> list[LayerStage]:
+        stages = []
+        left = set(todo)
+        while left:
+            if self.over():
+                raise NoLayerStage(attempt, "time limit")
+            stage = self._next_band(left, line, name, attempt)
+            if stage is None:
+                raise NoLayerStage(attempt, f"sweep by {name} stuck with {len(left)} sites left")
+            stages.append(stage)
+            left -= set(stage.sites)
+        return stages
+
+    def _next_band(self, left: set[Site], line: Callable[[Site], int], name: str,
+                   attempt: Attempt) -> LayerStage | None:
+        lines = sorted({line(s) for s in left})
+        sizes: dict[int, int] = {}
+        for s in left:
+            sizes[line(s)] = sizes.get(line(s), 0) + 1
+        count, last = 0, 0
+        for i, value in enumerate(lines):
+            count += sizes[value]
+            if count > BAND_MAX_SITES and i > 0:
+                break
+            last = i
+        span = last + 1
+        while span >= 1:
+            cut = lines[span - 1]
+            band = [s for s in left if line(s) <= cut]
+            first = min(components(band), key=lambda p: min(line(s) for s in p))
+            stage = self._stage(first, left, attempt, f"{name}, {span} line(s)")
+            if stage is not None:
+                return stage
+            span = span // 2 if span > 1 else 0
+        return None
+
+    # -- one stage ------------------------------------------------------------------------------
+    def _stage(self, sites: list[Site], left: Collection[Site], attempt: Attempt,
+               how: str) -> LayerStage | None:
+        k = self.level
+        inside = set(sites)
+        later = {s for s in left if s not in inside}
+        done = self.built | inside
+        for s in later:  # a site left between two raised ones could never be raised
+            for a, b in _axes(s):
+                if a in done and b in done:
+                    attempt.tried.append(f"{how}: would trap ({s[0]},{s[1]})")
+                    return None
+        walk = Walkway(self.heights, inside, self.beside_ground)
+        feed_candidates = sorted({w for s in sites for w in neighbours(s) if walk.is_fixed(w)
+                                  and walk.height(w) in (k - 1, k)}, key=lambda c: (c[1], c[0]))
+        tried = 0
+        for sink in self._sinks(sites, inside, walk):
+            if tried >= SINKS_PER_BAND or self.over():
+                break
+            tried += 1
+            if k == 1:
+                down: list[Site] = []
+                entries = [e for e in walk.ends()]
+            else:
+                starts = [w for w in neighbours(sink) if walk.is_fixed(w)
+                          and walk.height(w) == k - 1]
+                pair = disjoint_pair(walk, starts, feed_candidates)
+                if pair is None:
+                    attempt.tried.append(f"{how}: sink ({sink[0]},{sink[1]}): no way down "
+                                         "beside a way up")
+                    continue
+                down, up_path = pair
+                entries = [up_path[0]]
+            banned = set(down)
+            entries = [e for e in entries if e not in banned]
+            if not entries:
+                continue
+            reach = walk.reach(entries, banned)
+            feeders = {s: [w for w in neighbours(s) if w in reach
+                           and walk.height(w) in (k - 1, k)]
+                       for s in sites}
+            feedable = {s for s, ws in feeders.items() if ws}
+            if not feedable:
+                attempt.tried.append(f"{how}: nothing the walkway can feed")
+                return None
+            status, succ = orient_layer(sites, sink=sink, before=self.built & self.layer,
+                                        later=later, feedable=feedable, seed=self.seed)
+            if succ is None:
+                attempt.tried.append(f"{how}: sink ({sink[0]},{sink[1]}) {status}")
+                continue
+            has_pred = {t for ts in succ.values() for t in ts}
+            sources = {s: feeders[s] for s in sites if s not in has_pred}
+            up = walk.up_tree(sources, banned, entries)
+            if up is None:
+                attempt.tried.append(f"{how}: sink ({sink[0]},{sink[1]}): no walkway to feed "
+                                     "its first sites")
+                continue
+            stage = self._assemble(sites, succ, sink, down, up)
+            self._apply(sites)
+            return stage
+        if not tried:
+            attempt.tried.append(f"{how}: no site can be the last (none beside a walkway one "
+                                 "below it, with a way down)")
+        return None
+
+    def _sinks(self, sites: list[Site], inside: set[Site], walk: Walkway) -> list[Site]:
+        """Sites that may be a stage's last site: robots step from it onto a walkway site one
+        below (onto the ground at level 1), and no two opposite neighbours come before it."""
+        k = self.level
+        found = []
+        for s in sites:
+            if k == 1:
+                if s not in self.beside_ground:
+                    continue
+            elif not any(walk.is_fixed(w) and walk.height(w) == k - 1 for w in neighbours(s)):
+                continue
+            if any((a in inside or a in self.built) and (b in inside or b in self.built)
+                   for a, b in _axes(s)):
+                continue
+            found.append(s)
+        # sinks far from the walkway's entries first: robots then cross the stage to leave
+        origin = sites[0]
+        found.sort(key=lambda s: (-(abs(s[0] - origin[0]) + abs(s[1] - origin[1])), s[1], s[0]))
+        return found
+
+    def _assemble(self, sites: list[Site], succ: dict[Site, list[Site]], sink: Site,
+                  down: list[Site], up: tuple[Site, dict[Site, Site], dict[Site, Site]]
+                  ) -> LayerStage:
+        entry, tree, chosen = up
+        edges: list[Edge] = [(parent, child) for child, parent in tree.items()]
+        edges += [(w, s) for s, w in chosen.items()]
+        edges += [(a, b) for a in sites for b in succ[a]]
+        if down:
+            edges.append((sink, down[0]))
+            edges += list(itertools.pairwise(down))
+        exit_site = down[-1] if down else sink
+        edges = sorted(set(edges), key=lambda e: (e[0][1], e[0][0], e[1][1], e[1][0]))
+        return LayerStage(self.level, sorted(sites, key=lambda c: (c[1], c[0])), entry,
+                          exit_site, edges, _chain(entry, edges))
+
+    def _apply(self, sites: list[Site]) -> None:
+        for x, y in sites:
+            self.heights[y, x] = self.level
+        self.built.update(sites)
+
+
+def _axes(site: Site) -> tuple[tuple[Site, Site], tuple[Site, Site]]:
+    x, y = site
+    return (((x, y - 1), (x, y + 1)), ((x - 1, y), (x + 1, y)))
+
+
+def _chain(entry: Site, edges: list[Edge]) -> list[Site] | None:
+    """The edges as one path from ``entry``, when they form one."""
+    succ: dict[Site, Site] = {}
+    preds: dict[Site, int] = {}
+    for a, b in edges:
+        if a in succ:
+            return None
+        succ[a] = b
+        preds[b] = preds.get(b, 0) + 1
+        if preds[b] > 1:
+            return None
+    path = [entry]
+    while path[-1] in succ:
+        path.append(succ[path[-1]])
+        if len(path) > len(edges) + 1:
+            return None
+    return path if len(path) == len(edges) + 1 else None
