@@ -63,7 +63,9 @@ def simulate(
     (compiled where it is built); they give the same report. A document with a removal plan
     (format 1.1) runs build, hand-over and removal (:mod:`termesc.simulate.removal`, in Python
     whatever ``implementation`` says): the report's ``removal`` then gives build, removal and
-    total steps and the premature switches seen. Raises ``InputError`` (E403) when the
+    total steps and the premature switches seen. A staged structpath (format 1.2) runs its
+    stages in turn (:mod:`termesc.simulate.stages`, Python), the report's ``stages`` giving
+    each stage's steps. Raises ``InputError`` (E403) when the
     document does not fit together, or :class:`UsageError` (E503) for a bad parameter.
     """
     for name, value, least in (("robots", robots, 1), ("cache_distance_steps",
@@ -80,6 +82,12 @@ def simulate(
     if implementation not in ("auto", "compiled", "python"):
         raise UsageError("E503", f"implementation must be auto, compiled or python, not "
                          f"{implementation!r}")
+    if isinstance(document, dict) and document.get("kind") == "stages":
+        from termesc.simulate.stages import run_stages
+
+        return run_stages(document, robots=robots, cache_distance_steps=cache_distance_steps,
+                          seed=seed, max_steps=max_steps, frame_every=frame_every,
+                          progress=progress)
     return simulate_world(build_world(document), robots=robots,
                           cache_distance_steps=cache_distance_steps, seed=seed,
                           max_steps=max_steps, frame_every=frame_every, progress=progress,

@@ -71,7 +71,12 @@ class _Run:
 
     def __init__(self, world: World, robots: int, cache_distance_steps: int, seed: int,
                  max_steps: int | None, frame_every: int | None,
-                 progress: Callable[[int, int], None] | None) -> None:
+                 progress: Callable[[int, int], None] | None,
+                 start: list[int] | None = None, removing: bool = False) -> None:
+        """``start``: the heights the run starts from (default: the marker on the entry);
+        ``removing``: every robot starts as a remover (a removal stage of a staged
+        structpath). With no removal paths, a robot that switches is done once every robot
+        has switched (a build stage)."""
         plan = world.removal
         assert plan is not None
         self.world = world
@@ -88,8 +93,12 @@ class _Run:
         n = world.sites
         self.full = list(world.target)
         self.perm = list(world.permanent)
-        self.h = [0] * n
-        self.h[world.entry] = 1
+        if start is not None:
+            self.h = list(start)
+        else:
+            self.h = [0] * n
+            self.h[world.entry] = 1
+        self.start_total = sum(self.h)
         self.reserved = [0] * n  # +1 a block going on, -1 a block coming off
         self.occ = [-1] * n
         pad_w = world.width + 2
@@ -99,12 +108,12 @@ class _Run:
         self.leaving = {site: k for k, site in enumerate(plan.leaves) if site >= 0}
         # per robot
         self.state = [AWAY] * robots
-        self.remover = [False] * robots
+        self.remover = [removing] * robots
         self.site = [-1] * robots
         self.nxt = [GROUND] * robots
         self.route = [0] * robots
         self.index = [0] * robots
-        self.carrying = [True] * robots
+        self.carrying = [not removing] * robots
         self.seen = [False] * robots
         self.unfinished_seen = [False] * robots  # this trip passed an unfinished site
         self.pending = [-1] * robots
@@ -131,7 +140,7 @@ class _Run:
         self.blocks_removed = 0
         self.premature = 0
         self.switches = 0
-        self.build_done: int | None = None
+        self.build_done: int | None = 0 if self.h == self.full else None
         self.last_permanent = 0
         self.last_change = 0
         self.permanent_left = sum(self.perm) - 1  # permanent blocks still to place
@@ -237,7 +246,11 @@ class _Run:
         return self.route[r] < len(self.plan.routes)
 
     def back_from_cache(self, r: int) -> None:
-        """A robot arrives back beside the structure: builders with a block, removers without."""
+        """A robot arrives back beside the structure: builders with a block, removers without.
+        With no removal paths a switched robot is done."""
+        if self.remover[r] and not self.plan.routes:
+            self.state[r] = RETIRED
+            return
         if self.remover[r]:
             self.carrying[r] = False
             self.goal[r] = self.plan.entry_pos[self.route[r]]
@@ -495,7 +508,7 @@ class _Run:
                 self.frame()
             if self.progress is not None and self.step % 1024 == 0:
                 self.progress(self.blocks_placed + self.blocks_removed, self.expected())
-            if not changed and not self.away and not self.rejoining:
+            if not changed and not self.away and not self.rejoining and not self.finished():
                 self.record("deadlock", f"no robot can act: {self.blocks_placed} blocks placed, "
                             f"{self.blocks_removed} taken", None, ())
                 return DEADLOCK
@@ -509,7 +522,7 @@ class _Run:
         return FINISHED
 
     def expected(self) -> int:
-        return sum(self.full) - 1 + sum(self.full) - sum(self.perm)
+        return sum(self.full) - self.start_total + sum(self.full) - sum(self.perm)
 
 
 def run_with_removal(world: World, *, robots: int, cache_distance_steps: int, seed: int,

@@ -97,6 +97,9 @@ class SimulationReport:
     #: For a structpath with a removal plan (format 1.1): build, removal and total steps,
     #: switches and premature switches, strands (see :mod:`termesc.simulate.removal`).
     removal: dict[str, Any] | None = None
+    #: For a staged structpath (format 1.2): per stage its kind, steps, blocks and switches
+    #: (see :mod:`termesc.simulate.stages`).
+    stages: dict[str, Any] | None = None
 
     @property
     def bound_ratio(self) -> float | None:
@@ -138,6 +141,7 @@ class SimulationReport:
             "stuck": [s.to_json() for s in self.stuck],
             "robots": [r.to_json() for r in self.robots],
             **({"removal": self.removal} if self.removal is not None else {}),
+            **({"stages": self.stages} if self.stages is not None else {}),
         }
 
     def dumps(self) -> str:
@@ -165,6 +169,12 @@ class SimulationReport:
                          f"{rm['blocks_removed']}/{rm['temporary_blocks']} temporary blocks "
                          f"taken; {rm['switches']} switches, {rm['premature_switches']} "
                          f"premature; {rm['robots_retired']}/{len(self.robots)} robots off")
+        if self.stages is not None:
+            st = self.stages
+            lines.append(f"{st['stages']} stages ({st['builds']} builds, {st['removals']} "
+                         f"removals), barrier hand-over: {st['switches']} switches, "
+                         f"{st['premature_switches']} premature; ends at the design: "
+                         f"{'yes' if st['ends_at_design'] else 'no'}")
         if self.violations_total:
             lines.append(f"{self.violations_total} violation(s):")
             lines.extend(f"  step {v.step}: {v.kind}: {v.message}" for v in self.violations[:10])

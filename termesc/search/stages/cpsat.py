@@ -137,3 +137,106 @@ def _distances(inside: Collection[Site], start: Site) -> dict[Site, int]:
                 dist[t] = dist[s] + 1
                 queue.append(t)
     return dist
+
+
+def order_layer(sites: Collection[Site], *, starts: Collection[Site], ends: Collection[Site],
+                before: Collection[Site], later: Collection[Site], seed: int = 0,
+                work_limit: float = DETERMINISTIC_LIMIT
+                ) -> tuple[str, list[Site] | None]:
+    """A single path through the layer ``sites`` (each once), from a site of ``starts`` to a
+    site of ``ends``, that keeps the no-sandwich rule: no site comes after both of its
+    opposite neighbours (a neighbour in ``before`` comes first, one in ``later`` last).
+
+    A Hamiltonian path model (a circuit through a dummy node) with a position per site.
+    Returns ("found", the sites in order), ("infeasible", None) or ("gave_up", None).
+    """
+    inside = set(sites)
+    order = sorted(inside, key=lambda s: (s[1], s[0]))
+    index = {s: i for i, s in enumerate(order)}
+    n = len(order)
+    if not n:
+        return "infeasible", None
+    if not _parity_allows(order, starts, ends):
+        return "infeasible", None
+    model = cp_model.CpModel()
+    dummy = n
+    arcs: list[tuple[int, int, Any]] = []
+    step: dict[tuple[Site, Site], Any] = {}
+    for s in order:
+        for t in _four(s):
+            if t in inside:
+                lit = model.new_bool_var("")
+                step[(s, t)] = lit
+                arcs.append((index[s], index[t], lit))
+    first: dict[Site, Any] = {}
+    for s in starts:
+        if s in inside:
+            first[s] = model.new_bool_var("")
+            arcs.append((dummy, index[s], first[s]))
+    last: dict[Site, Any] = {}
+    for s in ends:
+        if s in inside:
+            last[s] = model.new_bool_var("")
+            arcs.append((index[s], dummy, last[s]))
+    if not first or not last:
+        return "infeasible", None
+    if n == 1:
+        only = order[0]
+        return ("found", [only]) if only in first and only in last else ("infeasible", None)
+    model.add_circuit(arcs)
+    position = [model.new_int_var(0, n - 1, "") for _ in order]
+    for (s, t), lit in step.items():
+        model.add(position[index[t]] == position[index[s]] + 1).only_enforce_if(lit)
+    for s, lit in first.items():
+        model.add(position[index[s]] == 0).only_enforce_if(lit)
+    for s in order:
+        for a, b in _axes(s):
+            sides = [_status(c, inside, before, later) for c in (a, b)]
+            if "later" in sides or "none" in sides:
+                continue
+            if sides == ["before", "before"]:
+                return "infeasible", None
+            earlier: list[Any] = []
+            for c, side in zip((a, b), sides, strict=True):
+                if side == "before":
+                    earlier.append(None)
+                    continue
+                lit = model.new_bool_var("")
+                model.add(position[index[c]] < position[index[s]]).only_enforce_if(lit)
+                model.add(position[index[c]] > position[index[s]]).only_enforce_if(lit.negated())
+                earlier.append(lit)
+            if earlier[0] is None:
+                model.add(earlier[1] == 0)
+            elif earlier[1] is None:
+                model.add(earlier[0] == 0)
+            else:
+                model.add_bool_or([earlier[0].negated(), earlier[1].negated()])
+    solver = cp_model.CpSolver()
+    solver.parameters.max_deterministic_time = work_limit
+    solver.parameters.num_workers = 1
+    solver.parameters.random_seed = int(seed)
+    status = solver.solve(model)
+    if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        placed = sorted(order, key=lambda s: solver.value(position[index[s]]))
+        return "found", placed
+    if status == cp_model.INFEASIBLE:
+        return "infeasible", None
+    return "gave_up", None
+
+
+def _parity_allows(order: list[Site], starts: Collection[Site], ends: Collection[Site]) -> bool:
+    """The grid is bipartite: a path through every site alternates colours, so with an even
+    count it starts and ends on different colours, with an odd count on the commoner one."""
+    black = sum((x + y) % 2 == 0 for x, y in order)
+    white = len(order) - black
+    if abs(black - white) > 1:
+        return False
+
+    def colours(group: Collection[Site]) -> set[int]:
+        return {(x + y) % 2 for x, y in group}
+
+    if black == white:
+        return bool(colours(starts)) and bool(colours(ends)) and (
+            len(colours(starts) | colours(ends)) == 2)
+    major = 0 if black > white else 1
+    return major in colours(starts) and major in colours(ends)

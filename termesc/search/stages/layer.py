@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from termesc.search.stages.cpsat import orient_layer
+from termesc.search.stages.cpsat import order_layer, orient_layer
 from termesc.search.stages.walkway import Walkway, disjoint_pair, neighbours
 from termesc.structpath import Edge
 from termesc.structure import Site
@@ -124,33 +124,37 @@ class LayerPlanner:
 
     # -- one part -------------------------------------------------------------------------------
     def _part(self, part: list[Site], number: int) -> list[LayerStage]:
+        """A part of the layer: one path over all of it, else bands of paths swept across it,
+        else the same with branching stages (slower to build: robots at a split choose at
+        random, and a site takes its block only once every route into it is built)."""
         attempt = Attempt(self.level, number, part[0])
         todo = {s for s in part if s not in self.built}
         if not todo:
             return []
-        if len(todo) <= WHOLE_MAX_SITES:
-            stage = self._stage(sorted(todo, key=lambda c: (c[1], c[0])), todo, attempt,
-                                "whole part")
-            if stage is not None:
-                return [stage]
-        for name, line in SWEEPS:
-            saved = (set(self.built), self.heights.copy())
-            try:
-                return self._sweep(todo, line, name, attempt)
-            except NoLayerStage:
-                self.built, self.heights[:] = saved[0], saved[1]
+        for branching in (False, True):
+            if len(todo) <= WHOLE_MAX_SITES:
+                stage = self._stage(sorted(todo, key=lambda c: (c[1], c[0])), todo, attempt,
+                                    "whole part", branching)
+                if stage is not None:
+                    return [stage]
+            for name, line in SWEEPS:
+                saved = (set(self.built), self.heights.copy())
+                try:
+                    return self._sweep(todo, line, name, attempt, branching)
+                except NoLayerStage:
+                    self.built, self.heights[:] = saved[0], saved[1]
         raise NoLayerStage(attempt, f"level {self.level}, part {number} (from "
                            f"({part[0][0]},{part[0][1]}), {len(todo)} sites): no stage found "
                            f"({'; '.join(attempt.tried[-6:])})")
 
     def _sweep(self, todo: set[Site], line: Callable[[Site], int], name: str,
-               attempt: Attempt) -> list[LayerStage]:
+               attempt: Attempt, branching: bool) -> list[LayerStage]:
         stages = []
         left = set(todo)
         while left:
             if self.over():
                 raise NoLayerStage(attempt, "time limit")
-            stage = self._next_band(left, line, name, attempt)
+            stage = self._next_band(left, line, name, attempt, branching)
             if stage is None:
                 raise NoLayerStage(attempt, f"sweep by {name} stuck with {len(left)} sites left")
             stages.append(stage)
@@ -158,7 +162,7 @@ class LayerPlanner:
         return stages
 
     def _next_band(self, left: set[Site], line: Callable[[Site], int], name: str,
-                   attempt: Attempt) -> LayerStage | None:
+                   attempt: Attempt, branching: bool) -> LayerStage | None:
         lines = sorted({line(s) for s in left})
         sizes: dict[int, int] = {}
         for s in left:
@@ -174,7 +178,7 @@ class LayerPlanner:
             cut = lines[span - 1]
             band = [s for s in left if line(s) <= cut]
             first = min(components(band), key=lambda p: min(line(s) for s in p))
-            stage = self._stage(first, left, attempt, f"{name}, {span} line(s)")
+            stage = self._stage(first, left, attempt, f"{name}, {span} line(s)", branching)
             if stage is not None:
                 return stage
             span = span // 2 if span > 1 else 0
@@ -182,7 +186,7 @@ class LayerPlanner:
 
     # -- one stage ------------------------------------------------------------------------------
     def _stage(self, sites: list[Site], left: Collection[Site], attempt: Attempt,
-               how: str) -> LayerStage | None:
+               how: str, branching: bool) -> LayerStage | None:
         k = self.level
         inside = set(sites)
         later = {s for s in left if s not in inside}
@@ -195,6 +199,8 @@ class LayerPlanner:
         walk = Walkway(self.heights, inside, self.beside_ground)
         feed_candidates = sorted({w for s in sites for w in neighbours(s) if walk.is_fixed(w)
                                   and walk.height(w) in (k - 1, k)}, key=lambda c: (c[1], c[0]))
+        if not branching:
+            return self._path_stage(sites, inside, later, walk, attempt, how)
         tried = 0
         for sink in self._sinks(sites, inside, walk):
             if tried >= SINKS_PER_BAND or self.over():
@@ -243,6 +249,61 @@ class LayerPlanner:
         if not tried:
             attempt.tried.append(f"{how}: no site can be the last (none beside a walkway one "
                                  "below it, with a way down)")
+        return None
+
+    def _path_stage(self, sites: list[Site], inside: set[Site], later: set[Site],
+                    walk: Walkway, attempt: Attempt, how: str) -> LayerStage | None:
+        """The stage as one path through the layer sites, when there is one whose ends the
+        walkway can serve (a way up to its first site beside a way down from its last)."""
+        k = self.level
+        ends = walk.ends()
+        reach = walk.reach(ends)
+        feeders = {s: [w for w in neighbours(s) if w in reach and walk.height(w) in (k - 1, k)]
+                   for s in sites}
+        starts = {s: ws for s, ws in feeders.items() if ws}
+        exits: dict[Site, list[Site]] = {}
+        for s in self._sinks(sites, inside, walk):
+            if k == 1:
+                exits[s] = []
+            else:
+                below = [w for w in neighbours(s) if walk.is_fixed(w) and walk.height(w) == k - 1]
+                if any(w in reach for w in below):
+                    exits[s] = below
+        forbidden: set[Site] = set()
+        for _ in range(SINKS_PER_BAND):
+            if self.over():
+                return None
+            options = [s for s in exits if s not in forbidden]
+            status, order = order_layer(sites, starts=starts, ends=options,
+                                        before=self.built & self.layer, later=later,
+                                        seed=self.seed)
+            if order is None:
+                attempt.tried.append(f"{how}: one path: {status}")
+                return None
+            first, sink = order[0], order[-1]
+            if k == 1:
+                up = walk.up_tree({first: starts[first]}, ())
+                if up is None:
+                    return None
+                _, tree, chosen = up
+                climb = [chosen[first]]
+                while climb[-1] in tree:
+                    climb.append(tree[climb[-1]])
+                climb.reverse()
+                down: list[Site] = []
+            else:
+                pair = disjoint_pair(walk, exits[sink], starts[first])
+                if pair is None:
+                    forbidden.add(sink)
+                    attempt.tried.append(f"{how}: one path ending at ({sink[0]},{sink[1]}): "
+                                         "no way down beside a way up")
+                    continue
+                down, climb = pair
+            route = [*climb, *order, *down]
+            edges = list(itertools.pairwise(route))
+            self._apply(sites)
+            return LayerStage(k, sorted(sites, key=lambda c: (c[1], c[0])), route[0], route[-1],
+                              edges, route)
         return None
 
     def _sinks(self, sites: list[Site], inside: set[Site], walk: Walkway) -> list[Site]:
