@@ -85,6 +85,10 @@ class _Progress:
               help="Temporary staircases: only the blocks the file marks, or, where it marks "
                    "none and parts are out of reach, place the fewest that make it buildable "
                    "and removable (the grid grows to hold them).")
+@click.option("--stages", type=click.Choice(["off", "auto"]), default="off", show_default=True,
+              help="Multi-stage construction: where no single structpath builds the "
+                   "structure, build it level by level in stages (a staged structpath, "
+                   "format 1.2).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print a machine-readable summary on stdout (the structpath needs -o).")
 @click.option("--format", "fmt", default=None, help="Input format (default: detected).")
@@ -100,8 +104,9 @@ class _Progress:
 @reader_options
 def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
                     seed: int, entry_text: str | None, exit_text: str | None, workers: int,
-                    staircase: str, as_json: bool, fmt: str | None, objective: str | None,
-                    robots: int, cache_distance: int, reading: ReadOptions) -> None:
+                    staircase: str, stages: str, as_json: bool, fmt: str | None,
+                    objective: str | None, robots: int, cache_distance: int,
+                    reading: ReadOptions) -> None:
     """Compile FILE into a structpath, verify it, and write it.
 
     With --optimize build-time the search goes on past the first structpath: it tries other
@@ -109,7 +114,7 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     fastest in simulation (the median of a few seeded runs), reported with the lower bound.
 
     Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof; E506-E508
-    for temporary staircases that cannot be removed or placed), 2 bad
+    for temporary staircases that cannot be removed or placed; E550-E551 for stages), 2 bad
     options (E503), 3 FILE cannot be read, 4 the search gave up (E502).
     """
     from termesc.cli.info import json_errors
@@ -134,11 +139,13 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                                  exit=exit_site, workers=workers,
                                  show_progress=sys.stderr.isatty(), optimize=objective,
                                  robots=robots, cache_distance=cache_distance,
-                                 staircase=staircase)  # type: ignore[arg-type]
+                                 staircase=staircase, stages=stages)  # type: ignore[arg-type]
         with _Progress(options.show_progress, file):
             result = compile_structure(structure, options)
     summary: dict[str, Any] = {"file": file, **result.to_json()}
-    if result.status == "found" and result.structpath is not None:
+    if result.status == "found" and result.staged is not None:
+        code = _write_staged(result, file, output, as_json, summary)
+    elif result.status == "found" and result.structpath is not None:
         text = dumps(result.structpath)
         if output is not None:
             with json_errors(as_json):
@@ -177,6 +184,31 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     if as_json:
         click.echo(json.dumps(summary, indent=2, sort_keys=True))
     sys.exit(code)
+
+
+def _write_staged(result: Any, file: str, output: str | None, as_json: bool,
+                  summary: dict[str, Any]) -> int:
+    """Write a staged structpath (format 1.2) and say what it is."""
+    from termesc.cli.info import json_errors
+    from termesc.fileio import atomic_write_text
+    from termesc.staged import dumps_staged
+
+    staged = result.staged
+    text = dumps_staged(staged)
+    if output is not None:
+        with json_errors(as_json):
+            atomic_write_text(output, text)
+        summary["output"] = output
+    elif not as_json:
+        click.echo(text, nl=False)
+    st = result.stats
+    kinds = [s.kind for s in staged.stages]
+    click.echo(f"{file}: {len(staged.stages)} stages ({kinds.count('path')} single paths, "
+               f"{kinds.count('graph')} branching, {kinds.count('removal')} removals) over "
+               f"{staged.structure.site_count} sites, {st.get('levels')} levels, found by "
+               f"{result.engine} in {result.seconds:.3f} s, verified"
+               + (f"; written to {output}" if output else ""), err=True)
+    return EXIT_OK
 
 
 def _optimized(found: dict[str, Any]) -> str:

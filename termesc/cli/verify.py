@@ -46,7 +46,14 @@ def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False)
     if report.exhaustive and report.method == "confluence":
         how = (f"static rules and every attachment order, by confluence "
                f"({_states(report.states_explored)} in the runs)")
-    if asked_exhaustive and not report.exhaustive:
+    if report.stages is not None:
+        st = report.stages
+        robots = [e for e in st["each"] if e.get("robots")]
+        how = (f"{st['stages']} stages ({st['builds']} builds, {st['removals']} removals), "
+               f"{st['handover']} hand-over; each stage's rules decided exactly"
+               + (f", and {len(robots)} stage(s) explored with 1 to {robots[0]['robots']} "
+                  f"explicit robots ({_states(report.states_explored)})" if robots else ""))
+    elif asked_exhaustive and not report.exhaustive:
         how = ("static rules; not explored: a structural rule fails (edges, coverage, "
                "cycle, entry, exits, reachability or path shape), so there is no process "
                "to explore")
