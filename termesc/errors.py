@@ -44,6 +44,7 @@ CODES: dict[str, str] = {
     "E106": "voxel layers of different sizes",
     "E107": "height too large",
     "E108": "more than one fixed entry",
+    "E109": "a number with more digits than any value termesc reads",
     # structure content
     "E201": "empty structure: no site has a block",
     "E202": "disconnected footprint",
@@ -86,6 +87,35 @@ CODES: dict[str, str] = {
     # internal
     "E700": "internal error: termesc failed on this design (a bug; please report it)",
 }
+
+
+#: No number termesc reads (heights, coordinates, counts, seeds) needs more digits than this; a
+#: longer one is refused before it is converted (Python refuses more than 4,300 digits anyway).
+MAX_NUMBER_DIGITS = 100
+
+
+def excerpt(text: str, limit: int = 40) -> str:
+    """``text`` quoted, cut to its first ``limit`` characters: a message never repeats a 1 MB
+    token.
+
+    >>> excerpt("abc"), excerpt("1" * 50, 10)
+    ("'abc'", "'1111111111...' (50 characters)")
+    """
+    if len(text) <= limit:
+        return repr(text)
+    quoted = repr(text[:limit])
+    return f"{quoted[:-1]}...{quoted[-1]} ({len(text):,} characters)"
+
+
+def number_too_long(digits: str) -> str:
+    """The message for a number with more than :data:`MAX_NUMBER_DIGITS` digits.
+
+    >>> number_too_long("12" * 100)
+    'a number of 200 digits (1212121212...): no value termesc reads has more than 100'
+    """
+    body = digits.lstrip("+-")
+    return (f"a number of {len(body):,} digits ({body[:10]}...): no value termesc reads has "
+            f"more than {MAX_NUMBER_DIGITS}")
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from typing import Any
 import click
 
 from termesc.cli import report_errors
-from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, UsageError
+from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, UsageError, excerpt
 from termesc.structure import Site
 
 
@@ -28,8 +28,8 @@ def parse_site(text: str | None, option: str) -> Site | None:
     if text is None:
         return None
     parts = text.replace(" ", "").split(",")
-    if len(parts) != 2 or not all(p.lstrip("-").isdigit() for p in parts):
-        raise UsageError("E503", f"{option} takes X,Y (two integers), not {text!r}")
+    if len(parts) != 2 or not all(p.lstrip("-").isdigit() and len(p) <= 12 for p in parts):
+        raise UsageError("E503", f"{option} takes X,Y (two integers), not {excerpt(text)}")
     return int(parts[0]), int(parts[1])
 
 

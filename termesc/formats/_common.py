@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from termesc.errors import InputError
+from termesc.errors import InputError, excerpt
 from termesc.structure import IntArray, Site
 
 #: The tallest column any reader accepts; taller is almost surely a typo or a corrupt file.
@@ -93,22 +93,26 @@ def parse_cell(token: str, path: str, line: int, col: int) -> Cell:
     match = CELL.match(token)
     if match is None:
         if re.fullmatch(r"-\d+.*", token):
-            raise InputError("E103", f"negative height {token!r}", path=path, line=line,
+            raise InputError("E103", f"negative height {excerpt(token)}", path=path, line=line,
                              col=col)
         if re.fullmatch(r"[.\d]+[+*].*|[+*].*", token):
             raise InputError(
                 "E104",
-                f"bad cell {token!r}: write H, H+T (T temporary blocks on H) or H* (entry)",
-                path=path, line=line, col=col,
+                f"bad cell {excerpt(token)}: write H, H+T (T temporary blocks on H) or H* "
+                "(entry)", path=path, line=line, col=col,
             )
-        raise InputError("E101", f"not an integer height: {token!r}", path=path, line=line,
-                         col=col)
+        raise InputError("E101", f"not an integer height: {excerpt(token)}", path=path,
+                         line=line, col=col)
     dot, digits, temp, star = match.groups()
+    if max(len((digits or "").lstrip("0")), len((temp or "").lstrip("0"))) > HEIGHT_DIGITS:
+        # not converted: Python refuses more than 4,300 digits, and no height needs more than 4
+        raise InputError("E107", f"height {excerpt(token, 12)} is above the limit of "
+                         f"{MAX_HEIGHT}", path=path, line=line, col=col)
     height = 0 if dot else int(digits)
     temporary = int(temp) if temp else 0
     if height > MAX_HEIGHT or temporary > MAX_HEIGHT:
-        raise InputError("E107", f"height {token!r} is above the limit of {MAX_HEIGHT}",
-                         path=path, line=line, col=col)
+        raise InputError("E107", f"height {excerpt(token, 12)} is above the limit of "
+                         f"{MAX_HEIGHT}", path=path, line=line, col=col)
     return Cell(height, temporary, star is not None)
 
 
@@ -146,6 +150,9 @@ class GridRow:
 
 #: A line of plain heights (``.`` or digits), as its tokens joined by single blanks.
 PLAIN_ROW = re.compile(r"(?:[0-9]+|\.)(?: (?:[0-9]+|\.))*")
+#: More digits than any height has: such a cell goes the slow way, which names it.
+HEIGHT_DIGITS = len(str(MAX_HEIGHT)) + 4
+LONG_DIGITS = re.compile(f"[0-9]{{{HEIGHT_DIGITS + 1}}}")
 
 
 def parse_row(tokens: list[str], columns: Callable[[], list[int]], path: str,
@@ -157,7 +164,7 @@ def parse_row(tokens: list[str], columns: Callable[[], list[int]], path: str,
     ([1, 0, 2, 1], [0, 0, 1, 0], (3,))
     """
     joined = " ".join(tokens)
-    if PLAIN_ROW.fullmatch(joined):
+    if PLAIN_ROW.fullmatch(joined) and not LONG_DIGITS.search(joined):
         # Every "." is a cell of its own here, so replacing it cannot change another cell.
         heights = list(map(int, joined.replace(".", "0").split(" ")))
         # a cell with a blank inside ("2 3" in a CSV) splits into two: leave it to the slow

@@ -21,7 +21,8 @@ import jsonschema
 import numpy as np
 import yaml
 
-from termesc.errors import InputError
+from termesc import jsontext
+from termesc.errors import MAX_NUMBER_DIGITS, InputError, number_too_long
 from termesc.formats._common import MAX_HEIGHT, Parsed, decode_text, voxels_to_parsed
 from termesc.formats.design_schema import SCHEMA
 from termesc.structure import Structure
@@ -52,6 +53,21 @@ class _UniqueKeyLoader(SAFE_LOADER):  # type: ignore[valid-type,misc]
         result: dict[Any, Any] = super().construct_mapping(node, deep=deep)
         return result
 
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
+        digits = str(node.value).replace("_", "")
+        if len(digits.lstrip("+-0")) > MAX_NUMBER_DIGITS:
+            # refused before conversion: Python cannot convert more than 4,300 digits
+            raise _LongNumber(node.start_mark, digits)
+        value: int = super().construct_yaml_int(node)
+        return value
+
+
+class _LongNumber(yaml.constructor.ConstructorError):
+    def __init__(self, mark: yaml.Mark, digits: str) -> None:
+        super().__init__(None, None, number_too_long(digits), mark)
+
+
+_UniqueKeyLoader.add_constructor("tag:yaml.org,2002:int", _UniqueKeyLoader.construct_yaml_int)
 
 MERGE_TAG = "tag:yaml.org,2002:merge"
 
@@ -289,6 +305,11 @@ def _from_layers(layers: list[list[str]], text: str, path: str, name: str | None
 def parse_yaml(text: str, path: str) -> Parsed:
     try:
         document = yaml.load(text, Loader=_UniqueKeyLoader)
+    except _LongNumber as exc:
+        mark = exc.problem_mark
+        raise InputError("E109", str(exc.problem), path=path,
+                         line=mark.line + 1 if mark else None,
+                         col=mark.column + 1 if mark else None) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         raise InputError(
@@ -317,7 +338,8 @@ def _build_guarded(document: Any, text: str, path: str) -> Parsed:
 
 def parse_json(text: str, path: str) -> Parsed:
     try:
-        document = json.loads(text, object_pairs_hook=_unique_pairs)
+        document = jsontext.loads(text, path=path, syntax_code="E301",
+                                  object_pairs_hook=_unique_pairs)
     except json.JSONDecodeError as exc:
         raise InputError("E301", f"not valid JSON: {exc.msg}", path=path, line=exc.lineno,
                          col=exc.colno) from exc
@@ -325,8 +347,6 @@ def parse_json(text: str, path: str) -> Parsed:
         line, col = _duplicate_place(text)
         raise InputError("E301", f"not valid JSON: key {exc.args[0]!r} is written twice",
                          path=path, line=line, col=col) from None
-    except RecursionError as exc:
-        raise _too_deep(path) from exc
     return _build_guarded(document, text, path)
 
 

@@ -81,6 +81,12 @@ def read(data: bytes, path: str) -> Parsed:
         # numpy makes float arrays by default (np.zeros, np.ones): say how to save integers.
         raise InputError("E305", f"unsupported .npy data type {dtype}: heights are integers "
                          "(save the array with .astype(int))", path=path, where="byte(0)")
+    negative = [n for n in shape if n < 0]
+    if negative:
+        at = data.find(b"shape", 0, offset)
+        raise InputError("E304", f"corrupt .npy header: shape {shape} has a negative "
+                         f"dimension ({negative[0]})", path=path,
+                         where=f"byte({at if at >= 0 else 10})")
     if len(shape) not in (2, 3):
         raise InputError("E305", f"unsupported array shape {shape}: need 2-D heights[y][x] "
                          "or 3-D occupancy[z][y][x]", path=path, where="byte(0)")

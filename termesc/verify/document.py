@@ -30,6 +30,7 @@ from typing import Any, TypeVar
 import numpy as np
 import numpy.typing as npt
 
+from termesc import jsontext
 from termesc.errors import InputError, Location, TermescError
 from termesc.structure import Site, Structure
 
@@ -151,7 +152,8 @@ def load_document(path: str | Path) -> dict[str, Any]:
         raise InputError("E004", f"not UTF-8 text (byte {exc.start})", path=name) from exc
     with gc_paused():
         try:
-            document = json.loads(text, object_pairs_hook=_unique_keys)
+            document = jsontext.loads(text, path=name, syntax_code="E401",
+                                      object_pairs_hook=_unique_keys)
         except _DuplicateKey as exc:
             line, col = _second_key_place(text, exc.args[0])
             raise InputError("E401", f"not valid JSON: key {exc.args[0]!r} is written twice",
@@ -163,8 +165,6 @@ def load_document(path: str | Path) -> dict[str, Any]:
                         "structure file? it goes first)")
             raise InputError("E401", f"not valid JSON: {exc.msg}{hint}", path=name,
                              line=exc.lineno, col=exc.colno) from exc
-        except RecursionError as exc:
-            raise InputError("E401", "not valid JSON: nested too deeply", path=name) from exc
         validate_schema(document, path=name, text=text)
     return dict(document)
 
@@ -379,48 +379,7 @@ def _schema_error(message: str, pointer_parts: list[str | int], path: str | None
                      line=line, col=col, details={"pointer": pointer or "/"})
 
 
-def locate(text: str, pointer_parts: Sequence[str | int]) -> tuple[int, int] | None:
-    """Line and column (1-based) of the JSON value that ``pointer_parts`` names in ``text``.
-
-    >>> locate('{"a": [1,\\n 2]}', ["a", 1])
-    (2, 2)
-    """
-    decoder = json.JSONDecoder()
-    ws = " \t\n\r"
-    pos = 0
-    try:
-        for part in pointer_parts:
-            while text[pos] in ws:
-                pos += 1
-            opener = text[pos]
-            pos += 1
-            index = 0
-            while True:
-                while text[pos] in ws:
-                    pos += 1
-                if text[pos] in "]}":
-                    return None
-                key: Any = index
-                if opener == "{":
-                    key, pos = decoder.raw_decode(text, pos)
-                    while text[pos] in ws:
-                        pos += 1
-                    pos += 1  # the colon
-                    while text[pos] in ws:
-                        pos += 1
-                if key == part:
-                    break
-                _, pos = decoder.raw_decode(text, pos)
-                while text[pos] in ws:
-                    pos += 1
-                pos += 1  # the comma
-                index += 1
-        while text[pos] in ws:
-            pos += 1
-    except (IndexError, ValueError):
-        return None
-    line = text.count("\n", 0, pos) + 1
-    return line, pos - (text.rfind("\n", 0, pos) + 1) + 1
+locate = jsontext.locate
 
 
 def placed_in_file(err: ErrorT, path: str | Path) -> ErrorT:
