@@ -35,6 +35,9 @@ def _as_int_array(values: npt.ArrayLike) -> IntArray:
     return np.ascontiguousarray(arr)
 
 
+#: Parts of a disconnected footprint that its error message names.
+SHOWN_PARTS = 5
+
 @dataclass(frozen=True, eq=False)
 class Structure:
     """A target structure.
@@ -266,17 +269,23 @@ class Structure:
         if self.site_count == 0:
             raise InputError("E201", "empty structure: no cell has a block", path=self.source)
         if len(self.component_sizes) > 1:
+            # a few parts by name: a noisy scan can have thousands, and one message one line
+            shown = self.components[:SHOWN_PARTS]
             parts = "; ".join(
-                f"part {i + 1}: {len(p)} sites from (x={p[0][0]}, y={p[0][1]})"
-                for i, p in enumerate(self.components)
+                f"part {i + 1}: {len(p)} site{'s' * (len(p) != 1)} from (x={p[0][0]}, "
+                f"y={p[0][1]})" for i, p in enumerate(shown)
             )
+            more = len(self.components) - len(shown)
+            if more:
+                parts += f"; and {more:,} more"
             first = self.components[1][0]
             raise InputError(
                 "E202",
-                f"disconnected footprint: {len(self.components)} parts ({parts})",
+                f"disconnected footprint: {len(self.components):,} parts ({parts})",
                 path=self.source,
                 where=f"cell({first[0]},{first[1]})",
-                details={"parts": [[list(s) for s in p[:5]] for p in self.components]},
+                details={"parts": [[list(s) for s in p[:5]] for p in shown],
+                         "part_count": len(self.components)},
             )
         if self.entry is not None and self.entry not in self.entry_candidates:
             x, y = self.entry

@@ -103,3 +103,81 @@ def test_json_loads_helper_keeps_ordinary_errors_for_the_caller() -> None:
 
     with pytest.raises(json.JSONDecodeError):
         loads("{", path="a", syntax_code="E301")
+
+
+# -- 3. size limits first, then a schema check linear in the data ----------------------------------
+def _aliased_plateau(side: int) -> str:
+    row = "[" + ", ".join(["1"] * side) + "]"
+    return "heights:\n  - &r " + row + "\n" + "  - *r\n" * (side - 1)
+
+
+@pytest.mark.timeout(60)
+def test_a_small_yaml_file_that_expands_through_aliases_is_refused_at_once(
+        tmp_path: Path) -> None:
+    path = tmp_path / "plateau.yaml"
+    path.write_text(_aliased_plateau(4096))
+    assert path.stat().st_size < 45_000
+    code, _, stderr = _run("info", str(path))
+    assert code == EXIT_INPUT
+    assert f"{path}:1:1: error[E302]: YAML aliases repeat 16,777,215 values" in stderr
+
+
+def test_a_few_aliased_rows_are_still_a_design(tmp_path: Path) -> None:
+    path = tmp_path / "plateau.yaml"
+    path.write_text(_aliased_plateau(30))
+    code, stdout, _ = _run("info", str(path), "--json")
+    assert code == 0 and json.loads(stdout)["sites"] == 900
+
+
+def test_a_wide_design_is_refused_by_its_size_before_the_schema(tmp_path: Path) -> None:
+    path = tmp_path / "wide.json"
+    path.write_text(json.dumps({"heights": [[1] * 5000], "colour": "red"}))
+    code, _, stderr = _run("info", str(path))
+    assert code == EXIT_INPUT
+    assert f"{path}:1:14: error[E107]: $.heights[0]: row 0 has 5,000 cells" in stderr
+
+
+def test_the_schema_validator_sees_a_skeleton_of_a_big_design(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from termesc.formats import design, load
+
+    seen: list[int] = []
+    real = design._validator()
+
+    class Spy:
+        def iter_errors(self, document: object) -> object:
+            if isinstance(document, dict) and isinstance(document.get("heights"), list):
+                seen.append(sum(len(r) for r in document["heights"]))
+            return real.iter_errors(document)
+
+    monkeypatch.setattr(design, "_validator", lambda: Spy())
+    path = tmp_path / "big.json"
+    path.write_text(json.dumps({"heights": [[1] * 300 for _ in range(300)]}))
+    assert load(str(path)).site_count == 90_000
+    assert seen and max(seen) <= design.SKELETON_ROWS ** 2
+
+
+@pytest.mark.parametrize(("value", "code", "message"), [
+    ("-1", "E103", "negative height -1"),
+    ("1.5", "E101", "not an integer height: 1.5"),
+    ("true", "E101", "not an integer height: true"),
+    ("5000", "E107", "5000 is above the limit of 4096"),
+    ('"x"', "E101", 'not an integer height: "x"'),
+])
+def test_a_bad_cell_deep_in_a_big_design_is_found_and_placed(tmp_path: Path, value: str,
+                                                             code: str, message: str) -> None:
+    rows = [", ".join(["1"] * 50)] * 60
+    rows[40] = ", ".join(["1"] * 7 + [value] + ["1"] * 42)
+    path = tmp_path / "big.json"
+    path.write_text('{"heights": [\n' + ",\n".join(f"  [{r}]" for r in rows) + "\n]}\n")
+    code_out, _, stderr = _run("info", str(path))
+    assert code_out == EXIT_INPUT
+    assert f"{path}:42:25: error[{code}]: $.heights[40][7]: {message}" in stderr
+
+
+def test_whole_numbers_written_as_decimals_stay_heights(tmp_path: Path) -> None:
+    rows = [[1] * 50 for _ in range(60)]
+    path = tmp_path / "big.json"
+    path.write_text(json.dumps({"heights": rows}).replace("1]", "2.0]", 1))
+    code, stdout, _ = _run("info", str(path), "--json")
+    assert code == 0 and json.loads(stdout)["max_height"] == 2

@@ -23,7 +23,13 @@ import yaml
 
 from termesc import jsontext
 from termesc.errors import MAX_NUMBER_DIGITS, InputError, number_too_long
-from termesc.formats._common import MAX_HEIGHT, Parsed, decode_text, voxels_to_parsed
+from termesc.formats._common import (
+    MAX_HEIGHT,
+    MAX_SIDE,
+    Parsed,
+    decode_text,
+    voxels_to_parsed,
+)
 from termesc.formats.design_schema import SCHEMA
 from termesc.structure import Structure
 
@@ -112,6 +118,10 @@ def _locate(text: str, json_path: Sequence[str | int], char: int | None = None,
     read back through the YAML composer only to find places; when that fails the place is
     unknown rather than wrong.
     """
+    if char is None and not at_key and text.lstrip().startswith("{"):
+        found = jsontext.locate(text, json_path)  # linear, where the YAML composer is slow
+        if found is not None:
+            return found
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
     except yaml.YAMLError:
@@ -189,38 +199,143 @@ def _short(text: str, limit: int = 60) -> str:
 
 
 #: More values than any design the readers accept can hold (a 4096 x 4096 map, or its layers).
-MAX_VALUES = 2 * 4096 * 4096
+MAX_VALUES = 2 * MAX_SIDE * MAX_SIDE
+#: YAML aliases may repeat at most this many values: a document of a few lines that expands to
+#: millions (a "billion laughs") is refused before anything walks the expansion.
+MAX_ALIASED_VALUES = 1_000_000
+#: Rows of a big array that the JSON Schema validator sees; every row is checked by fast tests.
+SKELETON_ROWS = 4
 
 
-def expanded_size(document: Any, limit: int = MAX_VALUES) -> int:
-    """How many values ``document`` holds once YAML aliases are expanded (stops past ``limit``).
+def expanded_size(document: Any, limit: int = MAX_VALUES) -> tuple[int, int]:
+    """How many values ``document`` holds once YAML aliases are expanded (stops past
+    ``limit``), and how many it holds with each shared object counted once.
 
     Aliases share one object, so the count is kept per object: a "billion laughs" document of
     a few lines is measured in time linear in its text, not in its expansion.
 
     >>> row = [1, 1, 1]
     >>> expanded_size({"heights": [row, row]})
-    10
+    (10, 6)
     """
     sizes: dict[int, int] = {}
+    distinct = 0
 
-    def size(value: Any) -> int:
+    def size(value: Any, depth: int = 1) -> int:
+        nonlocal distinct
         if not isinstance(value, list | dict):
             return 1
+        if depth > jsontext.MAX_DEPTH:
+            raise RecursionError("nested too deeply")
         known = sizes.get(id(value))
         if known is not None:
-            return known
-        children = value.values() if isinstance(value, dict) else value
-        total = 1
-        for child in children:
-            total += size(child)
-            if total > limit:
-                break
+            return known  # an alias: its values were counted where its anchor is
+        sizes[id(value)] = limit + 1  # a cycle (an alias inside itself) counts as too big
+        children = list(value.values()) if isinstance(value, dict) else value
+        total = 1 + len(children)
+        distinct += total
+        if not CONTAINERS.isdisjoint(set(map(type, children))):  # C-level: rows of numbers
+            for child in children:
+                if isinstance(child, list | dict):
+                    distinct -= 1  # counted as itself, not as a value of this one
+                    total += size(child, depth + 1) - 1
+                    if total > limit:
+                        break
         sizes[id(value)] = total
         return total
 
-    return size(document)
+    expanded = size(document)
+    return expanded, max(distinct, 1)
 
+
+CONTAINERS = frozenset({list, dict})
+
+
+def _check_size(document: dict[str, Any], text: str, path: str) -> None:
+    """Size limits, before any check that walks every value (E302, E107)."""
+    expanded, distinct = expanded_size(document)
+    if expanded > MAX_VALUES:
+        raise InputError("E302", f"the document holds more than {MAX_VALUES:,} values once "
+                         "its YAML aliases are expanded; no design is that large",
+                         path=path, line=1, col=1)
+    if expanded - distinct > MAX_ALIASED_VALUES:
+        raise InputError("E302", f"YAML aliases repeat {expanded - distinct:,} values of this "
+                         f"{len(text):,}-character document, more than {MAX_ALIASED_VALUES:,}: "
+                         "write the heights out (or use a text height map)",
+                         path=path, line=1, col=1)
+    for key in ("heights", "temporary", "layers"):
+        rows = document.get(key)
+        if not isinstance(rows, list):
+            continue
+        long_row = next((y for y, row in enumerate(rows)
+                         if isinstance(row, list) and len(row) > MAX_SIDE), None)
+        if len(rows) > (MAX_HEIGHT if key == "layers" else MAX_SIDE) or long_row is not None:
+            what = (f"{len(rows):,} layers" if key == "layers" and long_row is None else
+                    f"{len(rows):,} rows" if long_row is None else
+                    f"row {long_row} has {len(rows[long_row]):,} "
+                    f"{'rows' if key == 'layers' else 'cells'}")
+            parts: list[str | int] = [key] if long_row is None else [key, long_row]
+            line, col = _locate(text, parts)
+            raise InputError("E107", f"{_json_path(parts)}: {what}, more than the limit of "
+                             f"{MAX_SIDE} on a side", path=path, line=line, col=col)
+
+
+_LAYER_ROW = re.compile(r"[#+.]+")
+
+
+def _row_may_break_schema(row: Any, key: str) -> bool:
+    """False when ``row`` surely follows the schema; True sends it to the full validator.
+
+    One pass of C-level iteration per row, so that a 4096 x 4096 map is checked in about a
+    second where the JSON Schema validator takes minutes.
+    """
+    if type(row) is not list or not row:
+        return True
+    if key == "layers":
+        return not all(type(r) is str and _LAYER_ROW.fullmatch(r) for r in row)
+    return set(map(type, row)) != {int} or min(row) < 0 or max(row) > MAX_HEIGHT
+
+
+def _skeleton(document: dict[str, Any]) -> dict[str, Any]:
+    """``document`` with its big arrays cut to a few short rows, for the JSON Schema validator."""
+    out = dict(document)
+    for key in ("heights", "temporary", "layers"):
+        rows = out.get(key)
+        if isinstance(rows, list):
+            out[key] = [row[:SKELETON_ROWS] if isinstance(row, list) else row
+                        for row in rows[:SKELETON_ROWS]]
+    return out
+
+
+def _schema_errors(document: Any) -> list[jsonschema.ValidationError]:
+    """The schema's errors for ``document``: the validator on its skeleton, then the rows that
+    fast tests cannot clear, each validated alone (their errors placed in the document)."""
+    if not isinstance(document, dict):
+        return list(_validator().iter_errors(document))
+    errors = list(_validator().iter_errors(_skeleton(document)))
+    if errors:
+        return errors
+    for key in ("heights", "temporary", "layers"):
+        rows = document.get(key)
+        if not isinstance(rows, list):
+            continue
+        for y, row in enumerate(rows):
+            if _row_may_break_schema(row, key):
+                found = list(_row_validator(key).iter_errors(row))
+                for err in found:
+                    err.path.extendleft([y, key])  # becomes [key, y, ...]
+                if found:
+                    return found
+    return []
+
+
+@lru_cache(maxsize=4)
+def _row_validator(key: str) -> jsonschema.protocols.Validator:
+    schema = SCHEMA["properties"][key]
+    if "$ref" in schema:
+        schema = SCHEMA["$defs"]["grid"]
+    cls = jsonschema.validators.validator_for(SCHEMA)
+    return cls({"$schema": SCHEMA["$schema"], **schema["items"]})
 
 
 def build(document: Any, text: str, path: str) -> Parsed:
@@ -231,11 +346,9 @@ def build(document: Any, text: str, path: str) -> Parsed:
             "E302", "this is a structpath file, not a structure: give the structure file "
             "(the one it was compiled from) where a structure is expected",
             path=path, line=line, col=col)
-    if expanded_size(document) > MAX_VALUES:
-        raise InputError("E302", f"the document holds more than {MAX_VALUES:,} values once "
-                         "its YAML aliases are expanded; no design is that large",
-                         path=path, line=1, col=1)
-    errors = sorted(_validator().iter_errors(document),
+    if isinstance(document, dict):
+        _check_size(document, text, path)
+    errors = sorted(_schema_errors(document),
                     key=lambda e: (len(list(e.absolute_path)), list(map(str, e.absolute_path))))
     if errors:
         # The deepest error is the most precise; schema keywords at the root come last.
@@ -324,16 +437,18 @@ def parse_yaml(text: str, path: str) -> Parsed:
     return _build_guarded(document, text, path)
 
 
-def _too_deep(path: str) -> InputError:
+def _too_deep(path: str, text: str = "") -> InputError:
+    line, col = jsontext.deep_nesting_place(text) if text.lstrip().startswith("{") \
+        else (None, None)
     return InputError("E301", "nested too deeply: a design holds lists of lists, no deeper",
-                      path=path)
+                      path=path, line=line, col=col)
 
 
 def _build_guarded(document: Any, text: str, path: str) -> Parsed:
     try:
         return build(document, text, path)
-    except RecursionError as exc:  # deep nesting the parser accepted, in the schema checks
-        raise _too_deep(path) from exc
+    except RecursionError as exc:  # deep nesting the parser accepted
+        raise _too_deep(path, text) from exc
 
 
 def parse_json(text: str, path: str) -> Parsed:
