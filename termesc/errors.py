@@ -70,6 +70,7 @@ CODES: dict[str, str] = {
     "E503": "bad option value",
     "E504": "optional extra not installed (pip install termesc[dask])",
     "E505": "cannot reach the Dask scheduler",
+    "E530": "structure too big for the memory at hand (refused before any work)",
     # verification rules
     "E601": "edge joins sites that are not 4-adjacent, or a non-site",
     "E602": "site not covered by the structpath",

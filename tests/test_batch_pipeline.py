@@ -28,7 +28,6 @@ from termesc.batch import (
     without_timing,
 )
 from termesc.cli import main
-from termesc.search import AUTO_PATH_TIME_S
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).parent / "data" / "check"
@@ -106,12 +105,16 @@ def test_render_writes_a_picture_beside_each_structpath(tmp_path: Path, fmt: str
     assert again.compiled == ["line.hmap"] and (out / f"line.hmap.{fmt}").exists()
 
 
+#: Seconds of search after which the graph engine's wall-clock design budget may matter.
+GRAPH_DESIGN_WALL_S = 1.25
+
+
 def _time_sensitive(doc: dict[str, Any]) -> set[str]:
-    # A search that ran anywhere near a time limit (auto mode gives the single path
-    # AUTO_PATH_TIME_S of wall time) may end differently on a loaded machine: such designs are
-    # left out of the byte comparison. On a quiet machine that is one or two of them.
+    # Auto mode's path-or-graph choice is bounded by work, not time, but the graph engine's
+    # two-serpentine design still has a wall-clock budget: designs whose search took seconds,
+    # or gave up, may end differently on a loaded machine and are left out of the comparison.
     return {e["path"] for e in doc["inputs"]
-            if e["status"] == "gave_up" or e["seconds"] >= AUTO_PATH_TIME_S / 4}
+            if e["status"] == "gave_up" or e["seconds"] >= GRAPH_DESIGN_WALL_S}
 
 
 def test_dask_local_cluster_gives_the_same_files_as_the_process_pool(tree: Path,

@@ -15,7 +15,14 @@ from typing import Any
 import click
 
 from termesc.cli import report_errors
-from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, UsageError, excerpt
+from termesc.errors import (
+    EXIT_GAVE_UP,
+    EXIT_OK,
+    EXIT_REJECTED,
+    SearchGaveUp,
+    UsageError,
+    excerpt,
+)
 from termesc.structure import Site
 
 
@@ -107,7 +114,10 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                                  exit=exit_site, workers=workers,
                                  show_progress=sys.stderr.isatty())
         with _Progress(options.show_progress, file):
-            result = compile_structure(structure, options)
+            try:
+                result = compile_structure(structure, options)
+            except SearchGaveUp as err:  # refused before the work (E530): name the file
+                raise err.with_path(file) from None
     summary: dict[str, Any] = {"file": file, **result.to_json()}
     if result.status == "found" and result.structpath is not None:
         text = dumps(result.structpath)

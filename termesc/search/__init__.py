@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 from termesc.errors import TermescError, UsageError
+from termesc.search.limits import TimeLimitReached, check_memory, hard_time_limit
 from termesc.structpath import Structpath, dumps
 from termesc.structure import Site, Structure
 
@@ -26,8 +27,13 @@ MODES: tuple[str, ...] = ("auto", "path", "graph")
 EXHAUSTIVE_MAX_BLOCKS = 40
 #: State budget of the exhaustive check before the confluence method takes over.
 VERIFY_MAX_STATES = 200_000
-#: In auto mode, how long the single-path search may try before the graph compiler takes over.
-AUTO_PATH_TIME_S = 5.0
+#: The search stops this long after the time limit even when an engine does not look at the
+#: clock (:func:`~termesc.search.limits.hard_time_limit`).
+HARD_LIMIT_GRACE_S = 0.75
+#: Part of the time limit kept for verifying and writing what the search found, per site
+#: (about what the static verifier and the JSON round trip take), and at most this share.
+VERIFY_S_PER_SITE = 20e-6
+VERIFY_MAX_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -125,6 +131,7 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
     ('found', 'path')
     """
     opts = replace(options or CompileOptions(), **overrides)
+    start = time.perf_counter()
     if structure.entry is not None and opts.entry not in (None, structure.entry):
         # the verifier holds a structpath to the file's fixed entry, so another one would be
         # refused by every later `termesc verify` of the same file
@@ -133,41 +140,63 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
                                  f"the structure file; drop --entry or the file's mark")
     if opts.entry is None and structure.entry is not None:
         opts = replace(opts, entry=structure.entry)
-    structure.validate()
     _check_options(structure, opts)
-    start = time.perf_counter()
-    result = _dispatch(structure, opts)
-    if result.structpath is not None:
-        result.verification = verify_result(structure, result.structpath, opts)
+    check_memory(structure.site_count)
+    stages: list[str] = []
+    try:
+        with hard_time_limit(opts.time_limit_s - (time.perf_counter() - start)
+                             + HARD_LIMIT_GRACE_S):
+            structure.validate()
+            reserve = min(VERIFY_MAX_SHARE * opts.time_limit_s,
+                          VERIFY_S_PER_SITE * structure.site_count)
+            search_opts = replace(opts, time_limit_s=max(0.05, opts.time_limit_s - reserve
+                                                         - (time.perf_counter() - start)))
+            result = _dispatch(structure, search_opts, stages)
+            if result.structpath is not None:
+                stages.append("verifying the structpath found")
+                result.verification = verify_result(structure, result.structpath, opts)
+    except TimeLimitReached:
+        where = stages[-1] if stages else "reading the structure"
+        result = CompileResult("gave_up", reason=f"time limit of {opts.time_limit_s:g} s "
+                               f"reached while {where}", tried=[s for s in stages
+                                                               if not s.startswith("verify")])
     result.seconds = time.perf_counter() - start
     return result
 
 
-def _dispatch(structure: Structure, opts: CompileOptions) -> CompileResult:
+def _dispatch(structure: Structure, opts: CompileOptions, stages: list[str]) -> CompileResult:
+    """Run the engines of the mode; ``stages`` records what is running (for a time-out)."""
     from termesc.search.graph import compile_graph
     from termesc.search.path import compile_path
 
+    deadline = time.perf_counter() + opts.time_limit_s
     if opts.mode == "path":
+        stages.append("searching for a single path")
         return compile_path(structure, opts)
     if opts.mode == "graph":
         if opts.exit is not None:
             raise UsageError("E503", "--exit fixes the end of a single path (--mode path); "
                                      "a graph structpath's exits are the sites it leaves from")
+        stages.append("searching for a graph")
         return compile_graph(structure, opts)
     if opts.exit is not None:
         # a fixed exit asks for a single path: a graph would not honour it
+        stages.append("searching for a single path")
         result = compile_path(structure, opts)
         if result.status != "found":
             result.reason = f"{result.reason} (a fixed --exit asks for a single path; " \
                             f"graph mode was not tried)"
         return result
-    # auto: a single path when one is found quickly, else a graph
-    path_opts = replace(opts, time_limit_s=min(opts.time_limit_s, AUTO_PATH_TIME_S),
-                        solver="auto" if opts.solver == "auto" else opts.solver)
-    first = compile_path(structure, path_opts)
-    if first.status == "found":
+    # auto: a single path when one is found within a fixed amount of work, else a graph. The
+    # work (node counts, CP-SAT's deterministic time) decides, never the clock, so the choice
+    # does not depend on the machine's load; a path search stopped by the clock gives up.
+    stages.append("searching for a single path")
+    first = compile_path(structure, opts)
+    if first.status == "found" or first.stats.get("stopped_by_clock"):
         return first
-    second = compile_graph(structure, replace(opts, solver="auto"))
+    stages.append("searching for a graph")
+    second = compile_graph(structure, replace(
+        opts, solver="auto", time_limit_s=max(0.05, deadline - time.perf_counter())))
     second.tried = [*first.tried, *second.tried]
     if second.status != "found":
         second.reason = f"single path: {first.reason}; graph: {second.reason}"

@@ -29,18 +29,27 @@ from termesc.search.rules import PathProblem, path_violation
 
 if TYPE_CHECKING:
     from termesc.search import CompileOptions, CompileResult, Status
-    from termesc.structure import Structure
+    from termesc.structure import Site, Structure
 
-#: In auto mode the DFS may use this share of the time left, and at most four times
-#: ``AUTO_DFS_BASE_S + AUTO_DFS_PER_SITE_S * sites``, before CP-SAT takes over (the backward
-#: DFS settles most structures; CP-SAT is the second opinion for what it cannot finish).
+#: With ``solver="auto"`` in path mode the DFS may use this share of the time left, and at most
+#: four times ``AUTO_DFS_BASE_S + AUTO_DFS_PER_SITE_S * sites``, before CP-SAT takes over (the
+#: backward DFS settles most structures; CP-SAT is the second opinion for what it cannot finish).
 AUTO_DFS_SHARE = 0.6
 AUTO_DFS_BASE_S = 0.3
 AUTO_DFS_PER_SITE_S = 0.001
-#: ... and at most this many nodes (plus ``AUTO_DFS_NODES_PER_SITE`` per site): a work bound
-#: gives the same answer on a busy machine, the time bound only guards a slow one.
-AUTO_DFS_NODES = 100_000
-AUTO_DFS_NODES_PER_SITE = 400
+#: In auto mode (``mode="auto"``, where a graph may follow) the single-path search is bounded by
+#: work alone, so that the path-or-graph choice never depends on the machine's load: the DFS by
+#: ``AUTO_DFS_NODES + AUTO_DFS_NODES_PER_SITE * sites`` nodes (at most ``AUTO_DFS_MAX_NODES``,
+#: a few seconds), CP-SAT by ``AUTO_CPSAT_WORK`` units of its deterministic time. Path mode keeps
+#: the DFS's node bound generous and lets the time decide.
+AUTO_DFS_NODES = 60_000
+AUTO_DFS_NODES_PER_SITE = 20
+AUTO_DFS_MAX_NODES = 150_000
+PATH_DFS_NODES_PER_SITE = 400
+AUTO_CPSAT_WORK = 2.0
+#: Above this many sites, auto mode tries only the constructive orders for a single path: the
+#: search's index alone would cost seconds, and a graph is found in linear time.
+AUTO_SEARCH_MAX_SITES = 40_000
 
 
 @dataclass(frozen=True)
@@ -94,10 +103,8 @@ def run_dfs_engine(problem: PathProblem, time_limit_s: float,
     """The restarting depth-first search of :mod:`termesc.search.path.dfs`."""
     from termesc.search.path.dfs import run_dfs
 
-    max_nodes = None
-    if options.solver == "auto":
-        max_nodes = AUTO_DFS_NODES + AUTO_DFS_NODES_PER_SITE * problem.n
-    out = run_dfs(problem, time_limit_s, seed=options.seed, max_nodes=max_nodes)
+    out = run_dfs(problem, time_limit_s, seed=options.seed, max_nodes=dfs_nodes(problem.n,
+                                                                              options))
     if out.status == "found":
         return EngineOutcome("found", out.path, "", out.stats)
     if out.status == "infeasible":
@@ -111,38 +118,85 @@ def run_dfs_engine(problem: PathProblem, time_limit_s: float,
                          "without a path", out.stats)
 
 
+def dfs_nodes(sites: int, options: CompileOptions) -> int | None:
+    """The DFS's node budget: work-bounded in auto mode, generous with ``solver="auto"`` in
+    path mode (the time decides there), none for ``solver="dfs"``."""
+    if options.mode == "auto":
+        return min(AUTO_DFS_MAX_NODES, AUTO_DFS_NODES + AUTO_DFS_NODES_PER_SITE * sites)
+    if options.solver == "auto":
+        return AUTO_DFS_NODES + PATH_DFS_NODES_PER_SITE * sites
+    return None
+
+
 def _result(structure: Structure, options: CompileOptions, status: str, *, engine_name: str,
-            path: tuple[int, ...] | None, problem: PathProblem, reason: str, tried: list[str],
-            start: float, stats: dict[str, Any]) -> CompileResult:
+            path: tuple[int, ...] | None, problem: PathProblem | None, reason: str,
+            tried: list[str], start: float, stats: dict[str, Any],
+            sites: list[Site] | None = None) -> CompileResult:
     from termesc import __version__
     from termesc.search import CompileResult
     from termesc.structpath import CompilerInfo, Structpath
 
     seconds = time.perf_counter() - start
     structpath = None
-    if path is not None:
+    entry = options.entry if problem is None else problem.fixed_entry
+    exit_site = options.exit if problem is None else problem.fixed_exit
+    if path is not None and problem is not None:
         sites = problem.to_sites(path)
-        violation = path_violation(structure, sites, problem.fixed_entry, problem.fixed_exit)
+    if sites is not None:
+        violation = path_violation(structure, sites, entry, exit_site)
         if violation is not None:
             raise TermescError("E609", f"internal error: engine {engine_name} offered a path "
                                f"that breaks a rule: {violation}")
         info_options: dict[str, Any] = {"mode": "path", "solver": options.solver}
-        if problem.fixed_entry is not None:
-            info_options["entry"] = list(problem.fixed_entry)
-        if problem.fixed_exit is not None:
-            info_options["exit"] = list(problem.fixed_exit)
+        if entry is not None:
+            info_options["entry"] = list(entry)
+        if exit_site is not None:
+            info_options["exit"] = list(exit_site)
         info = CompilerInfo(__version__, engine_name, seconds, options.seed, info_options)
         structpath = Structpath.from_path(structure, sites, info)
     return CompileResult(cast("Status", status), structpath, reason, engine_name, tried,
                          seconds, stats)
 
 
+def _constructive_only(structure: Structure, options: CompileOptions,
+                       start: float) -> CompileResult:
+    """Auto mode on a big structure: the constructive orders, checked without a search index."""
+    from termesc.search.path.constructive import candidates
+
+    entry = options.entry if options.entry is not None else structure.entry
+    tried = 0
+    for family, order in candidates(structure):
+        tried += 1
+        if path_violation(structure, order, entry, options.exit) is None:
+            return _result(structure, replace(options, entry=entry), "found",
+                           engine_name="constructive", path=None, problem=None,
+                           reason=f"{family} order", tried=["constructive"], start=start,
+                           stats={"sites": structure.site_count, "constructive":
+                                  {"candidates": tried, "family": family}}, sites=order)
+    return _result(structure, options, "gave_up", engine_name="constructive", path=None,
+                   problem=None, reason=f"constructive: none of {tried} serpentine or ring "
+                   f"orders keeps every rule (above {AUTO_SEARCH_MAX_SITES:,} sites auto mode "
+                   "searches no further for a single path; --mode path does)",
+                   tried=["constructive"], start=start, stats={"sites": structure.site_count})
+
+
+def _stopped_by_clock(out: EngineOutcome) -> bool:
+    return bool(out.stats.get("timed_out") or out.stats.get("stopped_by_clock"))
+
+
 def compile_path(structure: Structure, options: CompileOptions) -> CompileResult:
-    """Find a single path for ``structure``, prove that none exists, or say what was tried."""
+    """Find a single path for ``structure``, prove that none exists, or say what was tried.
+
+    In auto mode (``options.mode == "auto"``) every engine is bounded by work; if the clock
+    stops one first, the result's ``stats["stopped_by_clock"]`` is True.
+    """
     start = time.perf_counter()
     deadline = start + options.time_limit_s
     if options.solver not in SOLVERS:
         engine(options.solver)  # raises the usage error
+    budgeted = options.mode == "auto"
+    if budgeted and structure.site_count > AUTO_SEARCH_MAX_SITES:
+        return _constructive_only(structure, options, start)
     problem = PathProblem.build(structure, options.entry, options.exit)
     tried = ["static"]
     stats: dict[str, Any] = {"sites": problem.n}
@@ -165,10 +219,11 @@ def compile_path(structure: Structure, options: CompileOptions) -> CompileResult
         left = deadline - time.perf_counter()
         if left <= 0:
             notes.append(f"{name}: not run, no time left")
+            stats["stopped_by_clock"] = True
             break
         budget = left
-        if options.solver == "auto" and name == "dfs":
-            # the node bound decides; this time bound is generous and only guards slow machines
+        if options.solver == "auto" and name == "dfs" and not budgeted:
+            # path mode: the DFS gets a share of the time, CP-SAT the rest
             budget = max(0.05, min(left * AUTO_DFS_SHARE,
                                    4 * (AUTO_DFS_BASE_S + AUTO_DFS_PER_SITE_S * problem.n)))
         tried.append(name)
@@ -179,25 +234,44 @@ def compile_path(structure: Structure, options: CompileOptions) -> CompileResult
                            problem=problem, reason=out.reason, tried=tried, start=start,
                            stats=stats)
         notes.append(out.reason)
+        if budgeted and _stopped_by_clock(out):
+            stats["stopped_by_clock"] = True
+            break
     left = deadline - time.perf_counter()
-    if options.solver == "auto" and "dfs" in tried and left > AUTO_DFS_BASE_S:
-        # CP-SAT gave up early (or was not run on a huge model): the DFS gets the rest
+    again = left > AUTO_DFS_BASE_S or (budgeted and left > 0)
+    if options.solver == "auto" and "dfs" in tried and again \
+            and not stats.get("stopped_by_clock"):
+        # CP-SAT gave up early (or was not run on a huge model): the DFS gets the rest (in auto
+        # mode, its node budget again)
         tried.append("dfs")
         out = run_dfs_engine(problem, left, replace(options, seed=options.seed + 1,
-                                                    solver="dfs"))
+                                                    solver="auto" if budgeted else "dfs"))
         stats["dfs_again"] = out.stats
         if out.status in ("found", "infeasible"):
             return _result(structure, options, out.status, engine_name="dfs", path=out.path,
                            problem=problem, reason=out.reason, tried=tried, start=start,
                            stats=stats)
         notes.append(out.reason.replace("DFS:", "DFS again:"))
+        if budgeted and _stopped_by_clock(out):
+            stats["stopped_by_clock"] = True
+    elif budgeted and options.solver == "auto" and "dfs" in tried \
+            and not stats.get("stopped_by_clock"):
+        stats["stopped_by_clock"] = True
     if not directed_checked:
         proof = first_proof(problem, DIRECTED_CHECKS)
         if proof is not None:
             return _result(structure, options, "infeasible", engine_name="static", path=None,
                            problem=problem, reason=proof, tried=tried, start=start,
                            stats=stats)
-    reason = (f"no path found within {options.time_limit_s:g} s: static proofs found nothing; "
-              + "; ".join(notes))
+    if stats.get("stopped_by_clock"):
+        reason = ("time limit reached before the single-path search used up its work budget "
+                  "(in auto mode a graph is tried only after that, so that the choice does "
+                  "not depend on the machine's load): " + "; ".join(notes))
+    elif budgeted:
+        reason = "no path within the work budget: static proofs found nothing; " \
+            + "; ".join(notes)
+    else:
+        reason = (f"no path found within {options.time_limit_s:g} s: static proofs found "
+                  "nothing; " + "; ".join(notes))
     return _result(structure, options, "gave_up", engine_name=tried[-1], path=None,
                    problem=problem, reason=reason, tried=tried, start=start, stats=stats)

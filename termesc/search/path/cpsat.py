@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 from ortools.sat.python import cp_model
 
-from termesc.search.path import EngineOutcome
+from termesc.search.path import AUTO_CPSAT_WORK, EngineOutcome
 from termesc.search.rules import PathProblem
 
 if TYPE_CHECKING:
@@ -94,12 +94,12 @@ def build_model(problem: PathProblem) -> tuple[cp_model.CpModel, list[cp_model.I
 
 
 def _solve(model: cp_model.CpModel, time_limit_s: float, workers: int,
-           seed: int) -> tuple[cp_model.CpSolver, Any]:
+           seed: int, work: float | None = None) -> tuple[cp_model.CpSolver, Any]:
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = max(0.01, time_limit_s)
     # CP-SAT's deterministic time (a work measure) stops it first on a normal machine, so the
     # answer does not depend on the load; the wall-clock limit stays as the hard bound
-    solver.parameters.max_deterministic_time = max(0.01, time_limit_s)
+    solver.parameters.max_deterministic_time = max(0.01, time_limit_s if work is None else work)
     solver.parameters.num_workers = workers
     solver.parameters.random_seed = seed
     status = solver.solve(model)
@@ -124,17 +124,22 @@ def run_cpsat(problem: PathProblem, time_limit_s: float,
                              f"constraints (more than {MAX_MODEL_CONSTRAINTS})", {"size": size})
     model, pos = build_model(problem)
     workers = max(1, options.workers)
+    # auto mode: a fixed amount of work, so that a graph is tried after it whatever the load
+    work = AUTO_CPSAT_WORK if options.mode == "auto" else None
     solver, status = _solve(model, time_limit_s - (time.perf_counter() - start), workers,
-                            options.seed)
+                            options.seed, work)
     stats: dict[str, object] = {"status": solver.status_name(status),
                                 "wall_s": round(solver.wall_time, 3),
                                 "branches": solver.num_branches,
                                 "conflicts": solver.num_conflicts, "deterministic": True}
+    if work is not None and status == cp_model.UNKNOWN \
+            and solver.deterministic_time < 0.95 * work:
+        stats["stopped_by_clock"] = True
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         order = sorted(range(problem.n), key=lambda i: solver.value(pos[i]))
         if workers > 1:
             left = time_limit_s - (time.perf_counter() - start)
-            again, again_status = _solve(model, left, 1, options.seed)
+            again, again_status = _solve(model, left, 1, options.seed, work)
             if again_status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
                 order = sorted(range(problem.n), key=lambda i: again.value(pos[i]))
             else:

@@ -292,7 +292,7 @@ def run_dfs(problem: PathProblem, deadline_s: float, seed: int = 0,
         if path is not None:
             return DfsOutcome("found", tuple(path), total, restarts, stats)
         if run.timed_out:
-            return DfsOutcome("gave_up", None, total, restarts, stats)
+            return DfsOutcome("gave_up", None, total, restarts, {**stats, "timed_out": True})
         if not run.hit_limit:
             stats["proof_direction"] = "reverse" if reverse else "forward"
             return DfsOutcome("infeasible", None, total, restarts, stats)
