@@ -47,6 +47,13 @@ def render() -> str:
         "| 130 | interrupted (Ctrl-C or SIGTERM); nothing half-written is left |",
         "| 141 | the reader of standard output closed it early (e.g. piped into `head`) |",
         "",
+        "Output files are written to a temporary file beside them and renamed into place, so a",
+        "failure or an interruption leaves the old file or the whole new one. A device, pipe or",
+        "socket named as an output (`-o /dev/null`, a named pipe) is written directly, never",
+        "replaced. Standard output that cannot take what is written (`> /dev/full`) is E005.",
+        "SIGTERM and Ctrl-C end every command with exit 130 and one line on stderr, also while",
+        "termesc is starting.",
+        "",
     ]
     for prefix, (title, exit_code) in GROUPS.items():
         codes = [c for c in CODES if c.startswith(prefix)]

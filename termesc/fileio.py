@@ -4,17 +4,42 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
 from pathlib import Path
 
 from termesc.errors import InputError
 
 
+def _special_kind(path: str | os.PathLike[str]) -> str | None:
+    """``"folder"`` or ``"special"`` (a device, pipe or socket) when ``path`` is one, else None."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return None  # missing (the usual case) or unreadable: the write itself reports it
+    if stat.S_ISDIR(mode):
+        return "folder"
+    return None if stat.S_ISREG(mode) else "special"
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """Write ``data`` to a temporary file beside ``path``, then rename it into place.
 
-    The rename is atomic on POSIX, so readers see the old file or the whole new one.
+    The rename is atomic on POSIX, so readers see the old file or the whole new one. A device,
+    pipe or socket (``/dev/null``, ``/dev/stdout``, a named pipe) is written directly instead:
+    renaming over it would replace it with a regular file.
     """
+    kind = _special_kind(path)
+    if kind == "folder":
+        raise InputError("E005", "is a folder: give the output a file name", path=str(path))
+    if kind == "special":
+        try:
+            with open(path, "wb") as handle:
+                handle.write(data)
+        except OSError as exc:
+            raise InputError("E005", f"cannot write: {exc.strerror or exc}",
+                             path=str(path)) from exc
+        return
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
     try:

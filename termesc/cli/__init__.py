@@ -6,7 +6,10 @@ click commands; :data:`COMMAND_MODULES` lists them in the order ``--help`` shows
 
 from __future__ import annotations
 
+import errno
 import importlib
+import os
+import signal
 import sys
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -19,6 +22,7 @@ from termesc.errors import (
     EXIT_INTERNAL,
     EXIT_INTERRUPTED,
     EXIT_USAGE,
+    InputError,
     TermescError,
 )
 
@@ -31,15 +35,20 @@ def report_errors(func: F) -> F:
     """Turn termesc errors into ``path:line:col: error[CODE]: message`` and their exit code.
 
     Anything else is an internal error (exit 70) with a one-line message, never a traceback
-    (set ``TERMESC_DEBUG=1`` to see one).
+    (set ``TERMESC_DEBUG=1`` to see one). Standard output that cannot be written is E005
+    (exit 3), or exit 141 when its reader went away.
     """
     import functools
-    import os
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
-            return func(*args, **kwargs)
+            try:
+                return func(*args, **kwargs)
+            finally:
+                # what is still buffered is written now, so that a full disk or a closed pipe
+                # is reported here rather than by the interpreter on its way out
+                sys.stdout.flush()
         except TermescError as err:
             click.echo(err.render(), err=True)
             sys.exit(err.exit_code)
@@ -51,10 +60,16 @@ def report_errors(func: F) -> F:
         except BrokenPipeError:
             # the reader of our output went away (e.g. `termesc check | head`): stop quietly,
             # and keep Python from complaining again when it flushes stdout at exit
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
+            _drop_stdout()
             sys.exit(EXIT_BROKEN_PIPE)
         except Exception as exc:  # the last line of defence: no traceback for users
+            if isinstance(exc, OSError) and (exc.errno in FULL_ERRNOS or _stdout_is_broken()):
+                # standard output cannot take what we write (a full disk, `> /dev/full`)
+                _drop_stdout()
+                err = InputError("E005", f"cannot write standard output: "
+                                 f"{exc.strerror or exc}", path="<stdout>")
+                click.echo(err.render(), err=True)
+                sys.exit(err.exit_code)
             if os.environ.get("TERMESC_DEBUG"):
                 raise
             click.echo(f"termesc: internal error: {type(exc).__name__}: {exc}", err=True)
@@ -63,17 +78,64 @@ def report_errors(func: F) -> F:
     return wrapper  # type: ignore[return-value]
 
 
+#: Errors of a write that found no room. termesc's own file writes turn them into E005 where
+#: they happen, so one that reaches :func:`report_errors` came from standard output.
+FULL_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+
+
+def _stdout_is_broken() -> bool:
+    """Whether standard output fails to take what is buffered for it."""
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        return True
+    return False
+
+
+def _drop_stdout() -> None:
+    """Point standard output at the null device: nothing more is written, and the interpreter
+    does not complain when it flushes at exit."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
+def _stop_on_signal(signum: int, frame: object) -> None:
+    """SIGINT or SIGTERM outside a command's own handling: one line, exit 130, nothing
+    half-written (outputs are renamed into place, so stopping leaves whole files or none)."""
+    what = "interrupted" if signum == signal.SIGINT else "terminated (SIGTERM)"
+    os.write(2, f"termesc: {what}\n".encode())
+    raise SystemExit(EXIT_INTERRUPTED)
+
+
+def install_stop_handlers() -> dict[int, Any]:
+    """SIGINT and SIGTERM end termesc with exit 130 and one line (main thread only); returns
+    the handlers they replace."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {signum: signal.signal(signum, _stop_on_signal)
+            for signum in (signal.SIGINT, signal.SIGTERM)}
+
+
 class TermescGroup(click.Group):
     """Click group whose usage errors exit with termesc's usage code."""
 
     def main(self, *args: Any, **kwargs: Any) -> Any:
         kwargs.setdefault("standalone_mode", True)
+        previous = install_stop_handlers()
         try:
             return super().main(*args, **kwargs)
         except SystemExit as exc:
             if exc.code == 2:
                 sys.exit(EXIT_USAGE)
             raise
+        finally:
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
 
 
 @click.group(cls=TermescGroup, context_settings={"help_option_names": ["-h", "--help"]})
