@@ -45,6 +45,9 @@ from termesc.fileio import atomic_write_bytes, atomic_write_text
 MANIFEST_FORMAT = "termesc.batch-manifest"
 MANIFEST_VERSION = "1.0"
 MANIFEST_NAME = "manifest.json"
+#: Each design is appended here as it finishes (one JSON line), so that a run killed outright
+#: (SIGKILL, a power cut) loses nothing it finished; the manifest absorbs it at the end.
+JOURNAL_NAME = ".manifest.journal"
 OUTPUT_SUFFIX = ".structpath.json"
 #: Fields of the manifest that depend on timing, and nothing else does.
 TIMING_FIELDS = ("seconds", "run")
@@ -93,6 +96,8 @@ class BatchResult:
     skipped_files: list[str] = field(default_factory=list)
     interrupted: bool = False
     seconds: float = 0.0
+    #: Designs that were to be compiled and have not finished (all of them until the run ends).
+    not_run: list[str] = field(default_factory=list)
 
     @property
     def exit_code(self) -> int:
@@ -195,19 +200,65 @@ def _error_result(job: Job, err: TermescError, local_path: str) -> JobResult:
 
 # -- the manifest --------------------------------------------------------------------------------
 def read_manifest(out_dir: Path) -> dict[str, Entry]:
-    """Entries of an earlier run's manifest; an unreadable one counts as none (redo all)."""
+    """Entries of an earlier run's manifest, and of its journal when that run was killed before
+    it could write the manifest; an unreadable manifest counts as none (redo all)."""
     path = out_dir / MANIFEST_NAME
+    entries: dict[str, Entry] = {}
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-        if doc.get("format") != MANIFEST_FORMAT:
-            return {}
-        entries = {}
-        for item in doc.get("inputs", []):
-            entry = Entry(**item)
-            entries[entry.path] = entry
-        return entries
+        if doc.get("format") == MANIFEST_FORMAT:
+            for item in doc.get("inputs", []):
+                entry = Entry(**item)
+                entries[entry.path] = entry
     except (OSError, ValueError, TypeError, AttributeError):
-        return {}
+        entries = {}
+    entries.update(read_journal(out_dir))
+    return entries
+
+
+def read_journal(out_dir: Path) -> dict[str, Entry]:
+    """The designs a run recorded as they finished; a line cut short by a kill is ignored."""
+    entries: dict[str, Entry] = {}
+    try:
+        text = (out_dir / JOURNAL_NAME).read_text(encoding="utf-8")
+    except (OSError, ValueError):
+        return entries
+    for line in text.splitlines():
+        try:
+            entry = Entry(**json.loads(line))
+        except (ValueError, TypeError):
+            continue
+        entries[entry.path] = entry
+    return entries
+
+
+class Journal:
+    """The append-only record of finished designs, each line written and synced at once."""
+
+    def __init__(self, out_dir: Path) -> None:
+        self.path = out_dir / JOURNAL_NAME
+        try:
+            self._handle = open(self.path, "w", encoding="utf-8")  # noqa: SIM115 -- kept open
+        except OSError as exc:
+            raise InputError("E005", f"cannot write the journal: {exc.strerror or exc}",
+                             path=str(self.path)) from exc
+
+    def record(self, entry: Entry) -> None:
+        self._handle.write(json.dumps(entry.to_json()) + "\n")
+        self._handle.flush()
+        os.fsync(self._handle.fileno())
+
+    def restart(self) -> None:
+        """Empty it: the manifest just written holds everything it recorded."""
+        self._handle.seek(0)
+        self._handle.truncate()
+        self._handle.flush()
+
+    def close(self, *, remove: bool) -> None:
+        self._handle.close()
+        if remove:
+            with contextlib.suppress(OSError):
+                self.path.unlink()
 
 
 def manifest_document(result: BatchResult, in_dir: str) -> dict[str, Any]:
@@ -377,24 +428,35 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
     if on_plan is not None:
         on_plan(len(todo), len(result.up_to_date))
     by_path = {job.rel_path: job for job in todo}
+    result.not_run = [job.rel_path for job in todo]
     in_label = in_dir.as_posix()
+    # the manifest first, so that the folder is known as batch output from the start and what
+    # an earlier killed run recorded in its journal is kept; then a fresh journal
+    _keep_old_unfinished(result, old, by_path)
+    write_manifest(out_dir, result, in_label)
+    journal = Journal(out_dir)
     pool = make_executor(executor, jobs, scheduler, job_function) if todo else None
     last_write = time.monotonic()
+    finished = False
     try:
         if pool is not None:
             for job_result in pool.run(todo):
                 entry = _store(out_dir, job_result, by_path[job_result.rel_path])
+                journal.record(entry)
                 result.entries[entry.path] = entry
                 result.compiled.append(entry.path)
+                result.not_run.remove(entry.path)
                 if on_result is not None:
                     on_result(entry)
                 if time.monotonic() - last_write > MANIFEST_EVERY_S:
                     _keep_old_unfinished(result, old, by_path)
                     result.seconds = time.perf_counter() - start
                     write_manifest(out_dir, result, in_label)
+                    journal.restart()
                     last_write = time.monotonic()
             pool.close()
             pool = None
+        finished = True
     except KeyboardInterrupt:
         if pool is not None:
             pool.stop()
@@ -403,13 +465,17 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
         _keep_old_unfinished(result, old, by_path)
         result.seconds = time.perf_counter() - start
         write_manifest(out_dir, result, in_label)
+        journal.close(remove=True)
         raise BatchInterrupted(result) from None
     finally:
         if pool is not None:
             pool.stop()
+        if not finished and not result.interrupted:
+            journal.close(remove=False)  # an error: the journal keeps what finished
     # designs that are gone from the input tree are gone from the manifest too
     result.seconds = time.perf_counter() - start
     write_manifest(out_dir, result, in_label)
+    journal.close(remove=True)
     return result
 
 
