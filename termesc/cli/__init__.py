@@ -66,10 +66,10 @@ def report_errors(func: F) -> F:
             if isinstance(exc, OSError) and (exc.errno in FULL_ERRNOS or _stdout_is_broken()):
                 # standard output cannot take what we write (a full disk, `> /dev/full`)
                 _drop_stdout()
-                err = InputError("E005", f"cannot write standard output: "
-                                 f"{exc.strerror or exc}", path="<stdout>")
-                click.echo(err.render(), err=True)
-                sys.exit(err.exit_code)
+                full = InputError("E005", f"cannot write standard output: "
+                                  f"{exc.strerror or exc}", path="<stdout>")
+                click.echo(full.render(), err=True)
+                sys.exit(full.exit_code)
             if os.environ.get("TERMESC_DEBUG"):
                 raise
             click.echo(f"termesc: internal error: {type(exc).__name__}: {exc}", err=True)
