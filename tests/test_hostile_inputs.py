@@ -181,3 +181,64 @@ def test_whole_numbers_written_as_decimals_stay_heights(tmp_path: Path) -> None:
     path.write_text(json.dumps({"heights": rows}).replace("1]", "2.0]", 1))
     code, stdout, _ = _run("info", str(path), "--json")
     assert code == 0 and json.loads(stdout)["max_height"] == 2
+
+
+# -- 10. one structpath parser, one set of rules ---------------------------------------------------
+def _line_structpath(tmp_path: Path, change: object = None, bom: bool = False) -> Path:
+    from termesc.simulate.examples import line_document
+
+    doc = line_document(4)
+    if callable(change):
+        change(doc)
+    path = tmp_path / "line.structpath.json"
+    data = json.dumps(doc, indent=2).encode()
+    path.write_bytes(b"\xef\xbb\xbf" + data if bom else data)
+    return path
+
+
+def _line_structure(tmp_path: Path) -> Path:
+    path = tmp_path / "line.hmap"
+    path.write_text("1 1 1 1\n")
+    return path
+
+
+@pytest.mark.parametrize("command", ["verify", "simulate"])
+@pytest.mark.parametrize(("change", "pointer", "words"), [
+    (lambda d: d["edges"].append(d["edges"][1]), "/edges/3",
+     "edge [[1, 0], [2, 0]] is written twice (first at /edges/1)"),
+    (lambda d: d["exits"].append(d["exits"][0]), "/exits/1",
+     "exit [3, 0] is written twice (first at /exits/0)"),
+])
+def test_an_edge_or_exit_written_twice_is_refused(tmp_path: Path, command: str, change: object,
+                                                  pointer: str, words: str) -> None:
+    structpath = _line_structpath(tmp_path, change)
+    args = ([command, str(_line_structure(tmp_path)), str(structpath)] if command == "verify"
+            else [command, str(structpath)])
+    code, _, stderr = _run(*args)
+    assert code == EXIT_INPUT
+    assert "error[E402]: structpath breaks its schema at " + pointer + ": " + words in stderr
+
+
+@pytest.mark.parametrize("command", ["verify", "simulate", "render"])
+def test_a_structpath_with_a_byte_order_mark_is_read(tmp_path: Path, command: str) -> None:
+    structpath = _line_structpath(tmp_path, bom=True)
+    args = {"verify": ["verify", str(_line_structure(tmp_path)), str(structpath)],
+            "simulate": ["simulate", str(structpath)],
+            "render": ["render", str(structpath), "-o", str(tmp_path / "line.svg")]}[command]
+    code, _, stderr = _run(*args)
+    assert code == 0, stderr
+
+
+def test_simulate_refuses_a_path_that_disagrees_with_its_edges(tmp_path: Path) -> None:
+    def reorder(doc: dict[str, object]) -> None:
+        path = doc["path"]
+        assert isinstance(path, list)
+        path[1], path[2] = path[2], path[1]
+
+    structpath = _line_structpath(tmp_path, reorder)
+    verify_code, verify_out, _ = _run("verify", str(_line_structure(tmp_path)), str(structpath))
+    assert verify_code == 1 and "E612" in verify_out
+    code, _, stderr = _run("simulate", str(structpath))
+    assert code == EXIT_INPUT
+    assert "error[E403]: structpath does not fit together at /path: path steps" in stderr
+    assert "(rule E612 of termesc verify" in stderr

@@ -214,7 +214,7 @@ def test_simulate_places_a_bad_edge_at_its_line(tmp_path: Path) -> None:
     assert found is not None
     assert result.output.strip().splitlines()[-1].startswith(
         f"{target}:{found[0]}:{found[1]}: error[E403]: structpath does not fit together at "
-        "/edges/3: edge [0, 0] -> [2, 0] joins sites that are not 4-adjacent")
+        "/edges/3: edge (0, 0) -> (2, 0) joins sites that are not 4-adjacent")
     # the place is where the fourth edge is written: after the three before it
     assert found[0] > text.splitlines().index('  "edges": [') + 3 * 4
 

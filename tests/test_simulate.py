@@ -150,7 +150,7 @@ def test_temporary_blocks_are_built_with_the_rest() -> None:
 
 @pytest.mark.parametrize(("change", "where"), [
     (lambda d: d.__setitem__("entry", [1, 0]), "/entry"),
-    (lambda d: d["edges"].append([[1, 0], [0, 0]]), "/edges"),  # a cycle
+    (lambda d: d["edges"].append([[1, 0], [0, 0]]), "/entry"),  # a cycle through the entry
     (lambda d: d["edges"].append([[0, 0], [2, 0]]), "/edges/3"),
     (lambda d: d.__setitem__("exits", [[1, 0]]), "/exits"),
     (lambda d: d["structure"].__setitem__("heights", [[1, 1]]), "/structure/heights/0"),

@@ -149,11 +149,12 @@ def test_sites_outside_the_grid_are_e403_with_their_pointer() -> None:
     assert raised(parse_document, doc).details["pointer"] == "/entry"
 
 
-def test_duplicate_edges_are_read_once() -> None:
+def test_an_edge_written_twice_is_refused_at_its_second_place() -> None:
     doc = line_doc()
     doc["edges"].append(doc["edges"][0])
-    parsed = parse_document(doc)
-    assert parsed.edges == (((0, 0), (1, 0)), ((1, 0), (2, 0)))
+    err = raised(parse_document, doc)
+    assert err.code == "E402" and err.details["pointer"] == "/edges/2"
+    assert "edge [[0, 0], [1, 0]] is written twice (first at /edges/0)" in err.message
 
 
 def test_locate_finds_nested_values() -> None:

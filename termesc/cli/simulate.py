@@ -6,7 +6,6 @@ stdout. Progress goes to stderr, and only when stderr is a terminal.
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from collections.abc import Callable
@@ -27,38 +26,12 @@ from termesc.fileio import atomic_write_text
 from termesc.simulate import SimulationReport, build_world
 from termesc.simulate.engine import default_step_limit
 from termesc.simulate.report import STEP_LIMIT
+from termesc.verify import load_document
 
 #: More robots than this would only fill memory (each is simulated): a typo, not a study.
 MAX_ROBOTS = 1_000_000
 #: Frames an animation aims for when ``--frame-every`` is not given.
 TARGET_FRAMES = 300
-
-
-def read_document(path: str) -> dict[str, Any]:
-    """Read and schema-check a structpath file (the verifier's reader when it is there)."""
-    try:
-        from termesc.verify import load_document
-    except ImportError:
-        pass
-    else:
-        return load_document(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise InputError("E001", "structpath file not found", path=path) from exc
-    except UnicodeDecodeError as exc:
-        raise InputError("E004", f"not UTF-8 text (byte {exc.start})", path=path) from exc
-    except OSError as exc:
-        raise InputError("E002", f"cannot read structpath file: {exc.strerror or exc}",
-                         path=path) from exc
-    try:
-        document = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError("E401", f"not valid JSON: {exc.msg}", path=path, line=exc.lineno,
-                         col=exc.colno) from exc
-    if not isinstance(document, dict):
-        raise InputError("E402", "the document must be a JSON object", path=path)
-    return document
 
 
 def check_output_folder(path: str) -> None:
@@ -134,7 +107,7 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
         for output in (report_path, animate_path):
             if output is not None:
                 check_output_folder(output)
-        document = read_document(structpath)
+        document = load_document(structpath)
         report = _run(document, structpath, robots, cache_distance, seed, max_steps,
                       animate_path, frame_every)
         if report_path is not None:

@@ -3,7 +3,8 @@
 It reads the structpath *document* (the parsed JSON) and never the compiler's objects, so that it
 judges what the compiler wrote. The model and every choice in it are in ``docs/simulation.md``.
 
->>> doc = {"structure": {"name": "line", "width": 3, "depth": 1, "heights": [[1, 1, 1]]},
+>>> doc = {"format": "termesc.structpath", "format_version": "1.0",
+...        "structure": {"name": "line", "width": 3, "depth": 1, "heights": [[1, 1, 1]]},
 ...        "kind": "path", "entry": [0, 0], "exits": [[2, 0]],
 ...        "edges": [[[0, 0], [1, 0]], [[1, 0], [2, 0]]], "path": [[0, 0], [1, 0], [2, 0]]}
 >>> report = simulate(doc, robots=1, cache_distance_steps=10)

@@ -4,8 +4,9 @@ Sites are numbered in row-major order; the DAG, its topological order and the gr
 the structure (the cells robots walk clockwise on) are computed once here so that the step loop
 in :mod:`termesc.simulate.engine` only does list look-ups.
 
->>> doc = {"structure": {"name": "line", "width": 3, "depth": 1, "heights": [[1, 1, 1]]},
-...        "kind": "path", "entry": [0, 0], "exits": [[2, 0]],
+>>> doc = {"format": "termesc.structpath", "format_version": "1.0",
+...        "structure": {"name": "line", "width": 3, "depth": 1, "heights": [[1, 1, 1]]},
+...        "kind": "graph", "entry": [0, 0], "exits": [[2, 0]],
 ...        "edges": [[[0, 0], [1, 0]], [[1, 0], [2, 0]]]}
 >>> world = build_world(doc)
 >>> world.sites, world.blocks_expected, len(world.tour)
@@ -22,6 +23,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from termesc.errors import InputError
+from termesc.verify import STRUCTURAL_CODES
+from termesc.verify.document import ParsedStructpath, parse_document
+from termesc.verify.report import Violation
+from termesc.verify.static import check_static
 
 Cell = tuple[int, int]
 
@@ -70,43 +75,6 @@ def _fail(message: str, pointer: str) -> InputError:
     """E403 at a JSON pointer (``/edges/3``), written as the verifier's reader writes it."""
     return InputError("E403", f"structpath does not fit together at {pointer}: {message}",
                       details={"pointer": pointer})
-
-
-def _cell(value: Any, where: str) -> Cell:
-    if (not isinstance(value, list | tuple) or len(value) != 2
-            or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
-        raise _fail(f"expected [x, y] integers, found {value!r}", where)
-    return int(value[0]), int(value[1])
-
-
-def _grid(rows: Any, width: int, depth: int, where: str) -> list[list[int]]:
-    if not isinstance(rows, list) or len(rows) != depth:
-        raise _fail(f"expected {depth} rows", where)
-    out: list[list[int]] = []
-    for y, row in enumerate(rows):
-        if not isinstance(row, list) or len(row) != width:
-            raise _fail(f"row {y} must have {width} cells", f"{where}/{y}")
-        for x, v in enumerate(row):
-            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
-                raise _fail(f"expected a non-negative integer, found {v!r}", f"{where}/{y}/{x}")
-        out.append([int(v) for v in row])
-    return out
-
-
-def _targets(doc: dict[str, Any]) -> tuple[str, list[list[int]], int, int]:
-    struct = doc.get("structure")
-    if not isinstance(struct, dict):
-        raise _fail("missing 'structure' object", "/structure")
-    width, depth = struct.get("width"), struct.get("depth")
-    if not isinstance(width, int) or not isinstance(depth, int) or width < 1 or depth < 1:
-        raise _fail("width and depth must be positive integers", "/structure")
-    heights = _grid(struct.get("heights"), width, depth, "/structure/heights")
-    temporary = struct.get("temporary")
-    if temporary is not None:
-        temp = _grid(temporary, width, depth, "/structure/temporary")
-        heights = [[h + t for h, t in zip(hr, tr, strict=True)]
-                   for hr, tr in zip(heights, temp, strict=True)]
-    return str(struct.get("name", "")), heights, width, depth
 
 
 def _topological_order(succ: Sequence[Sequence[int]], coords: Sequence[Cell]) -> list[int]:
@@ -202,65 +170,58 @@ def ring_tour(heights: list[list[int]], width: int, depth: int) -> list[Cell]:
     return tour
 
 
-def build_world(doc: dict[str, Any]) -> World:
+#: Where in the document each structural rule of the verifier points.
+RULE_POINTERS = {"E601": "/edges", "E602": "/edges", "E603": "/edges", "E604": "/entry",
+                 "E605": "/exits", "E606": "/edges", "E612": "/path"}
+
+
+def _refused(violation: Violation, doc: dict[str, Any]) -> InputError:
+    """E403 for a structural rule the verifier says the document breaks, at its place."""
+    pointer = RULE_POINTERS.get(violation.code, "/")
+    if violation.code == "E601" and len(violation.sites) == 2:
+        edge = [list(violation.sites[0]), list(violation.sites[1])]
+        pointer = next((f"/edges/{k}" for k, e in enumerate(doc.get("edges", []))
+                        if e == edge), pointer)
+    return _fail(f"{violation.message} (rule {violation.code} of termesc verify; robots cannot "
+                 "follow this structpath)", pointer)
+
+
+def build_world(doc: dict[str, Any], parsed: ParsedStructpath | None = None) -> World:
     """Read a structpath document (the parsed JSON) into a :class:`World`.
 
-    Raises :class:`InputError` (E403) naming the place when the document does not fit together.
+    The document is read by the verifier's parser (``parsed``, when the caller has it already)
+    and must keep the verifier's structural rules (edges between neighbours, every site
+    covered and reached from the one entry, no cycle, the exits declared, a path that is its
+    edges); :class:`InputError` E402 or E403 names the place otherwise. The height, trench and
+    no-sandwich rules are left for robots to break: showing what then happens is what the
+    simulator is for.
     """
     if not isinstance(doc, dict):
         raise _fail("a structpath document must be a JSON object", "/")
-    name, grid, width, depth = _targets(doc)
+    if parsed is None:
+        parsed = parse_document(doc)
+    structural = [v for v in check_static(parsed)[0] if v.code in STRUCTURAL_CODES]
+    if structural:
+        raise _refused(structural[0], doc)
+    structure = parsed.structure
+    width, depth = structure.width, structure.depth
+    grid: list[list[int]] = structure.target.tolist()
     coords = tuple((x, y) for y in range(depth) for x in range(width) if grid[y][x] > 0)
-    if not coords:
-        raise _fail("the structure has no site", "/structure/heights")
     index = {c: i for i, c in enumerate(coords)}
     target = tuple(grid[y][x] for x, y in coords)
-    entry_cell = _cell(doc.get("entry"), "/entry")
-    if entry_cell not in index:
-        raise _fail(f"entry {list(entry_cell)} is not a site", "/entry")
-    edges = doc.get("edges")
-    if not isinstance(edges, list):
-        raise _fail("missing 'edges' list", "/edges")
     succ_sets: list[list[int]] = [[] for _ in coords]
     pred_sets: list[list[int]] = [[] for _ in coords]
-    for k, edge in enumerate(edges):
-        if not isinstance(edge, list | tuple) or len(edge) != 2:
-            raise _fail("an edge is [[x, y], [x, y]]", f"/edges/{k}")
-        a, b = _cell(edge[0], f"/edges/{k}/0"), _cell(edge[1], f"/edges/{k}/1")
-        for c in (a, b):
-            if c not in index:
-                raise _fail(f"edge end {list(c)} is not a site", f"/edges/{k}")
-        if abs(a[0] - b[0]) + abs(a[1] - b[1]) != 1:
-            raise _fail(f"edge {list(a)} -> {list(b)} joins sites that are not 4-adjacent",
-                        f"/edges/{k}")
+    for a, b in parsed.edges:  # distinct, in document order
         ia, ib = index[a], index[b]
-        if ib not in succ_sets[ia]:
-            succ_sets[ia].append(ib)
-            pred_sets[ib].append(ia)
+        succ_sets[ia].append(ib)
+        pred_sets[ib].append(ia)
     order = _topological_order(succ_sets, coords)
     topo = [0] * len(coords)
     for pos, i in enumerate(order):
         topo[i] = pos
-    entry = index[entry_cell]
-    if pred_sets[entry]:
-        raise _fail(f"entry {list(entry_cell)} has a predecessor", "/entry")
-    if target[entry] != 1:
-        raise _fail(f"entry {list(entry_cell)} must have target height 1", "/entry")
+    entry = index[parsed.entry]
     # Robots leave from sites without a successor; the entry of a one-site structure is one.
     exits = tuple(i for i in range(len(coords)) if not succ_sets[i])
-    declared = doc.get("exits")
-    if declared is not None:
-        if not isinstance(declared, list):
-            raise _fail("'exits' must be a list", "/exits")
-        named = {_cell(e, f"/exits/{k}") for k, e in enumerate(declared)}
-        actual = {coords[i] for i in exits}
-        if named != actual:
-            raise _fail(f"exits {sorted(map(list, named))} are not the sites without a "
-                        f"successor {sorted(map(list, actual))}", "/exits")
-    unreached = set(range(len(coords))) - _reachable(entry, succ_sets)
-    if unreached:
-        first = coords[min(unreached)]
-        raise _fail(f"site {list(first)} is not reachable from the entry", "/edges")
 
     def site_at(x: int, y: int) -> int:
         return index.get((x, y), -1)
@@ -276,23 +237,12 @@ def build_world(doc: dict[str, Any]) -> World:
                     + ("climb onto it" if role == "entry" else "step off it"), where)
     tour, entry_pos, exit_pos = placed
     return World(
-        name=name, kind=str(doc.get("kind", "graph")), width=width, depth=depth, coords=coords,
+        name=structure.name, kind=parsed.kind, width=width, depth=depth, coords=coords,
         index=index, target=target, succ=tuple(tuple(s) for s in succ_sets),
         pred=tuple(tuple(p) for p in pred_sets), topo=tuple(topo), entry=entry, exits=exits,
         opposite=opposite, tour=tuple(tour), entry_ground_pos=entry_pos,
         exit_ground_pos=exit_pos,
     )
-
-
-def _reachable(start: int, succ: Sequence[Sequence[int]]) -> set[int]:
-    seen = {start}
-    stack = [start]
-    while stack:
-        for s in succ[stack.pop()]:
-            if s not in seen:
-                seen.add(s)
-                stack.append(s)
-    return seen
 
 
 def _walk_and_doors(full: Sequence[Cell], pruned: Sequence[Cell], coords: Sequence[Cell],

@@ -146,6 +146,8 @@ def load_document(path: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise InputError("E002", f"cannot read structpath file: {exc.strerror or exc}",
                          path=name) from exc
+    if data.startswith(b"\xef\xbb\xbf"):  # a byte-order mark, as some editors write: no text
+        data = data[3:]
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -453,6 +455,23 @@ def _site_ids(values: list[list[int]], width: int, depth: int, pointer: str,
     return ids
 
 
+def _refuse_repeats(keys: IdArray, pointer: str, what: str, items: list[Any],
+                    path: str | None) -> None:
+    """E402 at the second place of an item written twice (a hand-edited file says one thing
+    twice and may mean something else)."""
+    if len(keys) < 2:
+        return
+    order = np.argsort(keys, kind="stable")
+    ordered = keys[order]
+    repeated = np.flatnonzero(ordered[1:] == ordered[:-1])
+    if len(repeated):
+        pairs = [(int(order[k + 1]), int(order[k])) for k in repeated.tolist()]
+        second, first = min(pairs)
+        _schema_error(f"{what} {json.dumps(items[second])} is written twice (first at "
+                      f"{pointer}/{first}); write each {what} once", [pointer[1:], second],
+                      path, None)
+
+
 def parse_document(document: dict[str, Any], structure: Structure | None = None, *,
                    path: str | None = None) -> ParsedStructpath:
     """Check ``document`` against the schema (E402) and ``structure`` (E403); parse it.
@@ -485,12 +504,8 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
         path_ids = _site_ids(document["path"], width, depth, "/path", path)
     if len(edge_ids):
         keys = edge_ids[:, 0] * (width * depth) + edge_ids[:, 1]
-        order = np.argsort(keys, kind="stable")
-        ordered = keys[order]
-        first = np.ones(len(keys), dtype=bool)
-        first[1:] = ordered[1:] != ordered[:-1]
-        if not first.all():  # duplicates: keep each edge once, in document order
-            edge_ids = edge_ids[np.sort(order[first])]
+        _refuse_repeats(keys, "/edges", "edge", document["edges"], path)
+    _refuse_repeats(exit_ids, "/exits", "exit", document["exits"], path)
     return ParsedStructpath(
         structure=structure,
         kind=str(document["kind"]),
