@@ -7,6 +7,10 @@ The public API, one function per stage (each imports its stage only when called)
 - :func:`verify` judges a structpath document against a structure;
 - :func:`simulate` runs many robots on a structpath;
 - :func:`render` draws a structure or a structpath.
+
+``verify``, ``simulate`` and ``render`` are also the names of packages; once one is imported,
+Python puts the package where the function was, and the package is callable the same way
+(:mod:`termesc.callable_module`), so ``termesc.verify(...)`` works however often it is called.
 """
 
 from __future__ import annotations

@@ -19,6 +19,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from termesc.callable_module import make_callable
 from termesc.errors import InputError, UsageError
 from termesc.fileio import atomic_write_bytes, atomic_write_text
 from termesc.render.model import PictureInput, picture_input
@@ -103,3 +104,6 @@ def render(obj: Structure | Structpath | dict[str, Any], path: str, *, view: str
 
 
 __all__ = ["EXTENSIONS", "VIEWS", "output_format", "picture_bytes", "render"]
+
+
+make_callable(__name__, render)

@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from termesc.callable_module import make_callable
 from termesc.errors import UsageError
 from termesc.simulate.engine import run
 from termesc.simulate.frames import Frame, RobotMark
@@ -70,3 +71,6 @@ def simulate(
     world = build_world(document)
     return run(world, robots=robots, cache_distance_steps=cache_distance_steps, seed=seed,
                max_steps=max_steps, frame_every=frame_every, progress=progress)
+
+
+make_callable(__name__, simulate)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from termesc.callable_module import make_callable
 from termesc.structure import Structure
 from termesc.verify.document import (
     ParsedStructpath,
@@ -102,3 +103,6 @@ def verify_parsed(parsed: ParsedStructpath, *, exhaustive: bool = False,
         violations, states_explored=states, seconds=time.perf_counter() - start,
         exhaustive=explored, budget_exhausted=budget_exhausted, omitted=omitted,
         method=method)
+
+
+make_callable(__name__, verify)
