@@ -108,6 +108,16 @@ def excerpt(text: str, limit: int = 40) -> str:
     return f"{quoted[:-1]}...{quoted[-1]} ({len(text):,} characters)"
 
 
+def excerpt_value(value: object, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters (a list of a million heights, a long key).
+
+    >>> excerpt_value([1] * 100, 12)
+    '[1, 1, 1, 1,... (300 characters)'
+    """
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text):,} characters)"
+
+
 def number_too_long(digits: str) -> str:
     """The message for a number with more than :data:`MAX_NUMBER_DIGITS` digits.
 

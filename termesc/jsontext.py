@@ -98,17 +98,19 @@ def loads(text: str, *, path: str | None, syntax_code: str,
                          col=deep_col) from None
 
 
-def locate(text: str, pointer_parts: Sequence[str | int]) -> tuple[int, int] | None:
-    """Line and column (1-based) of the JSON value that ``pointer_parts`` names in ``text``.
+def locate(text: str, pointer_parts: Sequence[str | int],
+           at_key: bool = False) -> tuple[int, int] | None:
+    """Line and column (1-based) of the JSON value that ``pointer_parts`` names in ``text``
+    (with ``at_key``, of the key naming it in its object).
 
-    >>> locate('{"a": [1,\\n 2]}', ["a", 1])
-    (2, 2)
+    >>> locate('{"a": [1,\\n 2]}', ["a", 1]), locate('{"a": 1, "b": 2}', ["b"], at_key=True)
+    ((2, 2), (1, 10))
     """
     decoder = json.JSONDecoder()
     ws = " \t\n\r"
     pos = 0
     try:
-        for part in pointer_parts:
+        for depth, part in enumerate(pointer_parts):
             while text[pos] in ws:
                 pos += 1
             opener = text[pos]
@@ -120,6 +122,7 @@ def locate(text: str, pointer_parts: Sequence[str | int]) -> tuple[int, int] | N
                 if text[pos] in "]}":
                     return None
                 key: Any = index
+                key_at = pos
                 if opener == "{":
                     key, pos = decoder.raw_decode(text, pos)
                     while text[pos] in ws:
@@ -128,6 +131,8 @@ def locate(text: str, pointer_parts: Sequence[str | int]) -> tuple[int, int] | N
                     while text[pos] in ws:
                         pos += 1
                 if key == part:
+                    if at_key and opener == "{" and depth == len(pointer_parts) - 1:
+                        return line_col(text, key_at)
                     break
                 _, pos = decoder.raw_decode(text, pos)
                 while text[pos] in ws:

@@ -267,7 +267,9 @@ class Structure:
         Checks: not empty, connected footprint, a fixed entry (if any) that can be an entry.
         """
         if self.site_count == 0:
-            raise InputError("E201", "empty structure: no cell has a block", path=self.source)
+            # placed at the first cell, which readers turn into a line and column
+            raise InputError("E201", "empty structure: no cell has a block", path=self.source,
+                             where="cell(0,0)" if self.heights.size else None)
         if len(self.component_sizes) > 1:
             # a few parts by name: a noisy scan can have thousands, and one message one line
             shown = self.components[:SHOWN_PARTS]

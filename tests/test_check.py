@@ -128,7 +128,7 @@ def test_locate_site_maps_rows_to_lines_and_cells_to_columns(tmp_path: Path) -> 
     ("broken/not-a-number.csv", "E101", 2, 3),
     ("broken/ragged.csv", "E102", 2, 7),
     ("broken/disconnected.hmap", "E202", 2, 9),  # the second part starts at cell (4, 0)
-    ("broken/empty.hmap", "E201", 1, None),
+    ("broken/empty.hmap", "E201", 2, 1),  # the first cell
 ])
 def test_broken_designs_are_errors_at_their_place(fake: None, name: str, code: str, line: int,
                                                   col: int | None) -> None:

@@ -242,3 +242,76 @@ def test_simulate_refuses_a_path_that_disagrees_with_its_edges(tmp_path: Path) -
     assert code == EXIT_INPUT
     assert "error[E403]: structpath does not fit together at /path: path steps" in stderr
     assert "(rule E612 of termesc verify" in stderr
+
+
+# -- 12. messages quote the start of a bad token, and every error has a place ----------------------
+HUGE = "x" * 1_000_000
+
+
+@pytest.mark.parametrize(("name", "text"), [
+    ("a.hmap", f"1 {HUGE}\n"),
+    ("a.csv", f"1,{HUGE}\n"),
+    ("a.json", '{"heights": [[1]], "' + HUGE + '": 1}'),
+    ("a.yaml", f"heights: [[1, {HUGE}]]\n"),
+    ("b.json", '{"heights": [[1, "' + HUGE + '"]]}'),
+])
+def test_a_one_megabyte_token_is_quoted_by_its_start(tmp_path: Path, name: str,
+                                                     text: str) -> None:
+    path = tmp_path / name
+    path.write_text(text)
+    code, _, stderr = _run("info", str(path))
+    assert code == EXIT_INPUT and len(stderr) < 400
+    assert stderr.startswith(f"{path}:1:")  # with its line and column
+
+
+def test_a_structpath_value_of_a_megabyte_is_quoted_by_its_start(tmp_path: Path) -> None:
+    path = tmp_path / "a.json"
+    path.write_text(_structpath("1").replace('"kind": "path"', '"kind": "' + HUGE + '"'))
+    code, _, stderr = _run("verify", str(SAMPLE), str(path))
+    assert code == EXIT_INPUT and len(stderr) < 400 and "/kind" in stderr
+
+
+def _png_bytes() -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(np.full((3, 3), 1, dtype=np.uint8)).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize(("name", "data", "place", "code"), [
+    ("empty.hmap", b"# nothing\n. .\n. .\n", ":2:1:cell(0,0)", "E201"),
+    ("empty.json", b'{"heights": [[0, 0]]}', ":1:15:cell(0,0)", "E201"),
+    ("only.layers", b"# nothing\n", ":1:1", "E201"),
+    ("wide.hmap", (" ".join(["1"] * 4097) + "\n").encode(), ":1:8193", "E107"),
+    ("tall.csv", b"1\n" * 4097, ":4097:1", "E107"),
+    ("wide.layers", b"#" * 4097 + b"\n", ":1:4097", "E107"),
+    ("ctrl.yaml", b"heights: [[1, 1]]\nname: a\x01b\n", ":2:8", "E301"),
+    ("deep.json", b'{"heights": ' + b"[" * 2000 + b"]" * 2000 + b"}", ":1:76", "E301"),
+])
+def test_errors_that_had_no_place_have_one(tmp_path: Path, name: str, data: bytes, place: str,
+                                           code: str) -> None:
+    path = tmp_path / name
+    path.write_bytes(data)
+    code_out, _, stderr = _run("info", str(path))
+    assert code_out == EXIT_INPUT
+    assert stderr.startswith(f"{path}{place}: error[{code}]"), stderr
+
+
+def test_an_empty_image_and_array_name_their_first_cell(tmp_path: Path) -> None:
+    np.save(tmp_path / "zeros.npy", np.zeros((2, 2), dtype=np.int64))
+    np.save(tmp_path / "none.npy", np.zeros((0, 3), dtype=np.int64))
+    for name, place in (("zeros.npy", ":cell(0,0)"), ("none.npy", ":byte(")):
+        code, _, stderr = _run("info", str(tmp_path / name))
+        assert code == EXIT_INPUT and stderr.startswith(f"{tmp_path / name}{place}"), stderr
+
+
+def test_a_corrupt_png_names_the_chunk_and_its_byte(tmp_path: Path) -> None:
+    data = bytearray(_png_bytes())
+    data[20] ^= 0xFF  # inside IHDR: its checksum no longer matches
+    path = tmp_path / "bad.png"
+    path.write_bytes(bytes(data))
+    code, _, stderr = _run("info", str(path))
+    assert code == EXIT_INPUT
+    assert stderr.startswith(f"{path}:byte(8): error[E304]: corrupt PNG: chunk IHDR at byte 8 "
+                             "fails its checksum")

@@ -185,6 +185,12 @@ def append_row(rows: list[GridRow], row: GridRow, cell_count: int, end_col: int,
     ``end_col`` is the column just past the line's last cell, where a missing cell is reported.
     """
     width = len(rows[0].heights) if rows else cell_count
+    if width > MAX_SIDE:
+        raise InputError("E107", f"a row of {cell_count:,} cells: a grid is at most {MAX_SIDE} "
+                         "wide", path=path, line=row.line, col=row.columns()[MAX_SIDE])
+    if len(rows) == MAX_SIDE:
+        raise InputError("E107", f"more than {MAX_SIDE} rows: a grid is at most {MAX_SIDE} deep",
+                         path=path, line=row.line, col=row.columns()[0])
     if cell_count != width:
         col = row.columns()[width] if cell_count > width else end_col
         raise InputError(
@@ -200,7 +206,7 @@ def grid_to_parsed(rows: list[GridRow], path: str, *, name: str | None,
                    description: str) -> Parsed:
     """Rows of cells (already checked for equal length) into heights and the entry."""
     if not rows:
-        raise InputError("E201", "empty structure: no rows of cells", path=path)
+        raise InputError("E201", "empty structure: no rows of cells", path=path, line=1, col=1)
     check_side((len(rows), len(rows[0].heights)), path)
     heights = np.array([r.heights for r in rows], dtype=np.int64)
     temporary: IntArray | None = None

@@ -22,7 +22,7 @@ import numpy as np
 import yaml
 
 from termesc import jsontext
-from termesc.errors import MAX_NUMBER_DIGITS, InputError, number_too_long
+from termesc.errors import MAX_NUMBER_DIGITS, InputError, excerpt, number_too_long
 from termesc.formats._common import (
     MAX_HEIGHT,
     MAX_SIDE,
@@ -53,7 +53,7 @@ class _UniqueKeyLoader(SAFE_LOADER):  # type: ignore[valid-type,misc]
                 key = (key_node.tag, key_node.value)
                 if key in seen:
                     raise yaml.constructor.ConstructorError(
-                        None, None, f"key {key_node.value!r} is written twice",
+                        None, None, f"key {excerpt(str(key_node.value))} is written twice",
                         key_node.start_mark)
                 seen.add(key)
         result: dict[Any, Any] = super().construct_mapping(node, deep=deep)
@@ -118,8 +118,9 @@ def _locate(text: str, json_path: Sequence[str | int], char: int | None = None,
     read back through the YAML composer only to find places; when that fails the place is
     unknown rather than wrong.
     """
-    if char is None and not at_key and text.lstrip().startswith("{"):
-        found = jsontext.locate(text, json_path)  # linear, where the YAML composer is slow
+    if char is None and text.lstrip().startswith("{"):
+        # linear, where the YAML composer is slow (and refuses keys over 1024 characters)
+        found = jsontext.locate(text, json_path, at_key=at_key)
         if found is not None:
             return found
     try:
@@ -179,7 +180,7 @@ def _schema_error(err: jsonschema.ValidationError, text: str, path: str) -> Inpu
         extra = sorted(str(k) for k in value if k not in known)
         if extra:
             line, col = _locate(text, [*parts, extra[0]], at_key=True)
-            message = (f"unknown key {extra[0]!r}; a design has only "
+            message = (f"unknown key {excerpt(extra[0])}; a design has only "
                        f"{', '.join(repr(k) for k in known)}")
     elif err.validator == "oneOf" and not parts:
         message = "a design needs exactly one of 'heights' or 'layers'"
@@ -430,6 +431,12 @@ def parse_yaml(text: str, path: str) -> Parsed:
             path=path,
             line=mark.line + 1 if mark else None, col=mark.column + 1 if mark else None,
         ) from exc
+    except yaml.reader.ReaderError as exc:  # a character YAML does not allow, by position
+        line, col = jsontext.line_col(text, exc.position)
+        char = exc.character if isinstance(exc.character, int) else ord(str(exc.character)[:1])
+        raise InputError("E301", f"not valid YAML: the character U+{char:04X} is not allowed "
+                         "(control characters are refused)", path=path, line=line,
+                         col=col) from exc
     except yaml.YAMLError as exc:
         raise InputError("E301", f"not valid YAML: {exc}", path=path) from exc
     except RecursionError as exc:
@@ -460,7 +467,7 @@ def parse_json(text: str, path: str) -> Parsed:
                          col=exc.colno) from exc
     except _DuplicateKey as exc:
         line, col = _duplicate_place(text)
-        raise InputError("E301", f"not valid JSON: key {exc.args[0]!r} is written twice",
+        raise InputError("E301", f"not valid JSON: key {excerpt(exc.args[0])} is written twice",
                          path=path, line=line, col=col) from None
     return _build_guarded(document, text, path)
 

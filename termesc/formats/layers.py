@@ -20,7 +20,14 @@ from typing import Any
 import numpy as np
 
 from termesc.errors import InputError
-from termesc.formats._common import Parsed, decode_text, read_header, voxels_to_parsed
+from termesc.formats._common import (
+    MAX_HEIGHT,
+    MAX_SIDE,
+    Parsed,
+    decode_text,
+    read_header,
+    voxels_to_parsed,
+)
 from termesc.structure import Structure
 
 NAME = "layers"
@@ -68,6 +75,7 @@ def parse(text: str, path: str) -> Parsed:
                 path=path, line=number, col=bad.start() + 1,
             )
         slices[-1].append((number, row))
+        _check_size(slices, row, number, path)
     slices = [s for s in slices if s]
     if not slices:
         rowlike = next((number for number, raw in enumerate(text.splitlines(), start=1)
@@ -75,7 +83,7 @@ def parse(text: str, path: str) -> Parsed:
         hint = ("; a line that starts with '#' and a blank is a comment, so write rows "
                 "without blanks" if rowlike is not None else "")
         raise InputError("E201", f"empty structure: no voxel layers{hint}", path=path,
-                         line=rowlike, col=1 if rowlike is not None else None)
+                         line=rowlike or 1, col=1)
     first = slices[0]
     width = len(first[0][1])
     for z, layer in enumerate(slices):
@@ -114,6 +122,19 @@ def parse(text: str, path: str) -> Parsed:
     parsed = voxels_to_parsed(occupancy, path, locate, name=name, description=description)
     # A footprint cell is placed at its character in the ground layer.
     return replace(parsed, locate_cell=lambda x, y: (slices[0][y][0], x + 1))
+
+
+def _check_size(slices: list[list[tuple[int, str]]], row: str, number: int, path: str) -> None:
+    """E107 at the first row, character or layer past the size limits, as soon as it is read."""
+    if len(row) > MAX_SIDE:
+        raise InputError("E107", f"a row of {len(row):,} cells: a layer is at most {MAX_SIDE} "
+                         "wide", path=path, line=number, col=MAX_SIDE + 1)
+    if len(slices[-1]) > MAX_SIDE:
+        raise InputError("E107", f"more than {MAX_SIDE} rows in layer z={len(slices) - 1}: a "
+                         f"layer is at most {MAX_SIDE} deep", path=path, line=number, col=1)
+    if len(slices) > MAX_HEIGHT and len(slices[-1]) == 1:
+        raise InputError("E107", f"more than {MAX_HEIGHT} layers: a structure is at most "
+                         f"{MAX_HEIGHT} tall", path=path, line=number, col=1)
 
 
 def read(data: bytes, path: str) -> Parsed:

@@ -87,6 +87,10 @@ def read(data: bytes, path: str) -> Parsed:
         raise InputError("E304", f"corrupt .npy header: shape {shape} has a negative "
                          f"dimension ({negative[0]})", path=path,
                          where=f"byte({at if at >= 0 else 10})")
+    if 0 in shape and len(shape) in (2, 3):
+        at = data.find(b"shape", 0, offset)
+        raise InputError("E201", f"empty structure: the array of shape {shape} has no cells",
+                         path=path, where=f"byte({at if at >= 0 else 10})")
     if len(shape) not in (2, 3):
         raise InputError("E305", f"unsupported array shape {shape}: need 2-D heights[y][x] "
                          "or 3-D occupancy[z][y][x]", path=path, where="byte(0)")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import warnings
+import zlib
 from typing import Any
 
 import numpy as np
@@ -47,14 +48,18 @@ def read(data: bytes, path: str) -> Parsed:
             raise InputError("E303", f"truncated PNG: the file ends at byte {len(data)}, "
                              "before its image data", path=path,
                              where=f"byte({len(data)})") from exc
-        raise InputError("E304", "corrupt PNG: Pillow cannot identify it", path=path,
-                         where="byte(0)") from exc
+        raise _chunk_error(data, path) or InputError(
+            "E304", "corrupt PNG: Pillow cannot identify it", path=path,
+            where="byte(0)") from exc
     except (OSError, SyntaxError, ValueError, Image.DecompressionBombError) as exc:
         text = str(exc)
         code = "E303" if "truncat" in text.lower() or "EOF" in text else "E304"
         kind = "truncated" if code == "E303" else "corrupt"
+        if code == "E304":
+            raise _chunk_error(data, path) or InputError(
+                code, f"corrupt PNG: {text}", path=path, where="byte(8)") from exc
         raise InputError(code, f"{kind} PNG: {text}", path=path,
-                         where=f"byte({len(data)})" if code == "E303" else None) from exc
+                         where=f"byte({len(data)})") from exc
     if image.mode in GREY_MODES:
         array: np.ndarray[Any, Any] = np.asarray(image).astype(np.int64)
     else:
@@ -70,6 +75,32 @@ def read(data: bytes, path: str) -> Parsed:
         raise InputError("E103", f"negative grey level at (x={x}, y={y})", path=path,
                          where=f"cell({x},{y})")
     return Parsed(np.ascontiguousarray(array))
+
+
+def _chunk_error(data: bytes, path: str) -> InputError | None:
+    """The first chunk that is cut short or fails its checksum, placed at its byte; None when
+    every chunk is whole (the fault is inside the image data)."""
+    offset = len(MAGIC)
+    while offset + 8 <= len(data):
+        length = int.from_bytes(data[offset:offset + 4], "big")
+        kind = data[offset + 4:offset + 8]
+        end = offset + 12 + length
+        if not kind.isalpha():
+            return InputError("E304", f"corrupt PNG: the chunk at byte {offset} has no valid "
+                              "type", path=path, where=f"byte({offset})")
+        name = kind.decode("ascii")
+        if end > len(data):
+            return InputError("E303", f"truncated PNG: chunk {name} at byte {offset} needs "
+                              f"{length} bytes, the file ends first", path=path,
+                              where=f"byte({offset})")
+        crc = int.from_bytes(data[end - 4:end], "big")
+        if zlib.crc32(data[offset + 4:end - 4]) != crc:
+            return InputError("E304", f"corrupt PNG: chunk {name} at byte {offset} fails its "
+                              "checksum", path=path, where=f"byte({offset})")
+        if kind == b"IEND":
+            return None
+        offset = end
+    return None
 
 
 def _grey_from_colour(image: Image.Image, path: str) -> np.ndarray[Any, Any]:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from termesc.errors import InputError
+from termesc.errors import InputError, excerpt_value
 from termesc.structpath import Structpath
 from termesc.structure import Structure
 
@@ -157,7 +157,7 @@ def _from_document(doc: dict[str, Any]) -> PictureInput:
             raise _fail("structure.temporary must have the shape of structure.heights")
     kind = doc.get("kind", "graph")
     if kind not in ("path", "graph"):
-        raise _fail(f"kind must be 'path' or 'graph', not {kind!r}", where="kind")
+        raise _fail(f"kind must be 'path' or 'graph', not {excerpt_value(kind)}", where="kind")
     shape = heights.shape
     entry = _on_grid(_site(doc.get("entry"), "entry"), shape, "entry")
     exits_raw = doc.get("exits", [])

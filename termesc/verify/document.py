@@ -31,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 
 from termesc import jsontext
-from termesc.errors import InputError, Location, TermescError
+from termesc.errors import InputError, Location, TermescError, excerpt, excerpt_value
 from termesc.structure import Site, Structure
 
 # termesc/grammars links to the top-level grammars/ folder and is shipped as package data
@@ -158,7 +158,7 @@ def load_document(path: str | Path) -> dict[str, Any]:
                                       object_pairs_hook=_unique_keys)
         except _DuplicateKey as exc:
             line, col = _second_key_place(text, exc.args[0])
-            raise InputError("E401", f"not valid JSON: key {exc.args[0]!r} is written twice",
+            raise InputError("E401", f"not valid JSON: key {excerpt(exc.args[0])} is written twice",
                              path=name, line=line, col=col) from None
         except json.JSONDecodeError as exc:
             hint = ""
@@ -268,7 +268,7 @@ def _plain_words(error: Any) -> tuple[str, list[str | int]]:
         allowed = error.schema.get("properties", {})
         extra = sorted(str(k) for k in instance if k not in allowed)
         if extra:
-            return (f"unknown key {extra[0]!r}; allowed here: "
+            return (f"unknown key {excerpt(extra[0])}; allowed here: "
                     f"{', '.join(repr(k) for k in allowed)}", [*parts, extra[0]])
     if error.validator == "not" and isinstance(instance, dict) and "path" in instance:
         return ('kind "graph" takes no "path"; a single path says kind "path"',
@@ -276,7 +276,7 @@ def _plain_words(error: Any) -> tuple[str, list[str | int]]:
     if error.validator == "required" and isinstance(instance, dict):
         missing = [k for k in error.validator_value if k not in instance]
         if missing:
-            return f"the key {missing[0]!r} is missing", parts
+            return f"the key {excerpt(missing[0])} is missing", parts
     return error.message, parts
 
 
@@ -321,7 +321,7 @@ def _big_arrays_follow_schema(document: dict[str, Any]) -> bool:
 
 def _bad_number(value: Any, maximum: int) -> str | None:
     if type(value) is not int:
-        return f"{value!r} is not of type 'integer'"
+        return f"{excerpt_value(value)} is not of type 'integer'"
     if value < 0:
         return f"{value} is less than the minimum of 0"
     if value > maximum:
@@ -331,7 +331,7 @@ def _bad_number(value: Any, maximum: int) -> str | None:
 
 def _bad_site(value: Any, where: list[str | int]) -> tuple[list[str | int], str] | None:
     if type(value) is not list or len(value) != 2:
-        return where, f"{value!r} is not a site [x, y]"
+        return where, f"{excerpt_value(value)} is not a site [x, y]"
     for k, number in enumerate(value):
         problem = _bad_number(number, MAX_COORDINATE)
         if problem:
@@ -345,14 +345,14 @@ def _first_bad_item(document: dict[str, Any]) -> tuple[list[str | int], str] | N
     for key in ("heights", "temporary"):
         for y, row in enumerate(structure.get(key) or []):
             if type(row) is not list or not row:
-                return ["structure", key, y], f"{row!r} is not a non-empty array"
+                return ["structure", key, y], f"{excerpt_value(row)} is not a non-empty array"
             for x, value in enumerate(row):
                 problem = _bad_number(value, MAX_HEIGHT)
                 if problem:
                     return ["structure", key, y, x], problem
     for i, edge in enumerate(document.get("edges", [])):
         if type(edge) is not list or len(edge) != 2:
-            return ["edges", i], f"{edge!r} is not an edge [[x, y], [x, y]]"
+            return ["edges", i], f"{excerpt_value(edge)} is not an edge [[x, y], [x, y]]"
         for j, site in enumerate(edge):
             found = _bad_site(site, ["edges", i, j])
             if found:
@@ -425,7 +425,7 @@ def _compare(embedded: npt.NDArray[np.int64], actual: npt.NDArray[np.int64], key
              path: str | None, names: tuple[str, str] = ("", "")) -> None:
     if embedded.shape != actual.shape:
         own, given = names
-        whose = (f" (the structpath is for {own!r}, the structure is {given!r})"
+        whose = (f" (the structpath is for {excerpt(own)}, the structure is {excerpt(given)})"
                  if own and given and own != given else "")
         raise _fit_error(f"the structure is {actual.shape[1]} x {actual.shape[0]}, the "
                          f"structpath's {embedded.shape[1]} x {embedded.shape[0]}{whose}",
