@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from termesc import __version__
-from termesc.batch_executors import JobFunction, make_executor
+from termesc.batch_executors import CONNECT_TIMEOUT_S, JobFunction, make_executor
 from termesc.batch_jobs import BatchOptions, BatchStatus, Job, JobResult
 from termesc.check import discover
 from termesc.errors import (
@@ -393,7 +393,8 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
               force: bool = False, executor: str = "local", scheduler: str | None = None,
               on_plan: Callable[[int, int], None] | None = None,
               on_result: Callable[[Entry], None] | None = None,
-              job_function: JobFunction = run_job) -> BatchResult:
+              job_function: JobFunction = run_job,
+              connect_timeout_s: float = CONNECT_TIMEOUT_S) -> BatchResult:
     """Compile every design under ``in_dir`` into ``out_dir``; see the module docstring.
 
     ``on_plan(to_compile, up_to_date)`` is called once before work starts and ``on_result`` after
@@ -435,7 +436,9 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
     _keep_old_unfinished(result, old, by_path)
     write_manifest(out_dir, result, in_label)
     journal = Journal(out_dir)
-    pool = make_executor(executor, jobs, scheduler, job_function) if todo else None
+    remove_stale_outputs(out_dir, old, {job.rel_path for job in all_jobs})
+    pool = make_executor(executor, jobs, scheduler, job_function,
+                         connect_timeout_s) if todo else None
     last_write = time.monotonic()
     finished = False
     try:
@@ -486,6 +489,26 @@ def _keep_old_unfinished(result: BatchResult, old: dict[str, Entry],
     for path in by_path:
         if path not in result.entries and path in old:
             result.entries[path] = old[path]
+
+
+def remove_stale_outputs(out_dir: Path, old: dict[str, Entry], planned: set[str]) -> list[Path]:
+    """The outputs of designs gone from the input tree, as the old manifest lists them: removed
+    when they still hold what was written (a file changed since is left alone)."""
+    removed = []
+    for path, entry in old.items():
+        if path in planned:
+            continue
+        for name, digest in ((entry.output, entry.output_sha256),
+                             (entry.render, entry.render_sha256)):
+            target = out_dir / name if name else None
+            if target is None or digest is None:
+                continue
+            inside = target.resolve().is_relative_to(out_dir.resolve())
+            if inside and _file_sha(target) == digest:
+                with contextlib.suppress(OSError):
+                    target.unlink()
+                    removed.append(target)
+    return removed
 
 
 def remove_stray_temp_files(out_dir: Path) -> list[Path]:

@@ -124,10 +124,15 @@ class LocalExecutor:
         self._pool.shutdown(wait=True)
 
 
+#: Seconds to wait for a Dask scheduler before giving up (a refused port fails at once).
+CONNECT_TIMEOUT_S = 10.0
+
+
 class DaskExecutor:
     """A dask.distributed client: on ``scheduler`` if given, else on a loopback LocalCluster."""
 
-    def __init__(self, jobs: int, scheduler: str | None, job_function: JobFunction) -> None:
+    def __init__(self, jobs: int, scheduler: str | None, job_function: JobFunction,
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
         import importlib
 
         self._function = job_function
@@ -142,7 +147,7 @@ class DaskExecutor:
         self._cluster: Any = None
         try:
             if scheduler:
-                self._client = distributed.Client(scheduler, timeout=30)
+                self._client = distributed.Client(scheduler, timeout=connect_timeout_s)
             else:
                 import logging
 
@@ -153,7 +158,9 @@ class DaskExecutor:
         except (OSError, TimeoutError) as exc:
             self.close()
             raise UsageError("E505", f"cannot reach the Dask scheduler at "
-                                     f"{scheduler or 'a local cluster'}: {exc}") from exc
+                                     f"{scheduler or 'a local cluster'} within "
+                                     f"{connect_timeout_s:g} s (--connect-timeout): "
+                                     f"{exc}") from exc
         self._futures: list[Any] = []
 
     def run(self, jobs: list[Job]) -> Iterator[JobResult]:
@@ -184,13 +191,15 @@ class DaskExecutor:
                 self._cluster.close()
 
 
-def make_executor(name: str, jobs: int, scheduler: str | None,
-                  job_function: JobFunction) -> LocalExecutor | DaskExecutor:
+def make_executor(name: str, jobs: int, scheduler: str | None, job_function: JobFunction,
+                  connect_timeout_s: float = CONNECT_TIMEOUT_S) -> LocalExecutor | DaskExecutor:
     """The executor named ``name``; ``job_function`` is the per-design function it runs."""
     if name == "local":
         if scheduler:
             raise UsageError("E503", "--scheduler needs --executor dask")
         return LocalExecutor(jobs, job_function)
     if name == "dask":
-        return DaskExecutor(jobs, scheduler, job_function)
+        if not connect_timeout_s > 0:
+            raise UsageError("E503", "--connect-timeout must be a positive number of seconds")
+        return DaskExecutor(jobs, scheduler, job_function, connect_timeout_s)
     raise UsageError("E503", f"unknown executor {name!r}: choose local or dask")

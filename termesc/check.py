@@ -507,10 +507,14 @@ def _from_error(err: TermescError, path: Path, shown: str, structure: Structure 
 
 
 # -- many designs ---------------------------------------------------------------------------------
-def check_all(designs: Sequence[Path], settings: CheckSettings) -> Iterator[DesignOutcome]:
-    """Check designs one after another, yielding each outcome as soon as it is known."""
+def check_all(designs: Sequence[Path], settings: CheckSettings,
+              names: dict[Path, str] | None = None) -> Iterator[DesignOutcome]:
+    """Check designs one after another, yielding each outcome as soon as it is known.
+
+    ``names`` shows some designs under another name (standard input, read into a file).
+    """
     for path in designs:
-        yield check_design(path, settings)
+        yield check_design(path, settings, shown_as=(names or {}).get(path))
 
 
 def overall_exit_code(outcomes: Iterable[DesignOutcome]) -> int:

@@ -8,7 +8,7 @@ from termesc.errors import CODES
 
 #: Codes whose exit code is not their group's.
 EXIT_OF = {
-    "E005": 3, "E006": 3,
+    "E005": 3, "E006": 3, "E007": 3,
     "E501": 1, "E502": 4, "E503": 2, "E504": 2, "E505": 2, "E530": 4,
     "E613": 4,
 }

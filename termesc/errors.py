@@ -35,6 +35,7 @@ CODES: dict[str, str] = {
     "E004": "file is not valid text in UTF-8",
     "E005": "output cannot be written",
     "E006": "format cannot be written (no writer for it)",
+    "E007": "output file exists and holds something else (use --force to replace it)",
     # text syntax
     "E101": "not an integer where a height is expected",
     "E102": "ragged rows: a row has a different number of cells",

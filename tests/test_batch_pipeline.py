@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -181,14 +182,14 @@ def test_scheduler_needs_the_dask_executor(tmp_path: Path) -> None:
 def test_interrupted_run_leaves_whole_files_and_a_valid_manifest(
         tmp_path: Path, samples_dir: Path, to_group: bool, signum: int, executor: str) -> None:
     """A signal in the middle of a run: whole files, a valid manifest, exit 130."""
-    slow = samples_dir / "pyramid.png"  # CP-SAT work: a second or more per copy
-    if not slow.exists():
-        pytest.skip("samples/pyramid.png missing")
     src = tmp_path / "in"
     src.mkdir()
     shutil.copy(DATA / "good" / "line.hmap", src / "a_first.hmap")
+    # rough 200 x 200 maps: a graph search of seconds each, so the run is surely interrupted
+    rng = np.random.default_rng(1)
     for i in range(4):
-        shutil.copy(slow, src / f"p{i}.png")
+        np.savetxt(src / f"p{i}.csv", rng.integers(1, 3, size=(200, 200)), fmt="%d",
+                   delimiter=",")
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([*TERMESC, "batch", str(src), "-o", str(out), "--jobs", "1",

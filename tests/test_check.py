@@ -189,7 +189,7 @@ def test_cli_good_folder_passes(fake: None) -> None:
     r = _run(["check", str(DATA / "good")])
     assert r.exit_code == 0, r.output
     assert r.output.count("PASS") == 3
-    assert "3 design(s): 3 passed" in r.output
+    assert "3 designs: 3 passed" in r.output
 
 
 def test_cli_unbuildable_folder_exits_1(fake: None) -> None:
@@ -201,7 +201,7 @@ def test_cli_unbuildable_folder_exits_1(fake: None) -> None:
 def test_cli_unreadable_wins_over_rejected(fake: None, tmp_path: Path) -> None:
     junit = tmp_path / "report.xml"
     sarif = tmp_path / "report.sarif"
-    r = _run(["check", str(DATA), "--junit", str(junit), "--sarif", str(sarif)])
+    r = _run(["check", str(DATA), "--junit", str(junit), "--sarif", str(sarif), "-v"])
     assert r.exit_code == 3, r.output
     assert "SKIP" in r.output and "README.md" in r.output
     root = ET.parse(junit).getroot()
@@ -313,7 +313,7 @@ def test_exclude_globs_skip_files_in_folders(fake: None, tmp_path: Path) -> None
     _write(tmp_path / "a.hmap", "1 1\n")
     _write(tmp_path / "config" / "tool.json", '{"not": "a design"}\n')
     _write(tmp_path / "drafts" / "b.hmap", "1 9\n")
-    r = _run(["check", str(tmp_path), "--exclude", "*.json", "--exclude", "drafts/*"])
+    r = _run(["check", str(tmp_path), "--exclude", "*.json", "--exclude", "drafts/*", "-v"])
     assert r.exit_code == 0, r.output
     assert r.output.count("PASS") == 1
     assert "tool.json: excluded by --exclude" in r.output and "b.hmap: excluded" in r.output

@@ -205,7 +205,7 @@ def test_check_passes_over_a_rendered_batch_output_inside_the_designs(
     other = run_batch(root, tmp_path / "other", BatchOptions(time_limit_s=5))
     assert sorted(other.entries) == ["line.hmap"] and other.skipped_files == ["out"]
     monkeypatch.chdir(tmp_path)
-    r = CliRunner().invoke(main, ["check", "in"])
+    r = CliRunner().invoke(main, ["check", "in", "-v"])
     assert r.exit_code == 0, r.output
     assert "SKIP     in/out: output folder of termesc batch" in r.output
 
@@ -239,7 +239,8 @@ def test_an_interrupted_check_reports_the_designs_it_did_not_reach(
     from termesc import check as check_module
     from termesc.check import DesignOutcome
 
-    def first_then_ctrl_c(designs: list[Path], settings: object) -> Iterator[DesignOutcome]:
+    def first_then_ctrl_c(designs: list[Path], settings: object,
+                          names: object = None) -> Iterator[DesignOutcome]:
         yield DesignOutcome(display_path(designs[0]), "pass", 0, kind="path")
         raise KeyboardInterrupt
 

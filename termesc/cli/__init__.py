@@ -42,6 +42,9 @@ def report_errors(func: F) -> F:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from termesc.cli.streams import release_stdin
+
+        release_stdin()
         try:
             try:
                 return func(*args, **kwargs)
@@ -121,6 +124,47 @@ def install_stop_handlers() -> dict[int, Any]:
             for signum in (signal.SIGINT, signal.SIGTERM)}
 
 
+VERBOSITY = "termesc.verbosity"
+
+
+def _set_verbosity(level: int) -> Callable[[click.Context, click.Parameter, bool], None]:
+    def store(ctx: click.Context, param: click.Parameter, value: bool) -> None:
+        if value:
+            if ctx.meta.get(VERBOSITY, 0) not in (0, level):
+                raise click.UsageError("-q/--quiet and -v/--verbose contradict each other")
+            ctx.meta[VERBOSITY] = level
+    return store
+
+
+def common_options(func: F) -> F:
+    """``-q/--quiet`` and ``-v/--verbose``, the same on every command."""
+    func = click.option("-v", "--verbose", is_flag=True, expose_value=False, is_eager=True,
+                        callback=_set_verbosity(1),
+                        help="Say more: what was tried, every file passed over.")(func)
+    func = click.option("-q", "--quiet", is_flag=True, expose_value=False, is_eager=True,
+                        callback=_set_verbosity(-1),
+                        help="Only results and errors: no notes or summaries.")(func)
+    return func
+
+
+def verbosity() -> int:
+    """-1 with ``--quiet``, 1 with ``--verbose``, else 0."""
+    ctx = click.get_current_context(silent=True)
+    return int(ctx.meta.get(VERBOSITY, 0)) if ctx is not None else 0
+
+
+def note(message: str, *, err: bool = True) -> None:
+    """A note or summary for people (stderr by default); ``--quiet`` drops it."""
+    if verbosity() >= 0:
+        click.echo(message, err=err)
+
+
+def detail(message: str, *, err: bool = True) -> None:
+    """What only ``--verbose`` shows."""
+    if verbosity() > 0:
+        click.echo(message, err=err)
+
+
 class TermescGroup(click.Group):
     """Click group whose usage errors exit with termesc's usage code."""
 
@@ -144,8 +188,16 @@ def main() -> None:
     """termesc: compile, verify and simulate structpaths for TERMES robot construction.
 
     Exit codes: 0 ok, 1 design rejected, 2 usage, 3 input error, 4 search gave up,
-    70 internal error, 130 interrupted, 141 standard output closed early. Error codes:
-    docs/errors.md.
+    70 internal error, 130 interrupted, 141 standard output closed early. Every error code
+    and its remedy is on the documentation page "Error codes". A FILE of - is standard
+    input, an output of - standard output.
+
+    \b
+    Examples:
+      termesc info samples/fig1c.hmap
+      termesc compile samples/fig1c.hmap -o fig1c.structpath.json
+      termesc verify samples/fig1c.hmap fig1c.structpath.json --exhaustive
+      termesc COMMAND --help
     """
 
 

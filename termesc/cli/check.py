@@ -14,7 +14,9 @@ from typing import Any
 
 import click
 
-from termesc.cli import report_errors
+from termesc.batch_executors import CONNECT_TIMEOUT_S
+from termesc.cli import common_options, note, report_errors, verbosity
+from termesc.cli.streams import STDIN_NAME, is_stdio, one_stdout, read_stdin, write_output
 from termesc.errors import EXIT_INPUT, InputError, UsageError
 
 MODES = ("auto", "path", "graph")
@@ -59,32 +61,44 @@ def _design_line(o: Any) -> str:
 
 
 @click.command("check")
-@click.argument("paths", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.argument("paths", nargs=-1, required=True, type=click.Path(path_type=Path,
+                                                                   allow_dash=True))
 @click.option("--mode", type=click.Choice(MODES), default="auto", show_default=True,
               help="Compile a single path, a branching graph, or whichever is found (auto).")
 @click.option("--time-limit", "time_limit_s", type=float, default=60.0, show_default=True,
               help="Seconds the search may take per design.")
-@click.option("--junit", "junit_path", type=click.Path(path_type=Path),
-              help="Write a JUnit XML report here.")
-@click.option("--sarif", "sarif_path", type=click.Path(path_type=Path),
-              help="Write a SARIF 2.1.0 report here.")
+@click.option("--junit", "junit_path", type=click.Path(path_type=Path, allow_dash=True),
+              help="Write a JUnit XML report here (- for stdout).")
+@click.option("--sarif", "sarif_path", type=click.Path(path_type=Path, allow_dash=True),
+              help="Write a SARIF 2.1.0 report here (- for stdout).")
 @click.option("--github", "github", is_flag=True,
               help="Print GitHub Actions error annotations (capped as GitHub caps them).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of text.")
 @click.option("--exclude", "patterns", multiple=True, metavar="GLOB",
               help="Skip files in the folders searched that match GLOB (path below the folder, "
                    "or file name); may be repeated.")
+@common_options
 @report_errors
 def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: Path | None,
           sarif_path: Path | None, github: bool, as_json: bool,
           patterns: tuple[str, ...]) -> None:
     """Check that every design in PATHS is buildable (for CI).
 
-    PATHS are files, or folders searched recursively. Each design is loaded, compiled and
-    verified; one line per design, then a summary. Exit 0 when all pass, 1 when a design has
+    PATHS are files, or folders searched recursively; - reads one design from standard input.
+    Each design is loaded, compiled and verified; one line per design, then a summary (the
+    files passed over are counted; -v lists them). Exit 0 when all pass, 1 when a design has
     no structpath, 3 when a design cannot be read (3 wins over 1), 4 when a search gave up and
-    nothing else failed, 70 on an internal error, 130 when interrupted. See docs/ci.md.
+    nothing else failed, 70 on an internal error, 130 when interrupted. See "termesc check in
+    CI" in the documentation.
+
+    \b
+    Examples:
+      termesc check designs/ --junit reports/check.xml
+      termesc check designs/ --github --exclude 'drafts/*'
+      cat wall.hmap | termesc check - --json
     """
+    import tempfile
+
     from termesc.check import (
         CheckSettings,
         check_all,
@@ -93,72 +107,118 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
         display_path,
         overall_exit_code,
     )
-    from termesc.fileio import atomic_write_text
     from termesc.reports import github_annotations, junit_xml, sarif_text
 
-    if as_json and github:
-        raise UsageError("E503", "--json and --github both write to stdout: choose one")
+    reports_to = one_stdout(json="-" if as_json else None, github="-" if github else None,
+                            junit=_name(junit_path), sarif=_name(sarif_path))
     if not math.isfinite(time_limit_s) or time_limit_s <= 0:
         # nan passes a "<= 0" test, and nan or inf would make the manifest invalid JSON
         raise UsageError("E503", f"--time-limit must be a positive number of seconds, "
                                  f"not {time_limit_s}")
     for report_path in (junit_path, sarif_path):
         # refused before the run, not after it: a long CI run must not end without its report
-        if report_path is not None and report_path.is_dir():
+        if report_path is not None and not is_stdio(str(report_path)) and report_path.is_dir():
             raise InputError("E005", "is a folder: give the report a file name",
                              path=str(report_path))
-    designs, skipped = discover(paths, patterns=patterns)
-    inputs = {p.resolve() for p in designs}
-    for report_path in (junit_path, sarif_path):
-        if report_path is not None and report_path.resolve() in inputs:
-            raise UsageError("E503", "the report would overwrite a design being checked",
-                             path=str(report_path))
-    if junit_path is not None and sarif_path is not None \
-            and junit_path.resolve() == sarif_path.resolve():
-        raise UsageError("E503", "--junit and --sarif name the same file", path=str(junit_path))
-    if not as_json:
-        for s in skipped:
-            click.echo(f"SKIP     {_one_line(s.path.as_posix())}: {s.reason}")
-    if not designs:
-        raise InputError("E003", "no design files found (no reader recognises any file here)",
-                         path=", ".join(p.as_posix() for p in paths))
-    settings = CheckSettings(mode=mode, time_limit_s=time_limit_s)
-    outcomes = []
-    interrupted = False
-    try:
-        with _signals_as_cancel():
-            for outcome in check_all(designs, settings):
-                outcomes.append(outcome)
-                if not as_json:
-                    click.echo(_design_line(outcome))
-    except KeyboardInterrupt:
-        # a cancelled CI job still gets the reports of what was checked
-        interrupted = True
-        click.echo(f"termesc check: interrupted after {len(outcomes)} of {len(designs)} "
-                   f"design(s)", err=True)
-    code = EXIT_INTERRUPTED if interrupted else overall_exit_code(outcomes)
-    tally = counts(outcomes)
-    if as_json:
-        doc = {"designs": [o.to_json() for o in outcomes],
-               "skipped": [{"path": s.path.as_posix(), "reason": s.reason} for s in skipped],
-               "summary": tally, "interrupted": interrupted, "exit_code": code}
-        click.echo(json.dumps(doc, indent=2))
-    else:
-        if github:
-            for line in github_annotations(outcomes):
-                click.echo(line)
-        click.echo(f"termesc check: {len(outcomes)} design(s){' (interrupted)' * interrupted}: "
-                   f"{tally['pass']} passed, "
-                   f"{tally['fail']} rejected, {tally['error']} unreadable or errored, "
-                   f"{tally['gave_up']} gave up; {len(skipped)} file(s) skipped; exit {code}")
-    # reports last, so that a report that cannot be written loses nothing printed above; an
-    # interrupted run lists the designs it did not reach, so its report does not look complete
-    not_checked = [display_path(p) for p in designs[len(outcomes):]] if interrupted else []
-    for report_path, text in ((junit_path, junit_xml), (sarif_path, sarif_text)):
-        if report_path is not None:
-            _make_parent(report_path)
-            atomic_write_text(report_path, text(outcomes, not_checked=not_checked))
+    with tempfile.TemporaryDirectory(prefix="termesc-stdin-") as tmp:
+        names: dict[Path, str] = {}
+        if any(is_stdio(str(p)) for p in paths):
+            # standard input becomes a file of its own, shown under the name "<stdin>"
+            stdin_copy = Path(tmp) / "stdin"
+            stdin_copy.write_bytes(read_stdin("PATHS"))
+            names[stdin_copy] = STDIN_NAME
+            paths = tuple(stdin_copy if is_stdio(str(p)) else p for p in paths)
+        designs, skipped = discover(paths, patterns=patterns)
+        inputs = {p.resolve() for p in designs}
+        for report_path in (junit_path, sarif_path):
+            if report_path is not None and not is_stdio(str(report_path)) \
+                    and report_path.resolve() in inputs:
+                raise UsageError("E503", "the report would overwrite a design being checked",
+                                 path=str(report_path))
+        if junit_path is not None and sarif_path is not None \
+                and junit_path.resolve() == sarif_path.resolve():
+            raise UsageError("E503", "--junit and --sarif name the same file",
+                             path=str(junit_path))
+        # the lines for people go to stderr when a report has standard output
+        lines_to_stderr = reports_to in ("junit", "sarif")
+        if not as_json:
+            _print_skipped(skipped, lines_to_stderr)
+        if not designs:
+            raise InputError("E003", "no design files found (no reader recognises any file "
+                             "here)", path=", ".join(p.as_posix() for p in paths))
+        settings = CheckSettings(mode=mode, time_limit_s=time_limit_s)
+        outcomes = []
+        interrupted = False
+        try:
+            with _signals_as_cancel():
+                for outcome in check_all(designs, settings, names):
+                    outcomes.append(outcome)
+                    if not as_json and (not outcome.is_pass or verbosity() >= 0):
+                        click.echo(_design_line(outcome), err=lines_to_stderr)
+        except KeyboardInterrupt:
+            # a cancelled CI job still gets the reports of what was checked
+            interrupted = True
+            click.echo(f"termesc check: interrupted after {len(outcomes)} of {len(designs)} "
+                       f"design(s)", err=True)
+        code = EXIT_INTERRUPTED if interrupted else overall_exit_code(outcomes)
+        tally = counts(outcomes)
+        if as_json:
+            doc = {"designs": [o.to_json() for o in outcomes],
+                   "skipped": [{"path": s.path.as_posix(), "reason": s.reason}
+                               for s in skipped],
+                   "summary": tally, "interrupted": interrupted, "exit_code": code}
+            click.echo(json.dumps(doc, indent=2))
+        else:
+            if github:
+                for line in github_annotations(outcomes):
+                    click.echo(line)
+            click.echo(f"termesc check: {_designs(len(outcomes))}"
+                       f"{' (interrupted)' * interrupted}: {tally['pass']} passed, "
+                       f"{tally['fail']} rejected, {tally['error']} unreadable or errored, "
+                       f"{tally['gave_up']} gave up; {_files(len(skipped))} skipped; "
+                       f"exit {code}", err=lines_to_stderr)
+        # reports last, so that a report that cannot be written loses nothing printed above;
+        # an interrupted run lists the designs it did not reach, so its report does not look
+        # complete
+        not_checked = [names.get(p, display_path(p)) for p in designs[len(outcomes):]] \
+            if interrupted else []
+        for report_path, text in ((junit_path, junit_xml), (sarif_path, sarif_text)):
+            if report_path is not None:
+                if not is_stdio(str(report_path)):
+                    _make_parent(report_path)
+                write_output(str(report_path),
+                             text(outcomes, not_checked=not_checked).encode("utf-8"))
     sys.exit(code)
+
+
+def _name(path: Path | None) -> str | None:
+    return None if path is None else str(path)
+
+
+def _designs(count: int) -> str:
+    return f"{count} design{'' if count == 1 else 's'}"
+
+
+def _files(count: int) -> str:
+    return f"{count} file{'' if count == 1 else 's'}"
+
+
+def _print_skipped(skipped: list[Any], to_stderr: bool) -> None:
+    """One line per file passed over with --verbose; else one line counting them by reason."""
+    if not skipped:
+        return
+    if verbosity() > 0:
+        for s in skipped:
+            click.echo(f"SKIP     {_one_line(s.path.as_posix())}: {s.reason}", err=to_stderr)
+        return
+    if verbosity() < 0:
+        return
+    reasons: dict[str, int] = {}
+    for s in skipped:
+        reasons[s.reason] = reasons.get(s.reason, 0) + 1
+    parts = ", ".join(f"{n} {why}" for why, n in sorted(reasons.items(), key=lambda r: -r[1]))
+    click.echo(f"SKIP     {_files(len(skipped))} passed over ({parts}); -v lists them",
+               err=to_stderr)
 
 
 def _make_parent(path: Path) -> None:
@@ -185,14 +245,28 @@ def _make_parent(path: Path) -> None:
 @click.option("--executor", type=click.Choice(["local", "dask"]), default="local",
               show_default=True, help="Local process pool, or a Dask distributed cluster.")
 @click.option("--scheduler", help="Dask scheduler address (default: start a local cluster).")
+@click.option("--connect-timeout", "connect_timeout_s", type=float,
+              default=CONNECT_TIMEOUT_S, show_default=True,
+              help="Seconds to wait for the Dask scheduler before giving up (E505).")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print one JSON document (the outcome of each design) instead of a table.")
+@common_options
 @report_errors
 def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s: float,
-          render_format: str | None, force: bool, executor: str, scheduler: str | None) -> None:
+          render_format: str | None, force: bool, executor: str, scheduler: str | None,
+          connect_timeout_s: float, as_json: bool) -> None:
     """Compile every design under IN_DIR into structpaths, in parallel.
 
     Writes OUT_DIR/<path>.structpath.json for each, and OUT_DIR/manifest.json. Up-to-date
-    outputs (same input bytes, options and termesc version) are skipped unless --force. Exit
-    codes as for check; 130 when interrupted (the manifest lists what finished).
+    outputs (same input bytes, options and termesc version) are skipped unless --force; the
+    outputs of designs gone from IN_DIR are removed. Exit codes as for check; 130 when
+    interrupted (the manifest lists what finished, and the designs not run are named).
+
+    \b
+    Examples:
+      termesc batch designs/ -o build/structpaths --jobs 2
+      termesc batch designs/ -o out/ --render svg --time-limit 120
+      termesc batch designs/ -o out/ --executor dask --scheduler tcp://10.0.0.5:8786
     """
     from termesc.batch import BatchInterrupted, run_batch
     from termesc.batch_jobs import BatchOptions
@@ -201,6 +275,9 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
         # nan passes a "<= 0" test, and nan or inf would make the manifest invalid JSON
         raise UsageError("E503", f"--time-limit must be a positive number of seconds, "
                                  f"not {time_limit_s}")
+    if not math.isfinite(connect_timeout_s) or connect_timeout_s <= 0:
+        raise UsageError("E503", f"--connect-timeout must be a positive number of seconds, "
+                                 f"not {connect_timeout_s}")
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError("E005", "is a file: the output must be a folder", path=str(out_dir))
     n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
@@ -210,14 +287,23 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
         with _signals_as_cancel(), progress:
             result = run_batch(in_dir, out_dir, options, jobs=n_jobs, force=force,
                                executor=executor, scheduler=scheduler,
-                               on_plan=progress.start, on_result=progress.advance)
+                               on_plan=progress.start, on_result=progress.advance,
+                               connect_timeout_s=connect_timeout_s)
     except BatchInterrupted as stop:
-        _summary(stop.result)
+        _summary(stop.result, as_json)
+        not_run = stop.result.not_run
         click.echo(f"termesc batch: interrupted; {len(stop.result.compiled)} design(s) finished "
-                   f"and recorded in {out_dir / 'manifest.json'}", err=True)
+                   f"and recorded in {out_dir / 'manifest.json'}; {len(not_run)} not run"
+                   + (f": {_listed(not_run)}" if not_run else ""), err=True)
         sys.exit(EXIT_INTERRUPTED)
-    _summary(result)
+    _summary(result, as_json)
     sys.exit(result.exit_code)
+
+
+def _listed(paths: list[str], limit: int = 20) -> str:
+    """The first ``limit`` of ``paths``, and how many more."""
+    shown = ", ".join(_one_line(p) for p in paths[:limit])
+    return shown + (f" and {len(paths) - limit} more" if len(paths) > limit else "")
 
 
 class Cancelled(KeyboardInterrupt):
@@ -280,37 +366,57 @@ class _Progress:
             self._bar.advance(self._task)
 
 
-def _summary(result: Any) -> None:
+def _summary(result: Any, as_json: bool = False) -> None:
+    """The outcome of each design: a table on a terminal, plain lines in a log, or JSON."""
+    compiled = set(result.compiled)
+    if as_json:
+        doc = {"designs": [{**result.entries[p].to_json(), "up_to_date": p not in compiled}
+                           for p in sorted(result.entries)],
+               "summary": result.counts(), "not_run": list(result.not_run),
+               "interrupted": result.interrupted, "exit_code": result.exit_code}
+        click.echo(json.dumps(doc, indent=2))
+        return
+    paths = sorted(result.entries)
+    if len(paths) > TABLE_ROWS and verbosity() <= 0:
+        # thousands of designs: list the ones that need a look
+        paths = [p for p in paths if result.entries[p].status != "found"][:TABLE_ROWS]
+    rows = []
+    for path in paths:
+        e = result.entries[path]
+        status = e.status if path in compiled else f"{e.status} (up to date)"
+        # a success says how it was found (the constructive order, the engine's method)
+        rows.append((path, status, e.kind or "", e.engine or "", f"{e.seconds:.2f}",
+                     _shorten(e.reason, 120)))
+    if sys.stdout.isatty():
+        _rich_table(rows)
+    else:
+        # a log or a pipe: plain lines, one per design, no box drawing
+        for row in rows:
+            click.echo("  ".join(_one_line(cell) for cell in row if cell))
+    if len(result.entries) > len(paths):
+        click.echo(f"({len(result.entries) - len(paths)} more row(s) in the manifest)")
+    tally = result.counts()
+    note(f"termesc batch: {len(result.entries)} design(s): {tally['found']} compiled, "
+         f"{tally['infeasible']} without structpath, {tally['error']} unreadable or "
+         f"errored, {tally['gave_up']} gave up; {len(result.compiled)} run now, "
+         f"{len(result.up_to_date)} up to date, {len(result.skipped_files)} file(s) "
+         f"skipped", err=False)
+    if result.exit_code == EXIT_INPUT:
+        note("some designs cannot be read: see the reason column", err=False)
+
+
+def _rich_table(rows: list[tuple[str, str, str, str, str, str]]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    # a log file gets a wide table; a terminal gets its own width
-    console = Console(file=sys.stdout, highlight=False,
-                      width=None if sys.stdout.isatty() else 160)
+    console = Console(file=sys.stdout, highlight=False)
     table = Table(title="termesc batch")
     for column in ("design", "status", "kind", "engine", "seconds"):
         table.add_column(column, no_wrap=column != "design", overflow="fold")
     table.add_column("reason", overflow="fold")
-    compiled = set(result.compiled)
-    paths = sorted(result.entries)
-    if len(paths) > TABLE_ROWS:  # thousands of designs: list the ones that need a look
-        paths = [p for p in paths if result.entries[p].status != "found"][:TABLE_ROWS]
-    for path in paths:
-        e = result.entries[path]
-        status = e.status if path in compiled else f"{e.status} (up to date)"
-        reason = "" if e.status == "found" else _shorten(e.reason, 120)
-        table.add_row(path, status, e.kind or "", e.engine or "", f"{e.seconds:.2f}", reason)
+    for row in rows:
+        table.add_row(*row)
     console.print(table)
-    if len(result.entries) > len(paths):
-        console.print(f"({len(result.entries) - len(paths)} more row(s) in the manifest)")
-    tally = result.counts()
-    console.print(f"{len(result.entries)} design(s): {tally['found']} compiled, "
-                  f"{tally['infeasible']} without structpath, {tally['error']} unreadable or "
-                  f"errored, {tally['gave_up']} gave up; {len(result.compiled)} run now, "
-                  f"{len(result.up_to_date)} up to date, {len(result.skipped_files)} file(s) "
-                  f"skipped")
-    if result.exit_code == EXIT_INPUT:
-        console.print("some designs cannot be read: see the reason column")
 
 
 def _shorten(text: str, limit: int) -> str:

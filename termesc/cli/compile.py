@@ -14,7 +14,9 @@ from typing import Any
 
 import click
 
-from termesc.cli import report_errors
+from termesc.cli import common_options, detail, note, report_errors
+from termesc.cli.info import FORMAT_CHOICE
+from termesc.cli.streams import is_stdio, shown, too_long_for_the_terminal, write_output
 from termesc.errors import (
     EXIT_GAVE_UP,
     EXIT_OK,
@@ -69,9 +71,10 @@ class _Progress:
 
 
 @click.command("compile")
-@click.argument("file", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", "output", type=click.Path(dir_okay=False), default=None,
-              help="Write the structpath JSON here (default: stdout).")
+@click.argument("file", type=click.Path(dir_okay=False, allow_dash=True))
+@click.option("-o", "--output", "output", type=click.Path(dir_okay=False, allow_dash=True),
+              default=None, help="Write the structpath JSON here (- for stdout; without -o it "
+                                 "goes to stdout unless that is a terminal it would scroll off).")
 @click.option("--mode", type=click.Choice(["auto", "path", "graph"]), default="auto",
               show_default=True, help="A single path, a branching graph, or whichever works.")
 @click.option("--solver", default="auto", show_default=True,
@@ -87,28 +90,41 @@ class _Progress:
                    "output stays deterministic).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print a machine-readable summary on stdout (the structpath needs -o).")
-@click.option("--format", "fmt", default=None, help="Input format (default: detected).")
+@click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
+              help="Force the input format instead of sniffing it.")
+@common_options
 @report_errors
 def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
                     seed: int, entry_text: str | None, exit_text: str | None, workers: int,
                     as_json: bool, fmt: str | None) -> None:
     """Compile FILE into a structpath, verify it, and write it.
 
+    FILE may be - to read standard input, and -o - writes standard output.
+
     Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof), 2 bad
-    options (E503), 3 FILE cannot be read, 4 the search gave up (E502).
+    options (E503), 3 FILE cannot be read, 4 the search gave up (E502, or E530: too big for
+    the memory at hand).
+
+    \b
+    Examples:
+      termesc compile samples/fig1c.hmap -o fig1c.structpath.json
+      termesc compile wall.csv --mode graph --time-limit 120 -o wall.structpath.json
+      termesc compile tower.yaml --json -o tower.structpath.json | jq .status
     """
-    from termesc.cli.info import json_errors
-    from termesc.fileio import atomic_write_text
-    from termesc.formats import load
+    from termesc.cli.info import json_errors, read_structure
     from termesc.search import CompileOptions, compile_structure
     from termesc.structpath import dumps
 
     with json_errors(as_json):
         if workers < 1:
             raise UsageError("E503", "--workers must be at least 1")
+        if as_json and is_stdio(output):
+            raise UsageError("E503", "--json and -o - both write to standard output: "
+                                     "choose one")
         entry = parse_site(entry_text, "--entry")
         exit_site = parse_site(exit_text, "--exit")
-        structure = load(file, format=fmt)
+        structure, _ = read_structure(file, fmt)
+        file = shown(file)
         options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
                                  time_limit_s=time_limit_s, seed=seed, entry=entry,
                                  exit=exit_site, workers=workers,
@@ -121,16 +137,22 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     summary: dict[str, Any] = {"file": file, **result.to_json()}
     if result.status == "found" and result.structpath is not None:
         text = dumps(result.structpath)
+        held_back = output is None and not as_json and too_long_for_the_terminal(text)
         if output is not None:
             with json_errors(as_json):
-                atomic_write_text(output, text)
+                write_output(output, text.encode("utf-8"))
             summary["output"] = output
-        elif not as_json:
+        elif not as_json and not held_back:
             click.echo(text, nl=False)
         sp = result.structpath
-        click.echo(f"{file}: {sp.kind} over {structure.site_count} sites found by "
-                   f"{result.engine} in {result.seconds:.3f} s, verified"
-                   + (f"; written to {output}" if output else ""), err=True)
+        where = f"; written to {output}" if output and not is_stdio(output) else ""
+        note(f"{file}: {sp.kind} over {structure.site_count} sites found by "
+             f"{result.engine} in {result.seconds:.3f} s, verified{where}")
+        detail(f"{file}: tried {', '.join(result.tried)}")
+        if held_back:
+            click.echo(f"{file}: note: the structpath ({text.count(chr(10)):,} lines) is not "
+                       "printed on the terminal: write it with -o FILE.structpath.json (or "
+                       "-o - to print it anyway, or pipe the output)", err=True)
         code = EXIT_OK
     elif result.status == "infeasible":
         click.echo(f"{file}: error[E501]: no structpath exists: {result.reason}", err=True)

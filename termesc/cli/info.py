@@ -3,16 +3,24 @@
 from __future__ import annotations
 
 import json
-import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import replace
+from pathlib import Path
 
 import click
 
-from termesc.cli import report_errors
-from termesc.errors import TermescError
-from termesc.formats import FORMAT_NAMES, WRITABLE, detect, detect_bytes, load, load_bytes, save
+from termesc.cli import common_options, note, report_errors
+from termesc.cli.streams import (
+    STDIN_NAME,
+    STDOUT_NAME,
+    is_stdio,
+    read_input,
+    shown,
+    write_output,
+)
+from termesc.errors import InputError, TermescError, UsageError
+from termesc.formats import FORMAT_NAMES, WRITABLE, detect_bytes, load_bytes
 from termesc.structure import Structure
 
 FORMAT_CHOICE = click.Choice(FORMAT_NAMES, case_sensitive=False)
@@ -61,28 +69,24 @@ def _text(record: dict[str, object]) -> str:
         f"blocks:           {record['blocks']} permanent, {record['temporary_blocks']} temporary",
         f"max height:       {record['max_height']}",
         f"bounding box:     x {box['x_min']}..{box['x_max']}, y {box['y_min']}..{box['y_max']}",
-        f"outer perimeter:  {record['outer_perimeter_sites']} sites",
+        f"outer perimeter:  {record['outer_perimeter_sites']} "
+        f"site{'' if record['outer_perimeter_sites'] == 1 else 's'}",
         f"entry candidates: {record['entry_candidate_count']} {shown}{more}".rstrip(),
         f"fixed entry:      {'none' if entry is None else tuple(entry)}",  # type: ignore[arg-type]
     ]
     return "\n".join(lines)
 
 
-#: The file name that means standard input.
-STDIN = "-"
-
-
-def read_structure(file: str, fmt: str | None) -> tuple[Structure, str]:
+def read_structure(file: str, fmt: str | None, what: str = "FILE") -> tuple[Structure, str]:
     """The structure in ``file`` (``-``: standard input) and the name of its format."""
-    if file == STDIN:
-        data = sys.stdin.buffer.read()
-        found = fmt.lower() if fmt else detect_bytes(data, "<stdin>")
-        structure = load_bytes(data, "<stdin>", format=found)
-        if structure.name == "<stdin>":  # no name in the content: not the file stem "<stdin>"
-            structure = replace(structure, name="stdin")
-        return structure, found
-    structure = load(file, format=fmt)
-    return structure, fmt.lower() if fmt else detect(file)
+    data = read_input(file, what)
+    source = shown(file)
+    found = fmt.lower() if fmt else detect_bytes(data, source)
+    structure = load_bytes(data, source, format=found)
+    if is_stdio(file) and structure.name == STDIN_NAME:
+        # no name in the content: not the file stem "<stdin>"
+        structure = replace(structure, name="stdin")
+    return structure, found
 
 
 @click.command()
@@ -90,6 +94,7 @@ def read_structure(file: str, fmt: str | None) -> tuple[Structure, str]:
 @click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
               help="Force the input format instead of sniffing it.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
+@common_options
 @report_errors
 def info(file: str, fmt: str | None, as_json: bool) -> None:
     """Show what FILE holds: sites, blocks, heights, bounding box, perimeter, entries.
@@ -98,6 +103,12 @@ def info(file: str, fmt: str | None, as_json: bool) -> None:
 
     Exit codes: 0 ok, 3 the file cannot be read or makes no sense (with --json, the error
     is also printed on stdout as {"error": {...}}).
+
+    \b
+    Examples:
+      termesc info samples/fig1c.hmap
+      termesc info wall.csv --json | jq .sites
+      cat wall.csv | termesc info - --format csv
     """
     with json_errors(as_json):
         structure, found = read_structure(file, fmt)
@@ -110,26 +121,72 @@ def info(file: str, fmt: str | None, as_json: bool) -> None:
 
 @click.command()
 @click.argument("source", type=click.Path(dir_okay=True, allow_dash=True, path_type=str))
-@click.argument("target", type=click.Path(dir_okay=False, path_type=str))
-@click.option("--from", "from_fmt", type=FORMAT_CHOICE, default=None,
+@click.argument("target", type=click.Path(dir_okay=False, allow_dash=True, path_type=str))
+@click.option("--from", "--format", "from_fmt", type=FORMAT_CHOICE, default=None,
               help="Force the input format instead of sniffing it.")
 @click.option("--to", "to_fmt", type=click.Choice(WRITABLE, case_sensitive=False),
-              default=None, help="Output format (default: from TARGET's extension).")
+              default=None, help="Output format (default: from TARGET's extension; needed for -).")
+@click.option("--force", is_flag=True,
+              help="Replace TARGET even when it holds something else than what is written.")
+@common_options
 @report_errors
-def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None) -> None:
+def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None,
+            force: bool) -> None:
     """Convert SOURCE (any readable format) to TARGET (hmap, csv, yaml, json, npy, vox, layers).
 
     TARGET is written to a temporary file and renamed, so a failure never leaves half a file.
-    SOURCE may be - to read standard input.
+    An existing TARGET that holds something else is replaced only with --force (E007). SOURCE
+    may be - to read standard input, TARGET - to write standard output (with --to).
 
-    Exit codes: 0 written, 3 SOURCE cannot be read or TARGET cannot be written (E005, or E006
-    for a format with no writer, such as png).
+    Exit codes: 0 written, 3 SOURCE cannot be read or TARGET cannot be written (E005, E007, or
+    E006 for a format with no writer, such as png).
+
+    \b
+    Examples:
+      termesc convert samples/fig1c.hmap fig1c.yaml
+      termesc convert scan.png - --to csv > scan.csv
     """
-    structure, _ = read_structure(source, from_fmt)
-    out_fmt = to_fmt.lower() if to_fmt else None
-    save(structure, target, format=out_fmt)
-    for note in lost_in_conversion(structure, load(target, format=out_fmt)):
-        click.echo(f"{target}: note: {note}", err=True)
+    from termesc.formats import encode
+    from termesc.formats import format_of_name as by_name
+
+    structure, _ = read_structure(source, from_fmt, "SOURCE")
+    out_fmt = to_fmt.lower() if to_fmt else None if is_stdio(target) else by_name(target)
+    if is_stdio(target) and out_fmt is None:
+        raise UsageError("E503", "writing to standard output (-) needs --to FORMAT")
+    data = encode(structure, out_fmt, shown_output(target))
+    if not is_stdio(target) and not force:
+        refuse_to_replace(target, data)
+    write_output(target, data)
+    for lost in lost_in_conversion(structure, load_bytes(data, shown_output(target), out_fmt)):
+        note(f"{shown_output(target)}: note: {lost}")
+    if not is_stdio(target):
+        note(f"wrote {target} ({out_fmt}, {structure.width} x {structure.depth}, "
+             f"{plural(structure.site_count, 'site')})", err=False)
+
+
+def shown_output(name: str) -> str:
+    return STDOUT_NAME if is_stdio(name) else name
+
+
+def refuse_to_replace(target: str, data: bytes) -> None:
+    """E007 when ``target`` is a regular file holding something else than ``data``."""
+    path = Path(target)
+    try:
+        if not path.is_file() or path.read_bytes() == data:
+            return
+    except OSError:
+        return  # the write reports it
+    raise InputError("E007", "exists and holds something else: use --force to replace it",
+                     path=target)
+
+
+def plural(count: int, noun: str) -> str:
+    """``1 site``, ``3 sites``.
+
+    >>> plural(1, "site"), plural(3, "site")
+    ('1 site', '3 sites')
+    """
+    return f"{count:,} {noun}{'' if count == 1 else 's'}"
 
 
 def lost_in_conversion(before: Structure, after: Structure) -> list[str]:

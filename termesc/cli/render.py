@@ -6,49 +6,79 @@ from pathlib import Path
 
 import click
 
-from termesc.cli import report_errors
+from termesc.cli import common_options, note, report_errors
+from termesc.cli.info import FORMAT_CHOICE, shown_output
+from termesc.cli.streams import (
+    is_stdio,
+    read_input,
+    refuse_binary_on_terminal,
+    shown,
+    write_output,
+)
 from termesc.errors import InputError, TermescError, UsageError
 
 
 @click.command("render")
-@click.argument("file", type=click.Path())
-@click.option("-o", "--output", "output", required=True, type=click.Path(),
-              help="Picture to write: .svg or .png.")
+@click.argument("file", type=click.Path(allow_dash=True))
+@click.option("-o", "--output", "output", required=True, type=click.Path(allow_dash=True),
+              help="Picture to write: .svg or .png (- for stdout, with --to).")
+@click.option("--to", "to_fmt", type=click.Choice(["svg", "png"]), default=None,
+              help="Picture format (default: from OUTPUT's extension; svg for -).")
 @click.option("--view", type=click.Choice(["top", "iso"]), default="top", show_default=True,
               help="top: heights and the structpath (Fig. 5A); iso: blocks in 3D (PNG only).")
 @click.option("--cell-px", type=click.IntRange(min=1), default=None,
               help="Cell size in pixels (default: scaled to the grid).")
 @click.option("--numbers/--no-numbers", "show_numbers", default=None,
               help="Heights in the cells (default: when cells are big enough).")
+@click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
+              help="Force the format of a structure FILE instead of sniffing it.")
+@common_options
 @report_errors
-def render(file: str, output: str, view: str, cell_px: int | None,
-           show_numbers: bool | None) -> None:
+def render(file: str, output: str, to_fmt: str | None, view: str, cell_px: int | None,
+           show_numbers: bool | None, fmt: str | None) -> None:
     """Draw FILE (a structure in any readable format, or a structpath JSON) to OUTPUT.
+
+    FILE may be - to read standard input, OUTPUT - to write standard output.
 
     Exit codes: 0 written, 2 bad options (the iso view to .svg), 3 FILE cannot be read or
     OUTPUT cannot be written.
-    """
-    from termesc.render import output_format
-    from termesc.render import render as draw
-    from termesc.render.source import read_picture_source
 
-    if Path(output).resolve() == Path(file).resolve():
+    \b
+    Examples:
+      termesc render fig1c.structpath.json -o fig1c.svg
+      termesc render samples/fig1c.hmap -o fig1c.png --view iso
+      termesc compile wall.csv | termesc render - -o - > wall.svg
+    """
+    from termesc.render import output_format, picture_bytes
+    from termesc.render.model import picture_input
+    from termesc.render.source import picture_source_from_bytes
+
+    if not is_stdio(output) and not is_stdio(file) \
+            and Path(output).resolve() == Path(file).resolve():
         raise UsageError("E503", "the picture would overwrite the file it is drawn from",
                          path=output)
-    if Path(output).is_dir():
+    if not is_stdio(output) and Path(output).is_dir():
         raise InputError("E005", "is a folder: give the picture a file name", path=output)
-    output_format(output)  # a wrong extension is refused before any reading
-    if view == "iso" and Path(output).suffix.lower() != ".png":
-        raise UsageError("E503", "the iso view is drawn as PNG only: use a .png output",
-                         path=output)
-    source = read_picture_source(file)
+    # a wrong extension is refused before any reading
+    picture_fmt = to_fmt or ("svg" if is_stdio(output) else output_format(output))
+    if view == "iso" and picture_fmt != "png":
+        raise UsageError("E503", "the iso view is drawn as PNG only: use a .png output "
+                         "(or --to png)", path=shown_output(output))
+    if picture_fmt == "png":
+        refuse_binary_on_terminal(output, "a PNG picture")
+    data = read_input(file)
+    file = shown(file)
+    source = picture_source_from_bytes(data, file, fmt)
     try:
-        draw(source, output, view=view, cell_px=cell_px, show_numbers=show_numbers)
+        picture = picture_bytes(picture_input(source), picture_fmt, view=view, cell_px=cell_px,
+                                show_numbers=show_numbers)
     except TermescError as err:
         if err.exit_code == InputError.exit_code:
             err.with_path(file)  # a bad document: point at the file it came from
         raise
-    click.echo(f"wrote {output}")
+    write_output(output, picture)
+    if not is_stdio(output):
+        note(f"wrote {output}", err=False)
 
 
 COMMANDS: list[click.Command] = [render]

@@ -14,7 +14,16 @@ from typing import Any
 
 import click
 
-from termesc.cli import report_errors
+from termesc.cli import common_options, note, report_errors
+from termesc.cli.info import shown_output
+from termesc.cli.streams import (
+    is_stdio,
+    one_stdout,
+    read_input,
+    refuse_binary_on_terminal,
+    shown,
+    write_output,
+)
 from termesc.errors import (
     EXIT_GAVE_UP,
     EXIT_OK,
@@ -22,11 +31,10 @@ from termesc.errors import (
     InputError,
     UsageError,
 )
-from termesc.fileio import atomic_write_text
 from termesc.simulate import SimulationReport, build_world
 from termesc.simulate.engine import default_step_limit
 from termesc.simulate.report import STEP_LIMIT
-from termesc.verify import load_document
+from termesc.verify import read_document
 
 #: More robots than this would only fill memory (each is simulated): a typo, not a study.
 MAX_ROBOTS = 1_000_000
@@ -62,7 +70,7 @@ def _auto_frame_every(document: dict[str, Any], robots: int, cache_distance: int
 
 
 @click.command()
-@click.argument("structpath", type=click.Path(dir_okay=False, path_type=str))
+@click.argument("structpath", type=click.Path(dir_okay=False, allow_dash=True, path_type=str))
 @click.option("--robots", "-k", type=click.IntRange(min=1, max=MAX_ROBOTS), default=1,
               show_default=True, help=f"Number of robots (at most {MAX_ROBOTS:,}).")
 @click.option("--cache-distance", "-L", "cache_distance", type=click.IntRange(min=1),
@@ -73,23 +81,34 @@ def _auto_frame_every(document: dict[str, Any], robots: int, cache_distance: int
 @click.option("--max-steps", type=click.IntRange(min=0), default=None,
               help="Stop after this many steps (exit 4). Default: a generous multiple of what "
                    "one robot needs.")
-@click.option("--report", "report_path", type=click.Path(dir_okay=False, path_type=str),
-              default=None, help="Also write the JSON report to this file.")
+@click.option("--report", "report_path",
+              type=click.Path(dir_okay=False, allow_dash=True, path_type=str), default=None,
+              help="Also write the JSON report to this file (- for stdout).")
 @click.option("--json", "as_json", is_flag=True, help="The JSON report alone on stdout.")
-@click.option("--animate", "animate_path", type=click.Path(dir_okay=False, path_type=str),
-              default=None, help="Write an animated GIF of the run.")
+@click.option("--animate", "animate_path",
+              type=click.Path(dir_okay=False, allow_dash=True, path_type=str), default=None,
+              help="Write an animated GIF of the run (- for stdout).")
 @click.option("--frame-every", type=click.IntRange(min=1), default=None,
               help="Steps between animation frames (default: about 300 frames in all).")
+@common_options
 @report_errors
 def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
              max_steps: int | None, report_path: str | None, as_json: bool,
              animate_path: str | None, frame_every: int | None) -> None:
     """Simulate ROBOTS robots building the structure of STRUCTPATH by the robot rule.
 
+    STRUCTPATH may be - to read standard input; --report - and --animate - write standard
+    output (the summary then goes to stderr).
+
     Exit codes: 0 finished with no violation, 1 a violation or deadlock was seen (robots that
     waited a long time are reported but do not fail a finished run), 3 the file cannot be used
     or an output cannot be written (checked before the run; with --json the error is also
     printed on stdout as {"error": {...}}), 4 --max-steps ran out first.
+
+    \b
+    Examples:
+      termesc simulate fig1c.structpath.json --robots 5 --seed 1
+      termesc simulate wall.structpath.json -k 20 --report run.json --animate run.gif
     """
     from termesc.cli.info import json_errors
 
@@ -102,34 +121,49 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
         except ImportError as exc:
             raise UsageError("E503", "--animate needs termesc.render.animate, which this "
                              "installation does not have") from exc
-        write_gif = animate.write_gif
+        def write_gif(frames: list[Any], document: dict[str, Any], path: str) -> int:
+            if not is_stdio(path):
+                written: int = animate.write_gif(frames, document, path)
+                return written
+            from termesc.render.model import picture_input
+
+            data, count = animate.gif_bytes(frames, picture_input(document))
+            write_output(path, data)
+            return count
     with json_errors(as_json):
+        to_stdout = one_stdout(json="-" if as_json else None, report=report_path,
+                               animate=animate_path)
+        if animate_path is not None:
+            refuse_binary_on_terminal(animate_path, "an animation")
         for output in (report_path, animate_path):
-            if output is not None:
+            if output is not None and not is_stdio(output):
                 check_output_folder(output)
-        document = load_document(structpath)
+        data = read_input(structpath, "STRUCTPATH")
+        structpath = shown(structpath)
+        document = read_document(data, structpath)
         report = _run(document, structpath, robots, cache_distance, seed, max_steps,
-                      animate_path, frame_every)
+                      animate_path, frame_every, data.decode("utf-8-sig", errors="replace"))
         if report_path is not None:
-            atomic_write_text(report_path, report.dumps())
+            write_output(report_path, report.dumps().encode("utf-8"))
         if animate_path is not None and write_gif is not None:
             written = write_gif(report.frames, document, animate_path)
             if not as_json:
-                click.echo(f"animation: {animate_path} ({written} frames)", err=True)
+                note(f"animation: {shown_output(animate_path)} ({written} frames)")
     if as_json:
         click.echo(report.dumps(), nl=False)
     else:
-        click.echo(report.summary())
         rate = report.robot_steps / report.wall_time_s if report.wall_time_s > 0 else 0.0
         k = len(report.robots)
-        click.echo(f"simulated {report.steps_run} steps x {k} robot{'s' * (k != 1)} in "
-                   f"{report.wall_time_s:.2f} s ({rate:,.0f} robot-steps/s)")
+        click.echo(report.summary(), err=to_stdout is not None)
+        note(f"simulated {report.steps_run} steps x {k} robot{'s' * (k != 1)} in "
+             f"{report.wall_time_s:.2f} s ({rate:,.0f} robot-steps/s)",
+             err=to_stdout is not None)
     sys.exit(exit_code(report))
 
 
 def _run(document: dict[str, Any], structpath: str, robots: int, cache_distance: int,
          seed: int, max_steps: int | None, animate_path: str | None,
-         frame_every: int | None) -> SimulationReport:
+         frame_every: int | None, text: str) -> SimulationReport:
     from termesc.simulate import simulate as run_simulation
 
     try:
@@ -148,7 +182,7 @@ def _run(document: dict[str, Any], structpath: str, robots: int, cache_distance:
     except InputError as err:
         from termesc.verify.document import placed_in_file
 
-        raise placed_in_file(err.with_path(structpath), structpath) from None
+        raise placed_in_file(err.with_path(structpath), structpath, text) from None
     return report
 
 

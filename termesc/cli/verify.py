@@ -8,9 +8,11 @@ from collections.abc import Callable
 
 import click
 
-from termesc.cli import report_errors
+from termesc.cli import common_options, report_errors
+from termesc.cli.info import FORMAT_CHOICE
+from termesc.cli.streams import read_input, shown
 from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, InputError
-from termesc.verify import METHODS, VerifyReport, load_document
+from termesc.verify import METHODS, VerifyReport, read_document
 from termesc.verify import verify as verify_document
 from termesc.verify.document import placed_in_file
 
@@ -64,8 +66,10 @@ def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False)
 
 
 @click.command()
-@click.argument("structure_file", metavar="STRUCTURE", type=click.Path(path_type=str))
-@click.argument("structpath_file", metavar="STRUCTPATH", type=click.Path(path_type=str))
+@click.argument("structure_file", metavar="STRUCTURE",
+                type=click.Path(allow_dash=True, path_type=str))
+@click.argument("structpath_file", metavar="STRUCTPATH",
+                type=click.Path(allow_dash=True, path_type=str))
 @click.option("--exhaustive", is_flag=True,
               help="Also explore every attachment order the robot rule permits.")
 @click.option("--max-states", type=click.IntRange(min=1), default=1_000_000, show_default=True,
@@ -74,29 +78,41 @@ def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False)
               help="How --exhaustive covers every order: enumerate the states, or decide by "
                    "confluence (one run per site and level; for large structures).")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
+@click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
+              help="Force the format of STRUCTURE instead of sniffing it.")
+@common_options
 @report_errors
 def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_states: int,
-           method: str, as_json: bool) -> None:
+           method: str, as_json: bool, fmt: str | None) -> None:
     """Check STRUCTPATH (JSON) against STRUCTURE and the robot rules of the TERMES model.
+
+    Either file may be - to read standard input.
 
     Exit codes: 0 safe, 1 unsafe (each violation with its rule, sites and witness), 3 the files
     cannot be read or do not fit each other (with --json, also printed on stdout as
     {"error": {...}}), 4 the state budget ran out before a verdict.
+
+    \b
+    Examples:
+      termesc verify samples/fig1c.hmap fig1c.structpath.json --exhaustive
+      termesc compile wall.csv | termesc verify wall.csv - --json
     """
-    from termesc.cli.info import json_errors
-    from termesc.formats import load
+    from termesc.cli.info import json_errors, read_structure
 
     with json_errors(as_json):
-        structure = load(structure_file)
+        structure, _ = read_structure(structure_file, fmt, "STRUCTURE")
         structure.validate()
-        document = load_document(structpath_file)
+        data = read_input(structpath_file, "STRUCTPATH")
+        structure_file, structpath_file = shown(structure_file), shown(structpath_file)
+        document = read_document(data, structpath_file)
         progress = _progress_printer() if exhaustive else None
         try:
             report = verify_document(structure, document, exhaustive=exhaustive,
                                      max_states=max_states, path=structpath_file,
                                      progress=progress, method=method)
         except InputError as err:
-            raise placed_in_file(err, structpath_file) from None
+            text = data.decode("utf-8-sig", errors="replace")
+            raise placed_in_file(err, structpath_file, text) from None
     if progress is not None:
         click.echo("\r\033[K", err=True, nl=False)
     if as_json:

@@ -76,6 +76,20 @@ def _check_name(name: str, path: str) -> Format:
     return fmt
 
 
+def format_of_name(path: str | os.PathLike[str]) -> str | None:
+    """The format a file name's extension stands for, or None.
+
+    >>> format_of_name("walls/l.hmap"), format_of_name("notes")
+    ('hmap', None)
+    """
+    return _by_extension(path)
+
+
+def read_file_bytes(path: str | os.PathLike[str]) -> bytes:
+    """The bytes of the file at ``path`` (E001, E002; a pipe or device is refused, E002)."""
+    return _read_bytes(path)
+
+
 def _read_bytes(path: str | os.PathLike[str]) -> bytes:
     where = str(path)
     if not where:  # Path("") is the current folder: "it is a directory" would mislead
@@ -200,17 +214,20 @@ def structure_from(parsed: Parsed, source: str) -> Structure:
 
 def save(structure: Structure, path: str | os.PathLike[str], format: str | None = None) -> None:
     """Write ``structure`` to ``path`` (format from the extension unless given), atomically."""
-    where = str(path)
-    name = format or _by_extension(path)
-    if name is None:
+    atomic_write_bytes(path, encode(structure, format or _by_extension(path), str(path)))
+
+
+def encode(structure: Structure, format: str | None, where: str) -> bytes:
+    """The bytes of ``structure`` in ``format`` (E006 when there is none, or no writer for it);
+    ``where`` names the output in errors."""
+    if format is None:
         raise InputError("E006", "cannot tell which format to write from the extension; "
                          f"use one of {', '.join(WRITABLE)}", path=where)
-    fmt = _check_name(name, where)
+    fmt = _check_name(format, where)
     if fmt.write is None or fmt.name not in WRITABLE:
         raise InputError("E006", f"termesc cannot write {fmt.name}; writable formats: "
                          f"{', '.join(WRITABLE)}", path=where)
     try:
-        data = fmt.write(structure)
+        return fmt.write(structure)
     except InputError as err:
         raise err.with_path(where) from None
-    atomic_write_bytes(path, data)

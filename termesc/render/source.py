@@ -53,3 +53,23 @@ def read_picture_source(path: str | Path) -> Structure | dict[str, Any]:
     from termesc.formats import load
 
     return load(name)
+
+
+def picture_source_from_bytes(data: bytes, name: str,
+                              format: str | None = None) -> Structure | dict[str, Any]:
+    """A structpath document or a structure read from ``data`` (a file's, or standard
+    input's); ``name`` places errors. JSON that says it is a structpath is read as one."""
+    head = data[:4096]
+    looks_like_json = data.lstrip(b"\xef\xbb\xbf \t\r\n")[:1] == b"{"
+    if format is None and STRUCTPATH_FORMAT.encode() in head and looks_like_json:
+        from termesc.verify import read_document
+
+        try:
+            doc = json.loads(data.decode("utf-8-sig"))
+        except ValueError:
+            doc = {"format": STRUCTPATH_FORMAT}  # it names the format: the reader reports it
+        if isinstance(doc, dict) and doc.get("format") == STRUCTPATH_FORMAT:
+            return read_document(data, name)
+    from termesc.formats import load_bytes
+
+    return load_bytes(data, name, format)

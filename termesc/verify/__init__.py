@@ -28,6 +28,7 @@ from termesc.verify.document import (
     load_document,
     locate,
     parse_document,
+    read_document,
     validate_schema,
 )
 from termesc.verify.report import RULES, Verdict, VerifyReport, Violation
@@ -44,6 +45,7 @@ __all__ = [
     "load_document",
     "locate",
     "parse_document",
+    "read_document",
     "validate_schema",
     "verify",
     "verify_parsed",

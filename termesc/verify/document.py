@@ -146,6 +146,12 @@ def load_document(path: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise InputError("E002", f"cannot read structpath file: {exc.strerror or exc}",
                          path=name) from exc
+    return read_document(data, name)
+
+
+def read_document(data: bytes, name: str) -> dict[str, Any]:
+    """The structpath document in ``data`` (a file's bytes, or standard input's), checked
+    against the schema; ``name`` places its errors. Raises as :func:`load_document` does."""
     if data.startswith(b"\xef\xbb\xbf"):  # a byte-order mark, as some editors write: no text
         data = data[3:]
     try:
@@ -384,16 +390,18 @@ def _schema_error(message: str, pointer_parts: list[str | int], path: str | None
 locate = jsontext.locate
 
 
-def placed_in_file(err: ErrorT, path: str | Path) -> ErrorT:
+def placed_in_file(err: ErrorT, path: str | Path, text: str | None = None) -> ErrorT:
     """``err`` with the line and column of its JSON pointer (``details["pointer"]``) in the
-    file at ``path``, when it has a pointer and no line yet and the file can be read."""
+    file at ``path`` (or in ``text``, what was read from it), when it has a pointer and no
+    line yet and the file can be read."""
     pointer = (err.details or {}).get("pointer")
     if not isinstance(pointer, str) or err.location.line is not None:
         return err
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
-        return err
+    if text is None:
+        try:
+            text = Path(path).read_text(encoding="utf-8-sig")
+        except (OSError, UnicodeDecodeError):
+            return err
     parts: list[str | int] = [int(p) if p.isdigit() else p.replace("~1", "/").replace("~0", "~")
                               for p in pointer.split("/")[1:] if p != ""]
     found = locate(text, parts)
