@@ -435,6 +435,8 @@ def check_design(path: Path, settings: CheckSettings, *, shown_as: str | None = 
     line, col = _place(path, structure, sites)
     message = result.reason or ("no structpath exists" if status == "fail"
                                 else "search gave up")
+    if result.remedy:
+        message += f" (hint: {result.remedy})"
     return replace(base, status=status, exit_code=exit_code, code=code, message=message,
                    line=line, col=col, sites=sites,
                    where=_cell(sites[0]) if sites else None)

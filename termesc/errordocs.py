@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from termesc.errors import CODES
+from termesc.errors import CODES, REMEDIES
 
 #: Codes whose exit code is not their group's.
 EXIT_OF = {
@@ -60,8 +60,9 @@ def render() -> str:
         if not codes:
             continue
         lines += [f"## {title}", ""]
-        lines += ["| code | exit | meaning |", "|---|---|---|"]
-        lines += [f"| {c} | {EXIT_OF.get(c, exit_code)} | {CODES[c]} |" for c in codes]
+        lines += ["| code | exit | meaning | what to do |", "|---|---|---|---|"]
+        lines += [f"| {c} | {EXIT_OF.get(c, exit_code)} | {CODES[c]} | {REMEDIES.get(c, '')} |"
+                  for c in codes]
         lines.append("")
     return "\n".join(lines)
 

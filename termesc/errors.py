@@ -91,6 +91,66 @@ CODES: dict[str, str] = {
 }
 
 
+#: What to do about each code, one line each (docs/errors.md shows them beside the codes).
+REMEDIES: dict[str, str] = {
+    "E001": "check the file name (and the working folder); `-` reads standard input",
+    "E002": "check permissions; give a regular file (pipe its content in with `-` instead)",
+    "E003": "give the file a known extension, or name the format with --format",
+    "E004": "save the file as UTF-8 text (or convert it with iconv)",
+    "E005": "check that the folder exists, is writable and has room; name a file, not a folder",
+    "E006": "write to one of hmap, csv, yaml, json, layers, npy, vox (png is read only)",
+    "E007": "choose another output name, or add --force to replace the file",
+    "E101": "write each cell as a whole number (. or 0 for empty); make a header row a comment",
+    "E102": "give every row the same number of cells (pad with . or 0)",
+    "E103": "heights are 0 or more; use 0 (or .) for an empty cell",
+    "E104": "write H, H+T (T temporary blocks on H) or H* (the entry)",
+    "E105": "draw layers with # (block), + (temporary block) and . (empty) only",
+    "E106": "draw every layer with the same rows and columns",
+    "E107": "heights and sides are at most 4096: split the design, or check for a typo",
+    "E108": "mark only one cell with * (or none, to let the compiler choose the entry)",
+    "E109": "write heights and coordinates as ordinary numbers; the file may be corrupt",
+    "E201": "give the structure at least one block (a height of 1 or more)",
+    "E202": "join the parts with sites, or compile each part as a design of its own",
+    "E203": "fill the empty voxel below, or remove the hanging one: columns stand on the ground",
+    "E204": "move the entry mark to a height-1 site on the outer perimeter",
+    "E205": "put temporary blocks only on sites, as whole numbers of 0 or more",
+    "E206": "stack temporary blocks on top of the permanent ones in each column",
+    "E301": "fix the syntax at the place given (a YAML or JSON linter shows the same)",
+    "E302": "use only the keys of a design (name, description, heights or layers, temporary, "
+            "entry); write aliased rows out",
+    "E303": "the file was cut short: copy or export it again",
+    "E304": "the file is damaged: export it again from the program that made it",
+    "E305": "save the array as integers (numpy .astype(int)), 2-D heights or 3-D occupancy",
+    "E306": "save the image as 8- or 16-bit grayscale, fully opaque",
+    "E307": "export a single model, with MagicaVoxel 0.98 or later (version 150 or 200)",
+    "E401": "fix the JSON at the place given; a structpath is the file termesc compile writes",
+    "E402": "compile the structure again rather than editing the structpath by hand",
+    "E403": "verify the structpath against the structure it was compiled from",
+    "E501": "follow the reason: a height-1 perimeter site for the entry, steps of one block, "
+            "temporary blocks (--staircase auto) for parts out of reach, or --mode graph",
+    "E502": "raise --time-limit, or choose --mode path or --mode graph to settle it",
+    "E503": "see the command's --help for the values the option takes",
+    "E504": "pip install 'termesc[dask]' (or use --executor local)",
+    "E505": "check the scheduler address and that it runs; raise --connect-timeout on a slow "
+            "network",
+    "E530": "split the design, or compile it on a machine with more free memory",
+    "E601": "join only 4-adjacent sites: compile the structure again",
+    "E602": "give every site an edge: compile the structure again",
+    "E603": "remove the cycle: edges must lead away from the entry",
+    "E604": "start at a single height-1 site on the outer perimeter",
+    "E605": "end every branch at a height-1 site on the outer perimeter",
+    "E606": "make every site reachable from the entry along edges",
+    "E607": "keep steps along edges to one block, or add temporary blocks between",
+    "E608": "raise the site in the trench, or lower one of its high neighbours",
+    "E609": "reorder the sites so that no block is pushed between two at its level",
+    "E610": "the structpath can deadlock: compile the structure again",
+    "E611": "compile the structure again: this structpath builds something else",
+    "E612": "for kind path, list the sites in the order of the edges, each once",
+    "E613": "raise --max-states, or use --method confluence for large structures",
+    "E700": "a bug in termesc: report it with the input file (TERMESC_DEBUG=1 shows a trace)",
+}
+
+
 #: No number termesc reads (heights, coordinates, counts, seeds) needs more digits than this; a
 #: longer one is refused before it is converted (Python refuses more than 4,300 digits anyway).
 MAX_NUMBER_DIGITS = 100

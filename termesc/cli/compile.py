@@ -156,6 +156,8 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
         code = EXIT_OK
     elif result.status == "infeasible":
         click.echo(f"{file}: error[E501]: no structpath exists: {result.reason}", err=True)
+        if result.remedy:
+            note(f"{file}: hint: {result.remedy}")
         code = EXIT_REJECTED
     else:
         click.echo(f"{file}: error[E502]: search gave up: {result.reason}", err=True)

@@ -67,6 +67,8 @@ class CompileResult:
     seconds: float = 0.0
     stats: dict[str, Any] = field(default_factory=dict)
     verification: dict[str, Any] | None = None
+    #: What would help when nothing was found (:mod:`termesc.search.remedies`).
+    remedy: str = ""
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -74,6 +76,7 @@ class CompileResult:
             "kind": self.structpath.kind if self.structpath else None,
             "engine": self.engine,
             "reason": self.reason,
+            "remedy": self.remedy,
             "tried": self.tried,
             "seconds": round(self.seconds, 6),
             "stats": self.stats,
@@ -89,9 +92,13 @@ def _check_options(structure: Structure, options: CompileOptions) -> None:
                                  f"not {options.time_limit_s}")
     for label, site in (("entry", options.entry), ("exit", options.exit)):
         if site is not None and site not in structure.entry_candidates:
+            from termesc.search.remedies import entry_sites_text
+
+            valid = entry_sites_text(structure) or "none: the structure has no such site"
             raise UsageError(
                 "E503",
-                f"--{label} {site[0]},{site[1]} is not a height-1 site on the outer perimeter",
+                f"--{label} {site[0]},{site[1]} is not a height-1 site on the outer perimeter; "
+                f"the {label} can be: {valid}",
             )
 
 
@@ -155,6 +162,10 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
             if result.structpath is not None:
                 stages.append("verifying the structpath found")
                 result.verification = verify_result(structure, result.structpath, opts)
+        if result.status == "infeasible":
+            from termesc.search.remedies import remedy
+
+            result.remedy = remedy(structure, result, opts)
     except TimeLimitReached:
         where = stages[-1] if stages else "reading the structure"
         result = CompileResult("gave_up", reason=f"time limit of {opts.time_limit_s:g} s "

@@ -1,0 +1,66 @@
+"""What would help when no structpath is found: a remedy for each kind of proof.
+
+The proofs say why no structpath exists; a remedy says what to change where something would
+help (a height-1 site for the entry, a staircase of temporary blocks for parts out of reach,
+a branching structpath where a single path cannot do). It names sites of the structure.
+
+>>> from termesc.structure import Structure
+>>> entry_sites_text(Structure.from_rows([[1, 1, 1]]))
+'(0,0) (1,0) (2,0)'
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from termesc.structure import Structure
+
+if TYPE_CHECKING:
+    from termesc.search import CompileOptions, CompileResult
+
+#: Entry sites listed in a message before "and N more".
+LISTED_SITES = 12
+
+
+def entry_sites_text(structure: Structure, limit: int = LISTED_SITES) -> str:
+    """The height-1 outer-perimeter sites (where an entry or exit can be), row by row."""
+    sites = sorted(structure.entry_candidates, key=lambda s: (s[1], s[0]))
+    text = " ".join(f"({x},{y})" for x, y in sites[:limit])
+    return text + (f" and {len(sites) - limit} more" if len(sites) > limit else "")
+
+
+def _lowest_perimeter_site(structure: Structure) -> tuple[int, int, int] | None:
+    sites = sorted(structure.outer_perimeter, key=lambda s: (structure.height(s), s[1], s[0]))
+    if not sites:
+        return None
+    x, y = sites[0]
+    return x, y, structure.height(sites[0])
+
+
+def remedy(structure: Structure, result: CompileResult, options: CompileOptions) -> str:
+    """What would help, for a result that found no structpath ("" when nothing general would)."""
+    reason = result.reason
+    rule = str(result.stats.get("proof", ""))
+    if not structure.entry_candidates or rule == "no-entry":
+        low = _lowest_perimeter_site(structure)
+        where = f" (the lowest is ({low[0]},{low[1]}), at {low[2]})" if low else ""
+        return ("give the structure a height-1 site on its outer perimeter for the entry and "
+                f"another for an exit: lower one to 1{where}, or add a 1-high site beside it")
+    if rule == "no-exit" or "no exit can exist" in reason:
+        return ("add a second height-1 site on the outer perimeter: robots leave the structure "
+                f"from an exit; the ones there now: {entry_sites_text(structure)}")
+    if rule in ("unreachable", "no-exit-part") or "cannot be reached" in reason:
+        return ("parts out of reach of one-block steps need a staircase of temporary blocks: "
+                "try --staircase auto, or lower the cliffs around them to steps of one block")
+    if rule == "trench" or reason.startswith("trench"):
+        return ("a site between two sites more than 2 higher cannot be reached safely: raise "
+                "it, lower a neighbour, or fill it with temporary blocks (--staircase auto)")
+    if rule == "dead-end":
+        return ("give the dead end a second neighbour within one block of its height, or make "
+                "it a height-1 site on the outer perimeter (an exit)")
+    if options.mode == "path" and options.exit is None:
+        return "a branching structpath may exist where a single path does not: try --mode graph"
+    if options.entry is not None:
+        return (f"the fixed entry limits the search: try without --entry, or another of "
+                f"{entry_sites_text(structure)}")
+    return ""
