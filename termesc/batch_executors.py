@@ -141,8 +141,9 @@ class DaskExecutor:
             # typed as Any: distributed's annotations are partial, and this is its one boundary
             distributed: Any = importlib.import_module("distributed")
         except ImportError as exc:
-            raise UsageError("E504", "the dask executor needs dask.distributed: "
-                                     "pip install termesc[dask]") from exc
+            raise UsageError("E504", "the dask executor needs dask.distributed: install "
+                                     "termesc's dask extra (pip install '.[dask]' in a "
+                                     "termesc checkout)") from exc
         self._distributed = distributed
         self._cluster: Any = None
         try:

@@ -69,7 +69,7 @@ CODES: dict[str, str] = {
     "E501": "no structpath exists",
     "E502": "search gave up (time limit)",
     "E503": "bad option value",
-    "E504": "optional extra not installed (pip install termesc[dask])",
+    "E504": "optional extra not installed (the dask extra of termesc)",
     "E505": "cannot reach the Dask scheduler",
     "E530": "structure too big for the memory at hand (refused before any work)",
     # verification rules
@@ -130,7 +130,7 @@ REMEDIES: dict[str, str] = {
             "temporary blocks (--staircase auto) for parts out of reach, or --mode graph",
     "E502": "raise --time-limit, or choose --mode path or --mode graph to settle it",
     "E503": "see the command's --help for the values the option takes",
-    "E504": "pip install 'termesc[dask]' (or use --executor local)",
+    "E504": "pip install '.[dask]' in a termesc checkout (or use --executor local)",
     "E505": "check the scheduler address and that it runs; raise --connect-timeout on a slow "
             "network",
     "E530": "split the design, or compile it on a machine with more free memory",

@@ -161,7 +161,7 @@ def test_dask_without_the_extra_is_a_clear_error(monkeypatch: pytest.MonkeyPatch
     r = CliRunner().invoke(main, ["batch", str(src), "-o", str(tmp_path / "out"),
                                   "--executor", "dask"])
     assert r.exit_code == 2
-    assert "pip install termesc[dask]" in r.output
+    assert "dask extra" in r.output
 
 
 def test_scheduler_needs_the_dask_executor(tmp_path: Path) -> None:
