@@ -20,7 +20,7 @@ from termesc.errors import InputError, UsageError
 from termesc.render import colours, render
 from termesc.render.iso import iso_size
 from termesc.render.model import picture_input
-from termesc.render.scene import default_cell_px
+from termesc.render.scene import ARROWS_MIN_CELL_PX, default_cell_px
 from termesc.structure import Structure
 
 SVG = "{http://www.w3.org/2000/svg}"
@@ -409,7 +409,12 @@ def test_random_documents_render_with_one_arrow_per_edge(doc: dict[str, Any],
         render(doc, str(svg), cell_px=cell_px)
         render(doc, str(png), cell_px=cell_px)
         root = svg_root(svg)
-        assert len(by_class(root, "edge")) == len(doc["edges"])
+        if cell_px >= ARROWS_MIN_CELL_PX:
+            assert len(by_class(root, "edge")) == len(doc["edges"])
+        else:  # cells too small for one arrow per edge: the flow instead
+            assert not by_class(root, "edge")
+            # at most one arrow per tile, none where a tile's edges cancel out
+            assert len(by_class(root, "flow")) <= len(doc["edges"])
         assert len(by_class(root, "site")) == int((pic.target > 0).sum())
         assert len(by_class(root, "split")) == len(pic.split_sites())
         assert len(by_class(root, "merge")) == len(pic.merge_sites())

@@ -12,12 +12,13 @@ from PIL import Image
 from termesc.errors import UsageError
 from termesc.render import colours
 from termesc.render.animate import (
-    HEADER_PX,
     MIN_FRAMES_BEFORE_SHRINKING,
+    cell_centre,
     default_gif_cell_px,
     gif_size,
     write_gif,
 )
+from termesc.render.model import picture_input
 from termesc.simulate.frames import Frame, RobotMark
 
 ROW: dict[str, Any] = {
@@ -54,12 +55,13 @@ def test_frame_count_and_size(tmp_path: Path) -> None:
     with Image.open(out) as image:
         assert image.format == "GIF"
         assert getattr(image, "n_frames", 1) == written == len(frames) == 13
-        assert image.size == gif_size(4, 1, 20) == (120, 3 * 20 + HEADER_PX)
+        assert image.size == gif_size(4, 1, 20)
         image.seek(written - 1)
         last = np.asarray(image.convert("RGB"))
     # the last frame shows the finished row: the taller middle cells in the height-2 shade
-    cx, cy = (1 + 1) * 20 + 10, HEADER_PX + 20 + 10
-    assert tuple(last[cy, cx]) == colours.hex_to_rgb(colours.height_colour(2, 2))
+    # (a quarter cell off the centre, clear of the structpath's arrow)
+    cx, cy = cell_centre(picture_input(ROW), 20, 1, 0)
+    assert tuple(last[int(cy) - 5, int(cx)]) == colours.hex_to_rgb(colours.height_colour(2, 2))
 
 
 def test_robot_marks_show_whether_they_carry(tmp_path: Path) -> None:
@@ -68,12 +70,17 @@ def test_robot_marks_show_whether_they_carry(tmp_path: Path) -> None:
     out = tmp_path / "marks.gif"
     assert write_gif([frame], ROW, str(out), cell_px=24) == 1
     rgb = np.asarray(Image.open(out).convert("RGB"))
-    cy = HEADER_PX + 24 + 12
-    carrying = tuple(rgb[cy, 12])  # ground cell left of the row
-    empty = tuple(rgb[cy, 5 * 24 + 12])  # ground cell right of the row
-    assert carrying == colours.hex_to_rgb(colours.ROBOT_CARRYING)
-    assert empty == colours.hex_to_rgb(colours.ROBOT_EMPTY)
-    assert tuple(rgb[cy, 3 * 24 + 12]) == colours.hex_to_rgb(colours.UNBUILT)
+    pic = picture_input(ROW)
+
+    def at(x: int, y: int, dx: float = 0.0, dy: float = 0.0) -> tuple[int, ...]:
+        cx, cy = cell_centre(pic, 24, x, y)
+        return tuple(int(v) for v in rgb[int(cy + dy), int(cx + dx)])
+
+    # a robot carrying a block is red, with the block on its back; an empty one is white
+    assert at(-1, 0, dx=6) == colours.hex_to_rgb(colours.ROBOT_CARRYING)
+    assert at(-1, 0) != at(-1, 0, dx=6)  # the block
+    assert at(4, 0) == colours.hex_to_rgb(colours.ROBOT_EMPTY)
+    assert at(3, 0, dy=-6) == colours.hex_to_rgb(colours.UNBUILT)
 
 
 def test_size_bound_drops_frames_evenly_and_deterministically(tmp_path: Path) -> None:
@@ -109,7 +116,7 @@ def test_size_bound_drops_frames_evenly_and_deterministically(tmp_path: Path) ->
     assert c.stat().st_size <= tight
     assert n <= MIN_FRAMES_BEFORE_SHRINKING
     with Image.open(c) as image:
-        assert image.size[0] < gif_size(side, side, default_gif_cell_px(side, side))[0]
+        assert image.size[1] < gif_size(side, side, default_gif_cell_px(side, side))[1]
 
 
 def test_impossible_bound_and_bad_frames_are_refused(tmp_path: Path) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import click
@@ -69,16 +71,40 @@ def render(file: str, output: str, to_fmt: str | None, view: str, cell_px: int |
     data = read_input(file)
     file = shown(file)
     source = picture_source_from_bytes(data, file, fmt)
+    pic = picture_input(source)
+    if view == "iso" and pic.is_structpath:
+        from termesc.render.iso import PATH_MIN_CELL_PX, default_iso_cell_px, draws_path
+
+        cell = cell_px or default_iso_cell_px(pic.width, pic.depth, pic.max_height)
+        if not draws_path(pic, cell):
+            note(f"{file}: note: the iso view draws the blocks only: the structpath is drawn "
+                 f"from --cell-px {PATH_MIN_CELL_PX} up (this one is {cell}); the top view "
+                 "always shows it")
     try:
-        picture = picture_bytes(picture_input(source), picture_fmt, view=view, cell_px=cell_px,
-                                show_numbers=show_numbers)
+        picture = picture_bytes(pic, picture_fmt, view=view, cell_px=cell_px,
+                                show_numbers=show_numbers, progress=_progress_printer())
     except TermescError as err:
         if err.exit_code == InputError.exit_code:
             err.with_path(file)  # a bad document: point at the file it came from
         raise
+    if sys.stderr.isatty():
+        click.echo("\r\033[K", err=True, nl=False)
     write_output(output, picture)
     if not is_stdio(output):
         note(f"wrote {output}", err=False)
+
+
+def _progress_printer() -> Callable[[int, int], None] | None:
+    """'drawing: k of n items' on stderr, on a terminal and for pictures worth waiting for."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(done: int, total: int) -> None:
+        if total >= 50_000:
+            click.echo(f"\rdrawing: {done:,} of {total:,} items ({100 * done // total}%)",
+                       err=True, nl=False)
+
+    return show
 
 
 COMMANDS: list[click.Command] = [render]

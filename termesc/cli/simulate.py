@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -87,14 +86,19 @@ def _auto_frame_every(document: dict[str, Any], robots: int, cache_distance: int
 @click.option("--json", "as_json", is_flag=True, help="The JSON report alone on stdout.")
 @click.option("--animate", "animate_path",
               type=click.Path(dir_okay=False, allow_dash=True, path_type=str), default=None,
-              help="Write an animated GIF of the run (- for stdout).")
+              help="Write an animation of the run: .gif, .webp, or .mp4/.webm where ffmpeg "
+                   "is installed (- for a GIF on stdout).")
+@click.option("--animate-px", "animate_px", type=click.IntRange(min=16, max=8192),
+              default=None, help="Longer side of the animation's grid in pixels (default: "
+                                 "about 480; 1200 or more for a talk).")
 @click.option("--frame-every", type=click.IntRange(min=1), default=None,
               help="Steps between animation frames (default: about 300 frames in all).")
 @common_options
 @report_errors
 def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
              max_steps: int | None, report_path: str | None, as_json: bool,
-             animate_path: str | None, frame_every: int | None) -> None:
+             animate_path: str | None, animate_px: int | None,
+             frame_every: int | None) -> None:
     """Simulate ROBOTS robots building the structure of STRUCTPATH by the robot rule.
 
     STRUCTPATH may be - to read standard input; --report - and --animate - write standard
@@ -114,22 +118,9 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
 
     if frame_every is not None and animate_path is None:
         raise UsageError("E503", "--frame-every only makes sense with --animate")
-    write_gif: Callable[..., int] | None = None
-    if animate_path is not None:
-        try:
-            from termesc.render import animate
-        except ImportError as exc:
-            raise UsageError("E503", "--animate needs termesc.render.animate, which this "
-                             "installation does not have") from exc
-        def write_gif(frames: list[Any], document: dict[str, Any], path: str) -> int:
-            if not is_stdio(path):
-                written: int = animate.write_gif(frames, document, path)
-                return written
-            from termesc.render.model import picture_input
-
-            data, count = animate.gif_bytes(frames, picture_input(document))
-            write_output(path, data)
-            return count
+    if animate_px is not None and animate_path is None:
+        raise UsageError("E503", "--animate-px only makes sense with --animate")
+    animation_fmt = None
     with json_errors(as_json):
         to_stdout = one_stdout(json="-" if as_json else None, report=report_path,
                                animate=animate_path)
@@ -138,6 +129,10 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
         for output in (report_path, animate_path):
             if output is not None and not is_stdio(output):
                 check_output_folder(output)
+        if animate_path is not None:
+            from termesc.render.animate import animation_format
+
+            animation_fmt = "gif" if is_stdio(animate_path) else animation_format(animate_path)
         data = read_input(structpath, "STRUCTPATH")
         structpath = shown(structpath)
         document = read_document(data, structpath)
@@ -145,8 +140,12 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
                       animate_path, frame_every, data.decode("utf-8-sig", errors="replace"))
         if report_path is not None:
             write_output(report_path, report.dumps().encode("utf-8"))
-        if animate_path is not None and write_gif is not None:
-            written = write_gif(report.frames, document, animate_path)
+        if animate_path is not None and animation_fmt is not None:
+            from termesc.render.animate import animation_bytes
+
+            movie, written = animation_bytes(report.frames, document, animation_fmt,
+                                             size_px=animate_px, robot_count=robots)
+            write_output(animate_path, movie)
             if not as_json:
                 note(f"animation: {shown_output(animate_path)} ({written} frames)")
     if as_json:

@@ -16,6 +16,7 @@ draws the blocks.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -58,8 +59,10 @@ def _check_pixels(size: tuple[int, int], cell_px: int | None) -> None:
 
 
 def picture_bytes(pic: PictureInput, fmt: str, *, view: str = "top", cell_px: int | None = None,
-                  show_numbers: bool | None = None) -> bytes:
-    """The encoded picture of ``pic`` in ``fmt`` (``"svg"`` or ``"png"``)."""
+                  show_numbers: bool | None = None,
+                  progress: Callable[[int, int], None] | None = None) -> bytes:
+    """The encoded picture of ``pic`` in ``fmt`` (``"svg"`` or ``"png"``); ``progress(done,
+    total)`` is called while the items of a top view are drawn."""
     if view not in VIEWS:
         raise UsageError("E503", f"unknown view {view!r}: choose one of {', '.join(VIEWS)}")
     if cell_px is not None and cell_px < 1:
@@ -81,10 +84,10 @@ def picture_bytes(pic: PictureInput, fmt: str, *, view: str = "top", cell_px: in
     if fmt == "svg":
         from termesc.render.svg import scene_svg
 
-        return scene_svg(scene, title=pic.name).encode("utf-8")
+        return scene_svg(scene, title=pic.name, progress=progress).encode("utf-8")
     from termesc.render.raster import draw_scene, png_bytes
 
-    return png_bytes(draw_scene(scene))
+    return png_bytes(draw_scene(scene, progress))
 
 
 def render(obj: Structure | Structpath | dict[str, Any], path: str, *, view: str = "top",

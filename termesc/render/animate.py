@@ -1,8 +1,20 @@
-"""Animated GIF of a simulation: heights changing, robots as marks, the file size bounded.
+"""Animations of a simulation: the structpath underneath, robots with what they carry, a clock.
 
-Each frame is the top view of the grid padded by one cell (robots on the ground walk there),
-drawn straight into a fixed palette so every frame shares one colour table and the output is the
-same bytes for the same frames. Carrying robots are filled red, empty ones hollow.
+Each frame is the top view of the grid padded by one cell (robots on the ground walk there):
+the heights built so far (sites not yet started in grey), the structpath drawn once over them
+(an arrow per edge, or the flow where cells are small; the entry and exits marked), the robots
+(a red robot carries a block, drawn on it; a white one goes to fetch one), a header with the
+clock, the blocks placed out of those to place (the marker block on the entry is there from
+the start and is not counted, as in the simulation report) and a progress bar, and a legend.
+Robots away at the block cache are counted in the header. Frames are drawn straight into a
+fixed palette, so every frame shares one colour table and the same frames give the same bytes.
+
+GIF is always written (within a size bound: frames are dropped, then cells shrink), and
+animated WebP (Pillow); MP4 and WebM where the ``ffmpeg`` program is on the PATH.
+
+The frames come from the simulator as they are: when it removes temporary blocks, heights go
+down in its frames and the picture follows; a robot mark with ``is_removing`` set (the hook for
+that phase) is drawn carrying its block in the removal colour.
 
 >>> import numpy as np, os, tempfile
 >>> from termesc.simulate.frames import Frame, RobotMark
@@ -18,7 +30,11 @@ from __future__ import annotations
 
 import io
 import math
+import shutil
+import subprocess
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,9 +46,13 @@ from termesc.fileio import atomic_write_bytes
 from termesc.render import colours as c
 from termesc.render.model import PictureInput, picture_input
 from termesc.render.raster import font
-from termesc.simulate.frames import Frame
+from termesc.render.scene import ARROWS_MIN_CELL_PX, FLOW_TILE_PX
+from termesc.simulate.frames import Frame, RobotMark
 
-HEADER_PX = 18
+HEADER_PX = 34
+LEGEND_PX = 24
+#: Frames are at least this wide, so that the header and the legend fit.
+MIN_WIDTH_PX = 480
 FRAME_MS = 80
 LAST_FRAME_MS = 1500
 #: Default cell size: the padded grid's longer side aims at this many pixels.
@@ -43,9 +63,13 @@ MAX_CELL_PX = 32
 MIN_FRAMES_BEFORE_SHRINKING = 24
 #: Cells shrink down to this size before frames are dropped below the minimum above.
 MIN_CELL_BEFORE_DROPPING_PX = 3
+#: Below this cell size no arrow is drawn per edge (the flow instead, as in the top view).
+EDGE_ARROWS_MIN_CELL_PX = max(ARROWS_MIN_CELL_PX, 8)
+FORMATS = (".gif", ".webp", ".mp4", ".webm")
 
 # palette indices
-BG, EMPTY, UNBUILT, LINE, INK, RED, WHITE, FIRST_HEIGHT = range(8)
+BG, EMPTY, UNBUILT, LINE, INK, RED, WHITE, ARROW, BAR, BLOCK, REMOVING, ENTRY, \
+    FIRST_HEIGHT = range(13)
 MAX_SHADES = 240
 
 
@@ -64,9 +88,26 @@ def default_gif_cell_px(width: int, depth: int) -> int:
     return max(MIN_CELL_PX, min(MAX_CELL_PX, by_area, by_side))
 
 
+def cell_for_size(width: int, depth: int, size_px: int) -> int:
+    """The cell size that makes the padded grid's longer side about ``size_px`` pixels.
+
+    >>> cell_for_size(10, 4, 1200)
+    100
+    """
+    return max(1, size_px // (max(width, depth) + 2))
+
+
+def text_scale(cell_px: int, width: int) -> float:
+    """How much bigger than normal the header and legend are: frames wider than usual (a size
+    option for a talk) get bigger text in proportion."""
+    return max(1.0, (width + 2) * cell_px / (2 * MIN_WIDTH_PX))
+
+
 def gif_size(width: int, depth: int, cell_px: int) -> tuple[int, int]:
-    """Pixel size of each frame: the grid padded by one cell, and a header line above."""
-    return ((width + 2) * cell_px, (depth + 2) * cell_px + HEADER_PX)
+    """Pixel size of each frame: a header, the grid padded by one cell, a legend."""
+    k = text_scale(cell_px, width)
+    return (max((width + 2) * cell_px, round(MIN_WIDTH_PX * k)),
+            round(HEADER_PX * k) + (depth + 2) * cell_px + round(LEGEND_PX * k))
 
 
 @dataclass(frozen=True)
@@ -83,7 +124,7 @@ class _Palette:
 
 def _palette(max_height: int) -> _Palette:
     fixed = [c.BACKGROUND, c.GRID_EMPTY, c.UNBUILT, "#ffffff", c.INK, c.ROBOT_CARRYING,
-             c.ROBOT_EMPTY]
+             c.ROBOT_EMPTY, "#5a5a5a", c.SPLIT, "#8c6d46", c.MERGE, c.ENTRY]
     shades = max(1, min(max_height, MAX_SHADES))
     if max_height <= MAX_SHADES:
         heights = [c.height_colour(h, max_height) for h in range(1, shades + 1)]
@@ -97,17 +138,97 @@ def _palette(max_height: int) -> _Palette:
     return _Palette(flat, shades)
 
 
-def _frame_image(frame: Frame, pic: PictureInput, cell: int, palette: _Palette,
-                 index: int) -> Image.Image:
+@dataclass(frozen=True)
+class _Layout:
+    """Where things go in a frame of ``pic`` at ``cell`` pixels a cell."""
+
+    cell: int
+    width_px: int
+    height_px: int
+    header_px: int
+    legend_px: int
+    grid_x: int  # left edge of the padded grid
+
+    @classmethod
+    def of(cls, pic: PictureInput, cell: int) -> _Layout:
+        k = text_scale(cell, pic.width)
+        width_px, height_px = gif_size(pic.width, pic.depth, cell)
+        return cls(cell, width_px, height_px, round(HEADER_PX * k), round(LEGEND_PX * k),
+                   (width_px - (pic.width + 2) * cell) // 2)
+
+    def centre(self, x: float, y: float) -> tuple[float, float]:
+        """Pixel centre of cell ``(x, y)`` (ground cells at -1 and the width/depth too)."""
+        return (self.grid_x + (x + 1.5) * self.cell, self.header_px + (y + 1.5) * self.cell)
+
+
+def cell_centre(pic: PictureInput, cell_px: int, x: float, y: float) -> tuple[float, float]:
+    """Where the centre of cell ``(x, y)`` of ``pic`` is in a frame drawn at ``cell_px``."""
+    return _Layout.of(pic, cell_px).centre(x, y)
+
+
+def _structpath_overlay(pic: PictureInput, lay: _Layout) -> npt.NDArray[np.bool_]:
+    """The pixels of the structpath's arrows (or flow), drawn once for every frame."""
+    mask = Image.new("L", (lay.width_px, lay.height_px), 0)
+    pen = ImageDraw.Draw(mask)
+    cell = lay.cell
+    segments: list[tuple[tuple[float, float], tuple[float, float], float]] = []
+    if cell >= EDGE_ARROWS_MIN_CELL_PX:
+        for (ax, ay), (bx, by) in pic.edges:
+            (x1, y1), (x2, y2) = lay.centre(ax, ay), lay.centre(bx, by)
+            dx, dy = x2 - x1, y2 - y1
+            segments.append(((x1 + dx * 0.2, y1 + dy * 0.2), (x2 - dx * 0.2, y2 - dy * 0.2),
+                             max(2.0, cell * 0.22)))
+    elif pic.edges:
+        tile = max(1, math.ceil(FLOW_TILE_PX / cell))
+        edges = np.asarray(pic.edges, dtype=np.int64).reshape(-1, 4)
+        tiles_x = -(-pic.width // tile)
+        index = (edges[:, 1] // tile) * tiles_x + edges[:, 0] // tile
+        count = tiles_x * -(-pic.depth // tile)
+        fx = np.bincount(index, weights=edges[:, 2] - edges[:, 0], minlength=count)
+        fy = np.bincount(index, weights=edges[:, 3] - edges[:, 1], minlength=count)
+        for k in np.flatnonzero(np.hypot(fx, fy) > 0).tolist():
+            tx, ty = k % tiles_x, k // tiles_x
+            cx, cy = lay.centre(tx * tile + min(tile, pic.width - tx * tile) / 2 - 0.5,
+                                ty * tile + min(tile, pic.depth - ty * tile) / 2 - 0.5)
+            norm = math.hypot(fx[k], fy[k])
+            half = 0.3 * tile * cell
+            ux, uy = fx[k] / norm, fy[k] / norm
+            segments.append(((cx - ux * half, cy - uy * half), (cx + ux * half, cy + uy * half),
+                             max(4.0, tile * cell / 4)))
+    width = max(1, round(cell / 14))
+    for (x1, y1), (x2, y2), head in segments:
+        length = math.hypot(x2 - x1, y2 - y1)
+        if length == 0:
+            continue
+        ux, uy = (x2 - x1) / length, (y2 - y1) / length
+        head = min(head, length)
+        base_x, base_y = x2 - ux * head, y2 - uy * head
+        pen.line([(x1, y1), (base_x, base_y)], fill=255, width=width)
+        pen.polygon([(x2, y2), (base_x - uy * head / 2, base_y + ux * head / 2),
+                     (base_x + uy * head / 2, base_y - ux * head / 2)], fill=255)
+    return np.asarray(mask) > 0
+
+
+def _robot_colour(mark: RobotMark) -> int:
+    """A robot's fill: the hook for the removal phase is a mark with ``is_removing``."""
+    if getattr(mark, "is_removing", False):
+        return REMOVING
+    return RED if mark.has_block else WHITE
+
+
+def _frame_image(frame: Frame, pic: PictureInput, lay: _Layout, palette: _Palette,
+                 overlay: npt.NDArray[np.bool_], index: int, robot_count: int) -> Image.Image:
     heights = np.asarray(frame.heights, dtype=np.int64)
     if heights.shape != pic.target.shape:
         raise ValueError(f"frame {index} (step {frame.step}) has heights of shape "
                          f"{heights.shape}, the structure is {pic.target.shape}")
+    cell = lay.cell
     target = pic.target
     grid = np.full(target.shape, EMPTY, dtype=np.int64)
     grid[target > 0] = UNBUILT
     built = heights > 0
-    grid[built] = palette.height_index(heights[built], pic.max_height)
+    grid[built] = palette.height_index(np.minimum(heights[built], pic.max_height),
+                                       pic.max_height)
     padded = np.full((pic.depth + 2, pic.width + 2), BG, dtype=np.uint8)
     padded[1:-1, 1:-1] = grid.astype(np.uint8)
     pixels = np.repeat(np.repeat(padded, cell, axis=0), cell, axis=1)
@@ -116,49 +237,112 @@ def _frame_image(frame: Frame, pic: PictureInput, cell: int, palette: _Palette,
         inner = pixels[cell:-cell, cell:-cell]
         inner[::cell, :] = LINE
         inner[:, ::cell] = LINE
-    width_px, height_px = gif_size(pic.width, pic.depth, cell)
-    full = np.full((height_px, width_px), BG, dtype=np.uint8)
-    full[HEADER_PX:, :] = pixels
+    full = np.full((lay.height_px, lay.width_px), BG, dtype=np.uint8)
+    full[lay.header_px:lay.header_px + pixels.shape[0],
+         lay.grid_x:lay.grid_x + pixels.shape[1]] = pixels
+    full[overlay] = ARROW
     image = Image.fromarray(full, mode="P")
     image.putpalette(palette.flat)
     draw = ImageDraw.Draw(image)
-
-    # robots: several on one cell are spread over its quarters
-    by_cell: dict[tuple[int, int], list[int]] = {}
-    for i, mark in enumerate(frame.robots):
-        by_cell.setdefault((mark.x, mark.y), []).append(i)
+    _marks(draw, pic, lay)
+    off_grid = 0
+    by_cell: dict[tuple[int, int], list[RobotMark]] = {}
+    for mark in frame.robots:
+        if -1 <= mark.x <= pic.width and -1 <= mark.y <= pic.depth:
+            by_cell.setdefault((mark.x, mark.y), []).append(mark)
+        else:
+            off_grid += 1
     for (x, y), members in sorted(by_cell.items()):
-        cx = (x + 1.5) * cell
-        cy = HEADER_PX + (y + 1.5) * cell
+        cx, cy = lay.centre(x, y)
         crowded = len(members) > 1
-        r = cell * (0.26 if crowded else 0.32)
-        for k, i in enumerate(members):
-            mark = frame.robots[i]
+        r = cell * (0.26 if crowded else 0.34)
+        for k, mark in enumerate(members):
             ox = oy = 0.0
             if crowded:
                 angle = 2 * math.pi * k / len(members)
                 ox, oy = 0.22 * cell * math.cos(angle), 0.22 * cell * math.sin(angle)
             box = (cx + ox - r, cy + oy - r, cx + ox + r, cy + oy + r)
-            draw.ellipse(box, fill=RED if mark.has_block else WHITE, outline=INK,
+            draw.ellipse(box, fill=_robot_colour(mark), outline=INK,
                          width=max(1, round(cell / 12)))
-
-    carrying = sum(1 for m in frame.robots if m.has_block)
-    blocks = int(heights.sum())
-    total = int(target.sum())
-    f = font(12)
-    parts = [f"step {frame.step}", f"blocks {blocks}/{total}",
-             f"carrying {carrying}/{len(frame.robots)}"]
-    text = parts[0]
-    for part in parts[1:]:
-        longer = f"{text}   {part}"
-        if draw.textlength(longer, font=f) > width_px - 8:
-            break
-        text = longer
-    draw.text((4, HEADER_PX / 2), text, fill=INK, font=f, anchor="lm")
+            if mark.has_block and r >= 3:  # the block it carries, on its back
+                b = r * 0.45
+                draw.rectangle((cx + ox - b, cy + oy - b, cx + ox + b, cy + oy + b), fill=BLOCK)
+    _header(draw, frame, pic, lay, heights, robot_count - len(frame.robots) + off_grid)
     return image
 
 
-def _encode(images: list[Image.Image]) -> bytes:
+def _marks(draw: ImageDraw.ImageDraw, pic: PictureInput, lay: _Layout) -> None:
+    """The entry (filled) and the exits (rings) in their cells' corners."""
+    r: float = max(2.0, lay.cell * 0.14)
+    for site, fill in [*((e, WHITE) for e in pic.exits),
+                       *(((pic.entry, ENTRY),) if pic.entry is not None else ())]:
+        cx, cy = lay.centre(*site)
+        x, y = cx + lay.cell * 0.5 - r - 1, cy - lay.cell * 0.5 + r + 1
+        draw.ellipse((x - r, y - r, x + r, y + r), fill=fill, outline=ENTRY,
+                     width=max(1, round(r / 3)))
+
+
+def _header(draw: ImageDraw.ImageDraw, frame: Frame, pic: PictureInput, lay: _Layout,
+            heights: npt.NDArray[np.int64], at_cache: int) -> None:
+    k = lay.header_px / HEADER_PX
+    f = font(12 * k)
+    placed, expected = block_counts(heights, pic)
+    expected = max(expected, 1)
+    carrying = sum(1 for m in frame.robots if m.has_block)
+    parts = [f"step {frame.step:,}", f"blocks placed {placed}/{expected}",
+             f"robots carrying {carrying} of {len(frame.robots) + at_cache}"]
+    if at_cache:
+        parts.append(f"{at_cache} at the cache")
+    text = parts[0]
+    for part in parts[1:]:
+        longer = f"{text}   {part}"
+        if draw.textlength(longer, font=f) > lay.width_px - 8:
+            break
+        text = longer
+    draw.text((4, 11 * k), text, fill=INK, font=f, anchor="lm")
+    # the progress bar: blocks placed out of those to place
+    top, bottom = round(22 * k), round(29 * k)
+    draw.rectangle((4, top, lay.width_px - 5, bottom), fill=EMPTY, outline=LINE)
+    done = 4 + (lay.width_px - 9) * min(1.0, max(0, placed) / expected)
+    if done > 4:
+        draw.rectangle((4, top, round(done), bottom), fill=BAR)
+    _legend(draw, lay, k)
+
+
+def block_counts(heights: npt.NDArray[np.int64], pic: PictureInput) -> tuple[int, int]:
+    """Blocks placed and blocks to place, as the simulation report counts them: the marker
+    block stands on the entry from the start and is not one the robots place.
+
+    >>> import numpy as np
+    >>> pic = picture_input({"structure": {"name": "r", "heights": [[1, 2]]}, "kind": "path",
+    ...                      "entry": [0, 0], "exits": [[1, 0]], "edges": [[[0, 0], [1, 0]]]})
+    >>> block_counts(np.array([[1, 2]]), pic), block_counts(np.array([[1, 0]]), pic)
+    ((2, 2), (0, 2))
+    """
+    marker = 1 if pic.entry is not None and heights[pic.entry[1], pic.entry[0]] > 0 else 0
+    return int(heights.sum()) - marker, int(pic.target.sum()) - (1 if pic.entry else 0)
+
+
+def _legend(draw: ImageDraw.ImageDraw, lay: _Layout, k: float) -> None:
+    f = font(11 * k)
+    y = lay.height_px - lay.legend_px / 2
+    x = 6.0
+    r = 5 * k
+    for fill, text, block in ((RED, "robot carrying a block", True),
+                              (WHITE, "robot going for one", False),
+                              (ENTRY, "entry", False), (WHITE, "exit", False)):
+        outline = ENTRY if text in ("entry", "exit") else INK
+        draw.ellipse((x, y - r, x + 2 * r, y + r), fill=fill, outline=outline)
+        if block:
+            b = r * 0.45
+            draw.rectangle((x + r - b, y - b, x + r + b, y + b), fill=BLOCK)
+        draw.text((x + 2 * r + 4 * k, y), text, fill=INK, font=f, anchor="lm")
+        x += 2 * r + 12 * k + draw.textlength(text, font=f)
+    draw.line([(x, y), (x + 14 * k, y)], fill=ARROW, width=max(1, round(2 * k)))
+    draw.text((x + 18 * k, y), "structpath", fill=INK, font=f, anchor="lm")
+
+
+def _encode_gif(images: list[Image.Image]) -> bytes:
     buffer = io.BytesIO()
     durations = [FRAME_MS] * len(images)
     durations[-1] = LAST_FRAME_MS
@@ -177,27 +361,44 @@ def _evenly(indices: list[int], keep: int) -> list[int]:
     return sorted({indices[round(i * n / (keep - 1))] for i in range(keep)})
 
 
+class _Frames:
+    """The frame images of a run at one cell size, made once each."""
+
+    def __init__(self, frames: list[Frame], pic: PictureInput, robot_count: int | None) -> None:
+        if not frames:
+            raise ValueError("an animation needs at least one frame")
+        self.frames = frames
+        self.pic = pic
+        self.palette = _palette(pic.max_height)
+        self.robot_count = robot_count if robot_count is not None else max(
+            len(f.robots) for f in frames)
+        self._cache: dict[tuple[int, int], Image.Image] = {}
+        self._overlays: dict[int, npt.NDArray[np.bool_]] = {}
+
+    def image(self, i: int, cell: int) -> Image.Image:
+        key = (i, cell)
+        if key not in self._cache:
+            lay = _Layout.of(self.pic, cell)
+            if cell not in self._overlays:
+                self._overlays = {cell: _structpath_overlay(self.pic, lay)}
+                self._cache = {k: v for k, v in self._cache.items() if k[1] == cell}
+            self._cache[key] = _frame_image(self.frames[i], self.pic, lay, self.palette,
+                                            self._overlays[cell], i, self.robot_count)
+        return self._cache[key]
+
+
 def gif_bytes(frames: list[Frame], pic: PictureInput, *, cell_px: int | None = None,
-              max_bytes: int = 5_000_000) -> tuple[bytes, int]:
+              max_bytes: int = 5_000_000, robot_count: int | None = None) -> tuple[bytes, int]:
     """GIF bytes of ``frames`` under ``max_bytes``, and the number of frames they hold."""
-    if not frames:
-        raise ValueError("an animation needs at least one frame")
     if max_bytes <= 0:
         raise UsageError("E503", "the animation size limit must be positive")
+    made = _Frames(frames, pic, robot_count)
     cell = cell_px if cell_px is not None else default_gif_cell_px(pic.width, pic.depth)
     if cell < 1:
         raise UsageError("E503", f"cell size must be at least 1 pixel, not {cell}")
-    palette = _palette(pic.max_height)
     chosen = list(range(len(frames)))
-    cache: dict[tuple[int, int], Image.Image] = {}
     while True:
-        images = []
-        for i in chosen:
-            key = (i, cell)
-            if key not in cache:
-                cache[key] = _frame_image(frames[i], pic, cell, palette, i)
-            images.append(cache[key])
-        data = _encode(images)
+        data = _encode_gif([made.image(i, cell) for i in chosen])
         if len(data) <= max_bytes:
             with Image.open(io.BytesIO(data)) as check:
                 return data, int(getattr(check, "n_frames", 1))
@@ -214,21 +415,90 @@ def gif_bytes(frames: list[Frame], pic: PictureInput, *, cell_px: int | None = N
         else:
             raise UsageError("E503", f"even one frame of one-pixel cells takes {len(data)} "
                              f"bytes, more than the limit of {max_bytes}")
-        cache = {k: v for k, v in cache.items() if k[1] == cell}
 
 
 def write_gif(frames: list[Frame], document: dict[str, Any], path: str, *,
-              cell_px: int | None = None, max_bytes: int = 5_000_000) -> int:
+              cell_px: int | None = None, max_bytes: int = 5_000_000,
+              robot_count: int | None = None) -> int:
     """Write an animated GIF of ``frames`` over the structpath ``document``; return frames written.
 
     When the file would exceed ``max_bytes``, frames are dropped evenly (the first and last are
     kept) down to :data:`MIN_FRAMES_BEFORE_SHRINKING`, then cells shrink, then more frames go.
+    ``robot_count`` (all the robots of the run) lets the header count those at the cache.
     """
     if not path.lower().endswith(".gif"):
         # a GIF under another name (out.png) would mislead whatever opens it by its extension
         raise InputError("E006", "animations are written as GIF only: use a .gif output",
                          path=path)
     pic = picture_input(document)
-    data, count = gif_bytes(frames, pic, cell_px=cell_px, max_bytes=max_bytes)
+    data, count = gif_bytes(frames, pic, cell_px=cell_px, max_bytes=max_bytes,
+                            robot_count=robot_count)
     atomic_write_bytes(path, data)
     return count
+
+
+def animation_format(path: str) -> str:
+    """``gif``, ``webp``, ``mp4`` or ``webm`` from the extension; E006 for anything else, and
+    for a video format when no ``ffmpeg`` can write it (checked before any simulation)."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in FORMATS:
+        what = suffix or "a file without an extension"
+        raise InputError("E006", f"cannot write animations as {what}: use .gif, .webp, .mp4 "
+                         "or .webm", path=path)
+    if suffix in (".mp4", ".webm") and shutil.which("ffmpeg") is None:
+        raise InputError("E006", f"writing {suffix} needs the ffmpeg program, which is not on "
+                         "the PATH: install it, or write .gif or .webp", path=path)
+    return suffix[1:]
+
+
+def animation_bytes(frames: list[Frame], document: dict[str, Any], fmt: str, *,
+                    cell_px: int | None = None, size_px: int | None = None,
+                    max_bytes: int = 5_000_000,
+                    robot_count: int | None = None) -> tuple[bytes, int]:
+    """The animation of ``frames`` in ``fmt`` and its frame count. ``size_px`` sets the longer
+    side of the grid (a size for a talk), ``cell_px`` the cell size; GIF keeps to
+    ``max_bytes``, the other formats to no bound (they compress far better)."""
+    pic = picture_input(document)
+    cell = cell_px or (cell_for_size(pic.width, pic.depth, size_px) if size_px else None)
+    if fmt == "gif":
+        return gif_bytes(frames, pic, cell_px=cell, max_bytes=max_bytes if not size_px
+                         else max(max_bytes, 50_000_000), robot_count=robot_count)
+    made = _Frames(frames, pic, robot_count)
+    cell = cell or default_gif_cell_px(pic.width, pic.depth)
+    images = [made.image(i, cell).convert("RGB") for i in range(len(frames))]
+    if fmt == "webp":
+        buffer = io.BytesIO()
+        durations = [FRAME_MS] * len(images)
+        durations[-1] = LAST_FRAME_MS
+        images[0].save(buffer, format="WEBP", save_all=True, append_images=images[1:],
+                       duration=durations, loop=0, lossless=True, method=3)
+        return buffer.getvalue(), len(images)
+    return _ffmpeg_bytes(images, fmt), len(images)
+
+
+def _ffmpeg_bytes(images: list[Image.Image], fmt: str) -> bytes:
+    """MP4 (H.264) or WebM (VP9) through the ``ffmpeg`` program, fed raw frames on stdin."""
+    program = shutil.which("ffmpeg")
+    if program is None:
+        raise InputError("E006", f"writing .{fmt} needs the ffmpeg program, which is not on "
+                         "the PATH: install it, or write .gif or .webp")
+    width, height = images[0].size
+    # the usual video codecs want even sides: pad with the background
+    even_w, even_h = width + width % 2, height + height % 2
+    codec = ["-c:v", "libx264", "-pix_fmt", "yuv420p"] if fmt == "mp4" \
+        else ["-c:v", "libvpx-vp9", "-pix_fmt", "yuv420p"]
+    raw = bytearray()
+    for image in images:
+        canvas = Image.new("RGB", (even_w, even_h), c.hex_to_rgb(c.BACKGROUND))
+        canvas.paste(image, (0, 0))
+        raw += canvas.tobytes()
+    with tempfile.TemporaryDirectory(prefix="termesc-video-") as tmp:
+        out = Path(tmp) / f"run.{fmt}"
+        done = subprocess.run(
+            [program, "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+             "-s", f"{even_w}x{even_h}", "-r", str(round(1000 / FRAME_MS)), "-i", "-", *codec,
+             str(out)], input=bytes(raw), capture_output=True, check=False)
+        if done.returncode != 0 or not out.exists():
+            why = done.stderr.decode("utf-8", "replace").strip().splitlines()[-1:] or ["?"]
+            raise InputError("E005", f"ffmpeg could not write the .{fmt}: {why[0][:200]}")
+        return out.read_bytes()

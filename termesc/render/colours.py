@@ -13,6 +13,8 @@ green (split) and blue (merge) marks stand out from every shade.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 #: ColorBrewer YlOrBr (9 classes) without its near-white first class.
 RAMP: tuple[str, ...] = (
     "#fff7bc", "#fee391", "#fec44f", "#fe9929", "#ec7014", "#cc4c02", "#993404", "#662506",
@@ -41,6 +43,7 @@ ISO_EDGE = "#4d3a22"
 ISO_GROUND = "#ececec"
 
 
+@lru_cache(maxsize=4096)
 def hex_to_rgb(colour: str) -> tuple[int, int, int]:
     """``"#rrggbb"`` to an RGB triple.
 
@@ -61,6 +64,7 @@ def _mix(a: str, b: str, t: float) -> str:
     return rgb_to_hex((mixed[0], mixed[1], mixed[2]))
 
 
+@lru_cache(maxsize=65536)
 def height_colour(height: int, max_height: int) -> str:
     """The shade of a cell of ``height`` blocks in a structure at most ``max_height`` tall."""
     if height <= 0:

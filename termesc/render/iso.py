@@ -1,16 +1,20 @@
 """Isometric block view (PNG): permanent and temporary blocks in different colours.
 
-Columns are drawn back to front (painter's order on ``x + y``); each column is three faces (top,
-front, side) split where temporary blocks start, not one polygon per block, and a side face is
-drawn only above the neighbour that hides its lower part. Block seams are drawn when blocks are
-big enough to show them. Projection: ``sx = (x - y) * a``, ``sy = (x + y) * a / 2 - z * a``
-where ``a`` is half the tile width (``cell_px // 2``).
+A structpath is drawn on the blocks' tops (an arrow per edge, the entry filled red and the
+exits white) from tiles of PATH_MIN_CELL_PX up. Columns are drawn back to front (painter's
+order on ``x + y``); each column is three faces (top, front, side) split where temporary
+blocks start, not one polygon per block, and a side face is drawn only above the neighbour
+that hides its lower part. Block seams are drawn when blocks are big enough to show them.
+Projection: ``sx = (x - y) * a``, ``sy = (x + y) * a / 2 - z * a`` where ``a`` is half the
+tile width (``cell_px // 2``).
 
 >>> iso_size(3, 2, 4, 16)
 (56, 68)
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from PIL import Image, ImageDraw
@@ -82,7 +86,24 @@ def iso_image(pic: PictureInput, cell_px: int | None = None) -> Image.Image:
 
     order = sorted(((x, y) for y in range(d) for x in range(w) if target[y, x] > 0),
                    key=lambda s: (s[0] + s[1], s[0]))
-    for x, y in order:
+    # the structpath on the tops: an edge is drawn right after the later of its two columns,
+    # so that the columns in front of it (drawn later) hide it as they hide the blocks
+    rank = {site: k for k, site in enumerate(order)}
+    edges_after: dict[int, list[tuple[tuple[int, int], tuple[int, int]]]] = {}
+    if draws_path(pic, cell):
+        for tail, head in pic.edges:
+            edges_after.setdefault(max(rank[tail], rank[head]), []).append((tail, head))
+
+    def top_centre(site: tuple[int, int]) -> tuple[float, float]:
+        return pt(site[0] + 0.5, site[1] + 0.5, int(target[site[1], site[0]]))
+
+    ink = c.hex_to_rgb(c.INK)
+    path_px = max(1, a // 5)
+    marks: dict[tuple[int, int], tuple[int, int, int]] = {
+        site: c.hex_to_rgb("#ffffff") for site in pic.exits}
+    if pic.entry is not None:
+        marks[pic.entry] = c.hex_to_rgb(c.ENTRY)
+    for k, (x, y) in enumerate(order):
         top = int(target[y, x])
         p = int(perm[y, x])
         # the +y face (lower left) is hidden below the +y neighbour's top, likewise for +x
@@ -108,4 +129,38 @@ def iso_image(pic: PictureInput, cell_px: int | None = None) -> Image.Image:
         key = "t" if top > p else "p"
         draw.polygon([pt(x, y, top), pt(x + 1, y, top), pt(x + 1, y + 1, top),
                       pt(x, y + 1, top)], fill=rgb[key][0], outline=edge)
+        for site_a, site_b in edges_after.get(k, ()):
+            _iso_arrow(draw, top_centre(site_a), top_centre(site_b), ink, path_px, a * 0.45)
+        if draws_path(pic, cell) and (x, y) in marks:
+            cx, cy = top_centre((x, y))
+            r = max(2.0, a * 0.22)
+            draw.ellipse((cx - r, cy - r / 2, cx + r, cy + r / 2), fill=marks[(x, y)],
+                         outline=ink)
     return image
+
+
+#: The structpath is drawn on the blocks' tops from this tile width up; smaller tiles show the
+#: blocks alone (the caller says so).
+PATH_MIN_CELL_PX = 8
+
+
+def draws_path(pic: PictureInput, cell_px: int) -> bool:
+    """Whether :func:`iso_image` draws the structpath of ``pic`` at ``cell_px``."""
+    return pic.is_structpath and bool(pic.edges) and cell_px >= PATH_MIN_CELL_PX
+
+
+def _iso_arrow(draw: ImageDraw.ImageDraw, start: tuple[float, float], end: tuple[float, float],
+               colour: tuple[int, int, int], width: int, head_px: float) -> None:
+    (x1, y1), (x2, y2) = start, end
+    length = math.hypot(x2 - x1, y2 - y1)
+    if length == 0:
+        return
+    ux, uy = (x2 - x1) / length, (y2 - y1) / length
+    # from a quarter of the way to three quarters: the arrows of a path do not touch
+    sx, sy = x1 + ux * length * 0.25, y1 + uy * length * 0.25
+    ex, ey = x2 - ux * length * 0.25, y2 - uy * length * 0.25
+    head = min(head_px, length * 0.4)
+    bx, by = ex - ux * head, ey - uy * head
+    draw.line([(sx, sy), (bx, by)], fill=colour, width=width)
+    draw.polygon([(ex, ey), (bx - uy * head / 2, by + ux * head / 2),
+                  (bx + uy * head / 2, by - ux * head / 2)], fill=colour)

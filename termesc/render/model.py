@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -44,8 +45,9 @@ class PictureInput:
     edges: tuple[Edge, ...]
     engine: str | None = None
 
-    @property
+    @cached_property
     def target(self) -> IntArray:
+        """Heights with the temporary blocks on top (computed once: drawing reads it per site)."""
         return self.heights + self.temporary
 
     @property
@@ -56,7 +58,7 @@ class PictureInput:
     def depth(self) -> int:
         return int(self.heights.shape[0])
 
-    @property
+    @cached_property
     def max_height(self) -> int:
         return int(self.target.max()) if self.target.size else 0
 
@@ -144,6 +146,23 @@ def _on_grid(site: Site, shape: tuple[int, ...], where: str) -> Site:
     return site
 
 
+def _edges_at_once(edges_raw: list[Any], shape: tuple[int, ...]) -> list[Edge] | None:
+    """Well-formed edges in one numpy pass (a million-edge structpath), or None to look closer."""
+    if not edges_raw:
+        return []
+    try:
+        arr = np.array(edges_raw)
+    except (ValueError, TypeError):
+        return None
+    if arr.dtype.kind not in "iu" or arr.shape != (len(edges_raw), 2, 2):
+        return None  # bools, floats, ragged or nested wrongly
+    xs, ys = arr[:, :, 0], arr[:, :, 1]
+    if (xs < 0).any() or (ys < 0).any() or (xs >= shape[1]).any() or (ys >= shape[0]).any():
+        return None
+    flat = arr.reshape(-1, 4).tolist()
+    return [((ax, ay), (bx, by)) for ax, ay, bx, by in flat]
+
+
 def _from_document(doc: dict[str, Any]) -> PictureInput:
     struct = doc.get("structure")
     if not isinstance(struct, dict):
@@ -166,13 +185,15 @@ def _from_document(doc: dict[str, Any]) -> PictureInput:
         raise _fail("exits and edges must be lists")
     exits = tuple(_on_grid(_site(e, f"exits[{i}]"), shape, f"exits[{i}]")
                   for i, e in enumerate(exits_raw))
-    edges: list[Edge] = []
-    for i, edge in enumerate(edges_raw):
-        if not isinstance(edge, list) or len(edge) != 2:
-            raise _fail(f"edges[{i}] must be a pair of sites", where=f"edges[{i}]")
-        a = _on_grid(_site(edge[0], f"edges[{i}][0]"), shape, f"edges[{i}][0]")
-        b = _on_grid(_site(edge[1], f"edges[{i}][1]"), shape, f"edges[{i}][1]")
-        edges.append((a, b))
+    edges = _edges_at_once(edges_raw, shape)
+    if edges is None:  # something is wrong: find what, edge by edge, to say where
+        edges = []
+        for i, edge in enumerate(edges_raw):
+            if not isinstance(edge, list) or len(edge) != 2:
+                raise _fail(f"edges[{i}] must be a pair of sites", where=f"edges[{i}]")
+            a = _on_grid(_site(edge[0], f"edges[{i}][0]"), shape, f"edges[{i}][0]")
+            b = _on_grid(_site(edge[1], f"edges[{i}][1]"), shape, f"edges[{i}][1]")
+            edges.append((a, b))
     compiler = doc.get("compiler")
     engine = compiler.get("engine") if isinstance(compiler, dict) else None
     name = struct.get("name")

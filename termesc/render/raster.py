@@ -8,14 +8,19 @@ from __future__ import annotations
 
 import io
 import math
+from collections.abc import Callable
 from functools import lru_cache
+from typing import Any
 
+import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from termesc.render.colours import hex_to_rgb
 from termesc.render.scene import Arrow, Circle, Hatch, Rect, Scene, Text
 
 Font = ImageFont.FreeTypeFont | ImageFont.ImageFont
+#: Items drawn between two calls of a progress callback.
+PROGRESS_EVERY = 20_000
 RGB = tuple[int, int, int]
 
 
@@ -67,12 +72,59 @@ def _arrow(draw: ImageDraw.ImageDraw, item: Arrow) -> None:
                   (bx + uy * half, by - ux * half)], fill=colour)
 
 
-def draw_scene(scene: Scene) -> Image.Image:
-    """An RGB image of ``scene``."""
+#: At least this many plain cells are drawn as one array instead of one rectangle each.
+CELL_LAYER_MIN = 256
+
+
+def _cell_layer(items: tuple[Any, ...]
+                ) -> tuple[set[int], Callable[[Image.Image], None]] | None:
+    """The plain site cells (no border, one size, on a grid) as one image: the positions of
+    the items it stands for, and how to paste it (in their place in the drawing order)."""
+    picked = [(k, item) for k, item in enumerate(items)
+              if isinstance(item, Rect) and item.cls == "site" and item.stroke is None]
+    if len(picked) < CELL_LAYER_MIN:
+        return None
+    size = picked[0][1].w
+    if size != int(size) or any(r.w != size or r.h != size for _, r in picked):
+        return None
+    cell = int(size)
+    xs = np.array([r.x for _, r in picked])
+    ys = np.array([r.y for _, r in picked])
+    x0, y0 = xs.min(), ys.min()
+    cols, rows = (xs - x0) / cell, (ys - y0) / cell
+    if x0 != int(x0) or y0 != int(y0) or (cols % 1).any() or (rows % 1).any():
+        return None
+    cols_i, rows_i = cols.astype(np.int64), rows.astype(np.int64)
+    grid = np.zeros((int(rows_i.max()) + 1, int(cols_i.max()) + 1, 3), dtype=np.uint8)
+    mask = np.zeros(grid.shape[:2], dtype=np.uint8)
+    grid[rows_i, cols_i] = [_rgb(str(r.fill)) for _, r in picked]
+    mask[rows_i, cols_i] = 255
+    big = Image.fromarray(np.repeat(np.repeat(grid, cell, axis=0), cell, axis=1), "RGB")
+    big_mask = Image.fromarray(np.repeat(np.repeat(mask, cell, axis=0), cell, axis=1), "L")
+
+    def paste(image: Image.Image) -> None:
+        image.paste(big, (int(x0), int(y0)), big_mask)
+
+    return {k for k, _ in picked}, paste
+
+
+def draw_scene(scene: Scene, progress: Callable[[int, int], None] | None = None
+               ) -> Image.Image:
+    """An RGB image of ``scene``; ``progress(done, total)`` every few thousand items."""
     image = Image.new("RGB", (scene.width_px, scene.height_px), _rgb(scene.background))
     draw = ImageDraw.Draw(image)
     anchors = {"start": "lm", "middle": "mm", "end": "rm"}
-    for item in scene.items:
+    total = len(scene.items)
+    layer = _cell_layer(scene.items)
+    in_layer, paste = layer if layer is not None else (set(), None)
+    first = min(in_layer) if in_layer else -1
+    for k, item in enumerate(scene.items):
+        if progress is not None and k % PROGRESS_EVERY == 0:
+            progress(k, total)
+        if k in in_layer:
+            if k == first and paste is not None:
+                paste(image)
+            continue
         if isinstance(item, Rect):
             box = (item.x, item.y, item.x + item.w - 1, item.y + item.h - 1)
             if item.fill is not None:
@@ -99,6 +151,8 @@ def draw_scene(scene: Scene) -> Image.Image:
                 else None
             draw.text((item.x, item.y), item.text, fill=_rgb(item.colour), font=f,
                       anchor=anchor)
+    if progress is not None:
+        progress(total, total)
     return image
 
 

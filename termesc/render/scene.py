@@ -17,6 +17,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
 
 from termesc.render import colours as c
 from termesc.render.model import PictureInput, Site
@@ -36,8 +39,9 @@ MAX_CELL_PX = 48
 LEGEND_FONT_PX = 13
 
 
-@dataclass(frozen=True)
-class Rect:
+# The items are named tuples: a big picture has a million of them, and a tuple is made several
+# times faster than a frozen dataclass.
+class Rect(NamedTuple):
     x: float
     y: float
     w: float
@@ -48,8 +52,7 @@ class Rect:
     cls: str = ""
 
 
-@dataclass(frozen=True)
-class Hatch:
+class Hatch(NamedTuple):
     """Diagonal lines over a rectangle (temporary blocks)."""
 
     x: float
@@ -61,8 +64,7 @@ class Hatch:
     cls: str = "temporary"
 
 
-@dataclass(frozen=True)
-class Arrow:
+class Arrow(NamedTuple):
     x1: float
     y1: float
     x2: float
@@ -73,8 +75,7 @@ class Arrow:
     cls: str = "edge"
 
 
-@dataclass(frozen=True)
-class Circle:
+class Circle(NamedTuple):
     cx: float
     cy: float
     r: float
@@ -84,8 +85,7 @@ class Circle:
     cls: str = ""
 
 
-@dataclass(frozen=True)
-class Text:
+class Text(NamedTuple):
     x: float
     y: float  # the vertical centre of the text
     text: str
@@ -124,9 +124,21 @@ def default_cell_px(width: int, depth: int) -> int:
     return max(MIN_CELL_PX, min(MAX_CELL_PX, by_area, by_side))
 
 
+def legend_scale(cell_px: int) -> float:
+    """How much bigger than its normal size the legend is drawn: cells larger than the default
+    ones (``--cell-px``) get captions in proportion.
+
+    >>> legend_scale(20), legend_scale(96)
+    (1.0, 2.0)
+    """
+    return max(1.0, cell_px / MAX_CELL_PX)
+
+
 def canvas_size(width: int, depth: int, cell_px: int) -> tuple[int, int]:
     """Pixel size of the top view of a ``width`` x ``depth`` grid at ``cell_px``."""
-    return (max((width + 2) * cell_px, MIN_WIDTH_PX), (depth + 2) * cell_px + LEGEND_PX)
+    scale = legend_scale(cell_px)
+    return (max((width + 2) * cell_px, round(MIN_WIDTH_PX * scale)),
+            (depth + 2) * cell_px + round(LEGEND_PX * scale))
 
 
 def text_width_px(text: str, size_px: float) -> float:
@@ -138,9 +150,18 @@ def _round(v: float) -> float:
     return round(v, 2)
 
 
+#: Below this cell size the edges are not drawn one by one (they would be a uniform texture):
+#: an overview of the flow takes their place, one arrow per tile of about FLOW_TILE_PX.
+ARROWS_MIN_CELL_PX = 5
+FLOW_TILE_PX = 36
+
+
 def top_scene(pic: PictureInput, cell_px: int | None = None,
               show_numbers: bool | None = None) -> Scene:
-    """Lay out the top view of ``pic``: cells, marks, arrows and legend."""
+    """Lay out the top view of ``pic``: cells, marks, arrows (or the flow) and legend.
+
+    Linear in the number of sites and edges: colours are computed once per height.
+    """
     cell = int(cell_px) if cell_px is not None else default_cell_px(pic.width, pic.depth)
     if cell < 1:
         raise ValueError("cell_px must be at least 1")
@@ -150,6 +171,10 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
     oy = cell
     max_h = pic.max_height
     target = pic.target
+    grid = target.tolist()
+    temp = pic.temporary.tolist()
+    # every shade the picture uses, once (a height's colour was computed per site and edge)
+    shade_of = {h: c.height_colour(h, max_h) for h in np.unique(target).tolist()}
     items: list[Item] = []
 
     def corner(site: Site) -> tuple[float, float]:
@@ -160,19 +185,15 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
 
     line_px = max(1.0, cell / 28)
     items.append(Rect(ox, oy, pic.width * cell, pic.depth * cell, c.GRID_EMPTY, cls="grid"))
-    for y in range(pic.depth):
-        for x in range(pic.width):
-            h = int(target[y, x])
-            if h > 0:
-                px, py = corner((x, y))
-                items.append(Rect(px, py, cell, cell, c.height_colour(h, max_h),
-                                  c.GRID_LINE if cell >= BORDERS_MIN_CELL_PX else None,
-                                  line_px, cls="site"))
-    temp_sites = [(x, y) for y in range(pic.depth) for x in range(pic.width)
-                  if pic.temporary[y, x] > 0]
-    for site in temp_sites:
-        px, py = corner(site)
-        items.append(Hatch(px, py, cell, cell, c.HATCH, max(3.0, round(cell / 5, 2))))
+    border = c.GRID_LINE if cell >= BORDERS_MIN_CELL_PX else None
+    ys, xs = np.nonzero(target > 0)
+    sites = list(zip(xs.tolist(), ys.tolist(), strict=True))
+    for x, y in sites:
+        items.append(Rect(ox + x * cell, oy + y * cell, cell, cell, shade_of[grid[y][x]], border,
+                          line_px, cls="site"))
+    hatch_px = max(3.0, round(cell / 5, 2))
+    for y, x in np.argwhere(pic.temporary > 0).tolist():
+        items.append(Hatch(ox + x * cell, oy + y * cell, cell, cell, c.HATCH, hatch_px))
 
     # split and merge frames (Fig. 6): green outside, blue inside when a site is both
     frame_px = max(1.5, cell / 9)
@@ -201,36 +222,26 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
     if numbers:
         size = max(6.0, round(cell * 0.40, 1))
         small = max(5.0, round(cell * 0.24, 1))
-        for y in range(pic.depth):
-            for x in range(pic.width):
-                h = int(target[y, x])
-                if h <= 0:
-                    continue
-                cx, cy = centre((x, y))
-                ink = c.text_colour(c.height_colour(h, max_h))
-                items.append(Text(cx, cy, str(h), size, ink, cls="num"))
-                t = int(pic.temporary[y, x])
-                if t > 0 and cell >= 24:
-                    px, py = corner((x, y))
-                    items.append(Text(_round(px + cell - 2 * line_px), _round(py + small * 0.7),
-                                      f"t{t}", small, ink, anchor="end", cls="temp-count"))
+        ink_of = {h: c.text_colour(colour) for h, colour in shade_of.items()}
+        for x, y in sites:
+            h = grid[y][x]
+            cx, cy = centre((x, y))
+            items.append(Text(cx, cy, str(h), size, ink_of[h], cls="num"))
+            t = temp[y][x]
+            if t > 0 and cell >= 24:
+                px, py = corner((x, y))
+                items.append(Text(_round(px + cell - 2 * line_px), _round(py + small * 0.7),
+                                  f"t{t}", small, ink_of[h], anchor="end", cls="temp-count"))
 
-    # arrows: short ones across the cell border when numbers sit in the middle
-    reach = 0.28 if numbers else 0.12
-    arrow_px = max(1.0, round(cell / 16, 2))
-    head_px = max(2.5, round(cell * (0.20 if numbers else 0.32), 2))
-    for a, b in pic.edges:
-        ax, ay = centre(a)
-        bx, by = centre(b)
-        dx, dy = bx - ax, by - ay
-        items.append(Arrow(_round(ax + dx * reach), _round(ay + dy * reach),
-                           _round(bx - dx * reach), _round(by - dy * reach),
-                           _arrow_colour(pic, a, b, quiet=cell < BORDERS_MIN_CELL_PX),
-                           arrow_px, head_px))
+    if cell >= ARROWS_MIN_CELL_PX:
+        items.extend(_edge_arrows(pic, grid, shade_of, cell, numbers, centre))
+    else:
+        items.extend(_flow_overview(pic, cell, ox, oy))
 
     outside = pic.outside()
     ground_px = max(1.5, round(cell / 10, 2))
     ground_head = max(3.0, round(cell * 0.28, 2))
+    mark_r = max(1.5, cell * 0.11, 3.0 if cell < ARROWS_MIN_CELL_PX else 0.0)
     entry_side = None
     if pic.entry is not None:
         ex, ey = centre(pic.entry)
@@ -240,9 +251,8 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
                                _round(ex + d[0] * cell * 0.3), _round(ey + d[1] * cell * 0.3),
                                c.ENTRY, ground_px, ground_head, cls="entry"))
         px, py = corner(pic.entry)
-        r = max(1.5, cell * 0.11)
-        items.append(Circle(_round(px + r + 2 * line_px), _round(py + r + 2 * line_px),
-                            _round(r), c.ENTRY, cls="entry-marker"))
+        items.append(Circle(_round(px + mark_r + 2 * line_px), _round(py + mark_r + 2 * line_px),
+                            _round(mark_r), c.ENTRY, cls="entry-marker"))
     for site in pic.exits:
         ex, ey = centre(site)
         d = pic.ground_direction(site, outside,
@@ -252,25 +262,74 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
                                _round(ex + d[0] * cell * 0.95), _round(ey + d[1] * cell * 0.95),
                                c.EXIT, ground_px, ground_head, cls="exit"))
         px, py = corner(site)
-        r = max(1.5, cell * 0.11)
-        items.append(Circle(_round(px + cell - r - 2 * line_px), _round(py + r + 2 * line_px),
-                            _round(r), "#ffffff", c.EXIT, max(1.0, r / 2.5), cls="exit-marker"))
+        items.append(Circle(_round(px + cell - mark_r - 2 * line_px),
+                            _round(py + mark_r + 2 * line_px), _round(mark_r), "#ffffff",
+                            c.EXIT, max(1.0, mark_r / 2.5), cls="exit-marker"))
 
-    items.extend(_legend(pic, width_px, (pic.depth + 2) * cell, splits, merges))
+    items.extend(_legend(pic, width_px, (pic.depth + 2) * cell, splits, merges,
+                         legend_scale(cell), flow=cell < ARROWS_MIN_CELL_PX and bool(pic.edges)))
     return Scene(width_px, height_px, c.BACKGROUND, tuple(items))
 
 
-def _arrow_colour(pic: PictureInput, a: Site, b: Site, quiet: bool = False) -> str:
+def _edge_arrows(pic: PictureInput, grid: list[list[int]], shade_of: dict[int, str], cell: int,
+                 numbers: bool, centre: Any) -> list[Item]:
+    """One arrow per edge: short ones across the cell border when numbers sit in the middle."""
+    reach = 0.28 if numbers else 0.12
+    arrow_px = max(1.0, round(cell / 16, 2))
+    head_px = max(2.5, round(cell * (0.20 if numbers else 0.32), 2))
+    quiet = cell < BORDERS_MIN_CELL_PX
+    colour_of: dict[tuple[int, int], str] = {}
+    out: list[Item] = []
+    for a, b in pic.edges:
+        key = (grid[a[1]][a[0]], grid[b[1]][b[0]])
+        colour = colour_of.get(key)
+        if colour is None:
+            colour = colour_of[key] = _arrow_colour(shade_of, *key, quiet=quiet)
+        ax, ay = centre(a)
+        bx, by = centre(b)
+        dx, dy = bx - ax, by - ay
+        out.append(Arrow(_round(ax + dx * reach), _round(ay + dy * reach),
+                         _round(bx - dx * reach), _round(by - dy * reach), colour, arrow_px,
+                         head_px))
+    return out
+
+
+def _flow_overview(pic: PictureInput, cell: int, ox: int, oy: int) -> list[Item]:
+    """Cells too small for one arrow per edge: one arrow per tile of cells, along the sum of
+    the tile's edges (where the robots' routes go, on the whole), class ``flow``."""
+    if not pic.edges:
+        return []
+    tile = max(1, math.ceil(FLOW_TILE_PX / cell))
+    edges = np.asarray(pic.edges, dtype=np.int64).reshape(-1, 4)  # ax, ay, bx, by
+    tiles_x, tiles_y = -(-pic.width // tile), -(-pic.depth // tile)
+    index = (edges[:, 1] // tile) * tiles_x + edges[:, 0] // tile
+    flow_x = np.bincount(index, weights=edges[:, 2] - edges[:, 0], minlength=tiles_x * tiles_y)
+    flow_y = np.bincount(index, weights=edges[:, 3] - edges[:, 1], minlength=tiles_x * tiles_y)
+    span_px = tile * cell
+    length = 0.62 * span_px
+    out: list[Item] = []
+    for k in np.flatnonzero(np.hypot(flow_x, flow_y) > 0).tolist():
+        tx, ty = k % tiles_x, k // tiles_x
+        # the tile's centre, inside the grid for the last, partial tiles
+        cx = ox + (tx * tile + min(tile, pic.width - tx * tile) / 2) * cell
+        cy = oy + (ty * tile + min(tile, pic.depth - ty * tile) / 2) * cell
+        norm = math.hypot(flow_x[k], flow_y[k])
+        ux, uy = flow_x[k] / norm, flow_y[k] / norm
+        out.append(Arrow(_round(cx - ux * length / 2), _round(cy - uy * length / 2),
+                         _round(cx + ux * length / 2), _round(cy + uy * length / 2), c.INK,
+                         max(1.5, span_px / 18), max(5.0, span_px / 4), cls="flow"))
+    return out
+
+
+def _arrow_colour(shade_of: dict[int, str], ta: int, tb: int, quiet: bool = False) -> str:
     """Black over light cells, white over dark ones (the arrow crosses both).
 
     ``quiet`` (small cells, where arrows cover much of each cell): a darker or lighter tone of
     the cell's own colour instead, so the heights still read under a dense field of arrows.
     """
-    shade = [c.luminance(c.height_colour(int(pic.target[y, x]), pic.max_height))
-             for x, y in (a, b)]
-    light = sum(shade) / 2 > 0.45
+    light = (c.luminance(shade_of[ta]) + c.luminance(shade_of[tb])) / 2 > 0.45
     if quiet:
-        own = c.height_colour(int(pic.target[a[1], a[0]]), pic.max_height)
+        own = shade_of[ta]
         return c.shade(own, 0.45) if light else c.shade(own, 1.55)
     return c.INK if light else "#ffffff"
 
@@ -281,10 +340,17 @@ def _count(n: int, noun: str) -> str:
 
 
 def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[Site],
-            merges: frozenset[Site]) -> list[Item]:
-    """Three lines: a title, the height scale, and a key to the marks."""
-    font = LEGEND_FONT_PX
-    left = 8.0
+            merges: frozenset[Site], scale: float = 1.0, flow: bool = False) -> list[Item]:
+    """Three lines: a title, the height scale, and a key to the marks (``scale`` times the
+    normal size)."""
+    k = scale
+
+    def px(v: float) -> float:
+        # whole pixels, so that the key's marks sit on the pixel grid as at the normal size
+        return float(round(v * k)) if k != 1.0 else v
+
+    font = px(LEGEND_FONT_PX)
+    left = px(8.0)
     items: list[Item] = []
     sites = int((pic.target > 0).sum())
     title = f"{pic.name}: "
@@ -294,22 +360,22 @@ def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[S
     max_chars = int((width_px - 2 * left) / (0.52 * font))
     if len(title) > max_chars:
         title = title[: max(0, max_chars - 1)] + "~"
-    items.append(Text(left, top_px + 10, title, font, c.INK, anchor="start", cls="legend"))
+    items.append(Text(left, top_px + px(10), title, font, c.INK, anchor="start", cls="legend"))
 
     # height scale: one swatch per height, labels below where they do not crowd
-    row_y = top_px + 20
+    row_y = top_px + px(20)
     label = "height"
-    items.append(Text(left, row_y + 10, label, font, c.INK, anchor="start", cls="legend"))
-    x0 = left + text_width_px(label, font) + 8
+    items.append(Text(left, row_y + px(10), label, font, c.INK, anchor="start", cls="legend"))
+    x0 = left + text_width_px(label, font) + px(8)
     max_h = max(pic.max_height, 1)
-    room = width_px - x0 - 12
+    room = width_px - x0 - px(12)
     # one swatch per height while each gets 2 px; beyond that, evenly spaced heights from 1 to
     # the top (a tall structure's scale must still end at its top height, inside the picture)
     n = max(2, min(max_h, int(room // 2))) if max_h > 1 else 1
     shown = [1 + round(i * (max_h - 1) / (n - 1)) for i in range(n)] if n > 1 else [1]
-    swatch = min(18.0, room / n)
+    swatch = min(px(18.0), room / n)
     label_every = 1
-    while label_every * swatch < text_width_px(str(max_h), font - 2) + 5:
+    while label_every * swatch < text_width_px(str(max_h), font - px(2)) + px(5):
         label_every += 1
     labelled = set(range(0, n, label_every))
     if n - 1 not in labelled:
@@ -318,14 +384,14 @@ def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[S
         labelled.add(n - 1)
     for i, h in enumerate(shown):
         sx = x0 + i * swatch
-        items.append(Rect(_round(sx), row_y, _round(swatch), 12, c.height_colour(h, max_h),
+        items.append(Rect(_round(sx), row_y, _round(swatch), px(12), c.height_colour(h, max_h),
                           cls="legend-swatch"))
         if i in labelled:
-            items.append(Text(_round(sx + swatch / 2), row_y + 20, str(h), font - 2, c.INK,
-                              cls="legend"))
+            items.append(Text(_round(sx + swatch / 2), row_y + px(20), str(h), font - px(2),
+                              c.INK, cls="legend"))
 
     # key to the marks present in this picture
-    key_y = top_px + 62
+    key_y = top_px + px(62)
     x = left
     keys: list[tuple[str, str]] = []
     if pic.entry is not None:
@@ -339,17 +405,24 @@ def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[S
     temp_count = int(pic.temporary.sum())
     if temp_count:
         keys.append(("temporary", f"temporary ({temp_count})"))
+    if flow:
+        keys.append(("flow", "flow (cells too small for one arrow per edge)"))
     for kind, text in keys:
         if kind == "entry":
-            items.append(Circle(x + 6, key_y, 4, c.ENTRY, cls="legend"))
+            items.append(Circle(x + px(6), key_y, px(4), c.ENTRY, cls="legend"))
         elif kind == "exit":
-            items.append(Circle(x + 6, key_y, 4, "#ffffff", c.EXIT, 1.5, cls="legend"))
+            items.append(Circle(x + px(6), key_y, px(4), "#ffffff", c.EXIT, px(1.5),
+                                cls="legend"))
         elif kind in ("split", "merge"):
-            items.append(Rect(x + 1, key_y - 5, 10, 10, None,
-                              c.SPLIT if kind == "split" else c.MERGE, 2.5, cls="legend"))
+            items.append(Rect(x + px(1), key_y - px(5), px(10), px(10), None,
+                              c.SPLIT if kind == "split" else c.MERGE, px(2.5), cls="legend"))
+        elif kind == "flow":
+            items.append(Arrow(x, key_y, x + px(12), key_y, c.INK, px(1.5), px(5),
+                               cls="legend"))
         else:
-            items.append(Rect(x, key_y - 6, 12, 12, c.GRID_EMPTY, c.GRID_LINE, 1, cls="legend"))
-            items.append(Hatch(x, key_y - 6, 12, 12, c.HATCH, 3.0, cls="legend"))
-        items.append(Text(x + 16, key_y, text, font, c.INK, anchor="start", cls="legend"))
-        x += 16 + text_width_px(text, font) + 12
+            items.append(Rect(x, key_y - px(6), px(12), px(12), c.GRID_EMPTY, c.GRID_LINE, px(1),
+                              cls="legend"))
+            items.append(Hatch(x, key_y - px(6), px(12), px(12), c.HATCH, px(3.0), cls="legend"))
+        items.append(Text(x + px(16), key_y, text, font, c.INK, anchor="start", cls="legend"))
+        x += px(16) + text_width_px(text, font) + px(12)
     return items

@@ -11,9 +11,13 @@ Each item becomes one element with its ``class``: every structpath edge is exact
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from xml.sax.saxutils import escape, quoteattr
 
 from termesc.render.scene import Arrow, Circle, Hatch, Item, Rect, Scene, Text
+
+#: Items written between two calls of a progress callback.
+PROGRESS_EVERY = 20_000
 
 
 def _num(v: float) -> str:
@@ -93,8 +97,10 @@ def _element(item: Item) -> str:
             f'{escape(item.text)}</text>')
 
 
-def scene_svg(scene: Scene, title: str | None = None) -> str:
-    """The whole SVG document for ``scene`` (deterministic text)."""
+def scene_svg(scene: Scene, title: str | None = None,
+              progress: Callable[[int, int], None] | None = None) -> str:
+    """The whole SVG document for ``scene`` (deterministic text); ``progress(done, total)``
+    every few thousand items."""
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{scene.width_px}" '
@@ -109,6 +115,12 @@ def scene_svg(scene: Scene, title: str | None = None) -> str:
         lines.extend(defs)
         lines.append("</defs>")
     lines.append(f'<rect width="100%" height="100%" fill={quoteattr(scene.background)}/>')
-    lines.extend(_element(item) for item in scene.items)
+    total = len(scene.items)
+    for k, item in enumerate(scene.items):
+        if progress is not None and k % PROGRESS_EVERY == 0:
+            progress(k, total)
+        lines.append(_element(item))
+    if progress is not None:
+        progress(total, total)
     lines.append("</svg>")
     return "\n".join(lines) + "\n"
