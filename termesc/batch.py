@@ -394,7 +394,8 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
               on_plan: Callable[[int, int], None] | None = None,
               on_result: Callable[[Entry], None] | None = None,
               job_function: JobFunction = run_job,
-              connect_timeout_s: float = CONNECT_TIMEOUT_S) -> BatchResult:
+              connect_timeout_s: float = CONNECT_TIMEOUT_S,
+              worker_memory: str | None = None) -> BatchResult:
     """Compile every design under ``in_dir`` into ``out_dir``; see the module docstring.
 
     ``on_plan(to_compile, up_to_date)`` is called once before work starts and ``on_result`` after
@@ -438,7 +439,7 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
     journal = Journal(out_dir)
     remove_stale_outputs(out_dir, old, {job.rel_path for job in all_jobs})
     pool = make_executor(executor, jobs, scheduler, job_function,
-                         connect_timeout_s) if todo else None
+                         connect_timeout_s, worker_memory) if todo else None
     last_write = time.monotonic()
     finished = False
     try:

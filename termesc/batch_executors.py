@@ -126,13 +126,17 @@ class LocalExecutor:
 
 #: Seconds to wait for a Dask scheduler before giving up (a refused port fails at once).
 CONNECT_TIMEOUT_S = 10.0
+#: How often the local cluster reruns a design whose worker died on it before giving it up: a
+#: worker killed by accident gets its design back once; one that dies twice is the design's.
+ALLOWED_FAILURES = 1
 
 
 class DaskExecutor:
     """A dask.distributed client: on ``scheduler`` if given, else on a loopback LocalCluster."""
 
     def __init__(self, jobs: int, scheduler: str | None, job_function: JobFunction,
-                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S,
+                 worker_memory: str | None = None) -> None:
         import importlib
 
         self._function = job_function
@@ -152,9 +156,16 @@ class DaskExecutor:
             else:
                 import logging
 
-                self._cluster = distributed.LocalCluster(
-                    n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address=None, silence_logs=logging.ERROR)
+                import dask
+
+                # the nanny ends a worker past its memory limit; the scheduler then gives the
+                # design to another worker, and gives it up after ALLOWED_FAILURES retries
+                with dask.config.set({"distributed.scheduler.allowed-failures":
+                                      ALLOWED_FAILURES}):
+                    self._cluster = distributed.LocalCluster(
+                        n_workers=jobs, threads_per_worker=1, processes=True,
+                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+                        memory_limit=worker_memory or "auto")
                 self._client = distributed.Client(self._cluster)
         except (OSError, TimeoutError) as exc:
             self.close()
@@ -174,7 +185,7 @@ class DaskExecutor:
             try:
                 result: JobResult = future.result()
             except Exception as exc:  # a worker died on it again and again (KilledWorker)
-                result = _lost(by_key[future.key], f"{type(exc).__name__} on the cluster")
+                result = _lost(by_key[future.key], _cluster_failure(exc))
             yield result
 
     def stop(self) -> None:
@@ -192,15 +203,26 @@ class DaskExecutor:
                 self._cluster.close()
 
 
+def _cluster_failure(exc: BaseException) -> str:
+    """Why the cluster gave a design up, in words for the manifest."""
+    if type(exc).__name__ == "KilledWorker":
+        return ("the Dask worker running it died each time it was tried (past its memory "
+                "limit, killed, or a crash)")
+    return f"{type(exc).__name__} on the cluster"
+
+
 def make_executor(name: str, jobs: int, scheduler: str | None, job_function: JobFunction,
-                  connect_timeout_s: float = CONNECT_TIMEOUT_S) -> LocalExecutor | DaskExecutor:
+                  connect_timeout_s: float = CONNECT_TIMEOUT_S,
+                  worker_memory: str | None = None) -> LocalExecutor | DaskExecutor:
     """The executor named ``name``; ``job_function`` is the per-design function it runs."""
     if name == "local":
         if scheduler:
             raise UsageError("E503", "--scheduler needs --executor dask")
+        if worker_memory:
+            raise UsageError("E503", "--worker-memory needs --executor dask")
         return LocalExecutor(jobs, job_function)
     if name == "dask":
         if not connect_timeout_s > 0:
             raise UsageError("E503", "--connect-timeout must be a positive number of seconds")
-        return DaskExecutor(jobs, scheduler, job_function, connect_timeout_s)
+        return DaskExecutor(jobs, scheduler, job_function, connect_timeout_s, worker_memory)
     raise UsageError("E503", f"unknown executor {name!r}: choose local or dask")

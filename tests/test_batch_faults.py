@@ -96,3 +96,51 @@ def test_a_line_cut_short_by_a_kill_is_ignored(tmp_path: Path,
     (out / "manifest.json").unlink()
     (out / batch.JOURNAL_NAME).write_text(json.dumps(first) + "\n" + json.dumps(first)[:40])
     assert list(read_manifest(out)) == [first["path"]]
+
+
+# -- 22. faults at scale: a worker killed mid-run, a design past its worker's memory ------------
+def faulty_job(job: Job) -> JobResult:
+    """``run_job``, except that ``hog.hmap`` eats memory until its worker is ended, and
+    ``victim.hmap`` kills its worker the first time it runs (a machine lost mid-run)."""
+    import time
+
+    if job.rel_path == "hog.hmap":
+        hoard = []
+        for _ in range(200):  # up to 4 GB, far past the limit, in steps the nanny sees
+            hoard.append(b"x" * 20_000_000)
+            time.sleep(0.02)
+    marker = Path(job.data.decode().split("#", 1)[-1].strip() or "/nonexistent")
+    if job.rel_path == "victim.hmap" and not marker.exists():
+        marker.write_text("killed once")
+        os.kill(os.getpid(), signal.SIGKILL)
+    return run_job(job)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_a_dask_run_survives_a_killed_worker_and_a_design_past_its_memory(
+        tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    src = _tree(tmp_path / "in", 6)
+    (src / "hog.hmap").write_text("1 1 1\n")
+    marker = tmp_path / "victim-was-killed"
+    (src / "victim.hmap").write_text(f"1 1 1 1\n# {marker}\n")
+    out = tmp_path / "out"
+    first = run_batch(src, out, BatchOptions(time_limit_s=30), jobs=3, executor="dask",
+                      job_function=faulty_job, worker_memory="400MB")
+    assert marker.exists()  # the victim's worker was killed once, and the victim redone
+    manifest = json.loads((out / "manifest.json").read_text())
+    entries = {e["path"]: e for e in manifest["inputs"]}
+    assert len(manifest["inputs"]) == len(entries) == 8  # each design recorded exactly once
+    assert entries["hog.hmap"]["status"] == "error"
+    assert "died each time it was tried (past its memory limit" in entries["hog.hmap"]["reason"]
+    assert {p: e["status"] for p, e in entries.items() if p != "hog.hmap"} == \
+        dict.fromkeys(sorted(set(entries) - {"hog.hmap"}), "found")
+    assert first.exit_code == 70
+    # a rerun completes only what is missing: the design that failed, nothing else
+    again = run_batch(src, out, BatchOptions(time_limit_s=30), jobs=2, executor="dask",
+                      job_function=faulty_job, worker_memory="400MB")
+    assert again.compiled == ["hog.hmap"] and len(again.up_to_date) == 7

@@ -248,13 +248,17 @@ def _make_parent(path: Path) -> None:
 @click.option("--connect-timeout", "connect_timeout_s", type=float,
               default=CONNECT_TIMEOUT_S, show_default=True,
               help="Seconds to wait for the Dask scheduler before giving up (E505).")
+@click.option("--worker-memory", default=None, metavar="SIZE",
+              help="Memory limit of each worker of the local Dask cluster (e.g. 2GB; default: "
+                   "the machine's memory shared out). A design past it is given up, the "
+                   "others go on.")
 @click.option("--json", "as_json", is_flag=True,
               help="Print one JSON document (the outcome of each design) instead of a table.")
 @common_options
 @report_errors
 def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s: float,
           render_format: str | None, force: bool, executor: str, scheduler: str | None,
-          connect_timeout_s: float, as_json: bool) -> None:
+          connect_timeout_s: float, worker_memory: str | None, as_json: bool) -> None:
     """Compile every design under IN_DIR into structpaths, in parallel.
 
     Writes OUT_DIR/<path>.structpath.json for each, and OUT_DIR/manifest.json. Up-to-date
@@ -288,7 +292,8 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
             result = run_batch(in_dir, out_dir, options, jobs=n_jobs, force=force,
                                executor=executor, scheduler=scheduler,
                                on_plan=progress.start, on_result=progress.advance,
-                               connect_timeout_s=connect_timeout_s)
+                               connect_timeout_s=connect_timeout_s,
+                               worker_memory=worker_memory)
     except BatchInterrupted as stop:
         _summary(stop.result, as_json)
         not_run = stop.result.not_run
