@@ -17,14 +17,16 @@ from __future__ import annotations
 
 import itertools
 import json
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from termesc.structure import Site, Structure
 
 FORMAT = "termesc.structpath"
+#: The version written when a document uses nothing newer; 1.1 adds split probabilities.
 FORMAT_VERSION = "1.0"
+FORMAT_VERSION_PROBABILITIES = "1.1"
 
 Edge = tuple[Site, Site]
 
@@ -60,6 +62,9 @@ class Structpath:
     edges: tuple[Edge, ...]
     path: tuple[Site, ...] | None = None
     compiler: CompilerInfo | None = None
+    #: The chance robots take each edge, aligned with ``edges`` (1.0 where a site has one
+    #: successor; format 1.1); None: every split uniform.
+    probabilities: tuple[float, ...] | None = None
 
     @classmethod
     def from_path(
@@ -85,6 +90,34 @@ class Structpath:
         exits = tuple(s for s in structure.sites if s not in has_succ)
         return cls(structure, "graph", entry, exits, tuple(edge_list), None, compiler)
 
+    def with_probabilities(self, weights: Mapping[Site, Sequence[tuple[Site, float]]]
+                           ) -> Structpath:
+        """This structpath with split probabilities: ``weights[site]`` lists each successor of a
+        split with a positive weight (normalised here). Splits left out stay uniform.
+
+        >>> from termesc.structure import Structure
+        >>> s = Structure.from_rows([[1, 1], [1, 1]])
+        >>> sp = Structpath.from_edges(s, (0, 0), [((0, 0), (1, 0)), ((0, 0), (0, 1)),
+        ...                                        ((1, 0), (1, 1)), ((0, 1), (1, 1))])
+        >>> sp.with_probabilities({(0, 0): [((1, 0), 3.0), ((0, 1), 1.0)]}).probabilities
+        (0.75, 0.25, 1.0, 1.0)
+        """
+        succ = self.successors()
+        for site, options in weights.items():
+            if len(succ.get(site, [])) >= 2 and sorted(b for b, _ in options) != sorted(
+                    succ[site]):
+                raise ValueError(f"weights at {site} do not name its successors {succ[site]}")
+            if not all(w > 0 for _, w in options):
+                raise ValueError(f"weights at {site} must be positive")
+        share: dict[Edge, float] = {}
+        for site, options in weights.items():
+            total = float(sum(w for _, w in options))
+            share.update(((site, b), float(w) / total) for b, w in options)
+        chances = tuple(share.get((a, b), 1.0 / len(succ[a])) if len(succ[a]) > 1 else 1.0
+                        for a, b in self.edges)
+        has_split = any(len(v) > 1 for v in succ.values())
+        return replace(self, probabilities=chances if has_split else None)
+
     def successors(self) -> dict[Site, list[Site]]:
         succ: dict[Site, list[Site]] = {s: [] for s in self.structure.sites}
         for a, b in self.edges:
@@ -103,7 +136,8 @@ class Structpath:
             struct_doc["temporary"] = s.temporary.tolist()
         doc: dict[str, Any] = {
             "format": FORMAT,
-            "format_version": FORMAT_VERSION,
+            "format_version": (FORMAT_VERSION if self.probabilities is None
+                               else FORMAT_VERSION_PROBABILITIES),
             "structure": struct_doc,
             "kind": self.kind,
             "entry": list(self.entry),
@@ -113,6 +147,8 @@ class Structpath:
             doc["edges"] = [[list(a), list(b)] for a, b in self.edges]
         if self.path is not None:
             doc["path"] = [list(p) for p in self.path] if include_edges else []
+        if self.probabilities is not None:
+            doc["probabilities"] = list(self.probabilities) if include_edges else []
         if self.compiler is not None:
             doc["compiler"] = self.compiler.to_json(include_time=include_time)
         return doc
@@ -164,6 +200,19 @@ def _site_lines(sites: Sequence[Site]) -> str:
     return "[\n" + ",\n".join(f"    [{x}, {y}]" for x, y in sites) + "\n  ]"
 
 
+#: Chances per line of the written file, and their significant digits (the reader accepts
+#: sums within 1e-6 of 1, far more than nine digits' rounding can move them).
+CHANCES_PER_LINE = 16
+CHANCE_DIGITS = 9
+
+
+def _chance_lines(chances: Sequence[float]) -> str:
+    text = [f"{p:.{CHANCE_DIGITS}g}" for p in chances]
+    rows = [", ".join(text[i:i + CHANCES_PER_LINE])
+            for i in range(0, len(text), CHANCES_PER_LINE)]
+    return "[\n" + ",\n".join(f"    {row}" for row in rows) + "\n  ]" if rows else "[]"
+
+
 def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
     """Deterministic JSON text for ``structpath`` (same input, same bytes).
 
@@ -179,6 +228,8 @@ def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
             parts.append(f'  "edges": {_edge_lines(structpath.edges)}')
         elif key == "path" and structpath.path is not None:
             parts.append(f'  "path": {_site_lines(structpath.path)}')
+        elif key == "probabilities" and structpath.probabilities is not None:
+            parts.append(f'  "probabilities": {_chance_lines(structpath.probabilities)}')
         else:
             parts.append(f"  {json.dumps(key)}: {_encode(value, '  ')}")
     return "{\n" + ",\n".join(parts) + "\n}\n"

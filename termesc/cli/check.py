@@ -16,8 +16,10 @@ import click
 
 from termesc.batch_executors import CONNECT_TIMEOUT_S
 from termesc.cli import common_options, note, report_errors, verbosity
+from termesc.cli.reading import reader_options
 from termesc.cli.streams import STDIN_NAME, is_stdio, one_stdout, read_stdin, write_output
 from termesc.errors import EXIT_INPUT, InputError, UsageError
+from termesc.formats.options import ReadOptions
 
 MODES = ("auto", "path", "graph")
 #: Exit code of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it).
@@ -79,9 +81,10 @@ def _design_line(o: Any) -> str:
                    "or file name); may be repeated.")
 @common_options
 @report_errors
+@reader_options
 def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: Path | None,
           sarif_path: Path | None, github: bool, as_json: bool,
-          patterns: tuple[str, ...]) -> None:
+          patterns: tuple[str, ...], reading: ReadOptions) -> None:
     """Check that every design in PATHS is buildable (for CI).
 
     PATHS are files, or folders searched recursively; - reads one design from standard input.
@@ -146,7 +149,7 @@ def check(paths: tuple[Path, ...], mode: str, time_limit_s: float, junit_path: P
         if not designs:
             raise InputError("E003", "no design files found (no reader recognises any file "
                              "here)", path=", ".join(p.as_posix() for p in paths))
-        settings = CheckSettings(mode=mode, time_limit_s=time_limit_s)
+        settings = CheckSettings(mode=mode, time_limit_s=time_limit_s, reading=reading)
         outcomes = []
         interrupted = False
         try:
@@ -256,9 +259,11 @@ def _make_parent(path: Path) -> None:
               help="Print one JSON document (the outcome of each design) instead of a table.")
 @common_options
 @report_errors
+@reader_options
 def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s: float,
           render_format: str | None, force: bool, executor: str, scheduler: str | None,
-          connect_timeout_s: float, worker_memory: str | None, as_json: bool) -> None:
+          connect_timeout_s: float, worker_memory: str | None, as_json: bool,
+          reading: ReadOptions) -> None:
     """Compile every design under IN_DIR into structpaths, in parallel.
 
     Writes OUT_DIR/<path>.structpath.json for each, and OUT_DIR/manifest.json. Up-to-date
@@ -285,7 +290,8 @@ def batch(in_dir: Path, out_dir: Path, jobs: int | None, mode: str, time_limit_s
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError("E005", "is a file: the output must be a folder", path=str(out_dir))
     n_jobs = jobs if jobs is not None else (os.cpu_count() or 1)
-    options = BatchOptions(mode=mode, time_limit_s=time_limit_s, render=render_format)
+    options = BatchOptions(mode=mode, time_limit_s=time_limit_s, render=render_format,
+                           reading=reading)
     progress = _Progress()
     try:
         with _signals_as_cancel(), progress:

@@ -11,6 +11,7 @@ from pathlib import Path
 import click
 
 from termesc.cli import common_options, note, report_errors
+from termesc.cli.reading import ignored_note, reader_options
 from termesc.cli.streams import (
     STDIN_NAME,
     STDOUT_NAME,
@@ -20,7 +21,8 @@ from termesc.cli.streams import (
     write_output,
 )
 from termesc.errors import InputError, TermescError, UsageError
-from termesc.formats import FORMAT_NAMES, WRITABLE, detect_bytes, load_bytes
+from termesc.formats import FORMAT_NAMES, WRITABLE, Loaded, load_bytes, read_bytes
+from termesc.formats.options import DEFAULTS, ReadOptions
 from termesc.structure import Structure
 
 FORMAT_CHOICE = click.Choice(FORMAT_NAMES, case_sensitive=False)
@@ -41,11 +43,14 @@ def json_errors(as_json: bool) -> Iterator[None]:
         raise
 
 
-def info_record(structure: Structure, fmt: str) -> dict[str, object]:
-    """The facts ``info --json`` prints: :meth:`Structure.summary` plus format and counts."""
+def info_record(structure: Structure, fmt: str,
+                reading: dict[str, object] | None = None) -> dict[str, object]:
+    """The facts ``info --json`` prints: :meth:`Structure.summary` plus format and counts, and
+    how the file was read (``reading``: pitch, up axis, bodies... for meshes and voxel files)."""
     record = {"format": fmt, **structure.summary()}
     record["description"] = structure.description
     record["entry_candidate_count"] = len(structure.entry_candidates)
+    record["reading"] = reading or {}
     return record
 
 
@@ -74,19 +79,37 @@ def _text(record: dict[str, object]) -> str:
         f"entry candidates: {record['entry_candidate_count']} {shown}{more}".rstrip(),
         f"fixed entry:      {'none' if entry is None else tuple(entry)}",  # type: ignore[arg-type]
     ]
+    reading = record.get("reading")
+    if isinstance(reading, dict) and reading:
+        lines.append("read as:")
+        lines += [f"  {key.replace('_', ' ')}: {_value(value)}" for key, value in reading.items()]
     return "\n".join(lines)
 
 
-def read_structure(file: str, fmt: str | None, what: str = "FILE") -> tuple[Structure, str]:
-    """The structure in ``file`` (``-``: standard input) and the name of its format."""
+def _value(value: object) -> str:
+    if isinstance(value, list):
+        return ", ".join(_value(v) for v in value)
+    if isinstance(value, dict):
+        return "; ".join(f"{k} {_value(v)}" for k, v in value.items())
+    return "none" if value is None else str(value)
+
+
+def read_structure(file: str, fmt: str | None, reading: ReadOptions = DEFAULTS,
+                   what: str = "FILE") -> Loaded:
+    """The structure in ``file`` (``-``: standard input), its format and how it was read.
+
+    Reader options the format does not use are noted on stderr.
+    """
     data = read_input(file, what)
-    source = shown(file)
-    found = fmt.lower() if fmt else detect_bytes(data, source)
-    structure = load_bytes(data, source, format=found)
-    if is_stdio(file) and structure.name == STDIN_NAME:
+    loaded = read_bytes(data, shown(file), format=fmt.lower() if fmt else None,
+                        options=reading)
+    if is_stdio(file) and loaded.structure.name == STDIN_NAME:
         # no name in the content: not the file stem "<stdin>"
-        structure = replace(structure, name="stdin")
-    return structure, found
+        loaded = replace(loaded, structure=replace(loaded.structure, name="stdin"))
+    ignored = ignored_note(shown(file), loaded.format, loaded.ignored)
+    if ignored:
+        note(ignored)
+    return loaded
 
 
 @click.command()
@@ -96,7 +119,8 @@ def read_structure(file: str, fmt: str | None, what: str = "FILE") -> tuple[Stru
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
 @common_options
 @report_errors
-def info(file: str, fmt: str | None, as_json: bool) -> None:
+@reader_options
+def info(file: str, fmt: str | None, as_json: bool, reading: ReadOptions) -> None:
     """Show what FILE holds: sites, blocks, heights, bounding box, perimeter, entries.
 
     FILE may be - to read standard input (the format is then sniffed from the content).
@@ -111,8 +135,8 @@ def info(file: str, fmt: str | None, as_json: bool) -> None:
       cat wall.csv | termesc info - --format csv
     """
     with json_errors(as_json):
-        structure, found = read_structure(file, fmt)
-    record = info_record(structure, found)
+        loaded = read_structure(file, fmt, reading)
+    record = info_record(loaded.structure, loaded.format, loaded.reading)
     if as_json:
         click.echo(json.dumps(record, indent=2))
     else:
@@ -130,9 +154,11 @@ def info(file: str, fmt: str | None, as_json: bool) -> None:
               help="Replace TARGET even when it holds something else than what is written.")
 @common_options
 @report_errors
+@reader_options
 def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None,
-            force: bool) -> None:
-    """Convert SOURCE (any readable format) to TARGET (hmap, csv, yaml, json, npy, vox, layers).
+            force: bool, reading: ReadOptions) -> None:
+    """Convert SOURCE (any readable format) to TARGET (hmap, csv, yaml, json, npy, vox, layers,
+    schem, binvox).
 
     TARGET is written to a temporary file and renamed, so a failure never leaves half a file.
     An existing TARGET that holds something else is replaced only with --force (E007). SOURCE
@@ -149,7 +175,7 @@ def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None,
     from termesc.formats import encode
     from termesc.formats import format_of_name as by_name
 
-    structure, _ = read_structure(source, from_fmt, "SOURCE")
+    structure = read_structure(source, from_fmt, reading, "SOURCE").structure
     out_fmt = to_fmt.lower() if to_fmt else None if is_stdio(target) else by_name(target)
     if is_stdio(target) and out_fmt is None:
         raise UsageError("E503", "writing to standard output (-) needs --to FORMAT")

@@ -100,7 +100,7 @@ def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_stat
     from termesc.cli.info import json_errors, read_structure
 
     with json_errors(as_json):
-        structure, _ = read_structure(structure_file, fmt, "STRUCTURE")
+        structure = read_structure(structure_file, fmt, what="STRUCTURE").structure
         structure.validate()
         data = read_input(structpath_file, "STRUCTPATH")
         structure_file, structpath_file = shown(structure_file), shown(structpath_file)

@@ -49,6 +49,11 @@ class CompileOptions:
     workers: int = 2
     verify_exhaustive_max_blocks: int = EXHAUSTIVE_MAX_BLOCKS
     show_progress: bool = False
+    #: "build-time": search for the structpath ``robots`` robots build fastest (see
+    #: :mod:`termesc.search.optimize`); None: the first valid structpath, as fast as possible.
+    optimize: str | None = None
+    robots: int = 5
+    cache_distance: int = 10
 
 
 @dataclass
@@ -90,6 +95,15 @@ def _check_options(structure: Structure, options: CompileOptions) -> None:
     if not math.isfinite(options.time_limit_s) or options.time_limit_s <= 0:
         raise UsageError("E503", f"time limit must be a positive number of seconds, "
                                  f"not {options.time_limit_s}")
+    if options.optimize is not None:
+        from termesc.search.optimize import OBJECTIVES
+
+        if options.optimize not in OBJECTIVES:
+            raise UsageError("E503", f"unknown objective {options.optimize!r}; choose one of "
+                             f"{', '.join(OBJECTIVES)}")
+    for name, value in (("robots", options.robots), ("cache distance", options.cache_distance)):
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise UsageError("E503", f"{name} must be a positive integer, not {value!r}")
     for label, site in (("entry", options.entry), ("exit", options.exit)):
         if site is not None and site not in structure.entry_candidates:
             from termesc.search.remedies import entry_sites_text
@@ -158,7 +172,13 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
                           VERIFY_S_PER_SITE * structure.site_count)
             search_opts = replace(opts, time_limit_s=max(0.05, opts.time_limit_s - reserve
                                                          - (time.perf_counter() - start)))
-            result = _dispatch(structure, search_opts, stages)
+            if opts.optimize is not None:
+                from termesc.search.optimize import optimize_build_time
+
+                stages.append("optimising the build time")
+                result = optimize_build_time(structure, search_opts)
+            else:
+                result = _dispatch(structure, search_opts, stages)
             if result.structpath is not None:
                 stages.append("verifying the structpath found")
                 result.verification = verify_result(structure, result.structpath, opts)
@@ -175,8 +195,11 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
     return result
 
 
-def _dispatch(structure: Structure, opts: CompileOptions, stages: list[str]) -> CompileResult:
+def _dispatch(structure: Structure, opts: CompileOptions,
+              stages: list[str] | None = None) -> CompileResult:
     """Run the engines of the mode; ``stages`` records what is running (for a time-out)."""
+    if stages is None:
+        stages = []
     from termesc.search.graph import compile_graph
     from termesc.search.path import compile_path
 

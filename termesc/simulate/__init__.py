@@ -10,16 +10,20 @@ judges what the compiler wrote. The model and every choice in it are in ``docs/s
 >>> report = simulate(doc, robots=1, cache_distance_steps=10)
 >>> report.is_finished, report.completion_time_steps, report.blocks_placed
 (True, 36, 2)
+>>> report.lower_bound["steps"], round(report.bound_ratio, 2)
+(35, 1.03)
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 from termesc.callable_module import make_callable
 from termesc.errors import UsageError
-from termesc.simulate.engine import run
+from termesc.simulate.bounds import structpath_bound
+from termesc.simulate.engine import Implementation, run
 from termesc.simulate.frames import Frame, RobotMark
 from termesc.simulate.report import RobotStats, SimulationReport, StuckRobot, Violation
 from termesc.simulate.world import World, build_world
@@ -34,6 +38,7 @@ __all__ = [
     "World",
     "build_world",
     "simulate",
+    "simulate_world",
 ]
 
 
@@ -46,6 +51,7 @@ def simulate(
     max_steps: int | None = None,
     frame_every: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    implementation: Implementation = "auto",
 ) -> SimulationReport:
     """Run ``robots`` robots on the structpath ``document`` until the target is built.
 
@@ -54,7 +60,9 @@ def simulate(
     for a long time, or after ``max_steps`` steps (by default a generous multiple of what one
     robot alone needs). ``frame_every=k`` records a :class:`Frame` every k steps and at the end;
     ``progress(blocks_placed, blocks_expected)`` is called every 1024 steps and at the end. The
-    same arguments always give the same report. Raises ``InputError`` (E403) when the
+    same arguments always give the same report. ``implementation`` picks the step loop:
+    "compiled" (the C loop), "python" (the specification, tens of times slower) or "auto"
+    (compiled where it is built); they give the same report. Raises ``InputError`` (E403) when the
     document does not fit together, or :class:`UsageError` (E503) for a bad parameter.
     """
     for name, value, least in (("robots", robots, 1), ("cache_distance_steps",
@@ -68,9 +76,26 @@ def simulate(
         raise UsageError("E503", f"max_steps must be a non-negative integer, not {max_steps!r}")
     if frame_every is not None and (not isinstance(frame_every, int) or frame_every < 1):
         raise UsageError("E503", f"frame_every must be a positive integer, not {frame_every!r}")
-    world = build_world(document)
-    return run(world, robots=robots, cache_distance_steps=cache_distance_steps, seed=seed,
-               max_steps=max_steps, frame_every=frame_every, progress=progress)
+    if implementation not in ("auto", "compiled", "python"):
+        raise UsageError("E503", f"implementation must be auto, compiled or python, not "
+                         f"{implementation!r}")
+    return simulate_world(build_world(document), robots=robots,
+                          cache_distance_steps=cache_distance_steps, seed=seed,
+                          max_steps=max_steps, frame_every=frame_every, progress=progress,
+                          implementation=implementation)
+
+
+def simulate_world(world: World, *, robots: int, cache_distance_steps: int, seed: int,
+                   max_steps: int | None = None, frame_every: int | None = None,
+                   progress: Callable[[int, int], None] | None = None,
+                   implementation: Implementation = "auto") -> SimulationReport:
+    """:func:`simulate` on a world already read (many runs of one document read it once);
+    the parameters are not checked again."""
+    report = run(world, robots=robots, cache_distance_steps=cache_distance_steps, seed=seed,
+                 max_steps=max_steps, frame_every=frame_every, progress=progress,
+                 implementation=implementation)
+    bound = structpath_bound(world, robots=robots, cache_distance_steps=cache_distance_steps)
+    return replace(report, lower_bound=bound.to_json())
 
 
 make_callable(__name__, simulate)

@@ -39,7 +39,9 @@ SCHEMA_PATH = Path(__file__).resolve().parents[1] / "grammars" / "structpath.sch
 #: Documents with fewer array items than this are validated by jsonschema alone.
 FULL_SCHEMA_MAX_ITEMS = 2_000
 _BIG_ARRAYS = (("structure", "heights"), ("structure", "temporary"), ("edges",), ("path",),
-               ("exits",))
+               ("exits",), ("probabilities",))
+#: How far the probabilities out of one split may sum away from 1 (they are written rounded).
+PROBABILITY_SUM_TOLERANCE = 1e-6
 
 IdArray = npt.NDArray[np.int64]
 ErrorT = TypeVar("ErrorT", bound=TermescError)
@@ -71,6 +73,8 @@ class ParsedStructpath:
     edge_ids: IdArray = field(repr=False)
     #: the ``path`` of kind "path" as flat cell indices, in visiting order
     path_ids: IdArray | None = field(default=None, repr=False)
+    #: format 1.1: the chance of each edge, aligned with ``edge_ids``; None: splits uniform
+    probabilities: tuple[float, ...] | None = None
 
     @cached_property
     def path(self) -> tuple[Site, ...] | None:
@@ -243,7 +247,7 @@ def _item_count(document: dict[str, Any]) -> int:
             rows = structure.get(key)
             if isinstance(rows, list):
                 count += sum(len(r) if isinstance(r, list) else 1 for r in rows)
-    for key in ("edges", "path", "exits"):
+    for key in ("edges", "path", "exits", "probabilities"):
         value = document.get(key)
         if isinstance(value, list):
             count += len(value)
@@ -311,6 +315,10 @@ def _big_arrays_follow_schema(document: dict[str, Any]) -> bool:
     edges = document.get("edges", [])
     if edges and (set(map(type, edges)) != {list} or set(map(len, edges)) != {2}):
         return False
+    chances = document.get("probabilities", [])
+    if chances and (not set(map(type, chances)) <= {int, float} or min(chances) <= 0
+                    or max(chances) > 1):
+        return False
     groups = [chain.from_iterable(edges), document.get("path", []), document.get("exits", [])]
     for sites_group in groups:
         sites = list(sites_group)
@@ -368,6 +376,9 @@ def _first_bad_item(document: dict[str, Any]) -> tuple[list[str | int], str] | N
             found = _bad_site(site, [key, i])
             if found:
                 return found
+    for i, chance in enumerate(document.get("probabilities", [])):
+        if type(chance) not in (int, float) or not 0 < chance <= 1:
+            return ["probabilities", i], f"{chance!r} is not a number in (0, 1]"
     return None
 
 
@@ -510,6 +521,9 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
     path_ids: IdArray | None = None
     if document["kind"] == "path":
         path_ids = _site_ids(document["path"], width, depth, "/path", path)
+    probabilities = None
+    if "probabilities" in document:
+        probabilities = _edge_chances(document["probabilities"], edge_ids, width, depth, path)
     if len(edge_ids):
         keys = edge_ids[:, 0] * (width * depth) + edge_ids[:, 1]
         _refuse_repeats(keys, "/edges", "edge", document["edges"], path)
@@ -521,7 +535,39 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
         exits=tuple((int(i) % width, int(i) // width) for i in exit_ids.tolist()),
         path_ids=path_ids,
         edge_ids=np.ascontiguousarray(edge_ids, dtype=np.int64),
+        probabilities=probabilities,
     )
+
+
+def _edge_chances(chances: list[float], edge_ids: IdArray, width: int, depth: int,
+                  path: str | None) -> tuple[float, ...]:
+    """The ``probabilities``, checked against the edges: one per edge, no edge listed twice,
+    and the chances out of each site summing to 1 (whole-array tests; the first offending
+    entry is named)."""
+    if len(chances) != len(edge_ids):
+        raise _fit_error(f"{len(chances)} chances for {len(edge_ids)} edges: one per edge, in "
+                         "the order of edges", "/probabilities", path)
+    if not len(chances):
+        return ()
+    cells = width * depth
+    keys = edge_ids[:, 0] * cells + edge_ids[:, 1]
+    order = np.argsort(keys, kind="stable")
+    repeated = np.flatnonzero(keys[order][1:] == keys[order][:-1])
+    if repeated.size:
+        i = int(order[repeated + 1].min())
+        a, b = (int(v) for v in edge_ids[i])
+        raise _fit_error(f"the edge {[a % width, a // width]} -> {[b % width, b // width]} "
+                         "is listed twice, so its chance is ambiguous", f"/edges/{i}", path)
+    values = np.asarray(chances, dtype=np.float64)
+    tails = edge_ids[:, 0]
+    totals = np.bincount(tails, weights=values, minlength=cells)
+    off = np.abs(totals[tails] - 1.0) > PROBABILITY_SUM_TOLERANCE
+    if off.any():
+        i = int(np.flatnonzero(off)[0])
+        a = int(tails[i])
+        raise _fit_error(f"the chances of the edges out of {[a % width, a // width]} sum to "
+                         f"{totals[a]:.9g}, not 1", f"/probabilities/{i}", path)
+    return tuple(values.tolist())
 
 
 def document_for(heights: Sequence[Sequence[int]], edges: Sequence[tuple[Site, Site]], *,
