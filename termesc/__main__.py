@@ -14,13 +14,13 @@ def _stop_while_starting(signum: int, frame: object) -> None:
 
 
 def run() -> None:
-    """Start the command line; Ctrl-C or SIGTERM while its modules load ends it quietly."""
-    previous = {signum: signal.signal(signum, _stop_while_starting)
-                for signum in (signal.SIGINT, signal.SIGTERM)}
+    """Start the command line; Ctrl-C or SIGTERM while its modules load, or after the command
+    ended while the interpreter shuts down, ends it quietly (the command itself installs the
+    handlers that let outputs be cleaned up)."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, _stop_while_starting)
     from termesc.cli import main
 
-    for signum, handler in previous.items():
-        signal.signal(signum, handler)
     main()
 
 

@@ -53,7 +53,8 @@ def render() -> str:
         "socket named as an output (`-o /dev/null`, a named pipe) is written directly, never",
         "replaced. Standard output that cannot take what is written (`> /dev/full`) is E005.",
         "SIGTERM and Ctrl-C end every command with exit 130 and one line on stderr, also while",
-        "termesc is starting.",
+        "termesc loads its modules (only a signal before Python itself has started ends it as",
+        "the system does, silently).",
         "",
     ]
     for prefix, (title, exit_code) in GROUPS.items():

@@ -108,6 +108,7 @@ def test_ctrl_c_while_starting_prints_no_traceback(delay_s: float) -> None:
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert b"Traceback" not in err
-    # the line is there unless info had already finished
+    # the line is there unless info had already finished, or the interpreter had not yet
+    # set up signal handling (the system then ends it at once, and nothing is printed)
     assert (proc.returncode == EXIT_INTERRUPTED and err == b"termesc: interrupted\n") \
-        or (proc.returncode == 0 and err == b"")
+        or (proc.returncode in (0, -signal.SIGINT) and err == b"")
