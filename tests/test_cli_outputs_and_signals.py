@@ -91,7 +91,7 @@ def test_a_signal_during_compile_gives_exit_130_and_one_line(tmp_path: Path,
                                                              signum: int) -> None:
     out = tmp_path / "rough.structpath.json"
     proc = _termesc("compile", str(_slow_design(tmp_path)), "-o", str(out), "--time-limit", "120")
-    time.sleep(4)  # past start-up, inside the search
+    time.sleep(2.5)  # past start-up (about a second), inside the search
     proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == EXIT_INTERRUPTED
