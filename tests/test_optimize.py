@@ -190,3 +190,14 @@ def test_graph_mode_writes_chances() -> None:
     result = compile_structure(stepped_pyramid(12, 2), mode="graph")
     assert result.structpath is not None and result.structpath.kind == "graph"
     assert result.structpath.probabilities is not None
+
+
+def test_a_search_cut_short_by_the_time_limit_says_so_and_keeps_what_it_ran() -> None:
+    field = Structure(np.ones((24, 24), dtype=np.int64))
+    result = compile_structure(field, optimize="build-time", robots=2, time_limit_s=0.5)
+    assert result.status == "found" and result.structpath is not None
+    found = result.stats["optimize"]
+    assert found["stopped_by_time_limit"] is True
+    assert found["simulated_steps"] is not None
+    ran = [d for d in found["designs"] if d["design"] == found["design"]]
+    assert ran and ran[0]["runs"] and ran[0]["runs"][0] is not None
