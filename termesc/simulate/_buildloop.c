@@ -499,24 +499,32 @@ done:
     return result;
 }
 
+/* Three int64 buffers from the arguments (offsets, targets, output): 0, or -1 with an
+ * exception set and nothing held. */
+static int three_buffers(PyObject *args, Py_buffer vs[3]) {
+    PyObject *items[3];
+    if (!PyArg_ParseTuple(args, "OOO", &items[0], &items[1], &items[2])) return -1;
+    for (int i = 0; i < 3; i++) {
+        int held = i;
+        if (PyObject_GetBuffer(items[i], &vs[i], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) == 0) {
+            held = i + 1;
+            if (vs[i].itemsize == 8) continue;
+            PyErr_SetString(PyExc_ValueError, "items of 8 bytes expected");
+        }
+        for (int j = 0; j < held; j++) PyBuffer_Release(&vs[j]);
+        return -1;
+    }
+    return 0;
+}
+
 /* Shortest distances with unit steps from sources that start at distances of their own:
  * dist[v] >= 0 marks a source at that distance, -1 a node still to reach. Sources are taken in
  * order of their distance and merged with the breadth-first queue, which keeps its distances
  * in order, so each node is settled once: O(nodes + edges) after sorting the sources. */
 static PyObject *distances(PyObject *self, PyObject *args) {
     Py_buffer vs[3];
-    int got = 0;
-    PyObject *items[3], *result = NULL;
-    if (!PyArg_ParseTuple(args, "OOO", &items[0], &items[1], &items[2])) return NULL;
-    for (int i = 0; i < 3; i++) {
-        if (PyObject_GetBuffer(items[i], &vs[i], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0)
-            goto out;
-        got = i + 1;
-        if (vs[i].itemsize != 8) {
-            PyErr_SetString(PyExc_ValueError, "items of 8 bytes expected");
-            goto out;
-        }
-    }
+    PyObject *result = NULL;
+    if (three_buffers(args, vs) < 0) return NULL;
     {
         const i64 *start = vs[0].buf, *adj = vs[1].buf;
         i64 *dist = vs[2].buf;
@@ -571,7 +579,7 @@ static PyObject *distances(PyObject *self, PyObject *args) {
         result = Py_None;
     }
 out:
-    for (int i = 0; i < got; i++) PyBuffer_Release(&vs[i]);
+    for (int i = 0; i < 3; i++) PyBuffer_Release(&vs[i]);
     return result;
 }
 
@@ -580,18 +588,8 @@ out:
  * Writes the order and returns how many sites it holds (fewer than n: a cycle). */
 static PyObject *topological_order(PyObject *self, PyObject *args) {
     Py_buffer vs[3];
-    int got = 0;
-    PyObject *items[3], *result = NULL;
-    if (!PyArg_ParseTuple(args, "OOO", &items[0], &items[1], &items[2])) return NULL;
-    for (int i = 0; i < 3; i++) {
-        if (PyObject_GetBuffer(items[i], &vs[i], PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0)
-            goto fail;
-        got = i + 1;
-        if (vs[i].itemsize != 8) {
-            PyErr_SetString(PyExc_ValueError, "items of 8 bytes expected");
-            goto fail;
-        }
-    }
+    PyObject *result = NULL;
+    if (three_buffers(args, vs) < 0) return NULL;
     {
         const i64 *start = vs[0].buf, *succ = vs[1].buf;
         i64 *order = vs[2].buf;
@@ -617,7 +615,7 @@ static PyObject *topological_order(PyObject *self, PyObject *args) {
         result = PyLong_FromLongLong((long long)tail);
     }
 fail:
-    for (int i = 0; i < got; i++) PyBuffer_Release(&vs[i]);
+    for (int i = 0; i < 3; i++) PyBuffer_Release(&vs[i]);
     return result;
 }
 
