@@ -87,6 +87,9 @@ CODES: dict[str, str] = {
     "E503": "bad option value",
     "E504": "optional extra not installed (the dask extra of termesc)",
     "E505": "cannot reach the Dask scheduler",
+    "E506": "marked temporary blocks cannot be removed (no removal path keeps R0-R3)",
+    "E507": "no staircase layout found that makes the structure buildable and removable",
+    "E508": "a staircase cannot help this structure (a trench, or the obstacle is not reach)",
     "E530": "structure too big for the memory at hand (refused before any work)",
     # verification rules
     "E601": "edge joins sites that are not 4-adjacent, or a non-site",
@@ -102,6 +105,16 @@ CODES: dict[str, str] = {
     "E611": "construction ends in something other than the target",
     "E612": "a path structpath is not a simple path",
     "E613": "state budget exhausted before the verdict",
+    "E614": "removal path is not a simple 4-connected path holding every temporary block (R0)",
+    "E615": "removal path is not walkable at full height, or does not start and end beside the "
+            "ground (R1)",
+    "E616": "removal path is not walkable at permanent height (R2)",
+    "E617": "a temporary block on the removal path can never be taken (R3, drain)",
+    "E618": "a robot can switch to removal before the build is complete",
+    "E619": "a robot can be stranded behind a drop of 2 or more",
+    "E620": "builders can re-attach removed blocks for ever",
+    "E621": "a permanent block can be taken",
+    "E622": "removal can end other than in the permanent target with every robot off",
     # internal
     "E700": "internal error: termesc failed on this design (a bug; please report it)",
 }
@@ -165,6 +178,10 @@ REMEDIES: dict[str, str] = {
     "E504": "pip install '.[dask]' in a termesc checkout (or use --executor local)",
     "E505": "check the scheduler address and that it runs; raise --connect-timeout on a slow "
             "network",
+    "E506": "let --staircase auto place the staircase, or mark one removable along one path "
+            "(rules R0-R3 in the staircases documentation)",
+    "E507": "lower the parts out of reach, or give them a height-1 site of their own",
+    "E508": "a staircase does not help a trench or a bad entry: change the heights there",
     "E530": "split the design, or compile it on a machine with more free memory",
     "E601": "join only 4-adjacent sites: compile the structure again",
     "E602": "give every site an edge: compile the structure again",
@@ -179,6 +196,16 @@ REMEDIES: dict[str, str] = {
     "E611": "compile the structure again: this structpath builds something else",
     "E612": "for kind path, list the sites in the order of the edges, each once",
     "E613": "raise --max-states, or use --method confluence for large structures",
+    "E614": "lay the removal path through every temporary block once, between neighbours",
+    "E615": "start and end the removal path at height 1 beside the ground, in steps of one",
+    "E616": "keep the removal path's permanent heights within one step of each other",
+    "E617": "order the removal path so that each temporary block is left on the way down",
+    "E618": "make the build path end where removal cannot start early (or use "
+            "--staircase auto)",
+    "E619": "lower the drop on the removal path to one block",
+    "E620": "choose a hand-over that stops builders at a half-removed staircase",
+    "E621": "take only temporary blocks: check the staircase's marks against the target",
+    "E622": "compile the staircase again: this removal does not end in the target",
     "E700": "a bug in termesc: report it with the input file (TERMESC_DEBUG=1 shows a trace)",
 }
 

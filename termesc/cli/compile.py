@@ -90,6 +90,11 @@ class _Progress:
 @click.option("--workers", type=int, default=1, show_default=True,
               help="CP-SAT worker threads (a path found by several is solved again by one, so "
                    "output stays deterministic).")
+@click.option("--staircase", type=click.Choice(["marked", "auto"]), default="marked",
+              show_default=True,
+              help="Temporary staircases: only the blocks the file marks, or, where it marks "
+                   "none and parts are out of reach, place the fewest that make it buildable "
+                   "and removable (the grid grows to hold them).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print a machine-readable summary on stdout (the structpath needs -o).")
 @click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
@@ -107,8 +112,8 @@ class _Progress:
 @reader_options
 def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
                     seed: int, entry_text: str | None, exit_text: str | None, workers: int,
-                    as_json: bool, fmt: str | None, objective: str | None, robots: int,
-                    cache_distance: int, reading: ReadOptions) -> None:
+                    staircase: str, as_json: bool, fmt: str | None, objective: str | None,
+                    robots: int, cache_distance: int, reading: ReadOptions) -> None:
     """Compile FILE into a structpath, verify it, and write it.
 
     FILE may be - to read standard input, and -o - writes standard output.
@@ -117,9 +122,9 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     entries, orientations and split probabilities and keeps the one --robots robots finish
     fastest in simulation (the median of a few seeded runs), reported with the lower bound.
 
-    Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof), 2 bad
-    options (E503), 3 FILE cannot be read, 4 the search gave up (E502, or E530: too big for
-    the memory at hand).
+    Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof; E506-E508
+    for temporary staircases that cannot be removed or placed), 2 bad options (E503), 3 FILE
+    cannot be read, 4 the search gave up (E502, or E530: too big for the memory at hand).
 
     \b
     Examples:
@@ -145,7 +150,8 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                                  time_limit_s=time_limit_s, seed=seed, entry=entry,
                                  exit=exit_site, workers=workers,
                                  show_progress=sys.stderr.isatty(), optimize=objective,
-                                 robots=robots, cache_distance=cache_distance)
+                                 robots=robots, cache_distance=cache_distance,
+                                 staircase=staircase)  # type: ignore[arg-type]
         with _Progress(options.show_progress, file):
             try:
                 result = compile_structure(structure, options)
@@ -162,9 +168,21 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
         elif not as_json and not held_back:
             click.echo(text, nl=False)
         sp = result.structpath
+        grown = ""
+        if result.stats.get("staircase") == "auto" and result.stats.get("temporary_blocks"):
+            st = result.stats
+            grown = (f"; {st['temporary_blocks']} temporary blocks placed in "
+                     f"{st['staircases']} staircase{'s' * (st['staircases'] != 1)} (lower bound "
+                     f"{st['lower_bound']}, gap {st['gap']}), the grid now "
+                     f"{sp.structure.width} x {sp.structure.depth}")
+            sim = st.get("simulated")
+            if sim:
+                grown += (f"; simulated with {sim['robots']} robots: build {sim['build_steps']}"
+                          f" steps, removal {sim['removal_steps']}, {sim['extra_steps']} steps "
+                          "after the last permanent block")
         where = f"; written to {output}" if output and not is_stdio(output) else ""
-        note(f"{file}: {sp.kind} over {structure.site_count} sites found by "
-             f"{result.engine} in {result.seconds:.3f} s, verified{where}")
+        note(f"{file}: {sp.kind} over {sp.structure.site_count} sites found by "
+             f"{result.engine} in {result.seconds:.3f} s, verified{grown}{where}")
         if "optimize" in result.stats:
             note(f"{file}: {_optimized(result.stats['optimize'])}")
         detail(f"{file}: tried {', '.join(result.tried)}")
@@ -174,7 +192,10 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                        "-o - to print it anyway, or pipe the output)", err=True)
         code = EXIT_OK
     elif result.status == "infeasible":
-        click.echo(f"{file}: error[E501]: no structpath exists: {result.reason}", err=True)
+        if result.code:  # a staircase's own reason: it says what cannot be done and where
+            click.echo(f"{file}: error[{result.code}]: {result.reason}", err=True)
+        else:
+            click.echo(f"{file}: error[E501]: no structpath exists: {result.reason}", err=True)
         if result.remedy:
             note(f"{file}: hint: {result.remedy}")
         code = EXIT_REJECTED

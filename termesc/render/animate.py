@@ -237,6 +237,13 @@ def _frame_image(frame: Frame, pic: PictureInput, lay: _Layout, palette: _Palett
         inner = pixels[cell:-cell, cell:-cell]
         inner[::cell, :] = LINE
         inner[:, ::cell] = LINE
+    # temporary blocks standing now: hatched, as in the top view
+    standing = heights > pic.heights
+    if cell >= 4 and standing.any():
+        offsets = np.add.outer(np.arange(cell), np.arange(cell)) % max(3, cell // 3) == 0
+        for y, x in zip(*np.nonzero(standing), strict=True):
+            block = pixels[(y + 1) * cell:(y + 2) * cell, (x + 1) * cell:(x + 2) * cell]
+            block[offsets] = INK
     full = np.full((lay.height_px, lay.width_px), BG, dtype=np.uint8)
     full[lay.header_px:lay.header_px + pixels.shape[0],
          lay.grid_x:lay.grid_x + pixels.shape[1]] = pixels
@@ -291,6 +298,9 @@ def _header(draw: ImageDraw.ImageDraw, frame: Frame, pic: PictureInput, lay: _La
     carrying = sum(1 for m in frame.robots if m.has_block)
     parts = [f"step {frame.step:,}", f"blocks placed {placed}/{expected}",
              f"robots carrying {carrying} of {len(frame.robots) + at_cache}"]
+    if pic.temporary.any():  # a staircase: how much of it stands now
+        parts.insert(2, f"temporary {int((heights - pic.heights).clip(min=0).sum())}/"
+                        f"{int(pic.temporary.sum())}")
     if at_cache:
         parts.append(f"{at_cache} at the cache")
     text = parts[0]

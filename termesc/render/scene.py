@@ -15,7 +15,9 @@ so the legend fits; a narrower grid is centred.
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -238,6 +240,10 @@ def top_scene(pic: PictureInput, cell_px: int | None = None,
     else:
         items.extend(_flow_overview(pic, cell, ox, oy))
 
+    # the removal paths (Fig. 7A) are short: drawn at every size, beside the build path
+    items.extend(_removal_arrows(pic, centre, cell, max(1.0, round(cell / 16, 2)),
+                                 max(2.5, round(cell * 0.24, 2))))
+
     outside = pic.outside()
     ground_px = max(1.5, round(cell / 10, 2))
     ground_head = max(3.0, round(cell * 0.28, 2))
@@ -319,6 +325,23 @@ def _flow_overview(pic: PictureInput, cell: int, ox: int, oy: int) -> list[Item]
                          _round(cx + ux * length / 2), _round(cy + uy * length / 2), c.INK,
                          max(1.5, span_px / 18), max(5.0, span_px / 4), cls="flow"))
     return out
+
+
+def _removal_arrows(pic: PictureInput, centre: Callable[[Site], tuple[float, float]],
+                    cell: int, width_px: float, head_px: float) -> list[Item]:
+    """The removal paths as in Fig. 7A: arrows in a second colour, shifted to the right of
+    their direction so that they stand beside the build path's arrows on the shared lanes."""
+    items: list[Item] = []
+    shift = 0.22 * cell
+    for route in pic.removal_paths:
+        for a, b in itertools.pairwise(route):
+            (ax, ay), (bx, by) = centre(a), centre(b)
+            dx, dy = (bx - ax) / cell, (by - ay) / cell
+            nx, ny = -dy * shift, dx * shift  # to the right on the page (y grows downwards)
+            items.append(Arrow(_round(ax + dx * cell * 0.2 + nx), _round(ay + dy * cell * 0.2 + ny),
+                               _round(bx - dx * cell * 0.2 + nx), _round(by - dy * cell * 0.2 + ny),
+                               c.REMOVAL, width_px, head_px, cls="removal"))
+    return items
 
 
 def _arrow_colour(shade_of: dict[int, str], ta: int, tb: int, quiet: bool = False) -> str:
@@ -407,6 +430,8 @@ def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[S
         keys.append(("temporary", f"temporary ({temp_count})"))
     if flow:
         keys.append(("flow", "flow (cells too small for one arrow per edge)"))
+    if pic.removal_paths:
+        keys.append(("removal", "removal path"))
     for kind, text in keys:
         if kind == "entry":
             items.append(Circle(x + px(6), key_y, px(4), c.ENTRY, cls="legend"))
@@ -418,6 +443,9 @@ def _legend(pic: PictureInput, width_px: int, top_px: float, splits: frozenset[S
                               c.SPLIT if kind == "split" else c.MERGE, px(2.5), cls="legend"))
         elif kind == "flow":
             items.append(Arrow(x, key_y, x + px(12), key_y, c.INK, px(1.5), px(5),
+                               cls="legend"))
+        elif kind == "removal":
+            items.append(Arrow(x, key_y, x + px(12), key_y, c.REMOVAL, px(2.0), px(5.0),
                                cls="legend"))
         else:
             items.append(Rect(x, key_y - px(6), px(12), px(12), c.GRID_EMPTY, c.GRID_LINE, px(1),

@@ -94,6 +94,9 @@ class SimulationReport:
     implementation: str = field(default="python", compare=False)
     #: The structpath's lower bound on completion time (termesc.simulate.bounds), JSON form.
     lower_bound: dict[str, Any] | None = None
+    #: For a structpath with a removal plan (format 1.1): build, removal and total steps,
+    #: switches and premature switches, strands (see :mod:`termesc.simulate.removal`).
+    removal: dict[str, Any] | None = None
 
     @property
     def bound_ratio(self) -> float | None:
@@ -134,6 +137,7 @@ class SimulationReport:
             "stuck_total": self.stuck_total,
             "stuck": [s.to_json() for s in self.stuck],
             "robots": [r.to_json() for r in self.robots],
+            **({"removal": self.removal} if self.removal is not None else {}),
         }
 
     def dumps(self) -> str:
@@ -154,6 +158,13 @@ class SimulationReport:
                  f"blocks placed {self.blocks_placed}/{self.blocks_expected}; "
                  f"trips {sum(r.trips for r in self.robots)}; "
                  f"waiting steps {sum(r.waiting_steps for r in self.robots)}"]
+        if self.removal is not None:
+            rm = self.removal
+            lines.append(f"{rm['handover']} hand-over: build {rm['build_steps']} steps, removal "
+                         f"{rm['removal_steps']}, total {rm['total_steps']}; "
+                         f"{rm['blocks_removed']}/{rm['temporary_blocks']} temporary blocks "
+                         f"taken; {rm['switches']} switches, {rm['premature_switches']} "
+                         f"premature; {rm['robots_retired']}/{len(self.robots)} robots off")
         if self.violations_total:
             lines.append(f"{self.violations_total} violation(s):")
             lines.extend(f"  step {v.step}: {v.kind}: {v.message}" for v in self.violations[:10])
