@@ -432,14 +432,20 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
     by_path = {job.rel_path: job for job in todo}
     result.not_run = [job.rel_path for job in todo]
     in_label = in_dir.as_posix()
-    # the manifest first, so that the folder is known as batch output from the start and what
-    # an earlier killed run recorded in its journal is kept; then a fresh journal
-    _keep_old_unfinished(result, old, by_path)
-    write_manifest(out_dir, result, in_label)
-    journal = Journal(out_dir)
-    remove_stale_outputs(out_dir, old, {job.rel_path for job in all_jobs})
+    # the executor first (a scheduler that cannot be reached leaves the folder as it was); then
+    # the manifest, so that the folder is known as batch output from the start and what an
+    # earlier killed run recorded in its journal is kept; then a fresh journal
     pool = make_executor(executor, jobs, scheduler, job_function,
                          connect_timeout_s, worker_memory) if todo else None
+    try:
+        _keep_old_unfinished(result, old, by_path)
+        write_manifest(out_dir, result, in_label)
+        journal = Journal(out_dir)
+        remove_stale_outputs(out_dir, old, {job.rel_path for job in all_jobs})
+    except BaseException:
+        if pool is not None:
+            pool.stop()
+        raise
     last_write = time.monotonic()
     finished = False
     try:

@@ -126,9 +126,10 @@ class LocalExecutor:
 
 #: Seconds to wait for a Dask scheduler before giving up (a refused port fails at once).
 CONNECT_TIMEOUT_S = 10.0
-#: How often the local cluster reruns a design whose worker died on it before giving it up: a
-#: worker killed by accident gets its design back once; one that dies twice is the design's.
-ALLOWED_FAILURES = 1
+#: How often the local cluster reruns a design whose worker died on it before giving it up
+#: (Dask's own default): the other designs that were on a dying worker are rerun too, and must
+#: not be given up for a neighbour's fault.
+ALLOWED_FAILURES = 3
 
 
 class DaskExecutor:
