@@ -452,10 +452,12 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
         if pool is not None:
             for job_result in pool.run(todo):
                 entry = _store(out_dir, job_result, by_path[job_result.rel_path])
-                journal.record(entry)
+                # in the result first (an interruption writes the manifest from it), then on
+                # disk in the journal (a kill leaves only what is there)
                 result.entries[entry.path] = entry
                 result.compiled.append(entry.path)
                 result.not_run.remove(entry.path)
+                journal.record(entry)
                 if on_result is not None:
                     on_result(entry)
                 if time.monotonic() - last_write > MANIFEST_EVERY_S:
