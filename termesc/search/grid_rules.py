@@ -16,12 +16,13 @@ fall back to a search, restricted to the sites at or above the query's level.
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
 
+from termesc.search.grid_reach import LevelReach
 from termesc.structure import OFFSETS, Site, Structure
 
 IntArray = npt.NDArray[np.int64]
@@ -85,6 +86,19 @@ class SiteGrid:
     def index_of(self, site: Site) -> int:
         return int(self.index[site[1], site[0]])
 
+    @cached_property
+    def trench(self) -> IntArray:
+        """Sites flanked on opposite sides by sites more than 2 higher (no structpath helps)."""
+        bad = np.zeros(self.size, dtype=bool)
+        for a, b in AXES:
+            na, nb = self.nbr[a], self.nbr[b]
+            both = (na >= 0) & (nb >= 0)
+            ha = np.where(both, self.height[np.maximum(na, 0)], 0)
+            hb = np.where(both, self.height[np.maximum(nb, 0)], 0)
+            bad |= both & (ha > self.height + 2) & (hb > self.height + 2)
+        found: IntArray = np.flatnonzero(bad)
+        return found
+
 
 @dataclass(frozen=True)
 class Violation:
@@ -115,22 +129,42 @@ def in_mask(grid: SiteGrid, out: BoolArray) -> BoolArray:
     return inn
 
 
-def topological_layers(grid: SiteGrid, out: BoolArray) -> IntArray | None:
-    """Longest-path layer of every site (a topological numbering), or None if there is a cycle."""
+def successor_csr(grid: SiteGrid, out: BoolArray) -> tuple[list[int], list[int]]:
+    """Successors as flat lists: those of site ``i`` are ``heads[starts[i]:starts[i + 1]]``,
+    in the order N, E, S, W."""
     n = grid.size
-    indeg = in_mask(grid, out).sum(axis=0).astype(np.int64)
-    layer = np.full(n, -1, dtype=np.int64)
-    frontier = np.flatnonzero(indeg == 0)
+    src = np.concatenate([np.flatnonzero(out[d]) for d in range(4)])
+    dst = np.concatenate([grid.nbr[d, out[d]] for d in range(4)])
+    by_tail = np.argsort(src, kind="stable")
+    starts = np.searchsorted(src[by_tail], np.arange(n + 1, dtype=np.int64))
+    return starts.tolist(), dst[by_tail].tolist()
+
+
+def topological_layers(grid: SiteGrid, out: BoolArray) -> IntArray | None:
+    """Longest-path layer of every site (a topological numbering), or None if there is a cycle.
+
+    Sources peeled level by level; one Python pass over the edges, which beats a numpy pass
+    per level on the deep graphs that wavefronts and serpentines make.
+    """
+    n = grid.size
+    starts, heads = successor_csr(grid, out)
+    indeg = np.bincount(np.asarray(heads, dtype=np.int64), minlength=n).tolist()
+    layer = [-1] * n
+    frontier = [i for i in range(n) if indeg[i] == 0]
     level = 0
-    while frontier.size:
-        layer[frontier] = level
+    done = 0
+    while frontier:
+        following: list[int] = []
+        for v in frontier:
+            layer[v] = level
+            for w in heads[starts[v]:starts[v + 1]]:
+                indeg[w] -= 1
+                if indeg[w] == 0:
+                    following.append(w)
+        done += len(frontier)
+        frontier = following
         level += 1
-        targets = np.concatenate([grid.nbr[d, frontier[out[d, frontier]]] for d in range(4)])
-        if targets.size == 0:
-            break
-        np.subtract.at(indeg, targets, 1)
-        frontier = np.unique(targets[indeg[targets] == 0])
-    return layer if bool((layer >= 0).all()) else None
+    return np.asarray(layer, dtype=np.int64) if done == n else None
 
 
 def successor_lists(grid: SiteGrid, out: BoolArray) -> list[list[int]]:
@@ -140,69 +174,77 @@ def successor_lists(grid: SiteGrid, out: BoolArray) -> list[list[int]]:
     return [[nb[d] for d in range(4) if mk[d]] for nb, mk in zip(nbr, mask, strict=True)]
 
 
-def reaches_at_level(succ: list[list[int]], height: list[int], start: int,
-                     goals: tuple[int, ...], level: int) -> bool:
-    """Whether a goal is reachable from ``start`` through sites of target at least ``level``."""
-    seen = {start}
-    queue = deque([start])
-    while queue:
-        cur = queue.popleft()
-        for nxt in succ[cur]:
-            if nxt in goals:
-                return True
-            if nxt not in seen and height[nxt] >= level:
-                seen.add(nxt)
-                queue.append(nxt)
-    return False
-
-
 def trench_sites(grid: SiteGrid) -> IntArray:
     """Sites flanked on opposite sides by sites more than 2 higher (no structpath helps)."""
-    bad = np.zeros(grid.size, dtype=bool)
-    for a, b in AXES:
-        na, nb = grid.nbr[a], grid.nbr[b]
-        both = (na >= 0) & (nb >= 0)
-        ha = np.where(both, grid.height[np.maximum(na, 0)], 0)
-        hb = np.where(both, grid.height[np.maximum(nb, 0)], 0)
-        bad |= both & (ha > grid.height + 2) & (hb > grid.height + 2)
-    return np.flatnonzero(bad)
+    return grid.trench
 
 
-def sandwich_violations(grid: SiteGrid, out: BoolArray,
-                        max_violations: int = 20) -> list[Violation]:
+def sandwich_violations(grid: SiteGrid, out: BoolArray, max_violations: int = 20, *,
+                        order: IntArray | None = None) -> list[Violation]:
     """Exact no-sandwich check: for X and opposite sites A, B, with m = min of their targets,
-    A or B is reachable from X through sites of target at least m."""
+    A or B is reachable from X through sites of target at least m.
+
+    ``out`` must be acyclic; ``order`` is a topological numbering of it (computed when absent).
+    The reach tests of one level share one walk (:class:`LevelReach`).
+    """
     found: list[Violation] = []
+    queries: list[tuple[int, int, int, list[int], list[int], list[int]]] = []
     inn: BoolArray | None = None
-    succ: list[list[int]] | None = None
-    height_list: list[int] | None = None
-    for a, b in AXES:
+    rank: IntArray | None = order
+    for axis, (a, b) in enumerate(AXES):
         na, nb = grid.nbr[a], grid.nbr[b]
-        both = (na >= 0) & (nb >= 0)
-        residual = np.flatnonzero(both & ~out[a] & ~out[b])
+        residual = np.flatnonzero((na >= 0) & (nb >= 0) & ~out[a] & ~out[b])
         if residual.size == 0:
             continue
         if inn is None:
             inn = in_mask(grid, out)
+        if rank is None:
+            rank = topological_layers(grid, out)
+            if rank is None:
+                raise ValueError("the no-sandwich rule is checked on acyclic graphs only")
         # a predecessor is never reachable from X in a DAG: both predecessors is a merge from
-        # opposite sides, broken without any search
+        # opposite sides; more generally a neighbour earlier in a topological order is out of
+        # reach, and only the rest needs a search
         hopeless = inn[a, residual] & inn[b, residual]
-        for i in residual[hopeless].tolist():
-            found.append(_sandwich(grid, i, int(na[i]), int(nb[i]), "merge from opposite sides"))
+        rest = residual[~hopeless]
+        ia, ib = na[rest], nb[rest]
+        maybe = (rank[ia] > rank[rest]) | (rank[ib] > rank[rest])
+        level = np.minimum(grid.height[rest], np.minimum(grid.height[ia], grid.height[ib]))
+        queries.append((axis, a, b, residual[hopeless].tolist(), rest.tolist(),
+                        np.where(maybe, level, -level).tolist()))
+    reach: LevelReach | None = None
+    for _axis, a, b, merges, rest_list, levels in queries:
+        for i in merges:
+            found.append(_sandwich(grid, i, int(grid.nbr[a, i]), int(grid.nbr[b, i]),
+                                   "merge from opposite sides"))
             if len(found) >= max_violations:
                 return found
-        for i in residual[~hopeless].tolist():
-            if succ is None:
-                succ = successor_lists(grid, out)
-                height_list = grid.height.tolist()
-            assert height_list is not None
-            ia, ib = int(na[i]), int(nb[i])
-            level = min(height_list[i], height_list[ia], height_list[ib])
-            if not reaches_at_level(succ, height_list, i, (ia, ib), level):
-                found.append(_sandwich(grid, i, ia, ib, f"neither is reachable at level {level}"))
+        for i, signed in zip(rest_list, levels, strict=True):
+            ia, ib = int(grid.nbr[a, i]), int(grid.nbr[b, i])
+            ok = False
+            if signed > 0:
+                if reach is None:
+                    assert rank is not None
+                    reach = _level_reach(grid, out, rank, queries)
+                ok = reach.reaches(i, (ia, ib), signed)
+            if not ok:
+                found.append(_sandwich(grid, i, ia, ib,
+                                       f"neither is reachable at level {abs(signed)}"))
                 if len(found) >= max_violations:
                     return found
     return found
+
+
+def _level_reach(grid: SiteGrid, out: BoolArray, rank: IntArray,
+                 queries: list[tuple[int, int, int, list[int], list[int], list[int]]]
+                 ) -> LevelReach:
+    """The shared reach tests, told every site that will ask (so each level walks once)."""
+    reach = LevelReach(successor_lists(grid, out), grid.height.tolist(), rank.tolist())
+    for _axis, _a, _b, _merges, rest_list, levels in queries:
+        for i, signed in zip(rest_list, levels, strict=True):
+            if signed > 0:
+                reach.announce(i, signed)
+    return reach
 
 
 def _sandwich(grid: SiteGrid, i: int, ia: int, ib: int, why: str) -> Violation:
@@ -229,13 +271,13 @@ def check_orientation(grid: SiteGrid, out: BoolArray, entry: int, *,
                                f"edge from ({grid.site(i)[0]},{grid.site(i)[1]}) to a non-site "
                                "or across a step of 2 or more"))
         return found
-    acyclic = False
-    if order is not None:
-        acyclic = all(bool((order[grid.nbr[d, out[d]]] > order[out[d]]).all())
-                      for d in range(4))
-    if not acyclic and topological_layers(grid, out) is None:
-        found.append(Violation("cycle", "E603", (), "the edges contain a cycle"))
-        return found
+    acyclic = order is not None and all(
+        bool((order[grid.nbr[d, out[d]]] > order[out[d]]).all()) for d in range(4))
+    if not acyclic:
+        order = topological_layers(grid, out)
+        if order is None:
+            found.append(Violation("cycle", "E603", (), "the edges contain a cycle"))
+            return found
     inn = in_mask(grid, out)
     sources = np.flatnonzero(~inn.any(axis=0))
     sinks = np.flatnonzero(~out.any(axis=0))
@@ -255,7 +297,7 @@ def check_orientation(grid: SiteGrid, out: BoolArray, entry: int, *,
         found.append(Violation("exit", "E605", grid.sites(bad_exit[:10]),
                                f"{bad_exit.size} site(s) without a successor are not height-1 "
                                f"outer-perimeter sites, e.g. {_fmt(grid.sites(bad_exit[:5]))}"))
-    if n > 1 and entry in set(sinks.tolist()):
+    if n > 1 and not out[:, entry].any():
         found.append(Violation("entry", "E604", (grid.site(entry),),
                                "the entry has no successor"))
     trench = trench_sites(grid)
@@ -263,7 +305,7 @@ def check_orientation(grid: SiteGrid, out: BoolArray, entry: int, *,
         found.append(Violation("trench", "E608", grid.sites(trench[:10]),
                                f"trench at {_fmt(grid.sites(trench[:5]))}"))
     if len(found) < max_violations:
-        found.extend(sandwich_violations(grid, out, max_violations - len(found)))
+        found.extend(sandwich_violations(grid, out, max_violations - len(found), order=order))
     return found
 
 

@@ -20,12 +20,13 @@ This is quadratic (one exact check per edge tried), meant for structures of a fe
 
 from __future__ import annotations
 
+import heapq
+import math
 import time
 
 import numpy as np
 
 from termesc.search.grid_rules import (
-    OPPOSITE,
     BoolArray,
     IntArray,
     SiteGrid,
@@ -34,6 +35,7 @@ from termesc.search.grid_rules import (
     successor_lists,
     topological_layers,
 )
+from termesc.search.grid_thinning import EdgeRemoval
 
 
 def prune(grid: SiteGrid, out: BoolArray, entry: int, *, max_splits: int | None = None,
@@ -44,30 +46,24 @@ def prune(grid: SiteGrid, out: BoolArray, entry: int, *, max_splits: int | None 
     edges are tried for removal in the order N, E, S, W. With ``max_splits``, thinning stops once
     at most that many sites still have more than one successor.
     """
-    thinned = out.copy()
-    if check_orientation(grid, thinned, entry, max_violations=1):
-        return thinned
-    degree = thinned.sum(axis=0)
+    if check_orientation(grid, out, entry, max_violations=1):
+        return out.copy()
+    removal = EdgeRemoval(grid, out, entry)
+    degree = out.sum(axis=0)
     candidates = np.flatnonzero(degree >= 2)
     order = candidates[np.argsort(-degree[candidates], kind="stable")]
+    splits = int(candidates.size)
     for i in order.tolist():
         for d in range(4):
-            if max_splits is not None and int((thinned.sum(axis=0) >= 2).sum()) <= max_splits:
-                return thinned
+            if max_splits is not None and splits <= max_splits:
+                return removal.out
             if deadline is not None and time.perf_counter() > deadline:
-                return thinned
-            if not thinned[d, i] or int(thinned[:, i].sum()) < 2:
+                return removal.out
+            if not removal.has_edge(d, i) or removal.successor_count(i) < 2:
                 continue
-            j = int(grid.nbr[d, i])
-            # the head must keep a predecessor
-            preds = sum(1 for e in range(4) if grid.nbr[e, j] >= 0
-                        and thinned[OPPOSITE[e], int(grid.nbr[e, j])])
-            if preds < 2:
-                continue
-            thinned[d, i] = False
-            if check_orientation(grid, thinned, entry, max_violations=1):
-                thinned[d, i] = True
-    return thinned
+            if removal.remove(d, i) and removal.successor_count(i) == 1:
+                splits -= 1
+    return removal.out
 
 
 def serpentine_order(grid: SiteGrid, entry: int, axis: int) -> IntArray:
@@ -115,19 +111,18 @@ def thin_by_order(grid: SiteGrid, out: BoolArray, entry: int, rank: IntArray, *,
     for d in range(4):
         if int(grid.nbr[d, entry]) in branch_heads:
             keep[d, entry] = out[d, entry]
-    if not check_orientation(grid, keep, entry, max_violations=1):
+    if not check_orientation(grid, keep, entry, order=rank, max_violations=1):
         return keep
     if grid.size > one_by_one_max_sites:
         return None
-    thinned = out.copy()
+    # ``rank`` orders ``out`` (it was oriented by it), and stays an order as edges go
+    removal = EdgeRemoval(grid, out, entry, order=rank)
     for d in range(4):
         for i in np.flatnonzero(out[d] & ~keep[d]).tolist():
             if deadline is not None and time.perf_counter() > deadline:
-                return thinned
-            thinned[d, i] = False
-            if check_orientation(grid, thinned, entry, max_violations=1):
-                thinned[d, i] = True
-    return thinned
+                return removal.out
+            removal.remove(d, i)
+    return removal.out
 
 
 def balanced_design(grid: SiteGrid, entry: int, fixed_entry: bool, *,
@@ -167,7 +162,7 @@ def balanced_design(grid: SiteGrid, entry: int, fixed_entry: bool, *,
             break
         rank = serpentine_order(grid, e, axis)
         full = orient_by_potential(grid, rank)
-        if check_orientation(grid, full, e, max_violations=1):
+        if check_orientation(grid, full, e, order=rank, max_violations=1):
             continue
         major = grid.xs if axis == 0 else grid.ys
         far = np.flatnonzero(major > major[e])
@@ -197,25 +192,73 @@ def reach_probabilities(grid: SiteGrid, out: BoolArray, entry: int) -> list[floa
     [1.0, 0.5, 0.5, 1.0]
     """
     layer = topological_layers(grid, out)
-    succ = successor_lists(grid, out)
-    prob = [0.0] * grid.size
-    prob[entry] = 1.0
-    order = np.argsort(layer, kind="stable").tolist() if layer is not None else [entry]
-    for u in order:
-        if succ[u]:
-            share = prob[u] / len(succ[u])
-            for v in succ[u]:
-                prob[v] += share
-    return prob
+    if layer is None:
+        raise ValueError("reach probabilities need an acyclic graph")
+    return _ReachOdds(grid, successor_lists(grid, out), entry, layer).prob
 
 
-def _cost(prob: list[float]) -> float:
-    # about the trips needed to offer every site a block once: rare sites dominate
-    return sum(1.0 / p for p in prob if p > 0)
+class _ReachOdds:
+    """Reach probabilities of a DAG that loses and regains edges, kept up to date.
+
+    Each site's chance is the sum over its predecessors, taken in the order N, E, S, W, of
+    their chance shared among their successors; a change is carried forward in topological
+    order only as far as chances actually change. The same graph thus always gives the same
+    numbers, however it was reached.
+    """
+
+    def __init__(self, grid: SiteGrid, succ: list[list[int]], entry: int,
+                 order: IntArray) -> None:
+        self.succ = succ
+        self.entry = entry
+        self._nbr: list[list[int]] = grid.nbr.tolist()
+        self._order: list[int] = order.tolist()
+        n = grid.size
+        self.prob = [0.0] * n
+        for v in np.lexsort((np.arange(n), order)).tolist():
+            self.prob[v] = self._pull(v)
+
+    def _pull(self, v: int) -> float:
+        if v == self.entry:
+            return 1.0
+        total = 0.0
+        succ = self.succ
+        for d in range(4):
+            u = self._nbr[d][v]
+            if u >= 0 and v in succ[u]:
+                total += self.prob[u] / len(succ[u])
+        return total
+
+    def changed(self, sites: list[int]) -> None:
+        """Bring the chances up to date from ``sites`` on (the sites whose predecessors'
+        shares changed: every old and new successor of a site that gained or lost one)."""
+        order = self._order
+        heap = [(order[v], v) for v in set(sites)]
+        heapq.heapify(heap)
+        queued = {v for _, v in heap}
+        while heap:
+            _, v = heapq.heappop(heap)
+            queued.discard(v)
+            value = self._pull(v)
+            if value == self.prob[v]:
+                continue
+            self.prob[v] = value
+            for w in self.succ[v]:
+                if w not in queued:
+                    queued.add(w)
+                    heapq.heappush(heap, (order[w], w))
+
+    def edge_changed(self, tail: int, head: int) -> None:
+        """The edge ``tail -> head`` was dropped or put back."""
+        self.changed([*self.succ[tail], head])
+
+    def cost(self) -> float:
+        # about the trips needed to offer every site a block once: rare sites dominate;
+        # fsum is exact, so the cost does not depend on the order of the sites
+        return math.fsum(1.0 / p for p in self.prob if p > 0)
 
 
 #: Work budget of :func:`thin_for_reach`: removals tried times sites. A count, not a time, so
-#: the same input gives the same graph on any machine (about 2 s at 150 or 600 sites).
+#: the same input gives the same graph on any machine.
 REACH_WORK = 300_000
 
 
@@ -233,32 +276,38 @@ def thin_for_reach(grid: SiteGrid, out: BoolArray, entry: int, *,
     repeat while something improves and ``work // sites`` removals have not all been tried
     (``deadline``, the user's time limit, also stops it). Above ``max_sites`` sites: unchanged.
     """
-    thinned = out.copy()
-    if grid.size > max_sites or check_orientation(grid, thinned, entry, max_violations=1):
-        return thinned
-    cost = _cost(reach_probabilities(grid, thinned, entry))
+    if grid.size > max_sites or check_orientation(grid, out, entry, max_violations=1):
+        return out.copy()
+    order = topological_layers(grid, out)
+    assert order is not None  # the check accepted it
+    removal = EdgeRemoval(grid, out, entry, order=order)
+    odds = _ReachOdds(grid, removal.succ, entry, order)
+    cost = odds.cost()
     tries_left = work // grid.size
     improved = True
     while improved:
         improved = False
-        prob = reach_probabilities(grid, thinned, entry)
-        splits = sorted((u for u in range(grid.size) if int(thinned[:, u].sum()) >= 2),
+        prob = list(odds.prob)
+        splits = sorted((u for u in range(grid.size) if removal.successor_count(u) >= 2),
                         key=lambda u: (-prob[u], u))
         for u in splits:
             for d in range(4):
                 if deadline is not None and time.perf_counter() > deadline:
-                    return thinned
-                if not thinned[d, u] or int(thinned[:, u].sum()) < 2:
+                    return removal.out
+                if not removal.has_edge(d, u) or removal.successor_count(u) < 2:
                     continue
                 if tries_left <= 0:
-                    return thinned
+                    return removal.out
                 tries_left -= 1
-                thinned[d, u] = False
-                if not check_orientation(grid, thinned, entry, max_violations=1):
-                    new = _cost(reach_probabilities(grid, thinned, entry))
-                    if new < cost:
-                        cost = new
-                        improved = True
-                        continue
-                thinned[d, u] = True
-    return thinned
+                head = int(grid.nbr[d, u])
+                if not removal.remove(d, u):
+                    continue
+                odds.edge_changed(u, head)
+                new = odds.cost()
+                if new < cost:
+                    cost = new
+                    improved = True
+                    continue
+                removal.restore(d, u)
+                odds.edge_changed(u, head)
+    return removal.out

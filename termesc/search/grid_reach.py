@@ -1,0 +1,164 @@
+"""Reach tests for the no-sandwich rule, shared across the sites of one level.
+
+A no-sandwich condition asks whether site X reaches one of its opposite neighbours A, B through
+sites of target at least ``m``. Asked one site at a time, each question is a search that may
+walk most of the structure (a serpentine reaches the next column only at the column's end), so
+a whole check costs sites x structure. Here the questions of one level share one depth-first
+walk of the sites at or above that level, started from the asking sites in topological order:
+
+* a target inside X's depth-first subtree is reachable (a yes without search);
+* a target earlier in the topological order than X, or finished after X in the walk, is not
+  (in a DAG every site X reaches is finished before X);
+* only what is left is searched, and the search skips every site that cannot lead to a target
+  by the same two tests.
+
+>>> succ = [[1], [2], [3], []]              # a path 0 -> 1 -> 2 -> 3
+>>> reach = LevelReach(succ, [1, 1, 1, 1], [0, 1, 2, 3])
+>>> reach.reaches(0, (3, 2), 1), reach.reaches(2, (0, 1), 1)
+(True, False)
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+
+@dataclass
+class _Labels:
+    """Depth-first numbers of the sites at or above one level that the asking sites reach."""
+
+    pre: dict[int, int]
+    last: dict[int, int]
+    post: dict[int, int]
+
+
+class LevelReach:
+    """Answers "does X reach A or B through sites of target >= level" for many X at once.
+
+    ``succ`` are successor lists, ``height`` the targets, ``order`` a topological numbering of
+    the graph (an edge u -> v has ``order[u] < order[v]``). Questions must be announced with
+    :meth:`announce` (or passed to the constructor's ``sources``) before the first question of
+    their level, so that the shared walk starts from all of them.
+    """
+
+    def __init__(self, succ: Sequence[Sequence[int]], height: Sequence[int],
+                 order: Sequence[int], sources: Iterable[tuple[int, int]] = ()) -> None:
+        self.succ = succ
+        self.height = height
+        self.order = order
+        self._roots: dict[int, set[int]] = {}
+        self._labels: dict[int, _Labels] = {}
+        for source, level in sources:
+            self.announce(source, level)
+
+    def announce(self, source: int, level: int) -> None:
+        """``source`` will ask a question at ``level``."""
+        self._roots.setdefault(level, set()).add(source)
+
+    def reaches(self, source: int, targets: tuple[int, ...], level: int) -> bool:
+        """Whether ``source`` reaches a site of ``targets`` through sites of target >= level."""
+        order = self.order
+        mine = order[source]
+        goals = tuple(t for t in targets if order[t] > mine)
+        if not goals:
+            return False
+        labels = self._labels.get(level)
+        if labels is None or source not in labels.pre:
+            self.announce(source, level)
+            labels = self._walk(level)
+        pre, last = labels.pre, labels.last
+        # targets the walk never met are out of reach of every asking site
+        goals = tuple(t for t in goals if t in pre)
+        if not goals:
+            return False
+        if any(pre[source] < pre[t] <= last[source] for t in goals):
+            return True
+        return self._search(source, goals, level, labels)
+
+    def _walk(self, level: int) -> _Labels:
+        """A depth-first walk of the sites >= level from every announced source."""
+        succ, height, order = self.succ, self.height, self.order
+        pre: dict[int, int] = {}
+        last: dict[int, int] = {}
+        post: dict[int, int] = {}
+        count = 0
+        finished = 0
+        for root in sorted(self._roots.get(level, ()), key=order.__getitem__):
+            if root in pre:
+                continue
+            pre[root] = count
+            count += 1
+            stack = [(root, iter(succ[root]))]
+            while stack:
+                node, pending = stack[-1]
+                for nxt in pending:
+                    if nxt not in pre and height[nxt] >= level:
+                        pre[nxt] = count
+                        count += 1
+                        stack.append((nxt, iter(succ[nxt])))
+                        break
+                else:
+                    stack.pop()
+                    last[node] = count - 1
+                    post[node] = finished
+                    finished += 1
+        labels = _Labels(pre, last, post)
+        self._labels[level] = labels
+        return labels
+
+    def _search(self, source: int, goals: tuple[int, ...], level: int, labels: _Labels) -> bool:
+        succ, height, order = self.succ, self.height, self.order
+        pre, last, post = labels.pre, labels.last, labels.post
+        seen = {source}
+        stack = [source]
+        while stack:
+            node = stack.pop()
+            for nxt in succ[node]:
+                if nxt in goals:
+                    return True
+                if nxt in seen or height[nxt] < level:
+                    continue
+                seen.add(nxt)
+                useful = False
+                for t in goals:
+                    if order[nxt] < order[t] and post[nxt] > post[t]:
+                        if pre[nxt] < pre[t] <= last[nxt]:
+                            return True
+                        useful = True
+                if useful:
+                    stack.append(nxt)
+        return False
+
+
+def route(succ: Sequence[Sequence[int]], height: Sequence[int], order: Sequence[int],
+          source: int, targets: tuple[int, ...], level: int) -> list[int] | None:
+    """A shortest route from ``source`` to a site of ``targets`` through sites >= level, as the
+    list of sites after ``source``; None when there is none.
+
+    >>> route([[1, 2], [3], [3], []], [1, 1, 1, 1], [0, 1, 1, 2], 0, (3,), 1)
+    [1, 3]
+    """
+    mine = order[source]
+    goals = [t for t in targets if order[t] > mine]
+    if not goals:
+        return None
+    bound = max(order[t] for t in goals)
+    parent = {source: -1}
+    queue = deque([source])
+    while queue:
+        node = queue.popleft()
+        for nxt in succ[node]:
+            if nxt in goals:
+                found = [nxt]
+                while node != source:
+                    found.append(node)
+                    node = parent[node]
+                found.reverse()
+                return found
+            if nxt in parent or height[nxt] < level or order[nxt] >= bound:
+                continue
+            parent[nxt] = node
+            queue.append(nxt)
+    return None
