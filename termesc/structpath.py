@@ -17,16 +17,77 @@ from __future__ import annotations
 
 import itertools
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, overload
 
+import numpy as np
+import numpy.typing as npt
+
+from termesc.json_arrays import array_text
 from termesc.structure import Site, Structure
 
 FORMAT = "termesc.structpath"
 FORMAT_VERSION = "1.0"
 
 Edge = tuple[Site, Site]
+
+
+class EdgeArray(Sequence[Edge]):
+    """Edges held as an int array of shape (E, 2, 2), ``[[x, y], [x, y]]`` per edge as in the
+    JSON form; read as ``((x, y), (x, y))`` tuples on demand. Engines that work on arrays hand
+    over their edges this way, so a million edges never become Python tuples on the way to the
+    writer and the verifier.
+
+    >>> edges = EdgeArray([[[0, 0], [1, 0]], [[1, 0], [1, 1]]])
+    >>> len(edges), edges[1], edges == (((0, 0), (1, 0)), ((1, 0), (1, 1)))
+    (2, ((1, 0), (1, 1)), True)
+    """
+
+    _CHUNK = 1 << 16
+
+    def __init__(self, array: npt.ArrayLike) -> None:
+        self.array = np.ascontiguousarray(array, dtype=np.int64).reshape(-1, 2, 2)
+
+    def __len__(self) -> int:
+        return int(self.array.shape[0])
+
+    @overload
+    def __getitem__(self, index: int) -> Edge: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> tuple[Edge, ...]: ...
+
+    def __getitem__(self, index: int | slice) -> Edge | tuple[Edge, ...]:
+        if isinstance(index, slice):
+            return tuple(EdgeArray(self.array[index]))
+        (ax, ay), (bx, by) = self.array[index].tolist()
+        return (ax, ay), (bx, by)
+
+    def __iter__(self) -> Iterator[Edge]:
+        flat = self.array.reshape(-1, 4)
+        for start in range(0, flat.shape[0], self._CHUNK):
+            for ax, ay, bx, by in flat[start:start + self._CHUNK].tolist():
+                yield (ax, ay), (bx, by)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, EdgeArray):
+            return bool(np.array_equal(self.array, other.array))
+        if isinstance(other, Sequence):
+            return len(other) == len(self) and tuple(self) == tuple(other)
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"EdgeArray({len(self)} edges)"
+
+
+def edge_array(edges: Sequence[Edge]) -> npt.NDArray[np.int64]:
+    """``edges`` as an int array of shape (E, 2, 2)."""
+    if isinstance(edges, EdgeArray):
+        return edges.array
+    return np.asarray(edges, dtype=np.int64).reshape(-1, 2, 2)
 
 
 @dataclass(frozen=True)
@@ -57,7 +118,7 @@ class Structpath:
     kind: str
     entry: Site
     exits: tuple[Site, ...]
-    edges: tuple[Edge, ...]
+    edges: Sequence[Edge]
     path: tuple[Site, ...] | None = None
     compiler: CompilerInfo | None = None
 
@@ -91,28 +152,35 @@ class Structpath:
             succ[a].append(b)
         return succ
 
-    def to_json(self, *, include_time: bool = True, include_edges: bool = True) -> dict[str, Any]:
+    def to_json(self, *, include_time: bool = True, arrays: bool = False) -> dict[str, Any]:
+        """The JSON document; with ``arrays``, the big arrays (heights, temporary, exits,
+        edges, path) are numpy int arrays, as the writer writes them and the verifier can
+        read them without a text round trip."""
         s = self.structure
+
+        def big(values: Any, shape: tuple[int, ...]) -> Any:
+            array = np.asarray(values, dtype=np.int64).reshape(shape)
+            return array if arrays else array.tolist()
+
         struct_doc: dict[str, Any] = {
             "name": s.name,
             "width": s.width,
             "depth": s.depth,
-            "heights": s.heights.tolist(),
+            "heights": big(s.heights, s.heights.shape),
         }
         if s.temporary is not None:
-            struct_doc["temporary"] = s.temporary.tolist()
+            struct_doc["temporary"] = big(s.temporary, s.temporary.shape)
         doc: dict[str, Any] = {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
             "structure": struct_doc,
             "kind": self.kind,
             "entry": list(self.entry),
-            "exits": [list(e) for e in self.exits],
+            "exits": big(self.exits, (-1, 2)),
+            "edges": big(edge_array(self.edges), (-1, 2, 2)),
         }
-        if include_edges:
-            doc["edges"] = [[list(a), list(b)] for a, b in self.edges]
         if self.path is not None:
-            doc["path"] = [list(p) for p in self.path] if include_edges else []
+            doc["path"] = big(self.path, (-1, 2))
         if self.compiler is not None:
             doc["compiler"] = self.compiler.to_json(include_time=include_time)
         return doc
@@ -128,8 +196,10 @@ def _int_list(values: Sequence[int]) -> str:
 
 
 def _encode(value: Any, indent: str) -> str:
-    """JSON text with two-space indents; lists of numbers, and edges, each on one line."""
+    """JSON text with two-space indents; arrays of numbers, and edges, one item to a line."""
     inner = indent + "  "
+    if isinstance(value, np.ndarray):
+        return array_text(value, indent)
     if isinstance(value, dict):
         if not value:
             return "{}"
@@ -151,34 +221,13 @@ def _encode_row(value: Any, indent: str) -> str:
     return _encode(value, indent)
 
 
-def _edge_lines(edges: Sequence[Edge]) -> str:
-    if not edges:
-        return "[]"
-    rows = ",\n".join(f"    [[{a[0]}, {a[1]}], [{b[0]}, {b[1]}]]" for a, b in edges)
-    return "[\n" + rows + "\n  ]"
-
-
-def _site_lines(sites: Sequence[Site]) -> str:
-    if not sites:
-        return "[]"
-    return "[\n" + ",\n".join(f"    [{x}, {y}]" for x, y in sites) + "\n  ]"
-
-
 def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
     """Deterministic JSON text for ``structpath`` (same input, same bytes).
 
     Wall-clock time is left out unless asked for, so that output is reproducible. Rows of
     numbers and edges stand one to a line, which keeps files of millions of edges small and
-    fast to write.
+    fast to write; the big arrays are formatted by :func:`termesc.json_arrays.array_text`.
     """
-    doc = structpath.to_json(include_time=include_time, include_edges=False)
-    parts = []
-    for key, value in doc.items():
-        if key == "exits":
-            parts.append(f'  "exits": {_site_lines(structpath.exits)}')
-            parts.append(f'  "edges": {_edge_lines(structpath.edges)}')
-        elif key == "path" and structpath.path is not None:
-            parts.append(f'  "path": {_site_lines(structpath.path)}')
-        else:
-            parts.append(f"  {json.dumps(key)}: {_encode(value, '  ')}")
+    doc = structpath.to_json(include_time=include_time, arrays=True)
+    parts = [f"  {json.dumps(key)}: {_encode(value, '  ')}" for key, value in doc.items()]
     return "{\n" + ",\n".join(parts) + "\n}\n"

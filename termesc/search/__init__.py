@@ -8,14 +8,13 @@ CP-SAT model) import ortools.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 from termesc.errors import TermescError, UsageError
-from termesc.structpath import Structpath, dumps
+from termesc.structpath import Structpath
 from termesc.structure import Site, Structure
 
 Mode = Literal["auto", "path", "graph"]
@@ -91,14 +90,17 @@ def _check_options(structure: Structure, options: CompileOptions) -> None:
 
 def verify_result(structure: Structure, structpath: Structpath,
                   options: CompileOptions) -> dict[str, Any]:
-    """Run the independent verifier on the JSON text the compiler would write.
+    """Run the independent verifier on the document the writer writes.
 
-    Raises an internal error if the verifier refuses it: the engines are built to offer only
-    structpaths the verifier accepts, so a refusal is a bug in termesc, never a user's problem.
+    The document is :meth:`Structpath.to_json` with its big arrays as numpy arrays: the values
+    :func:`termesc.structpath.dumps` formats, checked without a text round trip (the tests hold
+    the two routes to the same verdict). Raises an internal error if the verifier refuses it:
+    the engines are built to offer only structpaths the verifier accepts, so a refusal is a bug
+    in termesc, never a user's problem.
     """
     from termesc.verify import verify
 
-    document = json.loads(dumps(structpath))
+    document = structpath.to_json(include_time=False, arrays=True)
     exhaustive = structure.block_count + structure.temporary_count \
         <= options.verify_exhaustive_max_blocks
     report = verify(structure, document, exhaustive=exhaustive, max_states=VERIFY_MAX_STATES)

@@ -1,9 +1,9 @@
 """Reading structpath files: JSON, the schema of ``grammars/structpath.schema.json``, the fit.
 
-The verifier reads structpaths with this parser of its own and never with the compiler's code.
-Large arrays (heights, edges, path) are checked with fast whole-array tests that mirror the
-schema; the full JSON Schema validator runs on everything else, and on the whole document when
-a fast test fails, so that the reported place is exact.
+The verifier reads structpaths with this parser of its own and never with the compiler's code;
+the schema check is :mod:`termesc.verify.schema`. A document is what ``json.load`` gives, or
+the compiler's document before it is written, whose big arrays (heights, edges, path, exits)
+are numpy integer arrays: the same values the writer writes, without the text round trip.
 
 >>> doc = {"format": "termesc.structpath", "format_version": "1.0",
 ...        "structure": {"name": "line", "width": 2, "depth": 1, "heights": [[1, 1]]},
@@ -22,7 +22,7 @@ import re
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from functools import cached_property, lru_cache
+from functools import cached_property
 from itertools import chain
 from pathlib import Path
 from typing import Any, TypeVar
@@ -32,27 +32,21 @@ import numpy.typing as npt
 
 from termesc.errors import InputError, Location, TermescError
 from termesc.structure import Site, Structure
+from termesc.verify.schema import (
+    FULL_SCHEMA_MAX_ITEMS,
+    SCHEMA_PATH,
+    locate,
+    schema,
+    validate_schema,
+)
 
-# termesc/grammars links to the top-level grammars/ folder and is shipped as package data
-SCHEMA_PATH = Path(__file__).resolve().parents[1] / "grammars" / "structpath.schema.json"
-#: Documents with fewer array items than this are validated by jsonschema alone.
-FULL_SCHEMA_MAX_ITEMS = 2_000
-_BIG_ARRAYS = (("structure", "heights"), ("structure", "temporary"), ("edges",), ("path",),
-               ("exits",))
+__all__ = ["FULL_SCHEMA_MAX_ITEMS", "SCHEMA_PATH", "ParsedStructpath", "document_for",
+           "gc_paused", "load_document", "locate", "parse_document", "placed_in_file",
+           "schema", "validate_schema"]
 
 IdArray = npt.NDArray[np.int64]
 ErrorT = TypeVar("ErrorT", bound=TermescError)
 #: The schema's bounds: heights as the readers allow, coordinates within a 4096-cell side.
-MAX_HEIGHT = 4096
-MAX_COORDINATE = 4095
-
-
-@lru_cache(maxsize=1)
-def schema() -> dict[str, Any]:
-    """The structpath JSON Schema (2020-12)."""
-    with open(SCHEMA_PATH, encoding="utf-8") as handle:
-        loaded: dict[str, Any] = json.load(handle)
-    return loaded
 
 
 @dataclass(frozen=True, eq=False)
@@ -199,230 +193,6 @@ def _second_key_place(text: str, key: str) -> tuple[int | None, int | None]:
     return text.count("\n", 0, pos) + 1, pos - (text.rfind("\n", 0, pos) + 1) + 1
 
 
-def validate_schema(document: Any, *, path: str | None = None, text: str | None = None) -> None:
-    """Raise InputError E402 unless ``document`` follows the structpath schema."""
-    if not isinstance(document, dict):
-        _schema_error("the document must be a JSON object", [], path, text)
-    if _item_count(document) <= FULL_SCHEMA_MAX_ITEMS:
-        _full_validation(document, path, text)
-        return
-    skeleton = dict(document)
-    for keys in _BIG_ARRAYS:
-        holder = skeleton
-        for key in keys[:-1]:
-            value = holder.get(key)
-            if not isinstance(value, dict):
-                break
-            holder[key] = holder = dict(value)
-        else:
-            value = holder.get(keys[-1])
-            if isinstance(value, list):
-                holder[keys[-1]] = value[:8]
-    _full_validation(skeleton, path, text)
-    if not _big_arrays_follow_schema(document):
-        found = _first_bad_item(document)
-        if found is None:  # cannot happen if the two tests agree; the full validator decides
-            _full_validation(document, path, text)
-            return
-        _schema_error(found[1], found[0], path, text)
-
-
-def _item_count(document: dict[str, Any]) -> int:
-    count = 0
-    structure = document.get("structure")
-    if isinstance(structure, dict):
-        for key in ("heights", "temporary"):
-            rows = structure.get(key)
-            if isinstance(rows, list):
-                count += sum(len(r) if isinstance(r, list) else 1 for r in rows)
-    for key in ("edges", "path", "exits"):
-        value = document.get(key)
-        if isinstance(value, list):
-            count += len(value)
-    return count
-
-
-@lru_cache(maxsize=1)
-def _validator() -> Any:
-    import jsonschema
-
-    return jsonschema.Draft202012Validator(schema())
-
-
-def _full_validation(document: Any, path: str | None, text: str | None) -> None:
-    errors = list(_validator().iter_errors(document))
-    if errors:
-        # the deepest error names the place best (a wrong item, not the array holding it)
-        error = max(errors, key=lambda e: len(e.absolute_path))
-        message, parts = _plain_words(error)
-        _schema_error(message, parts, path, text)
-
-
-def _plain_words(error: Any) -> tuple[str, list[str | int]]:
-    """The schema error's message and place, reworded where jsonschema would dump a document."""
-    parts: list[str | int] = list(error.absolute_path)
-    instance = error.instance
-    if error.validator == "additionalProperties" and isinstance(instance, dict):
-        allowed = error.schema.get("properties", {})
-        extra = sorted(str(k) for k in instance if k not in allowed)
-        if extra:
-            return (f"unknown key {extra[0]!r}; allowed here: "
-                    f"{', '.join(repr(k) for k in allowed)}", [*parts, extra[0]])
-    if error.validator == "not" and isinstance(instance, dict) and "path" in instance:
-        return ('kind "graph" takes no "path"; a single path says kind "path"',
-                [*parts, "path"])
-    if error.validator == "required" and isinstance(instance, dict):
-        missing = [k for k in error.validator_value if k not in instance]
-        if missing:
-            return f"the key {missing[0]!r} is missing", parts
-    return error.message, parts
-
-
-def _is_int_list(values: Sequence[Any], length: int | None) -> bool:
-    if length is not None and len(values) != length:
-        return False
-    return all(type(v) is int and v >= 0 for v in values)
-
-
-def _big_arrays_follow_schema(document: dict[str, Any]) -> bool:
-    """The schema's item rules for the big arrays, as whole-array tests (no locations).
-
-    Each test is one pass of C-level iteration (map, chain, set, min) over the items.
-    """
-    structure = document.get("structure", {})
-    for key in ("heights", "temporary"):
-        rows = structure.get(key)
-        if rows is None:
-            continue
-        if set(map(type, rows)) != {list} or min(map(len, rows)) == 0:
-            return False
-        if set(map(type, chain.from_iterable(rows))) != {int} \
-                or min(chain.from_iterable(rows)) < 0 \
-                or max(chain.from_iterable(rows)) > MAX_HEIGHT:
-            return False
-    edges = document.get("edges", [])
-    if edges and (set(map(type, edges)) != {list} or set(map(len, edges)) != {2}):
-        return False
-    groups = [chain.from_iterable(edges), document.get("path", []), document.get("exits", [])]
-    for sites_group in groups:
-        sites = list(sites_group)
-        if not sites:
-            continue
-        if set(map(type, sites)) != {list} or set(map(len, sites)) != {2}:
-            return False
-        if set(map(type, chain.from_iterable(sites))) != {int} \
-                or min(chain.from_iterable(sites)) < 0 \
-                or max(chain.from_iterable(sites)) > MAX_COORDINATE:
-            return False
-    return True
-
-
-def _bad_number(value: Any, maximum: int) -> str | None:
-    if type(value) is not int:
-        return f"{value!r} is not of type 'integer'"
-    if value < 0:
-        return f"{value} is less than the minimum of 0"
-    if value > maximum:
-        return f"{value} is greater than the maximum of {maximum}"
-    return None
-
-
-def _bad_site(value: Any, where: list[str | int]) -> tuple[list[str | int], str] | None:
-    if type(value) is not list or len(value) != 2:
-        return where, f"{value!r} is not a site [x, y]"
-    for k, number in enumerate(value):
-        problem = _bad_number(number, MAX_COORDINATE)
-        if problem:
-            return [*where, k], problem
-    return None
-
-
-def _first_bad_item(document: dict[str, Any]) -> tuple[list[str | int], str] | None:
-    """The first item of a big array that breaks the schema, and why (for the error place)."""
-    structure = document.get("structure", {})
-    for key in ("heights", "temporary"):
-        for y, row in enumerate(structure.get(key) or []):
-            if type(row) is not list or not row:
-                return ["structure", key, y], f"{row!r} is not a non-empty array"
-            for x, value in enumerate(row):
-                problem = _bad_number(value, MAX_HEIGHT)
-                if problem:
-                    return ["structure", key, y, x], problem
-    for i, edge in enumerate(document.get("edges", [])):
-        if type(edge) is not list or len(edge) != 2:
-            return ["edges", i], f"{edge!r} is not an edge [[x, y], [x, y]]"
-        for j, site in enumerate(edge):
-            found = _bad_site(site, ["edges", i, j])
-            if found:
-                return found
-    for key in ("path", "exits"):
-        for i, site in enumerate(document.get(key, [])):
-            found = _bad_site(site, [key, i])
-            if found:
-                return found
-    return None
-
-
-def _schema_error(message: str, pointer_parts: list[str | int], path: str | None,
-                  text: str | None) -> None:
-    pointer = "/" + "/".join(str(p).replace("~", "~0").replace("/", "~1")
-                             for p in pointer_parts) if pointer_parts else ""
-    line = col = None
-    if text is not None:
-        found = locate(text, pointer_parts)
-        if found is not None:
-            line, col = found
-    where = f"at {pointer}" if pointer else "at the document root"
-    if len(message) > 200:  # jsonschema quotes the bad value whole; it may be huge
-        message = message[:196].rstrip() + " ..."
-    raise InputError("E402", f"structpath breaks its schema {where}: {message}", path=path,
-                     line=line, col=col, details={"pointer": pointer or "/"})
-
-
-def locate(text: str, pointer_parts: Sequence[str | int]) -> tuple[int, int] | None:
-    """Line and column (1-based) of the JSON value that ``pointer_parts`` names in ``text``.
-
-    >>> locate('{"a": [1,\\n 2]}', ["a", 1])
-    (2, 2)
-    """
-    decoder = json.JSONDecoder()
-    ws = " \t\n\r"
-    pos = 0
-    try:
-        for part in pointer_parts:
-            while text[pos] in ws:
-                pos += 1
-            opener = text[pos]
-            pos += 1
-            index = 0
-            while True:
-                while text[pos] in ws:
-                    pos += 1
-                if text[pos] in "]}":
-                    return None
-                key: Any = index
-                if opener == "{":
-                    key, pos = decoder.raw_decode(text, pos)
-                    while text[pos] in ws:
-                        pos += 1
-                    pos += 1  # the colon
-                    while text[pos] in ws:
-                        pos += 1
-                if key == part:
-                    break
-                _, pos = decoder.raw_decode(text, pos)
-                while text[pos] in ws:
-                    pos += 1
-                pos += 1  # the comma
-                index += 1
-        while text[pos] in ws:
-            pos += 1
-    except (IndexError, ValueError):
-        return None
-    line = text.count("\n", 0, pos) + 1
-    return line, pos - (text.rfind("\n", 0, pos) + 1) + 1
-
-
 def placed_in_file(err: ErrorT, path: str | Path) -> ErrorT:
     """``err`` with the line and column of its JSON pointer (``details["pointer"]``) in the
     file at ``path``, when it has a pointer and no line yet and the file can be read."""
@@ -448,8 +218,10 @@ def _fit_error(message: str, pointer: str, path: str | None) -> InputError:
                       path=path, where=None, details={"pointer": pointer})
 
 
-def _grid(rows: list[list[int]], width: int, depth: int, key: str,
+def _grid(rows: list[list[int]] | npt.NDArray[np.int64], width: int, depth: int, key: str,
           path: str | None) -> npt.NDArray[np.int64]:
+    if isinstance(rows, np.ndarray) and rows.shape == (depth, width):
+        return rows.astype(np.int64)
     if len(rows) != depth:
         raise _fit_error(f"{len(rows)} rows, but depth is {depth}", f"/structure/{key}", path)
     for y, row in enumerate(rows):
@@ -478,11 +250,9 @@ def _compare(embedded: npt.NDArray[np.int64], actual: npt.NDArray[np.int64], key
                          f"/structure/{key}/{y}/{x}", path)
 
 
-def _site_ids(values: list[list[int]], width: int, depth: int, pointer: str,
+def _site_ids(values: Sequence[Any] | IdArray, width: int, depth: int, pointer: str,
               path: str | None, *, per_item: int = 1) -> IdArray:
-    # fromiter over a flattening iterator is many times faster than asarray on nested lists
-    arr = np.fromiter(chain.from_iterable(values), dtype=np.int64,
-                      count=2 * len(values)).reshape(-1, 2)
+    arr = _pairs(values)
     outside = np.nonzero((arr[:, 0] >= width) | (arr[:, 1] >= depth))[0]
     if len(outside):
         i = int(outside[0])
@@ -492,6 +262,16 @@ def _site_ids(values: list[list[int]], width: int, depth: int, pointer: str,
         raise _fit_error(f"(x={x}, y={y}) is outside the {width} x {depth} grid", place, path)
     ids: IdArray = arr[:, 1] * width + arr[:, 0]
     return ids
+
+
+def _pairs(values: Sequence[Any] | IdArray) -> IdArray:
+    """Sites ``[[x, y], ...]`` (a list, or a numpy array of any shape ending in 2) as rows."""
+    if isinstance(values, np.ndarray):
+        return values.astype(np.int64).reshape(-1, 2)
+    # fromiter over a flattening iterator is many times faster than asarray on nested lists
+    # (and takes 1.0, which the schema calls an integer, as 1)
+    return np.fromiter(chain.from_iterable(values), dtype=np.int64,
+                       count=2 * len(values)).reshape(-1, 2)
 
 
 def parse_document(document: dict[str, Any], structure: Structure | None = None, *,
@@ -519,7 +299,9 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
     entry_id = int(_site_ids([document["entry"]], width, depth, "/entry", path,
                                    per_item=0)[0])
     exit_ids = _site_ids(document["exits"], width, depth, "/exits", path)
-    edge_ids = _site_ids(list(chain.from_iterable(document["edges"])), width, depth,
+    edges = document["edges"]
+    edge_ids = _site_ids(edges if isinstance(edges, np.ndarray) else
+                         list(chain.from_iterable(edges)), width, depth,
                          "/edges", path, per_item=2).reshape(-1, 2)
     path_ids: IdArray | None = None
     if document["kind"] == "path":

@@ -28,11 +28,11 @@ from termesc.search.graph.constructive import orient_constructive
 from termesc.search.graph.proofs import cut_proof, forced_proof, quick_proof
 from termesc.search.graph.propagate import propagation_proof
 from termesc.search.graph.prune import balanced_design, thin_for_reach
-from termesc.search.grid_rules import BoolArray, SiteGrid, check_orientation
+from termesc.search.grid_rules import BoolArray, IntArray, SiteGrid, check_orientation
 
 if TYPE_CHECKING:
     from termesc.search import CompileOptions, CompileResult
-    from termesc.structpath import Edge
+    from termesc.structpath import EdgeArray
     from termesc.structure import Site, Structure
 
 SOLVERS: tuple[str, ...] = ("auto", "constructive", "cpsat")
@@ -83,8 +83,10 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
             out, found_entry, method = _balance(grid, outcome.out, outcome.entry, entry,
                                                 outcome.method, deadline)
             stats["method"] = method
+            # the potential orders the found graph and every thinned copy of it (the check
+            # tests the certificate and peels sources where it fails)
             return _found(structure, grid, out, found_entry, "graph-constructive",
-                          options, tried, start, stats)
+                          options, tried, start, stats, order=outcome.order)
         reasons.append(_describe_attempts(outcome.attempts))
     proof = None if early else cut_proof(grid, entry) or forced_proof(grid, entry)
     if proof is not None:
@@ -154,33 +156,34 @@ def _describe_attempts(attempts: list[Any]) -> str:
             f"{'y' if entries == 1 else 'ies'} all break a rule ({rules}); e.g. {example}")
 
 
-def _edge_tuples(grid: SiteGrid, out: BoolArray
-                 ) -> tuple[tuple[Edge, ...], tuple[Site, ...]]:
-    """Edges in the order of :meth:`Structpath.from_edges`, and the exits in row-major order."""
+def _edges_and_exits(grid: SiteGrid, out: BoolArray) -> tuple[EdgeArray, tuple[Site, ...]]:
+    """Edges in the order of :meth:`Structpath.from_edges` (by tail, then head, row-major) as
+    an array, and the exits (the sites without a successor) in row-major order."""
+    from termesc.structpath import EdgeArray
+
     src = np.concatenate([np.flatnonzero(out[d]) for d in range(4)])
-    dst = np.concatenate([grid.nbr[d, np.flatnonzero(out[d])] for d in range(4)])
-    order = np.lexsort((grid.xs[dst], grid.ys[dst], grid.xs[src], grid.ys[src]))
+    dst = np.concatenate([grid.nbr[d, out[d]] for d in range(4)])
+    # site indices are row-major, the order of Structure.sites, so sorting by index is sorting
+    # by (y, x)
+    order = np.lexsort((dst, src))
     src, dst = src[order], dst[order]
-    tails = zip(grid.xs[src].tolist(), grid.ys[src].tolist(), strict=True)
-    heads = zip(grid.xs[dst].tolist(), grid.ys[dst].tolist(), strict=True)
-    edges = tuple(zip(tails, heads, strict=True))
-    # site indices are row-major, the order of Structure.sites
+    edges = EdgeArray(np.stack([grid.xs[src], grid.ys[src], grid.xs[dst], grid.ys[dst]], axis=1))
     exits = grid.sites(np.flatnonzero(~out.any(axis=0)))
     return edges, exits
 
 
 def _found(structure: Structure, grid: SiteGrid, out: BoolArray, entry: int, engine: str,
            options: CompileOptions, tried: list[str], start: float,
-           stats: dict[str, Any]) -> CompileResult:
+           stats: dict[str, Any], order: IntArray | None = None) -> CompileResult:
     from termesc import __version__
     from termesc.search import CompileResult
     from termesc.structpath import CompilerInfo, Structpath
 
-    violations = check_orientation(grid, out, entry)
+    violations = check_orientation(grid, out, entry, order=order)
     if violations:
         raise TermescError("E609", f"internal error: {engine} offered a graph that breaks a "
                            f"rule: {violations[0].message}")
-    edges, exits = _edge_tuples(grid, out)
+    edges, exits = _edges_and_exits(grid, out)
     stats["edges"] = len(edges)
     seconds = time.perf_counter() - start
     info_options: dict[str, Any] = {"mode": "graph", "solver": options.solver}
