@@ -87,6 +87,11 @@ class SiteGrid:
         return int(self.index[site[1], site[0]])
 
     @cached_property
+    def distances(self) -> dict[int, IntArray]:
+        """Walking distances from a site, by site, as the proofs computed them (a cache)."""
+        return {}
+
+    @cached_property
     def trench(self) -> IntArray:
         """Sites flanked on opposite sides by sites more than 2 higher (no structpath helps)."""
         bad = np.zeros(self.size, dtype=bool)

@@ -68,6 +68,7 @@ class _Graph:
         self.outdeg = counts
         self.indeg = np.bincount(dst, minlength=cells)
         self._lists: tuple[list[int], list[int]] | None = None
+        self._keys: IntArray | None = None
 
     def lists(self) -> tuple[list[int], list[int]]:
         """Successors and row pointers as Python lists (for the loops), built once."""
@@ -76,7 +77,9 @@ class _Graph:
         return self._lists
 
     def has_edge(self, a: IntArray, b: IntArray) -> BoolArray:
-        return _sorted_member(a * self.cells + b, np.sort(self.src * self.cells + self.dst))
+        if self._keys is None:
+            self._keys = np.sort(self.src * self.cells + self.dst)
+        return _sorted_member(a * self.cells + b, self._keys)
 
 
 def check_static(parsed: ParsedStructpath) -> tuple[list[Violation], dict[str, int]]:
@@ -257,18 +260,67 @@ def _sorted_member(values: IntArray, sorted_pool: IntArray) -> BoolArray:
     return result
 
 
+#: Kahn's algorithm takes a level of sources at least this wide with numpy (a wavefront over a
+#: million sites has levels of hundreds), a narrower one in a Python loop.
+PEEL_MIN_WIDTH = 64
+
+
 def _topological_order(graph: _Graph, is_site: BoolArray) -> list[int] | None:
-    """Kahn's algorithm over the sites; None when there is a cycle."""
-    indeg = graph.indeg.tolist()
-    succ = graph.succ.tolist()
-    ptr = graph.ptr.tolist()
-    order = np.flatnonzero(is_site & (graph.indeg == 0)).tolist()
-    for v in order:  # the list grows while it is walked
-        for k in range(ptr[v], ptr[v + 1]):
-            w = succ[k]
-            indeg[w] -= 1
-            if indeg[w] == 0:
-                order.append(w)
+    """Kahn's algorithm over the sites, level by level; None when there is a cycle.
+
+    A wide level is peeled with numpy, a narrow one in a Python loop over lists (a chain of a
+    million sites would otherwise cost a million numpy calls); the in-degrees are kept in both
+    forms, each brought up to date with the entries the other changed.
+    """
+    indeg = graph.indeg.copy()
+    left: list[int] | None = None  # the Python copy, made at the first narrow level
+    changed: list[int] = []  # sites whose Python in-degree moved since numpy last looked
+    succ_list: list[int] = []
+    ptr_list: list[int] = []
+    frontier: list[int] | IntArray = np.flatnonzero(is_site & (indeg == 0))
+    levels: list[list[int] | IntArray] = []
+    # narrow levels also go to numpy until they have cost about what making the lists costs
+    narrow_budget = graph.cells // 512
+    while len(frontier):
+        levels.append(frontier)
+        wide = len(frontier) >= PEEL_MIN_WIDTH
+        if not wide and left is None and narrow_budget > 0:
+            narrow_budget -= 1
+            wide = True
+        if wide:
+            if changed:
+                assert left is not None
+                touched = np.unique(np.asarray(changed, dtype=np.int64))
+                indeg[touched] = [left[w] for w in touched.tolist()]
+                changed = []
+            sites = np.asarray(frontier, dtype=np.int64)
+            counts = graph.outdeg[sites]
+            total = int(counts.sum())
+            # the successors of every frontier site: their CSR ranges laid end to end
+            first = np.repeat(graph.ptr[sites] - np.cumsum(counts) + counts, counts)
+            heads = graph.succ[first + np.arange(total, dtype=np.int64)]
+            np.subtract.at(indeg, heads, 1)
+            heads = np.unique(heads)
+            if left is not None:
+                for w, value in zip(heads.tolist(), indeg[heads].tolist(), strict=True):
+                    left[w] = value
+            frontier = heads[indeg[heads] == 0]
+            continue
+        if left is None:
+            left = indeg.tolist()
+            succ_list, ptr_list = graph.lists()
+        following: list[int] = []
+        for v in (frontier.tolist() if isinstance(frontier, np.ndarray) else frontier):
+            for j in range(ptr_list[v], ptr_list[v + 1]):
+                w = succ_list[j]
+                left[w] -= 1
+                changed.append(w)
+                if left[w] == 0:
+                    following.append(w)
+        frontier = following
+    order: list[int] = []
+    for level in levels:
+        order.extend(level.tolist() if isinstance(level, np.ndarray) else level)
     return order if len(order) == int(is_site.sum()) else None
 
 

@@ -161,13 +161,16 @@ def _edges_and_exits(grid: SiteGrid, out: BoolArray) -> tuple[EdgeArray, tuple[S
     an array, and the exits (the sites without a successor) in row-major order."""
     from termesc.structpath import EdgeArray
 
-    src = np.concatenate([np.flatnonzero(out[d]) for d in range(4)])
-    dst = np.concatenate([grid.nbr[d, out[d]] for d in range(4)])
-    # site indices are row-major, the order of Structure.sites, so sorting by index is sorting
-    # by (y, x)
-    order = np.lexsort((dst, src))
-    src, dst = src[order], dst[order]
-    edges = EdgeArray(np.stack([grid.xs[src], grid.ys[src], grid.xs[dst], grid.ys[dst]], axis=1))
+    # site indices are row-major (the order of Structure.sites), so a site's neighbours N, W,
+    # E, S have increasing indices: reading the masks site by site in that order lists the
+    # edges sorted by tail, then head, with no sort
+    by_head = np.array([0, 3, 1, 2])
+    src, which = np.nonzero(out[by_head].T)
+    dst = grid.nbr[by_head[which], src]
+    table = np.empty((src.size, 4), dtype=np.int64)
+    table[:, 0], table[:, 1] = grid.xs[src], grid.ys[src]
+    table[:, 2], table[:, 3] = grid.xs[dst], grid.ys[dst]
+    edges = EdgeArray(table)
     exits = grid.sites(np.flatnonzero(~out.any(axis=0)))
     return edges, exits
 

@@ -38,22 +38,38 @@ class Proof:
 
 
 def bfs_distance(grid: SiteGrid, start: int) -> IntArray:
-    """Steps from ``start`` over walkable edges (-1 where unreachable), level by level."""
-    dist = np.full(grid.size, -1, dtype=np.int64)
+    """Steps from ``start`` over walkable edges (-1 where unreachable), level by level.
+
+    Computed once per grid and start (the proofs and the wavefront ask for the same one); the
+    array is read-only.
+    """
+    cached = grid.distances.get(start)
+    if cached is not None:
+        return cached
+    n = grid.size
+    # the walkable neighbours, with n (a site already seen) where there is none
+    step = np.where(grid.walkable, grid.nbr, n)
+    dist = np.full(n + 1, -1, dtype=np.int64)
+    dist[n] = 0
     dist[start] = 0
+    claim = np.zeros(n + 1, dtype=np.int64)
     frontier = np.array([start], dtype=np.int64)
     level = 0
     while frontier.size:
         level += 1
-        nxt = np.concatenate([grid.nbr[d, frontier[grid.walkable[d, frontier]]]
-                              for d in range(4)])
+        nxt = step[:, frontier].ravel()
         nxt = nxt[dist[nxt] < 0]
         if nxt.size == 0:
             break
-        nxt = np.unique(nxt)
-        dist[nxt] = level
-        frontier = nxt
-    return dist
+        # keep one copy of each site (the last writer of claim wins): no sort needed
+        slot = np.arange(nxt.size, dtype=np.int64)
+        claim[nxt] = slot
+        frontier = nxt[claim[nxt] == slot]
+        dist[frontier] = level
+    found = dist[:n]
+    found.flags.writeable = False
+    grid.distances[start] = found
+    return found
 
 
 def _fmt(sites: tuple[Site, ...], limit: int = 6) -> str:
