@@ -10,13 +10,15 @@ import json
 import sys
 import threading
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
 from termesc.cli import report_errors
 from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, UsageError
-from termesc.structure import Site
+
+if TYPE_CHECKING:
+    from termesc.structure import Site
 
 
 def parse_site(text: str | None, option: str) -> Site | None:

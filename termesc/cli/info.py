@@ -7,15 +7,30 @@ import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import click
 
-from termesc.cli import report_errors
+from termesc.cli import LazyChoice, report_errors
 from termesc.errors import TermescError
-from termesc.formats import FORMAT_NAMES, WRITABLE, detect, detect_bytes, load, load_bytes, save
-from termesc.structure import Structure
 
-FORMAT_CHOICE = click.Choice(FORMAT_NAMES, case_sensitive=False)
+if TYPE_CHECKING:
+    from termesc.structure import Structure
+
+
+def _format_names() -> tuple[str, ...]:
+    from termesc.formats import FORMAT_NAMES
+
+    return FORMAT_NAMES
+
+
+def _writable_formats() -> tuple[str, ...]:
+    from termesc.formats import WRITABLE
+
+    return WRITABLE
+
+
+FORMAT_CHOICE = LazyChoice(_format_names, case_sensitive=False)
 
 
 @contextmanager
@@ -74,6 +89,8 @@ STDIN = "-"
 
 def read_structure(file: str, fmt: str | None) -> tuple[Structure, str]:
     """The structure in ``file`` (``-``: standard input) and the name of its format."""
+    from termesc.formats import detect, detect_bytes, load, load_bytes
+
     if file == STDIN:
         data = sys.stdin.buffer.read()
         found = fmt.lower() if fmt else detect_bytes(data, "<stdin>")
@@ -113,7 +130,7 @@ def info(file: str, fmt: str | None, as_json: bool) -> None:
 @click.argument("target", type=click.Path(dir_okay=False, path_type=str))
 @click.option("--from", "from_fmt", type=FORMAT_CHOICE, default=None,
               help="Force the input format instead of sniffing it.")
-@click.option("--to", "to_fmt", type=click.Choice(WRITABLE, case_sensitive=False),
+@click.option("--to", "to_fmt", type=LazyChoice(_writable_formats, case_sensitive=False),
               default=None, help="Output format (default: from TARGET's extension).")
 @report_errors
 def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None) -> None:
@@ -125,6 +142,8 @@ def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None) 
     Exit codes: 0 written, 3 SOURCE cannot be read or TARGET cannot be written (E005, or E006
     for a format with no writer, such as png).
     """
+    from termesc.formats import load, save
+
     structure, _ = read_structure(source, from_fmt)
     out_fmt = to_fmt.lower() if to_fmt else None
     save(structure, target, format=out_fmt)

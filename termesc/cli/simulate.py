@@ -11,7 +11,7 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -24,9 +24,9 @@ from termesc.errors import (
     UsageError,
 )
 from termesc.fileio import atomic_write_text
-from termesc.simulate import SimulationReport, build_world
-from termesc.simulate.engine import default_step_limit
-from termesc.simulate.report import STEP_LIMIT
+
+if TYPE_CHECKING:
+    from termesc.simulate import SimulationReport
 
 #: More robots than this would only fill memory (each is simulated): a typo, not a study.
 MAX_ROBOTS = 1_000_000
@@ -74,6 +74,8 @@ def check_output_folder(path: str) -> None:
 
 def exit_code(report: SimulationReport) -> int:
     """0 built cleanly, 1 a violation or deadlock was seen, 4 the steps ran out first."""
+    from termesc.simulate.report import STEP_LIMIT
+
     if report.violations_total:
         return EXIT_REJECTED
     if report.is_finished:
@@ -82,6 +84,9 @@ def exit_code(report: SimulationReport) -> int:
 
 
 def _auto_frame_every(document: dict[str, Any], robots: int, cache_distance: int) -> int:
+    from termesc.simulate import build_world
+    from termesc.simulate.engine import default_step_limit
+
     world = build_world(document)
     # One robot alone needs about a quarter of the default limit; K robots share the work.
     estimate = default_step_limit(world, robots, cache_distance) // (4 * robots)

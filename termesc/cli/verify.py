@@ -5,14 +5,21 @@ from __future__ import annotations
 import json
 import sys
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import click
 
-from termesc.cli import report_errors
+from termesc.cli import LazyChoice, report_errors
 from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, InputError
-from termesc.verify import METHODS, VerifyReport, load_document
-from termesc.verify import verify as verify_document
-from termesc.verify.document import placed_in_file
+
+if TYPE_CHECKING:
+    from termesc.verify import VerifyReport
+
+
+def _methods() -> tuple[str, ...]:
+    from termesc.verify import METHODS
+
+    return METHODS
 
 
 def _progress_printer() -> Callable[[int], None] | None:
@@ -70,7 +77,7 @@ def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False)
               help="Also explore every attachment order the robot rule permits.")
 @click.option("--max-states", type=click.IntRange(min=1), default=1_000_000, show_default=True,
               help="State budget of the exhaustive exploration.")
-@click.option("--method", type=click.Choice(METHODS), default="states", show_default=True,
+@click.option("--method", type=LazyChoice(_methods), default="states", show_default=True,
               help="How --exhaustive covers every order: enumerate the states, or decide by "
                    "confluence (one run per site and level; for large structures).")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
@@ -85,6 +92,9 @@ def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_stat
     """
     from termesc.cli.info import json_errors
     from termesc.formats import load
+    from termesc.verify import load_document
+    from termesc.verify import verify as verify_document
+    from termesc.verify.document import placed_in_file
 
     with json_errors(as_json):
         structure = load(structure_file)

@@ -15,9 +15,8 @@ import json
 import re
 from collections.abc import Sequence
 from functools import lru_cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import jsonschema
 import numpy as np
 import yaml
 
@@ -25,6 +24,9 @@ from termesc.errors import InputError
 from termesc.formats._common import MAX_HEIGHT, Parsed, decode_text, voxels_to_parsed
 from termesc.formats.design_schema import SCHEMA
 from termesc.structure import Structure
+
+if TYPE_CHECKING:
+    import jsonschema
 
 YAML_NAME = "yaml"
 YAML_EXTENSIONS = (".yaml", ".yml")
@@ -82,6 +84,8 @@ def sniff_yaml(text: str) -> bool:
 
 @lru_cache(maxsize=1)
 def _validator() -> jsonschema.protocols.Validator:
+    import jsonschema  # only design files need it: other formats load without it
+
     cls = jsonschema.validators.validator_for(SCHEMA)
     cls.check_schema(SCHEMA)
     return cls(SCHEMA)

@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import io
 import warnings
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
 
 from termesc.errors import InputError
 from termesc.formats._common import MAX_HEIGHT, MAX_SIDE, Parsed
+
+if TYPE_CHECKING:
+    from PIL import Image
 
 NAME = "png"
 EXTENSIONS = (".png",)
@@ -29,6 +31,8 @@ def sniff(data: bytes) -> bool:
 
 
 def read(data: bytes, path: str) -> Parsed:
+    from PIL import Image, UnidentifiedImageError  # only PNG files need Pillow
+
     if not data.startswith(MAGIC):
         raise InputError("E304", "corrupt PNG: the file does not start with the PNG signature",
                          path=path, where="byte(0)")
