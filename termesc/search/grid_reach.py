@@ -20,7 +20,6 @@ walk of the sites at or above that level, started from the asking sites in topol
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -130,35 +129,3 @@ class LevelReach:
                 if useful:
                     stack.append(nxt)
         return False
-
-
-def route(succ: Sequence[Sequence[int]], height: Sequence[int], order: Sequence[int],
-          source: int, targets: tuple[int, ...], level: int) -> list[int] | None:
-    """A shortest route from ``source`` to a site of ``targets`` through sites >= level, as the
-    list of sites after ``source``; None when there is none.
-
-    >>> route([[1, 2], [3], [3], []], [1, 1, 1, 1], [0, 1, 1, 2], 0, (3,), 1)
-    [1, 3]
-    """
-    mine = order[source]
-    goals = [t for t in targets if order[t] > mine]
-    if not goals:
-        return None
-    bound = max(order[t] for t in goals)
-    parent = {source: -1}
-    queue = deque([source])
-    while queue:
-        node = queue.popleft()
-        for nxt in succ[node]:
-            if nxt in goals:
-                found = [nxt]
-                while node != source:
-                    found.append(node)
-                    node = parent[node]
-                found.reverse()
-                return found
-            if nxt in parent or height[nxt] < level or order[nxt] >= bound:
-                continue
-            parent[nxt] = node
-            queue.append(nxt)
-    return None

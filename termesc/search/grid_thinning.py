@@ -22,9 +22,10 @@ False
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
-from termesc.search.grid_reach import route
 from termesc.search.grid_rules import (
     AXES,
     BoolArray,
@@ -131,29 +132,42 @@ class EdgeRemoval:
         return [self._nbr[d][i] for d in range(4) if self._out[d][i]]
 
     def _find_route(self, q: int) -> list[int] | None:
-        """The edges (``4 * tail + direction``) of a shortest route meeting condition ``q``."""
+        """The edges (``4 * tail + direction``) of a shortest route meeting condition ``q``:
+        from the site to one of its two opposite neighbours through sites >= the level."""
         i, axis = divmod(q, 2)
         level, ia, ib = self._conditions[q]
         a, b = AXES[axis]
-        if self._out[a][i]:
+        out, nbr, height, order = self._out, self._nbr, self._height, self._order
+        if out[a][i]:
             return [4 * i + a]
-        if self._out[b][i]:
+        if out[b][i]:
             return [4 * i + b]
-        sites = route(self.succ, self._height, self._order, i, (ia, ib), level)
-        if sites is None:
+        # only a site later in the topological order can be reached
+        goals = [t for t in (ia, ib) if order[t] > order[i]]
+        if not goals:
             return None
-        edges = []
-        tail = i
-        for head in sites:
-            edges.append(4 * tail + self._nbr_direction(tail, head))
-            tail = head
-        return edges
-
-    def _nbr_direction(self, tail: int, head: int) -> int:
-        for d in range(4):
-            if self._nbr[d][tail] == head:
-                return d
-        raise ValueError(f"{head} is not a neighbour of {tail}")
+        bound = max(order[t] for t in goals)
+        came_by = {i: -1}  # site -> the edge that reached it
+        queue = deque([i])
+        while queue:
+            v = queue.popleft()
+            for d in range(4):
+                if not out[d][v]:
+                    continue
+                w = nbr[d][v]
+                if w in goals:
+                    edges = [4 * v + d]
+                    while v != i:
+                        e = came_by[v]
+                        edges.append(e)
+                        v = e >> 2
+                    edges.reverse()
+                    return edges
+                if w in came_by or height[w] < level or order[w] >= bound:
+                    continue
+                came_by[w] = 4 * v + d
+                queue.append(w)
+        return None
 
     def _use(self, q: int, edges: list[int]) -> None:
         self._route[q] = edges

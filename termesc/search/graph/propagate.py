@@ -27,6 +27,7 @@ True
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass
 
 from termesc.search.graph.proofs import Proof
@@ -200,7 +201,7 @@ class _Propagation:
                     changed = self.force(x, ia, "sandwich", ib, level) or changed
                 continue
             before = self._ancestors(x, preds)
-            seen = self._reach(x, level, before)
+            seen = self._reach(x, level, before, (ia, ib))
             ok_a = ia in seen and not (wa and self.forward(x, ia) is False)
             ok_b = ib in seen and not (wb and self.forward(x, ib) is False)
             if not ok_a and not ok_b:
@@ -233,19 +234,28 @@ class _Propagation:
                                  f"({sx[0]},{sx[1]})")
         return before
 
-    def _reach(self, x: int, level: int, before: set[int]) -> set[int]:
+    def _reach(self, x: int, level: int, before: set[int],
+               goals: tuple[int, int]) -> set[int]:
         """Sites a path from ``x`` may reach: through sites of target >= ``level``, along
-        edges not forced the other way, never through a site forced to come before ``x``."""
+        edges not forced the other way, never through a site forced to come before ``x``.
+
+        Breadth first, and only until both ``goals`` are seen: the answer for them is the same
+        as from the whole set, and the neighbours of ``x`` are usually found near it.
+        """
         seen = {x}
-        stack = [x]
-        height = self.height
-        while stack:
-            cur = stack.pop()
-            for j in self.adj[cur]:
+        queue = deque([x])
+        height, tail, adj = self.height, self.tail, self.adj
+        missing = sum(1 for g in set(goals) if g != x)
+        while queue and missing:
+            cur = queue.popleft()
+            for j in adj[cur]:
                 if j in seen or j in before or height[j] < level:
                     continue
-                if self.forward(cur, j) is False:
+                forced = tail.get((cur, j) if cur < j else (j, cur))
+                if forced is not None and forced != cur:  # forced the other way
                     continue
                 seen.add(j)
-                stack.append(j)
+                queue.append(j)
+                if j in goals:
+                    missing -= 1
         return seen

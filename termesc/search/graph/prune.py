@@ -160,6 +160,8 @@ def balanced_design(grid: SiteGrid, entry: int, fixed_entry: bool, *,
     for larger, e, axis in options:
         if deadline is not None and time.perf_counter() > deadline:
             break
+        if best is not None and best[0][0] == 0 and larger > best[0][1]:
+            break  # options come by balance: none left can beat a design with splits
         rank = serpentine_order(grid, e, axis)
         full = orient_by_potential(grid, rank)
         if check_orientation(grid, full, e, order=rank, max_violations=1):
