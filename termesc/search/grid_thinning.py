@@ -60,12 +60,16 @@ class EdgeRemoval:
         n = grid.size
         #: successors of every site, in the order N, E, S, W
         self.succ: list[list[int]] = [[] for _ in range(n)]
+        #: the same as edge ids ``4 * site + direction``, and the head of every edge id
+        self._leaving: list[list[int]] = [[] for _ in range(n)]
+        self._head: list[int] = grid.nbr.T.ravel().tolist()
         self._pred_count = [0] * n
         for d in range(4):
             heads, mask = self._nbr[d], self._out[d]
             for i in range(n):
                 if mask[i]:
                     self.succ[i].append(heads[i])
+                    self._leaving[i].append(4 * i + d)
                     self._pred_count[heads[i]] += 1
         # condition q = 2 * site + axis: its level, its two neighbours, the route meeting it
         self._conditions: dict[int, tuple[int, int, int]] = {}
@@ -105,13 +109,13 @@ class EdgeRemoval:
         if self._pred_count[j] == 1:
             return False  # j would be a second source
         self._out[d][i] = False
-        self.succ[i] = self._successors(i)
+        self._update(i)
         rerouted: list[tuple[int, list[int]]] = []
         for q in sorted(self._users.get(4 * i + d, ())):
             found = self._find_route(q)
             if found is None:
                 self._out[d][i] = True
-                self.succ[i] = self._successors(i)
+                self._update(i)
                 return False
             rerouted.append((q, found))
         for q, found in rerouted:
@@ -125,11 +129,13 @@ class EdgeRemoval:
         if self._out[d][i]:
             return
         self._out[d][i] = True
-        self.succ[i] = self._successors(i)
+        self._update(i)
         self._pred_count[self._nbr[d][i]] += 1
 
-    def _successors(self, i: int) -> list[int]:
-        return [self._nbr[d][i] for d in range(4) if self._out[d][i]]
+    def _update(self, i: int) -> None:
+        """Rebuild the successor lists of ``i`` from the masks."""
+        self._leaving[i] = [4 * i + d for d in range(4) if self._out[d][i]]
+        self.succ[i] = [self._head[e] for e in self._leaving[i]]
 
     def _find_route(self, q: int) -> list[int] | None:
         """The edges (``4 * tail + direction``) of a shortest route meeting condition ``q``:
@@ -137,7 +143,8 @@ class EdgeRemoval:
         i, axis = divmod(q, 2)
         level, ia, ib = self._conditions[q]
         a, b = AXES[axis]
-        out, nbr, height, order = self._out, self._nbr, self._height, self._order
+        out, height, order = self._out, self._height, self._order
+        leaving, head = self._leaving, self._head
         if out[a][i]:
             return [4 * i + a]
         if out[b][i]:
@@ -151,21 +158,19 @@ class EdgeRemoval:
         queue = deque([i])
         while queue:
             v = queue.popleft()
-            for d in range(4):
-                if not out[d][v]:
-                    continue
-                w = nbr[d][v]
+            for edge in leaving[v]:
+                w = head[edge]
                 if w in goals:
-                    edges = [4 * v + d]
+                    edges = [edge]
                     while v != i:
-                        e = came_by[v]
-                        edges.append(e)
-                        v = e >> 2
+                        edge = came_by[v]
+                        edges.append(edge)
+                        v = edge >> 2
                     edges.reverse()
                     return edges
                 if w in came_by or height[w] < level or order[w] >= bound:
                     continue
-                came_by[w] = 4 * v + d
+                came_by[w] = edge
                 queue.append(w)
         return None
 
