@@ -4,11 +4,11 @@ jsonschema is exact but slow (tens of microseconds per array item, milliseconds 
 smallest file), so validity is decided here by :class:`SchemaCheck`, a small interpreter of
 the keywords the schema uses, read from the schema itself:
 
-* an array of more than :data:`FULL_SCHEMA_MAX_ITEMS` items whose item schema is a plain
-  shape (nested arrays of fixed or bounded length ending in bounded integers or numbers, such
-  as sites, edges and height rows) is checked by whole-array tests: one C-level pass per
-  nesting level over a list, or vectorised tests over a numpy array (the compiler's in-memory
-  document); so a new optional array in the schema takes the fast path with no new code;
+* an array whose schema is a plain shape (nested arrays of fixed or bounded length ending in
+  bounded integers or numbers, such as sites, edges and height rows) is checked by whole-array
+  tests: one C-level pass per nesting level over a list, or vectorised tests over a numpy
+  array (the compiler's in-memory document); so a new optional array in the schema takes the
+  fast path with no new code;
 * everything else is interpreted node by node (documents are small apart from their arrays);
 * a keyword the interpreter does not know sends the document to jsonschema whole.
 
@@ -38,8 +38,8 @@ from termesc.errors import InputError
 
 # termesc/grammars links to the top-level grammars/ folder and is shipped as package data
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "grammars" / "structpath.schema.json"
-#: Arrays with more items than this are checked by whole-array tests, and cut to this many
-#: items when jsonschema is asked where a refused document breaks the schema.
+#: Arrays with more items than this are cut to this many items (around their first bad one)
+#: when jsonschema is asked where a refused document breaks the schema.
 FULL_SCHEMA_MAX_ITEMS = 64
 
 #: Keywords that never make a document invalid (jsonschema does not check "format" unless
@@ -123,7 +123,7 @@ class ArrayShape:
     minimum: float | None
     maximum: float | None
 
-    def holds(self, items: Sequence[Any]) -> bool:
+    def holds(self, items: Sequence[Any] | np.ndarray) -> bool:
         """Whether every one of ``items`` (a list, or a numpy array of them) has the shape."""
         if isinstance(items, np.ndarray):
             return self._holds_array(items)
@@ -178,6 +178,7 @@ class SchemaCheck:
     def __init__(self, root: dict[str, Any]) -> None:
         self.root = root
         self._shapes: dict[int, ArrayShape | None] = {}
+        self._refs: dict[str, Any] = {}
 
     def valid(self, instance: Any, subschema: Any = None) -> bool:
         return self._check(instance, self.root if subschema is None else subschema, [], False)
@@ -197,6 +198,11 @@ class SchemaCheck:
             return node
         if not isinstance(node, dict):
             return _unsupported(f"schema {node!r}")
+        if not locating and isinstance(instance, list | np.ndarray):
+            shape = self._shape(node)
+            if shape is not None:  # a whole array judged in a few C-level passes
+                return shape.holds([instance] if isinstance(instance, list)
+                                   else instance[np.newaxis])
         ok = True
         for key, value in node.items():
             if key in _ANNOTATIONS:
@@ -293,18 +299,20 @@ class SchemaCheck:
     def _items(self, instance: Any, start: int, item_schema: Any, where: list[str | int],
                locating: bool) -> bool:
         count = len(instance)
-        shape = self._shape(item_schema) if count - start > FULL_SCHEMA_MAX_ITEMS or \
-            isinstance(instance, np.ndarray) else None
+        big = count - start > FULL_SCHEMA_MAX_ITEMS
+        shape = self._shape(item_schema)
         if shape is not None:
             rest = instance[start:]
             if shape.holds(rest):
                 return True
-            if locating:
+            if not locating:
+                return False
+            if big:
                 raise _FoundBadItem([*where, start + _first_failing(shape, rest)])
-            return False
+            # a small array of a refused document: item by item, as jsonschema sees it
         if isinstance(instance, np.ndarray):
             instance = instance.tolist()
-        if locating and count > FULL_SCHEMA_MAX_ITEMS:
+        if locating and big:
             for i in range(start, count):
                 if not self._check(instance[i], item_schema, [*where, i], False):
                     raise _FoundBadItem([*where, i])
@@ -315,11 +323,15 @@ class SchemaCheck:
     # -- schema helpers --------------------------------------------------------------------------
 
     def _resolve(self, ref: str) -> Any:
+        found = self._refs.get(ref)
+        if found is not None:
+            return found
         if not ref.startswith("#"):
             return _unsupported(f"$ref {ref}")
         node: Any = self.root
         for part in ref[1:].split("/")[1:]:
             node = node[part.replace("~1", "/").replace("~0", "~")]
+        self._refs[ref] = node
         return node
 
     def _shape(self, node: Any) -> ArrayShape | None:
