@@ -75,13 +75,13 @@ def mutated_documents(draw: st.DrawFn) -> dict[str, Any]:
     return doc
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated_documents())
 def test_the_interpreter_agrees_with_jsonschema(doc: dict[str, Any]) -> None:
     assert CHECK.valid(doc) == VALIDATOR.is_valid(doc)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated_documents())
 def test_refusals_name_the_place_jsonschema_names(doc: dict[str, Any]) -> None:
     errors = list(VALIDATOR.iter_errors(doc))

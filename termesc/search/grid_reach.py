@@ -57,7 +57,8 @@ class LevelReach:
         self._roots.setdefault(level, set()).add(source)
 
     def reaches(self, source: int, targets: tuple[int, ...], level: int) -> bool:
-        """Whether ``source`` reaches a site of ``targets`` through sites of target >= level."""
+        """Whether ``source`` reaches a site of ``targets`` through sites of target >= level
+        (the source and the targets are at or above the level, as the rule's are)."""
         order = self.order
         mine = order[source]
         goals = tuple(t for t in targets if order[t] > mine)
