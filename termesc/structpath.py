@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import itertools
 import json
-from collections.abc import Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any, overload
 
 import numpy as np
@@ -28,9 +28,13 @@ from termesc.json_arrays import array_text
 from termesc.structure import Site, Structure
 
 FORMAT = "termesc.structpath"
+#: The version written when a document uses nothing newer; 1.1 adds split probabilities.
 FORMAT_VERSION = "1.0"
+FORMAT_VERSION_PROBABILITIES = "1.1"
 
 Edge = tuple[Site, Site]
+#: An edge out of a split and the chance that a robot at its start takes it.
+WeightedEdge = tuple[Site, Site, float]
 
 
 class EdgeArray(Sequence[Edge]):
@@ -121,6 +125,8 @@ class Structpath:
     edges: Sequence[Edge]
     path: tuple[Site, ...] | None = None
     compiler: CompilerInfo | None = None
+    #: Per edge out of a split, the chance robots take it (format 1.1); None: uniform.
+    probabilities: tuple[WeightedEdge, ...] | None = None
 
     @classmethod
     def from_path(
@@ -145,6 +151,33 @@ class Structpath:
         has_succ = {a for a, _ in edge_list}
         exits = tuple(s for s in structure.sites if s not in has_succ)
         return cls(structure, "graph", entry, exits, tuple(edge_list), None, compiler)
+
+    def with_probabilities(self, weights: Mapping[Site, Sequence[tuple[Site, float]]]
+                           ) -> Structpath:
+        """This structpath with split probabilities: ``weights[site]`` lists each successor of a
+        split with a positive weight (normalised here). Sites left out stay uniform.
+
+        >>> from termesc.structure import Structure
+        >>> s = Structure.from_rows([[1, 1], [1, 1]])
+        >>> sp = Structpath.from_edges(s, (0, 0), [((0, 0), (1, 0)), ((0, 0), (0, 1)),
+        ...                                        ((1, 0), (1, 1)), ((0, 1), (1, 1))])
+        >>> sp.with_probabilities({(0, 0): [((1, 0), 3.0), ((0, 1), 1.0)]}).probabilities
+        (((0, 0), (1, 0), 0.75), ((0, 0), (0, 1), 0.25))
+        """
+        succ = self.successors()
+        rows: list[WeightedEdge] = []
+        for site in sorted(weights, key=lambda c: (c[1], c[0])):
+            options = weights[site]
+            if len(succ.get(site, [])) < 2:
+                continue  # not a split: robots have no choice to make there
+            if sorted(b for b, _ in options) != sorted(succ[site]):
+                raise ValueError(f"weights at {site} do not name its successors {succ[site]}")
+            if not all(w > 0 for _, w in options):
+                raise ValueError(f"weights at {site} must be positive")
+            total = float(sum(w for _, w in options))
+            rows += [(site, b, float(w) / total)
+                     for b, w in sorted(options, key=lambda o: (o[0][1], o[0][0]))]
+        return replace(self, probabilities=tuple(rows) if rows else None)
 
     def successors(self) -> dict[Site, list[Site]]:
         succ: dict[Site, list[Site]] = {s: [] for s in self.structure.sites}
@@ -172,7 +205,8 @@ class Structpath:
             struct_doc["temporary"] = big(s.temporary, s.temporary.shape)
         doc: dict[str, Any] = {
             "format": FORMAT,
-            "format_version": FORMAT_VERSION,
+            "format_version": (FORMAT_VERSION if self.probabilities is None
+                               else FORMAT_VERSION_PROBABILITIES),
             "structure": struct_doc,
             "kind": self.kind,
             "entry": list(self.entry),
@@ -181,6 +215,8 @@ class Structpath:
         }
         if self.path is not None:
             doc["path"] = big(self.path, (-1, 2))
+        if self.probabilities is not None:
+            doc["probabilities"] = [[list(a), list(b), p] for a, b, p in self.probabilities]
         if self.compiler is not None:
             doc["compiler"] = self.compiler.to_json(include_time=include_time)
         return doc
@@ -221,6 +257,12 @@ def _encode_row(value: Any, indent: str) -> str:
     return _encode(value, indent)
 
 
+def _weighted_lines(rows: Sequence[Any]) -> str:
+    # repr of a float is the shortest text that reads back to the same number
+    body = ",\n".join(f"    [[{a[0]}, {a[1]}], [{b[0]}, {b[1]}], {p!r}]" for a, b, p in rows)
+    return "[\n" + body + "\n  ]"
+
+
 def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
     """Deterministic JSON text for ``structpath`` (same input, same bytes).
 
@@ -229,5 +271,7 @@ def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
     fast to write; the big arrays are formatted by :func:`termesc.json_arrays.array_text`.
     """
     doc = structpath.to_json(include_time=include_time, arrays=True)
-    parts = [f"  {json.dumps(key)}: {_encode(value, '  ')}" for key, value in doc.items()]
+    parts = [f"  {json.dumps(key)}: "
+             f"{_weighted_lines(value) if key == 'probabilities' else _encode(value, '  ')}"
+             for key, value in doc.items()]
     return "{\n" + ",\n".join(parts) + "\n}\n"

@@ -46,14 +46,25 @@ JSON_VALUES = st.one_of(
     st.booleans(), st.none(), st.text(max_size=3),
     st.sampled_from(["termesc.structpath", "1.0", "path", "graph"]),
     st.lists(st.integers(-1, 5), max_size=3),
-    st.sampled_from([[], [[0, 0]], [[0, 0], [1, 0]], {}, {"a": 1}, [[1]], [[1.0, 1]]]),
+    st.sampled_from([[], [[0, 0]], [[0, 0], [1, 0]], {}, {"a": 1}, [[1]], [[1.0, 1]], "1.1",
+                     [[0, 0], [1, 0], 0.0], [[0, 0], [1, 0], 1], [[0, 0], [1, 0], 1.5]]),
 )
+
+
+def with_chances(doc: dict[str, Any], rows: int) -> dict[str, Any]:
+    """``doc`` in format 1.1 with ``rows`` split probability rows (the schema's view only)."""
+    doc["format_version"] = "1.1"
+    doc["probabilities"] = [[[0, 0], [1, 0], 0.5] if k % 2 else [[0, 0], [0, 1], 0.5]
+                            for k in range(rows)]
+    return doc
 
 
 @st.composite
 def mutated_documents(draw: st.DrawFn) -> dict[str, Any]:
     n = draw(st.sampled_from([2, 3, FULL_SCHEMA_MAX_ITEMS + 5]))
     doc = line_doc(n, draw(st.sampled_from(["path", "graph"])))
+    if draw(st.booleans()):
+        doc = with_chances(doc, n)
     for _ in range(draw(st.integers(0, 3))):
         places = nodes(doc)
         where = draw(st.sampled_from(places))

@@ -113,30 +113,16 @@ def _equal(a: Any, b: Any) -> bool:
 
 
 @dataclass(frozen=True)
-class ArrayShape:
-    """An item schema as a shape: per nesting level the (min, max) length (max None: any),
-    then bounded numbers. Sites are ``((2, 2),)``, edges ``((2, 2), (2, 2))``, height rows
-    ``((1, None),)``; a bare number is ``()``."""
+class Numbers:
+    """Bounded numbers, as a schema's ``type`` integer or number with its bounds."""
 
-    dims: tuple[tuple[int, int | None], ...]
     integer: bool
-    minimum: float | None
-    maximum: float | None
+    minimum: float | None = None
+    maximum: float | None = None
+    exclusive_minimum: float | None = None
+    exclusive_maximum: float | None = None
 
-    def holds(self, items: Sequence[Any] | np.ndarray) -> bool:
-        """Whether every one of ``items`` (a list, or a numpy array of them) has the shape."""
-        if isinstance(items, np.ndarray):
-            return self._holds_array(items)
-        level: Sequence[Any] = items
-        for low, high in self.dims:
-            if not level:
-                return True
-            if set(map(type, level)) != {list}:
-                return False
-            lengths = list(map(len, level))
-            if min(lengths) < low or (high is not None and max(lengths) > high):
-                return False
-            level = list(chain.from_iterable(level))
+    def holds(self, level: list[Any]) -> bool:
         if not level:
             return True
         kinds = set(map(type, level))
@@ -149,8 +135,61 @@ class ArrayShape:
             level = [v for v in level if v == v]
             if not level:
                 return True
-        return ((self.minimum is None or min(level) >= self.minimum)
-                and (self.maximum is None or max(level) <= self.maximum))
+        return self._within(min(level), max(level))
+
+    def holds_array(self, values: np.ndarray) -> bool:
+        if values.size == 0:
+            return True
+        if values.dtype.kind == "f":
+            if self.integer and not bool((np.isfinite(values)
+                                          & (values == np.floor(values))).all()):
+                return False
+            values = values[~np.isnan(values)]  # as jsonschema: NaN meets every bound
+            if values.size == 0:
+                return True
+        return self._within(values.min(), values.max())
+
+    def _within(self, low: Any, high: Any) -> bool:
+        return bool((self.minimum is None or low >= self.minimum)
+                    and (self.maximum is None or high <= self.maximum)
+                    and (self.exclusive_minimum is None or low > self.exclusive_minimum)
+                    and (self.exclusive_maximum is None or high < self.exclusive_maximum))
+
+
+@dataclass(frozen=True)
+class ArrayShape:
+    """An item schema as a shape: per nesting level the (min, max) length (max None: any),
+    then either bounded :class:`Numbers` or, for arrays whose positions differ (``[site,
+    site, chance]``), one shape per position. Sites are ``((2, 2),)`` then integers, edges
+    ``((2, 2), (2, 2))``, height rows ``((1, None),)``; a bare number has no levels."""
+
+    dims: tuple[tuple[int, int | None], ...]
+    numbers: Numbers | None = None
+    parts: tuple[ArrayShape, ...] | None = None
+
+    def holds(self, items: Sequence[Any] | np.ndarray) -> bool:
+        """Whether every one of ``items`` (a list, or a numpy array of them) has the shape."""
+        if isinstance(items, np.ndarray) and self.parts is None:
+            return self._holds_array(items)
+        level: Sequence[Any] = items.tolist() if isinstance(items, np.ndarray) else items
+        for low, high in self.dims:
+            if not level:
+                return True
+            if set(map(type, level)) != {list}:
+                return False
+            lengths = list(map(len, level))
+            if min(lengths) < low or (high is not None and max(lengths) > high):
+                return False
+            level = list(chain.from_iterable(level))
+        if self.parts is not None:
+            if not level:
+                return True
+            if set(map(type, level)) != {list} or set(map(len, level)) != {len(self.parts)}:
+                return False
+            return all(part.holds([row[j] for row in level])
+                       for j, part in enumerate(self.parts))
+        assert self.numbers is not None
+        return self.numbers.holds(list(level))
 
     def _holds_array(self, items: np.ndarray) -> bool:
         if items.ndim != 1 + len(self.dims) or items.dtype.kind not in "iuf":
@@ -158,17 +197,8 @@ class ArrayShape:
         for (low, high), size in zip(self.dims, items.shape[1:], strict=True):
             if items.shape[0] and (size < low or (high is not None and size > high)):
                 return False
-        if items.size == 0:
-            return True
-        if items.dtype.kind == "f":
-            if self.integer and not bool((np.isfinite(items)
-                                          & (items == np.floor(items))).all()):
-                return False
-            items = items[~np.isnan(items)]  # as jsonschema: NaN meets every bound
-            if items.size == 0:
-                return True
-        return bool((self.minimum is None or items.min() >= self.minimum)
-                    and (self.maximum is None or items.max() <= self.maximum))
+        assert self.numbers is not None
+        return self.numbers.holds_array(items)
 
 
 class SchemaCheck:
@@ -351,9 +381,9 @@ class SchemaCheck:
         keys = set(node) - _ANNOTATIONS
         kind = node.get("type")
         if kind in ("integer", "number"):
-            if keys - {"type", "minimum", "maximum"}:
+            if keys - {"type", *_BOUNDS}:
                 return None
-            return ArrayShape((), kind == "integer", node.get("minimum"), node.get("maximum"))
+            return ArrayShape((), Numbers(kind == "integer", *(node.get(k) for k in _BOUNDS)))
         if kind != "array" or keys - {"type", "items", "prefixItems", "minItems", "maxItems"}:
             return None
         low, high = int(node.get("minItems", 0)), node.get("maxItems")
@@ -361,21 +391,25 @@ class SchemaCheck:
             prefix = node["prefixItems"]
             inner = [self._compile(sub) for sub in prefix]
             closed = node.get("items", False) is False or high == len(prefix)
-            if not inner or not closed or low != len(prefix) or any(
-                    s is None or s != inner[0] for s in inner):
+            if not inner or not closed or low != len(prefix) or None in inner:
                 return None
-            sub = inner[0]
+            shapes = [s for s in inner if s is not None]
+            if any(s != shapes[0] for s in shapes):
+                return ArrayShape((), parts=tuple(shapes))  # positions differ
+            sub = shapes[0]
             high = len(prefix)
         elif "items" in node:
-            sub = self._compile(node["items"])
-            if sub is None:
+            found = self._compile(node["items"])
+            if found is None:
                 return None
+            sub = found
         else:
             return None
-        assert sub is not None
-        return ArrayShape(((low, high), *sub.dims), sub.integer, sub.minimum, sub.maximum)
+        return ArrayShape(((low, high), *sub.dims), sub.numbers, sub.parts)
 
 
+#: The bounds a shape's numbers may carry, in the order of :class:`Numbers`.
+_BOUNDS = ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum")
 _OBJECT_KEYWORDS = frozenset({"required", "properties", "additionalProperties",
                               "minProperties", "maxProperties"})
 _ARRAY_KEYWORDS = frozenset({"minItems", "maxItems", "prefixItems", "items"})
