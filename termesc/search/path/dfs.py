@@ -78,6 +78,12 @@ class _Run:
         self.timed_out = False
         self.sites = problem.sites
         self.index = problem.index
+        # each site's 3x3 neighbourhood (without itself), for the local cut-point test
+        self.around: list[list[int]] = []
+        for ox, oy in problem.sites:
+            ring = [problem.index.get((ox + dx, oy + dy)) for dy in (-1, 0, 1)
+                    for dx in (-1, 0, 1) if dx or dy]
+            self.around.append([j for j in ring if j is not None])
 
     # -- state changes ----------------------------------------------------------------------
     def place(self, v: int) -> bool:
@@ -145,18 +151,12 @@ class _Run:
     def _old_head_safe(self, old: int) -> bool:
         """Removing the previous end cannot disconnect what is left if its unvisited
         neighbours (with the new end) are joined inside its 3x3 neighbourhood."""
-        visited, index = self.visited, self.index
+        visited = self.visited
         head = self.path[-1]
-        ox, oy = self.sites[old]
         nbrs = [u for u in self.moves[old] if not visited[u] or u == head]
         if len(nbrs) <= 1:
             return True
-        local: set[int] = set()
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                j = index.get((ox + dx, oy + dy))
-                if j is not None and j != old and (not visited[j] or j == head):
-                    local.add(j)
+        local = {j for j in self.around[old] if not visited[j] or j == head}
         seen = {nbrs[0]}
         stack = [nbrs[0]]
         while stack:
