@@ -23,14 +23,20 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+import numpy.typing as npt
+
 
 @dataclass
 class _Labels:
-    """Depth-first numbers of the sites at or above one level that the asking sites reach."""
+    """Depth-first numbers of the sites at or above one level that the asking sites reach;
+    the preorder numbers and subtree ends also as arrays over all sites (-1: not reached)."""
 
     pre: dict[int, int]
     last: dict[int, int]
     post: dict[int, int]
+    pre_array: npt.NDArray[np.int64]
+    last_array: npt.NDArray[np.int64]
 
 
 class LevelReach:
@@ -77,6 +83,21 @@ class LevelReach:
             return True
         return self._search(source, goals, level, labels)
 
+    def in_subtree(self, sources: npt.NDArray[np.int64], targets: npt.NDArray[np.int64],
+                   level: int) -> npt.NDArray[np.bool_]:
+        """For each pair, whether the target lies in the source's depth-first subtree at
+        ``level`` (so is reachable; False says nothing). The sources must have been announced.
+        """
+        labels = self._labels.get(level)
+        if labels is None or bool((labels.pre_array[sources] < 0).any()):
+            for source in sources.tolist():
+                self.announce(source, level)
+            labels = self._walk(level)
+        pre, last = labels.pre_array, labels.last_array
+        seen: npt.NDArray[np.bool_] = (pre[targets] > pre[sources]) & \
+            (pre[targets] <= last[sources])
+        return seen
+
     def _walk(self, level: int) -> _Labels:
         """A depth-first walk of the sites >= level from every announced source."""
         succ, height, order = self.succ, self.height, self.order
@@ -104,7 +125,14 @@ class LevelReach:
                     last[node] = count - 1
                     post[node] = finished
                     finished += 1
-        labels = _Labels(pre, last, post)
+        pre_array = np.full(len(order), -1, dtype=np.int64)
+        last_array = np.full(len(order), -1, dtype=np.int64)
+        if pre:
+            reached = np.fromiter(pre.keys(), dtype=np.int64, count=len(pre))
+            pre_array[reached] = np.fromiter(pre.values(), dtype=np.int64, count=len(pre))
+            last_array[reached] = np.fromiter((last[v] for v in pre), dtype=np.int64,
+                                              count=len(pre))
+        labels = _Labels(pre, last, post, pre_array, last_array)
         self._labels[level] = labels
         return labels
 

@@ -190,13 +190,14 @@ def sandwich_violations(grid: SiteGrid, out: BoolArray, max_violations: int = 20
     A or B is reachable from X through sites of target at least m.
 
     ``out`` must be acyclic; ``order`` is a topological numbering of it (computed when absent).
-    The reach tests of one level share one walk (:class:`LevelReach`).
+    The reach tests of one level share one walk (:class:`LevelReach`), whose subtree test
+    answers most of them at once.
     """
     found: list[Violation] = []
-    queries: list[tuple[int, int, int, list[int], list[int], list[int]]] = []
+    groups: list[tuple[int, int, IntArray, IntArray, IntArray, BoolArray]] = []
     inn: BoolArray | None = None
     rank: IntArray | None = order
-    for axis, (a, b) in enumerate(AXES):
+    for a, b in AXES:
         na, nb = grid.nbr[a], grid.nbr[b]
         residual = np.flatnonzero((na >= 0) & (nb >= 0) & ~out[a] & ~out[b])
         if residual.size == 0:
@@ -215,40 +216,46 @@ def sandwich_violations(grid: SiteGrid, out: BoolArray, max_violations: int = 20
         ia, ib = na[rest], nb[rest]
         maybe = (rank[ia] > rank[rest]) | (rank[ib] > rank[rest])
         level = np.minimum(grid.height[rest], np.minimum(grid.height[ia], grid.height[ib]))
-        queries.append((axis, a, b, residual[hopeless].tolist(), rest.tolist(),
-                        np.where(maybe, level, -level).tolist()))
+        groups.append((a, b, residual[hopeless], rest, level, maybe))
     reach: LevelReach | None = None
-    for _axis, a, b, merges, rest_list, levels in queries:
-        for i in merges:
+    for a, b, merges, rest, level, maybe in groups:
+        for i in merges.tolist():
             found.append(_sandwich(grid, i, int(grid.nbr[a, i]), int(grid.nbr[b, i]),
                                    "merge from opposite sides"))
             if len(found) >= max_violations:
                 return found
-        for i, signed in zip(rest_list, levels, strict=True):
+        settled = np.zeros(rest.size, dtype=bool)  # reachable by the subtree test
+        if maybe.any():
+            if reach is None:
+                assert rank is not None
+                reach = _level_reach(grid, out, rank, groups)
+            for m in np.unique(level[maybe]).tolist():
+                pick = np.flatnonzero(maybe & (level == m))
+                sources = rest[pick]
+                settled[pick] = (reach.in_subtree(sources, grid.nbr[a, sources], m)
+                                 | reach.in_subtree(sources, grid.nbr[b, sources], m))
+        for k in np.flatnonzero(~settled).tolist():
+            i = int(rest[k])
             ia, ib = int(grid.nbr[a, i]), int(grid.nbr[b, i])
-            ok = False
-            if signed > 0:
-                if reach is None:
-                    assert rank is not None
-                    reach = _level_reach(grid, out, rank, queries)
-                ok = reach.reaches(i, (ia, ib), signed)
-            if not ok:
-                found.append(_sandwich(grid, i, ia, ib,
-                                       f"neither is reachable at level {abs(signed)}"))
-                if len(found) >= max_violations:
-                    return found
+            m = int(level[k])
+            if maybe[k]:
+                assert reach is not None
+                if reach.reaches(i, (ia, ib), m):
+                    continue
+            found.append(_sandwich(grid, i, ia, ib, f"neither is reachable at level {m}"))
+            if len(found) >= max_violations:
+                return found
     return found
 
 
 def _level_reach(grid: SiteGrid, out: BoolArray, rank: IntArray,
-                 queries: list[tuple[int, int, int, list[int], list[int], list[int]]]
+                 groups: list[tuple[int, int, IntArray, IntArray, IntArray, BoolArray]]
                  ) -> LevelReach:
     """The shared reach tests, told every site that will ask (so each level walks once)."""
     reach = LevelReach(successor_lists(grid, out), grid.height.tolist(), rank.tolist())
-    for _axis, _a, _b, _merges, rest_list, levels in queries:
-        for i, signed in zip(rest_list, levels, strict=True):
-            if signed > 0:
-                reach.announce(i, signed)
+    for _a, _b, _merges, rest, level, maybe in groups:
+        for i, m in zip(rest[maybe].tolist(), level[maybe].tolist(), strict=True):
+            reach.announce(i, m)
     return reach
 
 
