@@ -62,6 +62,10 @@ class LevelReach:
         """``source`` will ask a question at ``level``."""
         self._roots.setdefault(level, set()).add(source)
 
+    def announce_all(self, sources: Iterable[int], level: int) -> None:
+        """Each of ``sources`` will ask a question at ``level``."""
+        self._roots.setdefault(level, set()).update(sources)
+
     def reaches(self, source: int, targets: tuple[int, ...], level: int) -> bool:
         """Whether ``source`` reaches a site of ``targets`` through sites of target >= level
         (the source and the targets are at or above the level, as the rule's are)."""
@@ -90,8 +94,7 @@ class LevelReach:
         """
         labels = self._labels.get(level)
         if labels is None or bool((labels.pre_array[sources] < 0).any()):
-            for source in sources.tolist():
-                self.announce(source, level)
+            self.announce_all(sources.tolist(), level)
             labels = self._walk(level)
         pre, last = labels.pre_array, labels.last_array
         seen: npt.NDArray[np.bool_] = (pre[targets] > pre[sources]) & \

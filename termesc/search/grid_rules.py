@@ -254,8 +254,8 @@ def _level_reach(grid: SiteGrid, out: BoolArray, rank: IntArray,
     """The shared reach tests, told every site that will ask (so each level walks once)."""
     reach = LevelReach(successor_lists(grid, out), grid.height.tolist(), rank.tolist())
     for _a, _b, _merges, rest, level, maybe in groups:
-        for i, m in zip(rest[maybe].tolist(), level[maybe].tolist(), strict=True):
-            reach.announce(i, m)
+        for m in np.unique(level[maybe]).tolist():
+            reach.announce_all(rest[maybe & (level == m)].tolist(), m)
     return reach
 
 
