@@ -8,9 +8,8 @@ one by one, each once:
 * *graph*: ``compile_graph`` alone (proofs, orientations, the compiler's own exact rule check,
   the Structpath value);
 * *verify*: the independent static verifier on the structpath document;
-* *json*: ``json.loads(dumps(structpath))``, the text round trip ``verify_result`` makes before
-  verifying. For cases above ``--json-max-sites`` it is not run but extrapolated from the rate
-  measured on the largest case below that size (marked "est.").
+* *document*: ``structpath.to_json(arrays=True)``, the in-memory document ``verify_result``
+  hands to the verifier (the values the writer formats; no text round trip).
 
 *total* is the sum: what ``compile_structure(mode="graph")`` costs. The exponent of the growth of
 *graph* and of *graph + verify* with the number of sites is fitted on the generated cases that
@@ -20,7 +19,6 @@ compiled.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform
@@ -40,7 +38,6 @@ from termesc.fileio import atomic_write_text  # noqa: E402
 from termesc.formats import load  # noqa: E402
 from termesc.search import CompileOptions  # noqa: E402
 from termesc.search.graph import compile_graph  # noqa: E402
-from termesc.structpath import dumps  # noqa: E402
 from termesc.structure import Structure  # noqa: E402
 from termesc.verify import verify  # noqa: E402
 
@@ -125,7 +122,7 @@ def cases() -> list[Case]:
     return out
 
 
-def run_case(case: Case, json_rate: list[float], json_max_sites: int) -> dict[str, Any]:
+def run_case(case: Case) -> dict[str, Any]:
     structure = case.make()
     start = time.perf_counter()
     structure.validate()
@@ -138,19 +135,13 @@ def run_case(case: Case, json_rate: list[float], json_max_sites: int) -> dict[st
                            "blocks": structure.block_count, "status": result.status,
                            "engine": result.engine, "method": result.stats.get("method", ""),
                            "validate_s": validate_s, "graph_s": graph_s, "verify_s": 0.0,
-                           "json_s": 0.0, "json_estimated": False, "verdict": "",
+                           "json_s": 0.0, "verdict": "",
                            "reason": result.reason, "edges": result.stats.get("edges", 0)}
     if result.structpath is None:
         return row
-    if structure.site_count <= json_max_sites:
-        start = time.perf_counter()
-        document = json.loads(dumps(result.structpath))
-        row["json_s"] = time.perf_counter() - start
-        json_rate.append(row["json_s"] / max(1, row["edges"]))
-    else:
-        document = result.structpath.to_json(include_time=False)
-        row["json_s"] = (json_rate[-1] if json_rate else 0.0) * row["edges"]
-        row["json_estimated"] = True
+    start = time.perf_counter()
+    document = result.structpath.to_json(include_time=False, arrays=True)
+    row["json_s"] = time.perf_counter() - start
     exhaustive = structure.block_count <= 40
     start = time.perf_counter()
     report = verify(structure, document, exhaustive=exhaustive)
@@ -184,13 +175,12 @@ def render(rows: list[dict[str, Any]], wall_s: float,
            "shares the machine)." if load is not None else "."),
         "",
         "Columns (seconds): *graph* is `compile_graph` alone; *verify* the independent static "
-        "verifier on the document (exhaustive only for <= 40 blocks); *json* the "
-        "`json.loads(dumps(...))` round trip that `compile_structure` makes before verifying "
-        "(\"est.\" = extrapolated from the per-edge rate of the largest measured case); "
-        "*total* = validate + graph + json + verify, what `compile_structure(mode=\"graph\")` "
-        "costs.",
+        "verifier on the document (exhaustive only for <= 40 blocks); *document* the "
+        "in-memory document (`to_json(arrays=True)`) that `compile_structure` hands to the "
+        "verifier; *total* = validate + graph + document + verify, what "
+        "`compile_structure(mode=\"graph\")` costs.",
         "",
-        "| group | case | sites | blocks | outcome | how | edges | graph s | verify s | json s "
+        "| group | case | sites | blocks | outcome | how | edges | graph s | verify s | document s "
         "| total s | graph+verify s | target | reason |",
         "|---|---|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---|---|",
     ]
@@ -209,7 +199,7 @@ def render(rows: list[dict[str, Any]], wall_s: float,
             reason = reason[:297] + "..."
         how = f"{r['engine']} {r['method']}".strip()
         verdict = f" ({r['verdict']})" if r["verdict"] else ""
-        json_s = f"{r['json_s']:.2f}" + (" est." if r["json_estimated"] else "")
+        json_s = f"{r['json_s']:.2f}"
         lines.append(
             f"| {case.group} | {case.name} | {r['sites']:,} | {r['blocks']:,} | "
             f"{r['status']}{verdict} | {how} | {r['edges']:,} | {r['graph_s']:.2f} | "
@@ -224,8 +214,7 @@ def render(rows: list[dict[str, Any]], wall_s: float,
                      f"wavefront): `compile_graph` grows as sites^{graph_exp:.2f}, "
                      f"`compile_graph` plus static verification as sites^{core_exp:.2f}. "
                      "Smaller structures (up to 20,000 sites) also get the two-serpentine "
-                     "design, up to 2 s more; times vary with the load of the shared machine "
-                     "(an earlier run of this benchmark measured up to 4 times slower).")
+                     "design; times vary with the load of the shared machine.")
     lines.append("")
     return "\n".join(lines)
 
@@ -233,21 +222,19 @@ def render(rows: list[dict[str, Any]], wall_s: float,
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", default="", help="run only cases whose name contains this")
-    parser.add_argument("--json-max-sites", type=int, default=150_000)
     parser.add_argument("--out", default=str(OUT))
     args = parser.parse_args(argv)
     load_start = os.getloadavg()[0]
     start = time.perf_counter()
     rows: list[dict[str, Any]] = []
-    json_rate: list[float] = []
     for case in cases():
         if args.only and args.only not in f"{case.group} {case.name}":
             continue
-        row = run_case(case, json_rate, args.json_max_sites)
+        row = run_case(case)
         rows.append(row)
         print(f"{case.group:10} {case.name:36} {row['sites']:>9,} {row['status']:10} "
               f"graph {row['graph_s']:7.2f}s verify {row['verify_s']:6.2f}s "
-              f"json {row['json_s']:7.2f}s", flush=True)
+              f"document {row['json_s']:7.2f}s", flush=True)
     text = render(rows, time.perf_counter() - start, (load_start, os.getloadavg()[0]))
     if not args.only:
         atomic_write_text(Path(args.out), text)

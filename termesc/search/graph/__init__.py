@@ -43,8 +43,6 @@ AUTO_CPSAT_MAX_SITES = 1000
 #: constructive engine (pure Python; above it the first two run only after it fails, and the
 #: propagation, which searches once per no-sandwich condition, not at all).
 EARLY_PROOF_MAX_SITES = 50_000
-#: Time the two-serpentine design may take after an orientation is found.
-DESIGN_TIME_S = 2.0
 
 
 def compile_graph(structure: Structure, options: CompileOptions) -> CompileResult:
@@ -128,9 +126,10 @@ def _balance(grid: SiteGrid, out: BoolArray, found_entry: int, fixed_entry: int 
     build (docs/throughput.md); two branches running away from each other are faster than a
     single path. The full orientation stays when no such design is valid.
     """
-    # a bounded effort: the design is an improvement, not a requirement
-    budget = min(deadline, time.perf_counter() + DESIGN_TIME_S)
-    design = balanced_design(grid, found_entry, fixed_entry is not None, deadline=budget)
+    # bounded by work, not time (at most ten candidate designs, edges dropped one at a time
+    # only up to 400 sites), so the design chosen does not depend on the machine; only the
+    # user's time limit can cut it short
+    design = balanced_design(grid, found_entry, fixed_entry is not None, deadline=deadline)
     if design is None:
         thinned = thin_for_reach(grid, out, found_entry, deadline=deadline)
         if thinned.sum() < out.sum():
