@@ -54,6 +54,13 @@ def _digit_table(width: int) -> npt.NDArray[np.uint8]:
     return table
 
 
+def _words(text: bytes, size: int) -> npt.NDArray[np.uint8]:
+    """``text`` padded with zero bytes (dropped later) to a whole number of ``size``-byte words."""
+    padded = np.zeros(-(-len(text) // size) * size, dtype=np.uint8)
+    padded[:len(text)] = np.frombuffer(text, dtype=np.uint8)
+    return padded
+
+
 def array_text(values: npt.ArrayLike, indent: str) -> str:
     """``values`` (shape (N, ...)) as a JSON array: one item per line at ``indent`` plus two
     spaces, each item a nested list on its line (``[[x, y], [x, y]]``), the closing bracket at
@@ -67,31 +74,42 @@ def array_text(values: npt.ArrayLike, indent: str) -> str:
             or int(rows.max()) > TABLE_MAX):
         items = [json.dumps(item) for item in arr.tolist()]
         return "[\n" + ",\n".join(inner + item for item in items) + "\n" + indent + "]"
-    width = len(str(int(rows.max())))
     seps = _separators(tuple(arr.shape[1:]))
     seps[0] = inner + seps[0]
     seps[-1] = seps[-1] + ",\n"
-    table = _digit_table(width)
-    parts = [_chunk_bytes(rows[start:start + CHUNK_ROWS], seps, table, width)
+    line = _Line(seps, len(str(int(rows.max()))))
+    parts = [line.bytes(rows[start:start + CHUNK_ROWS])
              for start in range(0, rows.shape[0], CHUNK_ROWS)]
     body = b"".join(parts)[:-2]  # no comma after the last item
     return "[\n" + body.decode("ascii") + "\n" + indent + "]"
 
 
-def _chunk_bytes(rows: npt.NDArray[np.integer], seps: list[str],
-                 table: npt.NDArray[np.uint8], width: int) -> bytes:
-    count, numbers = rows.shape
-    line = sum(map(len, seps)) + numbers * width
-    matrix = np.empty((count, line), dtype=np.uint8)
-    col = 0
-    for k in range(numbers + 1):
-        sep = seps[k].encode("ascii")
-        if sep:
-            matrix[:, col:col + len(sep)] = np.frombuffer(sep, dtype=np.uint8)
-            col += len(sep)
-        if k < numbers:
-            matrix[:, col:col + width] = table[rows[:, k]]
-            col += width
-    flat = matrix.ravel()
-    packed: bytes = flat[flat != 0].tobytes()
-    return packed
+class _Line:
+    """One item's line as a row of machine words: the separators (padded with zero bytes to
+    whole words) stay the same on every line, each number is one word looked up in a table of
+    digits. Zero bytes are squeezed out at the end."""
+
+    def __init__(self, seps: list[str], width: int) -> None:
+        self.size = 4 if width <= 4 else 8
+        kind = np.uint32 if self.size == 4 else np.uint64
+        table = np.zeros((10 ** width, self.size), dtype=np.uint8)
+        table[:, self.size - width:] = _digit_table(width)
+        self.table = table.view(kind).ravel()
+        template: list[npt.NDArray[np.uint8]] = []
+        self.number_columns: list[int] = []
+        column = 0
+        for k, sep in enumerate(seps):
+            words = _words(sep.encode("ascii"), self.size)
+            template.append(words)
+            column += words.size // self.size
+            if k < len(seps) - 1:
+                template.append(np.zeros(self.size, dtype=np.uint8))
+                self.number_columns.append(column)
+                column += 1
+        self.template = np.concatenate(template).view(kind)
+
+    def bytes(self, rows: npt.NDArray[np.integer]) -> memoryview:
+        matrix = np.tile(self.template, (rows.shape[0], 1))
+        matrix[:, self.number_columns] = self.table[rows]
+        flat = matrix.view(np.uint8).ravel()
+        return memoryview(flat[flat != 0])

@@ -2,8 +2,10 @@
 
 A structpath over a grid is held as an edge mask ``out[d, i]``: site ``i`` has an edge to its
 neighbour in direction ``d`` (N, E, S, W as in :data:`termesc.structure.OFFSETS`). Every rule of
-the robot model is checked on these arrays; only no-sandwich queries no direct successor answers
-fall back to a search, restricted to the sites at or above the query's level.
+the robot model is checked on these arrays; the no-sandwich queries no direct successor answers
+share one walk per level (:mod:`termesc.search.grid_reach`), and only those it leaves open are
+searched, restricted to the sites at or above the query's level. Removing edges one at a time
+from a valid graph is checked incrementally by :mod:`termesc.search.grid_thinning`.
 
 >>> from termesc.structure import Structure
 >>> grid = SiteGrid.from_structure(Structure.from_rows([[1, 1, 1]]))
