@@ -68,7 +68,7 @@ class _Graph:
         self.outdeg = counts
         self.indeg = np.bincount(dst, minlength=cells)
         self._lists: tuple[list[int], list[int]] | None = None
-        self._keys: IntArray | None = None
+        self._steps: BoolArray | None = None
 
     def lists(self) -> tuple[list[int], list[int]]:
         """Successors and row pointers as Python lists (for the loops), built once."""
@@ -76,10 +76,23 @@ class _Graph:
             self._lists = (self.succ.tolist(), self.ptr.tolist())
         return self._lists
 
-    def has_edge(self, a: IntArray, b: IntArray) -> BoolArray:
-        if self._keys is None:
-            self._keys = np.sort(self.src * self.cells + self.dst)
-        return _sorted_member(a * self.cells + b, self._keys)
+    def has_step(self, a: IntArray, b: IntArray, width: int) -> BoolArray:
+        """Whether ``a[i] -> b[i]`` is an edge, for 4-adjacent pairs (every edge here is one):
+        a table of the four directions out of every cell."""
+        if self._steps is None:
+            self._steps = np.zeros((self.cells, 4), dtype=bool)
+            self._steps[self.src, _direction(self.src, self.dst, width)] = True
+        found: BoolArray = self._steps[a, _direction(a, b, width)]
+        return found
+
+
+#: Direction (N, E, S, W) of a 4-neighbour by (dy + 1) * 3 + (dx + 1); -1 for no neighbour.
+_DIRECTIONS = np.array([-1, 0, -1, 3, -1, 1, -1, 2, -1], dtype=np.int64)
+
+
+def _direction(a: IntArray, b: IntArray, width: int) -> IntArray:
+    found: IntArray = _DIRECTIONS[(b // width - a // width + 1) * 3 + (b % width - a % width + 1)]
+    return found
 
 
 def check_static(parsed: ParsedStructpath) -> tuple[list[Violation], dict[str, int]]:
@@ -265,7 +278,7 @@ def _sorted_member(values: IntArray, sorted_pool: IntArray) -> BoolArray:
 PEEL_MIN_WIDTH = 64
 
 
-def _topological_order(graph: _Graph, is_site: BoolArray) -> list[int] | None:
+def _topological_order(graph: _Graph, is_site: BoolArray) -> IntArray | None:
     """Kahn's algorithm over the sites, level by level; None when there is a cycle.
 
     A wide level is peeled with numpy, a narrow one in a Python loop over lists (a chain of a
@@ -273,6 +286,7 @@ def _topological_order(graph: _Graph, is_site: BoolArray) -> list[int] | None:
     forms, each brought up to date with the entries the other changed.
     """
     indeg = graph.indeg.copy()
+    claim = np.zeros(graph.cells, dtype=np.int64)
     left: list[int] | None = None  # the Python copy, made at the first narrow level
     changed: list[int] = []  # sites whose Python in-degree moved since numpy last looked
     succ_list: list[int] = []
@@ -300,7 +314,10 @@ def _topological_order(graph: _Graph, is_site: BoolArray) -> list[int] | None:
             first = np.repeat(graph.ptr[sites] - np.cumsum(counts) + counts, counts)
             heads = graph.succ[first + np.arange(total, dtype=np.int64)]
             np.subtract.at(indeg, heads, 1)
-            heads = np.unique(heads)
+            # one copy of each head (the last writer of claim wins): no sort needed
+            slot = np.arange(heads.size, dtype=np.int64)
+            claim[heads] = slot
+            heads = heads[claim[heads] == slot]
             if left is not None:
                 for w, value in zip(heads.tolist(), indeg[heads].tolist(), strict=True):
                     left[w] = value
@@ -318,10 +335,11 @@ def _topological_order(graph: _Graph, is_site: BoolArray) -> list[int] | None:
                 if left[w] == 0:
                     following.append(w)
         frontier = following
-    order: list[int] = []
-    for level in levels:
-        order.extend(level.tolist() if isinstance(level, np.ndarray) else level)
-    return order if len(order) == int(is_site.sum()) else None
+    if sum(map(len, levels)) != int(is_site.sum()):
+        return None
+    order: IntArray = np.concatenate([np.asarray(level, dtype=np.int64) for level in levels]) \
+        if levels else np.zeros(0, dtype=np.int64)
+    return order
 
 
 def _find_cycle(graph: _Graph, is_site: BoolArray) -> list[int]:
@@ -389,7 +407,7 @@ def _sandwich_queries(target: IntArray, width: int, depth: int
 def _check_sandwiches(target: IntArray, width: int, depth: int, graph: _Graph, topo: IntArray,
                       is_chain: bool, out: Collector) -> None:
     qx, qa, qb, qm = _sandwich_queries(target, width, depth)
-    open_ = ~(graph.has_edge(qx, qa) | graph.has_edge(qx, qb))
+    open_ = ~(graph.has_step(qx, qa, width) | graph.has_step(qx, qb, width))
     qx, qa, qb, qm = qx[open_], qa[open_], qb[open_], qm[open_]
     broken: list[tuple[int, int, int, int]] = []
     tl: list[int] | None = None
