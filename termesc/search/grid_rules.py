@@ -57,14 +57,17 @@ class SiteGrid:
         index[ys, xs] = np.arange(n, dtype=np.int64)
         padded = np.full((target.shape[0] + 2, target.shape[1] + 2), -1, dtype=np.int64)
         padded[1:-1, 1:-1] = index
+        # flat positions in the padded grid: one take per direction
+        side = padded.shape[1]
+        at = (ys + 1) * side + xs + 1
+        cells = padded.ravel()
         nbr = np.empty((4, n), dtype=np.int64)
         for d, (dx, dy) in enumerate(OFFSETS):
-            nbr[d] = padded[ys + 1 + dy, xs + 1 + dx]
+            nbr[d] = cells.take(at + dy * side + dx)
         height = target[ys, xs].astype(np.int64)
-        walkable = np.zeros((4, n), dtype=bool)
-        for d in range(4):
-            has = nbr[d] >= 0
-            walkable[d, has] = np.abs(height[nbr[d, has]] - height[has]) <= 1
+        # height n + 1 entries long: index -1 (no neighbour) reads a height no step reaches
+        reach = np.append(height, np.iinfo(np.int64).max // 2)
+        walkable = np.abs(reach.take(nbr) - height) <= 1
         is_candidate = np.zeros(n, dtype=bool)
         cands = structure.entry_candidates
         if cands:

@@ -82,9 +82,11 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
                                                 outcome.method, deadline)
             stats["method"] = method
             # the potential orders the found graph and every thinned copy of it (the check
-            # tests the certificate and peels sources where it fails)
+            # tests the certificate and peels sources where it fails); a graph left as the
+            # engine's checker accepted it is not checked twice
             return _found(structure, grid, out, found_entry, "graph-constructive",
-                          options, tried, start, stats, order=outcome.order)
+                          options, tried, start, stats, order=outcome.order,
+                          checked=out is outcome.out and grid.size > 1)
         reasons.append(_describe_attempts(outcome.attempts))
     proof = None if early else cut_proof(grid, entry) or forced_proof(grid, entry)
     if proof is not None:
@@ -176,12 +178,13 @@ def _edges_and_exits(grid: SiteGrid, out: BoolArray) -> tuple[EdgeArray, tuple[S
 
 def _found(structure: Structure, grid: SiteGrid, out: BoolArray, entry: int, engine: str,
            options: CompileOptions, tried: list[str], start: float,
-           stats: dict[str, Any], order: IntArray | None = None) -> CompileResult:
+           stats: dict[str, Any], order: IntArray | None = None,
+           checked: bool = False) -> CompileResult:
     from termesc import __version__
     from termesc.search import CompileResult
     from termesc.structpath import CompilerInfo, Structpath
 
-    violations = check_orientation(grid, out, entry, order=order)
+    violations = [] if checked else check_orientation(grid, out, entry, order=order)
     if violations:
         raise TermescError("E609", f"internal error: {engine} offered a graph that breaks a "
                            f"rule: {violations[0].message}")
