@@ -42,9 +42,9 @@ sys.path.insert(0, str(ROOT / "tests" / "data" / "verify"))
 from bench_explore import comb  # noqa: E402
 
 import termesc  # noqa: E402
-from termesc.fileio import atomic_write_text  # noqa: E402
+from termesc.fileio import atomic_write_bytes, atomic_write_text  # noqa: E402
 from termesc.formats import load, save  # noqa: E402
-from termesc.structpath import dumps  # noqa: E402
+from termesc.structpath import dump_bytes, dumps  # noqa: E402
 from termesc.structure import Structure  # noqa: E402
 from termesc.verify import document_for, parse_document, verify  # noqa: E402
 
@@ -232,9 +232,8 @@ def pipeline(sides: list[int], folder: Path, env: dict[str, str]) -> list[Row]:
             peaks.append(peak)
         read_s, loaded = median_time(lambda path=source: load(str(path)), repeats)
         result = termesc.compile(loaded, mode="graph")
-        format_s, text = median_time(lambda r=result: dumps(r.structpath), repeats)
-        write_s, _ = median_time(lambda t=text, p=target: atomic_write_text(p, t), repeats)
-        data = text.encode()
+        format_s, data = median_time(lambda r=result: dump_bytes(r.structpath), repeats)
+        write_s, _ = median_time(lambda d=data, p=target: atomic_write_bytes(p, d), repeats)
         raw_read_s, _ = median_time(lambda p=source: p.read_bytes(), repeats)
         raw_write_s, _ = median_time(lambda d=data, p=folder / "raw.bin": p.write_bytes(d),
                                      repeats)
@@ -412,9 +411,10 @@ def render(data: dict[str, Any]) -> str:
                 "`termesc compile FILE --mode graph -o OUT` on flat square fields, wall time of "
                 "the whole command (median of 3, bytecode cached) and its peak resident memory, "
                 "next to the *floor*: reading the input (`termesc.load`), formatting the "
-                "output (`dumps`) and writing it (`atomic_write_text`, with its fsync), each "
-                "the median of 3 in-process. *I/O only* is reading the input's bytes and "
-                "writing the output's. *library* is `termesc.compile(mode=\"graph\")` "
+                "output (`dump_bytes`) and writing it (`atomic_write_bytes`, with its fsync), "
+                "each the median of 3 in-process. *I/O only* is reading the input's bytes and "
+                "writing the output's (no parsing, no formatting, no fsync). *library* is "
+                "`termesc.compile(mode=\"graph\")` "
                 "(search, the compiler's own checks and the independent verifier), *verify* "
                 "the verifier's part of it.", "",
                 "| sites | output | CLI wall | peak memory | read | format | write | floor | "

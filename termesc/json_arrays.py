@@ -65,23 +65,32 @@ def array_text(values: npt.ArrayLike, indent: str) -> str:
     """``values`` (shape (N, ...)) as a JSON array: one item per line at ``indent`` plus two
     spaces, each item a nested list on its line (``[[x, y], [x, y]]``), the closing bracket at
     ``indent``; ``[]`` when N is 0."""
+    return b"".join(array_pieces(values, indent)).decode("ascii")
+
+
+def array_pieces(values: npt.ArrayLike, indent: str) -> list[bytes | memoryview]:
+    """The ASCII bytes of :func:`array_text` in pieces, to be joined once with the rest of a
+    document (a 60 MB array is then copied once, not once per concatenation)."""
     arr = np.asarray(values)
     if arr.shape[0] == 0:
-        return "[]"
+        return [b"[]"]
     rows = arr.reshape(arr.shape[0], -1)
     inner = indent + "  "
     if (rows.size == 0 or rows.dtype.kind not in "iu" or int(rows.min()) < 0
             or int(rows.max()) > TABLE_MAX):
         items = [json.dumps(item) for item in arr.tolist()]
-        return "[\n" + ",\n".join(inner + item for item in items) + "\n" + indent + "]"
+        return [("[\n" + ",\n".join(inner + item for item in items) + "\n" + indent
+                 + "]").encode("ascii")]
     seps = _separators(tuple(arr.shape[1:]))
     seps[0] = inner + seps[0]
     seps[-1] = seps[-1] + ",\n"
     line = _Line(seps, len(str(int(rows.max()))))
-    parts = [line.bytes(rows[start:start + CHUNK_ROWS])
-             for start in range(0, rows.shape[0], CHUNK_ROWS)]
-    body = b"".join(parts)[:-2]  # no comma after the last item
-    return "[\n" + body.decode("ascii") + "\n" + indent + "]"
+    parts: list[bytes | memoryview] = [b"[\n"]
+    parts += [line.bytes(rows[start:start + CHUNK_ROWS])
+              for start in range(0, rows.shape[0], CHUNK_ROWS)]
+    parts[-1] = parts[-1][:-2]  # no comma after the last item (a view: no copy)
+    parts.append(("\n" + indent + "]").encode("ascii"))
+    return parts
 
 
 class _Line:

@@ -24,7 +24,7 @@ from typing import Any, overload
 import numpy as np
 import numpy.typing as npt
 
-from termesc.json_arrays import array_text
+from termesc.json_arrays import array_pieces, array_text
 from termesc.structure import Site, Structure
 
 FORMAT = "termesc.structpath"
@@ -270,8 +270,22 @@ def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
     numbers and edges stand one to a line, which keeps files of millions of edges small and
     fast to write; the big arrays are formatted by :func:`termesc.json_arrays.array_text`.
     """
+    return dump_bytes(structpath, include_time=include_time).decode("ascii")
+
+
+def dump_bytes(structpath: Structpath, *, include_time: bool = False) -> bytes:
+    """:func:`dumps` as the bytes of a file (it is ASCII: ``json.dumps`` escapes the rest),
+    assembled in one join."""
     doc = structpath.to_json(include_time=include_time, arrays=True)
-    parts = [f"  {json.dumps(key)}: "
-             f"{_weighted_lines(value) if key == 'probabilities' else _encode(value, '  ')}"
-             for key, value in doc.items()]
-    return "{\n" + ",\n".join(parts) + "\n}\n"
+    pieces: list[bytes | memoryview] = [b"{\n"]
+    for k, (key, value) in enumerate(doc.items()):
+        pieces.append((",\n" if k else "").encode("ascii")
+                      + f"  {json.dumps(key)}: ".encode("ascii"))
+        if isinstance(value, np.ndarray):
+            pieces += array_pieces(value, "  ")
+        elif key == "probabilities":
+            pieces.append(_weighted_lines(value).encode("ascii"))
+        else:
+            pieces.append(_encode(value, "  ").encode("ascii"))
+    pieces.append(b"\n}\n")
+    return b"".join(pieces)

@@ -106,10 +106,10 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     options (E503), 3 FILE cannot be read, 4 the search gave up (E502).
     """
     from termesc.cli.info import json_errors
-    from termesc.fileio import atomic_write_text
+    from termesc.fileio import atomic_write_bytes
     from termesc.formats import load
     from termesc.search import CompileOptions, compile_structure
-    from termesc.structpath import dumps
+    from termesc.structpath import dump_bytes
 
     with json_errors(as_json):
         if workers < 1:
@@ -126,13 +126,13 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
             result = compile_structure(structure, options)
     summary: dict[str, Any] = {"file": file, **result.to_json()}
     if result.status == "found" and result.structpath is not None:
-        text = dumps(result.structpath)
+        data = dump_bytes(result.structpath)  # formatted once, written as it is
         if output is not None:
             with json_errors(as_json):
-                atomic_write_text(output, text)
+                atomic_write_bytes(output, data)
             summary["output"] = output
         elif not as_json:
-            click.echo(text, nl=False)
+            click.echo(data.decode("ascii"), nl=False)
         sp = result.structpath
         click.echo(f"{file}: {sp.kind} over {structure.site_count} sites found by "
                    f"{result.engine} in {result.seconds:.3f} s, verified"
