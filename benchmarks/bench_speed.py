@@ -56,9 +56,15 @@ TERMESC = Path(sys.executable).with_name("termesc")
 Row = dict[str, Any]
 
 
-def median_time(run: Callable[[], Any], repeats: int) -> tuple[float, Any]:
-    """Median seconds of ``repeats`` calls (after one untimed warm-up) and the last result."""
+def median_time(run: Callable[[], Any], repeats: int,
+                once_above_s: float | None = None) -> tuple[float, Any]:
+    """Median seconds of ``repeats`` calls (after one untimed warm-up) and the last result;
+    a call slower than ``once_above_s`` is timed once (its warm-up run)."""
+    start = time.perf_counter()
     result = run()
+    first = time.perf_counter() - start
+    if once_above_s is not None and first > once_above_s:
+        return first, result
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
@@ -186,7 +192,8 @@ def graph_small(count: int) -> list[Row]:
         except termesc.errors.TermescError:
             continue
         seconds, result = median_time(
-            lambda s=structure: termesc.compile(s, mode="graph", time_limit_s=60), 3)
+            lambda s=structure: termesc.compile(s, mode="graph", time_limit_s=60), 3,
+            once_above_s=1.0)
         rows.append({"case": structure.name, "sites": structure.site_count,
                      "seconds": seconds, "status": result.status, "tried": result.tried,
                      "how": result.stats.get("method") or result.engine,
@@ -204,15 +211,26 @@ def cli_env(cache: Path) -> dict[str, str]:
     return env
 
 
-def run_cli(args: list[str], env: dict[str, str]) -> tuple[float, int, int]:
-    """Wall seconds, exit code and peak resident memory (KB) of one ``termesc`` run."""
-    start = time.perf_counter()
-    proc = subprocess.Popen([str(TERMESC), *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, env=env)
-    _, status, usage = os.wait4(proc.pid, 0)
-    seconds = time.perf_counter() - start
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    return seconds, proc.returncode, int(usage.ru_maxrss)
+#: Runs one command and reports its wall time, exit code, peak memory and CPU time: a small
+#: process of its own, so that the peak is the command's (a child forked from this benchmark
+#: would count the benchmark's memory too).
+_MEASURE = (
+    "import json, resource, subprocess, sys, time\n"
+    "start = time.perf_counter()\n"
+    "code = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL,\n"
+    "                      stderr=subprocess.DEVNULL).returncode\n"
+    "wall = time.perf_counter() - start\n"
+    "use = resource.getrusage(resource.RUSAGE_CHILDREN)\n"
+    "print(json.dumps([wall, code, use.ru_maxrss, use.ru_utime + use.ru_stime]))\n")
+
+
+def run_cli(args: list[str], env: dict[str, str]) -> tuple[float, int, int, float]:
+    """Wall seconds, exit code, peak resident memory (KB) and CPU seconds of one ``termesc``
+    run."""
+    done = subprocess.run([sys.executable, "-c", _MEASURE, str(TERMESC), *args], env=env,
+                          capture_output=True, text=True, check=True)
+    wall, code, peak, cpu = json.loads(done.stdout)
+    return float(wall), int(code), int(peak), float(cpu)
 
 
 def pipeline(sides: list[int], folder: Path, env: dict[str, str]) -> list[Row]:
@@ -223,13 +241,14 @@ def pipeline(sides: list[int], folder: Path, env: dict[str, str]) -> list[Row]:
         target = folder / f"flat{side}.structpath.json"
         save(structure, str(source), format="hmap")
         repeats = 3
-        walls, peaks = [], []
+        walls, peaks, cpus = [], [], []
         for _ in range(repeats):
-            seconds, code, peak = run_cli(["compile", str(source), "--mode", "graph",
-                                           "-o", str(target)], env)
+            seconds, code, peak, cpu = run_cli(["compile", str(source), "--mode", "graph",
+                                                "-o", str(target)], env)
             assert code == 0, f"compile of {source} exited {code}"
             walls.append(seconds)
             peaks.append(peak)
+            cpus.append(cpu)
         read_s, loaded = median_time(lambda path=source: load(str(path)), repeats)
         result = termesc.compile(loaded, mode="graph")
         format_s, data = median_time(lambda r=result: dump_bytes(r.structpath), repeats)
@@ -242,6 +261,7 @@ def pipeline(sides: list[int], folder: Path, env: dict[str, str]) -> list[Row]:
         floor = read_s + format_s + write_s
         rows.append({"sites": structure.site_count, "bytes": len(data),
                      "cli_s": statistics.median(walls), "peak_mb": max(peaks) / 1024,
+                     "cli_cpu_s": statistics.median(cpus),
                      "read_s": read_s, "format_s": format_s, "write_s": write_s,
                      "floor_s": floor, "io_s": raw_read_s + raw_write_s,
                      "compile_s": compile_s,
@@ -391,7 +411,8 @@ def render(data: dict[str, Any]) -> str:
                    f"{r['outcome']} | {r['how']} | {peer_cols} |")
     out += ["", "## Graph mode up to 1,000 sites", "",
             "`termesc.compile(structure, mode=\"graph\")` in the library (median of 3 after a "
-            "warm-up): the pyramids, a 30x30 field, the peer structures of up to 1,000 sites "
+            "warm-up; a compile over 1 s is timed once): the pyramids, a 30x30 field, the "
+            "peer structures of up to 1,000 sites "
             f"and {data['terrain_count']} seeded smooth random terrains (steps of one or two, "
             "up to 24x24).", ""]
     small = data["graph_small"]
@@ -409,7 +430,9 @@ def render(data: dict[str, Any]) -> str:
     if data.get("pipeline"):
         out += ["", "## The floor and the whole compile", "",
                 "`termesc compile FILE --mode graph -o OUT` on flat square fields, wall time of "
-                "the whole command (median of 3, bytecode cached) and its peak resident memory, "
+                "the whole command (median of 3, bytecode cached), its CPU time (user and "
+                "system; the rest of the wall time is waiting, mostly for the disk to take the "
+                "file) and its peak resident memory, "
                 "next to the *floor*: reading the input (`termesc.load`), formatting the "
                 "output (`dump_bytes`) and writing it (`atomic_write_bytes`, with its fsync), "
                 "each the median of 3 in-process. *I/O only* is reading the input's bytes and "
@@ -417,12 +440,13 @@ def render(data: dict[str, Any]) -> str:
                 "`termesc.compile(mode=\"graph\")` "
                 "(search, the compiler's own checks and the independent verifier), *verify* "
                 "the verifier's part of it.", "",
-                "| sites | output | CLI wall | peak memory | read | format | write | floor | "
-                "CLI / floor | I/O only | CLI / I/O | library | verify | how |",
-                "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+                "| sites | output | CLI wall | CLI CPU | peak memory | read | format | write "
+                "| floor | CLI / floor | I/O only | CLI / I/O | library | verify | how |",
+                "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
         for r in data["pipeline"]:
             out.append(
                 f"| {r['sites']:,} | {r['bytes'] / 1e6:.1f} MB | {_s(r['cli_s'])} | "
+                f"{_s(r['cli_cpu_s'])} | "
                 f"{r['peak_mb']:.0f} MB | {_s(r['read_s'])} | {_s(r['format_s'])} | "
                 f"{_s(r['write_s'])} | {_s(r['floor_s'])} | {r['cli_s'] / r['floor_s']:.1f}x | "
                 f"{_s(r['io_s'])} | {r['cli_s'] / r['io_s']:.1f}x | {_s(r['compile_s'])} | "
