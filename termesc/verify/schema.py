@@ -177,7 +177,7 @@ class ArrayShape:
                 return True
             if set(map(type, level)) != {list}:
                 return False
-            lengths = list(map(len, level))
+            lengths = set(map(len, level))  # a few distinct lengths: cheaper than a list
             if min(lengths) < low or (high is not None and max(lengths) > high):
                 return False
             level = list(chain.from_iterable(level))
