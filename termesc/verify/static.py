@@ -76,22 +76,21 @@ class _Graph:
             self._lists = (self.succ.tolist(), self.ptr.tolist())
         return self._lists
 
-    def has_step(self, a: IntArray, b: IntArray, width: int) -> BoolArray:
-        """Whether ``a[i] -> b[i]`` is an edge, for 4-adjacent pairs (every edge here is one):
-        a table of the four directions out of every cell."""
+    def has_step(self, a: IntArray, direction: IntArray | int, width: int) -> BoolArray:
+        """Whether an edge leaves ``a[i]`` in ``direction`` (N, E, S, W = 0..3): a table of the
+        four directions out of every cell (every edge here joins 4-adjacent sites)."""
         if self._steps is None:
             self._steps = np.zeros((self.cells, 4), dtype=bool)
-            self._steps[self.src, _direction(self.src, self.dst, width)] = True
-        found: BoolArray = self._steps[a, _direction(a, b, width)]
+            self._steps[self.src, _direction(self.dst - self.src, width)] = True
+        found: BoolArray = self._steps[a, direction]
         return found
 
 
-#: Direction (N, E, S, W) of a 4-neighbour by (dy + 1) * 3 + (dx + 1); -1 for no neighbour.
-_DIRECTIONS = np.array([-1, 0, -1, 3, -1, 1, -1, 2, -1], dtype=np.int64)
-
-
-def _direction(a: IntArray, b: IntArray, width: int) -> IntArray:
-    found: IntArray = _DIRECTIONS[(b // width - a // width + 1) * 3 + (b % width - a % width + 1)]
+def _direction(step: IntArray, width: int) -> IntArray:
+    """N, E, S, W (0..3) of the 4-neighbour ``step`` cells away (N and S first: on a grid one
+    cell wide a step of 1 is a row)."""
+    found: IntArray = np.where(step == -width, 0, np.where(
+        step == width, 2, np.where(step == 1, 1, 3)))
     return found
 
 
@@ -387,12 +386,14 @@ def _reachable_from(graph: _Graph, start: int) -> BoolArray:
 # -- the no-sandwich rule ---------------------------------------------------------------------
 
 def _sandwich_queries(target: IntArray, width: int, depth: int
-                      ) -> tuple[IntArray, IntArray, IntArray, IntArray]:
-    """Every (X, A, B, m): opposite site neighbours A, B of site X and m = min of the targets."""
+                      ) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray, IntArray]:
+    """Every (X, A, B, m): opposite site neighbours A, B of site X and m = min of the targets;
+    and the directions of A and B from X."""
     grid = target.reshape(depth, width)
     padded = np.pad(grid, 1)
-    xs, as_, bs, ms = [], [], [], []
-    for (ax, ay), (bx, by) in (((0, -1), (0, 1)), ((-1, 0), (1, 0))):
+    xs, as_, bs, ms, das, dbs = [], [], [], [], [], []
+    for ((ax, ay), (bx, by)), (da, db) in zip((((0, -1), (0, 1)), ((-1, 0), (1, 0))),
+                                              ((0, 2), (3, 1)), strict=True):
         ta = padded[1 + ay:1 + ay + depth, 1 + ax:1 + ax + width]
         tb = padded[1 + by:1 + by + depth, 1 + bx:1 + bx + width]
         mask = (grid > 0) & (ta > 0) & (tb > 0)
@@ -401,13 +402,16 @@ def _sandwich_queries(target: IntArray, width: int, depth: int
         as_.append(x + ay * width + ax)
         bs.append(x + by * width + bx)
         ms.append(np.minimum(np.minimum(grid, ta), tb)[mask])
-    return (np.concatenate(xs), np.concatenate(as_), np.concatenate(bs), np.concatenate(ms))
+        das.append(np.full(x.size, da, dtype=np.int64))
+        dbs.append(np.full(x.size, db, dtype=np.int64))
+    return (np.concatenate(xs), np.concatenate(as_), np.concatenate(bs), np.concatenate(ms),
+            np.concatenate(das), np.concatenate(dbs))
 
 
 def _check_sandwiches(target: IntArray, width: int, depth: int, graph: _Graph, topo: IntArray,
                       is_chain: bool, out: Collector) -> None:
-    qx, qa, qb, qm = _sandwich_queries(target, width, depth)
-    open_ = ~(graph.has_step(qx, qa, width) | graph.has_step(qx, qb, width))
+    qx, qa, qb, qm, qda, qdb = _sandwich_queries(target, width, depth)
+    open_ = ~(graph.has_step(qx, qda, width) | graph.has_step(qx, qdb, width))
     qx, qa, qb, qm = qx[open_], qa[open_], qb[open_], qm[open_]
     broken: list[tuple[int, int, int, int]] = []
     tl: list[int] | None = None
