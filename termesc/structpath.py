@@ -33,8 +33,6 @@ FORMAT_VERSION = "1.0"
 FORMAT_VERSION_PROBABILITIES = "1.1"
 
 Edge = tuple[Site, Site]
-#: An edge out of a split and the chance that a robot at its start takes it.
-WeightedEdge = tuple[Site, Site, float]
 
 
 class EdgeArray(Sequence[Edge]):
@@ -125,8 +123,9 @@ class Structpath:
     edges: Sequence[Edge]
     path: tuple[Site, ...] | None = None
     compiler: CompilerInfo | None = None
-    #: Per edge out of a split, the chance robots take it (format 1.1); None: uniform.
-    probabilities: tuple[WeightedEdge, ...] | None = None
+    #: The chance robots take each edge, aligned with ``edges`` (1.0 where a site has one
+    #: successor; format 1.1); None: every split uniform.
+    probabilities: tuple[float, ...] | None = None
 
     @classmethod
     def from_path(
@@ -155,29 +154,30 @@ class Structpath:
     def with_probabilities(self, weights: Mapping[Site, Sequence[tuple[Site, float]]]
                            ) -> Structpath:
         """This structpath with split probabilities: ``weights[site]`` lists each successor of a
-        split with a positive weight (normalised here). Sites left out stay uniform.
+        split with a positive weight (normalised here). Splits left out stay uniform.
 
         >>> from termesc.structure import Structure
         >>> s = Structure.from_rows([[1, 1], [1, 1]])
         >>> sp = Structpath.from_edges(s, (0, 0), [((0, 0), (1, 0)), ((0, 0), (0, 1)),
         ...                                        ((1, 0), (1, 1)), ((0, 1), (1, 1))])
         >>> sp.with_probabilities({(0, 0): [((1, 0), 3.0), ((0, 1), 1.0)]}).probabilities
-        (((0, 0), (1, 0), 0.75), ((0, 0), (0, 1), 0.25))
+        (0.75, 0.25, 1.0, 1.0)
         """
         succ = self.successors()
-        rows: list[WeightedEdge] = []
-        for site in sorted(weights, key=lambda c: (c[1], c[0])):
-            options = weights[site]
-            if len(succ.get(site, [])) < 2:
-                continue  # not a split: robots have no choice to make there
-            if sorted(b for b, _ in options) != sorted(succ[site]):
+        for site, options in weights.items():
+            if len(succ.get(site, [])) >= 2 and sorted(b for b, _ in options) != sorted(
+                    succ[site]):
                 raise ValueError(f"weights at {site} do not name its successors {succ[site]}")
             if not all(w > 0 for _, w in options):
                 raise ValueError(f"weights at {site} must be positive")
+        share: dict[Edge, float] = {}
+        for site, options in weights.items():
             total = float(sum(w for _, w in options))
-            rows += [(site, b, float(w) / total)
-                     for b, w in sorted(options, key=lambda o: (o[0][1], o[0][0]))]
-        return replace(self, probabilities=tuple(rows) if rows else None)
+            share.update(((site, b), float(w) / total) for b, w in options)
+        chances = tuple(share.get((a, b), 1.0 / len(succ[a])) if len(succ[a]) > 1 else 1.0
+                        for a, b in self.edges)
+        has_split = any(len(v) > 1 for v in succ.values())
+        return replace(self, probabilities=chances if has_split else None)
 
     def successors(self) -> dict[Site, list[Site]]:
         succ: dict[Site, list[Site]] = {s: [] for s in self.structure.sites}
@@ -216,7 +216,8 @@ class Structpath:
         if self.path is not None:
             doc["path"] = big(self.path, (-1, 2))
         if self.probabilities is not None:
-            doc["probabilities"] = [[list(a), list(b), p] for a, b, p in self.probabilities]
+            doc["probabilities"] = (np.asarray(self.probabilities, dtype=np.float64)
+                                    if arrays else list(self.probabilities))
         if self.compiler is not None:
             doc["compiler"] = self.compiler.to_json(include_time=include_time)
         return doc
@@ -257,10 +258,17 @@ def _encode_row(value: Any, indent: str) -> str:
     return _encode(value, indent)
 
 
-def _weighted_lines(rows: Sequence[Any]) -> str:
-    # repr of a float is the shortest text that reads back to the same number
-    body = ",\n".join(f"    [[{a[0]}, {a[1]}], [{b[0]}, {b[1]}], {p!r}]" for a, b, p in rows)
-    return "[\n" + body + "\n  ]"
+#: Chances per line of the written file, and their significant digits (the reader accepts
+#: sums within 1e-6 of 1, far more than nine digits' rounding can move them).
+CHANCES_PER_LINE = 16
+CHANCE_DIGITS = 9
+
+
+def _chance_lines(chances: Sequence[float]) -> str:
+    text = [f"{p:.{CHANCE_DIGITS}g}" for p in chances]
+    rows = [", ".join(text[i:i + CHANCES_PER_LINE])
+            for i in range(0, len(text), CHANCES_PER_LINE)]
+    return "[\n" + ",\n".join(f"    {row}" for row in rows) + "\n  ]" if rows else "[]"
 
 
 def dumps(structpath: Structpath, *, include_time: bool = False) -> str:
@@ -281,10 +289,10 @@ def dump_bytes(structpath: Structpath, *, include_time: bool = False) -> bytes:
     for k, (key, value) in enumerate(doc.items()):
         pieces.append((",\n" if k else "").encode("ascii")
                       + f"  {json.dumps(key)}: ".encode("ascii"))
-        if isinstance(value, np.ndarray):
+        if key == "probabilities":
+            pieces.append(_chance_lines(value).encode("ascii"))
+        elif isinstance(value, np.ndarray):
             pieces += array_pieces(value, "  ")
-        elif key == "probabilities":
-            pieces.append(_weighted_lines(value).encode("ascii"))
         else:
             pieces.append(_encode(value, "  ").encode("ascii"))
     pieces.append(b"\n}\n")

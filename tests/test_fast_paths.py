@@ -224,3 +224,28 @@ def test_the_verifier_orders_wide_and_narrow_levels_alike(shape: str) -> None:
         assert sorted(found) == list(range(grid.size))
         assert (position[src] < position[dst]).all()
         assert topological_layers(grid, out) is not None
+
+
+@FAST
+@given(st.integers(2, 60), st.integers(0, 2**16))
+def test_chance_passes_edge_by_edge_give_the_grouped_numbers(n: int, seed: int) -> None:
+    from termesc.search.optimize.chances import Dag, _gradient
+
+    rng = np.random.default_rng(seed)
+    # a DAG over 0..n-1 in topological order, every site reached from the entry 0
+    edges = {(int(rng.integers(0, b)), b) for b in range(1, n)}
+    for _ in range(2 * n):
+        a, b = sorted(int(v) for v in rng.integers(0, n, size=2))
+        if a < b:
+            edges.add((a, b))
+    dag = Dag.from_edges(n, sorted(edges), entry=0)
+    chances = dag.normalised(rng.normal(size=dag.src.size))
+    weights = rng.integers(0, 4, size=n).astype(np.float64)
+    grouped = {"narrow": False}
+    loop = {"narrow": True}
+    results = []
+    for forced in (grouped, loop):
+        dag.__dict__.update(forced)  # pick the pass (a cached property) by hand
+        value, grad = _gradient(dag, chances, weights)
+        results.append((dag.visits(chances).tobytes(), value, grad.tobytes()))
+    assert results[0] == results[1]

@@ -15,7 +15,9 @@ from typing import TYPE_CHECKING, Any
 import click
 
 from termesc.cli import report_errors
+from termesc.cli.reading import reader_options
 from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, UsageError
+from termesc.formats.options import ReadOptions
 
 if TYPE_CHECKING:
     from termesc.structure import Site
@@ -92,10 +94,11 @@ class _Progress:
               default=10, show_default=True,
               help="Steps of the round trip to the block cache (with --optimize).")
 @report_errors
+@reader_options
 def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
                     seed: int, entry_text: str | None, exit_text: str | None, workers: int,
                     as_json: bool, fmt: str | None, objective: str | None, robots: int,
-                    cache_distance: int) -> None:
+                    cache_distance: int, reading: ReadOptions) -> None:
     """Compile FILE into a structpath, verify it, and write it.
 
     With --optimize build-time the search goes on past the first structpath: it tries other
@@ -106,8 +109,9 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     options (E503), 3 FILE cannot be read, 4 the search gave up (E502).
     """
     from termesc.cli.info import json_errors
+    from termesc.cli.reading import ignored_note
     from termesc.fileio import atomic_write_bytes
-    from termesc.formats import load
+    from termesc.formats import read_file
     from termesc.search import CompileOptions, compile_structure
     from termesc.structpath import dump_bytes
 
@@ -116,7 +120,11 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
             raise UsageError("E503", "--workers must be at least 1")
         entry = parse_site(entry_text, "--entry")
         exit_site = parse_site(exit_text, "--exit")
-        structure = load(file, format=fmt)
+        loaded = read_file(file, format=fmt, options=reading)
+        note = ignored_note(file, loaded.format, loaded.ignored)
+        if note:
+            click.echo(note, err=True)
+        structure = loaded.structure
         options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
                                  time_limit_s=time_limit_s, seed=seed, entry=entry,
                                  exit=exit_site, workers=workers,
