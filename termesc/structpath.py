@@ -264,11 +264,18 @@ CHANCES_PER_LINE = 16
 CHANCE_DIGITS = 9
 
 
-def _chance_lines(chances: Sequence[float]) -> str:
-    text = [f"{p:.{CHANCE_DIGITS}g}" for p in chances]
+def _chance_lines(chances: Sequence[float] | npt.NDArray[np.float64]) -> str:
+    values = np.asarray(chances, dtype=np.float64)
+    if values.size == 0:
+        return "[]"
+    # a structpath holds few distinct chances (1 wherever a site has one successor, and the
+    # fractions of its splits): each is formatted once, not once per edge
+    distinct, which = np.unique(values, return_inverse=True)
+    table = [f"{p:.{CHANCE_DIGITS}g}" for p in distinct.tolist()]
+    text = list(map(table.__getitem__, which.tolist()))
     rows = [", ".join(text[i:i + CHANCES_PER_LINE])
             for i in range(0, len(text), CHANCES_PER_LINE)]
-    return "[\n" + ",\n".join(f"    {row}" for row in rows) + "\n  ]" if rows else "[]"
+    return "[\n" + ",\n".join(f"    {row}" for row in rows) + "\n  ]"
 
 
 def dumps(structpath: Structpath, *, include_time: bool = False) -> str:

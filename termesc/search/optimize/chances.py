@@ -70,12 +70,10 @@ class Dag:
         by_head = _groups(layer[dst])
         by_tail = _groups(layer[src])
         split_of = np.where(out_degree[src] > 1, src, -1)
-        heads = [np.unique(dst[g], return_inverse=True) for g in by_head]
-        tails = [np.unique(src[g], return_inverse=True) for g in by_tail]
-        return cls(n, entry, src, dst, layer, by_head, by_tail,
-                   tuple(h[0] for h in heads), tuple(h[1] for h in heads),
-                   tuple(t[0] for t in tails), tuple(t[1] for t in tails),
-                   split_of, out_degree)
+        head_sites, head_slot = _distinct_per_group(by_head, dst)
+        tail_sites, tail_slot = _distinct_per_group(by_tail, src)
+        return cls(n, entry, src, dst, layer, by_head, by_tail, head_sites, head_slot,
+                   tail_sites, tail_slot, split_of, out_degree)
 
     @cached_property
     def narrow(self) -> bool:
@@ -143,6 +141,30 @@ class Dag:
         return chances
 
 
+def _distinct_per_group(groups: tuple[IntArray, ...], values: IntArray
+                        ) -> tuple[tuple[IntArray, ...], tuple[IntArray, ...]]:
+    """For each group of edge indices, what ``np.unique(values[group], return_inverse=True)``
+    gives (the sorted distinct values, and each edge's place among them), for all groups in
+    one sort (a million-site graph has thousands of groups)."""
+    if not groups:
+        return (), ()
+    sizes = np.array([g.size for g in groups], dtype=np.int64)
+    group = np.repeat(np.arange(sizes.size, dtype=np.int64), sizes)
+    value = values[np.concatenate(groups)]
+    by_value = np.lexsort((value, group))
+    sorted_group, sorted_value = group[by_value], value[by_value]
+    new = np.ones(by_value.size, dtype=bool)
+    new[1:] = (sorted_group[1:] != sorted_group[:-1]) | (sorted_value[1:] != sorted_value[:-1])
+    rank = np.cumsum(new) - 1  # the place among all groups' distinct values
+    first = np.searchsorted(sorted_group, np.arange(sizes.size), side="left")
+    place = np.empty(by_value.size, dtype=np.int64)
+    place[by_value] = rank - rank[first][sorted_group]
+    bounds = np.cumsum(sizes)[:-1]
+    distinct = np.split(sorted_value[new], np.cumsum(np.bincount(sorted_group[new],
+                                                                   minlength=sizes.size))[:-1])
+    return tuple(distinct), tuple(np.split(place, bounds))
+
+
 def _groups(keys: IntArray) -> tuple[IntArray, ...]:
     if keys.size == 0:
         return ()
@@ -156,6 +178,7 @@ def _longest_path_layers(n: int, src: IntArray, dst: IntArray) -> IntArray:
     offsets = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(src, minlength=n), out=offsets[1:])
     layer = np.zeros(n, dtype=np.int64)
+    claim = np.zeros(n, dtype=np.int64)
     frontier = np.flatnonzero(indeg == 0)
     level = 0
     while frontier.size:
@@ -169,7 +192,11 @@ def _longest_path_layers(n: int, src: IntArray, dst: IntArray) -> IntArray:
             + np.arange(int(counts.sum()))
         heads = dst[picks]
         np.subtract.at(indeg, heads, 1)
-        frontier = np.unique(heads[indeg[heads] == 0])
+        ready = heads[indeg[heads] == 0]
+        # one copy of each (the last writer of claim wins): no sort needed
+        slot = np.arange(ready.size, dtype=np.int64)
+        claim[ready] = slot
+        frontier = ready[claim[ready] == slot]
     return layer
 
 
