@@ -166,7 +166,8 @@ def peer_table(peer_python: Path | None, folder: Path) -> list[Row]:
         rows.append({"case": name, "sites": structure.site_count,
                      "blocks": structure.block_count, "seconds": seconds,
                      "outcome": (f"{result.status}" + (f" {sp.kind}" if sp else "")),
-                     "how": result.stats.get("method") or result.engine})
+                     "how": result.stats.get("method") or result.engine,
+                     "chances_s": chances_time(structure, result)})
     peers = run_peer(peer_python, files, 120.0) if peer_python is not None else {}
     for row in rows:
         row["peer"] = peers.get(row["case"])
@@ -197,8 +198,25 @@ def graph_small(count: int) -> list[Row]:
         rows.append({"case": structure.name, "sites": structure.site_count,
                      "seconds": seconds, "status": result.status, "tried": result.tried,
                      "how": result.stats.get("method") or result.engine,
-                     "cpsat_s": (result.stats.get("cpsat") or {}).get("wall_s")})
+                     "cpsat_s": (result.stats.get("cpsat") or {}).get("wall_s"),
+                     "chances_s": chances_time(structure, result)})
     return rows
+
+
+def chances_time(structure: Structure, result: Any) -> float | None:
+    """Seconds of graph mode's split chances for the structpath found (computed again: the
+    chances are a function of the graph alone)."""
+    from termesc.search.grid_rules import SiteGrid
+    from termesc.search.optimize.designs import edge_chances
+
+    sp = result.structpath
+    if sp is None or sp.kind != "graph":
+        return None
+    grid = SiteGrid.from_structure(structure)
+    pairs = np.array([(grid.index_of(a), grid.index_of(b)) for a, b in sp.edges],
+                     dtype=np.int64).reshape(-1, 2)
+    seconds, _ = median_time(lambda: edge_chances(grid, pairs, grid.index_of(sp.entry)), 3)
+    return seconds
 
 
 # -- the floor and the whole compile -----------------------------------------------------------
@@ -395,9 +413,9 @@ def render(data: dict[str, Any]) -> str:
             + ("" if data["peer_ran"] else "**The peer was not run** (no environment at "
                f"`{data['peer_python']}`; see `../shared/peers/README.md`)."),
             "",
-            "| case | sites | blocks | termesc | outcome | how | peer | peer search | peer "
-            "found | peer / termesc |",
-            "|---|---:|---:|---:|---|---|---:|---:|---|---:|"]
+            "| case | sites | blocks | termesc | of which chances | outcome | how | peer | "
+            "peer search | peer found | peer / termesc |",
+            "|---|---:|---:|---:|---:|---|---|---:|---:|---|---:|"]
     for r in data["peer"]:
         p = r["peer"]
         if p is None:
@@ -408,7 +426,7 @@ def render(data: dict[str, Any]) -> str:
             peer_cols = (f"{_s(p['total_s'])} | {_s(p['search_s'])} | {p['found']} | "
                          f"{p['total_s'] / r['seconds']:.1f}x")
         out.append(f"| {r['case']} | {r['sites']:,} | {r['blocks']:,} | {_s(r['seconds'])} | "
-                   f"{r['outcome']} | {r['how']} | {peer_cols} |")
+                   f"{_s(r['chances_s'])} | {r['outcome']} | {r['how']} | {peer_cols} |")
     out += ["", "## Graph mode up to 1,000 sites", "",
             "`termesc.compile(structure, mode=\"graph\")` in the library (median of 3 after a "
             "warm-up; a compile over 1 s is timed once): the pyramids, a 30x30 field, the "
@@ -419,13 +437,16 @@ def render(data: dict[str, Any]) -> str:
     times = [r["seconds"] for r in small]
     out.append(f"{len(small)} structures: median {_s(statistics.median(times))}, slowest "
                f"{_s(max(times))}; {sum(t > 0.2 for t in times)} over 0.2 s.")
-    out += ["", "| case | sites | seconds | outcome | how | engines |",
-            "|---|---:|---:|---|---|---|"]
+    out += ["", "*chances*: the split chances graph mode writes (`search/optimize/chances.py`), "
+            "timed again on the structpath found.", "",
+            "| case | sites | seconds | of which chances | outcome | how | engines |",
+            "|---|---:|---:|---:|---|---|---|"]
     named = [r for r in small if not r["case"].startswith("terrain")]
     slow = [r for r in small if r["case"].startswith("terrain") and r["seconds"] > 0.1]
     for r in named + slow:
         cpsat = f" (CP-SAT {r['cpsat_s']:.2f} s)" if r.get("cpsat_s") else ""
-        out.append(f"| {r['case']} | {r['sites']:,} | {_s(r['seconds'])} | {r['status']} | "
+        out.append(f"| {r['case']} | {r['sites']:,} | {_s(r['seconds'])} | "
+                   f"{_s(r['chances_s'])} | {r['status']} | "
                    f"{r['how']} | {', '.join(r['tried'])}{cpsat} |")
     if data.get("pipeline"):
         out += ["", "## The floor and the whole compile", "",
@@ -508,7 +529,11 @@ def _target_rows(data: dict[str, Any]) -> list[str]:
         rows.append(f"| every case of the peer table at least as fast as the peer | "
                     f"{len(compared)} cases the peer solved; closest: {worst['case']}, "
                     f"{_s(worst['seconds'])} against {_s(worst['peer']['total_s'])}"
-                    + (f"; slower: {', '.join(r['case'] for r in slower)}" if slower else "")
+                    + ("; slower: " + ", ".join(
+                        f"{r['case']} ({_s(r['seconds'])} against {_s(r['peer']['total_s'])}"
+                        + (f"; the split chances take {_s(r['chances_s'])}"
+                           if r.get("chances_s") else "") + ")" for r in slower)
+                       if slower else "")
                     + f" | {_met(not slower)} |")
     else:
         rows.append("| every case of the peer table at least as fast as the peer | the peer was "
@@ -516,8 +541,9 @@ def _target_rows(data: dict[str, Any]) -> list[str]:
     small = data["graph_small"]
     over = [r for r in small if r["seconds"] > 0.2]
     cause = "; ".join(f"{r['case']} {_s(r['seconds'])} ({', '.join(r['tried'])}"
-                      + (f", CP-SAT {r['cpsat_s']:.1f} s" if r.get("cpsat_s") else "") + ")"
-                      for r in over)
+                      + (f", CP-SAT {r['cpsat_s']:.1f} s" if r.get("cpsat_s") else "")
+                      + (f", split chances {_s(r['chances_s'])}" if r.get("chances_s") else "")
+                      + ")" for r in over)
     slowest = max(r["seconds"] for r in small)
     rows.append(f"| graph mode on structures of up to 1,000 sites < 0.2 s in the library | "
                 f"{len(small) - len(over)} of {len(small)} (slowest {_s(slowest)})"
