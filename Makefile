@@ -7,7 +7,7 @@ DEMO_OUT := build/demo
 
 .PHONY: setup demo test lint types pytest test-slow gallery bench clean
 
-$(STAMP): pyproject.toml setup.py termesc/simulate/_buildloop.c
+$(STAMP): pyproject.toml setup.py termesc/simulate/_buildloop.c termesc/search/optimize/_passes.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev,dask,mesh,minecraft]'

@@ -580,11 +580,19 @@ def main(argv: list[str]) -> int:
                                                     "/tmp/peervenv/bin/python")))
     parser.add_argument("--terrains", type=int, default=40)
     parser.add_argument("--output", type=Path, default=OUT)
+    parser.add_argument("--data", type=Path, default=None,
+                        help="also keep the measurements here (JSON)")
+    parser.add_argument("--render", type=Path, default=None,
+                        help="write the page from measurements kept by --data; measure nothing")
     args = parser.parse_args(argv)
+    if args.render is not None:
+        atomic_write_text(args.output, render(json.loads(args.render.read_text())))
+        print(f"wrote {args.output}")
+        return 0
     start = time.perf_counter()
     load_start = os.getloadavg()[0]
     peer_ok = args.peer_python.is_file() and PEER_RUNNER.is_file()
-    data: dict[str, Any] = {"peer_python": args.peer_python, "peer_ran": peer_ok,
+    data: dict[str, Any] = {"peer_python": str(args.peer_python), "peer_ran": peer_ok,
                             "terrain_count": args.terrains}
     with tempfile.TemporaryDirectory(prefix="termesc-speed-") as tmp:
         folder = Path(tmp)
@@ -604,6 +612,8 @@ def main(argv: list[str]) -> int:
             data["simulator"] = simulator_setup(folder / "flat1000.structpath.json", env)
     data["wall_s"] = time.perf_counter() - start
     data["load"] = (load_start, os.getloadavg()[0])
+    if args.data is not None:
+        atomic_write_text(args.data, json.dumps(data, indent=1))
     atomic_write_text(args.output, render(data))
     print(f"wrote {args.output}")
     return 0

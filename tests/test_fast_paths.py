@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from collections import deque
 from typing import Any
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -229,7 +230,8 @@ def test_the_verifier_orders_wide_and_narrow_levels_alike(shape: str) -> None:
 @FAST
 @given(st.integers(2, 60), st.integers(0, 2**16))
 def test_chance_passes_edge_by_edge_give_the_grouped_numbers(n: int, seed: int) -> None:
-    from termesc.search.optimize.chances import Dag, _gradient
+    """numpy by layer, Python edge by edge and the compiled passes: the same bits."""
+    from termesc.search.optimize import chances as module
 
     rng = np.random.default_rng(seed)
     # a DAG over 0..n-1 in topological order, every site reached from the entry 0
@@ -238,14 +240,24 @@ def test_chance_passes_edge_by_edge_give_the_grouped_numbers(n: int, seed: int) 
         a, b = sorted(int(v) for v in rng.integers(0, n, size=2))
         if a < b:
             edges.add((a, b))
-    dag = Dag.from_edges(n, sorted(edges), entry=0)
+    dag = module.Dag.from_edges(n, sorted(edges), entry=0)
     chances = dag.normalised(rng.normal(size=dag.src.size))
     weights = rng.integers(0, 4, size=n).astype(np.float64)
-    grouped = {"narrow": False}
-    loop = {"narrow": True}
+    compiled = module._compiled()
+    ways = [(False, None), (True, None)] + ([(True, compiled)] if compiled is not None else [])
     results = []
-    for forced in (grouped, loop):
-        dag.__dict__.update(forced)  # pick the pass (a cached property) by hand
-        value, grad = _gradient(dag, chances, weights)
-        results.append((dag.visits(chances).tobytes(), value, grad.tobytes()))
-    assert results[0] == results[1]
+    for narrow, passes in ways:
+        dag.__dict__["narrow"] = narrow  # pick the pass (a cached property) by hand
+        with mock.patch.object(module, "_compiled", lambda passes=passes: passes):
+            value, grad = module._gradient(dag, chances, weights)
+            results.append((dag.visits(chances).tobytes(), value, grad.tobytes()))
+    assert all(r == results[0] for r in results)
+
+
+def test_the_compiled_chance_passes_are_built() -> None:
+    """`make setup` builds them (a missing compiler leaves the Python twins, as here)."""
+    from termesc.search.optimize import chances as module
+
+    if module._compiled() is None:
+        pytest.skip("the compiled passes are not built here (the Python twins run)")
+    assert module._compiled().__name__ == "termesc.search.optimize._passes"

@@ -18,9 +18,12 @@ needs.
 
 from __future__ import annotations
 
+import importlib
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -30,8 +33,20 @@ FloatArray = npt.NDArray[np.float64]
 #: No chance falls below this (the graph robots walk is the graph the verifier proved).
 MIN_CHANCE = 1e-4
 #: Below this many edges per layer on average, the passes over a DAG loop over its edges in
-#: Python rather than calling numpy once per layer.
+#: Python rather than calling numpy once per layer (where the compiled passes are missing).
 NARROW_EDGES_PER_LAYER = 48
+
+
+@lru_cache(maxsize=1)
+def _compiled() -> Any:
+    """The compiled passes (``_passes.c``), or None where they were not built (the Python
+    loops give the same numbers)."""
+    if os.environ.get("TERMESC_PURE_PYTHON"):
+        return None
+    try:
+        return importlib.import_module("termesc.search.optimize._passes")
+    except ImportError:
+        return None
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,25 +92,30 @@ class Dag:
 
     @cached_property
     def narrow(self) -> bool:
-        """Whether the layers are so narrow (a serpentine has one site a layer) that a Python
-        loop over the edges beats a numpy call per layer."""
+        """Whether the passes go edge by edge: always with the compiled passes, else where the
+        layers are so narrow (a serpentine has one site a layer) that a Python loop over the
+        edges beats a numpy call per layer."""
+        if _compiled() is not None:
+            return True
         return len(self.by_head) > 0 and self.src.size < NARROW_EDGES_PER_LAYER * len(
             self.by_head)
 
     @cached_property
-    def _forward(self) -> tuple[list[int], list[int], list[int]]:
+    def _forward(self) -> tuple[IntArray, IntArray, IntArray]:
         """Edges in the order of the forward pass (by the layer of their head): tails, heads,
         edge indices."""
         order = np.concatenate(self.by_head) if self.by_head else np.zeros(0, np.int64)
-        return self.src[order].tolist(), self.dst[order].tolist(), order.tolist()
+        return (np.ascontiguousarray(self.src[order]), np.ascontiguousarray(self.dst[order]),
+                order)
 
     @cached_property
-    def _backward(self) -> tuple[list[int], list[int], list[int]]:
+    def _backward(self) -> tuple[IntArray, IntArray, IntArray]:
         """Edges in the order of the backward pass (tail layers from the last; within one,
         in edge order, so a tail's edges stand together)."""
         groups = list(reversed(self.by_tail))
         order = np.concatenate(groups) if groups else np.zeros(0, np.int64)
-        return self.src[order].tolist(), self.dst[order].tolist(), order.tolist()
+        return (np.ascontiguousarray(self.src[order]), np.ascontiguousarray(self.dst[order]),
+                order)
 
     def uniform(self) -> FloatArray:
         """Every edge out of a site equally likely."""
@@ -119,10 +139,16 @@ class Dag:
         """:meth:`visits` edge by edge: each site's sum is taken in the same order as there,
         so the numbers are the same to the last bit."""
         tails, heads, order = self._forward
+        share = np.ascontiguousarray(chances[order], dtype=np.float64)
+        compiled = _compiled()
+        if compiled is not None:
+            visits = np.zeros(self.n)
+            visits[self.entry] = 1.0
+            compiled.forward(tails, heads, share, visits)
+            return visits
         pi = [0.0] * self.n
         pi[self.entry] = 1.0
-        share = chances[order].tolist() if order else []
-        for t, h, c in zip(tails, heads, share, strict=True):
+        for t, h, c in zip(tails.tolist(), heads.tolist(), share.tolist(), strict=True):
             pi[h] += pi[t] * c
         return np.asarray(pi, dtype=np.float64)
 
@@ -151,7 +177,8 @@ def _distinct_per_group(groups: tuple[IntArray, ...], values: IntArray
     sizes = np.array([g.size for g in groups], dtype=np.int64)
     group = np.repeat(np.arange(sizes.size, dtype=np.int64), sizes)
     value = values[np.concatenate(groups)]
-    by_value = np.lexsort((value, group))
+    # one sort by (group, value); a stable one, though only the distinct values matter
+    by_value = np.argsort(group * (int(values.max(initial=0)) + 1) + value, kind="stable")
     sorted_group, sorted_value = group[by_value], value[by_value]
     new = np.ones(by_value.size, dtype=bool)
     new[1:] = (sorted_group[1:] != sorted_group[:-1]) | (sorted_value[1:] != sorted_value[:-1])
@@ -228,10 +255,15 @@ def _backward_loop(dag: Dag, chances: FloatArray, g: FloatArray) -> FloatArray:
     """The backward pass of :func:`_gradient` edge by edge: a tail's edges are summed in
     order and the sum added to it, as the grouped pass does, so the numbers are the same."""
     tails, heads, order = dag._backward
+    share = np.ascontiguousarray(chances[order], dtype=np.float64)
+    compiled = _compiled()
+    if compiled is not None:
+        result = np.ascontiguousarray(g, dtype=np.float64).copy()
+        compiled.backward(tails, heads, share, result)
+        return result
     grad = g.tolist()
-    share = chances[order].tolist() if order else []
     current, total = -1, 0.0
-    for t, h, c in zip(tails, heads, share, strict=True):
+    for t, h, c in zip(tails.tolist(), heads.tolist(), share.tolist(), strict=True):
         if t != current:
             if current >= 0:
                 grad[current] += total
