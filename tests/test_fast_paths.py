@@ -261,3 +261,10 @@ def test_the_compiled_chance_passes_are_built() -> None:
     if module._compiled() is None:
         pytest.skip("the compiled passes are not built here (the Python twins run)")
     assert module._compiled().__name__ == "termesc.search.optimize._passes"
+
+
+def test_the_command_line_shows_the_verifier_s_default_robot_count() -> None:
+    from termesc.cli.verify import DEFAULT_ROBOTS_SHOWN
+    from termesc.verify import DEFAULT_ROBOTS
+
+    assert DEFAULT_ROBOTS_SHOWN == DEFAULT_ROBOTS

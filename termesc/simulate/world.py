@@ -26,12 +26,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import chain
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
 from termesc.errors import InputError
+
+if TYPE_CHECKING:
+    from termesc.simulate.removal_plan import RemovalWorld
 
 Cell = tuple[int, int]
 IntArray = npt.NDArray[np.int64]
@@ -67,6 +70,10 @@ class World:
     #: the chance of each successor edge (aligned with ``succ_list``) where the document gives
     #: split probabilities (format 1.1), None where every split is uniform
     chances: npt.NDArray[np.float64] | None = None
+    #: permanent heights per site (without temporary blocks), read for a removal plan only
+    permanent: tuple[int, ...] = ()
+    #: the removal plan (format 1.1), or None: the document describes the build alone
+    removal: RemovalWorld | None = None
 
     @property
     def sites(self) -> int:
@@ -488,13 +495,20 @@ def _build(doc: dict[str, Any]) -> World:
                     "outside the structure: robots could not "
                     + ("climb onto it" if role == "entry" else "step off it"), where)
     tour, entry_pos, exit_pos = placed
+    removal = None
+    permanent: tuple[int, ...] = ()
+    if "removal" in doc:
+        from termesc.simulate.removal_plan import permanent_heights, read_removal
+
+        removal = read_removal(doc, {c: i for i, c in enumerate(coords_of)}, tour, set(full))
+        permanent = permanent_heights(doc, coords_of)
     world = World(
         name=name, kind=str(doc.get("kind", "graph")), width=width, depth=depth,
         xs=xs.astype(np.int64), ys=ys.astype(np.int64), target_array=target,
         succ_start=succ_start, succ_list=succ_list, pred_start=pred_start,
         pred_list=pred_list, topo_array=topo, opposite_array=opposite.astype(np.int64),
         entry=entry, exits=exits, tour=tuple(tour), entry_ground_pos=entry_pos,
-        exit_ground_pos=exit_pos, chances=edge_chance)
+        exit_ground_pos=exit_pos, chances=edge_chance, permanent=permanent, removal=removal)
     world.__dict__["coords"] = coords_of  # made anyway: spare the property the work
     return world
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from itertools import chain
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -34,17 +34,22 @@ from termesc.errors import InputError, Location, TermescError
 from termesc.structure import Site, Structure
 from termesc.verify.schema import (
     FULL_SCHEMA_MAX_ITEMS,
+    MAX_COORDINATE,
+    MAX_HEIGHT,
     SCHEMA_PATH,
     locate,
     schema,
     validate_schema,
 )
 
-__all__ = ["FULL_SCHEMA_MAX_ITEMS", "SCHEMA_PATH", "ParsedStructpath", "document_for",
-           "gc_paused", "load_document", "locate", "parse_document", "placed_in_file",
-           "schema", "validate_schema"]
+__all__ = ["FULL_SCHEMA_MAX_ITEMS", "MAX_COORDINATE", "MAX_HEIGHT", "SCHEMA_PATH",
+           "ParsedStructpath", "document_for", "gc_paused", "load_document", "locate",
+           "parse_document", "placed_in_file", "schema", "validate_schema"]
 #: How far the probabilities out of one split may sum away from 1 (they are written rounded).
 PROBABILITY_SUM_TOLERANCE = 1e-6
+
+if TYPE_CHECKING:
+    from termesc.verify.removal import RemovalPlan
 
 IdArray = npt.NDArray[np.int64]
 ErrorT = TypeVar("ErrorT", bound=TermescError)
@@ -67,6 +72,8 @@ class ParsedStructpath:
     path_ids: IdArray | None = field(default=None, repr=False)
     #: format 1.1: the chance of each edge, aligned with ``edge_ids``; None: splits uniform
     probabilities: tuple[float, ...] | None = None
+    #: format 1.1: how the temporary blocks come down; None: the document describes the build
+    removal: RemovalPlan | None = None
 
     @cached_property
     def path(self) -> tuple[Site, ...] | None:
@@ -320,6 +327,11 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
         first[1:] = ordered[1:] != ordered[:-1]
         if not first.all():  # duplicates: keep each edge once, in document order
             edge_ids = edge_ids[np.sort(order[first])]
+    removal = None
+    if "removal" in document:
+        from termesc.verify.removal import parse_removal
+
+        removal = parse_removal(document["removal"], width, depth, path)
     return ParsedStructpath(
         structure=structure,
         kind=str(document["kind"]),
@@ -328,6 +340,7 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
         path_ids=path_ids,
         edge_ids=np.ascontiguousarray(edge_ids, dtype=np.int64),
         probabilities=probabilities,
+        removal=removal,
     )
 
 

@@ -38,6 +38,9 @@ from termesc.errors import InputError
 
 # termesc/grammars links to the top-level grammars/ folder and is shipped as package data
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "grammars" / "structpath.schema.json"
+#: The schema's bounds: heights as the readers allow, coordinates within a 4096-cell side.
+MAX_HEIGHT = 4096
+MAX_COORDINATE = 4095
 #: Arrays with more items than this are cut to this many items (around their first bad one)
 #: when jsonschema is asked where a refused document breaks the schema.
 FULL_SCHEMA_MAX_ITEMS = 64

@@ -32,6 +32,8 @@ IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
 #: No chance falls below this (the graph robots walk is the graph the verifier proved).
 MIN_CHANCE = 1e-4
+
+
 #: Below this many edges per layer on average, the passes over a DAG loop over its edges in
 #: Python rather than calling numpy once per layer (where the compiled passes are missing).
 NARROW_EDGES_PER_LAYER = 48
@@ -82,11 +84,9 @@ class Dag:
         src, dst = arr[order, 0].copy(), arr[order, 1].copy()
         layer = _longest_path_layers(n, src, dst)
         out_degree = np.bincount(src, minlength=n).astype(np.int64)
-        by_head = _groups(layer[dst])
-        by_tail = _groups(layer[src])
         split_of = np.where(out_degree[src] > 1, src, -1)
-        head_sites, head_slot = _distinct_per_group(by_head, dst)
-        tail_sites, tail_slot = _distinct_per_group(by_tail, src)
+        by_head, head_sites, head_slot = _layered(layer[dst], dst)
+        by_tail, tail_sites, tail_slot = _layered(layer[src], src)
         return cls(n, entry, src, dst, layer, by_head, by_tail, head_sites, head_slot,
                    tail_sites, tail_slot, split_of, out_degree)
 
@@ -110,8 +110,8 @@ class Dag:
 
     @cached_property
     def _backward(self) -> tuple[IntArray, IntArray, IntArray]:
-        """Edges in the order of the backward pass (tail layers from the last; within one,
-        in edge order, so a tail's edges stand together)."""
+        """Edges in the order of the backward pass (tail layers from the last; within one, a
+        tail's edges stand together, in edge order)."""
         groups = list(reversed(self.by_tail))
         order = np.concatenate(groups) if groups else np.zeros(0, np.int64)
         return (np.ascontiguousarray(self.src[order]), np.ascontiguousarray(self.dst[order]),
@@ -167,37 +167,24 @@ class Dag:
         return chances
 
 
-def _distinct_per_group(groups: tuple[IntArray, ...], values: IntArray
-                        ) -> tuple[tuple[IntArray, ...], tuple[IntArray, ...]]:
-    """For each group of edge indices, what ``np.unique(values[group], return_inverse=True)``
-    gives (the sorted distinct values, and each edge's place among them), for all groups in
-    one sort (a million-site graph has thousands of groups)."""
-    if not groups:
-        return (), ()
-    sizes = np.array([g.size for g in groups], dtype=np.int64)
-    group = np.repeat(np.arange(sizes.size, dtype=np.int64), sizes)
-    value = values[np.concatenate(groups)]
-    # one sort by (group, value); a stable one, though only the distinct values matter
-    by_value = np.argsort(group * (int(values.max(initial=0)) + 1) + value, kind="stable")
-    sorted_group, sorted_value = group[by_value], value[by_value]
-    new = np.ones(by_value.size, dtype=bool)
-    new[1:] = (sorted_group[1:] != sorted_group[:-1]) | (sorted_value[1:] != sorted_value[:-1])
-    rank = np.cumsum(new) - 1  # the place among all groups' distinct values
-    first = np.searchsorted(sorted_group, np.arange(sizes.size), side="left")
-    place = np.empty(by_value.size, dtype=np.int64)
-    place[by_value] = rank - rank[first][sorted_group]
-    bounds = np.cumsum(sizes)[:-1]
-    distinct = np.split(sorted_value[new], np.cumsum(np.bincount(sorted_group[new],
-                                                                   minlength=sizes.size))[:-1])
-    return tuple(distinct), tuple(np.split(place, bounds))
-
-
-def _groups(keys: IntArray) -> tuple[IntArray, ...]:
-    if keys.size == 0:
-        return ()
-    order = np.argsort(keys, kind="stable")
-    bounds = np.flatnonzero(np.diff(keys[order])) + 1
-    return tuple(np.split(order, bounds))
+def _layered(layers: IntArray, sites: IntArray
+             ) -> tuple[tuple[IntArray, ...], tuple[IntArray, ...], tuple[IntArray, ...]]:
+    """Edge indices grouped by layer, and per group its distinct sites and each edge's place
+    among them: one sort for all layers."""
+    if layers.size == 0:
+        return (), (), ()
+    order = np.lexsort((sites, layers))
+    ordered_layers, ordered_sites = layers[order], sites[order]
+    cut = np.flatnonzero(np.diff(ordered_layers)) + 1
+    new_site = np.ones(len(order), dtype=bool)
+    new_site[1:] = (ordered_sites[1:] != ordered_sites[:-1]) | (np.diff(ordered_layers) != 0)
+    rank = np.cumsum(new_site) - 1  # running index of distinct (layer, site) pairs
+    edges = np.split(order, cut)
+    ranks = np.split(rank, cut)
+    distinct = np.split(ordered_sites, cut)
+    firsts = np.split(new_site, cut)
+    return (tuple(edges), tuple(d[f] for d, f in zip(distinct, firsts, strict=True)),
+            tuple(r - r[0] for r in ranks))
 
 
 def _longest_path_layers(n: int, src: IntArray, dst: IntArray) -> IntArray:
@@ -272,6 +259,7 @@ def _backward_loop(dag: Dag, chances: FloatArray, g: FloatArray) -> FloatArray:
     if current >= 0:
         grad[current] += total
     return np.asarray(grad, dtype=np.float64)
+
 
 
 def balanced_chances(dag: Dag, weights: FloatArray, *, iterations: int = 200,
