@@ -163,11 +163,16 @@ def peer_table(peer_python: Path | None, folder: Path) -> list[Row]:
         files.append((name, path))
         seconds, result = median_time(lambda s=structure: termesc.compile(s, mode="auto"), 3)
         sp = result.structpath
+        # auto mode tries a single path first: what proving that none exists took
+        path_s = None
+        if sp is not None and sp.kind == "graph" and "dfs" in result.tried:
+            path_s, _ = median_time(lambda s=structure: termesc.compile(
+                s, mode="path", time_limit_s=5.0), 3)
         rows.append({"case": name, "sites": structure.site_count,
                      "blocks": structure.block_count, "seconds": seconds,
                      "outcome": (f"{result.status}" + (f" {sp.kind}" if sp else "")),
                      "how": result.stats.get("method") or result.engine,
-                     "chances_s": chances_time(structure, result)})
+                     "chances_s": chances_time(structure, result), "path_s": path_s})
     peers = run_peer(peer_python, files, 120.0) if peer_python is not None else {}
     for row in rows:
         row["peer"] = peers.get(row["case"])
@@ -245,7 +250,12 @@ _MEASURE = (
 def run_cli(args: list[str], env: dict[str, str]) -> tuple[float, int, int, float]:
     """Wall seconds, exit code, peak resident memory (KB) and CPU seconds of one ``termesc``
     run."""
-    done = subprocess.run([sys.executable, "-c", _MEASURE, str(TERMESC), *args], env=env,
+    return run_command([str(TERMESC), *args], env)
+
+
+def run_command(argv: list[str], env: dict[str, str]) -> tuple[float, int, int, float]:
+    """:func:`run_cli` for any command."""
+    done = subprocess.run([sys.executable, "-c", _MEASURE, *argv], env=env,
                           capture_output=True, text=True, check=True)
     wall, code, peak, cpu = json.loads(done.stdout)
     return float(wall), int(code), int(peak), float(cpu)
@@ -309,6 +319,13 @@ def startup(folder: Path, env: dict[str, str]) -> list[Row]:
         run_cli(args, env)  # writes the bytecode
         runs = [run_cli(args, env)[0] for _ in range(7)]
         rows.append({"command": label, "seconds": statistics.median(runs), "target": target})
+    for label, argv in (("python -c pass (the interpreter alone)", [sys.executable, "-c",
+                                                                     "pass"]),
+                        ("python -c 'import numpy' (what reading any structure costs at least)",
+                         [sys.executable, "-c", "import numpy"])):
+        run_command(argv, env)
+        runs = [run_command(argv, env)[0] for _ in range(7)]
+        rows.append({"command": label, "seconds": statistics.median(runs), "target": None})
     cold = dict(env, PYTHONDONTWRITEBYTECODE="1",
                 PYTHONPYCACHEPREFIX=str(folder / "no-cache"))
     runs = [run_cli(["--version"], cold)[0] for _ in range(3)]
@@ -402,6 +419,7 @@ def render(data: dict[str, Any]) -> str:
         "|---|---|---|",
     ]
     out += _target_rows(data)
+    out += ["", "## Where the time goes where a target is missed", "", *_notes(data)]
     out += ["", "## Against the peer", "",
             "`termesc.compile(structure, mode=\"auto\")` in-process (median of 3 after a "
             "warm-up; it verifies what it returns) against the peer CSP compiler "
@@ -413,9 +431,12 @@ def render(data: dict[str, Any]) -> str:
             + ("" if data["peer_ran"] else "**The peer was not run** (no environment at "
                f"`{data['peer_python']}`; see `../shared/peers/README.md`)."),
             "",
-            "| case | sites | blocks | termesc | of which chances | outcome | how | peer | "
-            "peer search | peer found | peer / termesc |",
-            "|---|---:|---:|---:|---:|---|---|---:|---:|---|---:|"]
+            "*no single path* is what auto mode's first step, proving that no single path "
+            "exists, takes alone (`mode=\"path\"`); *chances* the split chances graph mode "
+            "writes, timed again on the structpath found.", "",
+            "| case | sites | blocks | termesc | of which no single path | of which chances | "
+            "outcome | how | peer | peer search | peer found | peer / termesc |",
+            "|---|---:|---:|---:|---:|---:|---|---|---:|---:|---|---:|"]
     for r in data["peer"]:
         p = r["peer"]
         if p is None:
@@ -426,7 +447,8 @@ def render(data: dict[str, Any]) -> str:
             peer_cols = (f"{_s(p['total_s'])} | {_s(p['search_s'])} | {p['found']} | "
                          f"{p['total_s'] / r['seconds']:.1f}x")
         out.append(f"| {r['case']} | {r['sites']:,} | {r['blocks']:,} | {_s(r['seconds'])} | "
-                   f"{_s(r['chances_s'])} | {r['outcome']} | {r['how']} | {peer_cols} |")
+                   f"{_s(r.get('path_s'))} | {_s(r['chances_s'])} | {r['outcome']} | "
+                   f"{r['how']} | {peer_cols} |")
     out += ["", "## Graph mode up to 1,000 sites", "",
             "`termesc.compile(structure, mode=\"graph\")` in the library (median of 3 after a "
             "warm-up; a compile over 1 s is timed once): the pyramids, a 30x30 field, the "
@@ -505,6 +527,61 @@ def render(data: dict[str, Any]) -> str:
     return "\n".join(out) + "\n"
 
 
+def _notes(data: dict[str, Any]) -> list[str]:
+    """The measured causes of the shortfalls, one paragraph each, from this run's numbers."""
+    notes = [
+        f"- *The machine.* Two cores shared with other work (load average {data['load'][0]:.1f}"
+        f" to {data['load'][1]:.1f}): wall times are longer than on a quiet machine. For the "
+        "command-line runs the CPU time is given beside the wall time; the difference is time "
+        "spent waiting for a core or for the disk."]
+    pipe = data.get("pipeline") or []
+    big = next((r for r in pipe if r["sites"] >= 10**6), None)
+    if big is not None:
+        notes.append(
+            f"- *The floor.* Reading the input into a structure ({_s(big['read_s'])}) and "
+            f"formatting and writing the output ({_s(big['format_s'])} + "
+            f"{_s(big['write_s'])} with its fsync) is what every compile of this field must "
+            f"do: {_s(big['floor_s'])}. Reading and writing the bytes alone takes "
+            f"{_s(big['io_s'])}; against that the whole command is "
+            f"{big['cli_s'] / big['io_s']:.0f}x. Of the command's {_s(big['cli_s'])} "
+            f"({_s(big['cli_cpu_s'])} of CPU), the library takes {_s(big['compile_s'])}: "
+            "search and the compiler's own checks, the split chances of format 1.1 and the "
+            "independent verifier.")
+    slower = [r for r in data["peer"] if r["peer"] and not r["peer"]["error"]
+              and r["seconds"] > r["peer"]["total_s"]]
+    for r in slower:
+        notes.append(
+            f"- *{r['case']} against the peer* ({_s(r['seconds'])} against "
+            f"{_s(r['peer']['total_s'])}). Auto mode first proves that no single path exists "
+            f"(the depth-first search of `search/path/`: {_s(r.get('path_s'))} alone), then "
+            f"builds a graph, whose split chances take {_s(r.get('chances_s'))}; the peer "
+            "checks neither the no-sandwich rule nor single paths first.")
+    small = data["graph_small"]
+    for r in (r for r in small if r["seconds"] > 0.2):
+        why = (f"the constructive engine found no orientation and CP-SAT searched for "
+               f"{r['cpsat_s']:.1f} s" if r.get("cpsat_s") else
+               f"the split chances took {_s(r.get('chances_s'))}")
+        notes.append(f"- *{r['case']}* in graph mode ({_s(r['seconds'])}): {why}.")
+    start = {r["command"]: r["seconds"] for r in data["startup"]}
+    info = next((r for r in data["startup"] if r["command"].startswith("termesc info")), None)
+    numpy_s = next((v for k, v in start.items() if "import numpy" in k), None)
+    if info is not None and info["target"] is not None and info["seconds"] >= info["target"]:
+        notes.append(
+            f"- *termesc info* ({_s(info['seconds'])}). Reading any structure needs numpy: "
+            f"importing it alone takes {_s(numpy_s)}, the interpreter "
+            f"{_s(next((v for k, v in start.items() if 'pass' in k), None))}; the rest is "
+            "click, the readers (PyYAML for design files among them) and the file itself.")
+    low = [r for r in data["verifier"] if 24 <= r["blocks"] <= 41 and r["rate"] < 1e5]
+    for r in low:
+        notes.append(
+            f"- *verify() on {r['case']}* ({r['states']:,} states in {_s(r['seconds'])}). "
+            f"Parsing, schema check included, takes {_s(r['parse_s'])}; the rest is the "
+            "static rules and the exploration, whose set-up weighs on so few states.")
+    if len(notes) == 1:
+        notes.append("- Every target is met in this run.")
+    return notes
+
+
 def _target_rows(data: dict[str, Any]) -> list[str]:
     rows = []
     pipe = data.get("pipeline") or []
@@ -531,7 +608,9 @@ def _target_rows(data: dict[str, Any]) -> list[str]:
                     f"{_s(worst['seconds'])} against {_s(worst['peer']['total_s'])}"
                     + ("; slower: " + ", ".join(
                         f"{r['case']} ({_s(r['seconds'])} against {_s(r['peer']['total_s'])}"
-                        + (f"; the split chances take {_s(r['chances_s'])}"
+                        + (f"; proving no single path exists {_s(r['path_s'])}"
+                           if r.get("path_s") else "")
+                        + (f"; the split chances {_s(r['chances_s'])}"
                            if r.get("chances_s") else "") + ")" for r in slower)
                        if slower else "")
                     + f" | {_met(not slower)} |")
