@@ -10,7 +10,7 @@ import json
 import sys
 import threading
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -18,7 +18,9 @@ from termesc.cli import report_errors
 from termesc.cli.reading import reader_options
 from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, UsageError
 from termesc.formats.options import ReadOptions
-from termesc.structure import Site
+
+if TYPE_CHECKING:
+    from termesc.structure import Site
 
 
 def parse_site(text: str | None, option: str) -> Site | None:
@@ -114,10 +116,10 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     """
     from termesc.cli.info import json_errors
     from termesc.cli.reading import ignored_note
-    from termesc.fileio import atomic_write_text
+    from termesc.fileio import atomic_write_bytes
     from termesc.formats import read_file
     from termesc.search import CompileOptions, compile_structure
-    from termesc.structpath import dumps
+    from termesc.structpath import dump_bytes
 
     with json_errors(as_json):
         if workers < 1:
@@ -139,13 +141,13 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
             result = compile_structure(structure, options)
     summary: dict[str, Any] = {"file": file, **result.to_json()}
     if result.status == "found" and result.structpath is not None:
-        text = dumps(result.structpath)
+        data = dump_bytes(result.structpath)  # formatted once, written as it is
         if output is not None:
             with json_errors(as_json):
-                atomic_write_text(output, text)
+                atomic_write_bytes(output, data)
             summary["output"] = output
         elif not as_json:
-            click.echo(text, nl=False)
+            click.echo(data.decode("ascii"), nl=False)
         sp = result.structpath
         grown = ""
         if result.stats.get("staircase") == "auto" and result.stats.get("temporary_blocks"):

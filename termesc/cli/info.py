@@ -7,17 +7,33 @@ import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import click
 
-from termesc.cli import report_errors
+from termesc.cli import LazyChoice, report_errors
 from termesc.cli.reading import ignored_note, reader_options
 from termesc.errors import TermescError
-from termesc.formats import FORMAT_NAMES, WRITABLE, Loaded, load, read_bytes, read_file, save
 from termesc.formats.options import DEFAULTS, ReadOptions
-from termesc.structure import Structure
 
-FORMAT_CHOICE = click.Choice(FORMAT_NAMES, case_sensitive=False)
+if TYPE_CHECKING:
+    from termesc.formats import Loaded
+    from termesc.structure import Structure
+
+
+def _format_names() -> tuple[str, ...]:
+    from termesc.formats import FORMAT_NAMES
+
+    return FORMAT_NAMES
+
+
+def _writable_formats() -> tuple[str, ...]:
+    from termesc.formats import WRITABLE
+
+    return WRITABLE
+
+
+FORMAT_CHOICE = LazyChoice(_format_names, case_sensitive=False)
 
 
 @contextmanager
@@ -94,6 +110,8 @@ def read_structure(file: str, fmt: str | None, reading: ReadOptions = DEFAULTS) 
 
     Reader options the format does not use are noted on stderr.
     """
+    from termesc.formats import read_bytes, read_file
+
     if file == STDIN:
         data = sys.stdin.buffer.read()
         loaded = read_bytes(data, "<stdin>", format=fmt.lower() if fmt else None,
@@ -137,7 +155,7 @@ def info(file: str, fmt: str | None, as_json: bool, reading: ReadOptions) -> Non
 @click.argument("target", type=click.Path(dir_okay=False, path_type=str))
 @click.option("--from", "from_fmt", type=FORMAT_CHOICE, default=None,
               help="Force the input format instead of sniffing it.")
-@click.option("--to", "to_fmt", type=click.Choice(WRITABLE, case_sensitive=False),
+@click.option("--to", "to_fmt", type=LazyChoice(_writable_formats, case_sensitive=False),
               default=None, help="Output format (default: from TARGET's extension).")
 @report_errors
 @reader_options
@@ -152,6 +170,8 @@ def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None,
     Exit codes: 0 written, 3 SOURCE cannot be read or TARGET cannot be written (E005, or E006
     for a format with no writer, such as png).
     """
+    from termesc.formats import load, save
+
     structure = read_structure(source, from_fmt, reading).structure
     out_fmt = to_fmt.lower() if to_fmt else None
     save(structure, target, format=out_fmt)

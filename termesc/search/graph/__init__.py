@@ -28,11 +28,11 @@ from termesc.search.graph.constructive import orient_constructive
 from termesc.search.graph.proofs import cut_proof, forced_proof, quick_proof
 from termesc.search.graph.propagate import propagation_proof
 from termesc.search.graph.prune import balanced_design, thin_for_reach
-from termesc.search.grid_rules import BoolArray, SiteGrid, check_orientation
+from termesc.search.grid_rules import BoolArray, IntArray, SiteGrid, check_orientation
 
 if TYPE_CHECKING:
     from termesc.search import CompileOptions, CompileResult
-    from termesc.structpath import Edge
+    from termesc.structpath import EdgeArray
     from termesc.structure import Site, Structure
 
 SOLVERS: tuple[str, ...] = ("auto", "constructive", "cpsat")
@@ -43,8 +43,6 @@ AUTO_CPSAT_MAX_SITES = 1000
 #: constructive engine (pure Python; above it the first two run only after it fails, and the
 #: propagation, which searches once per no-sandwich condition, not at all).
 EARLY_PROOF_MAX_SITES = 50_000
-#: Time the two-serpentine design may take after an orientation is found.
-DESIGN_TIME_S = 2.0
 
 
 def compile_graph(structure: Structure, options: CompileOptions) -> CompileResult:
@@ -83,8 +81,12 @@ def compile_graph(structure: Structure, options: CompileOptions) -> CompileResul
             out, found_entry, method = _balance(grid, outcome.out, outcome.entry, entry,
                                                 outcome.method, deadline)
             stats["method"] = method
+            # the potential orders the found graph and every thinned copy of it (the check
+            # tests the certificate and peels sources where it fails); a graph left as the
+            # engine's checker accepted it is not checked twice
             return _found(structure, grid, out, found_entry, "graph-constructive",
-                          options, tried, start, stats)
+                          options, tried, start, stats, order=outcome.order,
+                          checked=out is outcome.out and grid.size > 1)
         reasons.append(_describe_attempts(outcome.attempts))
     proof = None if early else cut_proof(grid, entry) or forced_proof(grid, entry)
     if proof is not None:
@@ -126,9 +128,10 @@ def _balance(grid: SiteGrid, out: BoolArray, found_entry: int, fixed_entry: int 
     build (docs/throughput.md); two branches running away from each other are faster than a
     single path. The full orientation stays when no such design is valid.
     """
-    # a bounded effort: the design is an improvement, not a requirement
-    budget = min(deadline, time.perf_counter() + DESIGN_TIME_S)
-    design = balanced_design(grid, found_entry, fixed_entry is not None, deadline=budget)
+    # bounded by work, not time (at most ten candidate designs, edges dropped one at a time
+    # only up to 400 sites), so the design chosen does not depend on the machine; only the
+    # user's time limit can cut it short
+    design = balanced_design(grid, found_entry, fixed_entry is not None, deadline=deadline)
     if design is None:
         thinned = thin_for_reach(grid, out, found_entry, deadline=deadline)
         if thinned.sum() < out.sum():
@@ -154,33 +157,38 @@ def _describe_attempts(attempts: list[Any]) -> str:
             f"{'y' if entries == 1 else 'ies'} all break a rule ({rules}); e.g. {example}")
 
 
-def _edge_tuples(grid: SiteGrid, out: BoolArray
-                 ) -> tuple[tuple[Edge, ...], tuple[Site, ...]]:
-    """Edges in the order of :meth:`Structpath.from_edges`, and the exits in row-major order."""
-    src = np.concatenate([np.flatnonzero(out[d]) for d in range(4)])
-    dst = np.concatenate([grid.nbr[d, np.flatnonzero(out[d])] for d in range(4)])
-    order = np.lexsort((grid.xs[dst], grid.ys[dst], grid.xs[src], grid.ys[src]))
-    src, dst = src[order], dst[order]
-    tails = zip(grid.xs[src].tolist(), grid.ys[src].tolist(), strict=True)
-    heads = zip(grid.xs[dst].tolist(), grid.ys[dst].tolist(), strict=True)
-    edges = tuple(zip(tails, heads, strict=True))
-    # site indices are row-major, the order of Structure.sites
+def _edges_and_exits(grid: SiteGrid, out: BoolArray) -> tuple[EdgeArray, tuple[Site, ...]]:
+    """Edges in the order of :meth:`Structpath.from_edges` (by tail, then head, row-major) as
+    an array, and the exits (the sites without a successor) in row-major order."""
+    from termesc.structpath import EdgeArray
+
+    # site indices are row-major (the order of Structure.sites), so a site's neighbours N, W,
+    # E, S have increasing indices: reading the masks site by site in that order lists the
+    # edges sorted by tail, then head, with no sort
+    by_head = np.array([0, 3, 1, 2])
+    src, which = np.nonzero(out[by_head].T)
+    dst = grid.nbr[by_head[which], src]
+    table = np.empty((src.size, 4), dtype=np.int64)
+    table[:, 0], table[:, 1] = grid.xs[src], grid.ys[src]
+    table[:, 2], table[:, 3] = grid.xs[dst], grid.ys[dst]
+    edges = EdgeArray(table)
     exits = grid.sites(np.flatnonzero(~out.any(axis=0)))
     return edges, exits
 
 
 def _found(structure: Structure, grid: SiteGrid, out: BoolArray, entry: int, engine: str,
            options: CompileOptions, tried: list[str], start: float,
-           stats: dict[str, Any]) -> CompileResult:
+           stats: dict[str, Any], order: IntArray | None = None,
+           checked: bool = False) -> CompileResult:
     from termesc import __version__
     from termesc.search import CompileResult
     from termesc.structpath import CompilerInfo, Structpath
 
-    violations = check_orientation(grid, out, entry)
+    violations = [] if checked else check_orientation(grid, out, entry, order=order)
     if violations:
         raise TermescError("E609", f"internal error: {engine} offered a graph that breaks a "
                            f"rule: {violations[0].message}")
-    edges, exits = _edge_tuples(grid, out)
+    edges, exits = _edges_and_exits(grid, out)
     stats["edges"] = len(edges)
     seconds = time.perf_counter() - start
     info_options: dict[str, Any] = {"mode": "graph", "solver": options.solver}

@@ -18,8 +18,12 @@ needs.
 
 from __future__ import annotations
 
+import importlib
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property, lru_cache
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -28,6 +32,23 @@ IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
 #: No chance falls below this (the graph robots walk is the graph the verifier proved).
 MIN_CHANCE = 1e-4
+
+
+#: Below this many edges per layer on average, the passes over a DAG loop over its edges in
+#: Python rather than calling numpy once per layer (where the compiled passes are missing).
+NARROW_EDGES_PER_LAYER = 48
+
+
+@lru_cache(maxsize=1)
+def _compiled() -> Any:
+    """The compiled passes (``_passes.c``), or None where they were not built (the Python
+    loops give the same numbers)."""
+    if os.environ.get("TERMESC_PURE_PYTHON"):
+        return None
+    try:
+        return importlib.import_module("termesc.search.optimize._passes")
+    except ImportError:
+        return None
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,6 +90,33 @@ class Dag:
         return cls(n, entry, src, dst, layer, by_head, by_tail, head_sites, head_slot,
                    tail_sites, tail_slot, split_of, out_degree)
 
+    @cached_property
+    def narrow(self) -> bool:
+        """Whether the passes go edge by edge: always with the compiled passes, else where the
+        layers are so narrow (a serpentine has one site a layer) that a Python loop over the
+        edges beats a numpy call per layer."""
+        if _compiled() is not None:
+            return True
+        return len(self.by_head) > 0 and self.src.size < NARROW_EDGES_PER_LAYER * len(
+            self.by_head)
+
+    @cached_property
+    def _forward(self) -> tuple[IntArray, IntArray, IntArray]:
+        """Edges in the order of the forward pass (by the layer of their head): tails, heads,
+        edge indices."""
+        order = np.concatenate(self.by_head) if self.by_head else np.zeros(0, np.int64)
+        return (np.ascontiguousarray(self.src[order]), np.ascontiguousarray(self.dst[order]),
+                order)
+
+    @cached_property
+    def _backward(self) -> tuple[IntArray, IntArray, IntArray]:
+        """Edges in the order of the backward pass (tail layers from the last; within one, a
+        tail's edges stand together, in edge order)."""
+        groups = list(reversed(self.by_tail))
+        order = np.concatenate(groups) if groups else np.zeros(0, np.int64)
+        return (np.ascontiguousarray(self.src[order]), np.ascontiguousarray(self.dst[order]),
+                order)
+
     def uniform(self) -> FloatArray:
         """Every edge out of a site equally likely."""
         chances: FloatArray = 1.0 / self.out_degree[self.src]
@@ -76,6 +124,8 @@ class Dag:
 
     def visits(self, chances: FloatArray) -> FloatArray:
         """The chance that a robot's route from the entry passes each site."""
+        if self.narrow:
+            return self._visits_loop(chances)
         pi = np.zeros(self.n)
         pi[self.entry] = 1.0
         for edges, heads, slot in zip(self.by_head, self.head_sites, self.head_slot,
@@ -84,6 +134,23 @@ class Dag:
             pi[heads] = np.bincount(slot, weights=pi[self.src[edges]] * chances[edges],
                                     minlength=len(heads))
         return pi
+
+    def _visits_loop(self, chances: FloatArray) -> FloatArray:
+        """:meth:`visits` edge by edge: each site's sum is taken in the same order as there,
+        so the numbers are the same to the last bit."""
+        tails, heads, order = self._forward
+        share = np.ascontiguousarray(chances[order], dtype=np.float64)
+        compiled = _compiled()
+        if compiled is not None:
+            visits = np.zeros(self.n)
+            visits[self.entry] = 1.0
+            compiled.forward(tails, heads, share, visits)
+            return visits
+        pi = [0.0] * self.n
+        pi[self.entry] = 1.0
+        for t, h, c in zip(tails.tolist(), heads.tolist(), share.tolist(), strict=True):
+            pi[h] += pi[t] * c
+        return np.asarray(pi, dtype=np.float64)
 
     def expected_sites_walked(self, chances: FloatArray) -> float:
         """Sites on a route from the entry to an exit, on average (the entry included)."""
@@ -125,6 +192,7 @@ def _longest_path_layers(n: int, src: IntArray, dst: IntArray) -> IntArray:
     offsets = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(src, minlength=n), out=offsets[1:])
     layer = np.zeros(n, dtype=np.int64)
+    claim = np.zeros(n, dtype=np.int64)
     frontier = np.flatnonzero(indeg == 0)
     level = 0
     while frontier.size:
@@ -138,7 +206,11 @@ def _longest_path_layers(n: int, src: IntArray, dst: IntArray) -> IntArray:
             + np.arange(int(counts.sum()))
         heads = dst[picks]
         np.subtract.at(indeg, heads, 1)
-        frontier = np.unique(heads[indeg[heads] == 0])
+        ready = heads[indeg[heads] == 0]
+        # one copy of each (the last writer of claim wins): no sort needed
+        slot = np.arange(ready.size, dtype=np.int64)
+        claim[ready] = slot
+        frontier = ready[claim[ready] == slot]
     return layer
 
 
@@ -155,12 +227,39 @@ def _gradient(dag: Dag, chances: FloatArray, weights: FloatArray) -> tuple[float
     pi = dag.visits(chances)
     safe = np.maximum(pi, 1e-300)
     g = np.where(weights > 0, -weights / safe ** 2, 0.0)
-    for edges, tails, slot in zip(reversed(dag.by_tail), reversed(dag.tail_sites),
-                                  reversed(dag.tail_slot), strict=True):
-        g[tails] += np.bincount(slot, weights=chances[edges] * g[dag.dst[edges]],
-                                minlength=len(tails))
+    if dag.narrow:
+        g = _backward_loop(dag, chances, g)
+    else:
+        for edges, tails, slot in zip(reversed(dag.by_tail), reversed(dag.tail_sites),
+                                      reversed(dag.tail_slot), strict=True):
+            g[tails] += np.bincount(slot, weights=chances[edges] * g[dag.dst[edges]],
+                                    minlength=len(tails))
     value = float((weights[weights > 0] / safe[weights > 0]).sum())
     return value, pi[dag.src] * g[dag.dst]
+
+
+def _backward_loop(dag: Dag, chances: FloatArray, g: FloatArray) -> FloatArray:
+    """The backward pass of :func:`_gradient` edge by edge: a tail's edges are summed in
+    order and the sum added to it, as the grouped pass does, so the numbers are the same."""
+    tails, heads, order = dag._backward
+    share = np.ascontiguousarray(chances[order], dtype=np.float64)
+    compiled = _compiled()
+    if compiled is not None:
+        result = np.ascontiguousarray(g, dtype=np.float64).copy()
+        compiled.backward(tails, heads, share, result)
+        return result
+    grad = g.tolist()
+    current, total = -1, 0.0
+    for t, h, c in zip(tails.tolist(), heads.tolist(), share.tolist(), strict=True):
+        if t != current:
+            if current >= 0:
+                grad[current] += total
+            current, total = t, 0.0
+        total += c * grad[h]
+    if current >= 0:
+        grad[current] += total
+    return np.asarray(grad, dtype=np.float64)
+
 
 
 def balanced_chances(dag: Dag, weights: FloatArray, *, iterations: int = 200,
