@@ -32,7 +32,7 @@ FloatArray = npt.NDArray[np.float64]
 #: Entries tried, at most (the best by their bound first, then the middles of the bounding
 #: box's sides, then its corners), by the number of sites: fewer on large structures, where
 #: each design costs seconds.
-MAX_ENTRIES = ((2_500, 9), (10_000, 6), (None, 4))
+MAX_ENTRIES = ((10_000, 9), (None, 5))
 #: Chance below which an edge is a candidate for thinning.
 THIN_BELOW = 0.08
 
