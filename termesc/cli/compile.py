@@ -10,7 +10,7 @@ import json
 import sys
 import threading
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -27,7 +27,9 @@ from termesc.errors import (
     excerpt,
 )
 from termesc.formats.options import ReadOptions
-from termesc.structure import Site
+
+if TYPE_CHECKING:
+    from termesc.structure import Site
 
 
 def parse_site(text: str | None, option: str) -> Site | None:
@@ -134,7 +136,7 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     """
     from termesc.cli.info import json_errors, read_structure
     from termesc.search import CompileOptions, compile_structure
-    from termesc.structpath import dumps
+    from termesc.structpath import dump_bytes
 
     with json_errors(as_json):
         if workers < 1:
@@ -159,14 +161,14 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                 raise err.with_path(file) from None
     summary: dict[str, Any] = {"file": file, **result.to_json()}
     if result.status == "found" and result.structpath is not None:
-        text = dumps(result.structpath)
-        held_back = output is None and not as_json and too_long_for_the_terminal(text)
+        data = dump_bytes(result.structpath)  # formatted once, written as it is
+        held_back = output is None and not as_json and too_long_for_the_terminal(data)
         if output is not None:
             with json_errors(as_json):
-                write_output(output, text.encode("utf-8"))
+                write_output(output, data)
             summary["output"] = output
         elif not as_json and not held_back:
-            click.echo(text, nl=False)
+            click.echo(data.decode("ascii"), nl=False)
         sp = result.structpath
         grown = ""
         if result.stats.get("staircase") == "auto" and result.stats.get("temporary_blocks"):
@@ -187,7 +189,8 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
             note(f"{file}: {_optimized(result.stats['optimize'])}")
         detail(f"{file}: tried {', '.join(result.tried)}")
         if held_back:
-            click.echo(f"{file}: note: the structpath ({text.count(chr(10)):,} lines) is not "
+            lines = data.count(b"\n")
+            click.echo(f"{file}: note: the structpath ({lines:,} lines) is not "
                        "printed on the terminal: write it with -o FILE.structpath.json (or "
                        "-o - to print it anyway, or pipe the output)", err=True)
         code = EXIT_OK

@@ -7,10 +7,11 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
-from termesc.cli import common_options, note, report_errors
+from termesc.cli import LazyChoice, common_options, note, report_errors
 from termesc.cli.reading import ignored_note, reader_options
 from termesc.cli.streams import (
     STDIN_NAME,
@@ -21,11 +22,26 @@ from termesc.cli.streams import (
     write_output,
 )
 from termesc.errors import InputError, TermescError, UsageError
-from termesc.formats import FORMAT_NAMES, WRITABLE, Loaded, load_bytes, read_bytes
 from termesc.formats.options import DEFAULTS, ReadOptions
-from termesc.structure import Structure
 
-FORMAT_CHOICE = click.Choice(FORMAT_NAMES, case_sensitive=False)
+if TYPE_CHECKING:
+    from termesc.formats import Loaded
+    from termesc.structure import Structure
+
+
+def _format_names() -> tuple[str, ...]:
+    from termesc.formats import FORMAT_NAMES
+
+    return FORMAT_NAMES
+
+
+def _writable_formats() -> tuple[str, ...]:
+    from termesc.formats import WRITABLE
+
+    return WRITABLE
+
+
+FORMAT_CHOICE = LazyChoice(_format_names, case_sensitive=False)
 
 
 @contextmanager
@@ -100,6 +116,8 @@ def read_structure(file: str, fmt: str | None, reading: ReadOptions = DEFAULTS,
 
     Reader options the format does not use are noted on stderr.
     """
+    from termesc.formats import read_bytes
+
     data = read_input(file, what)
     loaded = read_bytes(data, shown(file), format=fmt.lower() if fmt else None,
                         options=reading)
@@ -148,7 +166,7 @@ def info(file: str, fmt: str | None, as_json: bool, reading: ReadOptions) -> Non
 @click.argument("target", type=click.Path(dir_okay=False, allow_dash=True, path_type=str))
 @click.option("--from", "--format", "from_fmt", type=FORMAT_CHOICE, default=None,
               help="Force the input format instead of sniffing it.")
-@click.option("--to", "to_fmt", type=click.Choice(WRITABLE, case_sensitive=False),
+@click.option("--to", "to_fmt", type=LazyChoice(_writable_formats, case_sensitive=False),
               default=None, help="Output format (default: from TARGET's extension; needed for -).")
 @click.option("--force", is_flag=True,
               help="Replace TARGET even when it holds something else than what is written.")
@@ -172,7 +190,7 @@ def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None,
       termesc convert samples/fig1c.hmap fig1c.yaml
       termesc convert scan.png - --to csv > scan.csv
     """
-    from termesc.formats import encode
+    from termesc.formats import encode, load_bytes
     from termesc.formats import format_of_name as by_name
 
     structure = read_structure(source, from_fmt, reading, "SOURCE").structure

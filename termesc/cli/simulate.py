@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -30,10 +30,9 @@ from termesc.errors import (
     InputError,
     UsageError,
 )
-from termesc.simulate import SimulationReport, build_world
-from termesc.simulate.engine import default_step_limit
-from termesc.simulate.report import STEP_LIMIT
-from termesc.verify import read_document
+
+if TYPE_CHECKING:
+    from termesc.simulate import SimulationReport
 
 #: More robots than this would only fill memory (each is simulated): a typo, not a study.
 MAX_ROBOTS = 1_000_000
@@ -54,6 +53,8 @@ def check_output_folder(path: str) -> None:
 
 def exit_code(report: SimulationReport) -> int:
     """0 built cleanly, 1 a violation or deadlock was seen, 4 the steps ran out first."""
+    from termesc.simulate.report import STEP_LIMIT
+
     if report.violations_total:
         return EXIT_REJECTED
     if report.is_finished:
@@ -62,6 +63,9 @@ def exit_code(report: SimulationReport) -> int:
 
 
 def _auto_frame_every(document: dict[str, Any], robots: int, cache_distance: int) -> int:
+    from termesc.simulate import build_world
+    from termesc.simulate.engine import default_step_limit
+
     world = build_world(document)
     # One robot alone needs about a quarter of the default limit; K robots share the work.
     estimate = default_step_limit(world, robots, cache_distance) // (4 * robots)
@@ -115,6 +119,7 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
       termesc simulate wall.structpath.json -k 20 --report run.json --animate run.gif
     """
     from termesc.cli.info import json_errors
+    from termesc.verify import read_document
 
     if frame_every is not None and animate_path is None:
         raise UsageError("E503", "--frame-every only makes sense with --animate")

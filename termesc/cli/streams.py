@@ -76,11 +76,12 @@ def write_output(name: str, data: bytes) -> None:
     atomic_write_bytes(name, data)
 
 
-def too_long_for_the_terminal(text: str) -> bool:
+def too_long_for_the_terminal(text: str | bytes) -> bool:
     """Whether ``text`` would scroll a terminal on standard output off the screen."""
     if not sys.stdout.isatty():
         return False
-    return text.count("\n") > shutil.get_terminal_size().lines
+    lines = text.count(b"\n") if isinstance(text, bytes) else text.count("\n")
+    return lines > shutil.get_terminal_size().lines
 
 
 def refuse_binary_on_terminal(name: str, what: str) -> None:

@@ -5,20 +5,35 @@ from __future__ import annotations
 import json
 import sys
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import click
 
-from termesc.cli import common_options, report_errors
+from termesc.cli import LazyChoice, common_options, report_errors
 from termesc.cli.info import FORMAT_CHOICE
 from termesc.cli.streams import read_input, shown
 from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, InputError
-from termesc.verify import DEFAULT_ROBOTS, METHODS, VerifyReport, read_document
-from termesc.verify import verify as verify_document
-from termesc.verify.document import placed_in_file
-from termesc.verify.removal import HANDOVERS
+
+if TYPE_CHECKING:
+    from termesc.verify import VerifyReport
 
 #: Robot events of an explicit-robot witness printed in the text report (the end of it).
 EVENTS_SHOWN = 15
+#: The explorer's robot count when --robots is not given: termesc.verify.DEFAULT_ROBOTS, written
+#: here so that --help needs no import of the verifier (a test holds the two equal).
+DEFAULT_ROBOTS_SHOWN = 3
+
+
+def _methods() -> tuple[str, ...]:
+    from termesc.verify import METHODS
+
+    return METHODS
+
+
+def _handovers() -> tuple[str, ...]:
+    from termesc.verify.removal import HANDOVERS
+
+    return HANDOVERS
 
 
 def _progress_printer() -> Callable[[int], None] | None:
@@ -89,15 +104,15 @@ def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False)
               help="Also explore every attachment order the robot rule permits.")
 @click.option("--max-states", type=click.IntRange(min=1), default=1_000_000, show_default=True,
               help="State budget of the exhaustive exploration.")
-@click.option("--method", type=click.Choice(METHODS), default="states", show_default=True,
+@click.option("--method", type=LazyChoice(_methods), default="states", show_default=True,
               help="How --exhaustive covers every order: enumerate the states, or decide by "
                    "confluence (one run per site and level; for large structures).")
-@click.option("--robots", type=click.IntRange(min=0, max=8), default=DEFAULT_ROBOTS,
+@click.option("--robots", type=click.IntRange(min=0, max=8), default=DEFAULT_ROBOTS_SHOWN,
               show_default=True,
               help="With --exhaustive and a removal plan: explore 1 to this many explicit "
                    "robots through build, hand-over and removal (0: the static hand-over rules "
                    "only).")
-@click.option("--handover", type=click.Choice(HANDOVERS), default=None,
+@click.option("--handover", type=LazyChoice(_handovers), default=None,
               help="Check the removal under this hand-over protocol instead of the one the "
                    "structpath names.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
@@ -122,6 +137,9 @@ def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_stat
       termesc compile wall.csv | termesc verify wall.csv - --json
     """
     from termesc.cli.info import json_errors, read_structure
+    from termesc.verify import read_document
+    from termesc.verify import verify as verify_document
+    from termesc.verify.document import placed_in_file
 
     with json_errors(as_json):
         structure = read_structure(structure_file, fmt, what="STRUCTURE").structure

@@ -15,9 +15,8 @@ import json
 import re
 from collections.abc import Sequence
 from functools import lru_cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import jsonschema
 import numpy as np
 import yaml
 
@@ -32,6 +31,9 @@ from termesc.formats._common import (
 )
 from termesc.formats.design_schema import SCHEMA
 from termesc.structure import Structure
+
+if TYPE_CHECKING:
+    import jsonschema
 
 YAML_NAME = "yaml"
 YAML_EXTENSIONS = (".yaml", ".yml")
@@ -104,6 +106,8 @@ def sniff_yaml(text: str) -> bool:
 
 @lru_cache(maxsize=1)
 def _validator() -> jsonschema.protocols.Validator:
+    import jsonschema  # only design files need it: other formats load without it
+
     cls = jsonschema.validators.validator_for(SCHEMA)
     cls.check_schema(SCHEMA)
     return cls(SCHEMA)
@@ -332,6 +336,8 @@ def _schema_errors(document: Any) -> list[jsonschema.ValidationError]:
 
 @lru_cache(maxsize=4)
 def _row_validator(key: str) -> jsonschema.protocols.Validator:
+    import jsonschema
+
     schema = SCHEMA["properties"][key]
     if "$ref" in schema:
         schema = SCHEMA["$defs"]["grid"]

@@ -1,9 +1,9 @@
 """Reading structpath files: JSON, the schema of ``grammars/structpath.schema.json``, the fit.
 
-The verifier reads structpaths with this parser of its own and never with the compiler's code.
-Large arrays (heights, edges, path) are checked with fast whole-array tests that mirror the
-schema; the full JSON Schema validator runs on everything else, and on the whole document when
-a fast test fails, so that the reported place is exact.
+The verifier reads structpaths with this parser of its own and never with the compiler's code;
+the schema check is :mod:`termesc.verify.schema`. A document is what ``json.load`` gives, or
+the compiler's document before it is written, whose big arrays (heights, edges, path, exits)
+are numpy integer arrays: the same values the writer writes, without the text round trip.
 
 >>> doc = {"format": "termesc.structpath", "format_version": "1.0",
 ...        "structure": {"name": "line", "width": 2, "depth": 1, "heights": [[1, 1]]},
@@ -33,15 +33,20 @@ import numpy.typing as npt
 from termesc import jsontext
 from termesc.errors import InputError, Location, TermescError, excerpt
 from termesc.structure import Site, Structure
-from termesc.verify.schema import FULL_SCHEMA_MAX_ITEMS as FULL_SCHEMA_MAX_ITEMS
-from termesc.verify.schema import MAX_COORDINATE as MAX_COORDINATE
-from termesc.verify.schema import MAX_HEIGHT as MAX_HEIGHT
-from termesc.verify.schema import SCHEMA_PATH as SCHEMA_PATH
-from termesc.verify.schema import locate as locate
-from termesc.verify.schema import schema as schema
-from termesc.verify.schema import schema_error
-from termesc.verify.schema import validate_schema as validate_schema
+from termesc.verify.schema import (
+    FULL_SCHEMA_MAX_ITEMS,
+    MAX_COORDINATE,
+    MAX_HEIGHT,
+    SCHEMA_PATH,
+    locate,
+    schema,
+    schema_error,
+    validate_schema,
+)
 
+__all__ = ["FULL_SCHEMA_MAX_ITEMS", "MAX_COORDINATE", "MAX_HEIGHT", "SCHEMA_PATH",
+           "ParsedStructpath", "document_for", "gc_paused", "load_document", "locate",
+           "parse_document", "placed_in_file", "schema", "validate_schema"]
 #: How far the probabilities out of one split may sum away from 1 (they are written rounded).
 PROBABILITY_SUM_TOLERANCE = 1e-6
 
@@ -234,8 +239,10 @@ def _fit_error(message: str, pointer: str, path: str | None) -> InputError:
                       path=path, where=None, details={"pointer": pointer})
 
 
-def _grid(rows: list[list[int]], width: int, depth: int, key: str,
+def _grid(rows: list[list[int]] | npt.NDArray[np.int64], width: int, depth: int, key: str,
           path: str | None) -> npt.NDArray[np.int64]:
+    if isinstance(rows, np.ndarray) and rows.shape == (depth, width):
+        return rows.astype(np.int64)
     if len(rows) != depth:
         raise _fit_error(f"{len(rows)} rows, but depth is {depth}", f"/structure/{key}", path)
     for y, row in enumerate(rows):
@@ -264,11 +271,9 @@ def _compare(embedded: npt.NDArray[np.int64], actual: npt.NDArray[np.int64], key
                          f"/structure/{key}/{y}/{x}", path)
 
 
-def _site_ids(values: list[list[int]], width: int, depth: int, pointer: str,
+def _site_ids(values: Sequence[Any] | IdArray, width: int, depth: int, pointer: str,
               path: str | None, *, per_item: int = 1) -> IdArray:
-    # fromiter over a flattening iterator is many times faster than asarray on nested lists
-    arr = np.fromiter(chain.from_iterable(values), dtype=np.int64,
-                      count=2 * len(values)).reshape(-1, 2)
+    arr = _pairs(values)
     outside = np.nonzero((arr[:, 0] >= width) | (arr[:, 1] >= depth))[0]
     if len(outside):
         i = int(outside[0])
@@ -280,7 +285,7 @@ def _site_ids(values: list[list[int]], width: int, depth: int, pointer: str,
     return ids
 
 
-def _refuse_repeats(keys: IdArray, pointer: str, what: str, items: list[Any],
+def _refuse_repeats(keys: IdArray, pointer: str, what: str, items: Any,
                     path: str | None) -> None:
     """E402 at the second place of an item written twice (a hand-edited file says one thing
     twice and may mean something else)."""
@@ -292,9 +297,21 @@ def _refuse_repeats(keys: IdArray, pointer: str, what: str, items: list[Any],
     if len(repeated):
         pairs = [(int(order[k + 1]), int(order[k])) for k in repeated.tolist()]
         second, first = min(pairs)
-        schema_error(f"{what} {json.dumps(items[second])} is written twice (first at "
+        item = items[second]
+        shown = item.tolist() if isinstance(item, np.ndarray) else item  # in-memory documents
+        schema_error(f"{what} {json.dumps(shown)} is written twice (first at "
                       f"{pointer}/{first}); write each {what} once", [pointer[1:], second],
                       path, None)
+
+
+def _pairs(values: Sequence[Any] | IdArray) -> IdArray:
+    """Sites ``[[x, y], ...]`` (a list, or a numpy array of any shape ending in 2) as rows."""
+    if isinstance(values, np.ndarray):
+        return values.astype(np.int64).reshape(-1, 2)
+    # fromiter over a flattening iterator is many times faster than asarray on nested lists
+    # (and takes 1.0, which the schema calls an integer, as 1)
+    return np.fromiter(chain.from_iterable(values), dtype=np.int64,
+                       count=2 * len(values)).reshape(-1, 2)
 
 
 def parse_document(document: dict[str, Any], structure: Structure | None = None, *,
@@ -322,7 +339,9 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
     entry_id = int(_site_ids([document["entry"]], width, depth, "/entry", path,
                                    per_item=0)[0])
     exit_ids = _site_ids(document["exits"], width, depth, "/exits", path)
-    edge_ids = _site_ids(list(chain.from_iterable(document["edges"])), width, depth,
+    edges = document["edges"]
+    edge_ids = _site_ids(edges if isinstance(edges, np.ndarray) else
+                         list(chain.from_iterable(edges)), width, depth,
                          "/edges", path, per_item=2).reshape(-1, 2)
     path_ids: IdArray | None = None
     if document["kind"] == "path":
