@@ -106,16 +106,17 @@ def test_render_writes_a_picture_beside_each_structpath(tmp_path: Path, fmt: str
     assert again.compiled == ["line.hmap"] and (out / f"line.hmap.{fmt}").exists()
 
 
-#: Seconds of search after which the graph engine's wall-clock design budget may matter.
-GRAPH_DESIGN_WALL_S = 1.25
+#: Share of the time limit after which a search may be cut by the deadline.
+NEAR_THE_LIMIT = 0.5
 
 
 def _time_sensitive(doc: dict[str, Any]) -> set[str]:
-    # Auto mode's path-or-graph choice is bounded by work, not time, but the graph engine's
-    # two-serpentine design still has a wall-clock budget: designs whose search took seconds,
-    # or gave up, may end differently on a loaded machine and are left out of the comparison.
+    # Auto mode's path-or-graph choice and the graph design are bounded by work, not time;
+    # only a search that reached (or came near) the time limit may end differently on a loaded
+    # machine, and is left out of the comparison.
     return {e["path"] for e in doc["inputs"]
-            if e["status"] == "gave_up" or e["seconds"] >= GRAPH_DESIGN_WALL_S}
+            if e["status"] == "gave_up"
+            or e["seconds"] >= NEAR_THE_LIMIT * e["options"]["time_limit_s"]}
 
 
 def test_dask_local_cluster_gives_the_same_files_as_the_process_pool(tree: Path,
