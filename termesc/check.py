@@ -441,6 +441,8 @@ def check_design(path: Path, settings: CheckSettings, *, shown_as: str | None = 
     line, col = _place(path, structure, sites)
     message = result.reason or ("no structpath exists" if status == "fail"
                                 else "search gave up")
+    if result.remedy:
+        message += f" (hint: {result.remedy})"
     return replace(base, status=status, exit_code=exit_code, code=code, message=message,
                    line=line, col=col, sites=sites,
                    where=_cell(sites[0]) if sites else None)
@@ -513,10 +515,14 @@ def _from_error(err: TermescError, path: Path, shown: str, structure: Structure 
 
 
 # -- many designs ---------------------------------------------------------------------------------
-def check_all(designs: Sequence[Path], settings: CheckSettings) -> Iterator[DesignOutcome]:
-    """Check designs one after another, yielding each outcome as soon as it is known."""
+def check_all(designs: Sequence[Path], settings: CheckSettings,
+              names: dict[Path, str] | None = None) -> Iterator[DesignOutcome]:
+    """Check designs one after another, yielding each outcome as soon as it is known.
+
+    ``names`` shows some designs under another name (standard input, read into a file).
+    """
     for path in designs:
-        yield check_design(path, settings)
+        yield check_design(path, settings, shown_as=(names or {}).get(path))
 
 
 def overall_exit_code(outcomes: Iterable[DesignOutcome]) -> int:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import sys
 
-from termesc.errors import CODES
+from termesc.errors import CODES, REMEDIES
 
 #: Codes whose exit code is not their group's.
 EXIT_OF = {
-    "E005": 3, "E006": 3,
+    "E005": 3, "E006": 3, "E007": 3,
     "E312": 2,
-    "E501": 1, "E502": 4, "E503": 2, "E504": 2, "E505": 2,
+    "E501": 1, "E502": 4, "E503": 2, "E504": 2, "E505": 2, "E506": 1, "E507": 1, "E508": 1,
+    "E530": 4,
     "E613": 4,
 }
 
@@ -48,14 +49,23 @@ def render() -> str:
         "| 130 | interrupted (Ctrl-C or SIGTERM); nothing half-written is left |",
         "| 141 | the reader of standard output closed it early (e.g. piped into `head`) |",
         "",
+        "Output files are written to a temporary file beside them and renamed into place, so a",
+        "failure or an interruption leaves the old file or the whole new one. A device, pipe or",
+        "socket named as an output (`-o /dev/null`, a named pipe) is written directly, never",
+        "replaced. Standard output that cannot take what is written (`> /dev/full`) is E005.",
+        "SIGTERM and Ctrl-C end every command with exit 130 and one line on stderr, also while",
+        "termesc loads its modules (only a signal before Python itself has started ends it as",
+        "the system does, silently).",
+        "",
     ]
     for prefix, (title, exit_code) in GROUPS.items():
         codes = [c for c in CODES if c.startswith(prefix)]
         if not codes:
             continue
         lines += [f"## {title}", ""]
-        lines += ["| code | exit | meaning |", "|---|---|---|"]
-        lines += [f"| {c} | {EXIT_OF.get(c, exit_code)} | {CODES[c]} |" for c in codes]
+        lines += ["| code | exit | meaning | what to do |", "|---|---|---|---|"]
+        lines += [f"| {c} | {EXIT_OF.get(c, exit_code)} | {CODES[c]} | {REMEDIES.get(c, '')} |"
+                  for c in codes]
         lines.append("")
     return "\n".join(lines)
 

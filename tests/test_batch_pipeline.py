@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -28,7 +29,6 @@ from termesc.batch import (
     without_timing,
 )
 from termesc.cli import main
-from termesc.search import AUTO_PATH_TIME_S
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).parent / "data" / "check"
@@ -106,12 +106,17 @@ def test_render_writes_a_picture_beside_each_structpath(tmp_path: Path, fmt: str
     assert again.compiled == ["line.hmap"] and (out / f"line.hmap.{fmt}").exists()
 
 
+#: Share of the time limit after which a search may be cut by the deadline.
+NEAR_THE_LIMIT = 0.5
+
+
 def _time_sensitive(doc: dict[str, Any]) -> set[str]:
-    # A search that ran anywhere near a time limit (auto mode gives the single path
-    # AUTO_PATH_TIME_S of wall time) may end differently on a loaded machine: such designs are
-    # left out of the byte comparison. On a quiet machine that is one or two of them.
+    # Auto mode's path-or-graph choice and the graph design are bounded by work, not time;
+    # only a search that reached (or came near) the time limit may end differently on a loaded
+    # machine, and is left out of the comparison.
     return {e["path"] for e in doc["inputs"]
-            if e["status"] == "gave_up" or e["seconds"] >= AUTO_PATH_TIME_S / 4}
+            if e["status"] == "gave_up"
+            or e["seconds"] >= NEAR_THE_LIMIT * e["options"]["time_limit_s"]}
 
 
 def test_dask_local_cluster_gives_the_same_files_as_the_process_pool(tree: Path,
@@ -157,7 +162,7 @@ def test_dask_without_the_extra_is_a_clear_error(monkeypatch: pytest.MonkeyPatch
     r = CliRunner().invoke(main, ["batch", str(src), "-o", str(tmp_path / "out"),
                                   "--executor", "dask"])
     assert r.exit_code == 2
-    assert "pip install termesc[dask]" in r.output
+    assert "dask extra" in r.output
 
 
 def test_scheduler_needs_the_dask_executor(tmp_path: Path) -> None:
@@ -178,14 +183,14 @@ def test_scheduler_needs_the_dask_executor(tmp_path: Path) -> None:
 def test_interrupted_run_leaves_whole_files_and_a_valid_manifest(
         tmp_path: Path, samples_dir: Path, to_group: bool, signum: int, executor: str) -> None:
     """A signal in the middle of a run: whole files, a valid manifest, exit 130."""
-    slow = samples_dir / "pyramid.png"  # CP-SAT work: a second or more per copy
-    if not slow.exists():
-        pytest.skip("samples/pyramid.png missing")
     src = tmp_path / "in"
     src.mkdir()
     shutil.copy(DATA / "good" / "line.hmap", src / "a_first.hmap")
+    # rough 200 x 200 maps: a graph search of seconds each, so the run is surely interrupted
+    rng = np.random.default_rng(1)
     for i in range(4):
-        shutil.copy(slow, src / f"p{i}.png")
+        np.savetxt(src / f"p{i}.csv", rng.integers(1, 3, size=(200, 200)), fmt="%d",
+                   delimiter=",")
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([*TERMESC, "batch", str(src), "-o", str(out), "--jobs", "1",

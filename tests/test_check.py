@@ -128,7 +128,7 @@ def test_locate_site_maps_rows_to_lines_and_cells_to_columns(tmp_path: Path) -> 
     ("broken/not-a-number.csv", "E101", 2, 3),
     ("broken/ragged.csv", "E102", 2, 7),
     ("broken/disconnected.hmap", "E202", 2, 9),  # the second part starts at cell (4, 0)
-    ("broken/empty.hmap", "E201", 1, None),
+    ("broken/empty.hmap", "E201", 2, 1),  # the first cell
 ])
 def test_broken_designs_are_errors_at_their_place(fake: None, name: str, code: str, line: int,
                                                   col: int | None) -> None:
@@ -189,7 +189,7 @@ def test_cli_good_folder_passes(fake: None) -> None:
     r = _run(["check", str(DATA / "good")])
     assert r.exit_code == 0, r.output
     assert r.output.count("PASS") == 3
-    assert "3 design(s): 3 passed" in r.output
+    assert "3 designs: 3 passed" in r.output
 
 
 def test_cli_unbuildable_folder_exits_1(fake: None) -> None:
@@ -201,7 +201,7 @@ def test_cli_unbuildable_folder_exits_1(fake: None) -> None:
 def test_cli_unreadable_wins_over_rejected(fake: None, tmp_path: Path) -> None:
     junit = tmp_path / "report.xml"
     sarif = tmp_path / "report.sarif"
-    r = _run(["check", str(DATA), "--junit", str(junit), "--sarif", str(sarif)])
+    r = _run(["check", str(DATA), "--junit", str(junit), "--sarif", str(sarif), "-v"])
     assert r.exit_code == 3, r.output
     assert "SKIP" in r.output and "README.md" in r.output
     root = ET.parse(junit).getroot()
@@ -313,7 +313,7 @@ def test_exclude_globs_skip_files_in_folders(fake: None, tmp_path: Path) -> None
     _write(tmp_path / "a.hmap", "1 1\n")
     _write(tmp_path / "config" / "tool.json", '{"not": "a design"}\n')
     _write(tmp_path / "drafts" / "b.hmap", "1 9\n")
-    r = _run(["check", str(tmp_path), "--exclude", "*.json", "--exclude", "drafts/*"])
+    r = _run(["check", str(tmp_path), "--exclude", "*.json", "--exclude", "drafts/*", "-v"])
     assert r.exit_code == 0, r.output
     assert r.output.count("PASS") == 1
     assert "tool.json: excluded by --exclude" in r.output and "b.hmap: excluded" in r.output

@@ -14,9 +14,18 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from termesc.cli import report_errors
+from termesc.cli import common_options, detail, note, report_errors
+from termesc.cli.info import FORMAT_CHOICE
 from termesc.cli.reading import reader_options
-from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, UsageError
+from termesc.cli.streams import is_stdio, shown, too_long_for_the_terminal, write_output
+from termesc.errors import (
+    EXIT_GAVE_UP,
+    EXIT_OK,
+    EXIT_REJECTED,
+    SearchGaveUp,
+    UsageError,
+    excerpt,
+)
 from termesc.formats.options import ReadOptions
 
 if TYPE_CHECKING:
@@ -32,8 +41,8 @@ def parse_site(text: str | None, option: str) -> Site | None:
     if text is None:
         return None
     parts = text.replace(" ", "").split(",")
-    if len(parts) != 2 or not all(p.lstrip("-").isdigit() for p in parts):
-        raise UsageError("E503", f"{option} takes X,Y (two integers), not {text!r}")
+    if len(parts) != 2 or not all(p.lstrip("-").isdigit() and len(p) <= 12 for p in parts):
+        raise UsageError("E503", f"{option} takes X,Y (two integers), not {excerpt(text)}")
     return int(parts[0]), int(parts[1])
 
 
@@ -66,9 +75,10 @@ class _Progress:
 
 
 @click.command("compile")
-@click.argument("file", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", "output", type=click.Path(dir_okay=False), default=None,
-              help="Write the structpath JSON here (default: stdout).")
+@click.argument("file", type=click.Path(dir_okay=False, allow_dash=True))
+@click.option("-o", "--output", "output", type=click.Path(dir_okay=False, allow_dash=True),
+              default=None, help="Write the structpath JSON here (- for stdout; without -o it "
+                                 "goes to stdout unless that is a terminal it would scroll off).")
 @click.option("--mode", type=click.Choice(["auto", "path", "graph"]), default="auto",
               show_default=True, help="A single path, a branching graph, or whichever works.")
 @click.option("--solver", default="auto", show_default=True,
@@ -89,7 +99,8 @@ class _Progress:
                    "and removable (the grid grows to hold them).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print a machine-readable summary on stdout (the structpath needs -o).")
-@click.option("--format", "fmt", default=None, help="Input format (default: detected).")
+@click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
+              help="Force the input format instead of sniffing it.")
 @click.option("--optimize", "objective", type=click.Choice(["build-time"]), default=None,
               help="Search for the structpath that --robots robots build fastest, judged by "
                    "simulation (slower to compile).")
@@ -98,6 +109,7 @@ class _Progress:
 @click.option("--cache-distance", "-L", "cache_distance", type=click.IntRange(min=1),
               default=10, show_default=True,
               help="Steps of the round trip to the block cache (with --optimize).")
+@common_options
 @report_errors
 @reader_options
 def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
@@ -106,31 +118,36 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                     robots: int, cache_distance: int, reading: ReadOptions) -> None:
     """Compile FILE into a structpath, verify it, and write it.
 
+    FILE may be - to read standard input, and -o - writes standard output.
+
     With --optimize build-time the search goes on past the first structpath: it tries other
     entries, orientations and split probabilities and keeps the one --robots robots finish
     fastest in simulation (the median of a few seeded runs), reported with the lower bound.
 
     Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof; E506-E508
-    for temporary staircases that cannot be removed or placed), 2 bad
-    options (E503), 3 FILE cannot be read, 4 the search gave up (E502).
+    for temporary staircases that cannot be removed or placed), 2 bad options (E503), 3 FILE
+    cannot be read, 4 the search gave up (E502, or E530: too big for the memory at hand).
+
+    \b
+    Examples:
+      termesc compile samples/fig1c.hmap -o fig1c.structpath.json
+      termesc compile wall.csv --mode graph --time-limit 120 -o wall.structpath.json
+      termesc compile tower.yaml --json -o tower.structpath.json | jq .status
     """
-    from termesc.cli.info import json_errors
-    from termesc.cli.reading import ignored_note
-    from termesc.fileio import atomic_write_bytes
-    from termesc.formats import read_file
+    from termesc.cli.info import json_errors, read_structure
     from termesc.search import CompileOptions, compile_structure
     from termesc.structpath import dump_bytes
 
     with json_errors(as_json):
         if workers < 1:
             raise UsageError("E503", "--workers must be at least 1")
+        if as_json and is_stdio(output):
+            raise UsageError("E503", "--json and -o - both write to standard output: "
+                                     "choose one")
         entry = parse_site(entry_text, "--entry")
         exit_site = parse_site(exit_text, "--exit")
-        loaded = read_file(file, format=fmt, options=reading)
-        note = ignored_note(file, loaded.format, loaded.ignored)
-        if note:
-            click.echo(note, err=True)
-        structure = loaded.structure
+        structure = read_structure(file, fmt, reading).structure
+        file = shown(file)
         options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
                                  time_limit_s=time_limit_s, seed=seed, entry=entry,
                                  exit=exit_site, workers=workers,
@@ -138,15 +155,19 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                                  robots=robots, cache_distance=cache_distance,
                                  staircase=staircase)  # type: ignore[arg-type]
         with _Progress(options.show_progress, file):
-            result = compile_structure(structure, options)
+            try:
+                result = compile_structure(structure, options)
+            except SearchGaveUp as err:  # refused before the work (E530): name the file
+                raise err.with_path(file) from None
     summary: dict[str, Any] = {"file": file, **result.to_json()}
     if result.status == "found" and result.structpath is not None:
         data = dump_bytes(result.structpath)  # formatted once, written as it is
+        held_back = output is None and not as_json and too_long_for_the_terminal(data)
         if output is not None:
             with json_errors(as_json):
-                atomic_write_bytes(output, data)
+                write_output(output, data)
             summary["output"] = output
-        elif not as_json:
+        elif not as_json and not held_back:
             click.echo(data.decode("ascii"), nl=False)
         sp = result.structpath
         grown = ""
@@ -161,17 +182,25 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                 grown += (f"; simulated with {sim['robots']} robots: build {sim['build_steps']}"
                           f" steps, removal {sim['removal_steps']}, {sim['extra_steps']} steps "
                           "after the last permanent block")
-        click.echo(f"{file}: {sp.kind} over {sp.structure.site_count} sites found by "
-                   f"{result.engine} in {result.seconds:.3f} s, verified{grown}"
-                   + (f"; written to {output}" if output else ""), err=True)
+        where = f"; written to {output}" if output and not is_stdio(output) else ""
+        note(f"{file}: {sp.kind} over {sp.structure.site_count} sites found by "
+             f"{result.engine} in {result.seconds:.3f} s, verified{grown}{where}")
         if "optimize" in result.stats:
-            click.echo(f"{file}: {_optimized(result.stats['optimize'])}", err=True)
+            note(f"{file}: {_optimized(result.stats['optimize'])}")
+        detail(f"{file}: tried {', '.join(result.tried)}")
+        if held_back:
+            lines = data.count(b"\n")
+            click.echo(f"{file}: note: the structpath ({lines:,} lines) is not "
+                       "printed on the terminal: write it with -o FILE.structpath.json (or "
+                       "-o - to print it anyway, or pipe the output)", err=True)
         code = EXIT_OK
     elif result.status == "infeasible":
         if result.code:  # a staircase's own reason: it says what cannot be done and where
             click.echo(f"{file}: error[{result.code}]: {result.reason}", err=True)
         else:
             click.echo(f"{file}: error[E501]: no structpath exists: {result.reason}", err=True)
+        if result.remedy:
+            note(f"{file}: hint: {result.remedy}")
         code = EXIT_REJECTED
     else:
         click.echo(f"{file}: error[E502]: search gave up: {result.reason}", err=True)

@@ -35,18 +35,22 @@ if TYPE_CHECKING:
         ReadWith,
         detect,
         detect_bytes,
+        encode,
+        format_of_name,
         load,
         load_bytes,
         read_bytes,
         read_file,
+        read_file_bytes,
         save,
         structure_from,
     )
 
 __all__ = [
     "BY_NAME", "FORMAT_NAMES", "LOOSE_TEXT", "MESHES", "MINECRAFT", "REGISTRY", "WRITABLE",
-    "Format", "Loaded", "ReadWith", "detect", "detect_bytes", "load", "load_bytes",
-    "read_bytes", "read_file", "save", "structure_from"]
+    "Format", "Loaded", "ReadWith", "detect", "detect_bytes", "encode", "format_of_name",
+    "load", "load_bytes", "read_bytes", "read_file", "read_file_bytes", "save",
+    "structure_from"]
 
 
 def __getattr__(name: str) -> Any:

@@ -7,8 +7,9 @@ are computed once here, with whole-array steps, so that a million-site world tak
 Python step loop reads the same facts as tuples (``succ``, ``pred``, ``coords``, ...), made from
 the arrays when first asked for.
 
->>> doc = {"structure": {"name": "line", "width": 3, "depth": 1, "heights": [[1, 1, 1]]},
-...        "kind": "path", "entry": [0, 0], "exits": [[2, 0]],
+>>> doc = {"format": "termesc.structpath", "format_version": "1.0",
+...        "structure": {"name": "line", "width": 3, "depth": 1, "heights": [[1, 1, 1]]},
+...        "kind": "graph", "entry": [0, 0], "exits": [[2, 0]],
 ...        "edges": [[[0, 0], [1, 0]], [[1, 0], [2, 0]]]}
 >>> world = build_world(doc)
 >>> world.sites, world.blocks_expected, len(world.tour)
@@ -32,6 +33,10 @@ import numpy as np
 import numpy.typing as npt
 
 from termesc.errors import InputError
+from termesc.verify import STRUCTURAL_CODES
+from termesc.verify.document import ParsedStructpath, parse_document
+from termesc.verify.report import Violation
+from termesc.verify.static import check_static
 
 if TYPE_CHECKING:
     from termesc.simulate.removal_plan import RemovalWorld
@@ -403,15 +408,43 @@ def _chances_of(doc: dict[str, Any], count: int) -> npt.NDArray[np.float64] | No
     return np.array(chances, dtype=np.float64)
 
 
-def build_world(doc: dict[str, Any]) -> World:
+#: Where in the document each structural rule of the verifier points.
+RULE_POINTERS = {"E601": "/edges", "E602": "/edges", "E603": "/edges", "E604": "/entry",
+                 "E605": "/exits", "E606": "/edges", "E612": "/path"}
+
+
+def _refused(violation: Violation, doc: dict[str, Any]) -> InputError:
+    """E403 for a structural rule the verifier says the document breaks, at its place."""
+    pointer = RULE_POINTERS.get(violation.code, "/")
+    if violation.code == "E601" and len(violation.sites) == 2:
+        edge = [list(violation.sites[0]), list(violation.sites[1])]
+        pointer = next((f"/edges/{k}" for k, e in enumerate(doc.get("edges", []))
+                        if e == edge), pointer)
+    return _fail(f"{violation.message} (rule {violation.code} of termesc verify; robots cannot "
+                 "follow this structpath)", pointer)
+
+
+def build_world(doc: dict[str, Any], parsed: ParsedStructpath | None = None) -> World:
     """Read a structpath document (the parsed JSON) into a :class:`World`.
 
-    Raises :class:`InputError` (E403) naming the place when the document does not fit together.
+    The document is read by the verifier's parser (``parsed``, when the caller has it already)
+    and must keep the verifier's structural rules (edges between neighbours, every site covered
+    and reached from the one entry, no cycle, the exits declared, a path that is its edges):
+    one parser and one set of rules for both. :class:`InputError` (E402, E403) names the place
+    otherwise. The height, trench and no-sandwich rules are left for robots to break: showing
+    what then happens is what the simulator is for.
     """
+    if not isinstance(doc, dict):
+        raise _fail("a structpath document must be a JSON object", "/")
     # millions of small lists and tuples: the cyclic collector would walk them again and again
     was_enabled = gc.isenabled()
     gc.disable()
     try:
+        if parsed is None:
+            parsed = parse_document(doc)
+        structural = [v for v in check_static(parsed)[0] if v.code in STRUCTURAL_CODES]
+        if structural:
+            raise _refused(structural[0], doc)
         return _build(doc)
     finally:
         if was_enabled:

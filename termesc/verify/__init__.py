@@ -20,6 +20,7 @@ import dataclasses
 import time
 from typing import Any
 
+from termesc.callable_module import make_callable
 from termesc.structure import Structure
 from termesc.verify.document import (
     ParsedStructpath,
@@ -28,6 +29,7 @@ from termesc.verify.document import (
     load_document,
     locate,
     parse_document,
+    read_document,
     validate_schema,
 )
 from termesc.verify.report import RULES, Verdict, VerifyReport, Violation
@@ -45,6 +47,7 @@ __all__ = [
     "load_document",
     "locate",
     "parse_document",
+    "read_document",
     "validate_schema",
     "verify",
     "verify_parsed",
@@ -150,3 +153,6 @@ def verify_parsed(parsed: ParsedStructpath, *, exhaustive: bool = False,
         violations, states_explored=states, seconds=time.perf_counter() - start,
         exhaustive=explored, budget_exhausted=budget_exhausted, omitted=omitted,
         method=method, removal=removal)
+
+
+make_callable(__name__, verify)

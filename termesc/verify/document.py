@@ -30,7 +30,8 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import numpy as np
 import numpy.typing as npt
 
-from termesc.errors import InputError, Location, TermescError
+from termesc import jsontext
+from termesc.errors import InputError, Location, TermescError, excerpt
 from termesc.structure import Site, Structure
 from termesc.verify.schema import (
     FULL_SCHEMA_MAX_ITEMS,
@@ -39,6 +40,7 @@ from termesc.verify.schema import (
     SCHEMA_PATH,
     locate,
     schema,
+    schema_error,
     validate_schema,
 )
 
@@ -149,16 +151,25 @@ def load_document(path: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise InputError("E002", f"cannot read structpath file: {exc.strerror or exc}",
                          path=name) from exc
+    return read_document(data, name)
+
+
+def read_document(data: bytes, name: str) -> dict[str, Any]:
+    """The structpath document in ``data`` (a file's bytes, or standard input's), checked
+    against the schema; ``name`` places its errors. Raises as :func:`load_document` does."""
+    if data.startswith(b"\xef\xbb\xbf"):  # a byte-order mark, as some editors write: no text
+        data = data[3:]
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputError("E004", f"not UTF-8 text (byte {exc.start})", path=name) from exc
     with gc_paused():
         try:
-            document = json.loads(text, object_pairs_hook=_unique_keys)
+            document = jsontext.loads(text, path=name, syntax_code="E401",
+                                      object_pairs_hook=_unique_keys)
         except _DuplicateKey as exc:
             line, col = _second_key_place(text, exc.args[0])
-            raise InputError("E401", f"not valid JSON: key {exc.args[0]!r} is written twice",
+            raise InputError("E401", f"not valid JSON: key {excerpt(exc.args[0])} is written twice",
                              path=name, line=line, col=col) from None
         except json.JSONDecodeError as exc:
             hint = ""
@@ -167,8 +178,6 @@ def load_document(path: str | Path) -> dict[str, Any]:
                         "structure file? it goes first)")
             raise InputError("E401", f"not valid JSON: {exc.msg}{hint}", path=name,
                              line=exc.lineno, col=exc.colno) from exc
-        except RecursionError as exc:
-            raise InputError("E401", "not valid JSON: nested too deeply", path=name) from exc
         validate_schema(document, path=name, text=text)
     return dict(document)
 
@@ -203,16 +212,18 @@ def _second_key_place(text: str, key: str) -> tuple[int | None, int | None]:
     return text.count("\n", 0, pos) + 1, pos - (text.rfind("\n", 0, pos) + 1) + 1
 
 
-def placed_in_file(err: ErrorT, path: str | Path) -> ErrorT:
+def placed_in_file(err: ErrorT, path: str | Path, text: str | None = None) -> ErrorT:
     """``err`` with the line and column of its JSON pointer (``details["pointer"]``) in the
-    file at ``path``, when it has a pointer and no line yet and the file can be read."""
+    file at ``path`` (or in ``text``, what was read from it), when it has a pointer and no
+    line yet and the file can be read."""
     pointer = (err.details or {}).get("pointer")
     if not isinstance(pointer, str) or err.location.line is not None:
         return err
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
-        return err
+    if text is None:
+        try:
+            text = Path(path).read_text(encoding="utf-8-sig")
+        except (OSError, UnicodeDecodeError):
+            return err
     parts: list[str | int] = [int(p) if p.isdigit() else p.replace("~1", "/").replace("~0", "~")
                               for p in pointer.split("/")[1:] if p != ""]
     found = locate(text, parts)
@@ -246,7 +257,7 @@ def _compare(embedded: npt.NDArray[np.int64], actual: npt.NDArray[np.int64], key
              path: str | None, names: tuple[str, str] = ("", "")) -> None:
     if embedded.shape != actual.shape:
         own, given = names
-        whose = (f" (the structpath is for {own!r}, the structure is {given!r})"
+        whose = (f" (the structpath is for {excerpt(own)}, the structure is {excerpt(given)})"
                  if own and given and own != given else "")
         raise _fit_error(f"the structure is {actual.shape[1]} x {actual.shape[0]}, the "
                          f"structpath's {embedded.shape[1]} x {embedded.shape[0]}{whose}",
@@ -272,6 +283,25 @@ def _site_ids(values: Sequence[Any] | IdArray, width: int, depth: int, pointer: 
         raise _fit_error(f"(x={x}, y={y}) is outside the {width} x {depth} grid", place, path)
     ids: IdArray = arr[:, 1] * width + arr[:, 0]
     return ids
+
+
+def _refuse_repeats(keys: IdArray, pointer: str, what: str, items: Any,
+                    path: str | None) -> None:
+    """E402 at the second place of an item written twice (a hand-edited file says one thing
+    twice and may mean something else)."""
+    if len(keys) < 2:
+        return
+    order = np.argsort(keys, kind="stable")
+    ordered = keys[order]
+    repeated = np.flatnonzero(ordered[1:] == ordered[:-1])
+    if len(repeated):
+        pairs = [(int(order[k + 1]), int(order[k])) for k in repeated.tolist()]
+        second, first = min(pairs)
+        item = items[second]
+        shown = item.tolist() if isinstance(item, np.ndarray) else item  # in-memory documents
+        schema_error(f"{what} {json.dumps(shown)} is written twice (first at "
+                      f"{pointer}/{first}); write each {what} once", [pointer[1:], second],
+                      path, None)
 
 
 def _pairs(values: Sequence[Any] | IdArray) -> IdArray:
@@ -321,12 +351,8 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
         probabilities = _edge_chances(document["probabilities"], edge_ids, width, depth, path)
     if len(edge_ids):
         keys = edge_ids[:, 0] * (width * depth) + edge_ids[:, 1]
-        order = np.argsort(keys, kind="stable")
-        ordered = keys[order]
-        first = np.ones(len(keys), dtype=bool)
-        first[1:] = ordered[1:] != ordered[:-1]
-        if not first.all():  # duplicates: keep each edge once, in document order
-            edge_ids = edge_ids[np.sort(order[first])]
+        _refuse_repeats(keys, "/edges", "edge", document["edges"], path)
+    _refuse_repeats(exit_ids, "/exits", "exit", document["exits"], path)
     removal = None
     if "removal" in document:
         from termesc.verify.removal import parse_removal

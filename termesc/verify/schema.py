@@ -34,7 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from termesc.errors import InputError
+from termesc import jsontext
+from termesc.errors import InputError, excerpt
 
 # termesc/grammars links to the top-level grammars/ folder and is shipped as package data
 SCHEMA_PATH = Path(__file__).resolve().parents[1] / "grammars" / "structpath.schema.json"
@@ -516,7 +517,7 @@ def _plain_words(error: Any) -> tuple[str, list[str | int]]:
         allowed = error.schema.get("properties", {})
         extra = sorted(str(k) for k in instance if k not in allowed)
         if extra:
-            return (f"unknown key {extra[0]!r}; allowed here: "
+            return (f"unknown key {excerpt(extra[0])}; allowed here: "
                     f"{', '.join(repr(k) for k in allowed)}", [*parts, extra[0]])
     if error.validator == "not" and isinstance(instance, dict) and "path" in instance:
         return ('kind "graph" takes no "path"; a single path says kind "path"',
@@ -524,7 +525,7 @@ def _plain_words(error: Any) -> tuple[str, list[str | int]]:
     if error.validator == "required" and isinstance(instance, dict):
         missing = [k for k in error.validator_value if k not in instance]
         if missing:
-            return f"the key {missing[0]!r} is missing", parts
+            return f"the key {excerpt(missing[0])} is missing", parts
     return error.message, parts
 
 
@@ -544,45 +545,6 @@ def _schema_error(message: str, pointer_parts: list[str | int], path: str | None
                      line=line, col=col, details={"pointer": pointer or "/"})
 
 
-def locate(text: str, pointer_parts: Sequence[str | int]) -> tuple[int, int] | None:
-    """Line and column (1-based) of the JSON value that ``pointer_parts`` names in ``text``.
-
-    >>> locate('{"a": [1,\\n 2]}', ["a", 1])
-    (2, 2)
-    """
-    decoder = json.JSONDecoder()
-    ws = " \t\n\r"
-    pos = 0
-    try:
-        for part in pointer_parts:
-            while text[pos] in ws:
-                pos += 1
-            opener = text[pos]
-            pos += 1
-            index = 0
-            while True:
-                while text[pos] in ws:
-                    pos += 1
-                if text[pos] in "]}":
-                    return None
-                key: Any = index
-                if opener == "{":
-                    key, pos = decoder.raw_decode(text, pos)
-                    while text[pos] in ws:
-                        pos += 1
-                    pos += 1  # the colon
-                    while text[pos] in ws:
-                        pos += 1
-                if key == part:
-                    break
-                _, pos = decoder.raw_decode(text, pos)
-                while text[pos] in ws:
-                    pos += 1
-                pos += 1  # the comma
-                index += 1
-        while text[pos] in ws:
-            pos += 1
-    except (IndexError, ValueError):
-        return None
-    line = text.count("\n", 0, pos) + 1
-    return line, pos - (text.rfind("\n", 0, pos) + 1) + 1
+locate = jsontext.locate
+#: E402 at a JSON pointer, for the checks of the reader that the schema cannot express.
+schema_error = _schema_error
