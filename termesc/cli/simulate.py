@@ -32,7 +32,7 @@ from termesc.errors import (
 )
 
 if TYPE_CHECKING:
-    from termesc.simulate import SimulationReport
+    from termesc.simulate import SimulationReport, World
 
 #: More robots than this would only fill memory (each is simulated): a typo, not a study.
 MAX_ROBOTS = 1_000_000
@@ -62,11 +62,9 @@ def exit_code(report: SimulationReport) -> int:
     return EXIT_GAVE_UP if report.stop_reason == STEP_LIMIT else EXIT_REJECTED
 
 
-def _auto_frame_every(document: dict[str, Any], robots: int, cache_distance: int) -> int:
-    from termesc.simulate import build_world
+def _auto_frame_every(world: World, robots: int, cache_distance: int) -> int:
     from termesc.simulate.engine import default_step_limit
 
-    world = build_world(document)
     # One robot alone needs about a quarter of the default limit; K robots share the work.
     estimate = default_step_limit(world, robots, cache_distance) // (4 * robots)
     return max(1, estimate // TARGET_FRAMES)
@@ -168,16 +166,19 @@ def simulate(structpath: str, robots: int, cache_distance: int, seed: int,
 def _run(document: dict[str, Any], structpath: str, robots: int, cache_distance: int,
          seed: int, max_steps: int | None, animate_path: str | None,
          frame_every: int | None, text: str) -> SimulationReport:
-    from termesc.simulate import simulate as run_simulation
+    from termesc.simulate import build_world, simulate_world
+    from termesc.verify.document import parse_document
 
     try:
+        # read_document has just checked this document against the schema: parse it once
+        world = build_world(document, parse_document(document, schema_checked=True))
         if animate_path is not None and frame_every is None:
-            frame_every = _auto_frame_every(document, robots, cache_distance)
+            frame_every = _auto_frame_every(world, robots, cache_distance)
         progress = None
         if sys.stderr.isatty():
             def progress(done: int, total: int) -> None:
                 click.echo(f"\rblocks placed {done}/{total}", nl=False, err=True)
-        report = run_simulation(document, robots=robots, cache_distance_steps=cache_distance,
+        report = simulate_world(world, robots=robots, cache_distance_steps=cache_distance,
                                 seed=seed, max_steps=max_steps,
                                 frame_every=frame_every if animate_path else None,
                                 progress=progress)

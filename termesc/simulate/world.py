@@ -445,16 +445,23 @@ def build_world(doc: dict[str, Any], parsed: ParsedStructpath | None = None) -> 
         structural = [v for v in check_static(parsed)[0] if v.code in STRUCTURAL_CODES]
         if structural:
             raise _refused(structural[0], doc)
-        return _build(doc)
+        return _build(doc, parsed)
     finally:
         if was_enabled:
             gc.enable()
 
 
-def _build(doc: dict[str, Any]) -> World:
+def _build(doc: dict[str, Any], parsed: ParsedStructpath | None = None) -> World:
+    """The world; from the verifier's arrays where the document has been parsed already
+    (heights, edges once each in document order, chances), else read here."""
     if not isinstance(doc, dict):
         raise _fail("a structpath document must be a JSON object", "/")
-    name, grid, width, depth = _targets(doc)
+    if parsed is not None:
+        structure = parsed.structure
+        name, width, depth = structure.name, structure.width, structure.depth
+        grid = np.asarray(structure.target, dtype=np.int64)
+    else:
+        name, grid, width, depth = _targets(doc)
     ys, xs = np.nonzero(grid > 0)
     n = len(xs)
     if not n:
@@ -466,11 +473,16 @@ def _build(doc: dict[str, Any]) -> World:
     ex, ey = entry_cell
     if not (0 <= ex < width and 0 <= ey < depth) or index[ey, ex] < 0:
         raise _fail(f"entry {list(entry_cell)} is not a site", "/entry")
-    edges = doc.get("edges")
-    if not isinstance(edges, list):
-        raise _fail("missing 'edges' list", "/edges")
-    ends = _edge_ends(edges, index, width, depth)
-    chances = _chances_of(doc, len(ends))
+    if parsed is not None:
+        ends = index.ravel()[parsed.edge_ids].reshape(-1, 2)
+        chances = (None if parsed.probabilities is None
+                   else np.asarray(parsed.probabilities, dtype=np.float64))
+    else:
+        edges = doc.get("edges")
+        if not isinstance(edges, list):
+            raise _fail("missing 'edges' list", "/edges")
+        ends = _edge_ends(edges, index, width, depth)
+        chances = _chances_of(doc, len(ends))
     # each edge once, in the order it is first written
     keys = ends[:, 0] * n + ends[:, 1]
     _, first = np.unique(keys, return_index=True)

@@ -315,12 +315,15 @@ def _pairs(values: Sequence[Any] | IdArray) -> IdArray:
 
 
 def parse_document(document: dict[str, Any], structure: Structure | None = None, *,
-                   path: str | None = None) -> ParsedStructpath:
+                   path: str | None = None, schema_checked: bool = False) -> ParsedStructpath:
     """Check ``document`` against the schema (E402) and ``structure`` (E403); parse it.
 
     Without ``structure``, the structure is built from the embedded heights and temporary.
+    ``schema_checked``: the caller has just had :func:`read_document` check this very document
+    (a million-site document takes seconds to check), so it is not checked again.
     """
-    validate_schema(document, path=path)
+    if not schema_checked:
+        validate_schema(document, path=path)
     embedded = document["structure"]
     width, depth = int(embedded["width"]), int(embedded["depth"])
     heights = _grid(embedded["heights"], width, depth, "heights", path)
