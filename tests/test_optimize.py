@@ -68,6 +68,20 @@ def test_chances_spread_routes_evenly_over_a_wavefront(finder: object) -> None:
     assert chances.min() > 0
 
 
+def test_fitted_chances_reach_the_far_ends_of_a_large_field() -> None:
+    """Spreading a layer evenly on a 100x100 wavefront takes pulls hundreds of orders of
+    magnitude apart: fitted chances must still visit every site (once they gave the ends of
+    the long diagonals a chance of 1e-19, so robots would never build there)."""
+    dag = corner_wavefront(100, 100)
+    weights = np.ones(dag.n)
+    weights[0] = 0
+    pi = dag.visits(fitted_chances(dag, weights))
+    assert pi.min() > 0.005
+    for layer in range(1, int(dag.layer.max())):
+        share = pi[dag.layer == layer]
+        assert share.max() / share.min() < 2.5
+
+
 def test_balanced_chances_never_make_the_objective_worse() -> None:
     dag = corner_wavefront(6, 5)
     weights = np.arange(dag.n, dtype=float) % 3

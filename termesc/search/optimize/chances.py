@@ -156,14 +156,25 @@ class Dag:
         """Sites on a route from the entry to an exit, on average (the entry included)."""
         return float(self.visits(chances).sum())
 
+    @cached_property
+    def _tail_runs(self) -> tuple[IntArray, IntArray]:
+        """Where each tail's run of edges starts (edges are sorted by tail), and each edge's
+        run."""
+        starts = np.flatnonzero(np.r_[True, self.src[1:] != self.src[:-1]]) if self.src.size \
+            else np.zeros(0, np.int64)
+        run = np.cumsum(np.r_[False, self.src[1:] != self.src[:-1]]) if self.src.size \
+            else np.zeros(0, np.int64)
+        return starts.astype(np.int64), run.astype(np.int64)
+
     def normalised(self, logits: FloatArray) -> FloatArray:
         """Chances from per-edge logits: a softmax over the edges out of each site."""
-        top = np.full(self.n, -np.inf)
-        np.maximum.at(top, self.src, logits)
-        e = np.exp(logits - top[self.src])
-        total = np.zeros(self.n)
-        np.add.at(total, self.src, e)
-        chances: FloatArray = e / total[self.src]
+        if logits.size == 0:
+            return logits.copy()
+        starts, run = self._tail_runs
+        top = np.maximum.reduceat(logits, starts)
+        e = np.exp(logits - top[run])
+        total = np.add.reduceat(e, starts)
+        chances: FloatArray = e / total[run]
         return chances
 
 
@@ -321,21 +332,20 @@ def fitted_chances(dag: Dag, weights: FloatArray, *, rounds: int | None = None) 
     layer_work = np.zeros(int(dag.layer.max()) + 1)
     np.add.at(layer_work, dag.layer, np.maximum(weights, 1e-9))
     want = np.maximum(weights, 1e-9) / layer_work[dag.layer]
-    pull = np.ones(dag.n)
+    # the pull is kept as a logarithm: on a wavefront of a 100x100 field the pulls that spread
+    # a layer's visits evenly span hundreds of orders of magnitude (like a!b! at site (a, b))
+    log_pull = np.zeros(dag.n)
     for _ in range(rounds):
-        raw = pull[dag.dst]
-        total = np.zeros(dag.n)
-        np.add.at(total, dag.src, raw)
-        chances = np.maximum(raw / total[dag.src], MIN_CHANCE)
+        chances = np.maximum(dag.normalised(log_pull[dag.dst]), MIN_CHANCE)
         chances /= _split_totals(dag, chances)[dag.src]
         pi = dag.visits(chances)
         # mass reaching each layer is spread as the layer's work asks
         reach = np.zeros_like(layer_work)
         np.add.at(reach, dag.layer, pi)
         target = want * reach[dag.layer]
-        pull *= np.maximum(target, 1e-300) / np.maximum(pi, 1e-300)
-        # only ratios between siblings matter: keep the numbers in range
-        pull = np.clip(pull / pull.max(), 1e-12, 1.0)
+        log_pull += np.log(np.maximum(target, 1e-300)) - np.log(np.maximum(pi, 1e-300))
+        # only differences between siblings matter: keep the numbers in range
+        log_pull -= log_pull.max()
     return chances
 
 
