@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from termesc import __version__
-from termesc.batch_executors import JobFunction, make_executor
+from termesc.batch_executors import CONNECT_TIMEOUT_S, JobFunction, make_executor
 from termesc.batch_jobs import BatchOptions, BatchStatus, Job, JobResult
 from termesc.check import discover
 from termesc.errors import (
@@ -45,6 +45,9 @@ from termesc.fileio import atomic_write_bytes, atomic_write_text
 MANIFEST_FORMAT = "termesc.batch-manifest"
 MANIFEST_VERSION = "1.0"
 MANIFEST_NAME = "manifest.json"
+#: Each design is appended here as it finishes (one JSON line), so that a run killed outright
+#: (SIGKILL, a power cut) loses nothing it finished; the manifest absorbs it at the end.
+JOURNAL_NAME = ".manifest.journal"
 OUTPUT_SUFFIX = ".structpath.json"
 #: Fields of the manifest that depend on timing, and nothing else does.
 TIMING_FIELDS = ("seconds", "run")
@@ -93,6 +96,8 @@ class BatchResult:
     skipped_files: list[str] = field(default_factory=list)
     interrupted: bool = False
     seconds: float = 0.0
+    #: Designs that were to be compiled and have not finished (all of them until the run ends).
+    not_run: list[str] = field(default_factory=list)
 
     @property
     def exit_code(self) -> int:
@@ -195,19 +200,65 @@ def _error_result(job: Job, err: TermescError, local_path: str) -> JobResult:
 
 # -- the manifest --------------------------------------------------------------------------------
 def read_manifest(out_dir: Path) -> dict[str, Entry]:
-    """Entries of an earlier run's manifest; an unreadable one counts as none (redo all)."""
+    """Entries of an earlier run's manifest, and of its journal when that run was killed before
+    it could write the manifest; an unreadable manifest counts as none (redo all)."""
     path = out_dir / MANIFEST_NAME
+    entries: dict[str, Entry] = {}
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-        if doc.get("format") != MANIFEST_FORMAT:
-            return {}
-        entries = {}
-        for item in doc.get("inputs", []):
-            entry = Entry(**item)
-            entries[entry.path] = entry
-        return entries
+        if doc.get("format") == MANIFEST_FORMAT:
+            for item in doc.get("inputs", []):
+                entry = Entry(**item)
+                entries[entry.path] = entry
     except (OSError, ValueError, TypeError, AttributeError):
-        return {}
+        entries = {}
+    entries.update(read_journal(out_dir))
+    return entries
+
+
+def read_journal(out_dir: Path) -> dict[str, Entry]:
+    """The designs a run recorded as they finished; a line cut short by a kill is ignored."""
+    entries: dict[str, Entry] = {}
+    try:
+        text = (out_dir / JOURNAL_NAME).read_text(encoding="utf-8")
+    except (OSError, ValueError):
+        return entries
+    for line in text.splitlines():
+        try:
+            entry = Entry(**json.loads(line))
+        except (ValueError, TypeError):
+            continue
+        entries[entry.path] = entry
+    return entries
+
+
+class Journal:
+    """The append-only record of finished designs, each line written and synced at once."""
+
+    def __init__(self, out_dir: Path) -> None:
+        self.path = out_dir / JOURNAL_NAME
+        try:
+            self._handle = open(self.path, "w", encoding="utf-8")  # noqa: SIM115 -- kept open
+        except OSError as exc:
+            raise InputError("E005", f"cannot write the journal: {exc.strerror or exc}",
+                             path=str(self.path)) from exc
+
+    def record(self, entry: Entry) -> None:
+        self._handle.write(json.dumps(entry.to_json()) + "\n")
+        self._handle.flush()
+        os.fsync(self._handle.fileno())
+
+    def restart(self) -> None:
+        """Empty it: the manifest just written holds everything it recorded."""
+        self._handle.seek(0)
+        self._handle.truncate()
+        self._handle.flush()
+
+    def close(self, *, remove: bool) -> None:
+        self._handle.close()
+        if remove:
+            with contextlib.suppress(OSError):
+                self.path.unlink()
 
 
 def manifest_document(result: BatchResult, in_dir: str) -> dict[str, Any]:
@@ -342,7 +393,9 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
               force: bool = False, executor: str = "local", scheduler: str | None = None,
               on_plan: Callable[[int, int], None] | None = None,
               on_result: Callable[[Entry], None] | None = None,
-              job_function: JobFunction = run_job) -> BatchResult:
+              job_function: JobFunction = run_job,
+              connect_timeout_s: float = CONNECT_TIMEOUT_S,
+              worker_memory: str | None = None) -> BatchResult:
     """Compile every design under ``in_dir`` into ``out_dir``; see the module docstring.
 
     ``on_plan(to_compile, up_to_date)`` is called once before work starts and ``on_result`` after
@@ -377,24 +430,45 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
     if on_plan is not None:
         on_plan(len(todo), len(result.up_to_date))
     by_path = {job.rel_path: job for job in todo}
+    result.not_run = [job.rel_path for job in todo]
     in_label = in_dir.as_posix()
-    pool = make_executor(executor, jobs, scheduler, job_function) if todo else None
+    # the executor first (a scheduler that cannot be reached leaves the folder as it was); then
+    # the manifest, so that the folder is known as batch output from the start and what an
+    # earlier killed run recorded in its journal is kept; then a fresh journal
+    pool = make_executor(executor, jobs, scheduler, job_function,
+                         connect_timeout_s, worker_memory) if todo else None
+    try:
+        _keep_old_unfinished(result, old, by_path)
+        write_manifest(out_dir, result, in_label)
+        journal = Journal(out_dir)
+        remove_stale_outputs(out_dir, old, {job.rel_path for job in all_jobs})
+    except BaseException:
+        if pool is not None:
+            pool.stop()
+        raise
     last_write = time.monotonic()
+    finished = False
     try:
         if pool is not None:
             for job_result in pool.run(todo):
                 entry = _store(out_dir, job_result, by_path[job_result.rel_path])
+                # in the result first (an interruption writes the manifest from it), then on
+                # disk in the journal (a kill leaves only what is there)
                 result.entries[entry.path] = entry
                 result.compiled.append(entry.path)
+                result.not_run.remove(entry.path)
+                journal.record(entry)
                 if on_result is not None:
                     on_result(entry)
                 if time.monotonic() - last_write > MANIFEST_EVERY_S:
                     _keep_old_unfinished(result, old, by_path)
                     result.seconds = time.perf_counter() - start
                     write_manifest(out_dir, result, in_label)
+                    journal.restart()
                     last_write = time.monotonic()
             pool.close()
             pool = None
+        finished = True
     except KeyboardInterrupt:
         if pool is not None:
             pool.stop()
@@ -403,13 +477,17 @@ def run_batch(in_dir: Path, out_dir: Path, options: BatchOptions, *, jobs: int =
         _keep_old_unfinished(result, old, by_path)
         result.seconds = time.perf_counter() - start
         write_manifest(out_dir, result, in_label)
+        journal.close(remove=True)
         raise BatchInterrupted(result) from None
     finally:
         if pool is not None:
             pool.stop()
+        if not finished and not result.interrupted:
+            journal.close(remove=False)  # an error: the journal keeps what finished
     # designs that are gone from the input tree are gone from the manifest too
     result.seconds = time.perf_counter() - start
     write_manifest(out_dir, result, in_label)
+    journal.close(remove=True)
     return result
 
 
@@ -420,6 +498,26 @@ def _keep_old_unfinished(result: BatchResult, old: dict[str, Entry],
     for path in by_path:
         if path not in result.entries and path in old:
             result.entries[path] = old[path]
+
+
+def remove_stale_outputs(out_dir: Path, old: dict[str, Entry], planned: set[str]) -> list[Path]:
+    """The outputs of designs gone from the input tree, as the old manifest lists them: removed
+    when they still hold what was written (a file changed since is left alone)."""
+    removed = []
+    for path, entry in old.items():
+        if path in planned:
+            continue
+        for name, digest in ((entry.output, entry.output_sha256),
+                             (entry.render, entry.render_sha256)):
+            target = out_dir / name if name else None
+            if target is None or digest is None:
+                continue
+            inside = target.resolve().is_relative_to(out_dir.resolve())
+            if inside and _file_sha(target) == digest:
+                with contextlib.suppress(OSError):
+                    target.unlink()
+                    removed.append(target)
+    return removed
 
 
 def remove_stray_temp_files(out_dir: Path) -> list[Path]:

@@ -124,10 +124,20 @@ class LocalExecutor:
         self._pool.shutdown(wait=True)
 
 
+#: Seconds to wait for a Dask scheduler before giving up (a refused port fails at once).
+CONNECT_TIMEOUT_S = 10.0
+#: How often the local cluster reruns a design whose worker died on it before giving it up
+#: (Dask's own default): the other designs that were on a dying worker are rerun too, and must
+#: not be given up for a neighbour's fault.
+ALLOWED_FAILURES = 3
+
+
 class DaskExecutor:
     """A dask.distributed client: on ``scheduler`` if given, else on a loopback LocalCluster."""
 
-    def __init__(self, jobs: int, scheduler: str | None, job_function: JobFunction) -> None:
+    def __init__(self, jobs: int, scheduler: str | None, job_function: JobFunction,
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S,
+                 worker_memory: str | None = None) -> None:
         import importlib
 
         self._function = job_function
@@ -136,24 +146,34 @@ class DaskExecutor:
             # typed as Any: distributed's annotations are partial, and this is its one boundary
             distributed: Any = importlib.import_module("distributed")
         except ImportError as exc:
-            raise UsageError("E504", "the dask executor needs dask.distributed: "
-                                     "pip install termesc[dask]") from exc
+            raise UsageError("E504", "the dask executor needs dask.distributed: install "
+                                     "termesc's dask extra (pip install '.[dask]' in a "
+                                     "termesc checkout)") from exc
         self._distributed = distributed
         self._cluster: Any = None
         try:
             if scheduler:
-                self._client = distributed.Client(scheduler, timeout=30)
+                self._client = distributed.Client(scheduler, timeout=connect_timeout_s)
             else:
                 import logging
 
-                self._cluster = distributed.LocalCluster(
-                    n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address=None, silence_logs=logging.ERROR)
+                import dask
+
+                # the nanny ends a worker past its memory limit; the scheduler then gives the
+                # design to another worker, and gives it up after ALLOWED_FAILURES retries
+                with dask.config.set({"distributed.scheduler.allowed-failures":
+                                      ALLOWED_FAILURES}):
+                    self._cluster = distributed.LocalCluster(
+                        n_workers=jobs, threads_per_worker=1, processes=True,
+                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+                        memory_limit=worker_memory or "auto")
                 self._client = distributed.Client(self._cluster)
         except (OSError, TimeoutError) as exc:
             self.close()
             raise UsageError("E505", f"cannot reach the Dask scheduler at "
-                                     f"{scheduler or 'a local cluster'}: {exc}") from exc
+                                     f"{scheduler or 'a local cluster'} within "
+                                     f"{connect_timeout_s:g} s (--connect-timeout): "
+                                     f"{exc}") from exc
         self._futures: list[Any] = []
 
     def run(self, jobs: list[Job]) -> Iterator[JobResult]:
@@ -166,7 +186,7 @@ class DaskExecutor:
             try:
                 result: JobResult = future.result()
             except Exception as exc:  # a worker died on it again and again (KilledWorker)
-                result = _lost(by_key[future.key], f"{type(exc).__name__} on the cluster")
+                result = _lost(by_key[future.key], _cluster_failure(exc))
             yield result
 
     def stop(self) -> None:
@@ -184,13 +204,26 @@ class DaskExecutor:
                 self._cluster.close()
 
 
-def make_executor(name: str, jobs: int, scheduler: str | None,
-                  job_function: JobFunction) -> LocalExecutor | DaskExecutor:
+def _cluster_failure(exc: BaseException) -> str:
+    """Why the cluster gave a design up, in words for the manifest."""
+    if type(exc).__name__ == "KilledWorker":
+        return ("the Dask worker running it died each time it was tried (past its memory "
+                "limit, killed, or a crash)")
+    return f"{type(exc).__name__} on the cluster"
+
+
+def make_executor(name: str, jobs: int, scheduler: str | None, job_function: JobFunction,
+                  connect_timeout_s: float = CONNECT_TIMEOUT_S,
+                  worker_memory: str | None = None) -> LocalExecutor | DaskExecutor:
     """The executor named ``name``; ``job_function`` is the per-design function it runs."""
     if name == "local":
         if scheduler:
             raise UsageError("E503", "--scheduler needs --executor dask")
+        if worker_memory:
+            raise UsageError("E503", "--worker-memory needs --executor dask")
         return LocalExecutor(jobs, job_function)
     if name == "dask":
-        return DaskExecutor(jobs, scheduler, job_function)
+        if not connect_timeout_s > 0:
+            raise UsageError("E503", "--connect-timeout must be a positive number of seconds")
+        return DaskExecutor(jobs, scheduler, job_function, connect_timeout_s, worker_memory)
     raise UsageError("E503", f"unknown executor {name!r}: choose local or dask")

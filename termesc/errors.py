@@ -35,6 +35,7 @@ CODES: dict[str, str] = {
     "E004": "file is not valid text in UTF-8",
     "E005": "output cannot be written",
     "E006": "format cannot be written (no writer for it)",
+    "E007": "output file exists and holds something else (use --force to replace it)",
     # text syntax
     "E101": "not an integer where a height is expected",
     "E102": "ragged rows: a row has a different number of cells",
@@ -44,6 +45,7 @@ CODES: dict[str, str] = {
     "E106": "voxel layers of different sizes",
     "E107": "height too large",
     "E108": "more than one fixed entry",
+    "E109": "a number with more digits than any value termesc reads",
     # structure content
     "E201": "empty structure: no site has a block",
     "E202": "disconnected footprint",
@@ -83,11 +85,12 @@ CODES: dict[str, str] = {
     "E501": "no structpath exists",
     "E502": "search gave up (time limit)",
     "E503": "bad option value",
-    "E504": "optional extra not installed (pip install termesc[dask])",
+    "E504": "optional extra not installed (the dask extra of termesc)",
     "E505": "cannot reach the Dask scheduler",
     "E506": "marked temporary blocks cannot be removed (no removal path keeps R0-R3)",
     "E507": "no staircase layout found that makes the structure buildable and removable",
     "E508": "a staircase cannot help this structure (a trench, or the obstacle is not reach)",
+    "E530": "structure too big for the memory at hand (refused before any work)",
     "E550": "no site for the marker of a staged build (a height-1 site on the outer perimeter)",
     "E551": "no staged build found: a level (or part of one) cannot be built in stages",
     # verification rules
@@ -121,6 +124,135 @@ CODES: dict[str, str] = {
     # internal
     "E700": "internal error: termesc failed on this design (a bug; please report it)",
 }
+
+
+#: What to do about each code, one line each (docs/errors.md shows them beside the codes).
+REMEDIES: dict[str, str] = {
+    "E001": "check the file name (and the working folder); `-` reads standard input",
+    "E002": "check permissions; give a regular file (pipe its content in with `-` instead)",
+    "E003": "give the file a known extension, or name the format with --format",
+    "E004": "save the file as UTF-8 text (or convert it with iconv)",
+    "E005": "check that the folder exists, is writable and has room; name a file, not a folder",
+    "E006": "write to one of hmap, csv, yaml, json, layers, npy, vox (png is read only)",
+    "E007": "choose another output name, or add --force to replace the file",
+    "E101": "write each cell as a whole number (. or 0 for empty); make a header row a comment",
+    "E102": "give every row the same number of cells (pad with . or 0)",
+    "E103": "heights are 0 or more; use 0 (or .) for an empty cell",
+    "E104": "write H, H+T (T temporary blocks on H) or H* (the entry)",
+    "E105": "draw layers with # (block), + (temporary block) and . (empty) only",
+    "E106": "draw every layer with the same rows and columns",
+    "E107": "heights and sides are at most 4096: split the design, or check for a typo",
+    "E108": "mark only one cell with * (or none, to let the compiler choose the entry)",
+    "E109": "write heights and coordinates as ordinary numbers; the file may be corrupt",
+    "E201": "give the structure at least one block (a height of 1 or more)",
+    "E202": "join the parts with sites, or compile each part as a design of its own",
+    "E203": "fill the empty voxel below, or remove the hanging one: columns stand on the ground",
+    "E204": "move the entry mark to a height-1 site on the outer perimeter",
+    "E205": "put temporary blocks only on sites, as whole numbers of 0 or more",
+    "E206": "stack temporary blocks on top of the permanent ones in each column",
+    "E301": "fix the syntax at the place given (a YAML or JSON linter shows the same)",
+    "E302": "use only the keys of a design (name, description, heights or layers, temporary, "
+            "entry); write aliased rows out",
+    "E303": "the file was cut short: copy or export it again",
+    "E304": "the file is damaged: export it again from the program that made it",
+    "E305": "save the array as integers (numpy .astype(int)), 2-D heights or 3-D occupancy",
+    "E306": "save the image as 8- or 16-bit grayscale, fully opaque",
+    "E307": "export a single model, with MagicaVoxel 0.98 or later (version 150 or 200)",
+    "E308": "install the extra the message names (from a termesc checkout: pip install "
+            "'.[mesh]' or '.[minecraft]')",
+    "E309": "export the mesh again; keep referenced files beside it, or embed them",
+    "E310": "give a mesh with faces that enclose a volume (not points or lines only)",
+    "E311": "close the mesh's holes in the modeller, or try --repair; --body picks one body",
+    "E312": "list the bodies with termesc info and name one of them with --body",
+    "E313": "choose a larger --pitch (fewer voxels), or scale the model down",
+    "E314": "choose a smaller --pitch, or check the model's up axis (--up)",
+    "E315": "the file is damaged: save the schematic again from the game or editor",
+    "E316": "save the schematic again with a current version of the editor",
+    "E317": "save the schematic again: its palette and its block data disagree",
+    "E318": "save the schematic again: its sizes do not match its block data",
+    "E319": "export as a Sponge schematic (.schem), a Litematica file or a structure file",
+    "E320": "the file may be a compression bomb: do not read it, or ask its author",
+    "E321": "export the .binvox again (binvox writes `#binvox 1`, dim, translate, scale, data)",
+    "E322": "export the .binvox again: its data and its dim disagree",
+    "E401": "fix the JSON at the place given; a structpath is the file termesc compile writes",
+    "E402": "compile the structure again rather than editing the structpath by hand",
+    "E403": "verify the structpath against the structure it was compiled from",
+    "E501": "follow the reason: a height-1 perimeter site for the entry, steps of one block, "
+            "temporary blocks (--staircase auto) for parts out of reach, or --mode graph",
+    "E502": "raise --time-limit, or choose --mode path or --mode graph to settle it",
+    "E503": "see the command's --help for the values the option takes",
+    "E504": "pip install '.[dask]' in a termesc checkout (or use --executor local)",
+    "E505": "check the scheduler address and that it runs; raise --connect-timeout on a slow "
+            "network",
+    "E506": "let --staircase auto place the staircase, or mark one removable along one path "
+            "(rules R0-R3 in the staircases documentation)",
+    "E507": "lower the parts out of reach, or give them a height-1 site of their own",
+    "E508": "a staircase does not help a trench or a bad entry: change the heights there",
+    "E530": "split the design, or compile it on a machine with more free memory",
+    "E601": "join only 4-adjacent sites: compile the structure again",
+    "E602": "give every site an edge: compile the structure again",
+    "E603": "remove the cycle: edges must lead away from the entry",
+    "E604": "start at a single height-1 site on the outer perimeter",
+    "E605": "end every branch at a height-1 site on the outer perimeter",
+    "E606": "make every site reachable from the entry along edges",
+    "E607": "keep steps along edges to one block, or add temporary blocks between",
+    "E608": "raise the site in the trench, or lower one of its high neighbours",
+    "E609": "reorder the sites so that no block is pushed between two at its level",
+    "E610": "the structpath can deadlock: compile the structure again",
+    "E611": "compile the structure again: this structpath builds something else",
+    "E612": "for kind path, list the sites in the order of the edges, each once",
+    "E613": "raise --max-states, or use --method confluence for large structures",
+    "E614": "lay the removal path through every temporary block once, between neighbours",
+    "E615": "start and end the removal path at height 1 beside the ground, in steps of one",
+    "E616": "keep the removal path's permanent heights within one step of each other",
+    "E617": "order the removal path so that each temporary block is left on the way down",
+    "E618": "make the build path end where removal cannot start early (or use "
+            "--staircase auto)",
+    "E619": "lower the drop on the removal path to one block",
+    "E620": "choose a hand-over that stops builders at a half-removed staircase",
+    "E621": "take only temporary blocks: check the staircase's marks against the target",
+    "E622": "compile the staircase again: this removal does not end in the target",
+    "E700": "a bug in termesc: report it with the input file (TERMESC_DEBUG=1 shows a trace)",
+}
+
+
+#: No number termesc reads (heights, coordinates, counts, seeds) needs more digits than this; a
+#: longer one is refused before it is converted (Python refuses more than 4,300 digits anyway).
+MAX_NUMBER_DIGITS = 100
+
+
+def excerpt(text: str, limit: int = 40) -> str:
+    """``text`` quoted, cut to its first ``limit`` characters: a message never repeats a 1 MB
+    token.
+
+    >>> excerpt("abc"), excerpt("1" * 50, 10)
+    ("'abc'", "'1111111111...' (50 characters)")
+    """
+    if len(text) <= limit:
+        return repr(text)
+    quoted = repr(text[:limit])
+    return f"{quoted[:-1]}...{quoted[-1]} ({len(text):,} characters)"
+
+
+def excerpt_value(value: object, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters (a list of a million heights, a long key).
+
+    >>> excerpt_value([1] * 100, 12)
+    '[1, 1, 1, 1,... (300 characters)'
+    """
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text):,} characters)"
+
+
+def number_too_long(digits: str) -> str:
+    """The message for a number with more than :data:`MAX_NUMBER_DIGITS` digits.
+
+    >>> number_too_long("12" * 100)
+    'a number of 200 digits (1212121212...): no value termesc reads has more than 100'
+    """
+    body = digits.lstrip("+-")
+    return (f"a number of {len(body):,} digits ({body[:10]}...): no value termesc reads has "
+            f"more than {MAX_NUMBER_DIGITS}")
 
 
 @dataclass(frozen=True)

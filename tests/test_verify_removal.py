@@ -188,8 +188,9 @@ def test_a_long_removal_path_is_checked_by_the_fast_path() -> None:
     doc = with_removal(document_for(rows, list(itertools.pairwise(line)), kind="path",
                                     path=line), [line], [None])
     parse_document(doc)  # valid
-    doc["removal"]["paths"][0]["path"][1500] = [3, -1]
+    late = n - 5  # beyond what the schema check cuts big arrays to for jsonschema's message
+    doc["removal"]["paths"][0]["path"][late] = [3, -1]
     with pytest.raises(InputError) as info:
         parse_document(doc)
     assert info.value.code == "E402"
-    assert info.value.details["pointer"] == "/removal/paths/0/path/1500/1"
+    assert info.value.details["pointer"] == f"/removal/paths/0/path/{late}/1"

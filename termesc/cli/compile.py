@@ -10,15 +10,26 @@ import json
 import sys
 import threading
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
-from termesc.cli import report_errors
+from termesc.cli import common_options, detail, note, report_errors
+from termesc.cli.info import FORMAT_CHOICE
 from termesc.cli.reading import reader_options
-from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, UsageError
+from termesc.cli.streams import is_stdio, shown, too_long_for_the_terminal, write_output
+from termesc.errors import (
+    EXIT_GAVE_UP,
+    EXIT_OK,
+    EXIT_REJECTED,
+    SearchGaveUp,
+    UsageError,
+    excerpt,
+)
 from termesc.formats.options import ReadOptions
-from termesc.structure import Site
+
+if TYPE_CHECKING:
+    from termesc.structure import Site
 
 
 def parse_site(text: str | None, option: str) -> Site | None:
@@ -30,8 +41,8 @@ def parse_site(text: str | None, option: str) -> Site | None:
     if text is None:
         return None
     parts = text.replace(" ", "").split(",")
-    if len(parts) != 2 or not all(p.lstrip("-").isdigit() for p in parts):
-        raise UsageError("E503", f"{option} takes X,Y (two integers), not {text!r}")
+    if len(parts) != 2 or not all(p.lstrip("-").isdigit() and len(p) <= 12 for p in parts):
+        raise UsageError("E503", f"{option} takes X,Y (two integers), not {excerpt(text)}")
     return int(parts[0]), int(parts[1])
 
 
@@ -64,9 +75,10 @@ class _Progress:
 
 
 @click.command("compile")
-@click.argument("file", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", "output", type=click.Path(dir_okay=False), default=None,
-              help="Write the structpath JSON here (default: stdout).")
+@click.argument("file", type=click.Path(dir_okay=False, allow_dash=True))
+@click.option("-o", "--output", "output", type=click.Path(dir_okay=False, allow_dash=True),
+              default=None, help="Write the structpath JSON here (- for stdout; without -o it "
+                                 "goes to stdout unless that is a terminal it would scroll off).")
 @click.option("--mode", type=click.Choice(["auto", "path", "graph"]), default="auto",
               show_default=True, help="A single path, a branching graph, or whichever works.")
 @click.option("--solver", default="auto", show_default=True,
@@ -91,7 +103,8 @@ class _Progress:
                    "format 1.2).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print a machine-readable summary on stdout (the structpath needs -o).")
-@click.option("--format", "fmt", default=None, help="Input format (default: detected).")
+@click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
+              help="Force the input format instead of sniffing it.")
 @click.option("--optimize", "objective", type=click.Choice(["build-time"]), default=None,
               help="Search for the structpath that --robots robots build fastest, judged by "
                    "simulation (slower to compile).")
@@ -100,6 +113,7 @@ class _Progress:
 @click.option("--cache-distance", "-L", "cache_distance", type=click.IntRange(min=1),
               default=10, show_default=True,
               help="Steps of the round trip to the block cache (with --optimize).")
+@common_options
 @report_errors
 @reader_options
 def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
@@ -109,31 +123,37 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                     reading: ReadOptions) -> None:
     """Compile FILE into a structpath, verify it, and write it.
 
+    FILE may be - to read standard input, and -o - writes standard output.
+
     With --optimize build-time the search goes on past the first structpath: it tries other
     entries, orientations and split probabilities and keeps the one --robots robots finish
     fastest in simulation (the median of a few seeded runs), reported with the lower bound.
 
     Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof; E506-E508
     for temporary staircases that cannot be removed or placed; E550-E551 for stages), 2 bad
-    options (E503), 3 FILE cannot be read, 4 the search gave up (E502).
+    options (E503), 3 FILE cannot be read, 4 the search gave up (E502, or E530: too big for
+    the memory at hand).
+
+    \b
+    Examples:
+      termesc compile samples/fig1c.hmap -o fig1c.structpath.json
+      termesc compile wall.csv --mode graph --time-limit 120 -o wall.structpath.json
+      termesc compile tower.yaml --json -o tower.structpath.json | jq .status
     """
-    from termesc.cli.info import json_errors
-    from termesc.cli.reading import ignored_note
-    from termesc.fileio import atomic_write_text
-    from termesc.formats import read_file
+    from termesc.cli.info import json_errors, read_structure
     from termesc.search import CompileOptions, compile_structure
-    from termesc.structpath import dumps
+    from termesc.structpath import dump_bytes
 
     with json_errors(as_json):
         if workers < 1:
             raise UsageError("E503", "--workers must be at least 1")
+        if as_json and is_stdio(output):
+            raise UsageError("E503", "--json and -o - both write to standard output: "
+                                     "choose one")
         entry = parse_site(entry_text, "--entry")
         exit_site = parse_site(exit_text, "--exit")
-        loaded = read_file(file, format=fmt, options=reading)
-        note = ignored_note(file, loaded.format, loaded.ignored)
-        if note:
-            click.echo(note, err=True)
-        structure = loaded.structure
+        structure = read_structure(file, fmt, reading).structure
+        file = shown(file)
         options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
                                  time_limit_s=time_limit_s, seed=seed, entry=entry,
                                  exit=exit_site, workers=workers,
@@ -141,18 +161,22 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                                  robots=robots, cache_distance=cache_distance,
                                  staircase=staircase, stages=stages)  # type: ignore[arg-type]
         with _Progress(options.show_progress, file):
-            result = compile_structure(structure, options)
+            try:
+                result = compile_structure(structure, options)
+            except SearchGaveUp as err:  # refused before the work (E530): name the file
+                raise err.with_path(file) from None
     summary: dict[str, Any] = {"file": file, **result.to_json()}
     if result.status == "found" and result.staged is not None:
         code = _write_staged(result, file, output, as_json, summary)
     elif result.status == "found" and result.structpath is not None:
-        text = dumps(result.structpath)
+        data = dump_bytes(result.structpath)  # formatted once, written as it is
+        held_back = output is None and not as_json and too_long_for_the_terminal(data)
         if output is not None:
             with json_errors(as_json):
-                atomic_write_text(output, text)
+                write_output(output, data)
             summary["output"] = output
-        elif not as_json:
-            click.echo(text, nl=False)
+        elif not as_json and not held_back:
+            click.echo(data.decode("ascii"), nl=False)
         sp = result.structpath
         grown = ""
         if result.stats.get("staircase") == "auto" and result.stats.get("temporary_blocks"):
@@ -166,17 +190,25 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                 grown += (f"; simulated with {sim['robots']} robots: build {sim['build_steps']}"
                           f" steps, removal {sim['removal_steps']}, {sim['extra_steps']} steps "
                           "after the last permanent block")
-        click.echo(f"{file}: {sp.kind} over {sp.structure.site_count} sites found by "
-                   f"{result.engine} in {result.seconds:.3f} s, verified{grown}"
-                   + (f"; written to {output}" if output else ""), err=True)
+        where = f"; written to {output}" if output and not is_stdio(output) else ""
+        note(f"{file}: {sp.kind} over {sp.structure.site_count} sites found by "
+             f"{result.engine} in {result.seconds:.3f} s, verified{grown}{where}")
         if "optimize" in result.stats:
-            click.echo(f"{file}: {_optimized(result.stats['optimize'])}", err=True)
+            note(f"{file}: {_optimized(result.stats['optimize'])}")
+        detail(f"{file}: tried {', '.join(result.tried)}")
+        if held_back:
+            lines = data.count(b"\n")
+            click.echo(f"{file}: note: the structpath ({lines:,} lines) is not "
+                       "printed on the terminal: write it with -o FILE.structpath.json (or "
+                       "-o - to print it anyway, or pipe the output)", err=True)
         code = EXIT_OK
     elif result.status == "infeasible":
         if result.code:  # a staircase's own reason: it says what cannot be done and where
             click.echo(f"{file}: error[{result.code}]: {result.reason}", err=True)
         else:
             click.echo(f"{file}: error[E501]: no structpath exists: {result.reason}", err=True)
+        if result.remedy:
+            note(f"{file}: hint: {result.remedy}")
         code = EXIT_REJECTED
     else:
         click.echo(f"{file}: error[E502]: search gave up: {result.reason}", err=True)
@@ -190,24 +222,31 @@ def _write_staged(result: Any, file: str, output: str | None, as_json: bool,
                   summary: dict[str, Any]) -> int:
     """Write a staged structpath (format 1.2) and say what it is."""
     from termesc.cli.info import json_errors
-    from termesc.fileio import atomic_write_text
     from termesc.staged import dumps_staged
 
     staged = result.staged
-    text = dumps_staged(staged)
+    data = dumps_staged(staged).encode("ascii")
+    held_back = output is None and not as_json and too_long_for_the_terminal(data)
     if output is not None:
         with json_errors(as_json):
-            atomic_write_text(output, text)
+            write_output(output, data)
         summary["output"] = output
-    elif not as_json:
-        click.echo(text, nl=False)
+    elif not as_json and not held_back:
+        click.echo(data.decode("ascii"), nl=False)
     st = result.stats
     kinds = [s.kind for s in staged.stages]
-    click.echo(f"{file}: {len(staged.stages)} stages ({kinds.count('path')} single paths, "
-               f"{kinds.count('graph')} branching, {kinds.count('removal')} removals) over "
-               f"{staged.structure.site_count} sites, {st.get('levels')} levels, found by "
-               f"{result.engine} in {result.seconds:.3f} s, verified"
-               + (f"; written to {output}" if output else ""), err=True)
+    where = f"; written to {output}" if output and not is_stdio(output) else ""
+    note(f"{file}: {len(staged.stages)} stages ({kinds.count('path')} single paths, "
+         f"{kinds.count('graph')} branching, {kinds.count('removal')} removals) over "
+         f"{staged.structure.site_count} sites, {st.get('levels')} levels, found by "
+         f"{result.engine} in {result.seconds:.3f} s, verified{where}")
+    if st.get("one_stage"):
+        detail(f"{file}: in one stage: {st['one_stage']}")
+    if held_back:
+        lines = data.count(b"\n")
+        click.echo(f"{file}: note: the staged structpath ({lines:,} lines) is not "
+                   "printed on the terminal: write it with -o FILE.structpath.json (or -o - to "
+                   "print it anyway, or pipe the output)", err=True)
     return EXIT_OK
 
 

@@ -3,21 +3,45 @@
 from __future__ import annotations
 
 import json
-import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import replace
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
-from termesc.cli import report_errors
+from termesc.cli import LazyChoice, common_options, note, report_errors
 from termesc.cli.reading import ignored_note, reader_options
-from termesc.errors import TermescError
-from termesc.formats import FORMAT_NAMES, WRITABLE, Loaded, load, read_bytes, read_file, save
+from termesc.cli.streams import (
+    STDIN_NAME,
+    STDOUT_NAME,
+    is_stdio,
+    read_input,
+    shown,
+    write_output,
+)
+from termesc.errors import InputError, TermescError, UsageError
 from termesc.formats.options import DEFAULTS, ReadOptions
-from termesc.structure import Structure
 
-FORMAT_CHOICE = click.Choice(FORMAT_NAMES, case_sensitive=False)
+if TYPE_CHECKING:
+    from termesc.formats import Loaded
+    from termesc.structure import Structure
+
+
+def _format_names() -> tuple[str, ...]:
+    from termesc.formats import FORMAT_NAMES
+
+    return FORMAT_NAMES
+
+
+def _writable_formats() -> tuple[str, ...]:
+    from termesc.formats import WRITABLE
+
+    return WRITABLE
+
+
+FORMAT_CHOICE = LazyChoice(_format_names, case_sensitive=False)
 
 
 @contextmanager
@@ -66,7 +90,8 @@ def _text(record: dict[str, object]) -> str:
         f"blocks:           {record['blocks']} permanent, {record['temporary_blocks']} temporary",
         f"max height:       {record['max_height']}",
         f"bounding box:     x {box['x_min']}..{box['x_max']}, y {box['y_min']}..{box['y_max']}",
-        f"outer perimeter:  {record['outer_perimeter_sites']} sites",
+        f"outer perimeter:  {record['outer_perimeter_sites']} "
+        f"site{'' if record['outer_perimeter_sites'] == 1 else 's'}",
         f"entry candidates: {record['entry_candidate_count']} {shown}{more}".rstrip(),
         f"fixed entry:      {'none' if entry is None else tuple(entry)}",  # type: ignore[arg-type]
     ]
@@ -85,26 +110,23 @@ def _value(value: object) -> str:
     return "none" if value is None else str(value)
 
 
-#: The file name that means standard input.
-STDIN = "-"
-
-
-def read_structure(file: str, fmt: str | None, reading: ReadOptions = DEFAULTS) -> Loaded:
+def read_structure(file: str, fmt: str | None, reading: ReadOptions = DEFAULTS,
+                   what: str = "FILE") -> Loaded:
     """The structure in ``file`` (``-``: standard input), its format and how it was read.
 
     Reader options the format does not use are noted on stderr.
     """
-    if file == STDIN:
-        data = sys.stdin.buffer.read()
-        loaded = read_bytes(data, "<stdin>", format=fmt.lower() if fmt else None,
-                            options=reading)
-        if loaded.structure.name == "<stdin>":  # no name in the content: not "<stdin>"
-            loaded = replace(loaded, structure=replace(loaded.structure, name="stdin"))
-    else:
-        loaded = read_file(file, format=fmt, options=reading)
-    note = ignored_note(file, loaded.format, loaded.ignored)
-    if note:
-        click.echo(note, err=True)
+    from termesc.formats import read_bytes
+
+    data = read_input(file, what)
+    loaded = read_bytes(data, shown(file), format=fmt.lower() if fmt else None,
+                        options=reading)
+    if is_stdio(file) and loaded.structure.name == STDIN_NAME:
+        # no name in the content: not the file stem "<stdin>"
+        loaded = replace(loaded, structure=replace(loaded.structure, name="stdin"))
+    ignored = ignored_note(shown(file), loaded.format, loaded.ignored)
+    if ignored:
+        note(ignored)
     return loaded
 
 
@@ -113,6 +135,7 @@ def read_structure(file: str, fmt: str | None, reading: ReadOptions = DEFAULTS) 
 @click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
               help="Force the input format instead of sniffing it.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
+@common_options
 @report_errors
 @reader_options
 def info(file: str, fmt: str | None, as_json: bool, reading: ReadOptions) -> None:
@@ -122,6 +145,12 @@ def info(file: str, fmt: str | None, as_json: bool, reading: ReadOptions) -> Non
 
     Exit codes: 0 ok, 3 the file cannot be read or makes no sense (with --json, the error
     is also printed on stdout as {"error": {...}}).
+
+    \b
+    Examples:
+      termesc info samples/fig1c.hmap
+      termesc info wall.csv --json | jq .sites
+      cat wall.csv | termesc info - --format csv
     """
     with json_errors(as_json):
         loaded = read_structure(file, fmt, reading)
@@ -134,29 +163,74 @@ def info(file: str, fmt: str | None, as_json: bool, reading: ReadOptions) -> Non
 
 @click.command()
 @click.argument("source", type=click.Path(dir_okay=True, allow_dash=True, path_type=str))
-@click.argument("target", type=click.Path(dir_okay=False, path_type=str))
-@click.option("--from", "from_fmt", type=FORMAT_CHOICE, default=None,
+@click.argument("target", type=click.Path(dir_okay=False, allow_dash=True, path_type=str))
+@click.option("--from", "--format", "from_fmt", type=FORMAT_CHOICE, default=None,
               help="Force the input format instead of sniffing it.")
-@click.option("--to", "to_fmt", type=click.Choice(WRITABLE, case_sensitive=False),
-              default=None, help="Output format (default: from TARGET's extension).")
+@click.option("--to", "to_fmt", type=LazyChoice(_writable_formats, case_sensitive=False),
+              default=None, help="Output format (default: from TARGET's extension; needed for -).")
+@click.option("--force", is_flag=True,
+              help="Replace TARGET even when it holds something else than what is written.")
+@common_options
 @report_errors
 @reader_options
 def convert(source: str, target: str, from_fmt: str | None, to_fmt: str | None,
-            reading: ReadOptions) -> None:
+            force: bool, reading: ReadOptions) -> None:
     """Convert SOURCE (any readable format) to TARGET (hmap, csv, yaml, json, npy, vox, layers,
     schem, binvox).
 
     TARGET is written to a temporary file and renamed, so a failure never leaves half a file.
-    SOURCE may be - to read standard input.
+    An existing TARGET that holds something else is replaced only with --force (E007). SOURCE
+    may be - to read standard input, TARGET - to write standard output (with --to).
 
-    Exit codes: 0 written, 3 SOURCE cannot be read or TARGET cannot be written (E005, or E006
-    for a format with no writer, such as png).
+    Exit codes: 0 written, 3 SOURCE cannot be read or TARGET cannot be written (E005, E007, or
+    E006 for a format with no writer, such as png).
+
+    \b
+    Examples:
+      termesc convert samples/fig1c.hmap fig1c.yaml
+      termesc convert scan.png - --to csv > scan.csv
     """
-    structure = read_structure(source, from_fmt, reading).structure
-    out_fmt = to_fmt.lower() if to_fmt else None
-    save(structure, target, format=out_fmt)
-    for note in lost_in_conversion(structure, load(target, format=out_fmt)):
-        click.echo(f"{target}: note: {note}", err=True)
+    from termesc.formats import encode, load_bytes
+    from termesc.formats import format_of_name as by_name
+
+    structure = read_structure(source, from_fmt, reading, "SOURCE").structure
+    out_fmt = to_fmt.lower() if to_fmt else None if is_stdio(target) else by_name(target)
+    if is_stdio(target) and out_fmt is None:
+        raise UsageError("E503", "writing to standard output (-) needs --to FORMAT")
+    data = encode(structure, out_fmt, shown_output(target))
+    if not is_stdio(target) and not force:
+        refuse_to_replace(target, data)
+    write_output(target, data)
+    for lost in lost_in_conversion(structure, load_bytes(data, shown_output(target), out_fmt)):
+        note(f"{shown_output(target)}: note: {lost}")
+    if not is_stdio(target):
+        note(f"wrote {target} ({out_fmt}, {structure.width} x {structure.depth}, "
+             f"{plural(structure.site_count, 'site')})", err=False)
+
+
+def shown_output(name: str) -> str:
+    return STDOUT_NAME if is_stdio(name) else name
+
+
+def refuse_to_replace(target: str, data: bytes) -> None:
+    """E007 when ``target`` is a regular file holding something else than ``data``."""
+    path = Path(target)
+    try:
+        if not path.is_file() or path.read_bytes() == data:
+            return
+    except OSError:
+        return  # the write reports it
+    raise InputError("E007", "exists and holds something else: use --force to replace it",
+                     path=target)
+
+
+def plural(count: int, noun: str) -> str:
+    """``1 site``, ``3 sites``.
+
+    >>> plural(1, "site"), plural(3, "site")
+    ('1 site', '3 sites')
+    """
+    return f"{count:,} {noun}{'' if count == 1 else 's'}"
 
 
 def lost_in_conversion(before: Structure, after: Structure) -> list[str]:

@@ -5,18 +5,35 @@ from __future__ import annotations
 import json
 import sys
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import click
 
-from termesc.cli import report_errors
+from termesc.cli import LazyChoice, common_options, report_errors
+from termesc.cli.info import FORMAT_CHOICE
+from termesc.cli.streams import read_input, shown
 from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, InputError
-from termesc.verify import DEFAULT_ROBOTS, METHODS, VerifyReport, load_document
-from termesc.verify import verify as verify_document
-from termesc.verify.document import placed_in_file
-from termesc.verify.removal import HANDOVERS
+
+if TYPE_CHECKING:
+    from termesc.verify import VerifyReport
 
 #: Robot events of an explicit-robot witness printed in the text report (the end of it).
 EVENTS_SHOWN = 15
+#: The explorer's robot count when --robots is not given: termesc.verify.DEFAULT_ROBOTS, written
+#: here so that --help needs no import of the verifier (a test holds the two equal).
+DEFAULT_ROBOTS_SHOWN = 3
+
+
+def _methods() -> tuple[str, ...]:
+    from termesc.verify import METHODS
+
+    return METHODS
+
+
+def _handovers() -> tuple[str, ...]:
+    from termesc.verify.removal import HANDOVERS
+
+    return HANDOVERS
 
 
 def _progress_printer() -> Callable[[int], None] | None:
@@ -86,40 +103,57 @@ def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False)
 
 
 @click.command()
-@click.argument("structure_file", metavar="STRUCTURE", type=click.Path(path_type=str))
-@click.argument("structpath_file", metavar="STRUCTPATH", type=click.Path(path_type=str))
+@click.argument("structure_file", metavar="STRUCTURE",
+                type=click.Path(allow_dash=True, path_type=str))
+@click.argument("structpath_file", metavar="STRUCTPATH",
+                type=click.Path(allow_dash=True, path_type=str))
 @click.option("--exhaustive", is_flag=True,
               help="Also explore every attachment order the robot rule permits.")
 @click.option("--max-states", type=click.IntRange(min=1), default=1_000_000, show_default=True,
               help="State budget of the exhaustive exploration.")
-@click.option("--method", type=click.Choice(METHODS), default="states", show_default=True,
+@click.option("--method", type=LazyChoice(_methods), default="states", show_default=True,
               help="How --exhaustive covers every order: enumerate the states, or decide by "
                    "confluence (one run per site and level; for large structures).")
-@click.option("--robots", type=click.IntRange(min=0, max=8), default=DEFAULT_ROBOTS,
+@click.option("--robots", type=click.IntRange(min=0, max=8), default=DEFAULT_ROBOTS_SHOWN,
               show_default=True,
               help="With --exhaustive and a removal plan: explore 1 to this many explicit "
                    "robots through build, hand-over and removal (0: the static hand-over rules "
                    "only).")
-@click.option("--handover", type=click.Choice(HANDOVERS), default=None,
+@click.option("--handover", type=LazyChoice(_handovers), default=None,
               help="Check the removal under this hand-over protocol instead of the one the "
                    "structpath names.")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON alone on stdout.")
+@click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
+              help="Force the format of STRUCTURE instead of sniffing it.")
+@common_options
 @report_errors
 def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_states: int,
-           method: str, robots: int, handover: str | None, as_json: bool) -> None:
+           method: str, robots: int, handover: str | None, as_json: bool,
+           fmt: str | None) -> None:
     """Check STRUCTPATH (JSON) against STRUCTURE and the robot rules of the TERMES model.
+
+    Either file may be - to read standard input.
 
     Exit codes: 0 safe, 1 unsafe (each violation with its rule, sites and witness), 3 the files
     cannot be read or do not fit each other (with --json, also printed on stdout as
     {"error": {...}}), 4 the state budget ran out before a verdict.
+
+    \b
+    Examples:
+      termesc verify samples/fig1c.hmap fig1c.structpath.json --exhaustive
+      termesc compile wall.csv | termesc verify wall.csv - --json
     """
-    from termesc.cli.info import json_errors
-    from termesc.formats import load
+    from termesc.cli.info import json_errors, read_structure
+    from termesc.verify import read_document
+    from termesc.verify import verify as verify_document
+    from termesc.verify.document import placed_in_file
 
     with json_errors(as_json):
-        structure = load(structure_file)
+        structure = read_structure(structure_file, fmt, what="STRUCTURE").structure
         structure.validate()
-        document = load_document(structpath_file)
+        data = read_input(structpath_file, "STRUCTPATH")
+        structure_file, structpath_file = shown(structure_file), shown(structpath_file)
+        document = read_document(data, structpath_file)
         progress = _progress_printer() if exhaustive else None
         try:
             report = verify_document(structure, document, exhaustive=exhaustive,
@@ -127,7 +161,8 @@ def verify(structure_file: str, structpath_file: str, exhaustive: bool, max_stat
                                      progress=progress, method=method, robots=robots,
                                      handover=handover)
         except InputError as err:
-            raise placed_in_file(err, structpath_file) from None
+            text = data.decode("utf-8-sig", errors="replace")
+            raise placed_in_file(err, structpath_file, text) from None
     if progress is not None:
         click.echo("\r\033[K", err=True, nl=False)
     if as_json:

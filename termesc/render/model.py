@@ -14,12 +14,13 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from termesc.errors import InputError
+from termesc.errors import InputError, excerpt_value
 from termesc.structpath import Structpath
 from termesc.structure import Structure
 
@@ -46,8 +47,9 @@ class PictureInput:
     #: removal paths of a format 1.1 structpath (sites in walking order), drawn as Fig. 7A
     removal_paths: tuple[tuple[Site, ...], ...] = ()
 
-    @property
+    @cached_property
     def target(self) -> IntArray:
+        """Heights with the temporary blocks on top (computed once: drawing reads it per site)."""
         return self.heights + self.temporary
 
     @property
@@ -58,7 +60,7 @@ class PictureInput:
     def depth(self) -> int:
         return int(self.heights.shape[0])
 
-    @property
+    @cached_property
     def max_height(self) -> int:
         return int(self.target.max()) if self.target.size else 0
 
@@ -146,6 +148,23 @@ def _on_grid(site: Site, shape: tuple[int, ...], where: str) -> Site:
     return site
 
 
+def _edges_at_once(edges_raw: list[Any], shape: tuple[int, ...]) -> list[Edge] | None:
+    """Well-formed edges in one numpy pass (a million-edge structpath), or None to look closer."""
+    if not edges_raw:
+        return []
+    try:
+        arr = np.array(edges_raw)
+    except (ValueError, TypeError):
+        return None
+    if arr.dtype.kind not in "iu" or arr.shape != (len(edges_raw), 2, 2):
+        return None  # bools, floats, ragged or nested wrongly
+    xs, ys = arr[:, :, 0], arr[:, :, 1]
+    if (xs < 0).any() or (ys < 0).any() or (xs >= shape[1]).any() or (ys >= shape[0]).any():
+        return None
+    flat = arr.reshape(-1, 4).tolist()
+    return [((ax, ay), (bx, by)) for ax, ay, bx, by in flat]
+
+
 def _from_document(doc: dict[str, Any]) -> PictureInput:
     struct = doc.get("structure")
     if not isinstance(struct, dict):
@@ -159,7 +178,7 @@ def _from_document(doc: dict[str, Any]) -> PictureInput:
             raise _fail("structure.temporary must have the shape of structure.heights")
     kind = doc.get("kind", "graph")
     if kind not in ("path", "graph"):
-        raise _fail(f"kind must be 'path' or 'graph', not {kind!r}", where="kind")
+        raise _fail(f"kind must be 'path' or 'graph', not {excerpt_value(kind)}", where="kind")
     shape = heights.shape
     entry = _on_grid(_site(doc.get("entry"), "entry"), shape, "entry")
     exits_raw = doc.get("exits", [])
@@ -168,13 +187,15 @@ def _from_document(doc: dict[str, Any]) -> PictureInput:
         raise _fail("exits and edges must be lists")
     exits = tuple(_on_grid(_site(e, f"exits[{i}]"), shape, f"exits[{i}]")
                   for i, e in enumerate(exits_raw))
-    edges: list[Edge] = []
-    for i, edge in enumerate(edges_raw):
-        if not isinstance(edge, list) or len(edge) != 2:
-            raise _fail(f"edges[{i}] must be a pair of sites", where=f"edges[{i}]")
-        a = _on_grid(_site(edge[0], f"edges[{i}][0]"), shape, f"edges[{i}][0]")
-        b = _on_grid(_site(edge[1], f"edges[{i}][1]"), shape, f"edges[{i}][1]")
-        edges.append((a, b))
+    edges = _edges_at_once(edges_raw, shape)
+    if edges is None:  # something is wrong: find what, edge by edge, to say where
+        edges = []
+        for i, edge in enumerate(edges_raw):
+            if not isinstance(edge, list) or len(edge) != 2:
+                raise _fail(f"edges[{i}] must be a pair of sites", where=f"edges[{i}]")
+            a = _on_grid(_site(edge[0], f"edges[{i}][0]"), shape, f"edges[{i}][0]")
+            b = _on_grid(_site(edge[1], f"edges[{i}][1]"), shape, f"edges[{i}][1]")
+            edges.append((a, b))
     compiler = doc.get("compiler")
     engine = compiler.get("engine") if isinstance(compiler, dict) else None
     name = struct.get("name")

@@ -1,9 +1,9 @@
 """Reading structpath files: JSON, the schema of ``grammars/structpath.schema.json``, the fit.
 
-The verifier reads structpaths with this parser of its own and never with the compiler's code.
-Large arrays (heights, edges, path) are checked with fast whole-array tests that mirror the
-schema; the full JSON Schema validator runs on everything else, and on the whole document when
-a fast test fails, so that the reported place is exact.
+The verifier reads structpaths with this parser of its own and never with the compiler's code;
+the schema check is :mod:`termesc.verify.schema`. A document is what ``json.load`` gives, or
+the compiler's document before it is written, whose big arrays (heights, edges, path, exits)
+are numpy integer arrays: the same values the writer writes, without the text round trip.
 
 >>> doc = {"format": "termesc.structpath", "format_version": "1.0",
 ...        "structure": {"name": "line", "width": 2, "depth": 1, "heights": [[1, 1]]},
@@ -30,16 +30,23 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import numpy as np
 import numpy.typing as npt
 
-from termesc.errors import InputError, Location, TermescError
+from termesc import jsontext
+from termesc.errors import InputError, Location, TermescError, excerpt
 from termesc.structure import Site, Structure
-from termesc.verify.schema import FULL_SCHEMA_MAX_ITEMS as FULL_SCHEMA_MAX_ITEMS
-from termesc.verify.schema import MAX_COORDINATE as MAX_COORDINATE
-from termesc.verify.schema import MAX_HEIGHT as MAX_HEIGHT
-from termesc.verify.schema import SCHEMA_PATH as SCHEMA_PATH
-from termesc.verify.schema import locate as locate
-from termesc.verify.schema import schema as schema
-from termesc.verify.schema import validate_schema as validate_schema
+from termesc.verify.schema import (
+    FULL_SCHEMA_MAX_ITEMS,
+    MAX_COORDINATE,
+    MAX_HEIGHT,
+    SCHEMA_PATH,
+    locate,
+    schema,
+    schema_error,
+    validate_schema,
+)
 
+__all__ = ["FULL_SCHEMA_MAX_ITEMS", "MAX_COORDINATE", "MAX_HEIGHT", "SCHEMA_PATH",
+           "ParsedStructpath", "document_for", "gc_paused", "load_document", "locate",
+           "parse_document", "placed_in_file", "schema", "validate_schema"]
 #: How far the probabilities out of one split may sum away from 1 (they are written rounded).
 PROBABILITY_SUM_TOLERANCE = 1e-6
 
@@ -144,16 +151,25 @@ def load_document(path: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise InputError("E002", f"cannot read structpath file: {exc.strerror or exc}",
                          path=name) from exc
+    return read_document(data, name)
+
+
+def read_document(data: bytes, name: str) -> dict[str, Any]:
+    """The structpath document in ``data`` (a file's bytes, or standard input's), checked
+    against the schema; ``name`` places its errors. Raises as :func:`load_document` does."""
+    if data.startswith(b"\xef\xbb\xbf"):  # a byte-order mark, as some editors write: no text
+        data = data[3:]
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputError("E004", f"not UTF-8 text (byte {exc.start})", path=name) from exc
     with gc_paused():
         try:
-            document = json.loads(text, object_pairs_hook=_unique_keys)
+            document = jsontext.loads(text, path=name, syntax_code="E401",
+                                      object_pairs_hook=_unique_keys)
         except _DuplicateKey as exc:
             line, col = _second_key_place(text, exc.args[0])
-            raise InputError("E401", f"not valid JSON: key {exc.args[0]!r} is written twice",
+            raise InputError("E401", f"not valid JSON: key {excerpt(exc.args[0])} is written twice",
                              path=name, line=line, col=col) from None
         except json.JSONDecodeError as exc:
             hint = ""
@@ -162,8 +178,6 @@ def load_document(path: str | Path) -> dict[str, Any]:
                         "structure file? it goes first)")
             raise InputError("E401", f"not valid JSON: {exc.msg}{hint}", path=name,
                              line=exc.lineno, col=exc.colno) from exc
-        except RecursionError as exc:
-            raise InputError("E401", "not valid JSON: nested too deeply", path=name) from exc
         validate_schema(document, path=name, text=text)
     return dict(document)
 
@@ -198,16 +212,18 @@ def _second_key_place(text: str, key: str) -> tuple[int | None, int | None]:
     return text.count("\n", 0, pos) + 1, pos - (text.rfind("\n", 0, pos) + 1) + 1
 
 
-def placed_in_file(err: ErrorT, path: str | Path) -> ErrorT:
+def placed_in_file(err: ErrorT, path: str | Path, text: str | None = None) -> ErrorT:
     """``err`` with the line and column of its JSON pointer (``details["pointer"]``) in the
-    file at ``path``, when it has a pointer and no line yet and the file can be read."""
+    file at ``path`` (or in ``text``, what was read from it), when it has a pointer and no
+    line yet and the file can be read."""
     pointer = (err.details or {}).get("pointer")
     if not isinstance(pointer, str) or err.location.line is not None:
         return err
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
-        return err
+    if text is None:
+        try:
+            text = Path(path).read_text(encoding="utf-8-sig")
+        except (OSError, UnicodeDecodeError):
+            return err
     parts: list[str | int] = [int(p) if p.isdigit() else p.replace("~1", "/").replace("~0", "~")
                               for p in pointer.split("/")[1:] if p != ""]
     found = locate(text, parts)
@@ -223,8 +239,10 @@ def _fit_error(message: str, pointer: str, path: str | None) -> InputError:
                       path=path, where=None, details={"pointer": pointer})
 
 
-def _grid(rows: list[list[int]], width: int, depth: int, key: str,
+def _grid(rows: list[list[int]] | npt.NDArray[np.int64], width: int, depth: int, key: str,
           path: str | None) -> npt.NDArray[np.int64]:
+    if isinstance(rows, np.ndarray) and rows.shape == (depth, width):
+        return rows.astype(np.int64)
     if len(rows) != depth:
         raise _fit_error(f"{len(rows)} rows, but depth is {depth}", f"/structure/{key}", path)
     for y, row in enumerate(rows):
@@ -239,7 +257,7 @@ def _compare(embedded: npt.NDArray[np.int64], actual: npt.NDArray[np.int64], key
              path: str | None, names: tuple[str, str] = ("", "")) -> None:
     if embedded.shape != actual.shape:
         own, given = names
-        whose = (f" (the structpath is for {own!r}, the structure is {given!r})"
+        whose = (f" (the structpath is for {excerpt(own)}, the structure is {excerpt(given)})"
                  if own and given and own != given else "")
         raise _fit_error(f"the structure is {actual.shape[1]} x {actual.shape[0]}, the "
                          f"structpath's {embedded.shape[1]} x {embedded.shape[0]}{whose}",
@@ -253,11 +271,9 @@ def _compare(embedded: npt.NDArray[np.int64], actual: npt.NDArray[np.int64], key
                          f"/structure/{key}/{y}/{x}", path)
 
 
-def _site_ids(values: list[list[int]], width: int, depth: int, pointer: str,
+def _site_ids(values: Sequence[Any] | IdArray, width: int, depth: int, pointer: str,
               path: str | None, *, per_item: int = 1) -> IdArray:
-    # fromiter over a flattening iterator is many times faster than asarray on nested lists
-    arr = np.fromiter(chain.from_iterable(values), dtype=np.int64,
-                      count=2 * len(values)).reshape(-1, 2)
+    arr = _pairs(values)
     outside = np.nonzero((arr[:, 0] >= width) | (arr[:, 1] >= depth))[0]
     if len(outside):
         i = int(outside[0])
@@ -269,13 +285,45 @@ def _site_ids(values: list[list[int]], width: int, depth: int, pointer: str,
     return ids
 
 
+def _refuse_repeats(keys: IdArray, pointer: str, what: str, items: Any,
+                    path: str | None) -> None:
+    """E402 at the second place of an item written twice (a hand-edited file says one thing
+    twice and may mean something else)."""
+    if len(keys) < 2:
+        return
+    order = np.argsort(keys, kind="stable")
+    ordered = keys[order]
+    repeated = np.flatnonzero(ordered[1:] == ordered[:-1])
+    if len(repeated):
+        pairs = [(int(order[k + 1]), int(order[k])) for k in repeated.tolist()]
+        second, first = min(pairs)
+        item = items[second]
+        shown = item.tolist() if isinstance(item, np.ndarray) else item  # in-memory documents
+        schema_error(f"{what} {json.dumps(shown)} is written twice (first at "
+                      f"{pointer}/{first}); write each {what} once", [pointer[1:], second],
+                      path, None)
+
+
+def _pairs(values: Sequence[Any] | IdArray) -> IdArray:
+    """Sites ``[[x, y], ...]`` (a list, or a numpy array of any shape ending in 2) as rows."""
+    if isinstance(values, np.ndarray):
+        return values.astype(np.int64).reshape(-1, 2)
+    # fromiter over a flattening iterator is many times faster than asarray on nested lists
+    # (and takes 1.0, which the schema calls an integer, as 1)
+    return np.fromiter(chain.from_iterable(values), dtype=np.int64,
+                       count=2 * len(values)).reshape(-1, 2)
+
+
 def parse_document(document: dict[str, Any], structure: Structure | None = None, *,
-                   path: str | None = None) -> ParsedStructpath:
+                   path: str | None = None, schema_checked: bool = False) -> ParsedStructpath:
     """Check ``document`` against the schema (E402) and ``structure`` (E403); parse it.
 
     Without ``structure``, the structure is built from the embedded heights and temporary.
+    ``schema_checked``: the caller has just had :func:`read_document` check this very document
+    (a million-site document takes seconds to check), so it is not checked again.
     """
-    validate_schema(document, path=path)
+    if not schema_checked:
+        validate_schema(document, path=path)
     embedded = document["structure"]
     width, depth = int(embedded["width"]), int(embedded["depth"])
     heights = _grid(embedded["heights"], width, depth, "heights", path)
@@ -294,7 +342,9 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
     entry_id = int(_site_ids([document["entry"]], width, depth, "/entry", path,
                                    per_item=0)[0])
     exit_ids = _site_ids(document["exits"], width, depth, "/exits", path)
-    edge_ids = _site_ids(list(chain.from_iterable(document["edges"])), width, depth,
+    edges = document["edges"]
+    edge_ids = _site_ids(edges if isinstance(edges, np.ndarray) else
+                         list(chain.from_iterable(edges)), width, depth,
                          "/edges", path, per_item=2).reshape(-1, 2)
     path_ids: IdArray | None = None
     if document["kind"] == "path":
@@ -304,12 +354,8 @@ def parse_document(document: dict[str, Any], structure: Structure | None = None,
         probabilities = _edge_chances(document["probabilities"], edge_ids, width, depth, path)
     if len(edge_ids):
         keys = edge_ids[:, 0] * (width * depth) + edge_ids[:, 1]
-        order = np.argsort(keys, kind="stable")
-        ordered = keys[order]
-        first = np.ones(len(keys), dtype=bool)
-        first[1:] = ordered[1:] != ordered[:-1]
-        if not first.all():  # duplicates: keep each edge once, in document order
-            edge_ids = edge_ids[np.sort(order[first])]
+        _refuse_repeats(keys, "/edges", "edge", document["edges"], path)
+    _refuse_repeats(exit_ids, "/exits", "exit", document["exits"], path)
     removal = None
     if "removal" in document:
         from termesc.verify.removal import parse_removal

@@ -68,6 +68,7 @@ class _Graph:
         self.outdeg = counts
         self.indeg = np.bincount(dst, minlength=cells)
         self._lists: tuple[list[int], list[int]] | None = None
+        self._steps: BoolArray | None = None
 
     def lists(self) -> tuple[list[int], list[int]]:
         """Successors and row pointers as Python lists (for the loops), built once."""
@@ -75,8 +76,22 @@ class _Graph:
             self._lists = (self.succ.tolist(), self.ptr.tolist())
         return self._lists
 
-    def has_edge(self, a: IntArray, b: IntArray) -> BoolArray:
-        return _sorted_member(a * self.cells + b, np.sort(self.src * self.cells + self.dst))
+    def has_step(self, a: IntArray, direction: IntArray | int, width: int) -> BoolArray:
+        """Whether an edge leaves ``a[i]`` in ``direction`` (N, E, S, W = 0..3): a table of the
+        four directions out of every cell (every edge here joins 4-adjacent sites)."""
+        if self._steps is None:
+            self._steps = np.zeros((self.cells, 4), dtype=bool)
+            self._steps[self.src, _direction(self.dst - self.src, width)] = True
+        found: BoolArray = self._steps[a, direction]
+        return found
+
+
+def _direction(step: IntArray, width: int) -> IntArray:
+    """N, E, S, W (0..3) of the 4-neighbour ``step`` cells away (N and S first: on a grid one
+    cell wide a step of 1 is a row)."""
+    found: IntArray = np.where(step == -width, 0, np.where(
+        step == width, 2, np.where(step == 1, 1, 3)))
+    return found
 
 
 def check_static(parsed: ParsedStructpath) -> tuple[list[Violation], dict[str, int]]:
@@ -257,19 +272,73 @@ def _sorted_member(values: IntArray, sorted_pool: IntArray) -> BoolArray:
     return result
 
 
-def _topological_order(graph: _Graph, is_site: BoolArray) -> list[int] | None:
-    """Kahn's algorithm over the sites; None when there is a cycle."""
-    indeg = graph.indeg.tolist()
-    succ = graph.succ.tolist()
-    ptr = graph.ptr.tolist()
-    order = np.flatnonzero(is_site & (graph.indeg == 0)).tolist()
-    for v in order:  # the list grows while it is walked
-        for k in range(ptr[v], ptr[v + 1]):
-            w = succ[k]
-            indeg[w] -= 1
-            if indeg[w] == 0:
-                order.append(w)
-    return order if len(order) == int(is_site.sum()) else None
+#: Kahn's algorithm takes a level of sources at least this wide with numpy (a wavefront over a
+#: million sites has levels of hundreds), a narrower one in a Python loop.
+PEEL_MIN_WIDTH = 64
+
+
+def _topological_order(graph: _Graph, is_site: BoolArray) -> IntArray | None:
+    """Kahn's algorithm over the sites, level by level; None when there is a cycle.
+
+    A wide level is peeled with numpy, a narrow one in a Python loop over lists (a chain of a
+    million sites would otherwise cost a million numpy calls); the in-degrees are kept in both
+    forms, each brought up to date with the entries the other changed.
+    """
+    indeg = graph.indeg.copy()
+    claim = np.zeros(graph.cells, dtype=np.int64)
+    left: list[int] | None = None  # the Python copy, made at the first narrow level
+    changed: list[int] = []  # sites whose Python in-degree moved since numpy last looked
+    succ_list: list[int] = []
+    ptr_list: list[int] = []
+    frontier: list[int] | IntArray = np.flatnonzero(is_site & (indeg == 0))
+    levels: list[list[int] | IntArray] = []
+    # narrow levels also go to numpy until they have cost about what making the lists costs
+    narrow_budget = graph.cells // 512
+    while len(frontier):
+        levels.append(frontier)
+        wide = len(frontier) >= PEEL_MIN_WIDTH
+        if not wide and left is None and narrow_budget > 0:
+            narrow_budget -= 1
+            wide = True
+        if wide:
+            if changed:
+                assert left is not None
+                touched = np.unique(np.asarray(changed, dtype=np.int64))
+                indeg[touched] = [left[w] for w in touched.tolist()]
+                changed = []
+            sites = np.asarray(frontier, dtype=np.int64)
+            counts = graph.outdeg[sites]
+            total = int(counts.sum())
+            # the successors of every frontier site: their CSR ranges laid end to end
+            first = np.repeat(graph.ptr[sites] - np.cumsum(counts) + counts, counts)
+            heads = graph.succ[first + np.arange(total, dtype=np.int64)]
+            np.subtract.at(indeg, heads, 1)
+            # one copy of each head (the last writer of claim wins): no sort needed
+            slot = np.arange(heads.size, dtype=np.int64)
+            claim[heads] = slot
+            heads = heads[claim[heads] == slot]
+            if left is not None:
+                for w, value in zip(heads.tolist(), indeg[heads].tolist(), strict=True):
+                    left[w] = value
+            frontier = heads[indeg[heads] == 0]
+            continue
+        if left is None:
+            left = indeg.tolist()
+            succ_list, ptr_list = graph.lists()
+        following: list[int] = []
+        for v in (frontier.tolist() if isinstance(frontier, np.ndarray) else frontier):
+            for j in range(ptr_list[v], ptr_list[v + 1]):
+                w = succ_list[j]
+                left[w] -= 1
+                changed.append(w)
+                if left[w] == 0:
+                    following.append(w)
+        frontier = following
+    if sum(map(len, levels)) != int(is_site.sum()):
+        return None
+    order: IntArray = np.concatenate([np.asarray(level, dtype=np.int64) for level in levels]) \
+        if levels else np.zeros(0, dtype=np.int64)
+    return order
 
 
 def _find_cycle(graph: _Graph, is_site: BoolArray) -> list[int]:
@@ -317,12 +386,14 @@ def _reachable_from(graph: _Graph, start: int) -> BoolArray:
 # -- the no-sandwich rule ---------------------------------------------------------------------
 
 def _sandwich_queries(target: IntArray, width: int, depth: int
-                      ) -> tuple[IntArray, IntArray, IntArray, IntArray]:
-    """Every (X, A, B, m): opposite site neighbours A, B of site X and m = min of the targets."""
+                      ) -> tuple[IntArray, IntArray, IntArray, IntArray, IntArray, IntArray]:
+    """Every (X, A, B, m): opposite site neighbours A, B of site X and m = min of the targets;
+    and the directions of A and B from X."""
     grid = target.reshape(depth, width)
     padded = np.pad(grid, 1)
-    xs, as_, bs, ms = [], [], [], []
-    for (ax, ay), (bx, by) in (((0, -1), (0, 1)), ((-1, 0), (1, 0))):
+    xs, as_, bs, ms, das, dbs = [], [], [], [], [], []
+    for ((ax, ay), (bx, by)), (da, db) in zip((((0, -1), (0, 1)), ((-1, 0), (1, 0))),
+                                              ((0, 2), (3, 1)), strict=True):
         ta = padded[1 + ay:1 + ay + depth, 1 + ax:1 + ax + width]
         tb = padded[1 + by:1 + by + depth, 1 + bx:1 + bx + width]
         mask = (grid > 0) & (ta > 0) & (tb > 0)
@@ -331,13 +402,16 @@ def _sandwich_queries(target: IntArray, width: int, depth: int
         as_.append(x + ay * width + ax)
         bs.append(x + by * width + bx)
         ms.append(np.minimum(np.minimum(grid, ta), tb)[mask])
-    return (np.concatenate(xs), np.concatenate(as_), np.concatenate(bs), np.concatenate(ms))
+        das.append(np.full(x.size, da, dtype=np.int64))
+        dbs.append(np.full(x.size, db, dtype=np.int64))
+    return (np.concatenate(xs), np.concatenate(as_), np.concatenate(bs), np.concatenate(ms),
+            np.concatenate(das), np.concatenate(dbs))
 
 
 def _check_sandwiches(target: IntArray, width: int, depth: int, graph: _Graph, topo: IntArray,
                       is_chain: bool, out: Collector) -> None:
-    qx, qa, qb, qm = _sandwich_queries(target, width, depth)
-    open_ = ~(graph.has_edge(qx, qa) | graph.has_edge(qx, qb))
+    qx, qa, qb, qm, qda, qdb = _sandwich_queries(target, width, depth)
+    open_ = ~(graph.has_step(qx, qda, width) | graph.has_step(qx, qdb, width))
     qx, qa, qb, qm = qx[open_], qa[open_], qb[open_], qm[open_]
     broken: list[tuple[int, int, int, int]] = []
     tl: list[int] | None = None
