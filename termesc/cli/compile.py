@@ -97,6 +97,12 @@ class _Progress:
               help="Temporary staircases: only the blocks the file marks, or, where it marks "
                    "none and parts are out of reach, place the fewest that make it buildable "
                    "and removable (the grid grows to hold them).")
+@click.option("--scaffold", type=click.Choice(["off", "auto"]), default="off",
+              show_default=True,
+              help="Where no single structpath exists: first temporary blocks that bridge the "
+                   "cliffs the proof names (kept only if a build path and its removal are "
+                   "found, format 1.1), else stages as --stages auto; --json lists every "
+                   "candidate tried and why it failed.")
 @click.option("--stages", type=click.Choice(["off", "auto"]), default="off", show_default=True,
               help="Multi-stage construction: where no single structpath builds the "
                    "structure, build it level by level in stages (a staged structpath, "
@@ -118,7 +124,7 @@ class _Progress:
 @reader_options
 def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
                     seed: int, entry_text: str | None, exit_text: str | None, workers: int,
-                    staircase: str, stages: str, as_json: bool, fmt: str | None,
+                    staircase: str, scaffold: str, stages: str, as_json: bool, fmt: str | None,
                     objective: str | None, robots: int, cache_distance: int,
                     reading: ReadOptions) -> None:
     """Compile FILE into a structpath, verify it, and write it.
@@ -159,7 +165,8 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
                                  exit=exit_site, workers=workers,
                                  show_progress=sys.stderr.isatty(), optimize=objective,
                                  robots=robots, cache_distance=cache_distance,
-                                 staircase=staircase, stages=stages)  # type: ignore[arg-type]
+                                 staircase=staircase,  # type: ignore[arg-type]
+                                 stages=stages, scaffold=scaffold)  # type: ignore[arg-type]
         with _Progress(options.show_progress, file):
             try:
                 result = compile_structure(structure, options)

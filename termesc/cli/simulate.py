@@ -170,6 +170,9 @@ def _run(document: dict[str, Any], structpath: str, robots: int, cache_distance:
     from termesc.verify.document import parse_document
 
     try:
+        if document.get("kind") == "stages":
+            return _run_stages(document, robots, cache_distance, seed, max_steps,
+                               animate_path, frame_every)
         # read_document has just checked this document against the schema: parse it once
         world = build_world(document, parse_document(document, schema_checked=True))
         if animate_path is not None and frame_every is None:
@@ -188,6 +191,26 @@ def _run(document: dict[str, Any], structpath: str, robots: int, cache_distance:
         from termesc.verify.document import placed_in_file
 
         raise placed_in_file(err.with_path(structpath), structpath, text) from None
+    return report
+
+
+def _run_stages(document: dict[str, Any], robots: int, cache_distance: int, seed: int,
+                max_steps: int | None, animate_path: str | None,
+                frame_every: int | None) -> SimulationReport:
+    """A staged structpath (format 1.2): its stages in turn, in Python."""
+    from termesc.simulate import simulate as simulate_document
+
+    if animate_path is not None:
+        raise UsageError("E503", "--animate is not available for a staged structpath (format "
+                         "1.2): simulate without it, or animate one stage's structpath")
+    progress = None
+    if sys.stderr.isatty():
+        def progress(done: int, total: int) -> None:
+            click.echo(f"\rblocks placed and removed {done}/{total}", nl=False, err=True)
+    report = simulate_document(document, robots=robots, cache_distance_steps=cache_distance,
+                               seed=seed, max_steps=max_steps, progress=progress)
+    if progress is not None:
+        click.echo("", err=True)
     return report
 
 

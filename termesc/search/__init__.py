@@ -61,6 +61,9 @@ class CompileOptions:
     cache_distance: int = 10
     staircase: Staircase = "marked"
     stages: StagesOption = "off"
+    #: "auto": where no structpath exists, temporary blocks at the proven obstacle first
+    #: (:mod:`termesc.search.scaffold.ordering`), then stages
+    scaffold: StagesOption = "off"
 
 
 @dataclass
@@ -107,6 +110,9 @@ def _check_options(structure: Structure, options: CompileOptions) -> None:
         raise UsageError("E503", f"unknown mode {options.mode!r}; choose one of {MODES}")
     if options.stages not in STAGES:
         raise UsageError("E503", f"unknown stages option {options.stages!r}; choose one of "
+                                 f"{STAGES}")
+    if options.scaffold not in STAGES:
+        raise UsageError("E503", f"unknown scaffold option {options.scaffold!r}; choose one of "
                                  f"{STAGES}")
     if options.staircase not in STAIRCASES:
         raise UsageError("E503", f"unknown staircase option {options.staircase!r}; choose one "
@@ -238,9 +244,9 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
                 result = optimize_build_time(structure, search_opts)
             else:
                 result = _dispatch(structure, search_opts, stages)
-            if (opts.stages == "auto" and result.status != "found"
+            if ("auto" in (opts.stages, opts.scaffold) and result.status != "found"
                     and structure.temporary is None):
-                stages.append("planning stages")
+                stages.append("placing scaffolds or planning stages")
                 result = _staged(structure, search_opts, result, start)
             if result.staged is not None:
                 stages.append("verifying the staged structpath found")
@@ -265,17 +271,12 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
 
 def _staged(structure: Structure, opts: CompileOptions, one_stage: CompileResult,
             start: float) -> CompileResult:
-    """Plan stages where one structpath was not found; the one-stage outcome goes with it."""
-    from termesc.search.stages import compile_staged
+    """Scaffolds at the proven obstacle (with ``scaffold="auto"``), then stages, where one
+    structpath was not found; the one-stage outcome goes with it."""
+    from termesc.search.stages import compile_beyond
 
     left = max(opts.time_limit_s - (time.perf_counter() - start), 1.0)
-    staged = compile_staged(structure, replace(opts, time_limit_s=left))
-    staged.tried = [*one_stage.tried, *staged.tried]
-    if staged.status != "found":
-        staged.reason = f"{staged.reason} (in one stage: {one_stage.reason})"
-    else:
-        staged.stats["one_stage"] = one_stage.reason
-    return staged
+    return compile_beyond(structure, replace(opts, time_limit_s=left), one_stage, _dispatch)
 
 
 def _dispatch(structure: Structure, opts: CompileOptions,

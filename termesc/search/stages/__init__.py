@@ -24,9 +24,12 @@ from termesc.structure import Site, Structure
 
 if TYPE_CHECKING:
     from termesc.search import CompileOptions, CompileResult
+    from termesc.search.scaffold import Build
 
 #: At most this many marker sites are tried (each a full plan).
 MARKERS_TRIED = 4
+#: Share of the time limit that scaffold candidates may take before stages are planned.
+SCAFFOLD_SHARE = 0.35
 
 
 def marker_candidates(structure: Structure) -> list[Site]:
@@ -117,5 +120,49 @@ def compile_staged(structure: Structure, options: CompileOptions) -> CompileResu
     timed_out = time.perf_counter() > deadline
     reason = "no staged build found: " + "; ".join(tried)
     return CompileResult("gave_up" if timed_out else "infeasible", None, reason, "stages",
-                         ["stages"], time.perf_counter() - start, {"stages": "auto"},
+                         ["stages"], time.perf_counter() - start,
+                         {"stages": "auto", "stage_cuts_tried": tried},
                          code="" if timed_out else "E551")
+
+
+def compile_beyond(structure: Structure, options: CompileOptions, one_stage: CompileResult,
+                   build: Build) -> CompileResult:
+    """Where ``one_stage`` found no structpath: with ``options.scaffold == "auto"`` temporary
+    blocks at the proven obstacle first (a single build path and its removal, format 1.1),
+    then stages. The result's ``stats["account"]`` says what was tried and why it failed."""
+    from termesc.search import CompileResult
+
+    start = time.perf_counter()
+    account: dict[str, Any] = {"one_stage": one_stage.reason}
+    tried = list(one_stage.tried)
+    note = ""
+    if options.scaffold == "auto":
+        from termesc.search.scaffold.ordering import ordering_scaffold
+
+        tried.append("scaffold")
+        found = ordering_scaffold(structure, options, build,
+                                  start + SCAFFOLD_SHARE * options.time_limit_s)
+        outcomes = [c.outcome for c in found.candidates]
+        account["scaffold"] = {
+            "candidates": [c.to_json() for c in found.candidates],
+            "proven_useless": outcomes.count("infeasible"),
+            "undecided": outcomes.count("gave_up"), "stopped": found.account}
+        if found.check is not None and found.check.structpath is not None:
+            sp = found.check.structpath
+            stats = {"scaffold": "auto", "temporary_blocks": sp.structure.temporary_count,
+                     "account": account, **found.check.stats}
+            return CompileResult("found", sp, "", "scaffold", tried,
+                                 time.perf_counter() - start, stats)
+        note = (f"; scaffolds: {len(found.candidates)} candidates, "
+                f"{outcomes.count('infeasible')} proven useless by the exact compiler, "
+                f"{outcomes.count('gave_up')} undecided in their time ({found.account})")
+    left = max(options.time_limit_s - (time.perf_counter() - start), 1.0)
+    staged = compile_staged(structure, replace(options, time_limit_s=left))
+    staged.tried = [*tried, *staged.tried]
+    account["stage_cuts_tried"] = staged.stats.pop("stage_cuts_tried", [])
+    if staged.status != "found":
+        staged.reason = f"{staged.reason} (in one stage: {one_stage.reason}{note})"
+    staged.stats["one_stage"] = one_stage.reason
+    staged.stats["account"] = account
+    staged.seconds = time.perf_counter() - start
+    return staged

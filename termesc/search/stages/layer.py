@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from termesc.search.stages.cpsat import order_layer, orient_layer
+from termesc.search.stages.cpsat import DETERMINISTIC_LIMIT, order_layer, orient_layer
 from termesc.search.stages.walkway import Walkway, disjoint_pair, neighbours
 from termesc.structpath import Edge
 from termesc.structure import Site
@@ -32,11 +32,16 @@ from termesc.structure import Site
 IntArray = npt.NDArray[np.int64]
 
 #: A layer part with at most this many sites is first tried as one stage.
-WHOLE_MAX_SITES = 500
+WHOLE_MAX_SITES = 200
+#: CP-SAT work limit (deterministic units) of the one attempt at a whole part: a large part
+#: either orders quickly or is cut into bands, which are cheaper to order.
+WHOLE_WORK_LIMIT = 3.0
 #: Bands hold at most this many sites.
-BAND_MAX_SITES = 300
+BAND_MAX_SITES = 200
 #: Sinks tried per band before it is cut smaller.
 SINKS_PER_BAND = 6
+#: How the attempt at a whole part is named in the account.
+WHOLE = "whole part"
 #: Sweep directions (the line index of a site): rows top down, bottom up, columns left to
 #: right, right to left.
 SWEEPS: tuple[tuple[str, Callable[[Site], int]], ...] = (
@@ -134,7 +139,7 @@ class LayerPlanner:
         for branching in (False, True):
             if len(todo) <= WHOLE_MAX_SITES:
                 stage = self._stage(sorted(todo, key=lambda c: (c[1], c[0])), todo, attempt,
-                                    "whole part", branching)
+                                    WHOLE, branching)
                 if stage is not None:
                     return [stage]
             for name, line in SWEEPS:
@@ -200,7 +205,8 @@ class LayerPlanner:
         feed_candidates = sorted({w for s in sites for w in neighbours(s) if walk.is_fixed(w)
                                   and walk.height(w) in (k - 1, k)}, key=lambda c: (c[1], c[0]))
         if not branching:
-            return self._path_stage(sites, inside, later, walk, attempt, how)
+            work = WHOLE_WORK_LIMIT if how == WHOLE else DETERMINISTIC_LIMIT
+            return self._path_stage(sites, inside, later, walk, attempt, how, work)
         tried = 0
         for sink in self._sinks(sites, inside, walk):
             if tried >= SINKS_PER_BAND or self.over():
@@ -252,7 +258,8 @@ class LayerPlanner:
         return None
 
     def _path_stage(self, sites: list[Site], inside: set[Site], later: set[Site],
-                    walk: Walkway, attempt: Attempt, how: str) -> LayerStage | None:
+                    walk: Walkway, attempt: Attempt, how: str, work_limit: float
+                    ) -> LayerStage | None:
         """The stage as one path through the layer sites, when there is one whose ends the
         walkway can serve (a way up to its first site beside a way down from its last)."""
         k = self.level
@@ -276,7 +283,7 @@ class LayerPlanner:
             options = [s for s in exits if s not in forbidden]
             status, order = order_layer(sites, starts=starts, ends=options,
                                         before=self.built & self.layer, later=later,
-                                        seed=self.seed)
+                                        seed=self.seed, work_limit=work_limit)
             if order is None:
                 attempt.tried.append(f"{how}: one path: {status}")
                 return None
