@@ -218,6 +218,10 @@ def ordering_scaffold(structure: Structure, options: CompileOptions, build: Buil
             union_text: str | None = f"all {len(found)} cut-off neighbours of the proof"
         else:
             union_text = None
+        unique: dict[bytes, tuple[int, Obstacle, IntArray]] = {}
+        for item in bridges:  # one try per distinct set of blocks
+            unique.setdefault(item[2].tobytes(), item)
+        bridges = list(unique.values())
         next_named: tuple[list[Site], str] | None = None
         for _, obstacle, extra in bridges[:BRIDGES_PER_ROUND]:
             if time.perf_counter() > deadline:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -203,6 +204,10 @@ def _route_for(structure: Structure, group: list[Site], deadline: float
                 cells.add(n)
     ends = [s for s in sorted(cells, key=lambda s: (s[1], s[0]))
             if structure.height(s) <= 1 and s in structure.outer_perimeter]
+    if not ends:  # a scaffold inside the structure: removers walk to it over permanent sites
+        cells |= _corridor(structure, group)
+        ends = [s for s in sorted(cells, key=lambda s: (s[1], s[0]))
+                if structure.height(s) <= 1 and s in structure.outer_perimeter]
     if not ends:
         s = group[0]
         return RouteSearch(None, f"the staircase at {fmt(s)} has no site at height 1 or less "
@@ -249,6 +254,30 @@ def _route_for(structure: Structure, group: list[Site], deadline: float
                        f"{fmt(s)} ({len(group)} sites) and keeps R1-R3: every path from a "
                        f"site at height 1 beside the ground was tried ({nodes:,} partial paths)",
                        s)
+
+
+def _corridor(structure: Structure, group: list[Site]) -> set[Site]:
+    """Sites without temporary blocks that removers can walk from the outer perimeter (at
+    height 1 or less) to ``group`` on: those found by a breadth-first search from the group
+    over steps of at most one block, up to one ring past the nearest such perimeter site."""
+    members = set(group)
+    dist = {s: 0 for s in group}
+    queue = deque(group)
+    stop: int | None = None
+    while queue:
+        s = queue.popleft()
+        if stop is not None and dist[s] >= stop:
+            break
+        for dx, dy in OFFSETS:
+            n = (s[0] + dx, s[1] + dy)
+            if (n in dist or not structure.is_site(n) or _t(structure, n) > 0
+                    or abs(structure.height(n) - structure.height(s)) > 1):
+                continue
+            dist[n] = dist[s] + 1
+            queue.append(n)
+            if stop is None and structure.height(n) <= 1 and n in structure.outer_perimeter:
+                stop = dist[n] + 1
+    return {s for s in dist if s not in members}
 
 
 def _next_cells(cell: Site, cells: set[Site], on_path: set[Site],

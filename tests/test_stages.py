@@ -1,0 +1,151 @@
+"""Multi-stage construction and scaffolds for ordering: compile, verify, simulate, end to end."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from termesc.cli import main
+from termesc.search import compile_structure
+from termesc.search.scaffold.ordering import Obstacle, bridge, obstacles, proof_sites
+from termesc.search.stages.examples import FAMILIES, generated, wall_cell
+from termesc.simulate import simulate
+from termesc.staged import dumps_staged
+from termesc.structure import Structure
+from termesc.verify import verify
+
+
+def _csv(tmp_path: Path, heights: np.ndarray, name: str = "s.csv") -> str:
+    path = tmp_path / name
+    path.write_text("\n".join(",".join(str(int(v)) for v in row) for row in heights) + "\n",
+                    encoding="utf-8")
+    return str(path)
+
+
+def _cli(*args: str) -> Any:
+    return CliRunner().invoke(main, list(args))
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_each_family_has_no_structpath_and_the_proof_names_its_corner(family: str) -> None:
+    structure = Structure(heights=generated(family, (1, 1)))
+    result = compile_structure(structure, time_limit_s=20)
+    assert result.status == "infeasible"
+    assert "no-sandwich" in result.reason
+    named = proof_sites(structure)
+    assert named is not None and (2, 1 if family != "arch" else 2) in named[0]
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_stages_build_each_family_and_robots_end_at_the_design(family: str) -> None:
+    structure = Structure(heights=generated(family, (1, 1)))
+    result = compile_structure(structure, time_limit_s=30, stages="auto")
+    assert result.status == "found" and result.staged is not None
+    assert result.verification is not None and result.verification["is_safe"]
+    document = json.loads(dumps_staged(result.staged))
+    assert document["format_version"] == "1.2" and document["kind"] == "stages"
+    assert verify(None, document).is_safe
+    report = simulate(document, robots=4, cache_distance_steps=5, seed=1)
+    assert report.is_clean
+    assert report.stages is not None and report.stages["ends_at_design"]
+    assert report.stages["premature_switches"] == 0
+
+
+def test_a_broken_stage_is_refused_by_the_verifier() -> None:
+    structure = Structure(heights=generated("spire", (1, 1)))
+    result = compile_structure(structure, time_limit_s=30, stages="auto")
+    document = json.loads(dumps_staged(result.staged))
+    document["stages"][0], document["stages"][1] = document["stages"][1], document["stages"][0]
+    report = verify(None, document)
+    assert not report.is_safe and report.violations
+
+
+def test_bridge_is_the_cheapest_ramp_across_a_cliff() -> None:
+    # a 3-high plateau beside a 1-high strip: joining (1,0) to (2,0) at level 1 needs a ramp
+    target = np.array([[1, 1, 3, 3], [1, 1, 3, 3], [1, 1, 1, 1]], dtype=np.int64)
+    extra = bridge(target, Obstacle((1, 0), (2, 0), 1))
+    assert extra is not None
+    assert int(extra.sum()) == 1  # one block makes a 2 between the 1s and the 3s
+    raised = target + extra
+    y, x = map(int, np.argwhere(extra)[0])
+    assert raised[y, x] == 2
+
+
+def test_obstacles_are_the_cut_off_ridge_sites_at_the_corner() -> None:
+    heights = wall_cell(4, 4, 4)
+    found = obstacles(heights, [(2, 3)])
+    assert {o.cut_off for o in found} == {(1, 3), (2, 4)}
+    assert all(o.level == 2 for o in found)
+
+
+def test_scaffold_auto_reports_every_candidate_and_why_it_failed() -> None:
+    structure = Structure(heights=generated("wall", (1, 1)))
+    result = compile_structure(structure, time_limit_s=30, scaffold="auto")
+    assert result.status == "found"
+    scaffold = result.stats["account"]["scaffold"]
+    assert scaffold["candidates"], "the proven obstacle gives at least one candidate"
+    for candidate in scaffold["candidates"]:
+        assert candidate["blocks"] > 0 and candidate["outcome"] in ("infeasible", "gave_up")
+        assert candidate["reason"]
+    if result.staged is None:  # a scaffold worked: a single build path and its removal
+        assert result.structpath is not None and result.structpath.removal is not None
+
+
+def test_cli_compile_verify_simulate_a_staged_structpath(tmp_path: Path) -> None:
+    source = _csv(tmp_path, generated("arch", (1, 1)))
+    out = str(tmp_path / "arch.structpath.json")
+    compiled = _cli("compile", source, "--scaffold", "auto", "-o", out, "--json")
+    assert compiled.exit_code == 0, compiled.output
+    summary = json.loads(compiled.stdout)
+    assert summary["kind"] == "stages" and summary["stats"]["account"]["one_stage"]
+    checked = _cli("verify", source, out)
+    assert checked.exit_code == 0, checked.output
+    assert "stages" in checked.output
+    run = _cli("simulate", out, "--robots", "3", "--json")
+    assert run.exit_code == 0, run.output
+    report = json.loads(run.stdout)
+    assert report["is_finished"] and report["stages"]["ends_at_design"]
+
+
+def test_cli_simulate_refuses_an_animation_of_stages_clearly(tmp_path: Path) -> None:
+    result = compile_structure(Structure(heights=generated("spire", (1, 1))), stages="auto")
+    path = tmp_path / "s.json"
+    path.write_text(dumps_staged(result.staged), encoding="utf-8")
+    run = _cli("simulate", str(path), "--animate", str(tmp_path / "a.gif"))
+    assert run.exit_code == 2
+    assert "E503" in run.output and "Traceback" not in run.output
+    assert not (tmp_path / "a.gif").exists()
+
+
+def test_cli_render_and_info_on_a_staged_structpath_do_not_crash(tmp_path: Path) -> None:
+    result = compile_structure(Structure(heights=generated("spire", (1, 1))), stages="auto")
+    path = tmp_path / "s.json"
+    path.write_text(dumps_staged(result.staged), encoding="utf-8")
+    for args in (["render", str(path), "-o", str(tmp_path / "s.svg")], ["info", str(path)]):
+        run = _cli(*args)
+        assert run.exception is None or isinstance(run.exception, SystemExit), run.output
+        assert "Traceback" not in run.output
+        if run.exit_code != 0:
+            assert "error[" in run.output
+
+
+def test_stages_off_keeps_the_one_stage_answer() -> None:
+    structure = Structure(heights=generated("wall", (1, 1)))
+    assert compile_structure(structure, time_limit_s=20).staged is None
+
+
+@pytest.mark.slow
+def test_samurai_staged_end_to_end(peer_dir: Path, tmp_path: Path) -> None:
+    out = str(tmp_path / "samurai.structpath.json")
+    compiled = _cli("compile", str(peer_dir / "samurai_small_structure.csv"), "--scaffold",
+                    "auto", "-o", out)
+    assert compiled.exit_code == 0, compiled.output
+    assert _cli("verify", str(peer_dir / "samurai_small_structure.csv"), out).exit_code == 0
+    run = _cli("simulate", out, "--robots", "20", "--json")
+    assert run.exit_code == 0, run.output
+    assert json.loads(run.stdout)["stages"]["ends_at_design"]
