@@ -71,7 +71,10 @@ def render(file: str, output: str, to_fmt: str | None, view: str, cell_px: int |
     data = read_input(file)
     file = shown(file)
     source = picture_source_from_bytes(data, file, fmt)
-    pic = picture_input(source)
+    try:
+        pic = picture_input(source)
+    except InputError as err:  # a bad document: point at the file it came from
+        raise err.with_path(file) from None
     if view == "iso" and pic.is_structpath:
         from termesc.render.iso import PATH_MIN_CELL_PX, default_iso_cell_px, draws_path
 

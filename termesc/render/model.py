@@ -177,6 +177,9 @@ def _from_document(doc: dict[str, Any]) -> PictureInput:
         if temporary.shape != heights.shape:
             raise _fail("structure.temporary must have the shape of structure.heights")
     kind = doc.get("kind", "graph")
+    if kind == "stages":
+        raise _fail("a staged structpath (format 1.2) has a structpath per stage, and pictures "
+                    "draw one: render the structure file it was compiled from", where="kind")
     if kind not in ("path", "graph"):
         raise _fail(f"kind must be 'path' or 'graph', not {excerpt_value(kind)}", where="kind")
     shape = heights.shape

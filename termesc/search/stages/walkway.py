@@ -40,20 +40,30 @@ class Walkway:
 
     def __post_init__(self) -> None:
         self.depth, self.width = self.heights.shape
+        # plain lists and a set: these are asked millions of times on a large structure
+        self._rows: list[list[int]] = self.heights.tolist()
+        self._raised = frozenset(self.raised)
 
     def height(self, site: Site) -> int:
         x, y = site
         if 0 <= x < self.width and 0 <= y < self.depth:
-            return int(self.heights[y, x])
+            return self._rows[y][x]
         return 0
 
     def is_fixed(self, site: Site) -> bool:
-        return site not in self.raised and self.height(site) >= 1
+        return site not in self._raised and self.height(site) >= 1
 
     def steps(self, site: Site, banned: Collection[Site] = ()) -> Iterable[Site]:
-        here = self.height(site)
-        for n in neighbours(site):
-            if self.is_fixed(n) and n not in banned and abs(self.height(n) - here) <= 1:
+        x, y = site
+        rows, raised, width, depth = self._rows, self._raised, self.width, self.depth
+        here = rows[y][x] if 0 <= x < width and 0 <= y < depth else 0
+        for dx, dy in OFFSETS:
+            nx, ny = x + dx, y + dy
+            if not (0 <= nx < width and 0 <= ny < depth):
+                continue
+            h = rows[ny][nx]
+            n = (nx, ny)
+            if h >= 1 and -1 <= h - here <= 1 and n not in raised and n not in banned:
                 yield n
 
     def ends(self) -> list[Site]:
