@@ -149,3 +149,19 @@ def test_samurai_staged_end_to_end(peer_dir: Path, tmp_path: Path) -> None:
     run = _cli("simulate", out, "--robots", "20", "--json")
     assert run.exit_code == 0, run.output
     assert json.loads(run.stdout)["stages"]["ends_at_design"]
+
+
+def test_a_scaffold_inside_the_structure_is_reached_over_permanent_sites() -> None:
+    from termesc.search.scaffold.removal import search_routes
+    from termesc.verify.removal import removal_violations
+
+    heights = np.ones((5, 5), dtype=np.int64)
+    temporary = np.zeros_like(heights)
+    temporary[2, 2] = 1  # no neighbour of (2,2) is beside the ground
+    structure = Structure(heights=heights, temporary=temporary)
+    found = search_routes(structure)
+    assert found.routes is not None
+    routes = [r.sites for r in found.routes]
+    assert any((2, 2) in r for r in routes)
+    assert removal_violations(heights.tolist(), temporary.tolist(), routes,
+                              structure.outer_perimeter) == []
