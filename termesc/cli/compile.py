@@ -177,13 +177,7 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
         code = _write_staged(result, file, output, as_json, summary)
     elif result.status == "found" and result.structpath is not None:
         data = dump_bytes(result.structpath)  # formatted once, written as it is
-        held_back = output is None and not as_json and too_long_for_the_terminal(data)
-        if output is not None:
-            with json_errors(as_json):
-                write_output(output, data)
-            summary["output"] = output
-        elif not as_json and not held_back:
-            click.echo(data.decode("ascii"), nl=False)
+        held_back = _emit(data, output, as_json, summary)
         sp = result.structpath
         grown = ""
         if result.stats.get("staircase") == "auto" and result.stats.get("temporary_blocks"):
@@ -204,10 +198,7 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
             note(f"{file}: {_optimized(result.stats['optimize'])}")
         detail(f"{file}: tried {', '.join(result.tried)}")
         if held_back:
-            lines = data.count(b"\n")
-            click.echo(f"{file}: note: the structpath ({lines:,} lines) is not "
-                       "printed on the terminal: write it with -o FILE.structpath.json (or "
-                       "-o - to print it anyway, or pipe the output)", err=True)
+            _held_back_note(file, "structpath", data)
         code = EXIT_OK
     elif result.status == "infeasible":
         if result.code:  # a staircase's own reason: it says what cannot be done and where
@@ -225,14 +216,11 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     sys.exit(code)
 
 
-def _write_staged(result: Any, file: str, output: str | None, as_json: bool,
-                  summary: dict[str, Any]) -> int:
-    """Write a staged structpath (format 1.2) and say what it is."""
+def _emit(data: bytes, output: str | None, as_json: bool, summary: dict[str, Any]) -> bool:
+    """Write the structpath to ``output``, or print it; True when it is held back from a
+    terminal it would scroll off."""
     from termesc.cli.info import json_errors
-    from termesc.staged import dumps_staged
 
-    staged = result.staged
-    data = dumps_staged(staged).encode("ascii")
     held_back = output is None and not as_json and too_long_for_the_terminal(data)
     if output is not None:
         with json_errors(as_json):
@@ -240,6 +228,24 @@ def _write_staged(result: Any, file: str, output: str | None, as_json: bool,
         summary["output"] = output
     elif not as_json and not held_back:
         click.echo(data.decode("ascii"), nl=False)
+    return held_back
+
+
+def _held_back_note(file: str, what: str, data: bytes) -> None:
+    lines = data.count(b"\n")
+    click.echo(f"{file}: note: the {what} ({lines:,} lines) is not printed on the terminal: "
+               "write it with -o FILE.structpath.json (or -o - to print it anyway, or pipe the "
+               "output)", err=True)
+
+
+def _write_staged(result: Any, file: str, output: str | None, as_json: bool,
+                  summary: dict[str, Any]) -> int:
+    """Write a staged structpath (format 1.2) and say what it is."""
+    from termesc.staged import dumps_staged
+
+    staged = result.staged
+    data = dumps_staged(staged).encode("ascii")
+    held_back = _emit(data, output, as_json, summary)
     st = result.stats
     kinds = [s.kind for s in staged.stages]
     where = f"; written to {output}" if output and not is_stdio(output) else ""
@@ -250,10 +256,7 @@ def _write_staged(result: Any, file: str, output: str | None, as_json: bool,
     if st.get("one_stage"):
         detail(f"{file}: in one stage: {st['one_stage']}")
     if held_back:
-        lines = data.count(b"\n")
-        click.echo(f"{file}: note: the staged structpath ({lines:,} lines) is not "
-                   "printed on the terminal: write it with -o FILE.structpath.json (or -o - to "
-                   "print it anyway, or pipe the output)", err=True)
+        _held_back_note(file, "staged structpath", data)
     return EXIT_OK
 
 

@@ -77,12 +77,10 @@ def orient_layer(sites: Collection[Site], *, sink: Site, before: Collection[Site
             if not preds:
                 return "infeasible", None
             model.add_bool_or(preds)
-        for a, b in _axes(s):
-            sides = [_status(c, inside, before, later) for c in (a, b)]
-            if "later" in sides or "none" in sides:
-                continue
-            if sides == ["before", "before"]:
-                return "infeasible", None
+        pairs = _sandwich_pairs(s, inside, before, later)
+        if pairs is None:
+            return "infeasible", None
+        for a, b, sides in pairs:
             if sides[0] == "before":
                 model.add_bool_or([edge[(s, b)]])
             elif sides[1] == "before":
@@ -92,10 +90,7 @@ def orient_layer(sites: Collection[Site], *, sink: Site, before: Collection[Site
     for (a, b), lit in edge.items():
         if a < b:  # hint: flow towards the sink
             model.add_hint(lit, dist.get(a, 0) > dist.get(b, 0))
-    solver = cp_model.CpSolver()
-    solver.parameters.max_deterministic_time = work_limit
-    solver.parameters.num_workers = 1
-    solver.parameters.random_seed = int(seed)
+    solver = _solver(work_limit, seed)
     status = solver.solve(model)
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         succ: dict[Site, list[Site]] = {s: [] for s in order}
@@ -190,12 +185,10 @@ def order_layer(sites: Collection[Site], *, starts: Collection[Site], ends: Coll
     for s, lit in first.items():
         model.add(position[index[s]] == 0).only_enforce_if(lit)
     for s in order:
-        for a, b in _axes(s):
-            sides = [_status(c, inside, before, later) for c in (a, b)]
-            if "later" in sides or "none" in sides:
-                continue
-            if sides == ["before", "before"]:
-                return "infeasible", None
+        pairs = _sandwich_pairs(s, inside, before, later)
+        if pairs is None:
+            return "infeasible", None
+        for a, b, sides in pairs:
             earlier: list[Any] = []
             for c, side in zip((a, b), sides, strict=True):
                 if side == "before":
@@ -211,10 +204,7 @@ def order_layer(sites: Collection[Site], *, starts: Collection[Site], ends: Coll
                 model.add(earlier[0] == 0)
             else:
                 model.add_bool_or([earlier[0].negated(), earlier[1].negated()])
-    solver = cp_model.CpSolver()
-    solver.parameters.max_deterministic_time = work_limit
-    solver.parameters.num_workers = 1
-    solver.parameters.random_seed = int(seed)
+    solver = _solver(work_limit, seed)
     status = solver.solve(model)
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         placed = sorted(order, key=lambda s: solver.value(position[index[s]]))
@@ -222,6 +212,29 @@ def order_layer(sites: Collection[Site], *, starts: Collection[Site], ends: Coll
     if status == cp_model.INFEASIBLE:
         return "infeasible", None
     return "gave_up", None
+
+
+def _sandwich_pairs(s: Site, inside: Collection[Site], before: Collection[Site],
+                    later: Collection[Site]) -> list[tuple[Site, Site, list[str]]] | None:
+    """The opposite pairs of ``s`` the no-sandwich rule constrains, with each side's status;
+    None when both sides of a pair come before ``s`` (no order can keep the rule)."""
+    pairs = []
+    for a, b in _axes(s):
+        sides = [_status(c, inside, before, later) for c in (a, b)]
+        if "later" in sides or "none" in sides:
+            continue
+        if sides == ["before", "before"]:
+            return None
+        pairs.append((a, b, sides))
+    return pairs
+
+
+def _solver(work_limit: float, seed: int) -> cp_model.CpSolver:
+    solver = cp_model.CpSolver()
+    solver.parameters.max_deterministic_time = work_limit
+    solver.parameters.num_workers = 1
+    solver.parameters.random_seed = int(seed)
+    return solver
 
 
 def _parity_allows(order: list[Site], starts: Collection[Site], ends: Collection[Site]) -> bool:
