@@ -32,9 +32,9 @@ from termesc.simulate.report import (
 from termesc.simulate.world import (
     World,
     _csr,
-    _prune_spurs,
     _topological_order,
-    _walk_and_doors,
+    doors,
+    opposite_sites,
     ring_tour,
 )
 
@@ -140,16 +140,9 @@ def stage_world(name: str, item: dict[str, Any], start: IntArray, end: IntArray,
                       for i, e in enumerate(item.get("exits", [])))
     if entry < 0:
         raise _fail("the stage's entry is not a site", where)
-    padded = np.full((depth + 2, width + 2), -1, dtype=np.int64)
-    padded[1:-1, 1:-1] = index
-    opposite = np.stack([padded[ys + 1, xs], padded[ys + 1, xs + 2], padded[ys, xs + 1],
-                         padded[ys + 2, xs + 1]], axis=1)
+    opposite = opposite_sites(index, xs, ys)
     full = ring_tour(grid, width, depth)
-    first_pred = {e: int(pred_list[pred_start[e]:pred_start[e + 1]].min())
-                  for e in exits if pred_start[e + 1] > pred_start[e]}
-    placed = _walk_and_doors(full, _prune_spurs(list(full)), coords, entry, exits,
-                             min(succ_list[succ_start[entry]:succ_start[entry + 1]].tolist(),
-                                 default=None), first_pred)
+    placed = doors(full, coords, entry, exits, succ_start, succ_list, pred_start, pred_list)
     if isinstance(placed, int):
         raise _fail(f"{list(coords[placed])} has no empty ground cell beside it outside the "
                     "structure", where)

@@ -524,16 +524,9 @@ def _build(doc: dict[str, Any], parsed: ParsedStructpath | None = None) -> World
     if unreached.size:
         first_site = coords_of[int(unreached[0])]
         raise _fail(f"site {list(first_site)} is not reachable from the entry", "/edges")
-    padded = np.full((depth + 2, width + 2), -1, dtype=np.int64)
-    padded[1:-1, 1:-1] = index
-    opposite = np.stack([padded[ys + 1, xs], padded[ys + 1, xs + 2], padded[ys, xs + 1],
-                         padded[ys + 2, xs + 1]], axis=1)
+    opposite = opposite_sites(index, xs, ys)
     full = ring_tour(grid, width, depth)
-    first_pred = {e: int(pred_list[pred_start[e]:pred_start[e + 1]].min())
-                  for e in exits if pred_start[e + 1] > pred_start[e]}
-    placed = _walk_and_doors(full, _prune_spurs(list(full)), coords_of, entry, exits,
-                             min(succ_list[succ_start[entry]:succ_start[entry + 1]].tolist(),
-                                 default=None), first_pred)
+    placed = doors(full, coords_of, entry, exits, succ_start, succ_list, pred_start, pred_list)
     if isinstance(placed, int):
         role, where = ("entry", "/entry") if placed == entry else ("exit", "/exits")
         raise _fail(f"{role} {list(coords_of[placed])} has no empty ground cell beside it "
@@ -571,6 +564,28 @@ def _first_on_cycle(succ_start: IntArray, succ_list: IntArray, indegree: IntArra
             if left[s] == 0:
                 queue.append(s)
     return next(i for i, d in enumerate(left) if d > 0)
+
+
+def opposite_sites(index: IntArray, xs: IntArray, ys: IntArray) -> IntArray:
+    """For every site, its four neighbours' site numbers (-1: no site), in the order of the
+    step loop's opposite pairs."""
+    depth, width = index.shape
+    padded = np.full((depth + 2, width + 2), -1, dtype=np.int64)
+    padded[1:-1, 1:-1] = index
+    return np.stack([padded[ys + 1, xs], padded[ys + 1, xs + 2], padded[ys, xs + 1],
+                     padded[ys + 2, xs + 1]], axis=1)
+
+
+def doors(full: Sequence[Cell], coords: Sequence[Cell], entry: int, exits: Sequence[int],
+          succ_start: IntArray, succ_list: IntArray, pred_start: IntArray, pred_list: IntArray
+          ) -> tuple[list[Cell], int, dict[int, int]] | int:
+    """:func:`_walk_and_doors` for a structpath in CSR form: the ground tour and where robots
+    step on and off (or the site that has no ground beside it)."""
+    first_pred = {e: int(pred_list[pred_start[e]:pred_start[e + 1]].min())
+                  for e in exits if pred_start[e + 1] > pred_start[e]}
+    first_succ = min(succ_list[succ_start[entry]:succ_start[entry + 1]].tolist(), default=None)
+    return _walk_and_doors(full, _prune_spurs(list(full)), coords, entry, exits, first_succ,
+                           first_pred)
 
 
 def _walk_and_doors(full: Sequence[Cell], pruned: Sequence[Cell], coords: Sequence[Cell],
