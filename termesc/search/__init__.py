@@ -163,12 +163,17 @@ def verify_result(structure: Structure, structpath: Structpath,
         # the removal, which they do exactly for a single build path)
         report = verify(structure, document, exhaustive=True, method="confluence", robots=0)
     if not report.is_safe:
-        first = report.violations[0] if report.violations else None
-        what = first.message if first is not None else report.verdict
-        raise TermescError("E609" if first is None else first.code,
-                           f"internal error: the compiler produced a structpath the verifier "
-                           f"refuses ({what})")
+        raise _refused(report, "structpath")
     return report.to_json()
+
+
+def _refused(report: Any, what: str) -> TermescError:
+    """The internal error for a compiled document the verifier refuses."""
+    first = report.violations[0] if report.violations else None
+    why = first.message if first is not None else report.verdict
+    return TermescError("E609" if first is None else first.code,
+                        f"internal error: the compiler produced a {what} the verifier "
+                        f"refuses ({why})")
 
 
 def verify_staged_result(staged: Any, options: CompileOptions) -> dict[str, Any]:
@@ -185,11 +190,8 @@ def verify_staged_result(staged: Any, options: CompileOptions) -> dict[str, Any]
     small = int(heights.sum()) + staged.temporary_blocks <= options.verify_exhaustive_max_blocks
     report = verify(staged.structure, document, exhaustive=small, max_states=VERIFY_MAX_STATES)
     if not report.is_safe and report.verdict != "budget_exhausted":
-        first = report.violations[0] if report.violations else None
-        what = first.message if first is not None else report.verdict
-        raise TermescError("E609" if first is None else first.code,
-                           f"internal error: the compiler produced a staged structpath the "
-                           f"verifier refuses ({what})")
+        # a budget that runs out leaves the exact per-stage rules, which passed, deciding
+        raise _refused(report, "staged structpath")
     return report.to_json()
 
 
