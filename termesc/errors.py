@@ -189,6 +189,9 @@ REMEDIES: dict[str, str] = {
     "E507": "lower the parts out of reach, or give them a height-1 site of their own",
     "E508": "a staircase does not help a trench or a bad entry: change the heights there",
     "E530": "split the design, or compile it on a machine with more free memory",
+    "E550": "give the structure a height-1 site on its outer perimeter (or a staircase for "
+            "reach: --staircase auto)",
+    "E551": "raise --time-limit, or change the heights at the level and part named",
     "E601": "join only 4-adjacent sites: compile the structure again",
     "E602": "give every site an edge: compile the structure again",
     "E603": "remove the cycle: edges must lead away from the entry",
@@ -209,6 +212,9 @@ REMEDIES: dict[str, str] = {
     "E618": "make the build path end where removal cannot start early (or use "
             "--staircase auto)",
     "E619": "lower the drop on the removal path to one block",
+    "E640": "compile the structure again: the stages must end at the permanent heights",
+    "E641": "compile the structure again: a build stage only raises, a removal stage only "
+            "lowers, and the marker stays at height 1 until the last stage",
     "E620": "choose a hand-over that stops builders at a half-removed staircase",
     "E621": "take only temporary blocks: check the staircase's marks against the target",
     "E622": "compile the staircase again: this removal does not end in the target",
