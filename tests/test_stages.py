@@ -165,3 +165,20 @@ def test_a_scaffold_inside_the_structure_is_reached_over_permanent_sites() -> No
     assert any((2, 2) in r for r in routes)
     assert removal_violations(heights.tolist(), temporary.tolist(), routes,
                               structure.outer_perimeter) == []
+
+
+def test_where_neither_helps_the_json_report_gives_the_account(tmp_path: Path) -> None:
+    heights = np.full((2, 10), 3, dtype=np.int64)  # a wall with towers: out of reach
+    heights[:, :2] = 5
+    heights[:, 8:] = 5
+    out = tmp_path / "never.json"
+    run = _cli("compile", _csv(tmp_path, heights), "--scaffold", "auto", "--json", "-o",
+               str(out))
+    assert run.exit_code == 1, run.output
+    summary = json.loads(run.stdout)
+    assert summary["status"] == "infeasible" and summary["code"] == "E550"
+    account = summary["stats"]["account"]
+    assert account["one_stage"]
+    for candidate in account["scaffold"]["candidates"]:
+        assert candidate["outcome"] == "infeasible" and candidate["reason"]
+    assert not out.exists()
