@@ -9,7 +9,8 @@ or the part is large, it is cut into *bands* of lines (rows or columns, swept in
 each band built after the one before it. A band never traps a site: a site of a later band has
 at most one neighbour per axis in earlier bands (the one on the side the sweep comes from).
 
-Each stage is oriented by the exact model of :mod:`termesc.search.stages.cpsat`, then given its
+Each stage is ordered by a quick search (:mod:`termesc.search.stages.tour`) or, where that finds
+nothing, oriented by the exact model of :mod:`termesc.search.stages.cpsat`, then given its
 walkways (:mod:`termesc.search.stages.walkway`): a tree from an entry to a feeder of each first
 site, and a path from a site one below the sink to an exit.
 """
@@ -25,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from termesc.search.stages.cpsat import DETERMINISTIC_LIMIT, order_layer, orient_layer
+from termesc.search.stages.tour import quick_order
 from termesc.search.stages.walkway import Walkway, disjoint_pair, neighbours
 from termesc.structpath import Edge
 from termesc.structure import Site
@@ -281,9 +283,12 @@ class LayerPlanner:
             if self.over():
                 return None
             options = [s for s in exits if s not in forbidden]
-            status, order = order_layer(sites, starts=starts, ends=options,
-                                        before=self.built & self.layer, later=later,
-                                        seed=self.seed, work_limit=work_limit)
+            before = self.built & self.layer
+            order = quick_order(sites, starts=starts, ends=options, before=before)
+            status = "found"
+            if order is None:
+                status, order = order_layer(sites, starts=starts, ends=options, before=before,
+                                            later=later, seed=self.seed, work_limit=work_limit)
             if order is None:
                 attempt.tried.append(f"{how}: one path: {status}")
                 return None
