@@ -84,8 +84,9 @@ class _Progress:
 @click.option("--solver", default="auto", show_default=True,
               help="Engine: auto, constructive, dfs or cpsat (path mode); auto, constructive or "
                    "cpsat (graph mode).")
-@click.option("--time-limit", "time_limit_s", type=float, default=60.0, show_default=True,
-              help="Overall time limit in seconds.")
+@click.option("--time-limit", "time_limit_s", type=float, default=None,
+              help="Overall time limit in seconds.  [default: 60; 600 with --scaffold auto "
+                   "or --stages auto, whose plans of hundreds of stages take minutes]")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 @click.option("--entry", "entry_text", default=None, help="Fixed entry site X,Y.")
 @click.option("--exit", "exit_text", default=None, help="Fixed exit site X,Y (a single path only).")
@@ -122,11 +123,11 @@ class _Progress:
 @common_options
 @report_errors
 @reader_options
-def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
-                    seed: int, entry_text: str | None, exit_text: str | None, workers: int,
-                    staircase: str, scaffold: str, stages: str, as_json: bool, fmt: str | None,
-                    objective: str | None, robots: int, cache_distance: int,
-                    reading: ReadOptions) -> None:
+def compile_command(file: str, output: str | None, mode: str, solver: str,
+                    time_limit_s: float | None, seed: int, entry_text: str | None,
+                    exit_text: str | None, workers: int, staircase: str, scaffold: str,
+                    stages: str, as_json: bool, fmt: str | None, objective: str | None,
+                    robots: int, cache_distance: int, reading: ReadOptions) -> None:
     """Compile FILE into a structpath, verify it, and write it.
 
     FILE may be - to read standard input, and -o - writes standard output.
@@ -161,7 +162,8 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
         structure = read_structure(file, fmt, reading).structure
         file = shown(file)
         options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
-                                 time_limit_s=time_limit_s, seed=seed, entry=entry,
+                                 time_limit_s=_time_limit(time_limit_s, scaffold, stages),
+                                 seed=seed, entry=entry,
                                  exit=exit_site, workers=workers,
                                  show_progress=sys.stderr.isatty(), optimize=objective,
                                  robots=robots, cache_distance=cache_distance,
@@ -214,6 +216,17 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     if as_json:
         click.echo(json.dumps(summary, indent=2, sort_keys=True))
     sys.exit(code)
+
+
+#: The time limit when none is given; a staged build gets longer (Vittoria plans in minutes).
+DEFAULT_TIME_LIMIT_S = 60.0
+STAGED_TIME_LIMIT_S = 600.0
+
+
+def _time_limit(given: float | None, scaffold: str, stages: str) -> float:
+    if given is not None:
+        return given
+    return STAGED_TIME_LIMIT_S if "auto" in (scaffold, stages) else DEFAULT_TIME_LIMIT_S
 
 
 def _emit(data: bytes, output: str | None, as_json: bool, summary: dict[str, Any]) -> bool:

@@ -28,8 +28,10 @@ if TYPE_CHECKING:
 
 #: At most this many marker sites are tried (each a full plan).
 MARKERS_TRIED = 4
-#: Share of the time limit that scaffold candidates may take before stages are planned.
+#: Share of the time limit that scaffold candidates may take before stages are planned, and
+#: at most this many seconds (a long limit is for the stages).
 SCAFFOLD_SHARE = 0.35
+SCAFFOLD_MAX_S = 30.0
 
 
 def marker_candidates(structure: Structure) -> list[Site]:
@@ -141,7 +143,8 @@ def compile_beyond(structure: Structure, options: CompileOptions, one_stage: Com
 
         tried.append("scaffold")
         found = ordering_scaffold(structure, options, build,
-                                  start + SCAFFOLD_SHARE * options.time_limit_s)
+                                  start + min(SCAFFOLD_SHARE * options.time_limit_s,
+                                              SCAFFOLD_MAX_S))
         outcomes = [c.outcome for c in found.candidates]
         account["scaffold"] = {
             "candidates": [c.to_json() for c in found.candidates],
