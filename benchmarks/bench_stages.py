@@ -1,13 +1,13 @@
 """Benchmark scaffolds for ordering and stages; writes ``docs/stages-benchmark.md``.
 
-Run from the project root: ``.venv/bin/python benchmarks/bench_stages.py`` (about 20 minutes
+Run from the project root: ``.venv/bin/python benchmarks/bench_stages.py`` (about 12 minutes
 on 2 cores, most of it Vittoria; ``--quick`` checks the script in about a minute). For each
-structure: ``compile_structure(scaffold="auto")`` (the one-stage search, then scaffold
-candidates at the proven obstacle, then stages), one run, its outcome, the scaffold blocks
-kept, the candidates tried (proven useless by the exact compiler, or undecided in their time),
-the stages, the compile time (with verification), and the simulated completion time with 10
-and 100 robots (L = 10, seed 0; a staged structpath in the Python step loop, stage by stage
-with the barrier).
+structure, one run of ``compile_structure(scaffold="auto")`` with the command line's default
+time limit for it (600 s): the one-stage search, then scaffold candidates at the proven
+obstacle, then stages. Reported: the outcome, the scaffold blocks kept, the candidates tried
+(proven useless by the exact compiler, or undecided in their time), the stages, the compile
+time (with verification), and the simulated completion time with 10 and 100 robots (L = 10,
+seed 0; a staged structpath in the Python step loop, stage by stage with the barrier).
 
 The structures: samurai_small_structure and Vittoria_complete (peer structures, skipped when
 absent), and the generated families of :mod:`termesc.search.stages.examples` (a thin high wall,
@@ -29,6 +29,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from termesc.cli.compile import STAGED_TIME_LIMIT_S  # noqa: E402
 from termesc.fileio import atomic_write_text  # noqa: E402
 from termesc.formats import load  # noqa: E402
 from termesc.search import compile_structure  # noqa: E402
@@ -40,8 +41,8 @@ from termesc.structure import Structure  # noqa: E402
 
 OUT = ROOT / "docs" / "stages-benchmark.md"
 PEER = ROOT.parent / "shared" / "benchmarks" / "peer-structures"
-#: Vittoria's plan takes longer than the default limit of 60 s: this one is used for it.
-VITTORIA_TIME_LIMIT_S = 900.0
+#: The command line's default time limit with --scaffold auto.
+TIME_LIMIT_S = STAGED_TIME_LIMIT_S
 COPIES = ((1, 1), (3, 3), (6, 6))
 ROBOTS = (10, 100)
 
@@ -49,9 +50,9 @@ ROBOTS = (10, 100)
 def cases(quick: bool) -> list[tuple[str, Structure, float]]:
     """(name, structure, time limit) for every structure benchmarked."""
     found: list[tuple[str, Structure, float]] = []
-    peers = [("samurai_small_structure", 60.0)]
+    peers = [("samurai_small_structure", TIME_LIMIT_S)]
     if not quick:
-        peers.append(("Vittoria_complete", VITTORIA_TIME_LIMIT_S))
+        peers.append(("Vittoria_complete", TIME_LIMIT_S))
     for name, limit in peers:
         path = PEER / f"{name}.csv"
         if path.is_file():
@@ -60,7 +61,7 @@ def cases(quick: bool) -> list[tuple[str, Structure, float]]:
         for copies in COPIES[:1] if quick else COPIES:
             heights = generated(family, copies)
             structure = Structure(heights=heights, name=f"{family} x{copies[0]}x{copies[1]}")
-            found.append((structure.name, structure, 60.0))
+            found.append((structure.name, structure, TIME_LIMIT_S))
     return found
 
 
