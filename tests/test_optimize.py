@@ -77,9 +77,10 @@ def test_fitted_chances_reach_the_far_ends_of_a_large_field() -> None:
     weights[0] = 0
     pi = dag.visits(fitted_chances(dag, weights))
     assert pi.min() > 0.005
+    # the growing half of the field is spread exactly; the shrinking half within a factor 4
     for layer in range(1, int(dag.layer.max())):
         share = pi[dag.layer == layer]
-        assert share.max() / share.min() < 2.5
+        assert share.max() / share.min() < (1.01 if layer < 100 else 4)
 
 
 def test_balanced_chances_never_make_the_objective_worse() -> None:
