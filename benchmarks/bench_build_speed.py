@@ -32,6 +32,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -133,7 +134,13 @@ def run_case(name: str, make: Callable[[], Structure | None], robots: tuple[int,
                                   cache_distance=CACHE)
         row = Row(name, blocks, k, compile_s=time.perf_counter() - clock,
                   sites=structure.site_count)
-        summary = found.stats["optimize"]
+        if "optimize" not in found.stats:
+            # an honest miss (say, the hard time limit under load): the row says so
+            summary: dict[str, Any] = {"simulated_steps": None, "lower_bound_steps": 0,
+                                       "designs": [],
+                                       "design": f"no result ({found.status}: {found.reason})"}
+        else:
+            summary = found.stats["optimize"]
         best = summary["simulated_steps"]
         cap = None if best is None else STEP_CAP * int(best)
         row.cap = cap or 0

@@ -204,7 +204,11 @@ def optimize_build_time(structure: Structure, options: CompileOptions) -> Compil
         if over_time():
             stopped = True
             break
-    prepared = [_prepare(d, structure, grid, options) for d in designs]
+    for k, d in enumerate(designs):
+        if k > 0 and over_time():
+            stopped = True
+            break
+        prepared.append(_prepare(d, structure, grid, options))
     # screen the most promising first, so that the caps are tight from the start; the default
     # output always, everything else unless its estimate is far behind the best estimate
     best_estimate = min(p.estimate_steps for p in prepared)
@@ -236,7 +240,8 @@ def optimize_build_time(structure: Structure, options: CompileOptions) -> Compil
     fastest = best_time()
     cap = None if math.isinf(fastest) else int(SCREEN_CAP * fastest)
     for i in finalists:
-        if over_time() and i != 0:
+        if over_time():
+            # the default output keeps its one screening run then: it is reported, not judged
             stopped = True
             continue
         if runs[i][0] is None:
