@@ -40,13 +40,16 @@ AUTO_DFS_PER_SITE_S = 0.001
 #: In auto mode (``mode="auto"``, where a graph may follow) the single-path search is bounded by
 #: work alone, so that the path-or-graph choice never depends on the machine's load: the DFS by
 #: ``AUTO_DFS_NODES + AUTO_DFS_NODES_PER_SITE * sites`` nodes (at most ``AUTO_DFS_MAX_NODES``,
-#: a few seconds), CP-SAT by ``AUTO_CPSAT_WORK`` units of its deterministic time. Path mode keeps
-#: the DFS's node bound generous and lets the time decide.
+#: a few seconds; the same as path mode's up to 850 sites), CP-SAT by ``AUTO_CPSAT_WORK`` units of
+#: its deterministic time (a unit costs 4-10 s of wall time on 100-900-site models on the shared
+#: machine) and only up to ``AUTO_CPSAT_MAX_SITES`` sites. Path mode keeps the DFS's node bound
+#: generous and lets the time decide.
 AUTO_DFS_NODES = 60_000
-AUTO_DFS_NODES_PER_SITE = 20
-AUTO_DFS_MAX_NODES = 150_000
 PATH_DFS_NODES_PER_SITE = 400
-AUTO_CPSAT_WORK = 2.0
+AUTO_DFS_NODES_PER_SITE = PATH_DFS_NODES_PER_SITE
+AUTO_DFS_MAX_NODES = 400_000
+AUTO_CPSAT_WORK = 0.5
+AUTO_CPSAT_MAX_SITES = 400
 #: Above this many sites, auto mode tries only the constructive orders for a single path: the
 #: search's index alone would cost seconds, and a graph is found in linear time.
 AUTO_SEARCH_MAX_SITES = 40_000
@@ -221,6 +224,11 @@ def compile_path(structure: Structure, options: CompileOptions) -> CompileResult
             notes.append(f"{name}: not run, no time left")
             stats["stopped_by_clock"] = True
             break
+        if budgeted and name == "cpsat" and problem.n > AUTO_CPSAT_MAX_SITES:
+            # within its fixed work CP-SAT settles nothing on a model this large (measured:
+            # no conflict, and on 3,600 sites not one branch), and a graph is waiting
+            notes.append(f"CP-SAT: not run in auto mode above {AUTO_CPSAT_MAX_SITES} sites")
+            continue
         budget = left
         if options.solver == "auto" and name == "dfs" and not budgeted:
             # path mode: the DFS gets a share of the time, CP-SAT the rest
@@ -238,25 +246,20 @@ def compile_path(structure: Structure, options: CompileOptions) -> CompileResult
             stats["stopped_by_clock"] = True
             break
     left = deadline - time.perf_counter()
-    again = left > AUTO_DFS_BASE_S or (budgeted and left > 0)
-    if options.solver == "auto" and "dfs" in tried and again \
-            and not stats.get("stopped_by_clock"):
-        # CP-SAT gave up early (or was not run on a huge model): the DFS gets the rest (in auto
-        # mode, its node budget again)
+    if options.solver == "auto" and "dfs" in tried and not budgeted \
+            and left > AUTO_DFS_BASE_S:
+        # path mode: CP-SAT gave up early (or was not run on a huge model), the DFS gets the
+        # rest. Auto mode does not run it again: a second budget seldom settles what the first
+        # did not, and a graph is waiting
         tried.append("dfs")
         out = run_dfs_engine(problem, left, replace(options, seed=options.seed + 1,
-                                                    solver="auto" if budgeted else "dfs"))
+                                                    solver="dfs"))
         stats["dfs_again"] = out.stats
         if out.status in ("found", "infeasible"):
             return _result(structure, options, out.status, engine_name="dfs", path=out.path,
                            problem=problem, reason=out.reason, tried=tried, start=start,
                            stats=stats)
         notes.append(out.reason.replace("DFS:", "DFS again:"))
-        if budgeted and _stopped_by_clock(out):
-            stats["stopped_by_clock"] = True
-    elif budgeted and options.solver == "auto" and "dfs" in tried \
-            and not stats.get("stopped_by_clock"):
-        stats["stopped_by_clock"] = True
     if not directed_checked:
         proof = first_proof(problem, DIRECTED_CHECKS)
         if proof is not None:
