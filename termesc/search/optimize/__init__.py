@@ -49,6 +49,8 @@ OBJECTIVES: tuple[str, ...] = ("build-time",)
 RUNS_PER_DESIGN = 3
 #: Every design is first screened by one run; this many of the best get the full runs.
 FINALISTS = 3
+#: The share of the time limit the search for designs may start new steps in.
+OPTIMIZE_SHARE = 0.8
 #: A design whose estimate is this many times the best estimate is not simulated.
 ESTIMATE_CUTOFF = 2.0
 #: A run is stopped once it takes this many times the best screened time (it cannot win).
@@ -160,7 +162,9 @@ def optimize_build_time(structure: Structure, options: CompileOptions) -> Compil
     from termesc.simulate.bounds import structure_bound
 
     start = time.perf_counter()
-    deadline = start + options.time_limit_s
+    # a step begun just before the deadline (a thinning, a finalist's runs) may take seconds
+    # on a loaded machine: the search stops early enough that the hard limit never cuts it
+    deadline = start + OPTIMIZE_SHARE * options.time_limit_s
     base = _dispatch(structure, replace(options, optimize=None))
     if base.status != "found" or base.structpath is None:
         return base
