@@ -371,13 +371,16 @@ def simulator_setup(structpath: Path, env: dict[str, str]) -> Row:
     """Reading the structpath file as ``termesc simulate`` does, and building the world."""
     script = (
         "import time, json\n"
-        "from termesc.cli.simulate import read_document\n"
+        "from pathlib import Path\n"
+        "from termesc.verify import read_document\n"
+        "from termesc.verify.document import parse_document\n"
         "from termesc.simulate import build_world\n"
         "t = time.perf_counter()\n"
-        f"doc = read_document({str(structpath)!r})\n"
+        f"path = {str(structpath)!r}\n"
+        "doc = read_document(Path(path).read_bytes(), path)\n"
         "r = time.perf_counter() - t\n"
         "t = time.perf_counter()\n"
-        "build_world(doc)\n"
+        "build_world(doc, parse_document(doc, schema_checked=True))\n"
         "print(json.dumps({'read_s': r, 'build_s': time.perf_counter() - t}))\n")
     try:
         done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
