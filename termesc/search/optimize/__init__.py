@@ -49,6 +49,8 @@ OBJECTIVES: tuple[str, ...] = ("build-time",)
 RUNS_PER_DESIGN = 3
 #: Every design is first screened by one run; this many of the best get the full runs.
 FINALISTS = 3
+#: The share of the time limit the search for designs may start new steps in.
+OPTIMIZE_SHARE = 0.8
 #: A design whose estimate is this many times the best estimate is not simulated.
 ESTIMATE_CUTOFF = 2.0
 #: A run is stopped once it takes this many times the best screened time (it cannot win).
@@ -160,7 +162,9 @@ def optimize_build_time(structure: Structure, options: CompileOptions) -> Compil
     from termesc.simulate.bounds import structure_bound
 
     start = time.perf_counter()
-    deadline = start + options.time_limit_s
+    # a step begun just before the deadline (a thinning, a finalist's runs) may take seconds
+    # on a loaded machine: the search stops early enough that the hard limit never cuts it
+    deadline = start + OPTIMIZE_SHARE * options.time_limit_s
     base = _dispatch(structure, replace(options, optimize=None))
     if base.status != "found" or base.structpath is None:
         return base
@@ -204,7 +208,11 @@ def optimize_build_time(structure: Structure, options: CompileOptions) -> Compil
         if over_time():
             stopped = True
             break
-    prepared = [_prepare(d, structure, grid, options) for d in designs]
+    for k, d in enumerate(designs):
+        if k > 0 and over_time():
+            stopped = True
+            break
+        prepared.append(_prepare(d, structure, grid, options))
     # screen the most promising first, so that the caps are tight from the start; the default
     # output always, everything else unless its estimate is far behind the best estimate
     best_estimate = min(p.estimate_steps for p in prepared)
@@ -236,7 +244,8 @@ def optimize_build_time(structure: Structure, options: CompileOptions) -> Compil
     fastest = best_time()
     cap = None if math.isinf(fastest) else int(SCREEN_CAP * fastest)
     for i in finalists:
-        if over_time() and i != 0:
+        if over_time():
+            # the default output keeps its one screening run then: it is reported, not judged
             stopped = True
             continue
         if runs[i][0] is None:
