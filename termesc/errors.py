@@ -91,6 +91,8 @@ CODES: dict[str, str] = {
     "E507": "no staircase layout found that makes the structure buildable and removable",
     "E508": "a staircase cannot help this structure (a trench, or the obstacle is not reach)",
     "E530": "structure too big for the memory at hand (refused before any work)",
+    "E550": "no site for the marker of a staged build (a height-1 site on the outer perimeter)",
+    "E551": "no staged build found: a level (or part of one) cannot be built in stages",
     # verification rules
     "E601": "edge joins sites that are not 4-adjacent, or a non-site",
     "E602": "site not covered by the structpath",
@@ -115,6 +117,10 @@ CODES: dict[str, str] = {
     "E620": "builders can re-attach removed blocks for ever",
     "E621": "a permanent block can be taken",
     "E622": "removal can end other than in the permanent target with every robot off",
+    # verification rules of staged structpaths
+    "E640": "a staged structpath does not end at the permanent design",
+    "E641": "a stage changes heights the wrong way (a build lowers, a removal raises, or the "
+            "marker is covered or taken)",
     # internal
     "E700": "internal error: termesc failed on this design (a bug; please report it)",
 }
@@ -183,6 +189,9 @@ REMEDIES: dict[str, str] = {
     "E507": "lower the parts out of reach, or give them a height-1 site of their own",
     "E508": "a staircase does not help a trench or a bad entry: change the heights there",
     "E530": "split the design, or compile it on a machine with more free memory",
+    "E550": "give the structure a height-1 site on its outer perimeter (or a staircase for "
+            "reach: --staircase auto)",
+    "E551": "raise --time-limit, or change the heights at the level and part named",
     "E601": "join only 4-adjacent sites: compile the structure again",
     "E602": "give every site an edge: compile the structure again",
     "E603": "remove the cycle: edges must lead away from the entry",
@@ -203,6 +212,9 @@ REMEDIES: dict[str, str] = {
     "E618": "make the build path end where removal cannot start early (or use "
             "--staircase auto)",
     "E619": "lower the drop on the removal path to one block",
+    "E640": "compile the structure again: the stages must end at the permanent heights",
+    "E641": "compile the structure again: a build stage only raises, a removal stage only "
+            "lowers, and the marker stays at height 1 until the last stage",
     "E620": "choose a hand-over that stops builders at a half-removed staircase",
     "E621": "take only temporary blocks: check the staircase's marks against the target",
     "E622": "compile the staircase again: this removal does not end in the target",

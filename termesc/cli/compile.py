@@ -84,8 +84,9 @@ class _Progress:
 @click.option("--solver", default="auto", show_default=True,
               help="Engine: auto, constructive, dfs or cpsat (path mode); auto, constructive or "
                    "cpsat (graph mode).")
-@click.option("--time-limit", "time_limit_s", type=float, default=60.0, show_default=True,
-              help="Overall time limit in seconds.")
+@click.option("--time-limit", "time_limit_s", type=float, default=None,
+              help="Overall time limit in seconds.  [default: 60; 600 with --scaffold auto "
+                   "or --stages auto, whose plans of hundreds of stages take minutes]")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 @click.option("--entry", "entry_text", default=None, help="Fixed entry site X,Y.")
 @click.option("--exit", "exit_text", default=None, help="Fixed exit site X,Y (a single path only).")
@@ -97,6 +98,16 @@ class _Progress:
               help="Temporary staircases: only the blocks the file marks, or, where it marks "
                    "none and parts are out of reach, place the fewest that make it buildable "
                    "and removable (the grid grows to hold them).")
+@click.option("--scaffold", type=click.Choice(["off", "auto"]), default="off",
+              show_default=True,
+              help="Where no single structpath exists: first temporary blocks that bridge the "
+                   "cliffs the proof names (kept only if a build path and its removal are "
+                   "found, format 1.1), else stages as --stages auto; --json lists every "
+                   "candidate tried and why it failed.")
+@click.option("--stages", type=click.Choice(["off", "auto"]), default="off", show_default=True,
+              help="Multi-stage construction: where no single structpath builds the "
+                   "structure, build it level by level in stages (a staged structpath, "
+                   "format 1.2).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print a machine-readable summary on stdout (the structpath needs -o).")
 @click.option("--format", "fmt", type=FORMAT_CHOICE, default=None,
@@ -112,9 +123,10 @@ class _Progress:
 @common_options
 @report_errors
 @reader_options
-def compile_command(file: str, output: str | None, mode: str, solver: str, time_limit_s: float,
-                    seed: int, entry_text: str | None, exit_text: str | None, workers: int,
-                    staircase: str, as_json: bool, fmt: str | None, objective: str | None,
+def compile_command(file: str, output: str | None, mode: str, solver: str,
+                    time_limit_s: float | None, seed: int, entry_text: str | None,
+                    exit_text: str | None, workers: int, staircase: str, scaffold: str,
+                    stages: str, as_json: bool, fmt: str | None, objective: str | None,
                     robots: int, cache_distance: int, reading: ReadOptions) -> None:
     """Compile FILE into a structpath, verify it, and write it.
 
@@ -125,8 +137,9 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     fastest in simulation (the median of a few seeded runs), reported with the lower bound.
 
     Exit codes: 0 found and verified, 1 no structpath exists (E501, with the proof; E506-E508
-    for temporary staircases that cannot be removed or placed), 2 bad options (E503), 3 FILE
-    cannot be read, 4 the search gave up (E502, or E530: too big for the memory at hand).
+    for temporary staircases that cannot be removed or placed; E550-E551 for stages), 2 bad
+    options (E503), 3 FILE cannot be read, 4 the search gave up (E502, or E530: too big for
+    the memory at hand).
 
     \b
     Examples:
@@ -149,26 +162,24 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
         structure = read_structure(file, fmt, reading).structure
         file = shown(file)
         options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
-                                 time_limit_s=time_limit_s, seed=seed, entry=entry,
+                                 time_limit_s=_time_limit(time_limit_s, scaffold, stages),
+                                 seed=seed, entry=entry,
                                  exit=exit_site, workers=workers,
                                  show_progress=sys.stderr.isatty(), optimize=objective,
                                  robots=robots, cache_distance=cache_distance,
-                                 staircase=staircase)  # type: ignore[arg-type]
+                                 staircase=staircase,  # type: ignore[arg-type]
+                                 stages=stages, scaffold=scaffold)  # type: ignore[arg-type]
         with _Progress(options.show_progress, file):
             try:
                 result = compile_structure(structure, options)
             except SearchGaveUp as err:  # refused before the work (E530): name the file
                 raise err.with_path(file) from None
     summary: dict[str, Any] = {"file": file, **result.to_json()}
-    if result.status == "found" and result.structpath is not None:
+    if result.status == "found" and result.staged is not None:
+        code = _write_staged(result, file, output, as_json, summary)
+    elif result.status == "found" and result.structpath is not None:
         data = dump_bytes(result.structpath)  # formatted once, written as it is
-        held_back = output is None and not as_json and too_long_for_the_terminal(data)
-        if output is not None:
-            with json_errors(as_json):
-                write_output(output, data)
-            summary["output"] = output
-        elif not as_json and not held_back:
-            click.echo(data.decode("ascii"), nl=False)
+        held_back = _emit(data, output, as_json, summary)
         sp = result.structpath
         grown = ""
         if result.stats.get("staircase") == "auto" and result.stats.get("temporary_blocks"):
@@ -189,10 +200,7 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
             note(f"{file}: {_optimized(result.stats['optimize'])}")
         detail(f"{file}: tried {', '.join(result.tried)}")
         if held_back:
-            lines = data.count(b"\n")
-            click.echo(f"{file}: note: the structpath ({lines:,} lines) is not "
-                       "printed on the terminal: write it with -o FILE.structpath.json (or "
-                       "-o - to print it anyway, or pipe the output)", err=True)
+            _held_back_note(file, "structpath", data)
         code = EXIT_OK
     elif result.status == "infeasible":
         if result.code:  # a staircase's own reason: it says what cannot be done and where
@@ -208,6 +216,61 @@ def compile_command(file: str, output: str | None, mode: str, solver: str, time_
     if as_json:
         click.echo(json.dumps(summary, indent=2, sort_keys=True))
     sys.exit(code)
+
+
+#: The time limit when none is given; a staged build gets longer (Vittoria plans in minutes).
+DEFAULT_TIME_LIMIT_S = 60.0
+STAGED_TIME_LIMIT_S = 600.0
+
+
+def _time_limit(given: float | None, scaffold: str, stages: str) -> float:
+    if given is not None:
+        return given
+    return STAGED_TIME_LIMIT_S if "auto" in (scaffold, stages) else DEFAULT_TIME_LIMIT_S
+
+
+def _emit(data: bytes, output: str | None, as_json: bool, summary: dict[str, Any]) -> bool:
+    """Write the structpath to ``output``, or print it; True when it is held back from a
+    terminal it would scroll off."""
+    from termesc.cli.info import json_errors
+
+    held_back = output is None and not as_json and too_long_for_the_terminal(data)
+    if output is not None:
+        with json_errors(as_json):
+            write_output(output, data)
+        summary["output"] = output
+    elif not as_json and not held_back:
+        click.echo(data.decode("ascii"), nl=False)
+    return held_back
+
+
+def _held_back_note(file: str, what: str, data: bytes) -> None:
+    lines = data.count(b"\n")
+    click.echo(f"{file}: note: the {what} ({lines:,} lines) is not printed on the terminal: "
+               "write it with -o FILE.structpath.json (or -o - to print it anyway, or pipe the "
+               "output)", err=True)
+
+
+def _write_staged(result: Any, file: str, output: str | None, as_json: bool,
+                  summary: dict[str, Any]) -> int:
+    """Write a staged structpath (format 1.2) and say what it is."""
+    from termesc.staged import dumps_staged
+
+    staged = result.staged
+    data = dumps_staged(staged).encode("ascii")
+    held_back = _emit(data, output, as_json, summary)
+    st = result.stats
+    kinds = [s.kind for s in staged.stages]
+    where = f"; written to {output}" if output and not is_stdio(output) else ""
+    note(f"{file}: {len(staged.stages)} stages ({kinds.count('path')} single paths, "
+         f"{kinds.count('graph')} branching, {kinds.count('removal')} removals) over "
+         f"{staged.structure.site_count} sites, {st.get('levels')} levels, found by "
+         f"{result.engine} in {result.seconds:.3f} s, verified{where}")
+    if st.get("one_stage"):
+        detail(f"{file}: in one stage: {st['one_stage']}")
+    if held_back:
+        _held_back_note(file, "staged structpath", data)
+    return EXIT_OK
 
 
 def _optimized(found: dict[str, Any]) -> str:

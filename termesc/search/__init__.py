@@ -21,10 +21,13 @@ from termesc.structure import Site, Structure
 Mode = Literal["auto", "path", "graph"]
 Status = Literal["found", "infeasible", "gave_up"]
 Staircase = Literal["marked", "auto"]
+StagesOption = Literal["off", "auto"]
 
 MODES: tuple[str, ...] = ("auto", "path", "graph")
 #: What to do about temporary staircases: use the blocks the file marks, or place new ones.
 STAIRCASES: tuple[str, ...] = ("marked", "auto")
+#: Multi-stage construction: never, or where one structpath cannot build the structure.
+STAGES: tuple[str, ...] = ("off", "auto")
 #: Structures with at most this many blocks are also verified exhaustively before output.
 EXHAUSTIVE_MAX_BLOCKS = 40
 #: State budget of the exhaustive check before the confluence method takes over.
@@ -57,6 +60,10 @@ class CompileOptions:
     robots: int = 5
     cache_distance: int = 10
     staircase: Staircase = "marked"
+    stages: StagesOption = "off"
+    #: "auto": where no structpath exists, temporary blocks at the proven obstacle first
+    #: (:mod:`termesc.search.scaffold.ordering`), then stages
+    scaffold: StagesOption = "off"
 
 
 @dataclass
@@ -77,6 +84,8 @@ class CompileResult:
     verification: dict[str, Any] | None = None
     #: the error code of a failure when it is more precise than E501/E502 (staircases)
     code: str = ""
+    #: a staged build (``stages="auto"``): a :class:`termesc.staged.StagedStructpath`
+    staged: Any = None
     #: What would help when nothing was found (:mod:`termesc.search.remedies`).
     remedy: str = ""
 
@@ -84,7 +93,8 @@ class CompileResult:
         return {
             "status": self.status,
             **({"code": self.code} if self.code else {}),
-            "kind": self.structpath.kind if self.structpath else None,
+            "kind": (self.structpath.kind if self.structpath else
+                     "stages" if self.staged is not None else None),
             "engine": self.engine,
             "reason": self.reason,
             "remedy": self.remedy,
@@ -98,6 +108,12 @@ class CompileResult:
 def _check_options(structure: Structure, options: CompileOptions) -> None:
     if options.mode not in MODES:
         raise UsageError("E503", f"unknown mode {options.mode!r}; choose one of {MODES}")
+    if options.stages not in STAGES:
+        raise UsageError("E503", f"unknown stages option {options.stages!r}; choose one of "
+                                 f"{STAGES}")
+    if options.scaffold not in STAGES:
+        raise UsageError("E503", f"unknown scaffold option {options.scaffold!r}; choose one of "
+                                 f"{STAGES}")
     if options.staircase not in STAIRCASES:
         raise UsageError("E503", f"unknown staircase option {options.staircase!r}; choose one "
                                  f"of {STAIRCASES}")
@@ -147,11 +163,35 @@ def verify_result(structure: Structure, structpath: Structpath,
         # the removal, which they do exactly for a single build path)
         report = verify(structure, document, exhaustive=True, method="confluence", robots=0)
     if not report.is_safe:
-        first = report.violations[0] if report.violations else None
-        what = first.message if first is not None else report.verdict
-        raise TermescError("E609" if first is None else first.code,
-                           f"internal error: the compiler produced a structpath the verifier "
-                           f"refuses ({what})")
+        raise _refused(report, "structpath")
+    return report.to_json()
+
+
+def _refused(report: Any, what: str) -> TermescError:
+    """The internal error for a compiled document the verifier refuses."""
+    first = report.violations[0] if report.violations else None
+    why = first.message if first is not None else report.verdict
+    return TermescError("E609" if first is None else first.code,
+                        f"internal error: the compiler produced a {what} the verifier "
+                        f"refuses ({why})")
+
+
+def verify_staged_result(staged: Any, options: CompileOptions) -> dict[str, Any]:
+    """Run the independent verifier on the staged structpath's JSON text (an internal error
+    if it refuses it). Stages of at most ``verify_exhaustive_max_blocks`` blocks are also
+    explored with explicit robots."""
+    import json
+
+    from termesc.staged import dumps_staged
+    from termesc.verify import verify
+
+    document = json.loads(dumps_staged(staged))
+    heights = staged.structure.heights
+    small = int(heights.sum()) + staged.temporary_blocks <= options.verify_exhaustive_max_blocks
+    report = verify(staged.structure, document, exhaustive=small, max_states=VERIFY_MAX_STATES)
+    if not report.is_safe and report.verdict != "budget_exhausted":
+        # a budget that runs out leaves the exact per-stage rules, which passed, deciding
+        raise _refused(report, "staged structpath")
     return report.to_json()
 
 
@@ -206,6 +246,13 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
                 result = optimize_build_time(structure, search_opts)
             else:
                 result = _dispatch(structure, search_opts, stages)
+            if ("auto" in (opts.stages, opts.scaffold) and result.status != "found"
+                    and structure.temporary is None):
+                stages.append("placing scaffolds or planning stages")
+                result = _staged(structure, search_opts, result, start)
+            if result.staged is not None:
+                stages.append("verifying the staged structpath found")
+                result.verification = verify_staged_result(result.staged, opts)
             if result.structpath is not None:
                 stages.append("verifying the structpath found")
                 # with --staircase auto the structure is the grown one, with its staircases
@@ -222,6 +269,16 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
                                                                if not s.startswith("verify")])
     result.seconds = time.perf_counter() - start
     return result
+
+
+def _staged(structure: Structure, opts: CompileOptions, one_stage: CompileResult,
+            start: float) -> CompileResult:
+    """Scaffolds at the proven obstacle (with ``scaffold="auto"``), then stages, where one
+    structpath was not found; the one-stage outcome goes with it."""
+    from termesc.search.stages import compile_beyond
+
+    left = max(opts.time_limit_s - (time.perf_counter() - start), 1.0)
+    return compile_beyond(structure, replace(opts, time_limit_s=left), one_stage, _dispatch)
 
 
 def _dispatch(structure: Structure, opts: CompileOptions,
