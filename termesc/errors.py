@@ -93,6 +93,7 @@ CODES: dict[str, str] = {
     "E530": "structure too big for the memory at hand (refused before any work)",
     "E550": "no site for the marker of a staged build (a height-1 site on the outer perimeter)",
     "E551": "no staged build found: a level (or part of one) cannot be built in stages",
+    "E552": "no staged build: the design itself has a trench, which no stage can change",
     # verification rules
     "E601": "edge joins sites that are not 4-adjacent, or a non-site",
     "E602": "site not covered by the structpath",
@@ -192,6 +193,7 @@ REMEDIES: dict[str, str] = {
     "E550": "give the structure a height-1 site on its outer perimeter (or a staircase for "
             "reach: --staircase auto)",
     "E551": "raise --time-limit, or change the heights at the level and part named",
+    "E552": "lower a side of the trench, or raise its floor, to within 2 of a neighbour",
     "E601": "join only 4-adjacent sites: compile the structure again",
     "E602": "give every site an edge: compile the structure again",
     "E603": "remove the cycle: edges must lead away from the entry",

@@ -182,3 +182,23 @@ def test_where_neither_helps_the_json_report_gives_the_account(tmp_path: Path) -
     for candidate in account["scaffold"]["candidates"]:
         assert candidate["outcome"] == "infeasible" and candidate["reason"]
     assert not out.exists()
+
+
+TRENCH = Path(__file__).parent / "data" / "stages"
+
+
+def test_a_design_with_a_trench_is_refused_whole_by_the_verifier_and_the_compiler(
+        tmp_path: Path) -> None:
+    """A staged plan can raise the floor of a trench before its sides, so no stage's own check
+    sees it; the trench rule is on the design, and both sides of the project say so."""
+    design = str(TRENCH / "trench.csv")
+    # a plan written before this check: four layer stages, each stage safe on its own
+    out = _cli("verify", design, str(TRENCH / "trench.staged.json"))
+    assert out.exit_code == 1
+    assert "E608" in out.output and "x=4, y=0" in out.output
+    target = tmp_path / "out.json"
+    for option in ("--stages", "--scaffold"):
+        out = _cli("compile", design, option, "auto", "-o", str(target))
+        assert out.exit_code == 1
+        assert "E552" in out.output
+        assert not target.exists()

@@ -295,6 +295,7 @@ def plan_violations(plan: StagePlan) -> list[Violation]:
                                f"the last stage leaves (x={x}, y={y}) at {final[y, x]}, the "
                                f"design has {design[y, x]} ({len(differ)} cell"
                                f"{'s' * (len(differ) != 1)} differ)", [(x, y)]))
+    found.extend(_design_trenches(design))
     marker = plan.marker
     for stage in plan.stages:
         wrong = (stage.end < stage.start) if stage.is_build else (stage.end > stage.start)
@@ -309,6 +310,25 @@ def plan_violations(plan: StagePlan) -> list[Violation]:
                                    f"{stage.label} leaves the marker's site {marker} at "
                                    f"{stage.end[marker[1], marker[0]]}: the marker must stay "
                                    "in sight at height 1 until the last stage", [marker]))
+    return found
+
+
+def _design_trenches(design: IntArray) -> list[Violation]:
+    """E608 over the whole design: a stage's own check sees only the sites it walks, so a site
+    raised early and flanked later by sites more than 2 higher would go unseen."""
+    found: list[Violation] = []
+    depth, width = design.shape
+    padded = np.pad(design, 1)
+    for (ax, ay), (bx, by) in (((0, -1), (0, 1)), ((-1, 0), (1, 0))):
+        ta = padded[1 + ay:1 + ay + depth, 1 + ax:1 + ax + width]
+        tb = padded[1 + by:1 + by + depth, 1 + bx:1 + bx + width]
+        trench = (design > 0) & (ta - design > 2) & (tb - design > 2)
+        for y, x in np.argwhere(trench)[:4].tolist():
+            found.append(Violation("E608", RULES["E608"],
+                                   f"site (x={x}, y={y}) (design {design[y, x]}) lies in a "
+                                   f"trench between (x={x + ax}, y={y + ay}) (design "
+                                   f"{ta[y, x]}) and (x={x + bx}, y={y + by}) (design "
+                                   f"{tb[y, x]})", [(x, y), (x + ax, y + ay), (x + bx, y + by)]))
     return found
 
 

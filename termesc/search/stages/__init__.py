@@ -94,6 +94,15 @@ def compile_staged(structure: Structure, options: CompileOptions) -> CompileResu
     start = time.perf_counter()
     deadline = start + options.time_limit_s
     tried: list[str] = []
+    from termesc.search.rules import trench_site
+
+    trench = trench_site(structure)
+    if trench is not None:
+        # the trench rule is a rule on the design: stages change the order of work, not it
+        return CompileResult("infeasible", None, f"{trench}: the design itself breaks the "
+                             "trench rule, and no plan of stages changes a design",
+                             "stages", ["stages"], time.perf_counter() - start,
+                             {"stages": "auto"}, code="E552")
     markers = marker_candidates(structure)
     if not markers:
         return CompileResult("infeasible", None, "no height-1 site on the outer perimeter for "
