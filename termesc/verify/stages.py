@@ -316,20 +316,13 @@ def plan_violations(plan: StagePlan) -> list[Violation]:
 def _design_trenches(design: IntArray) -> list[Violation]:
     """E608 over the whole design: a stage's own check sees only the sites it walks, so a site
     raised early and flanked later by sites more than 2 higher would go unseen."""
-    found: list[Violation] = []
-    depth, width = design.shape
-    padded = np.pad(design, 1)
-    for (ax, ay), (bx, by) in (((0, -1), (0, 1)), ((-1, 0), (1, 0))):
-        ta = padded[1 + ay:1 + ay + depth, 1 + ax:1 + ax + width]
-        tb = padded[1 + by:1 + by + depth, 1 + bx:1 + bx + width]
-        trench = (design > 0) & (ta - design > 2) & (tb - design > 2)
-        for y, x in np.argwhere(trench)[:4].tolist():
-            found.append(Violation("E608", RULES["E608"],
-                                   f"site (x={x}, y={y}) (design {design[y, x]}) lies in a "
-                                   f"trench between (x={x + ax}, y={y + ay}) (design "
-                                   f"{ta[y, x]}) and (x={x + bx}, y={y + by}) (design "
-                                   f"{tb[y, x]})", [(x, y), (x + ax, y + ay), (x + bx, y + by)]))
-    return found
+    from termesc.verify.static import trenches
+
+    return [Violation("E608", RULES["E608"],
+                      f"site (x={x}, y={y}) (design {design[y, x]}) lies in a trench between "
+                      f"(x={a[0]}, y={a[1]}) (design {design[a[1], a[0]]}) and (x={b[0]}, "
+                      f"y={b[1]}) (design {design[b[1], b[0]]})", [(x, y), a, b])
+            for (x, y), a, b in trenches(design)[:4]]
 
 
 def verify_plan(plan: StagePlan, *, exhaustive: bool = False, robots: int = 3,

@@ -202,17 +202,26 @@ def check_static(parsed: ParsedStructpath) -> tuple[list[Violation], dict[str, i
     return out.violations, out.omitted
 
 
-def _check_trenches(grid: IntArray, out: Collector) -> None:
+def trenches(grid: IntArray) -> list[tuple[Site, Site, Site]]:
+    """Every site in a trench (flanked on opposite sides by sites more than 2 higher), with
+    the two flanking sites, row-major per axis."""
     depth, width = grid.shape
     padded = np.pad(grid, 1)
+    found: list[tuple[Site, Site, Site]] = []
     for (ax, ay), (bx, by) in (((0, -1), (0, 1)), ((-1, 0), (1, 0))):
         ta = padded[1 + ay:1 + ay + depth, 1 + ax:1 + ax + width]
         tb = padded[1 + by:1 + by + depth, 1 + bx:1 + bx + width]
         trench = (grid > 0) & (ta - grid > 2) & (tb - grid > 2)
-        for y, x in np.argwhere(trench).tolist():
-            out.add("E608", f"site {(x, y)} (target {grid[y, x]}) lies in a trench between "
-                            f"{(x + ax, y + ay)} (target {ta[y, x]}) and {(x + bx, y + by)} "
-                            f"(target {tb[y, x]})", [(x, y), (x + ax, y + ay), (x + bx, y + by)])
+        found.extend(((x, y), (x + ax, y + ay), (x + bx, y + by))
+                     for y, x in np.argwhere(trench).tolist())
+    return found
+
+
+def _check_trenches(grid: IntArray, out: Collector) -> None:
+    for (x, y), a, b in trenches(grid):
+        out.add("E608", f"site {(x, y)} (target {grid[y, x]}) lies in a trench between "
+                        f"{a} (target {grid[a[1], a[0]]}) and {b} (target {grid[b[1], b[0]]})",
+                [(x, y), a, b])
 
 
 def _check_path_kind(parsed: ParsedStructpath, graph: _Graph, is_site: BoolArray,
