@@ -39,6 +39,7 @@ from termesc.simulate.engine import (
     assemble_report,
     default_step_limit,
     frame_of,
+    pick,
     random_batch,
     stuck_limit,
 )
@@ -99,14 +100,7 @@ def run_python(world: World, *, robots: int, cache_distance_steps: int, seed: in
             return options[0] if options else GROUND
         if not randoms:
             randoms.extend(random_batch(rng).tolist()[::-1])
-        u = randoms.pop()
-        cum = cumulative[site]
-        if cum is None:
-            return options[int(u * len(options))]
-        k = 0
-        while u >= cum[k]:
-            k += 1
-        return options[k]
+        return pick(options, cumulative[site], randoms.pop())
 
     state = [AWAY] * robots
     site = [-1] * robots

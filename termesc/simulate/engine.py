@@ -83,6 +83,17 @@ def random_batch(rng: np.random.Generator) -> npt.NDArray[np.float64]:
 
 
 @lru_cache(maxsize=1)
+def pick(options: Sequence[int], cumulative: Sequence[float] | None, u: float) -> int:
+    """The successor a uniform ``u`` in [0, 1) chooses: the first whose cumulative chance
+    exceeds ``u``, or uniformly where the edges carry no chances."""
+    if cumulative is None:
+        return options[int(u * len(options))]
+    k = 0
+    while u >= cumulative[k]:
+        k += 1
+    return options[k]
+
+
 def compiled_loop() -> ModuleType | None:
     """The compiled step loop, or None where the extension was not built."""
     try:

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from termesc.simulate.engine import default_step_limit, stuck_limit
+from termesc.simulate.engine import default_step_limit, pick, stuck_limit
 from termesc.simulate.frames import Frame, RobotMark
 from termesc.simulate.report import (
     DEADLOCK,
@@ -183,13 +183,7 @@ class _Run:
         if len(options) == 1:
             return options[0]
         cum = self.world.cumulative[x] if self.world.cumulative else None
-        u = float(self.rng.random())
-        if cum is None:
-            return options[int(u * len(options))]
-        k = 0
-        while u >= cum[k]:
-            k += 1
-        return options[k]
+        return pick(options, cum, float(self.rng.random()))
 
     # -- blocks ---------------------------------------------------------------------------------
     def attach(self, r: int, s: int) -> None:

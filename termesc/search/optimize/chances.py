@@ -160,11 +160,9 @@ class Dag:
     def _tail_runs(self) -> tuple[IntArray, IntArray]:
         """Where each tail's run of edges starts (edges are sorted by tail), and each edge's
         run."""
-        starts = np.flatnonzero(np.r_[True, self.src[1:] != self.src[:-1]]) if self.src.size \
-            else np.zeros(0, np.int64)
-        run = np.cumsum(np.r_[False, self.src[1:] != self.src[:-1]]) if self.src.size \
-            else np.zeros(0, np.int64)
-        return starts.astype(np.int64), run.astype(np.int64)
+        new_tail = np.r_[True, self.src[1:] != self.src[:-1]][:self.src.size]
+        return (np.flatnonzero(new_tail).astype(np.int64),
+                (np.cumsum(new_tail) - 1).astype(np.int64))
 
     def normalised(self, logits: FloatArray) -> FloatArray:
         """Chances from per-edge logits: a softmax over the edges out of each site."""
