@@ -254,7 +254,18 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
     if result is not None:
         pass
     elif within_reach:
-        result = compile_beyond(structure, replace(rest, stages="auto"), plain, _dispatch)
+        # stages alone get half the time; where they find nothing, the helped planner (its
+        # pads and outlet staircases give levels ways down that stages alone lack) the rest
+        result = compile_beyond(structure, replace(rest, stages="auto",
+                                                   time_limit_s=left / 2), plain, _dispatch)
+        spent = time.perf_counter() - start
+        if result.status != "found" and opts.time_limit_s - spent >= HELPED_AFTER_STAGES_S:
+            helped = compile_helped(structure, replace(rest, time_limit_s=opts.time_limit_s
+                                                       - spent))
+            if helped.status == "found":
+                result = helped
+            else:
+                result.reason = f"{result.reason}; with staircases and stages: {helped.reason}"
     else:
         result = compile_helped(structure, replace(
             rest, time_limit_s=max(opts.time_limit_s - (time.perf_counter() - start), 1.0)))
@@ -265,6 +276,8 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
     return result
 
 
+#: The least time left for the helped planner after stages alone found nothing.
+HELPED_AFTER_STAGES_S = 2.0
 #: Share of the time left that a disconnected design's single build over its bridges gets.
 BRIDGED_SHARE = 0.3
 

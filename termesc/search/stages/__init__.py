@@ -91,7 +91,8 @@ def to_staged(structure: Structure, layers: list[LayerStage]) -> StagedStructpat
 
 
 def build_stages(structure: Structure, options: CompileOptions,
-                 prefer: tuple[str, int] | None = None, not_markers: Collection[Site] = ()
+                 prefer: tuple[str, int] | None = None, not_markers: Collection[Site] = (),
+                 stuck: list[tuple[int, frozenset[Site]]] | None = None
                  ) -> tuple[list[Stage], Site, str] | str:
     """The build stages of ``structure``'s full target (design and any temporary blocks),
     level by level: ``(stages, marker, note)``, or what was tried when none were found.
@@ -101,7 +102,9 @@ def build_stages(structure: Structure, options: CompileOptions,
     stay walkable at the target heights); where that fails, by the layer planner for the
     barrier, and ``note`` says why. ``prefer``: the flow and parity the run planner tries
     first (the sweep pads were placed for, :mod:`termesc.search.stages.outlets`);
-    ``not_markers``: sites the marker may not stand on (those pads: ways down, not in).
+    ``not_markers``: sites the marker may not stand on (those pads: ways down, not in);
+    ``stuck``: where given, told of each level and its sites that the sensed planner found no
+    order for (from the first marker that had such a level).
     """
     deadline = time.perf_counter() + options.time_limit_s
     tried: list[str] = []
@@ -119,14 +122,17 @@ def build_stages(structure: Structure, options: CompileOptions,
                 if sensed:
                     _, layers = plan_by_runs(np.asarray(structure.target), marker,
                                              structure.outer_perimeter, deadline=deadline,
-                                             prefer=prefer)
+                                             prefer=prefer, stop_when_stuck=stuck is not None)
                 else:
                     layers = plan_levels(structure, marker, seed=options.seed,
                                          deadline=deadline)
             except NoLayerStage as failure:
+                if stuck is not None and failure.stuck is not None and not stuck:
+                    stuck.append(failure.stuck)
                 tried.append(f"marker at ({marker[0]},{marker[1]})"
                              f"{' (sensed)' if sensed else ''}: {failure.reason}")
-                if time.perf_counter() > deadline:
+                if time.perf_counter() > deadline or (stuck and sensed):
+                    # with ``stuck`` told, the caller adds ways down and asks again
                     return "; ".join(tried)
                 continue
             note = "" if sensed or options.handover != "sensed" else (

@@ -20,7 +20,7 @@ The result's stats say what the help costs: temporary blocks against the lower b
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
@@ -381,15 +381,26 @@ def _with_pads(plan: ReachPlan) -> tuple[ReachPlan, Sweep | None]:
     """``plan`` with pads one high where its second level has no order without them
     (:mod:`termesc.search.stages.outlets`), each a staircase of one block, and the sweep they
     were placed for; else ``plan`` as it is and None."""
-    from termesc.search.stages.outlets import level_two_pads
+    from termesc.search.stages.outlets import level_two_pads, upper_outlets
 
     full = plan.permanent + plan.temporary
     # no pad behind a trench, where its remover could not leave (as for staircases)
-    pads, sweep = level_two_pads(full, behind_trenches(full))
-    if not pads:
-        return plan, None
+    behind = behind_trenches(full)
+    pads, sweep = level_two_pads(full, behind)
     temp = plan.temporary.copy()
     stairs = list(plan.stairs)
+    for x, y in pads:
+        full[y, x] = 1
+    # the levels above the second: outlet staircases where a level has no order without them
+    upper = upper_outlets(full, behind | _doors(stairs) | {
+        (x + dx, y + dy) for x, y in pads for dx, dy in OFFSETS})
+    if not isinstance(upper, str):
+        for outlet in upper[1]:
+            for (x, y), h in outlet.blocks:
+                temp[y, x] = h
+            stairs.append(Stair(outlet.blocks, (outlet.site,), outlet.route, is_pad=True))
+    if not pads and len(stairs) == len(plan.stairs):
+        return plan, None
     for x, y in pads:
         temp[y, x] = 1
         beside = next((x + dx, y + dy) for dx, dy in OFFSETS
@@ -397,6 +408,39 @@ def _with_pads(plan: ReachPlan) -> tuple[ReachPlan, Sweep | None]:
                       and full[y + dy, x + dx] >= 2)
         stairs.append(Stair((((x, y), 1),), (beside,), ((x, y),), is_pad=True))
     return replace(plan, temporary=temp, stairs=tuple(stairs)), sweep
+
+
+def _doors(stairs: Collection[Stair]) -> set[Site]:
+    """The cells within two steps of a staircase: its removal paths start and end on it or
+    beside it, and robots step on and off there from the ground, so no outlet staircase may
+    stand on them (the simulator's ground is the ring round the whole plan, at every stage:
+    docs/simulation.md)."""
+    near = {c for st in stairs for c, _ in st.blocks}
+    for _ in range(2):
+        near |= {(x + dx, y + dy) for x, y in near for dx, dy in OFFSETS}
+    return near
+
+
+#: Rounds of outlet staircases added where the level planner found sites no order serves.
+OUTLET_ROUNDS = 3
+
+
+def _with_outlets(plan: ReachPlan, level: int, sites: set[Site]) -> ReachPlan | None:
+    """``plan`` with outlet staircases that give ``sites`` of ``level`` (padded grid) their
+    ways down (:func:`~termesc.search.stages.outlets.stuck_outlets`), or None where none do."""
+    from termesc.search.stages.outlets import stuck_outlets
+
+    full = plan.permanent + plan.temporary
+    found = stuck_outlets(full, behind_trenches(full) | _doors(plan.stairs), level, sites)
+    if isinstance(found, str) or not found:
+        return None
+    temp = plan.temporary.copy()
+    stairs = list(plan.stairs)
+    for outlet in found:
+        for (x, y), h in outlet.blocks:
+            temp[y, x] = h
+        stairs.append(Stair(outlet.blocks, (outlet.site,), outlet.route, is_pad=True))
+    return replace(plan, temporary=temp, stairs=tuple(stairs))
 
 
 def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
@@ -409,17 +453,50 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
     if isinstance(plan, str):
         return f"no staircases found: {plan}"
     plan, sweep = _with_pads(plan)
-    perm, temp, offset, corner = _crop(plan)
-    full = Structure(heights=perm, temporary=temp if temp.any() else None,
-                     name=structure.name, source=structure.source)
-    left = max(deadline - time.perf_counter(), 1.0)
-    # the level planner tries the sweep the pads were placed for first
-    prefer = None if sweep is None else (sweep.flow, sweep.parity(
-        corner[1] if sweep.flow in ("north", "south") else corner[0]))
-    pads = {(x - corner[0], y - corner[1]) for st in plan.stairs if st.is_pad
-            for (x, y), _ in st.blocks}
-    built = build_stages(full, replace(options, time_limit_s=left), prefer=prefer,
-                         not_markers=pads)
+
+    def attempt(plan: ReachPlan, stuck: list[tuple[int, frozenset[Site]]] | None
+                ) -> tuple[ReachPlan, IntArray, IntArray, tuple[int, int], tuple[int, int],
+                           tuple[list[Stage], Site, str] | str]:
+        perm, temp, offset, corner = _crop(plan)
+        full = Structure(heights=perm, temporary=temp if temp.any() else None,
+                         name=structure.name, source=structure.source)
+        left = max(deadline - time.perf_counter(), 1.0)
+        # the level planner tries the sweep the pads were placed for first
+        prefer = None if sweep is None else (sweep.flow, sweep.parity(
+            corner[1] if sweep.flow in ("north", "south") else corner[0]))
+        pads = {(x - corner[0], y - corner[1]) for st in plan.stairs if st.is_pad
+                for (x, y), _ in st.blocks}
+        return plan, perm, temp, offset, corner, build_stages(
+            full, replace(options, time_limit_s=left), prefer=prefer, not_markers=pads,
+            stuck=stuck)
+
+    # where the sensed planner finds a level with sites no order serves, outlet staircases
+    # beside them, and again; kept only where they give a plan for the sensed hand-over (or
+    # the plan without them has none at all)
+    now = plan
+    outcome = None
+    for _ in range(OUTLET_ROUNDS):
+        stuck: list[tuple[int, frozenset[Site]]] = []
+        tried = attempt(now, stuck)
+        if not stuck:
+            outcome = tried
+            break
+        level, sites = stuck[0]
+        corner = tried[4]
+        more = _with_outlets(now, level, {(x + corner[0], y + corner[1]) for x, y in sites})
+        if more is None or time.perf_counter() > deadline:
+            break
+        now = more
+    if outcome is None and now is not plan and time.perf_counter() < deadline:
+        outcome = attempt(now, None)
+    if outcome is None or (now is not plan and (isinstance(outcome[5], str) or outcome[5][2])):
+        # no plan for the sensed hand-over with the outlets: the plan without them, if any
+        fallback = attempt(plan, None) if time.perf_counter() < deadline else None
+        if fallback is not None and (outcome is None or not isinstance(fallback[5], str)):
+            outcome = fallback
+    if outcome is None:
+        return "no staged build of the design: time limit"
+    plan, perm, temp, offset, corner, built = outcome
     if isinstance(built, str):
         return (f"no staged build of the design with its {int(temp.sum())} temporary blocks: "
                 f"{built}")

@@ -76,10 +76,15 @@ class Attempt:
 class NoLayerStage(Exception):
     """A part of a layer could not be built in stages (with what was tried)."""
 
-    def __init__(self, attempt: Attempt, reason: str) -> None:
+    def __init__(self, attempt: Attempt, reason: str,
+                 stuck: tuple[int, frozenset[Site]] | None = None) -> None:
         super().__init__(reason)
         self.attempt = attempt
         self.reason = reason
+        #: a level and the sites of it no order of raising serves (with the routes robots
+        #: have): where ways down would help (:func:`~termesc.search.stages.outlets.
+        #: stuck_outlets`)
+        self.stuck = stuck
 
 
 def components(sites: Collection[Site],

@@ -25,6 +25,7 @@ always.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,3 +126,157 @@ def _sweeps(layer: list[Site]) -> list[tuple[Sweep, list[Site]]]:
                     order += line if (k + first) % 2 == 0 else line[::-1]
                 orders.append((Sweep(flow, keys_in[0], first == 0), order))
     return orders
+
+
+#: At most this many outlet staircases per level (a level needing more is left to fail).
+UPPER_MAX_PER_LEVEL = 12
+#: Stuck sites whose outlet staircase is tried (each a peel of the level) per pick.
+UPPER_TRIED = 24
+
+
+@dataclass(frozen=True)
+class Outlet:
+    """Two lanes on the ground side by side whose tops stand at ``level - 1`` beside a site of
+    that level: a way down for the level (robots step off the site onto a top, down its lane
+    to the ground). ``blocks``: temporary blocks per cell; ``route``: up one lane and down the
+    other (their removal path)."""
+
+    level: int
+    site: Site
+    blocks: tuple[tuple[Site, int], ...]
+    route: tuple[Site, ...]
+    #: the ground cells beyond the lanes' feet, kept empty: robots step on and off there
+    clear: tuple[Site, ...] = ()
+
+
+def upper_outlets(full: IntArray, blocked: set[Site]) -> tuple[IntArray, list[Outlet]] | str:
+    """Outlet staircases for the levels above the second of ``full`` (target heights with the
+    temporary blocks), where the peel of a level (:func:`~termesc.search.stages.peel.peel`)
+    from its ways down leaves sites: the heights with them, and the outlets; or why a level
+    has no order even with :data:`UPPER_MAX_PER_LEVEL` of them. Their lanes stand on the
+    ground reached from the grid's edge, outside ``blocked`` and every temporary block.
+
+    At level ``k`` a site's ways down are its neighbours at ``k - 1`` once the levels below
+    stand: finished sites of height ``k - 1`` and staircase cells. Levels only add ways down
+    to the levels above them, so the levels are taken bottom up."""
+    heights = full.copy()
+    free = _free(full, blocked)
+    added: list[Outlet] = []
+    for k in range(3, int(full.max()) + 1):
+        layer = {(int(x), int(y)) for y, x in np.argwhere(heights >= k).tolist()}
+        ways = {n for c in layer for n in _around(c) if n not in layer
+                and _inside(heights, n) and int(heights[n[1], n[0]]) == k - 1}
+        found = _cover(layer, ways, k, free)
+        if isinstance(found, str):
+            return found
+        for outlet in found:
+            for (x, y), h in outlet.blocks:
+                heights[y, x] = h
+        added += found
+    return heights, added
+
+
+def stuck_outlets(full: IntArray, blocked: set[Site], level: int, left: Collection[Site]
+                  ) -> list[Outlet] | str:
+    """Outlet staircases for sites of ``level`` that the level planner found no order for
+    (``left``: what its peel, taking only sites whose stage has a route, could not take): the
+    rest of the level counts as taken, and outlets go where the peel of ``left`` from there
+    gets stuck, or, where it gets stuck nowhere (the routes were in the way), one beside them;
+    or why none do."""
+    layer = {(int(x), int(y)) for y, x in np.argwhere(full >= level).tolist()}
+    rest = set(left)
+    free = _free(full, blocked)
+    found = _cover(rest, layer - rest, level, free)
+    if found == []:
+        # an order exists but no route serves it: robots there have no way to the ground
+        # that the way in does not cross; one outlet beside the sites gives them one
+        for site in _stuck_corners(rest, layer) or sorted(rest, key=lambda c: (c[1], c[0])):
+            for outlet in _outlets_at(site, level, free):
+                return [outlet]
+        return f"level {level}: no staircase on the ground beside its {len(rest)} sites"
+    return found
+
+
+def _free(full: IntArray, blocked: set[Site]) -> set[Site]:
+    """Ground cells joined to the grid's edge, outside ``blocked``: where lanes may stand."""
+    outside = Structure(heights=full).outside[1:-1, 1:-1]
+    return {(int(x), int(y)) for y, x in np.argwhere(outside).tolist()} - blocked
+
+
+def _cover(layer: set[Site], ways: set[Site], k: int, free: set[Site]) -> list[Outlet] | str:
+    """Outlets (taken from ``free``) until the peel of ``layer`` from ``ways`` and their tops
+    takes all of it: each time the one at a stuck site that leaves the fewest sites."""
+    from termesc.search.stages.peel import peel
+
+    added: list[Outlet] = []
+    seeds = set(ways)
+    for _ in range(UPPER_MAX_PER_LEVEL + 1):
+        _, left = peel(layer, seeds)
+        if not left:
+            return added
+        if len(added) >= UPPER_MAX_PER_LEVEL:
+            return f"level {k}: more than {UPPER_MAX_PER_LEVEL} ways down needed"
+        best: tuple[int, Outlet] | None = None
+        for site in _stuck_corners(left, layer)[:UPPER_TRIED]:
+            for outlet in _outlets_at(site, k, free):
+                tops = {c for c, h in outlet.blocks if h == k - 1}
+                _, rest = peel(layer, seeds | tops)
+                if best is None or len(rest) < best[0]:
+                    best = (len(rest), outlet)
+            if best is not None and best[0] == 0:
+                break
+        if best is None or best[0] >= len(left):
+            c = min(left, key=lambda s: (s[1], s[0]))
+            return (f"level {k}: {len(left)} sites (from ({c[0]},{c[1]})) have no order of "
+                    f"raising, and no staircase on the ground gives them a way down")
+        outlet = best[1]
+        free.difference_update(outlet.clear)
+        for c, h in outlet.blocks:
+            free.discard(c)
+            if h == k - 1:
+                seeds.add(c)
+        added.append(outlet)
+    return added
+
+
+def _inside(a: IntArray, c: Site) -> bool:
+    return 0 <= c[0] < a.shape[1] and 0 <= c[1] < a.shape[0]
+
+
+def _around(c: Site) -> list[Site]:
+    return [(c[0] + dx, c[1] + dy) for dx, dy in OFFSETS]
+
+
+def _stuck_corners(left: set[Site], layer: set[Site]) -> list[Site]:
+    """Sites left by a peel that a way down of their own would let it take: on neither axis
+    between two sites still left, with a neighbour off the level; row-major order."""
+    out = []
+    for c in sorted(left, key=lambda s: (s[1], s[0])):
+        x, y = c
+        if ((x - 1, y) in left and (x + 1, y) in left) or ((x, y - 1) in left
+                                                           and (x, y + 1) in left):
+            continue
+        if any(n not in layer for n in _around(c)):
+            out.append(c)
+    return out
+
+
+def _outlets_at(site: Site, k: int, free: set[Site]) -> list[Outlet]:
+    """Two lanes of ``k - 1`` cells on free ground, falling by one a cell away from ``site``,
+    the first lane's top beside it and the second beside the first, with free ground beyond
+    both feet: one pair per direction and side."""
+    found = []
+    x, y = site
+    for d in OFFSETS:
+        top = (x + d[0], y + d[1])
+        for side in ((d[1], d[0]), (-d[1], -d[0])):
+            lane_a = [(top[0] + i * d[0], top[1] + i * d[1]) for i in range(k - 1)]
+            lane_b = [(c[0] + side[0], c[1] + side[1]) for c in lane_a]
+            clear = tuple((c[0] + d[0], c[1] + d[1]) for c in (lane_a[-1], lane_b[-1]))
+            if not all(c in free for c in (*lane_a, *lane_b, *clear)):
+                continue
+            blocks = tuple((c, k - 1 - i) for lane in (lane_a, lane_b)
+                           for i, c in enumerate(lane))
+            route = (*reversed(lane_b), *lane_a)
+            found.append(Outlet(k, site, blocks, route, clear))
+    return found

@@ -38,6 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from termesc.search.stages.layer import Attempt, LayerPlanner, LayerStage, NoLayerStage
+from termesc.search.stages.peel import PeelPlanner
 from termesc.search.stages.switches import closes_cycle
 from termesc.search.stages.walkway import Walkway, marker_pair, neighbours, path_between
 from termesc.structure import Site
@@ -51,13 +52,19 @@ class RunPlanner:
     """The stages of every level of ``target`` from ``marker``, with robots flowing ``flow``."""
 
     def __init__(self, target: IntArray, marker: Site, beside_ground: Collection[Site],
-                 flow: str, deadline: Callable[[], bool], parity: int = 0) -> None:
+                 flow: str, deadline: Callable[[], bool], parity: int = 0,
+                 failed: dict[int, tuple[str, tuple[int, frozenset[Site]] | None]] | None = None
+                 ) -> None:
         self.target = target
         self.marker = marker
         self.beside_ground = frozenset(beside_ground)
         self.flow = flow
         self.step = FLOWS[flow]
         self.over = deadline
+        #: levels whose fallbacks (peel order, layer planner) failed under another flow from
+        #: the same heights, shared by the flows of one marker: every level below is built
+        #: to its full height whatever the flow, so they would fail again
+        self.failed = {} if failed is None else failed
         self.heights = np.zeros_like(target)
         self.heights[marker[1], marker[0]] = 1
         #: the unit step along each line: +1 or -1 along x (rows) or y (columns), alternating
@@ -119,7 +126,8 @@ class RunPlanner:
 
     def _level(self, level: int) -> list[LayerStage]:
         """One level by runs; where a run has no route, the whole level again by the layer
-        planner (bands and exact orders), keeping to linked steps and then not."""
+        planner (bands and exact orders), keeping to linked steps and then not, then in the
+        peel order (:mod:`termesc.search.stages.peel`)."""
         saved = (self.heights.copy(), set(self.block), list(self.cuts), self.planned)
         try:
             out: list[LayerStage] = []
@@ -132,6 +140,10 @@ class RunPlanner:
             if self.over():
                 raise
             reasons = [failure.reason]
+        if level in self.failed:
+            # the fallbacks do not depend on the flow: they failed at this level before
+            _, stuck = self.failed[level]
+            raise NoLayerStage(Attempt(level, 0, self.marker), reasons[0], stuck)
         for links in (True, False):
             self.heights[:] = saved[0]
             self.block, self.cuts, self.planned = set(saved[1]), list(saved[2]), saved[3]
@@ -142,14 +154,33 @@ class RunPlanner:
             except NoLayerStage as failure:
                 reasons.append(failure.reason)
                 continue
-            for stage in out:
-                if _closes_cycle(self.block, stage.edges):
-                    self.cuts.append(self.planned)
-                    self.block = set()
-                self.block |= set(stage.edges)
-                self.planned += 1
+            self._account(out)
             return out
-        raise NoLayerStage(Attempt(level, 0, self.marker), reasons[0])
+        stuck = None
+        if level >= 2:
+            self.heights[:] = saved[0]
+            self.block, self.cuts, self.planned = set(saved[1]), list(saved[2]), saved[3]
+            try:
+                out = PeelPlanner(self.heights, self.target, level, self.beside_ground,
+                                  self.marker, self.over).plan()
+            except NoLayerStage as failure:
+                reasons.append(failure.reason)
+                stuck = failure.stuck
+            else:
+                self._account(out)
+                return out
+        if not self.over():
+            self.failed[level] = (reasons[0], stuck)
+        raise NoLayerStage(Attempt(level, 0, self.marker), reasons[0], stuck)
+
+    def _account(self, stages: list[LayerStage]) -> None:
+        """Stages planned by another planner: a sweep before each that closes a cycle."""
+        for stage in stages:
+            if _closes_cycle(self.block, stage.edges):
+                self.cuts.append(self.planned)
+                self.block = set()
+            self.block |= set(stage.edges)
+            self.planned += 1
 
     def _lines(self) -> list[list[Site]]:
         """The lines across the flow, from the marker's side on, each in its direction."""
@@ -313,12 +344,15 @@ def flows_for(target: IntArray, marker: Site) -> list[str]:
 
 
 def plan_by_runs(target: IntArray, marker: Site, beside_ground: Collection[Site], *,
-                 deadline: float | None = None, prefer: tuple[str, int] | None = None
-                 ) -> tuple[str, list[LayerStage]]:
+                 deadline: float | None = None, prefer: tuple[str, int] | None = None,
+                 stop_when_stuck: bool = False) -> tuple[str, list[LayerStage]]:
     """The first flow whose runs all get a route: (its name, the stages); raises
     :class:`NoLayerStage` with each flow's failure when none does. ``prefer``: a flow and
-    parity to try first."""
+    parity to try first; ``stop_when_stuck``: stop at the first flow that finds a level with
+    sites no order serves (its failure's ``stuck``), for a caller that adds ways down."""
     failures = []
+    stuck = None
+    failed: dict[int, tuple[str, tuple[int, frozenset[Site]] | None]] = {}
     tries = list(itertools.product(flows_for(target, marker), (0, 1)))
     if prefer is not None and prefer in tries:
         tries.remove(prefer)
@@ -326,13 +360,15 @@ def plan_by_runs(target: IntArray, marker: Site, beside_ground: Collection[Site]
     for flow, parity in tries:
         planner = RunPlanner(target, marker, beside_ground, flow,
                              lambda: deadline is not None and time.perf_counter() > deadline,
-                             parity)
+                             parity, failed)
         try:
             return flow, planner.plan()
         except NoLayerStage as failure:
             failures.append(f"flow {flow}: {failure.reason}")
-            if deadline is not None and time.perf_counter() > deadline:
+            stuck = stuck or failure.stuck
+            if (deadline is not None and time.perf_counter() > deadline) or (
+                    stuck and stop_when_stuck):
                 break
     raise NoLayerStage(Attempt(0, 0, marker), failures[0] + (
         f" (and {len(failures) - 1} other flow{'s' * (len(failures) != 2)} tried)"
-        if len(failures) > 1 else ""))
+        if len(failures) > 1 else ""), stuck)
