@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from termesc.plans.staged import Handover, Stage, StagedStructpath
-from termesc.search.stages.layer import LayerPlanner, LayerStage, NoLayerStage
+from termesc.search.stages.layer import LayerPlanner, LayerStage, NoLayerStage, Stuck
 from termesc.search.stages.runs import plan_by_runs
 from termesc.search.stages.switches import choose_switches
 from termesc.structure import Site, Structure
@@ -92,7 +92,7 @@ def to_staged(structure: Structure, layers: list[LayerStage]) -> StagedStructpat
 
 def build_stages(structure: Structure, options: CompileOptions,
                  prefer: tuple[str, int] | None = None, not_markers: Collection[Site] = (),
-                 stuck: list[tuple[int, frozenset[Site]]] | None = None
+                 stuck: list[Stuck] | None = None
                  ) -> tuple[list[Stage], Site, str] | str:
     """The build stages of ``structure``'s full target (design and any temporary blocks),
     level by level: ``(stages, marker, note)``, or what was tried when none were found.

@@ -20,7 +20,7 @@ The result's stats say what the help costs: temporary blocks against the lower b
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Collection
+from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
@@ -29,6 +29,7 @@ import numpy.typing as npt
 
 from termesc.plans.staged import Handover, Stage, StagedStructpath
 from termesc.search.scaffold.removal import first_problem, search_routes
+from termesc.search.stages.layer import Stuck
 from termesc.search.stages.outlets import Sweep
 from termesc.search.stages.reach import ReachPlan, Stair, behind_trenches, plan_reach
 from termesc.structure import OFFSETS, Site, Structure
@@ -391,47 +392,56 @@ def _with_pads(plan: ReachPlan) -> tuple[ReachPlan, Sweep | None]:
     stairs = list(plan.stairs)
     for x, y in pads:
         full[y, x] = 1
-    # the levels above the second: outlet staircases where a level has no order without them
-    upper = upper_outlets(full, behind | _doors(stairs) | {
-        (x + dx, y + dy) for x, y in pads for dx, dy in OFFSETS})
-    if not isinstance(upper, str):
-        for outlet in upper[1]:
-            for (x, y), h in outlet.blocks:
-                temp[y, x] = h
-            stairs.append(Stair(outlet.blocks, (outlet.site,), outlet.route, is_pad=True))
-    if not pads and len(stairs) == len(plan.stairs):
-        return plan, None
     for x, y in pads:
         temp[y, x] = 1
         beside = next((x + dx, y + dy) for dx, dy in OFFSETS
                       if 0 <= y + dy < full.shape[0] and 0 <= x + dx < full.shape[1]
                       and full[y + dy, x + dx] >= 2)
         stairs.append(Stair((((x, y), 1),), (beside,), ((x, y),), is_pad=True))
+    # the levels above the second: outlet staircases where a level has no order without them
+    padded = replace(plan, temporary=temp.copy(), stairs=tuple(stairs))
+    upper = upper_outlets(full, behind | _doors(padded))
+    if not isinstance(upper, str):
+        for outlet in upper[1]:
+            for (x, y), h in outlet.blocks:
+                temp[y, x] = h
+            stairs.append(Stair(outlet.blocks, (outlet.site,), outlet.route, is_pad=True))
+    if len(stairs) == len(plan.stairs):
+        return plan, None
     return replace(plan, temporary=temp, stairs=tuple(stairs)), sweep
 
 
-def _doors(stairs: Collection[Stair]) -> set[Site]:
-    """The cells within two steps of a staircase: its removal paths start and end on it or
-    beside it, and robots step on and off there from the ground, so no outlet staircase may
-    stand on them (the simulator's ground is the ring round the whole plan, at every stage:
-    docs/simulation.md)."""
-    near = {c for st in stairs for c, _ in st.blocks}
-    for _ in range(2):
-        near |= {(x + dx, y + dy) for x, y in near for dx, dy in OFFSETS}
-    return near
+def _doors(plan: ReachPlan) -> set[Site]:
+    """The cells beside where the staircases' removal paths may start and end (R1: at height
+    1 or less, on a staircase or a permanent site beside one): robots step on and off there
+    from the ground, so no outlet staircase may stand on them (the simulator's ground is the
+    ring round the whole plan, at every stage: docs/simulation.md)."""
+    full = plan.permanent + plan.temporary
+    depth, width = full.shape
+    cells = {c for st in plan.stairs for c, _ in st.blocks}
+    near = cells | {(x + dx, y + dy) for x, y in cells for dx, dy in OFFSETS}
+    ends = {(x, y) for x, y in near
+            if 0 <= x < width and 0 <= y < depth and int(full[y, x]) == 1
+            and ((x, y) in cells or int(plan.permanent[y, x]) >= 1)}
+    return {(x + dx, y + dy) for x, y in ends for dx, dy in OFFSETS}
 
 
 #: Rounds of outlet staircases added where the level planner found sites no order serves.
 OUTLET_ROUNDS = 3
 
 
-def _with_outlets(plan: ReachPlan, level: int, sites: set[Site]) -> ReachPlan | None:
-    """``plan`` with outlet staircases that give ``sites`` of ``level`` (padded grid) their
-    ways down (:func:`~termesc.search.stages.outlets.stuck_outlets`), or None where none do."""
+def _with_outlets(plan: ReachPlan, stuck: Stuck, corner: tuple[int, int]) -> ReachPlan | None:
+    """``plan`` with outlet staircases that give the stuck sites (plan coordinates, the
+    cropped grid's ``corner`` in the padded one) their ways down
+    (:func:`~termesc.search.stages.outlets.stuck_outlets`), or None where none do."""
     from termesc.search.stages.outlets import stuck_outlets
 
+    def padded(c: Site) -> Site:
+        return (c[0] + corner[0], c[1] + corner[1])
+
     full = plan.permanent + plan.temporary
-    found = stuck_outlets(full, behind_trenches(full) | _doors(plan.stairs), level, sites)
+    found = stuck_outlets(full, behind_trenches(full) | _doors(plan), stuck.level,
+                          {padded(c) for c in stuck.sites}, [padded(c) for c in stuck.first])
     if isinstance(found, str) or not found:
         return None
     temp = plan.temporary.copy()
@@ -454,7 +464,7 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
         return f"no staircases found: {plan}"
     plan, sweep = _with_pads(plan)
 
-    def attempt(plan: ReachPlan, stuck: list[tuple[int, frozenset[Site]]] | None
+    def attempt(plan: ReachPlan, stuck: list[Stuck] | None
                 ) -> tuple[ReachPlan, IntArray, IntArray, tuple[int, int], tuple[int, int],
                            tuple[list[Stage], Site, str] | str]:
         perm, temp, offset, corner = _crop(plan)
@@ -476,14 +486,13 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
     now = plan
     outcome = None
     for _ in range(OUTLET_ROUNDS):
-        stuck: list[tuple[int, frozenset[Site]]] = []
+        stuck: list[Stuck] = []
         tried = attempt(now, stuck)
         if not stuck:
             outcome = tried
             break
-        level, sites = stuck[0]
         corner = tried[4]
-        more = _with_outlets(now, level, {(x + corner[0], y + corner[1]) for x, y in sites})
+        more = _with_outlets(now, stuck[0], corner)
         if more is None or time.perf_counter() > deadline:
             break
         now = more

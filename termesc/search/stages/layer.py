@@ -73,17 +73,28 @@ class Attempt:
     tried: list[str] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class Stuck:
+    """A level's sites that no order of raising serves with the routes robots have
+    (:mod:`termesc.search.stages.peel`): where ways down would help
+    (:func:`~termesc.search.stages.outlets.stuck_outlets`). ``first``: those of them a way
+    down of their own would let robots raise first (robots reach them, and they are between
+    no two raised sites), nearest the marker first."""
+
+    level: int
+    sites: frozenset[Site]
+    first: tuple[Site, ...] = ()
+
+
 class NoLayerStage(Exception):
     """A part of a layer could not be built in stages (with what was tried)."""
 
     def __init__(self, attempt: Attempt, reason: str,
-                 stuck: tuple[int, frozenset[Site]] | None = None) -> None:
+                 stuck: Stuck | None = None) -> None:
         super().__init__(reason)
         self.attempt = attempt
         self.reason = reason
-        #: a level and the sites of it no order of raising serves (with the routes robots
-        #: have): where ways down would help (:func:`~termesc.search.stages.outlets.
-        #: stuck_outlets`)
+        #: a level's sites that no order of raising serves, where ways down would help
         self.stuck = stuck
 
 

@@ -25,7 +25,7 @@ always.
 
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -176,21 +176,24 @@ def upper_outlets(full: IntArray, blocked: set[Site]) -> tuple[IntArray, list[Ou
     return heights, added
 
 
-def stuck_outlets(full: IntArray, blocked: set[Site], level: int, left: Collection[Site]
-                  ) -> list[Outlet] | str:
+def stuck_outlets(full: IntArray, blocked: set[Site], level: int, left: Collection[Site],
+                  first: Sequence[Site] = ()) -> list[Outlet] | str:
     """Outlet staircases for sites of ``level`` that the level planner found no order for
     (``left``: what its peel, taking only sites whose stage has a route, could not take): the
     rest of the level counts as taken, and outlets go where the peel of ``left`` from there
-    gets stuck, or, where it gets stuck nowhere (the routes were in the way), one beside them;
-    or why none do."""
+    and from its ways down gets stuck, or, where it gets stuck nowhere (the routes were in the
+    way), one beside them (beside a site of ``first`` where one fits: sites robots reach that
+    a way down of their own would let them raise); or why none do."""
     layer = {(int(x), int(y)) for y, x in np.argwhere(full >= level).tolist()}
     rest = set(left)
     free = _free(full, blocked)
-    found = _cover(rest, layer - rest, level, free)
+    ways = {n for c in rest for n in _around(c) if n not in layer
+            and _inside(full, n) and int(full[n[1], n[0]]) == level - 1}
+    found = _cover(rest, (layer - rest) | ways, level, free)
     if found == []:
         # an order exists but no route serves it: robots there have no way to the ground
         # that the way in does not cross; one outlet beside the sites gives them one
-        for site in _stuck_corners(rest, layer) or sorted(rest, key=lambda c: (c[1], c[0])):
+        for site in [*first, *_stuck_corners(rest, layer)]:
             for outlet in _outlets_at(site, level, free):
                 return [outlet]
         return f"level {level}: no staircase on the ground beside its {len(rest)} sites"

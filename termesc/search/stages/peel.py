@@ -26,7 +26,7 @@ from collections.abc import Callable, Collection
 import numpy as np
 import numpy.typing as npt
 
-from termesc.search.stages.layer import Attempt, LayerStage, NoLayerStage
+from termesc.search.stages.layer import Attempt, LayerStage, NoLayerStage, Stuck
 from termesc.search.stages.walkway import Walkway, marker_pair, neighbours
 from termesc.structure import Site
 
@@ -151,7 +151,7 @@ class PeelPlanner:
                 f"level {k}: no order raises {len(left)} of its {len(layer)} sites (from "
                 f"({c[0]},{c[1]})): each would be the last of a row with nothing left at "
                 f"{k - 1} beside it, or between two raised before it ({len(outlets)} ways down "
-                f"at {k - 1})"), (k, frozenset(left)))
+                f"at {k - 1})"), Stuck(k, frozenset(left)))
         todo = order[::-1]
         raised: set[Site] = set()
         stages: list[LayerStage] = []
@@ -165,12 +165,35 @@ class PeelPlanner:
                     f"level {k}: no route from the marker to ({c[0]},{c[1]}) and on to an exit "
                     f"over steps walkable now, nor to any of the {min(len(todo), DETOURS)} "
                     f"sites that may be raised instead (peel order)"),
-                    (k, frozenset(rest)) if rest else None)
+                    self._stuck(rest) if rest else None)
             for x, y in stage.sites:
                 self.heights[y, x] = k
             raised.update(stage.sites)
             stages.append(stage)
         return stages
+
+    def _stuck(self, rest: set[Site]) -> Stuck:
+        """``rest`` (what the peel with routes left) with the sites a way down of their own
+        would let robots raise first: between no two sites of ``rest``, beside a cell off the
+        level, with a way up from the marker to a neighbour while everything of ``rest`` is
+        raised (nearest the marker first)."""
+        k = self.level
+        state = self.heights.copy()
+        for x, y in rest:
+            state[y, x] = k
+        walk = Walkway(state, (), self.beside_ground)
+        came = walk.reach([self.marker])
+        first: list[tuple[int, Site]] = []
+        for c in sorted(rest, key=lambda s: (s[1], s[0])):
+            if any(a in rest and b in rest for a, b in _axes(c)):
+                continue
+            if not any(int(self.target[n[1], n[0]]) == 0 if _inside(self.target, n) else True
+                       for n in neighbours(c)):
+                continue
+            ups = [came[n][1] for n in neighbours(c) if n in came]
+            if ups:
+                first.append((min(ups), c))
+        return Stuck(k, frozenset(rest), tuple(c for _, c in sorted(first)))
 
     def _routed_peel(self, layer: list[Site], outlets: list[Site]) -> tuple[list[Site], set[Site]]:
         k = self.level
@@ -242,6 +265,10 @@ class PeelPlanner:
             return LayerStage(k, sorted(run, key=lambda c: (c[1], c[0])), route[0], route[-1],
                               list(itertools.pairwise(route)), route)
         return None
+
+
+def _inside(a: IntArray, c: Site) -> bool:
+    return 0 <= c[0] < a.shape[1] and 0 <= c[1] < a.shape[0]
 
 
 def _beside(a: Site, b: Site) -> bool:

@@ -37,7 +37,13 @@ from collections.abc import Callable, Collection, Iterator
 import numpy as np
 import numpy.typing as npt
 
-from termesc.search.stages.layer import Attempt, LayerPlanner, LayerStage, NoLayerStage
+from termesc.search.stages.layer import (
+    Attempt,
+    LayerPlanner,
+    LayerStage,
+    NoLayerStage,
+    Stuck,
+)
 from termesc.search.stages.peel import PeelPlanner
 from termesc.search.stages.switches import closes_cycle
 from termesc.search.stages.walkway import Walkway, marker_pair, neighbours, path_between
@@ -53,7 +59,7 @@ class RunPlanner:
 
     def __init__(self, target: IntArray, marker: Site, beside_ground: Collection[Site],
                  flow: str, deadline: Callable[[], bool], parity: int = 0,
-                 failed: dict[int, tuple[str, tuple[int, frozenset[Site]] | None]] | None = None
+                 failed: dict[int, tuple[str, Stuck | None]] | None = None
                  ) -> None:
         self.target = target
         self.marker = marker
@@ -352,7 +358,7 @@ def plan_by_runs(target: IntArray, marker: Site, beside_ground: Collection[Site]
     sites no order serves (its failure's ``stuck``), for a caller that adds ways down."""
     failures = []
     stuck = None
-    failed: dict[int, tuple[str, tuple[int, frozenset[Site]] | None]] = {}
+    failed: dict[int, tuple[str, Stuck | None]] = {}
     tries = list(itertools.product(flows_for(target, marker), (0, 1)))
     if prefer is not None and prefer in tries:
         tries.remove(prefer)
