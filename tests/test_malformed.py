@@ -7,6 +7,7 @@ Every case runs twice: through the API (``termesc.formats.load``) and through th
 from __future__ import annotations
 
 import io
+import json
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -201,7 +202,9 @@ def test_api_raises_the_code_and_place(case: tuple[Case, Path]) -> None:
 
 def test_cli_prints_the_message_and_exits_3(case: tuple[Case, Path]) -> None:
     c, path = case
-    result = CliRunner().invoke(main, ["info", str(path)])
+    # info describes a design in several parts (below); compile --strict refuses it
+    command = ["compile", "--strict", str(path)] if c.code == "E202" else ["info", str(path)]
+    result = CliRunner().invoke(main, command)
     assert result.exit_code == EXIT_INPUT, result.output
     assert result.stdout == ""
     line = result.stderr.strip()
@@ -242,6 +245,16 @@ def test_disconnected_footprint_names_the_parts(tmp_path: Path) -> None:
         load(path)
     message = err.value.message
     assert "2 parts" in message and "(x=0, y=0)" in message and "(x=3, y=1)" in message
+
+
+def test_info_describes_a_design_in_parts(tmp_path: Path) -> None:
+    path = tmp_path / "two.hmap"
+    path.write_text("1 1 . .\n. . . 1\n", encoding="utf-8")
+    result = CliRunner().invoke(main, ["info", str(path)])
+    assert result.exit_code == 0, result.output
+    assert "parts:            2 (2 and 1 sites): compile joins them" in result.stdout
+    record = json.loads(CliRunner().invoke(main, ["info", str(path), "--json"]).stdout)
+    assert record["parts"] == [2, 1] and record["components"] == 2
 
 
 def test_overhang_names_the_voxel(tmp_path: Path) -> None:

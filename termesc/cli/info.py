@@ -68,6 +68,7 @@ def info_record(structure: Structure, fmt: str,
     record = {"format": fmt, **structure.summary()}
     record["description"] = structure.description
     record["entry_candidate_count"] = len(structure.entry_candidates)
+    record["parts"] = list(structure.component_sizes)
     record["reading"] = reading or {}
     return record
 
@@ -104,6 +105,11 @@ def _text(record: dict[str, object]) -> str:
         f"entry candidates: {record['entry_candidate_count']} {shown}".rstrip(),
         f"fixed entry:      {'none' if entry is None else site_text(entry)}",  # type: ignore[arg-type]
     ]
+    parts = record.get("parts")
+    if isinstance(parts, list) and len(parts) > 1:
+        sizes = ", ".join(str(n) for n in parts[:-1]) + f" and {parts[-1]}"
+        lines.append(f"parts:            {len(parts)} ({sizes} sites): compile joins them with "
+                     "temporary bridges (error E202 with --strict)")
     reading = record.get("reading")
     if isinstance(reading, dict) and reading:
         lines.append("read as:")
@@ -167,6 +173,10 @@ def info(file: str, fmt: str | None, as_json: bool, reading: ReadOptions) -> Non
 
     FILE may be - to read standard input (the format is then sniffed from the content).
 
+    A footprint in several parts is described with its parts (``parts`` in --json: the
+    sites of each); compile joins them with temporary bridges, and refuses them with E202
+    under --strict.
+
     Exit codes: 0 ok, 3 the file cannot be read or makes no sense (with --json, the error
     is also printed on stdout as {"error": {...}}).
 
@@ -177,7 +187,8 @@ def info(file: str, fmt: str | None, as_json: bool, reading: ReadOptions) -> Non
       cat wall.csv | termesc info - --format csv
     """
     with json_errors(as_json):
-        loaded = read_structure(file, fmt, reading)
+        # a footprint in several parts is described (compile joins the parts with bridges)
+        loaded = read_structure(file, fmt, reading, parts=True)
     record = info_record(loaded.structure, loaded.format, loaded.reading)
     if as_json:
         click.echo(json.dumps(record, indent=2))
