@@ -173,8 +173,8 @@ def info(file: str, fmt: str | None, as_json: bool, reading: ReadOptions) -> Non
 
     FILE may be - to read standard input (the format is then sniffed from the content).
 
-    A footprint in several parts is described with its parts (``parts`` in --json: the
-    sites of each); compile joins them with temporary bridges, and refuses them with E202
+    A footprint in several parts is described with its parts (``parts`` in --json: how
+    many sites each has); compile joins them with temporary bridges, and refuses them with E202
     under --strict.
 
     Exit codes: 0 ok, 3 the file cannot be read or makes no sense (with --json, the error

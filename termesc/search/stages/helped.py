@@ -464,7 +464,7 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
         return f"no staircases found: {plan}"
     plan, sweep = _with_pads(plan)
 
-    def attempt(plan: ReachPlan, stuck: list[Stuck] | None
+    def attempt(plan: ReachPlan, stuck: list[Stuck] | None, barrier: bool = False
                 ) -> tuple[ReachPlan, IntArray, IntArray, tuple[int, int], tuple[int, int],
                            tuple[list[Stage], Site, str] | str]:
         perm, temp, offset, corner = _crop(plan)
@@ -476,44 +476,61 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
             corner[1] if sweep.flow in ("north", "south") else corner[0]))
         pads = {(x - corner[0], y - corner[1]) for st in plan.stairs if st.is_pad
                 for (x, y), _ in st.blocks}
+        given = replace(options, time_limit_s=left,
+                        handover="barrier" if barrier else options.handover)
         return plan, perm, temp, offset, corner, build_stages(
-            full, replace(options, time_limit_s=left), prefer=prefer, not_markers=pads,
-            stuck=stuck)
+            full, given, prefer=prefer, not_markers=pads, stuck=stuck)
+
+    def finish(outcome: tuple[Any, ...]) -> tuple[Any, ...] | str:
+        plan, perm, temp, offset, corner, built = outcome
+        if isinstance(built, str):
+            return (f"no staged build of the design with its {int(temp.sum())} temporary "
+                    f"blocks: {built}")
+        stages, marker, note = built
+        removals = removal_stages(perm, temp, list(plan.stairs), corner, plan.margin, rows,
+                                  marker)
+        if isinstance(removals, str):
+            return f"the staircases cannot be taken down in stages: {removals}"
+        return plan, perm, temp, offset, stages, marker, note, removals
 
     # where the sensed planner finds a level with sites no order serves, outlet staircases
     # beside them, and again; kept only where they give a plan for the sensed hand-over (or
     # the plan without them has none at all)
     now = plan
     outcome = None
+    sensed_failed = ""
     for _ in range(OUTLET_ROUNDS):
         stuck: list[Stuck] = []
         tried = attempt(now, stuck)
         if not stuck:
             outcome = tried
             break
-        corner = tried[4]
-        more = _with_outlets(now, stuck[0], corner)
+        if now is plan and isinstance(tried[5], str):
+            sensed_failed = tried[5]
+        more = _with_outlets(now, stuck[0], tried[4])
         if more is None or time.perf_counter() > deadline:
             break
         now = more
     if outcome is None and now is not plan and time.perf_counter() < deadline:
         outcome = attempt(now, None)
-    if outcome is None or (now is not plan and (isinstance(outcome[5], str) or outcome[5][2])):
-        # no plan for the sensed hand-over with the outlets: the plan without them, if any
-        fallback = attempt(plan, None) if time.perf_counter() < deadline else None
-        if fallback is not None and (outcome is None or not isinstance(fallback[5], str)):
-            outcome = fallback
-    if outcome is None:
-        return "no staged build of the design: time limit"
-    plan, perm, temp, offset, corner, built = outcome
-    if isinstance(built, str):
-        return (f"no staged build of the design with its {int(temp.sum())} temporary blocks: "
-                f"{built}")
-    stages, marker, note = built
-    removals = removal_stages(perm, temp, list(plan.stairs), corner, plan.margin, rows, marker)
-    if isinstance(removals, str):
-        return f"the staircases cannot be taken down in stages: {removals}"
-    return plan, perm, temp, offset, stages, marker, note, removals
+    done = finish(outcome) if outcome is not None else "time limit"
+    if now is plan and outcome is not None:
+        return done
+    if isinstance(done, str) or done[6]:
+        # no sensed plan with the outlets: the plan without them (its sensed search already
+        # done when the first round found a stuck level: the barrier alone then), if any
+        if time.perf_counter() >= deadline:
+            return done if not isinstance(done, str) else f"no staged build of the design: {done}"
+        fallback = finish(attempt(plan, None, barrier=bool(sensed_failed)))
+        if not isinstance(fallback, str):
+            if sensed_failed:
+                fallback = (*fallback[:6], "no plan for the sensed hand-over was found ("
+                            + sensed_failed + "): robots must count one another at every "
+                            "switch (the barrier)", fallback[7])
+            return fallback
+        if isinstance(done, str):
+            return fallback
+    return done
 
 
 #: The least time left for the optional second attempt (a cheaper plan than one found): its

@@ -75,8 +75,8 @@ class Attempt:
 
 @dataclass(frozen=True)
 class Stuck:
-    """A level's sites that no order of raising serves with the routes robots have
-    (:mod:`termesc.search.stages.peel`): where ways down would help
+    """A level's sites the peel with routes left (:mod:`termesc.search.stages.peel`: a
+    heuristic, so no proof that no order serves them): where ways down may help
     (:func:`~termesc.search.stages.outlets.stuck_outlets`). ``first``: those of them a way
     down of their own would let robots raise first (robots reach them, and they are between
     no two raised sites), nearest the marker first."""

@@ -15,6 +15,11 @@ it; where it does not, the sites left are the proof that no order exists (whatev
 routes). The order written is the peel reversed (far from the outlets first), taken along lines
 where it can, and cut into runs: each run is one stage, a single path from the marker to its
 first site, along it, onto a site one below its last and on to an exit.
+
+The peel *with routes* (a site taken only where its stage has a route in the state the peel
+stands for) is no closure: routes depend on sites far away. It is a greedy heuristic, and the
+sites it leaves (:class:`~termesc.search.stages.layer.Stuck`) are where ways down may help,
+not a proof that none exists.
 """
 
 from __future__ import annotations
@@ -33,6 +38,9 @@ from termesc.structure import Site
 IntArray = npt.NDArray[np.int64]
 #: A run of the peel order holds at most this many sites (a longer one is cut).
 RUN_MAX_SITES = 24
+#: Levels of at most this many sites are also peeled with routes (a route search for each
+#: site the peel looks at: the time grows with the square of the level's size).
+ROUTED_MAX_SITES = 600
 #: Where no route serves the next site of the order, at most this many others are tried.
 DETOURS = 40
 
@@ -139,7 +147,7 @@ class PeelPlanner:
         order, left = peel(layer, outlets)
         attempt = Attempt(k, 0, layer[0])
         rest: set[Site] = set(left)
-        if not left:
+        if not left and len(layer) <= ROUTED_MAX_SITES:
             # again, taking only sites whose stage has a route in the state the peel stands
             # for (everything not taken yet raised); where that leaves sites, the plain order
             routed, rest = self._routed_peel(layer, outlets)
@@ -174,9 +182,9 @@ class PeelPlanner:
 
     def _stuck(self, rest: set[Site]) -> Stuck:
         """``rest`` (what the peel with routes left) with the sites a way down of their own
-        would let robots raise first: between no two sites of ``rest``, beside a cell off the
-        level, with a way up from the marker to a neighbour while everything of ``rest`` is
-        raised (nearest the marker first)."""
+        would let robots raise first: between no two sites of ``rest``, beside an empty cell
+        (where an outlet could stand), with a way up from the marker to a neighbour while
+        everything of ``rest`` is raised (nearest the marker first)."""
         k = self.level
         state = self.heights.copy()
         for x, y in rest:
@@ -202,6 +210,8 @@ class PeelPlanner:
             state[y, x] = k
 
         def served(c: Site) -> bool:
+            if self.over():
+                raise NoLayerStage(Attempt(k, 0, c), "time limit")
             return self._stage([c], state) is not None
 
         def taken(c: Site) -> None:
