@@ -103,9 +103,8 @@ def build_stages(structure: Structure, options: CompileOptions,
     barrier, and ``note`` says why. ``prefer``: the flow and parity the run planner tries
     first (the sweep pads were placed for, :mod:`termesc.search.stages.outlets`);
     ``not_markers``: sites the marker may not stand on (those pads: ways down, not in);
-    ``stuck``: where given, told of the first level (and its sites) the sensed planner found
-    no order for; when that happens and no marker gives a sensed plan, the barrier is not
-    tried (the caller adds ways down and asks again).
+    ``stuck``: where given, told of each level and its sites that the sensed planner found no
+    order for (from the first marker that had such a level).
     """
     deadline = time.perf_counter() + options.time_limit_s
     tried: list[str] = []
@@ -118,16 +117,12 @@ def build_stages(structure: Structure, options: CompileOptions,
         return ("no height-1 site on the outer perimeter for the marker, which must stay in "
                 "sight at height 1 while stages remain")
     for sensed in ([True, False] if options.handover == "sensed" else [False]):
-        if not sensed and stuck:
-            # no marker gave a sensed plan, and a level had sites where ways down may help:
-            # the caller adds them and asks again before the barrier is tried
-            return "; ".join(tried)
         for marker in markers[:MARKERS_TRIED]:
             try:
                 if sensed:
                     _, layers = plan_by_runs(np.asarray(structure.target), marker,
                                              structure.outer_perimeter, deadline=deadline,
-                                             prefer=prefer)
+                                             prefer=prefer, stop_when_stuck=stuck is not None)
                 else:
                     layers = plan_levels(structure, marker, seed=options.seed,
                                          deadline=deadline)
@@ -136,7 +131,8 @@ def build_stages(structure: Structure, options: CompileOptions,
                     stuck.append(failure.stuck)
                 tried.append(f"marker at ({marker[0]},{marker[1]})"
                              f"{' (sensed)' if sensed else ''}: {failure.reason}")
-                if time.perf_counter() > deadline:
+                if time.perf_counter() > deadline or (stuck and sensed):
+                    # with ``stuck`` told, the caller adds ways down and asks again
                     return "; ".join(tried)
                 continue
             note = "" if sensed or options.handover != "sensed" else (

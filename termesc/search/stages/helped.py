@@ -464,7 +464,7 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
         return f"no staircases found: {plan}"
     plan, sweep = _with_pads(plan)
 
-    def attempt(plan: ReachPlan, stuck: list[Stuck] | None, barrier: bool = False
+    def attempt(plan: ReachPlan, stuck: list[Stuck] | None
                 ) -> tuple[ReachPlan, IntArray, IntArray, tuple[int, int], tuple[int, int],
                            tuple[list[Stage], Site, str] | str]:
         perm, temp, offset, corner = _crop(plan)
@@ -476,10 +476,9 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
             corner[1] if sweep.flow in ("north", "south") else corner[0]))
         pads = {(x - corner[0], y - corner[1]) for st in plan.stairs if st.is_pad
                 for (x, y), _ in st.blocks}
-        given = replace(options, time_limit_s=left,
-                        handover="barrier" if barrier else options.handover)
         return plan, perm, temp, offset, corner, build_stages(
-            full, given, prefer=prefer, not_markers=pads, stuck=stuck)
+            full, replace(options, time_limit_s=left), prefer=prefer, not_markers=pads,
+            stuck=stuck)
 
     def finish(outcome: tuple[Any, ...]) -> tuple[Any, ...] | str:
         plan, perm, temp, offset, corner, built = outcome
@@ -498,15 +497,12 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
     # the plan without them has none at all)
     now = plan
     outcome = None
-    sensed_failed = ""
     for _ in range(OUTLET_ROUNDS):
         stuck: list[Stuck] = []
         tried = attempt(now, stuck)
         if not stuck:
             outcome = tried
             break
-        if now is plan and isinstance(tried[5], str):
-            sensed_failed = tried[5]
         more = _with_outlets(now, stuck[0], tried[4])
         if more is None or time.perf_counter() > deadline:
             break
@@ -517,16 +513,12 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
     if now is plan and outcome is not None:
         return done
     if isinstance(done, str) or done[6]:
-        # no sensed plan with the outlets: the plan without them (its sensed search already
-        # done when the first round found a stuck level: the barrier alone then), if any
+        # no sensed plan with the outlets: the plan without them (every marker, then the
+        # barrier), if any
         if time.perf_counter() >= deadline:
             return done if not isinstance(done, str) else f"no staged build of the design: {done}"
-        fallback = finish(attempt(plan, None, barrier=bool(sensed_failed)))
+        fallback = finish(attempt(plan, None))
         if not isinstance(fallback, str):
-            if sensed_failed:
-                fallback = (*fallback[:6], "no plan for the sensed hand-over was found ("
-                            + sensed_failed + "): robots must count one another at every "
-                            "switch (the barrier)", fallback[7])
             return fallback
         if isinstance(done, str):
             return fallback

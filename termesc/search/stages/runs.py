@@ -350,11 +350,12 @@ def flows_for(target: IntArray, marker: Site) -> list[str]:
 
 
 def plan_by_runs(target: IntArray, marker: Site, beside_ground: Collection[Site], *,
-                 deadline: float | None = None, prefer: tuple[str, int] | None = None
-                 ) -> tuple[str, list[LayerStage]]:
+                 deadline: float | None = None, prefer: tuple[str, int] | None = None,
+                 stop_when_stuck: bool = False) -> tuple[str, list[LayerStage]]:
     """The first flow whose runs all get a route: (its name, the stages); raises
     :class:`NoLayerStage` with each flow's failure when none does. ``prefer``: a flow and
-    parity to try first. The failure raised carries the first ``stuck`` report of the flows."""
+    parity to try first; ``stop_when_stuck``: stop at the first flow that finds a level with
+    sites no order serves (its failure's ``stuck``), for a caller that adds ways down."""
     failures = []
     stuck = None
     failed: dict[int, tuple[str, Stuck | None]] = {}
@@ -371,7 +372,8 @@ def plan_by_runs(target: IntArray, marker: Site, beside_ground: Collection[Site]
         except NoLayerStage as failure:
             failures.append(f"flow {flow}: {failure.reason}")
             stuck = stuck or failure.stuck
-            if deadline is not None and time.perf_counter() > deadline:
+            if (deadline is not None and time.perf_counter() > deadline) or (
+                    stuck and stop_when_stuck):
                 break
     raise NoLayerStage(Attempt(0, 0, marker), failures[0] + (
         f" (and {len(failures) - 1} other flow{'s' * (len(failures) != 2)} tried)"
