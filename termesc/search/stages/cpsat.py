@@ -24,16 +24,12 @@ from typing import Any
 from ortools.sat.python import cp_model
 
 from termesc.search.interruptible import solve_interruptibly
+from termesc.search.stages.walkway import axes
 from termesc.structure import Site
 
 #: Work limit of one solve in CP-SAT's deterministic time units (about seconds on a fast
 #: machine; deterministic, so the same input gives the same answer on any machine).
 DETERMINISTIC_LIMIT = 20.0
-
-
-def _axes(site: Site) -> tuple[tuple[Site, Site], tuple[Site, Site]]:
-    x, y = site
-    return (((x, y - 1), (x, y + 1)), ((x - 1, y), (x + 1, y)))
 
 
 def orient_layer(sites: Collection[Site], *, sink: Site, before: Collection[Site],
@@ -222,7 +218,7 @@ def _sandwich_pairs(s: Site, inside: Collection[Site], before: Collection[Site],
     """The opposite pairs of ``s`` the no-sandwich rule constrains, with each side's status;
     None when both sides of a pair come before ``s`` (no order can keep the rule)."""
     pairs = []
-    for a, b in _axes(s):
+    for a, b in axes(s):
         sides = [_status(c, inside, before, later) for c in (a, b)]
         if "later" in sides or "none" in sides:
             continue

@@ -30,7 +30,7 @@ import numpy.typing as npt
 from termesc.plans.staged import Handover, Stage, StagedStructpath
 from termesc.search.scaffold.removal import first_problem, search_routes
 from termesc.search.stages.layer import Stuck
-from termesc.search.stages.outlets import Sweep
+from termesc.search.stages.outlets import Outlet, Sweep
 from termesc.search.stages.reach import ReachPlan, Stair, behind_trenches, plan_reach
 from termesc.structure import OFFSETS, Site, Structure
 
@@ -391,24 +391,29 @@ def _with_pads(plan: ReachPlan) -> tuple[ReachPlan, Sweep | None]:
     temp = plan.temporary.copy()
     stairs = list(plan.stairs)
     for x, y in pads:
-        full[y, x] = 1
-    for x, y in pads:
-        temp[y, x] = 1
+        full[y, x] = temp[y, x] = 1
         beside = next((x + dx, y + dy) for dx, dy in OFFSETS
                       if 0 <= y + dy < full.shape[0] and 0 <= x + dx < full.shape[1]
                       and full[y + dy, x + dx] >= 2)
         stairs.append(Stair((((x, y), 1),), (beside,), ((x, y),), is_pad=True))
+    padded = replace(plan, temporary=temp, stairs=tuple(stairs))
     # the levels above the second: outlet staircases where a level has no order without them
-    padded = replace(plan, temporary=temp.copy(), stairs=tuple(stairs))
     upper = upper_outlets(full, behind | _doors(padded))
     if not isinstance(upper, str):
-        for outlet in upper[1]:
-            for (x, y), h in outlet.blocks:
-                temp[y, x] = h
-            stairs.append(Stair(outlet.blocks, (outlet.site,), outlet.route, is_pad=True))
-    if len(stairs) == len(plan.stairs):
+        padded = _with_stairs(padded, upper[1])
+    if len(padded.stairs) == len(plan.stairs):
         return plan, None
-    return replace(plan, temporary=temp, stairs=tuple(stairs)), sweep
+    return padded, sweep
+
+
+def _with_stairs(plan: ReachPlan, outlets: list[Outlet]) -> ReachPlan:
+    """``plan`` with ``outlets`` standing too, each a staircase (a way down, not in)."""
+    temp = plan.temporary.copy()
+    for outlet in outlets:
+        for (x, y), h in outlet.blocks:
+            temp[y, x] = h
+    return replace(plan, temporary=temp, stairs=(*plan.stairs, *(
+        Stair(o.blocks, (o.site,), o.route, is_pad=True) for o in outlets)))
 
 
 def _doors(plan: ReachPlan) -> set[Site]:
@@ -444,13 +449,7 @@ def _with_outlets(plan: ReachPlan, stuck: Stuck, corner: tuple[int, int]) -> Rea
                           {padded(c) for c in stuck.sites}, [padded(c) for c in stuck.first])
     if isinstance(found, str) or not found:
         return None
-    temp = plan.temporary.copy()
-    stairs = list(plan.stairs)
-    for outlet in found:
-        for (x, y), h in outlet.blocks:
-            temp[y, x] = h
-        stairs.append(Stair(outlet.blocks, (outlet.site,), outlet.route, is_pad=True))
-    return replace(plan, temporary=temp, stairs=tuple(stairs))
+    return _with_stairs(plan, found)
 
 
 def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
@@ -509,18 +508,17 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
         now = more
     if outcome is None and now is not plan and time.perf_counter() < deadline:
         outcome = attempt(now, None)
-    done = finish(outcome) if outcome is not None else "time limit"
-    if now is plan and outcome is not None:
-        return done
-    if isinstance(done, str) or done[6]:
+    if outcome is None:
+        done: tuple[Any, ...] | str = "no staged build of the design: time limit"
+    else:
+        done = finish(outcome)
+        if now is plan:
+            return done
+    if (isinstance(done, str) or done[6]) and time.perf_counter() < deadline:
         # no sensed plan with the outlets: the plan without them (every marker, then the
-        # barrier), if any
-        if time.perf_counter() >= deadline:
-            return done if not isinstance(done, str) else f"no staged build of the design: {done}"
+        # barrier), kept where it has one, or where the outlets gave none at all
         fallback = finish(attempt(plan, None))
-        if not isinstance(fallback, str):
-            return fallback
-        if isinstance(done, str):
+        if not isinstance(fallback, str) or isinstance(done, str):
             return fallback
     return done
 

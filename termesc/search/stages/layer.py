@@ -28,7 +28,13 @@ import numpy.typing as npt
 from termesc.plans.structpath import Edge
 from termesc.search.stages.cpsat import DETERMINISTIC_LIMIT, order_layer, orient_layer
 from termesc.search.stages.tour import quick_order
-from termesc.search.stages.walkway import Walkway, disjoint_pair, marker_pair, neighbours
+from termesc.search.stages.walkway import (
+    Walkway,
+    axes,
+    disjoint_pair,
+    marker_pair,
+    neighbours,
+)
 from termesc.structure import Site
 
 IntArray = npt.NDArray[np.int64]
@@ -240,7 +246,7 @@ class LayerPlanner:
         later = {s for s in left if s not in inside}
         done = self.built | inside
         for s in later:  # a site left between two raised ones could never be raised
-            for a, b in _axes(s):
+            for a, b in axes(s):
                 if a in done and b in done:
                     attempt.tried.append(f"{how}: would trap ({s[0]},{s[1]})")
                     return None
@@ -382,7 +388,7 @@ class LayerPlanner:
             elif not any(walk.is_fixed(w) and walk.height(w) == k - 1 for w in neighbours(s)):
                 continue
             if any((a in inside or a in self.built) and (b in inside or b in self.built)
-                   for a, b in _axes(s)):
+                   for a, b in axes(s)):
                 continue
             found.append(s)
         # sinks far from the walkway's entries first: robots then cross the stage to leave
@@ -409,11 +415,6 @@ class LayerPlanner:
         for x, y in sites:
             self.heights[y, x] = self.level
         self.built.update(sites)
-
-
-def _axes(site: Site) -> tuple[tuple[Site, Site], tuple[Site, Site]]:
-    x, y = site
-    return (((x, y - 1), (x, y + 1)), ((x - 1, y), (x + 1, y)))
 
 
 def _chain(entry: Site, edges: list[Edge]) -> list[Site] | None:

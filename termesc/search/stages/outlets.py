@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from termesc.search.stages.walkway import axes, neighbours
 from termesc.structure import OFFSETS, Site, Structure
 
 IntArray = npt.NDArray[np.int64]
@@ -164,9 +165,7 @@ def upper_outlets(full: IntArray, blocked: set[Site]) -> tuple[IntArray, list[Ou
     added: list[Outlet] = []
     for k in range(3, int(full.max()) + 1):
         layer = {(int(x), int(y)) for y, x in np.argwhere(heights >= k).tolist()}
-        ways = {n for c in layer for n in _around(c) if n not in layer
-                and _inside(heights, n) and int(heights[n[1], n[0]]) == k - 1}
-        found = _cover(layer, ways, k, free)
+        found = _cover(layer, _ways_down(heights, layer, layer, k), k, free)
         if isinstance(found, str):
             return found
         for outlet in found:
@@ -187,9 +186,7 @@ def stuck_outlets(full: IntArray, blocked: set[Site], level: int, left: Collecti
     layer = {(int(x), int(y)) for y, x in np.argwhere(full >= level).tolist()}
     rest = set(left)
     free = _free(full, blocked)
-    ways = {n for c in rest for n in _around(c) if n not in layer
-            and _inside(full, n) and int(full[n[1], n[0]]) == level - 1}
-    found = _cover(rest, (layer - rest) | ways, level, free)
+    found = _cover(rest, (layer - rest) | _ways_down(full, rest, layer, level), level, free)
     if found == []:
         # an order exists but no route serves it: robots there have no way to the ground
         # that the way in does not cross; one outlet beside the sites gives them one
@@ -242,12 +239,11 @@ def _cover(layer: set[Site], ways: set[Site], k: int, free: set[Site]) -> list[O
     return added
 
 
-def _inside(a: IntArray, c: Site) -> bool:
-    return 0 <= c[0] < a.shape[1] and 0 <= c[1] < a.shape[0]
-
-
-def _around(c: Site) -> list[Site]:
-    return [(c[0] + dx, c[1] + dy) for dx, dy in OFFSETS]
+def _ways_down(heights: IntArray, cells: set[Site], layer: set[Site], k: int) -> set[Site]:
+    """The cells off ``layer`` beside ``cells`` standing at ``k - 1``: ways down at level k."""
+    depth, width = heights.shape
+    return {n for c in cells for n in neighbours(c) if n not in layer
+            and 0 <= n[0] < width and 0 <= n[1] < depth and int(heights[n[1], n[0]]) == k - 1}
 
 
 def _stuck_corners(left: set[Site], layer: set[Site]) -> list[Site]:
@@ -255,11 +251,9 @@ def _stuck_corners(left: set[Site], layer: set[Site]) -> list[Site]:
     between two sites still left, with a neighbour off the level; row-major order."""
     out = []
     for c in sorted(left, key=lambda s: (s[1], s[0])):
-        x, y = c
-        if ((x - 1, y) in left and (x + 1, y) in left) or ((x, y - 1) in left
-                                                           and (x, y + 1) in left):
+        if any(a in left and b in left for a, b in axes(c)):
             continue
-        if any(n not in layer for n in _around(c)):
+        if any(n not in layer for n in neighbours(c)):
             out.append(c)
     return out
 

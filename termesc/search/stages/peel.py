@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from termesc.search.stages.layer import Attempt, LayerStage, NoLayerStage, Stuck
-from termesc.search.stages.walkway import Walkway, marker_pair, neighbours
+from termesc.search.stages.walkway import Walkway, axes, marker_pair, neighbours
 from termesc.structure import Site
 
 IntArray = npt.NDArray[np.int64]
@@ -43,11 +43,6 @@ RUN_MAX_SITES = 24
 ROUTED_MAX_SITES = 600
 #: Where no route serves the next site of the order, at most this many others are tried.
 DETOURS = 40
-
-
-def _axes(site: Site) -> tuple[tuple[Site, Site], tuple[Site, Site]]:
-    x, y = site
-    return (((x, y - 1), (x, y + 1)), ((x - 1, y), (x + 1, y)))
 
 
 def peel(layer: Collection[Site], outlets: Collection[Site], raised: Collection[Site] = (),
@@ -69,7 +64,7 @@ def peel(layer: Collection[Site], outlets: Collection[Site], raised: Collection[
     def takeable(c: Site) -> bool:
         if c not in left or not any(n in gone for n in neighbours(c)):
             return False
-        if any((a in left or a in high) and (b in left or b in high) for a, b in _axes(c)):
+        if any((a in left or a in high) and (b in left or b in high) for a, b in axes(c)):
             return False
         return served is None or served(c)
 
@@ -193,7 +188,7 @@ class PeelPlanner:
         came = walk.reach([self.marker])
         first: list[tuple[int, Site]] = []
         for c in sorted(rest, key=lambda s: (s[1], s[0])):
-            if any(a in rest and b in rest for a, b in _axes(c)):
+            if any(a in rest and b in rest for a, b in axes(c)):
                 continue
             if not any(int(self.target[n[1], n[0]]) == 0 if _inside(self.target, n) else True
                        for n in neighbours(c)):
@@ -228,7 +223,7 @@ class PeelPlanner:
             if i == 0:
                 rest = todo
             else:
-                if any(a in raised and b in raised for a, b in _axes(c)):
+                if any(a in raised and b in raised for a, b in axes(c)):
                     continue
                 others = [s for s in todo if s != c]
                 order, left = peel(others, outlets, raised | {c})

@@ -29,6 +29,13 @@ def neighbours(site: Site) -> Iterable[Site]:
         yield (x + dx, y + dy)
 
 
+def axes(site: Site) -> tuple[tuple[Site, Site], tuple[Site, Site]]:
+    """The two pairs of opposite neighbours of ``site`` (north and south, west and east):
+    the no-sandwich rule looks at each."""
+    x, y = site
+    return (((x, y - 1), (x, y + 1)), ((x - 1, y), (x + 1, y)))
+
+
 @dataclass
 class Walkway:
     """The fixed sites of one stage: heights ``heights`` (rows ``[y][x]``) everywhere but on
