@@ -12,7 +12,7 @@ a site is written ``(x, y)``.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -26,6 +26,33 @@ IntArray = npt.NDArray[np.int64]
 
 #: The four neighbour offsets in the order N, E, S, W (y grows downwards).
 OFFSETS: tuple[Site, ...] = ((0, -1), (1, 0), (0, 1), (-1, 0))
+
+
+def site_groups(cells: Iterable[Site], joined: Callable[[Site, Site], bool] | None = None
+           ) -> list[list[Site]]:
+    """``cells`` in 4-connected groups (neighbours in one group where ``joined`` allows the
+    step, every step without it), each sorted row by row, the group of the first cell row by
+    row first.
+
+    >>> site_groups([(0, 0), (1, 0), (3, 0)])
+    [[(0, 0), (1, 0)], [(3, 0)]]
+    """
+    left = set(cells)
+    found: list[list[Site]] = []
+    while left:
+        first = min(left, key=lambda c: (c[1], c[0]))
+        group, stack = [first], [first]
+        left.discard(first)
+        while stack:
+            c = stack.pop()
+            for dx, dy in OFFSETS:
+                n = (c[0] + dx, c[1] + dy)
+                if n in left and (joined is None or joined(c, n)):
+                    left.discard(n)
+                    group.append(n)
+                    stack.append(n)
+        found.append(sorted(group, key=lambda c: (c[1], c[0])))
+    return found
 
 
 def _as_int_array(values: npt.ArrayLike) -> IntArray:

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from termesc.search.rules import fmt
-from termesc.structure import OFFSETS, Site, Structure
+from termesc.structure import OFFSETS, Site, Structure, site_groups
 
 #: Partial paths the depth-first search may try per staircase before it gives up.
 ROUTE_SEARCH_NODES = 200_000
@@ -171,22 +171,7 @@ def search_routes(structure: Structure, build_path: Sequence[Site] | None = None
 
 def _staircases(structure: Structure, temps: list[Site]) -> list[list[Site]]:
     """The 4-connected groups of temporary sites, largest first."""
-    left = set(temps)
-    groups: list[list[Site]] = []
-    while left:
-        first = min(left, key=lambda s: (s[1], s[0]))
-        group, stack = [first], [first]
-        left.discard(first)
-        while stack:
-            x, y = stack.pop()
-            for dx, dy in OFFSETS:
-                n = (x + dx, y + dy)
-                if n in left:
-                    left.discard(n)
-                    group.append(n)
-                    stack.append(n)
-        groups.append(sorted(group, key=lambda s: (s[1], s[0])))
-    return sorted(groups, key=len, reverse=True)
+    return sorted(site_groups(temps), key=len, reverse=True)
 
 
 def _route_for(structure: Structure, group: list[Site], deadline: float

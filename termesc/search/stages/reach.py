@@ -33,7 +33,7 @@ from termesc.search.scaffold.placement import (
     reach,
     walkable_reach,
 )
-from termesc.structure import OFFSETS, Site, Structure
+from termesc.structure import OFFSETS, Site, Structure, site_groups
 
 IntArray = npt.NDArray[np.int64]
 #: Candidates tried for one part before the next order of parts is tried.
@@ -41,7 +41,9 @@ TRIED_PER_PART = 60
 #: The order in which parts get their staircases when the lowest-first and tallest-first
 #: orders fail: the part with the fewest staircases left to it first.
 FEWEST_WAYS = "fewest ways first"
-ORDERS = ("lowest first", "tallest first", FEWEST_WAYS)
+#: The last order: parts as the build meets them, level by level (:func:`level_parts`).
+BY_LEVEL = "level by level"
+ORDERS = ("lowest first", "tallest first", FEWEST_WAYS, BY_LEVEL)
 
 
 @dataclass(frozen=True)
@@ -79,21 +81,7 @@ def _parts(full: IntArray, permanent: IntArray) -> list[list[Site]]:
     """The permanent sites robots cannot walk to over ``full``, in walkable groups."""
     reached = walkable_reach(permanent, full - permanent)
     left = {(int(x), int(y)) for y, x in np.argwhere((permanent > 0) & ~reached).tolist()}
-    groups: list[list[Site]] = []
-    while left:
-        first = min(left, key=lambda c: (c[1], c[0]))
-        group, stack = [first], [first]
-        left.discard(first)
-        while stack:
-            x, y = stack.pop()
-            for dx, dy in OFFSETS:
-                n = (x + dx, y + dy)
-                if n in left and abs(int(full[n[1], n[0]]) - int(full[y, x])) <= 1:
-                    left.discard(n)
-                    group.append(n)
-                    stack.append(n)
-        groups.append(sorted(group, key=lambda c: (c[1], c[0])))
-    return groups
+    return site_groups(left, lambda a, b: abs(int(full[a[1], a[0]]) - int(full[b[1], b[0]])) <= 1)
 
 
 def _edge_height(full: IntArray, group: Sequence[Site]) -> int:
@@ -130,11 +118,13 @@ Blocks = list[tuple[Site, int]]
 
 
 def _lane(grid: Grid, top: Site, step: Site, total: int, used: set[Site],
-          on: Callable[[Site], bool], lands: Callable[[Site], bool]) -> Blocks | None:
+          on: Callable[[Site], bool], lands: Callable[[Site], bool], through: bool = False
+          ) -> Blocks | None:
     """A straight lane from ``top`` along ``step``: its cells' full heights fall by one a cell
     from ``total``, each standing on its permanent height (``on`` says where a lane block may
     stand), until a cell whose permanent height is the next total and where robots may step
-    (``lands``), or the ground. The lane's temporary blocks per cell, or None."""
+    (``lands``), or the ground. The lane's temporary blocks per cell (``through``: a cell of
+    ``on`` already at its height, with none), or None."""
     blocks: Blocks = []
     c, t = top, total
     while t >= 0:
@@ -143,8 +133,8 @@ def _lane(grid: Grid, top: Site, step: Site, total: int, used: set[Site],
         x, y = c
         h = int(grid.p[y, x])
         if h == t and (lands(c) or (t == 0 and grid.ground[y, x])):
-            return blocks or None
-        if h >= t or not on(c):
+            return blocks if any(n for _, n in blocks) else None
+        if h > t or not on(c) or (h == t and not through):
             return None
         blocks.append((c, t - h))
         c, t = (x + step[0], y + step[1]), t - 1
@@ -155,19 +145,24 @@ def _turned(d: Site) -> tuple[Site, Site]:
     return (d[1], d[0]), (-d[1], -d[0])
 
 
-def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[Site]
-                   ) -> list[tuple[Blocks, tuple[Site, ...]]]:
+def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[Site],
+                   over_sites: bool = False) -> list[tuple[Blocks, tuple[Site, ...]]]:
     """Pairs of straight lanes to a part over whatever stands around it, fewest blocks first:
     up from lower cells robots reach (ground, a base, or both in one lane) to one below an
     edge site of the part, or down from a higher site robots reach onto the part (a courtyard
     inside a wall). Two lanes side by side beside two neighbouring sites, or two at right
     angles round one site with the corner cell between their tops; each as (temporary blocks
-    per cell, the route up one lane and down the other)."""
+    per cell, the route up one lane and down the other). ``over_sites``: lanes rising from
+    the ground or a reached site may also stand on permanent sites robots do not reach yet (a
+    mound's edge whose inner cliffs only a staircase over it climbs)."""
     members = set(group)
     reachable = grid.reachable
 
     def ground_or_reached(c: Site) -> bool:
         return bool(grid.ground[c[1], c[0]]) or c in reachable
+
+    def over(c: Site) -> bool:
+        return ground_or_reached(c) or (c not in members and int(grid.p[c[1], c[0]]) > 0)
 
     found: dict[frozenset[Site], tuple[Blocks, tuple[Site, ...]]] = {}
 
@@ -177,7 +172,7 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
         cells = [c for c, _ in a] + [c for c, _ in b] + ([corner[0]] if corner else [])
         if len(set(cells)) != len(cells):
             return
-        blocks = [*a, *([corner] if corner else []), *b]
+        blocks = [cell for cell in (*a, *([corner] if corner else []), *b) if cell[1] > 0]
         route = (*[c for c, _ in reversed(a)], *([corner[0]] if corner else []),
                  *[c for c, _ in b])
         found.setdefault(frozenset(cells), (blocks, route))
@@ -186,7 +181,8 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
     # where the lanes land)
     anchors: list[tuple[Site, int, Callable[[Site], bool], Callable[[Site], bool]]] = []
     for s in group:
-        anchors.append((s, int(full[s[1], s[0]]) - 1, ground_or_reached, ground_or_reached))
+        anchors.append((s, int(full[s[1], s[0]]) - 1, over if over_sites else ground_or_reached,
+                        ground_or_reached))
     for r in sorted(reachable):
         if any((r[0] + dx, r[1] + dy) in members for dx, dy in OFFSETS):
             h = int(full[r[1], r[0]]) - 1
@@ -200,9 +196,9 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
             top = (x + d[0], y + d[1])
             if not grid.inside(top) or top in used:
                 continue
-            if lands is ground_or_reached and top in members:
+            if lands is ground_or_reached and top in members:  # a lane up to the part
                 continue
-            lane = _lane(grid, top, d, total, used, on, lands)
+            lane = _lane(grid, top, d, total, used, on, lands, over_sites)
             if lane is None:
                 continue
             for side in _turned(d):
@@ -214,7 +210,7 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
                         (s2 in members) == (s in members)
                         or (s in members and s2 in reachable)):
                     top2 = (s2[0] + d[0], s2[1] + d[1])
-                    add(lane, _lane(grid, top2, d, total, used, on, lands), None)
+                    add(lane, _lane(grid, top2, d, total, used, on, lands, over_sites), None)
                 # at right angles round the anchor, the corner cell between the tops
                 top_b = (x + side[0], y + side[1])
                 corner = (x + d[0] + side[0], y + d[1] + side[1])
@@ -224,7 +220,7 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
                 if hc >= total or not on(corner) or (lands is ground_or_reached
                                                      and top_b in members):
                     continue
-                add(lane, _lane(grid, top_b, side, total, used, on, lands),
+                add(lane, _lane(grid, top_b, side, total, used, on, lands, over_sites),
                     (corner, total - hc))
     return sorted(found.values(), key=lambda item: (sum(h for _, h in item[0]), item[1]))
 
@@ -373,6 +369,64 @@ def behind_trenches(full: IntArray) -> set[Site]:
     return {(int(x), int(y)) for y, x in np.argwhere(with_them & ~without & ~trench).tolist()}
 
 
+def _links(state: IntArray) -> IntArray:
+    """Per cell: its neighbours robots can step to within a block (sites only)."""
+    padded = np.pad(state, 1)
+    core = padded[1:-1, 1:-1]
+    count = np.zeros(state.shape, dtype=np.int64)
+    for dy, dx in OFFSETS:
+        other = padded[1 + dy:padded.shape[0] - 1 + dy, 1 + dx:padded.shape[1] - 1 + dx]
+        count += (other > 0) & (np.abs(other - core) <= 1)
+    return count
+
+
+def level_parts(full: IntArray, level: int | None = None
+                ) -> tuple[int, list[list[Site]], set[Site]] | None:
+    """The first level whose sites robots cannot all walk to when it begins, its groups of
+    those sites (4-connected), and its dead ends; None when every level can be walked to.
+
+    A plan built level by level raises at level ``k`` every cell whose full height is at least
+    ``k`` from ``k - 1``; when the level begins, the heights are ``min(full, k - 1)``. A site
+    out of reach at the end (a low site between a cliff and tall neighbours, on a mound's edge)
+    needs no staircase of its own when it was within reach on every level it was raised on:
+    this asks reach only there. Dead ends are sites being raised two or more high with fewer
+    than two neighbours within a block: a route could enter them only to leave the same way.
+    ``level``: only that level."""
+    top = int(full.max(initial=0))
+    for k in range(level or 2, (level or top) + 1):
+        state = np.minimum(full, k - 1)
+        raised = full >= k
+        reached = walkable_reach(state, np.zeros_like(state))
+        need = raised & ~reached
+        ends = {(int(x), int(y)) for y, x in np.argwhere(
+            raised & (state >= 2) & (_links(state) <= 1)).tolist()}
+        if need.any():
+            return k, site_groups({(int(x), int(y)) for y, x in np.argwhere(need).tolist()}), ends
+        if ends:
+            return k, [[c] for c in sorted(ends, key=lambda c: (c[1], c[0]))], ends
+    return None
+
+
+def peel_left(full: IntArray, level: int) -> set[Site]:
+    """The sites of ``level`` (full height at least ``level``) that no order raises from its
+    ways down when it begins (:func:`~termesc.search.stages.peel.peel`): the ways down are the
+    cells one below beside it that robots walk to from the ground."""
+    from termesc.search.stages.peel import peel
+
+    state = np.minimum(full, level - 1)
+    layer = full >= level
+    reached = walkable_reach(state, np.zeros_like(state))
+    near = np.zeros_like(layer)
+    near[1:, :] |= layer[:-1, :]
+    near[:-1, :] |= layer[1:, :]
+    near[:, 1:] |= layer[:, :-1]
+    near[:, :-1] |= layer[:, 1:]
+    ways = near & ~layer & (state == level - 1) & reached
+    _, left = peel([(int(x), int(y)) for y, x in np.argwhere(layer).tolist()],
+                   [(int(x), int(y)) for y, x in np.argwhere(ways).tolist()])
+    return left
+
+
 def _greedy(grid: Grid, order: str, tries: int, behind: set[Site] | None = None
             ) -> tuple[IntArray, list[Stair]] | str:
     """Staircases one part at a time: of the parts in ``order``, the first some staircase
@@ -383,14 +437,33 @@ def _greedy(grid: Grid, order: str, tries: int, behind: set[Site] | None = None
     used: set[Site] = set()
     while True:
         full = p + temp
-        groups = _parts(full, p)
-        if not groups:
-            # every site within reach: a dead end two or more high still needs a second way in
-            groups = [[c] for c in dead_ends(full) if c not in used]
-        if not groups:
-            return temp, stairs
-        reached = walkable_reach(p, temp)
-        grid.reachable = {(int(x), int(y)) for y, x in np.argwhere(reached & (p > 0)).tolist()}
+        level = None
+        if order == BY_LEVEL:
+            met = level_parts(full)
+            if met is None:
+                return temp, stairs
+            level, groups, ends = met
+            groups = [g for g in groups if not set(g) <= used] or groups
+        else:
+            groups = _parts(full, p)
+            if not groups:
+                # every site within reach: a dead end two or more high still needs a second
+                # way in
+                groups = [[c] for c in dead_ends(full) if c not in used]
+            if not groups:
+                return temp, stairs
+            ends = set(dead_ends(full))
+        if level is None:
+            reached = walkable_reach(p, temp)
+            grid.reachable = {(int(x), int(y))
+                              for y, x in np.argwhere(reached & (p > 0)).tolist()}
+        else:
+            # lanes may stand on permanent sites finished by the level and walked to when it
+            # begins
+            state = np.minimum(full, level - 1)
+            reached = walkable_reach(state, np.zeros_like(state))
+            grid.reachable = {(int(x), int(y)) for y, x in np.argwhere(
+                reached & (p > 0) & (full == p) & (p <= level - 1)).tolist()}
         blocked = used | (behind or set())
         if order == FEWEST_WAYS:
             ways = {g[0]: _ways(grid, g, full, blocked) for g in groups}
@@ -399,19 +472,19 @@ def _greedy(grid: Grid, order: str, tries: int, behind: set[Site] | None = None
             groups.sort(key=lambda g: (_edge_height(full, g) if order == "lowest first"
                                        else -max(int(full[y, x]) for x, y in g),
                                        g[0][1], g[0][0]))
-        ends = set(dead_ends(full))
         chosen = None
         for group in groups:
-            chosen = _serve(grid, group, temp, blocked, ends, tries)
+            chosen = _serve(grid, group, temp, blocked, ends, tries, level)
             if chosen is not None:
                 break
         if chosen is None:
             group = groups[0]
             m = grid.margin
             x, y = group[0]
+            at = "" if level is None else f" at level {level}"
             return (f"no staircase brings the part at ({x - m},{y - m}) ({len(group)} "
                     f"site{'s' * (len(group) != 1)}, edge height {_edge_height(full, group)}) "
-                    "within reach")
+                    f"within reach{at}")
         blocks, route, temp = chosen
         used |= {c for c, _ in blocks}
         stairs.append(Stair(tuple(blocks), tuple(group), route))
@@ -424,8 +497,8 @@ def _ways(grid: Grid, group: list[Site], full: IntArray, used: set[Site]) -> int
     return len(_staircases(grid, group, full, used, TRIED_PER_PART))
 
 
-def _staircases(grid: Grid, group: list[Site], full: IntArray, used: set[Site], tries: int
-                ) -> list[tuple[Blocks, tuple[Site, ...]]]:
+def _staircases(grid: Grid, group: list[Site], full: IntArray, used: set[Site], tries: int,
+                over_sites: bool = False) -> list[tuple[Blocks, tuple[Site, ...]]]:
     """The staircases :func:`_serve` tries for ``group``, in its order, as (temporary blocks
     per cell, route up one lane and down the other)."""
     m = grid.margin
@@ -437,17 +510,24 @@ def _staircases(grid: Grid, group: list[Site], full: IntArray, used: set[Site], 
                     for st in _corner_stairs(grid, group[0], used)]
     options += [(_heights_of(st, False), (*st.up, *st.down)) for st in standard]
     options += general_stairs(grid, group, full, used)[:tries]
+    if over_sites:
+        options += general_stairs(grid, group, full, used, True)[:tries]
     return options
 
 
 def _serve(grid: Grid, group: list[Site], temp: IntArray, used: set[Site], ends: set[Site],
-           tries: int) -> tuple[Blocks, tuple[Site, ...], IntArray] | None:
+           tries: int, level: int | None = None
+           ) -> tuple[Blocks, tuple[Site, ...], IntArray] | None:
     """The first staircase that brings ``group`` within reach (and gives a dead end its second
     way in): a part's standard staircases on one level of ground or base, corner stairs for a
-    single site, then lanes over mixed ground, bases and courtyards (:func:`general_stairs`)."""
+    single site, then lanes over mixed ground, bases and courtyards (:func:`general_stairs`).
+    ``level``: within reach when that level begins (:func:`level_parts`), not at the end."""
     p = grid.p
-    options = _staircases(grid, group, p + temp, used, tries)
+    options = _staircases(grid, group, p + temp, used, tries, level is not None)
     tried: set[tuple[tuple[Site, int], ...]] = set()
+    # level by level: of the staircases that serve, the first whose level then has an order
+    # of raising from its ways down, else the one leaving the fewest sites without
+    best: tuple[int, tuple[Blocks, tuple[Site, ...], IntArray]] | None = None
     for blocks, route in options:
         key = tuple(sorted(blocks))
         if key in tried:
@@ -456,8 +536,17 @@ def _serve(grid: Grid, group: list[Site], temp: IntArray, used: set[Site], ends:
         trial = temp.copy()
         for (x, y), h in blocks:
             trial[y, x] = max(trial[y, x], h)
-        now = walkable_reach(p, trial)
-        if all(now[y, x] for x, y in group) and not (
-                set(group) <= ends and set(group) & set(dead_ends(p + trial))):
-            return blocks, route, trial
-    return None
+        if level is None:
+            now = walkable_reach(p, trial)
+            if all(now[y, x] for x, y in group) and not (
+                    set(group) <= ends and set(group) & set(dead_ends(p + trial))):
+                return blocks, route, trial
+            continue
+        met = level_parts(p + trial, level)
+        if met is None or not (set(group) & {c for g in met[1] for c in g}):
+            left = sum(len(peel_left(p + trial, k)) for k in range(2, level + 1))
+            if not left:
+                return blocks, route, trial
+            if best is None or left < best[0]:
+                best = (left, (blocks, route, trial))
+    return None if best is None else best[1]

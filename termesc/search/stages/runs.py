@@ -132,27 +132,32 @@ class RunPlanner:
 
     def _level(self, level: int) -> list[LayerStage]:
         """One level by runs; where a run has no route, the whole level again by the layer
-        planner (bands and exact orders), keeping to linked steps and then not, then in the
-        peel order (:mod:`termesc.search.stages.peel`)."""
+        planner (bands and exact orders), keeping to linked steps and then not; then in the
+        peel order (:mod:`termesc.search.stages.peel`); last by runs that wait for one
+        another (:meth:`_waiting`)."""
         saved = (self.heights.copy(), set(self.block), list(self.cuts), self.planned)
+
+        def restore() -> None:
+            self.heights[:] = saved[0]
+            self.block, self.cuts, self.planned = set(saved[1]), list(saved[2]), saved[3]
+
         try:
-            out: list[LayerStage] = []
-            for run in self._runs(level):
-                if self.over():
-                    raise NoLayerStage(Attempt(level, 0, run[0]), "time limit")
-                out += self._stages_of(level, run)
-            return out
+            return self._by_runs(level, wait=False)
         except NoLayerStage as failure:
             if self.over():
                 raise
             reasons = [failure.reason]
         if level in self.failed:
-            # the fallbacks do not depend on the flow: they failed at this level before
+            # the fallbacks before the waiting runs do not depend on the flow: they failed at
+            # this level before
             _, stuck = self.failed[level]
+            restore()
+            waited = self._waiting(level, reasons)
+            if waited is not None:
+                return waited
             raise NoLayerStage(Attempt(level, 0, self.marker), reasons[0], stuck)
         for links in (True, False):
-            self.heights[:] = saved[0]
-            self.block, self.cuts, self.planned = set(saved[1]), list(saved[2]), saved[3]
+            restore()
             planner = LayerPlanner(self.heights, self.target, level, self.beside_ground,
                                    self.marker, 0, self.over, sensed=True, links=links)
             try:
@@ -164,8 +169,7 @@ class RunPlanner:
             return out
         stuck = None
         if level >= 2 and not self.over():
-            self.heights[:] = saved[0]
-            self.block, self.cuts, self.planned = set(saved[1]), list(saved[2]), saved[3]
+            restore()
             try:
                 out = PeelPlanner(self.heights, self.target, level, self.beside_ground,
                                   self.marker, self.over).plan()
@@ -177,7 +181,57 @@ class RunPlanner:
                 return out
         if not self.over():
             self.failed[level] = (reasons[0], stuck)
+        restore()
+        waited = self._waiting(level, reasons)
+        if waited is not None:
+            return waited
         raise NoLayerStage(Attempt(level, 0, self.marker), reasons[0], stuck)
+
+    def _waiting(self, level: int, reasons: list[str]) -> list[LayerStage] | None:
+        """The level by runs that wait for one another; on the flat first level also along
+        whole lines, whose ends keep the ground beside them where runs cut at a step of the
+        target lose it to a staircase's lanes. None (the heights as they were) where neither
+        gets through."""
+        saved = (self.heights.copy(), set(self.block), list(self.cuts), self.planned)
+        for whole in ((False, True) if level == 1 else (False,)):
+            if self.over():
+                break
+            try:
+                return self._by_runs(level, whole)
+            except NoLayerStage as failure:
+                reasons.append(failure.reason)
+                self.heights[:] = saved[0]
+                self.block, self.cuts, self.planned = set(saved[1]), list(saved[2]), saved[3]
+        return None
+
+    def _by_runs(self, level: int, whole: bool = False, wait: bool = True
+                 ) -> list[LayerStage]:
+        """The level's runs in line order; with ``wait``, a run with no route yet waits until
+        the others of the level have had theirs (a site on the first level whose only
+        neighbour on the structure comes later in its line), while a pass over the waiting
+        ones gets on. ``whole``: runs not cut where the target heights part (:meth:`_runs`)."""
+        out: list[LayerStage] = []
+        waiting = list(self._runs(level, whole))
+        while waiting:
+            left: list[list[Site]] = []
+            first: NoLayerStage | None = None
+            for run in waiting:
+                if self.over():
+                    raise NoLayerStage(Attempt(level, 0, run[0]), "time limit")
+                saved = (self.heights.copy(), set(self.block), list(self.cuts), self.planned)
+                try:
+                    out += self._stages_of(level, run)
+                except NoLayerStage as failure:
+                    if not wait:
+                        raise
+                    self.heights[:] = saved[0]
+                    self.block, self.cuts, self.planned = saved[1], saved[2], saved[3]
+                    left.append(run)
+                    first = first or failure
+            if first is not None and len(left) == len(waiting):
+                raise first
+            waiting = left
+        return out
 
     def _account(self, stages: list[LayerStage]) -> None:
         """Stages planned by another planner: a sweep before each that closes a cycle."""
@@ -203,7 +257,9 @@ class RunPlanner:
                 lines.append([(x, y) for y in ys])
         return lines
 
-    def _runs(self, level: int) -> Iterator[list[Site]]:
+    def _runs(self, level: int, whole: bool = False) -> Iterator[list[Site]]:
+        """The level's sites along each line, cut where the target heights of two neighbours
+        part by more than a block (not with ``whole``)."""
         t = self.target
         for line in self._lines():
             run: list[Site] = []
@@ -213,7 +269,7 @@ class RunPlanner:
                         yield run
                     run = []
                     continue
-                if run and not self.linked(run[-1], c):
+                if run and not whole and not self.linked(run[-1], c):
                     yield run
                     run = []
                 run.append(c)
