@@ -9,14 +9,20 @@ lines where runs cut at steps of the target lose the ground beside their ends.
 
 from __future__ import annotations
 
+import json
+from typing import Any
+
 import numpy as np
 import pytest
 
+from termesc.plans.staged import dumps_staged
+from termesc.search import compile_structure
 from termesc.search.scaffold.placement import reach
 from termesc.search.stages import reach as reach_module
-from termesc.search.stages.layer import NoLayerStage
+from termesc.search.stages.layer import Attempt, NoLayerStage
 from termesc.search.stages.reach import ReachPlan, level_parts, peel_left, plan_reach
 from termesc.search.stages.runs import RunPlanner
+from termesc.simulate import simulate
 from termesc.structure import Structure
 
 
@@ -35,6 +41,44 @@ def test_a_plateau_two_high_is_out_of_reach_on_its_third_level() -> None:
     level, groups, _ = met
     assert level == 3
     assert [sorted(g) for g in groups] == [[(1, 1), (1, 2), (2, 1), (2, 2)]]
+
+
+def test_a_tip_two_high_with_one_neighbour_is_a_dead_end_on_the_second_level() -> None:
+    # (1,1) goes from 1 to 2 with only (1,0) beside it within a block: a route could enter it
+    # only to leave the same way
+    assert level_parts(np.pad(np.array([[1, 2, 1], [0, 2, 0]]), 1)) == (2, [[(2, 2)]], {(2, 2)})
+
+
+#: A mound found by benchmarks/bench_level_reach.py: the orders on the final heights find no
+#: staircases, the level order does.
+MOUND = np.array([[6, 6, 3, 3], [6, 6, 3, 4], [6, 4, 4, 6], [4, 4, 5, 5]])
+
+
+def test_the_level_order_is_tried_only_where_the_others_find_nothing() -> None:
+    structure = Structure(heights=MOUND)
+    with pytest.MonkeyPatch.context() as patched:
+        patched.setattr(reach_module, "ORDERS", reach_module.ORDERS[:3])
+        assert isinstance(plan_reach(structure), str)
+    plan = plan_reach(structure)
+    assert not isinstance(plan, str), plan
+    assert level_parts(plan.permanent + plan.temporary) is None
+    # where an older order serves, its staircases are kept
+    tower = Structure(heights=np.full((2, 2), 6))
+    with pytest.MonkeyPatch.context() as patched:
+        patched.setattr(reach_module, "ORDERS", reach_module.ORDERS[:3])
+        older = plan_reach(tower)
+    assert not isinstance(older, str)
+    assert np.array_equal(plan_reach(tower).temporary, older.temporary)
+
+
+@pytest.mark.slow
+def test_a_mound_only_the_level_order_reaches_compiles_and_builds() -> None:
+    result = compile_structure(Structure(heights=MOUND), time_limit_s=60)
+    assert result.status == "found", result.reason
+    assert result.staged is not None
+    report = simulate(json.loads(dumps_staged(result.staged)), robots=10,
+                      cache_distance_steps=10, seed=0)
+    assert report.is_clean and report.stages is not None and report.stages["ends_at_design"]
 
 
 def _by_level(heights: np.ndarray) -> ReachPlan:
@@ -90,3 +134,27 @@ def test_the_level_order_leaves_every_level_an_order_of_raising() -> None:
     full = plan.permanent + plan.temporary
     assert level_parts(full) is None
     assert all(not peel_left(full, k) for k in range(2, int(full.max()) + 1))
+
+
+def test_a_run_that_fails_half_way_leaves_no_trace_before_it_waits() -> None:
+    heights = [[0, 0, 0, 0], [1, 3, 3, 0], [0, 1, 1, 0]]
+    planner = _planner(heights, (1, 2), 1)
+    real = planner._stages_of
+    failed: list[list[tuple[int, int]]] = []
+
+    def half_way(level: int, run: list[tuple[int, int]]) -> list[Any]:
+        if not failed:
+            # the first run commits a stage for its first site, then finds no route
+            failed.append(run)
+            x, y = run[0]
+            planner.heights[y, x] = level
+            planner.planned += 1
+            planner.block.add((run[0], run[0]))
+            raise NoLayerStage(Attempt(level, 0, run[0]), "no route")
+        return real(level, run)
+
+    planner._stages_of = half_way  # type: ignore[method-assign]
+    stages = planner._by_runs(1)
+    assert failed and planner.planned == len(stages)
+    assert (failed[0][0], failed[0][0]) not in planner.block
+    assert sorted(c for stage in stages for c in stage.sites) == [(0, 1), (1, 1), (2, 1), (2, 2)]

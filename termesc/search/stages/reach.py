@@ -118,13 +118,11 @@ Blocks = list[tuple[Site, int]]
 
 
 def _lane(grid: Grid, top: Site, step: Site, total: int, used: set[Site],
-          on: Callable[[Site], bool], lands: Callable[[Site], bool], through: bool = False
-          ) -> Blocks | None:
+          on: Callable[[Site], bool], lands: Callable[[Site], bool]) -> Blocks | None:
     """A straight lane from ``top`` along ``step``: its cells' full heights fall by one a cell
     from ``total``, each standing on its permanent height (``on`` says where a lane block may
     stand), until a cell whose permanent height is the next total and where robots may step
-    (``lands``), or the ground. The lane's temporary blocks per cell (``through``: a cell of
-    ``on`` already at its height, with none), or None."""
+    (``lands``), or the ground. The lane's temporary blocks per cell, or None."""
     blocks: Blocks = []
     c, t = top, total
     while t >= 0:
@@ -133,8 +131,8 @@ def _lane(grid: Grid, top: Site, step: Site, total: int, used: set[Site],
         x, y = c
         h = int(grid.p[y, x])
         if h == t and (lands(c) or (t == 0 and grid.ground[y, x])):
-            return blocks if any(n for _, n in blocks) else None
-        if h > t or not on(c) or (h == t and not through):
+            return blocks or None
+        if h >= t or not on(c):
             return None
         blocks.append((c, t - h))
         c, t = (x + step[0], y + step[1]), t - 1
@@ -145,24 +143,19 @@ def _turned(d: Site) -> tuple[Site, Site]:
     return (d[1], d[0]), (-d[1], -d[0])
 
 
-def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[Site],
-                   over_sites: bool = False) -> list[tuple[Blocks, tuple[Site, ...]]]:
+def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[Site]
+                   ) -> list[tuple[Blocks, tuple[Site, ...]]]:
     """Pairs of straight lanes to a part over whatever stands around it, fewest blocks first:
     up from lower cells robots reach (ground, a base, or both in one lane) to one below an
     edge site of the part, or down from a higher site robots reach onto the part (a courtyard
     inside a wall). Two lanes side by side beside two neighbouring sites, or two at right
     angles round one site with the corner cell between their tops; each as (temporary blocks
-    per cell, the route up one lane and down the other). ``over_sites``: lanes rising from
-    the ground or a reached site may also stand on permanent sites robots do not reach yet (a
-    mound's edge whose inner cliffs only a staircase over it climbs)."""
+    per cell, the route up one lane and down the other)."""
     members = set(group)
     reachable = grid.reachable
 
     def ground_or_reached(c: Site) -> bool:
         return bool(grid.ground[c[1], c[0]]) or c in reachable
-
-    def over(c: Site) -> bool:
-        return ground_or_reached(c) or (c not in members and int(grid.p[c[1], c[0]]) > 0)
 
     found: dict[frozenset[Site], tuple[Blocks, tuple[Site, ...]]] = {}
 
@@ -172,7 +165,7 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
         cells = [c for c, _ in a] + [c for c, _ in b] + ([corner[0]] if corner else [])
         if len(set(cells)) != len(cells):
             return
-        blocks = [cell for cell in (*a, *([corner] if corner else []), *b) if cell[1] > 0]
+        blocks = [*a, *([corner] if corner else []), *b]
         route = (*[c for c, _ in reversed(a)], *([corner[0]] if corner else []),
                  *[c for c, _ in b])
         found.setdefault(frozenset(cells), (blocks, route))
@@ -181,8 +174,7 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
     # where the lanes land)
     anchors: list[tuple[Site, int, Callable[[Site], bool], Callable[[Site], bool]]] = []
     for s in group:
-        anchors.append((s, int(full[s[1], s[0]]) - 1, over if over_sites else ground_or_reached,
-                        ground_or_reached))
+        anchors.append((s, int(full[s[1], s[0]]) - 1, ground_or_reached, ground_or_reached))
     for r in sorted(reachable):
         if any((r[0] + dx, r[1] + dy) in members for dx, dy in OFFSETS):
             h = int(full[r[1], r[0]]) - 1
@@ -196,9 +188,9 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
             top = (x + d[0], y + d[1])
             if not grid.inside(top) or top in used:
                 continue
-            if lands is ground_or_reached and top in members:  # a lane up to the part
+            if lands is ground_or_reached and top in members:
                 continue
-            lane = _lane(grid, top, d, total, used, on, lands, over_sites)
+            lane = _lane(grid, top, d, total, used, on, lands)
             if lane is None:
                 continue
             for side in _turned(d):
@@ -210,7 +202,7 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
                         (s2 in members) == (s in members)
                         or (s in members and s2 in reachable)):
                     top2 = (s2[0] + d[0], s2[1] + d[1])
-                    add(lane, _lane(grid, top2, d, total, used, on, lands, over_sites), None)
+                    add(lane, _lane(grid, top2, d, total, used, on, lands), None)
                 # at right angles round the anchor, the corner cell between the tops
                 top_b = (x + side[0], y + side[1])
                 corner = (x + d[0] + side[0], y + d[1] + side[1])
@@ -220,7 +212,7 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
                 if hc >= total or not on(corner) or (lands is ground_or_reached
                                                      and top_b in members):
                     continue
-                add(lane, _lane(grid, top_b, side, total, used, on, lands, over_sites),
+                add(lane, _lane(grid, top_b, side, total, used, on, lands),
                     (corner, total - hc))
     return sorted(found.values(), key=lambda item: (sum(h for _, h in item[0]), item[1]))
 
@@ -257,12 +249,18 @@ def plan_reach(structure: Structure, *, extra: IntArray | None = None,
     margin = max(p.height for p in found.parts) + 1
     reasons = []
     behind = behind_trenches(np.pad(base + extra, margin))
+    served = False
     for order in ORDERS:
+        if order == BY_LEVEL and served:
+            # level by level only where no order on the final heights found staircases (not
+            # where they lacked a way out)
+            break
         grid = Grid(walked, margin, found)
         outcome = _greedy(grid, order, tries, behind)
         if isinstance(outcome, str):
             reasons.append(f"{order}: {outcome}")
             continue
+        served = True
         temp, stairs = outcome
         if far_exit:
             far = _far_exit(grid, temp, set().union(*(set(c for c, _ in st.blocks)
@@ -389,8 +387,9 @@ def level_parts(full: IntArray, level: int | None = None
     ``k`` from ``k - 1``; when the level begins, the heights are ``min(full, k - 1)``. A site
     out of reach at the end (a low site between a cliff and tall neighbours, on a mound's edge)
     needs no staircase of its own when it was within reach on every level it was raised on:
-    this asks reach only there. Dead ends are sites being raised two or more high with fewer
-    than two neighbours within a block: a route could enter them only to leave the same way.
+    this asks reach only there. Dead ends are sites being raised (to two or more) with fewer
+    than two neighbours within a block when the level begins: a route could enter them only to
+    leave the same way.
     ``level``: only that level."""
     top = int(full.max(initial=0))
     for k in range(level or 2, (level or top) + 1):
@@ -399,7 +398,7 @@ def level_parts(full: IntArray, level: int | None = None
         reached = walkable_reach(state, np.zeros_like(state))
         need = raised & ~reached
         ends = {(int(x), int(y)) for y, x in np.argwhere(
-            raised & (state >= 2) & (_links(state) <= 1)).tolist()}
+            raised & (_links(state) <= 1)).tolist()}
         if need.any():
             return k, site_groups({(int(x), int(y)) for y, x in np.argwhere(need).tolist()}), ends
         if ends:
@@ -497,8 +496,8 @@ def _ways(grid: Grid, group: list[Site], full: IntArray, used: set[Site]) -> int
     return len(_staircases(grid, group, full, used, TRIED_PER_PART))
 
 
-def _staircases(grid: Grid, group: list[Site], full: IntArray, used: set[Site], tries: int,
-                over_sites: bool = False) -> list[tuple[Blocks, tuple[Site, ...]]]:
+def _staircases(grid: Grid, group: list[Site], full: IntArray, used: set[Site], tries: int
+                ) -> list[tuple[Blocks, tuple[Site, ...]]]:
     """The staircases :func:`_serve` tries for ``group``, in its order, as (temporary blocks
     per cell, route up one lane and down the other)."""
     m = grid.margin
@@ -510,8 +509,6 @@ def _staircases(grid: Grid, group: list[Site], full: IntArray, used: set[Site], 
                     for st in _corner_stairs(grid, group[0], used)]
     options += [(_heights_of(st, False), (*st.up, *st.down)) for st in standard]
     options += general_stairs(grid, group, full, used)[:tries]
-    if over_sites:
-        options += general_stairs(grid, group, full, used, True)[:tries]
     return options
 
 
@@ -523,7 +520,7 @@ def _serve(grid: Grid, group: list[Site], temp: IntArray, used: set[Site], ends:
     single site, then lanes over mixed ground, bases and courtyards (:func:`general_stairs`).
     ``level``: within reach when that level begins (:func:`level_parts`), not at the end."""
     p = grid.p
-    options = _staircases(grid, group, p + temp, used, tries, level is not None)
+    options = _staircases(grid, group, p + temp, used, tries)
     tried: set[tuple[tuple[Site, int], ...]] = set()
     # level by level: of the staircases that serve, the first whose level then has an order
     # of raising from its ways down, else the one leaving the fewest sites without

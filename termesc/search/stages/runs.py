@@ -218,12 +218,13 @@ class RunPlanner:
             for run in waiting:
                 if self.over():
                     raise NoLayerStage(Attempt(level, 0, run[0]), "time limit")
+                if not wait:
+                    out += self._stages_of(level, run)
+                    continue
                 saved = (self.heights.copy(), set(self.block), list(self.cuts), self.planned)
                 try:
                     out += self._stages_of(level, run)
                 except NoLayerStage as failure:
-                    if not wait:
-                        raise
                     self.heights[:] = saved[0]
                     self.block, self.cuts, self.planned = saved[1], saved[2], saved[3]
                     left.append(run)
