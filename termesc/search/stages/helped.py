@@ -431,6 +431,8 @@ def _doors(plan: ReachPlan) -> set[Site]:
     return {(x + dx, y + dy) for x, y in ends for dx, dy in OFFSETS}
 
 
+#: How a helped attempt that found no staircases for reach begins its reason.
+NO_STAIRCASES = "no staircases found"
 #: Rounds of outlet staircases added where the level planner found sites no order serves.
 OUTLET_ROUNDS = 3
 
@@ -460,7 +462,7 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
 
     plan = plan_reach(structure, extra=extra, far_exit=far_exit)
     if isinstance(plan, str):
-        return f"no staircases found: {plan}"
+        return f"{NO_STAIRCASES}: {plan}"
     plan, sweep = _with_pads(plan)
 
     def attempt(plan: ReachPlan, stuck: list[Stuck] | None
@@ -560,7 +562,11 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
             part = min(deadline, begun + max(2 * (begun - start), 1.0))
         attempt = _plan_with(structure, extra, rows, options, part, far_exit)
         if isinstance(attempt, str):
-            why = why or attempt
+            # the reason of the attempt that got further: a staged build that failed over
+            # no staircases at all
+            if not why or (why.startswith(NO_STAIRCASES)
+                           and not attempt.startswith(NO_STAIRCASES)):
+                why = attempt
         elif found is None or (found[6] and not attempt[6]) or (
                 bool(found[6]) == bool(attempt[6]) and attempt[2].sum() < found[2].sum()):
             found = attempt
