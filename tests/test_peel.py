@@ -115,9 +115,10 @@ def test_the_wing_compiles_verifies_and_builds() -> None:
 
 
 @pytest.mark.slow
-def test_featuretype_gets_an_outlet_staircase_and_builds() -> None:
-    """The mesh's third level: a block four wide joined to the rest along the middle of its
-    side, with nothing at height 2 beside its corners: no order without an outlet."""
+def test_featuretype_gets_a_sensed_plan_and_builds() -> None:
+    """The mesh's third level (a block four wide joined to the rest along the middle of its
+    side) defeats the level planners' first tries; the plan is sensed, with no more temporary
+    blocks than the 12 of the plan with an outlet staircase it had before runs could wait."""
     if not MESHES.is_dir():
         pytest.skip("the real meshes are not beside the project")
     structure = load(str(MESHES / "featuretype.STL"), options=ReadOptions(overhangs="fill"),
@@ -126,17 +127,7 @@ def test_featuretype_gets_an_outlet_staircase_and_builds() -> None:
     assert result.status == "found" and result.staged is not None, result.reason
     assert result.verification is not None and result.verification["verdict"] == "safe"
     assert result.stats["handover"] == "sensed"
-    ox, oy = result.staged.offset
-    design = np.asarray(structure.heights)
-    removed = [{c for c, _ in stage.heights} for stage in result.staged.stages
-               if stage.kind == "removal"]
-
-    def on_ground(c: Site) -> bool:
-        x, y = c[0] - ox, c[1] - oy
-        return not (0 <= y < design.shape[0] and 0 <= x < design.shape[1]) or design[y, x] == 0
-
-    # an outlet: two lanes two high side by side on the ground, taken down on their own
-    assert any(len(cells) == 4 and all(on_ground(c) for c in cells) for cells in removed)
+    assert 0 < result.staged.temporary_blocks <= 12
     report = simulate(json.loads(dumps_staged(result.staged)), robots=10,
                       cache_distance_steps=10, seed=0)
     assert report.is_finished and not report.violations_total, report.summary()
