@@ -99,7 +99,7 @@ CODES: dict[str, str] = {
     "E441": "the recording was made from another plan than the one it is shown with",
     # compile
     "E501": "no structpath exists",
-    "E502": "search gave up (time limit)",
+    "E502": "search gave up (the time limit, or a heuristic that found nothing)",
     "E503": "bad option value",
     "E504": "optional extra not installed (the dask extra of termesc)",
     "E505": "cannot reach the Dask scheduler",
@@ -229,7 +229,9 @@ REMEDIES: dict[str, str] = {
             "termesc render PLAN -o PLAN.html --replay run.json",
     "E501": "follow the reason: a height-1 perimeter site for the entry, steps of one block, "
             "temporary blocks (--staircase auto) for parts out of reach, or --mode graph",
-    "E502": "raise --time-limit, or choose --mode path or --mode graph to settle it",
+    "E502": "where the reason is the time limit, raise --time-limit or choose --mode path or "
+            "--mode graph to settle it; where it names a level, a part or a staircase, more "
+            "time rarely helps: the limits of the planner are in docs/helped.md",
     "E503": "see the command's --help for the values the option takes",
     "E504": "pip install '.[dask]' in a termesc checkout (or use --executor local)",
     "E505": "check the scheduler address and that it runs; raise --connect-timeout on a slow "
