@@ -277,15 +277,20 @@ def with_staircases(grid: Grid, staircases: Sequence[Staircase]) -> tuple[IntArr
     return grid.p.copy(), temporary
 
 
-def dead_ends(full: IntArray) -> int:
-    """Sites with at most one walkable neighbour: each must be an end of a single path."""
+def walkable_links(full: IntArray) -> IntArray:
+    """Per cell: how many of its neighbours are sites within a block of its height."""
     padded = np.pad(full, 1)
     core = padded[1:-1, 1:-1]
     count = np.zeros(full.shape, dtype=np.int64)
     for dy, dx in ((-1, 0), (1, 0), (0, -1), (0, 1)):
         other = padded[1 + dy:padded.shape[0] - 1 + dy, 1 + dx:padded.shape[1] - 1 + dx]
         count += (other > 0) & (np.abs(other - core) <= 1)
-    return int(((core > 0) & (count <= 1)).sum())
+    return count
+
+
+def dead_ends(full: IntArray) -> int:
+    """Sites with at most one walkable neighbour: each must be an end of a single path."""
+    return int(((full > 0) & (walkable_links(full) <= 1)).sum())
 
 
 def walkable_reach(permanent: IntArray, temporary: IntArray) -> npt.NDArray[np.bool_]:

@@ -18,7 +18,6 @@ site, and a path from a site one below the sink to an exit.
 from __future__ import annotations
 
 import itertools
-from collections import deque
 from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 
@@ -35,7 +34,7 @@ from termesc.search.stages.walkway import (
     marker_pair,
     neighbours,
 )
-from termesc.structure import Site
+from termesc.structure import Site, site_groups
 
 IntArray = npt.NDArray[np.int64]
 
@@ -104,29 +103,6 @@ class NoLayerStage(Exception):
         self.stuck = stuck
 
 
-def components(sites: Collection[Site],
-               linked: Callable[[Site, Site], bool] | None = None) -> list[list[Site]]:
-    """4-connected components of ``sites`` (over neighbours ``linked`` allows, when given),
-    each in row-major order, ordered by first site."""
-    left = set(sites)
-    parts = []
-    for s in sorted(left, key=lambda c: (c[1], c[0])):
-        if s not in left:
-            continue
-        part = [s]
-        left.discard(s)
-        queue = deque([s])
-        while queue:
-            c = queue.popleft()
-            for n in neighbours(c):
-                if n in left and (linked is None or linked(c, n)):
-                    left.discard(n)
-                    part.append(n)
-                    queue.append(n)
-        parts.append(sorted(part, key=lambda c: (c[1], c[0])))
-    return parts
-
-
 class LayerPlanner:
     """Plans the stages of one level; ``heights`` (the current heights) is updated as stages
     are planned, ``beside_ground`` are the sites robots step on and off from the ground.
@@ -171,7 +147,7 @@ class LayerPlanner:
     def plan(self) -> list[LayerStage]:
         stages: list[LayerStage] = []
         linked = self.linked if self.links else None
-        for number, part in enumerate(components(self.layer, linked), start=1):
+        for number, part in enumerate(site_groups(self.layer, linked), start=1):
             stages += self._part(part, number)
         return stages
 
@@ -230,7 +206,7 @@ class LayerPlanner:
         while span >= 1:
             cut = lines[span - 1]
             band = [s for s in left if line(s) <= cut]
-            first = min(components(band, self.linked if self.links else None),
+            first = min(site_groups(band, self.linked if self.links else None),
                         key=lambda p: min(line(s) for s in p))
             stage = self._stage(first, left, attempt, f"{name}, {span} line(s)", branching)
             if stage is not None:

@@ -31,6 +31,7 @@ from termesc.search.scaffold.placement import (
     Staircase,
     candidates,
     reach,
+    walkable_links,
     walkable_reach,
 )
 from termesc.structure import OFFSETS, Site, Structure, site_groups
@@ -332,18 +333,8 @@ def dead_ends(full: IntArray) -> list[Site]:
     """Sites two or more high with at most one neighbour within a block of them: a route can
     enter such a site only to leave it the same way, so above the first level nothing can be
     built there without a second way in (a staircase beside it)."""
-    depth, width = full.shape
-    out = []
-    for y, x in np.argwhere(full >= 2).tolist():
-        links = 0
-        for dx, dy in OFFSETS:
-            nx, ny = x + dx, y + dy
-            if (0 <= nx < width and 0 <= ny < depth and full[ny, nx] > 0
-                    and abs(int(full[ny, nx]) - int(full[y, x])) <= 1):
-                links += 1
-        if links <= 1:
-            out.append((x, y))
-    return out
+    return [(int(x), int(y))
+            for y, x in np.argwhere((full >= 2) & (walkable_links(full) <= 1)).tolist()]
 
 
 def behind_trenches(full: IntArray) -> set[Site]:
@@ -367,17 +358,6 @@ def behind_trenches(full: IntArray) -> set[Site]:
     return {(int(x), int(y)) for y, x in np.argwhere(with_them & ~without & ~trench).tolist()}
 
 
-def _links(state: IntArray) -> IntArray:
-    """Per cell: its neighbours robots can step to within a block (sites only)."""
-    padded = np.pad(state, 1)
-    core = padded[1:-1, 1:-1]
-    count = np.zeros(state.shape, dtype=np.int64)
-    for dy, dx in OFFSETS:
-        other = padded[1 + dy:padded.shape[0] - 1 + dy, 1 + dx:padded.shape[1] - 1 + dx]
-        count += (other > 0) & (np.abs(other - core) <= 1)
-    return count
-
-
 def level_parts(full: IntArray, level: int | None = None
                 ) -> tuple[int, list[list[Site]], set[Site]] | None:
     """The first level whose sites robots cannot all walk to when it begins, its groups of
@@ -398,7 +378,7 @@ def level_parts(full: IntArray, level: int | None = None
         reached = walkable_reach(state, np.zeros_like(state))
         need = raised & ~reached
         ends = {(int(x), int(y)) for y, x in np.argwhere(
-            raised & (_links(state) <= 1)).tolist()}
+            raised & (walkable_links(state) <= 1)).tolist()}
         if need.any():
             return k, site_groups({(int(x), int(y)) for y, x in np.argwhere(need).tolist()}), ends
         if ends:

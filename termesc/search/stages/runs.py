@@ -135,11 +135,7 @@ class RunPlanner:
         planner (bands and exact orders), keeping to linked steps and then not; then in the
         peel order (:mod:`termesc.search.stages.peel`); last by runs that wait for one
         another (:meth:`_waiting`)."""
-        saved = (self.heights.copy(), set(self.block), list(self.cuts), self.planned)
-
-        def restore() -> None:
-            self.heights[:] = saved[0]
-            self.block, self.cuts, self.planned = set(saved[1]), list(saved[2]), saved[3]
+        saved = self._saved()
 
         try:
             return self._by_runs(level, wait=False)
@@ -151,13 +147,13 @@ class RunPlanner:
             # the fallbacks before the waiting runs do not depend on the flow: they failed at
             # this level before
             _, stuck = self.failed[level]
-            restore()
+            self._restore(saved)
             waited = self._waiting(level, reasons)
             if waited is not None:
                 return waited
             raise NoLayerStage(Attempt(level, 0, self.marker), reasons[0], stuck)
         for links in (True, False):
-            restore()
+            self._restore(saved)
             planner = LayerPlanner(self.heights, self.target, level, self.beside_ground,
                                    self.marker, 0, self.over, sensed=True, links=links)
             try:
@@ -169,7 +165,7 @@ class RunPlanner:
             return out
         stuck = None
         if level >= 2 and not self.over():
-            restore()
+            self._restore(saved)
             try:
                 out = PeelPlanner(self.heights, self.target, level, self.beside_ground,
                                   self.marker, self.over).plan()
@@ -181,7 +177,7 @@ class RunPlanner:
                 return out
         if not self.over():
             self.failed[level] = (reasons[0], stuck)
-        restore()
+        self._restore(saved)
         waited = self._waiting(level, reasons)
         if waited is not None:
             return waited
@@ -192,7 +188,7 @@ class RunPlanner:
         whole lines, whose ends keep the ground beside them where runs cut at a step of the
         target lose it to a staircase's lanes. None (the heights as they were) where neither
         gets through."""
-        saved = (self.heights.copy(), set(self.block), list(self.cuts), self.planned)
+        saved = self._saved()
         for whole in ((False, True) if level == 1 else (False,)):
             if self.over():
                 break
@@ -200,8 +196,7 @@ class RunPlanner:
                 return self._by_runs(level, whole)
             except NoLayerStage as failure:
                 reasons.append(failure.reason)
-                self.heights[:] = saved[0]
-                self.block, self.cuts, self.planned = set(saved[1]), list(saved[2]), saved[3]
+                self._restore(saved)
         return None
 
     def _by_runs(self, level: int, whole: bool = False, wait: bool = True
@@ -221,18 +216,25 @@ class RunPlanner:
                 if not wait:
                     out += self._stages_of(level, run)
                     continue
-                saved = (self.heights.copy(), set(self.block), list(self.cuts), self.planned)
+                saved = self._saved()
                 try:
                     out += self._stages_of(level, run)
                 except NoLayerStage as failure:
-                    self.heights[:] = saved[0]
-                    self.block, self.cuts, self.planned = saved[1], saved[2], saved[3]
+                    self._restore(saved)
                     left.append(run)
                     first = first or failure
             if first is not None and len(left) == len(waiting):
                 raise first
             waiting = left
         return out
+
+    def _saved(self) -> tuple[IntArray, set[tuple[Site, Site]], list[int], int]:
+        """A copy of what planning stages changes, for :meth:`_restore`."""
+        return self.heights.copy(), set(self.block), list(self.cuts), self.planned
+
+    def _restore(self, saved: tuple[IntArray, set[tuple[Site, Site]], list[int], int]) -> None:
+        self.heights[:] = saved[0]
+        self.block, self.cuts, self.planned = set(saved[1]), list(saved[2]), saved[3]
 
     def _account(self, stages: list[LayerStage]) -> None:
         """Stages planned by another planner: a sweep before each that closes a cycle."""
