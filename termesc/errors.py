@@ -145,7 +145,8 @@ CODES: dict[str, str] = {
             "block runs (C3)",
     "E652": "the routes of a block of immediate switches form a cycle robots can wait on (C4)",
     "E653": "a switch between a build and a removal stage is not a sweep",
-    "E654": "a build stage of a sensed plan does not enter at the marker",
+    "E654": "a build stage of a sensed plan enters away from the marker before the plan's "
+            "footprint stands",
     "E660": "robots of two stages can wait for one another for ever at a switch",
     "E661": "a block can be placed or taken by a robot of the wrong stage, or where its stage "
             "does not change the heights",
@@ -274,7 +275,8 @@ REMEDIES: dict[str, str] = {
             "stage opens",
     "E652": "compile again, or make a switch inside the cycle a sweep",
     "E653": "make every switch between building and removal a sweep",
-    "E654": "start every build stage at the marker (the first stage's entry)",
+    "E654": ("start that stage at the marker, or only once every site of the plan stands at "
+             "least 1 high (robots find other entries by walking round the whole footprint)"),
     "E660": "compile again, or make that switch a sweep: the two stages' routes meet head-on",
     "E661": "compile again, or make that switch a sweep: a robot of the other stage meets "
             "sites it would change",

@@ -214,8 +214,8 @@ def plan_lines(st: dict[str, Any], robots: int) -> list[str]:
                      f"{sweeps['robots_waited']} robot waits at the station, "
                      f"{sweeps['waiting_steps']} steps in all")
     if st["entries_off_marker"]:
-        lines.append(f"{st['entries_off_marker']} build stages enter away from the marker (a "
-                     "sensed plan should not: E654): robots walk to them from the station")
+        lines.append(f"{st['entries_off_marker']} build stages enter away from the marker: "
+                     "robots walk the ring to them from the station")
     if 1 < st["stages"] <= SUMMARY_STAGES:
         for row in st["each"]:
             span = ("not done" if row["done_step"] is None else

@@ -12,7 +12,10 @@ the theorem of docs/handover.md needs them:
   during a stage lie between the two, and the check takes the worst pair;
 - E652 (C4): the edges of all routes of a block have no directed cycle;
 - E653: a switch between a build stage and a removal stage is a sweep;
-- E654: every build stage enters at the marker.
+- E654: every build stage enters at the marker, or away from it only once the plan's whole
+  footprint stands (every cell any stage raises is at least 1 high when the stage starts): robots
+  find such an entry from the station by walking round the footprint, and a build only raises,
+  so the outline they follow is the same until the block ends.
 
 The per-stage rules (:mod:`termesc.verify.stage_rules`) apply as for the barrier.
 """
@@ -76,12 +79,20 @@ def sensed_violations(plan: StagePlan) -> list[Violation]:
     stages = plan.stages
     found: list[Violation] = []
     marker = plan.marker
+    footprint = plan.peak > 0
     for stage in stages:
         if stage.is_build and stage.entry != marker:
-            found.append(Violation(
-                "E654", RULES["E654"], f"{stage.label} enters at {_fmt(stage.entry or (0, 0))}, "
-                f"not at the marker {_fmt(marker or (0, 0))}: under the sensed hand-over "
-                "robots start every build stage at the marker", [stage.entry or (0, 0)]))
+            missing = np.argwhere(footprint & (stage.start < 1))
+            if len(missing):
+                gaps = [(int(x), int(y)) for y, x in missing[:SHOWN]]
+                found.append(Violation(
+                    "E654", RULES["E654"], f"{stage.label} enters at "
+                    f"{_fmt(stage.entry or (0, 0))}, away from the marker "
+                    f"{_fmt(marker or (0, 0))}, before the plan's footprint stands "
+                    f"({', '.join(map(_fmt, gaps))}{' ...' if len(missing) > SHOWN else ''} "
+                    "still on the ground): robots find an entry away from the marker by "
+                    "walking round the whole footprint from the station",
+                    [stage.entry or (0, 0), *gaps]))
     for k in range(len(stages) - 1):
         a, b = stages[k], stages[k + 1]
         if a.is_build != b.is_build and plan.switches[k] != "sweep":

@@ -22,7 +22,7 @@ import numpy as np
 from termesc.plans.staged import Handover, Stage, StagedStructpath
 from termesc.search.stages.layer import LayerPlanner, LayerStage, NoLayerStage, Stuck
 from termesc.search.stages.runs import plan_by_runs
-from termesc.search.stages.switches import choose_switches
+from termesc.search.stages.switches import choose_switches, entries_found
 from termesc.structure import Site, Structure
 
 if TYPE_CHECKING:
@@ -116,31 +116,49 @@ def build_stages(structure: Structure, options: CompileOptions,
     if not markers:
         return ("no height-1 site on the outer perimeter for the marker, which must stay in "
                 "sight at height 1 while stages remain")
-    for sensed in ([True, False] if options.handover == "sensed" else [False]):
+    # sensed: stages entering at the marker on every marker first, then stages that may enter
+    # away from it above the first level; last the barrier's layer planner
+    modes = [(True, False), (True, True), (False, False)]
+    for sensed, away in (modes if options.handover == "sensed" else modes[2:]):
         for marker in markers[:MARKERS_TRIED]:
             try:
                 if sensed:
                     _, layers = plan_by_runs(np.asarray(structure.target), marker,
                                              structure.outer_perimeter, deadline=deadline,
-                                             prefer=prefer, stop_when_stuck=stuck is not None)
+                                             prefer=prefer, stop_when_stuck=stuck is not None,
+                                             away=away)
                 else:
                     layers = plan_levels(structure, marker, seed=options.seed,
                                          deadline=deadline)
             except NoLayerStage as failure:
                 if stuck is not None and failure.stuck is not None and not stuck:
                     stuck.append(failure.stuck)
-                tried.append(f"marker at ({marker[0]},{marker[1]})"
-                             f"{' (sensed)' if sensed else ''}: {failure.reason}")
+                how = " (sensed, entering elsewhere too)" if away else " (sensed)" * sensed
+                tried.append(f"marker at ({marker[0]},{marker[1]}){how}: {failure.reason}")
                 if time.perf_counter() > deadline or (stuck and sensed):
                     # with ``stuck`` told, the caller adds ways down and asks again
                     return "; ".join(tried)
                 continue
-            note = "" if sensed or options.handover != "sensed" else (
-                "no plan for the sensed hand-over was found (" + tried[0]
-                + "): robots must count one another at every switch (the barrier)")
-            return list(to_staged(structure, layers).stages), marker, note
+            stages = list(to_staged(structure, layers).stages)
+            note = "" if sensed or options.handover != "sensed" else _barrier_note(
+                structure, stages, marker, tried[0])
+            return stages, marker, note
     return tried[0] + (f" (and {len(tried) - 1} other attempt{'s' * (len(tried) != 2)})"
                        if len(tried) > 1 else "")
+
+
+def _barrier_note(structure: Structure, stages: list[Stage], marker: Site, why: str) -> str:
+    """Why the layer planner's stages (planned for the barrier, entering anywhere) need the
+    barrier, or "" where robots can run them by the sensed hand-over all the same: their
+    entries away from the marker come once the footprint stands, and the block rules allow
+    switches between them (the layer planner's entries are not tried for the sensed hand-over
+    by the run planner)."""
+    first = np.zeros_like(structure.target)
+    first[marker[1], marker[0]] = 1
+    if not entries_found(first, stages) and choose_switches(first, stages).switches is not None:
+        return ""
+    return ("no plan for the sensed hand-over was found (" + why
+            + "): robots must count one another at every switch (the barrier)")
 
 
 def compile_staged(structure: Structure, options: CompileOptions) -> CompileResult:
@@ -174,10 +192,11 @@ def compile_staged(structure: Structure, options: CompileOptions) -> CompileResu
         first = np.zeros_like(structure.target)
         first[marker[1], marker[0]] = 1
         chosen = choose_switches(first, stages)
-        if chosen.switches is not None:
+        lost = entries_found(first, stages)
+        if chosen.switches is not None and not lost:
             handover = Handover("sensed", chosen.switches)
         else:
-            note = chosen.reason
+            note = lost or chosen.reason
     seconds = time.perf_counter() - start
     info = CompilerInfo("stages", seconds, options.seed,
                         {"stages": "auto", "method": "layers", "handover": handover.rule})

@@ -465,13 +465,13 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
         return f"{NO_STAIRCASES}: {plan}"
     plan, sweep = _with_pads(plan)
 
-    def attempt(plan: ReachPlan, stuck: list[Stuck] | None
+    def attempt(plan: ReachPlan, stuck: list[Stuck] | None, until: float = deadline
                 ) -> tuple[ReachPlan, IntArray, IntArray, tuple[int, int], tuple[int, int],
                            tuple[list[Stage], Site, str] | str]:
         perm, temp, offset, corner = _crop(plan)
         full = Structure(heights=perm, temporary=temp if temp.any() else None,
                          name=structure.name, source=structure.source)
-        left = max(deadline - time.perf_counter(), 1.0)
+        left = max(until - time.perf_counter(), 1.0)
         # the level planner tries the sweep the pads were placed for first
         prefer = None if sweep is None else (sweep.flow, sweep.parity(
             corner[1] if sweep.flow in ("north", "south") else corner[0]))
@@ -498,6 +498,7 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
     # the plan without them has none at all)
     now = plan
     outcome = None
+    begun = time.perf_counter()
     for _ in range(OUTLET_ROUNDS):
         stuck: list[Stuck] = []
         tried = attempt(now, stuck)
@@ -522,6 +523,16 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
         fallback = finish(attempt(plan, None))
         if not isinstance(fallback, str) or isinstance(done, str):
             return fallback
+    elif not isinstance(done, str) and time.perf_counter() < deadline:
+        # a sensed plan with outlets: the plan without them may be sensed too, found by every
+        # marker and flow or by the barrier's layer stages entering away from the marker
+        # (which a stuck level does not wait for), and cheaper; looked for in at most twice
+        # the time the outlets took
+        now_s = time.perf_counter()
+        cheaper = finish(attempt(plan, None, min(deadline, now_s + max(2 * (now_s - begun),
+                                                                       1.0))))
+        if not isinstance(cheaper, str) and not cheaper[6] and cheaper[2].sum() < done[2].sum():
+            return cheaper
     return done
 
 
@@ -577,17 +588,18 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
                              time.perf_counter() - start, stats)
     plan, perm, temp, offset, stages, marker, note, removals = found
     every = [*stages, *removals]
-    from termesc.search.stages.switches import choose_switches
+    from termesc.search.stages.switches import choose_switches, entries_found
 
     first = np.zeros_like(perm)
     first[marker[1], marker[0]] = 1
     handover = Handover()
     if options.handover == "sensed":
         chosen = choose_switches(first, every)
-        if chosen.switches is not None and not note:
+        lost = entries_found(first, every)
+        if chosen.switches is not None and not note and not lost:
             handover = Handover("sensed", chosen.switches)
         else:
-            note = note or chosen.reason
+            note = note or lost or chosen.reason
     design = Structure(heights=perm, name=structure.name, description=structure.description,
                        source=structure.source)
     seconds = time.perf_counter() - start

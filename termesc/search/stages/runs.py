@@ -46,7 +46,13 @@ from termesc.search.stages.layer import (
 )
 from termesc.search.stages.peel import PeelPlanner
 from termesc.search.stages.switches import closes_cycle
-from termesc.search.stages.walkway import Walkway, marker_pair, neighbours, path_between
+from termesc.search.stages.walkway import (
+    Walkway,
+    entry_pair,
+    marker_pair,
+    neighbours,
+    path_between,
+)
 from termesc.structure import Site
 
 IntArray = npt.NDArray[np.int64]
@@ -59,8 +65,8 @@ class RunPlanner:
 
     def __init__(self, target: IntArray, marker: Site, beside_ground: Collection[Site],
                  flow: str, deadline: Callable[[], bool], parity: int = 0,
-                 failed: dict[int, tuple[str, Stuck | None]] | None = None
-                 ) -> None:
+                 failed: dict[int, tuple[str, Stuck | None]] | None = None,
+                 away: bool = False) -> None:
         self.target = target
         self.marker = marker
         self.beside_ground = frozenset(beside_ground)
@@ -81,6 +87,10 @@ class RunPlanner:
         self.block: set[tuple[Site, Site]] = set()
         self.cuts: list[int] = []
         self.planned = 0
+        #: whether a level may fall back on stages entering away from the marker
+        #: (:meth:`_away`), and whether the stage being planned may
+        self.away = away
+        self.entries = False
 
     def potential(self) -> dict[Site, tuple[int, int]]:
         """Per site: (distance from the marker minus distance to the nearest exit, row-major
@@ -149,6 +159,7 @@ class RunPlanner:
             _, stuck = self.failed[level]
             self._restore(saved)
             waited = self._waiting(level, reasons)
+            waited = self._away(level, reasons) if waited is None else waited
             if waited is not None:
                 return waited
             raise NoLayerStage(Attempt(level, 0, self.marker), reasons[0], stuck)
@@ -179,9 +190,24 @@ class RunPlanner:
             self.failed[level] = (reasons[0], stuck)
         self._restore(saved)
         waited = self._waiting(level, reasons)
+        waited = self._away(level, reasons) if waited is None else waited
         if waited is not None:
             return waited
         raise NoLayerStage(Attempt(level, 0, self.marker), reasons[0], stuck)
+
+    def _away(self, level: int, reasons: list[str]) -> list[LayerStage] | None:
+        """The level by runs that wait, with stages that may also enter away from the marker,
+        at any height-1 site beside the ground (and leave at another, neither the marker):
+        above the first level the whole footprint stands, so robots find such an entry from the
+        station by walking round it (docs/handover.md). The last resort of a level, so that
+        plans the marker serves keep entering there; None where it does not get through."""
+        if not self.away or level < 2 or self.over():
+            return None
+        self.entries = True
+        try:
+            return self._waiting(level, reasons)
+        finally:
+            self.entries = False
 
     def _waiting(self, level: int, reasons: list[str]) -> list[LayerStage] | None:
         """The level by runs that wait for one another; on the flat first level also along
@@ -367,6 +393,8 @@ class RunPlanner:
                          and walk.height(w) == k - 1 and walk.linked(w, last)
                          and (allow is None or allow(last, w))]
                 pair = marker_pair(walk, self.marker, below, feeders) if below else None
+                if pair is None and below and self.entries:
+                    pair = entry_pair(walk, self.marker, below, feeders)
                 if pair is None:
                     continue
                 route = [*pair[1], *order, *pair[0]]
@@ -410,11 +438,14 @@ def flows_for(target: IntArray, marker: Site) -> list[str]:
 
 def plan_by_runs(target: IntArray, marker: Site, beside_ground: Collection[Site], *,
                  deadline: float | None = None, prefer: tuple[str, int] | None = None,
-                 stop_when_stuck: bool = False) -> tuple[str, list[LayerStage]]:
+                 stop_when_stuck: bool = False, away: bool = False
+                 ) -> tuple[str, list[LayerStage]]:
     """The first flow whose runs all get a route: (its name, the stages); raises
     :class:`NoLayerStage` with each flow's failure when none does. ``prefer``: a flow and
     parity to try first; ``stop_when_stuck``: stop at the first flow that finds a level with
-    sites no order serves (its failure's ``stuck``), for a caller that adds ways down."""
+    sites no order serves (its failure's ``stuck``), for a caller that adds ways down;
+    ``away``: a level no stage entering at the marker gets through may have stages entering
+    elsewhere, once the footprint stands (:meth:`RunPlanner._away`)."""
     failures = []
     stuck = None
     failed: dict[int, tuple[str, Stuck | None]] = {}
@@ -425,7 +456,7 @@ def plan_by_runs(target: IntArray, marker: Site, beside_ground: Collection[Site]
     for flow, parity in tries:
         planner = RunPlanner(target, marker, beside_ground, flow,
                              lambda: deadline is not None and time.perf_counter() > deadline,
-                             parity, failed)
+                             parity, failed, away)
         try:
             return flow, planner.plan()
         except NoLayerStage as failure:

@@ -161,6 +161,30 @@ def _walked_in_trench(cells: list[int], low: IntArray, high: IntArray,
     return False
 
 
+def entries_found(first: IntArray, stages: Sequence[Stage]) -> str:
+    """Why robots could not find some build stage's entry away from the marker, or "".
+
+    docs/handover.md: a robot finds an entry other than the marker by walking round the
+    footprint from the station, so such a stage may only start once every cell the plan ever
+    raises stands at least 1 high (the outline it follows is then the plan's, and build stages
+    only raise it); ``first``: the heights before stage 1 (the marker on the ground)."""
+    marker = stages[0].entry if stages else None
+    heights = stage_heights(first, stages)
+    footprint = np.zeros(first.shape, dtype=bool)
+    for _, end in heights:
+        footprint |= end > 0
+    for j, stage in enumerate(stages):
+        if stage.is_build and stage.entry != marker:
+            low = np.argwhere(footprint & (heights[j][0] < 1))
+            if len(low):
+                y, x = (int(v) for v in low[0])
+                entry = stage.entry or (0, 0)
+                return (f"stage {j + 1} enters at ({entry[0]},{entry[1]}), away from the marker, "
+                        f"before the footprint stands (({x},{y}) is still on the ground): robots "
+                        "could not find that entry by walking round it")
+    return ""
+
+
 def choose_switches(first: IntArray, stages: Sequence[Stage]) -> Switches:
     """Immediate switches wherever the block rules allow, sweeps elsewhere (see the module
     docstring); ``first``: the heights before stage 1 (the marker on the ground)."""

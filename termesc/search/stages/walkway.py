@@ -201,6 +201,18 @@ def marker_pair(walk: Walkway, marker: Site, down_from: Collection[Site],
     return None
 
 
+def entry_pair(walk: Walkway, marker: Site, down_from: Collection[Site],
+               feeders: Collection[Site]) -> tuple[list[Site], list[Site]] | None:
+    """Like :func:`marker_pair`, for a stage robots may enter away from the marker (at a level
+    above the first, once the whole footprint stands: docs/handover.md): a way up from any end
+    to a site of ``feeders`` and a way down from a site of ``down_from`` to another end, neither
+    of them the marker, without a common site; ``(down, up)`` or None."""
+    pair = disjoint_pair(walk, down_from, feeders, banned={marker})
+    if pair is None or not pair[0] or not pair[1]:
+        return None
+    return pair
+
+
 def disjoint_pair(walk: Walkway, down_from: Collection[Site], feeders: Collection[Site],
                   banned: Collection[Site] = ()) -> tuple[list[Site], list[Site]] | None:
     """Two walkway paths without a common site: one from a site of ``down_from`` to an end

@@ -1,0 +1,112 @@
+"""Build stages entering away from the marker under the sensed hand-over (docs/handover.md,
+"Entries away from the marker"): allowed once the plan's whole footprint stands, found by
+robots walking the ring from the station; the verifier's E654, the compiler's own check of the
+same rule, the run planner's last resort, and a design that only such entries build sensed."""
+
+from __future__ import annotations
+
+import itertools
+import json
+from typing import Any
+
+import numpy as np
+
+from termesc.designs import FAMILY, towers
+from termesc.plans.staged import Stage, dumps_staged
+from termesc.search import compile_structure
+from termesc.search.stages import _barrier_note
+from termesc.search.stages.switches import entries_found
+from termesc.simulate import simulate
+from termesc.structure import Structure
+from termesc.verify import verify
+from tests.data.verify.random_stage_pairs import PairCase, build_stage
+
+GROUND = {(x, y): int((x, y) == (0, 0)) for y in range(2) for x in range(3)}
+ONE = dict.fromkeys(GROUND, 1)
+# stage 1 lays the 3 x 2 strip from the marker (0,0) along a U; stage 2 raises (1,1) entering at
+# (2,1), the U's far end, once the whole footprint stands
+LATE = PairCase(3, 2, [build_stage(GROUND, ONE, [(0, 0), (1, 0), (2, 0), (2, 1), (1, 1), (0, 1)]),
+                       build_stage(ONE, {**ONE, (1, 1): 2}, [(2, 1), (1, 1), (0, 1)])], "sweep")
+# stage 1 lays only row 0; stage 2 enters at (2,0) and lays row 1, which is still on the ground
+ROW = {**GROUND, (1, 0): 1, (2, 0): 1}
+EARLY = PairCase(3, 2, [build_stage(GROUND, ROW, [(0, 0), (1, 0), (2, 0)]),
+                        build_stage(ROW, ONE, [(2, 0), (2, 1), (1, 1), (0, 1)])], "sweep")
+
+
+def codes(report: Any) -> list[str]:
+    return [v.code for v in report.violations]
+
+
+def _stages(case: PairCase) -> list[Stage]:
+    out = []
+    for st in case.stages:
+        changed = tuple(sorted(((s, h) for s, h in st["end"].items() if h != st["start"][s]),
+                               key=lambda p: (p[0][1], p[0][0])))
+        path = tuple(st["path"])
+        out.append(Stage("path", changed, path[0], (path[-1],),
+                         tuple(itertools.pairwise(path)), path))
+    return out
+
+
+def test_an_entry_away_from_the_marker_once_the_footprint_stands_is_safe() -> None:
+    report = verify(None, LATE.document())
+    assert report.is_safe, report.violations
+    explored = verify(None, LATE.document(), exhaustive=True, robots=3)
+    assert explored.is_safe, explored.violations
+    assert explored.stages is not None
+    [pair] = explored.stages["pairs"]
+    assert pair["explored"] == "yes" and set(pair["states"]) == {"1", "2", "3"}
+
+
+def test_an_entry_away_from_the_marker_before_the_footprint_stands_is_e654() -> None:
+    report = verify(None, EARLY.document())
+    assert "E654" in codes(report)
+    [found] = [v for v in report.violations if v.code == "E654"]
+    assert "stage 2 enters at (2,0)" in found.message
+    assert "(0,1), (1,1), (2,1)" in found.message  # the sites still on the ground
+    # the same stage entering at the marker is no E654
+    at_marker = PairCase(3, 2, [EARLY.stages[0],
+                                build_stage(ROW, ONE, [(0, 0), (0, 1), (1, 1), (2, 1)])], "sweep")
+    assert "E654" not in codes(verify(None, at_marker.document()))
+
+
+def test_the_compiler_checks_the_same_rule_with_its_own_code() -> None:
+    first = np.zeros((2, 3), dtype=np.int64)
+    first[0, 0] = 1
+    assert entries_found(first, _stages(LATE)) == ""
+    why = entries_found(first, _stages(EARLY))
+    assert why.startswith("stage 2 enters at (2,0), away from the marker")
+    structure = Structure(heights=np.ones((2, 3), dtype=np.int64))
+    assert _barrier_note(structure, _stages(LATE), (0, 0), "x") == ""
+    assert "the barrier" in _barrier_note(structure, _stages(EARLY), (0, 0), "x")
+
+
+def test_two_towers_cutting_a_strip_build_sensed_from_its_other_end() -> None:
+    """Each tower fills the strip's width, so once the second tower's level stands 2 above the
+    strip nothing beyond it is reached from the marker's end: that level enters from the far
+    end (a barrier plan before)."""
+    result = compile_structure(Structure(heights=towers((3, 4))))
+    assert result.status == "found" and result.staged is not None
+    staged = result.staged
+    assert staged.handover.rule == "sensed"
+    marker = staged.stages[0].entry
+    away = [s for s in staged.stages if s.is_build and s.entry != marker]
+    assert away and all(s.label.split(":")[0] != "level 1" for s in away)
+    doc = dumps_staged(staged)
+    report = verify(None, json.loads(doc))
+    assert report.is_safe, report.violations
+    run = simulate(json.loads(doc), robots=10, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]
+    assert run.stages["entries_off_marker"] == len(away)
+    assert run.stages["robots_off"] == 10
+
+
+def test_entries_elsewhere_come_only_where_no_marker_serves() -> None:
+    """A single site on a base has plans entering at the marker (from another marker than the
+    first): entries elsewhere, tried on the first marker before the others, gave 6 stages
+    entering away from it and 7 sweeps where the marker's plan has none and 3."""
+    result = compile_structure(Structure(heights=FAMILY["single site on base"]()))
+    assert result.staged is not None and result.staged.handover.rule == "sensed"
+    marker = result.staged.stages[0].entry
+    assert all(s.entry == marker for s in result.staged.stages if s.is_build)
