@@ -454,6 +454,12 @@ def _with_outlets(plan: ReachPlan, stuck: Stuck, corner: tuple[int, int]) -> Rea
     return _with_stairs(plan, found)
 
 
+#: How many times the time a plan with outlets took the plan without them may take (it fails
+#: slowly where it fails: every marker and flow, then entries elsewhere): parts with gaps
+#: needs about twice, cliff face's outlet plan takes half a second.
+CHEAPER_SHARE = 3.0
+
+
 def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
                options: CompileOptions, deadline: float, far_exit: bool
                ) -> tuple[Any, ...] | str:
@@ -526,11 +532,11 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
     elif not isinstance(done, str) and time.perf_counter() < deadline:
         # a sensed plan with outlets: the plan without them may be sensed too, found by every
         # marker and flow or by the barrier's layer stages entering away from the marker
-        # (which a stuck level does not wait for), and cheaper; looked for in at most twice
-        # the time the outlets took
+        # (which a stuck level does not wait for), and cheaper; looked for in at most
+        # CHEAPER_SHARE times the time the outlets took
         now_s = time.perf_counter()
-        cheaper = finish(attempt(plan, None, min(deadline, now_s + max(2 * (now_s - begun),
-                                                                       1.0))))
+        cheaper = finish(attempt(plan, None, min(deadline, now_s + max(
+            CHEAPER_SHARE * (now_s - begun), 1.0))))
         if not isinstance(cheaper, str) and not cheaper[6] and cheaper[2].sum() < done[2].sum():
             return cheaper
     return done
