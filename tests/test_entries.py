@@ -10,7 +10,9 @@ import json
 from typing import Any
 
 import numpy as np
+from click.testing import CliRunner
 
+from termesc.cli import main
 from termesc.designs import FAMILY, towers
 from termesc.plans.staged import Stage, dumps_staged
 from termesc.search import compile_structure
@@ -92,6 +94,7 @@ def test_two_towers_cutting_a_strip_build_sensed_from_its_other_end() -> None:
     marker = staged.stages[0].entry
     away = [s for s in staged.stages if s.is_build and s.entry != marker]
     assert away and all(s.label.split(":")[0] != "level 1" for s in away)
+    assert result.stats["entries_away"] == len(away)
     doc = dumps_staged(staged)
     report = verify(None, json.loads(doc))
     assert report.is_safe, report.violations
@@ -110,3 +113,15 @@ def test_entries_elsewhere_come_only_where_no_marker_serves() -> None:
     assert result.staged is not None and result.staged.handover.rule == "sensed"
     marker = result.staged.stages[0].entry
     assert all(s.entry == marker for s in result.staged.stages if s.is_build)
+
+
+def test_compile_says_how_many_stages_enter_elsewhere(tmp_path: Any) -> None:
+    design = tmp_path / "towers.csv"
+    design.write_text("\n".join(",".join(map(str, row)) for row in towers((3, 4))) + "\n")
+    out = tmp_path / "towers.json"
+    run = CliRunner().invoke(main, ["compile", str(design), "-o", str(out)])
+    assert run.exit_code == 0, run.output
+    doc = json.loads(out.read_text())
+    marker = doc["stages"][0]["entry"]
+    away = sum(1 for s in doc["stages"] if s["kind"] != "removal" and s["entry"] != marker)
+    assert away and f"{away} build stages entered away from the marker" in run.output

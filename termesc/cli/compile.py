@@ -342,9 +342,14 @@ def _help_line(stats: dict[str, Any], staged: Any) -> str:
     rule = staged.handover.rule
     if rule == "sensed":
         sweeps = staged.handover.switches.count("sweep")
+        marker = staged.entry
+        away = sum(1 for s in staged.stages if s.is_build and s.entry != marker)
         parts.append("hand-over sensed by the robots (docs/handover.md)"
                      + (f", {sweeps} sweep{'s' * (sweeps != 1)} ({staged.handover.pads} pads "
-                        "at the signal station beside the marker)" if sweeps else ""))
+                        "at the signal station beside the marker)" if sweeps else "")
+                     + (f", {away} build stage{'s' * (away != 1)} entered away from the "
+                        "marker (robots walk round the structure from the station to them)"
+                        if away else ""))
     else:
         why = stats.get("handover_note", "")
         parts.append("hand-over by the barrier: robots must count one another and wait at "

@@ -205,7 +205,8 @@ def compile_staged(structure: Structure, options: CompileOptions) -> CompileResu
         "stages": len(staged.stages), "levels": int(structure.target.max()),
         "marker": list(marker), "method": "layers",
         "temporary_blocks": staged.temporary_blocks, "handover": handover.rule,
-        "sweeps": handover.switches.count("sweep")}
+        "sweeps": handover.switches.count("sweep"),
+        "entries_away": sum(1 for s in stages if s.is_build and s.entry != marker)}
     if note:
         stats["handover_note"] = note
     result = CompileResult("found", None, "", "stages", ["stages"], seconds, stats)

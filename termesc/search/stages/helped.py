@@ -618,6 +618,7 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
                   "staircases": len(plan.stairs), "stages": len(every),
                   "build_stages": len(stages), "removal_stages": len(removals),
                   "handover": handover.rule, "sweeps": handover.switches.count("sweep"),
+                  "entries_away": sum(1 for s in stages if s.entry != marker),
                   "grid": [design.width, design.depth], "offset": list(offset),
                   "marker": list(marker)})
     if note:
