@@ -17,8 +17,9 @@ The built-in plans: the staircase samples compiled (format 1.1, rewritten with t
 hand-over: one sweep between build and removal); hand-made terraced plans (valid sensed
 plans: immediate switches, sweeps, both); samurai's staged plan and the generated walls,
 spires and arches of ``termesc.search.stages.examples`` (format 1.2, rewritten as sensed with a
-sweep after every stage; their stages do not all enter at the marker, which the verifier's
-E654 refuses: robots walk the ring to those entries from the marker's foot).
+sweep after every stage; their stages do not all enter at the marker, and those entering
+elsewhere before the plan's footprint stands the verifier's E654 refuses: robots walk the ring
+to those entries from the marker's foot).
 """
 
 from __future__ import annotations
@@ -287,7 +288,8 @@ def reading(rows: list[dict[str, Any]]) -> list[str]:
                    "count stalls the run: the count of K never completes.")
     out.append("- The staged plans of the stage compiler (walls, spires, arches, samurai) are "
                "barrier plans rewritten with a sweep after every stage, and most of their "
-               "stages enter away from the marker (E654): robots walk from the station to "
+               "stages enter away from the marker (E654 where they do so before the footprint "
+               "stands): robots walk from the station to "
                "those entries. They measure what sweeps cost, not what the sensed compiler's "
                "plans (immediate switches where the verifier's C3 and C4 allow them) will cost; "
                "the terraced plans show an immediate block beating the barrier.")

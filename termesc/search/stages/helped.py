@@ -461,9 +461,12 @@ CHEAPER_SHARE = 3.0
 
 
 def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
-               options: CompileOptions, deadline: float, far_exit: bool
-               ) -> tuple[Any, ...] | str:
-    """Staircases, build stages and removal stages, or why not."""
+               options: CompileOptions, deadline: float, far_exit: bool,
+               spare: float | None = None) -> tuple[Any, ...] | str:
+    """Staircases, build stages and removal stages, or why not; ``spare``: how long the plan
+    without outlets may still be looked for once one with outlets was found (the helped
+    planner's own deadline: a later attempt only looks for a cheaper plan), else
+    ``deadline``."""
     from termesc.search.stages import build_stages
 
     plan = plan_reach(structure, extra=extra, far_exit=far_exit)
@@ -529,13 +532,13 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
         fallback = finish(attempt(plan, None))
         if not isinstance(fallback, str) or isinstance(done, str):
             return fallback
-    elif not isinstance(done, str) and time.perf_counter() < deadline:
+    elif not isinstance(done, str) and time.perf_counter() < (spare or deadline):
         # a sensed plan with outlets: the plan without them may be sensed too, found by every
-        # marker and flow or by the barrier's layer stages entering away from the marker
-        # (which a stuck level does not wait for), and cheaper; looked for in at most
-        # CHEAPER_SHARE times the time the outlets took
+        # marker and flow (entries elsewhere too) or by the barrier's layer stages, none of
+        # which a stuck level waits for, and cheaper; looked for in at most CHEAPER_SHARE
+        # times the time the outlets took, up to the helped planner's own deadline
         now_s = time.perf_counter()
-        cheaper = finish(attempt(plan, None, min(deadline, now_s + max(
+        cheaper = finish(attempt(plan, None, min(spare or deadline, now_s + max(
             CHEAPER_SHARE * (now_s - begun), 1.0))))
         if not isinstance(cheaper, str) and not cheaper[6] and cheaper[2].sum() < done[2].sum():
             return cheaper
@@ -577,7 +580,7 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
             if far_exit or deadline - begun < OPTIONAL_MIN_S:
                 break
             part = min(deadline, begun + max(2 * (begun - start), 1.0))
-        attempt = _plan_with(structure, extra, rows, options, part, far_exit)
+        attempt = _plan_with(structure, extra, rows, options, part, far_exit, deadline)
         if isinstance(attempt, str):
             # the reason of the attempt that got further: a staged build that failed over
             # no staircases at all
