@@ -454,19 +454,25 @@ def _with_outlets(plan: ReachPlan, stuck: Stuck, corner: tuple[int, int]) -> Rea
     return _with_stairs(plan, found)
 
 
-#: How many times the time a plan with outlets took the plan without them may take (it fails
-#: slowly where it fails: every marker and flow, then entries elsewhere): parts with gaps
-#: needs about twice, cliff face's outlet plan takes half a second.
+#: How many times the time the helped planner took to a plan with outlets the plan without
+#: them may take (it fails slowly where it fails: every marker and flow, then entries
+#: elsewhere): parts with gaps needs about twice, cliff face's outlet plan takes half a second.
 CHEAPER_SHARE = 3.0
+
+
+def _better(new: tuple[Any, ...], old: tuple[Any, ...] | None) -> bool:
+    """Whether plan ``new`` beats ``old``: sensed over the barrier, then fewer temporary
+    blocks."""
+    return old is None or (old[6] and not new[6]) or (
+        bool(old[6]) == bool(new[6]) and new[2].sum() < old[2].sum())
 
 
 def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
                options: CompileOptions, deadline: float, far_exit: bool,
-               spare: float | None = None) -> tuple[Any, ...] | str:
-    """Staircases, build stages and removal stages, or why not; ``spare``: how long the plan
-    without outlets may still be looked for once one with outlets was found (the helped
-    planner's own deadline: a later attempt only looks for a cheaper plan), else
-    ``deadline``."""
+               outlets: bool = True) -> tuple[Any, ...] | str:
+    """Staircases, build stages and removal stages, or why not; the last item of a plan found
+    says whether it has outlets. ``outlets``: whether they may be added where a level is
+    stuck."""
     from termesc.search.stages import build_stages
 
     plan = plan_reach(structure, extra=extra, far_exit=far_exit)
@@ -500,14 +506,16 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
                                   marker)
         if isinstance(removals, str):
             return f"the staircases cannot be taken down in stages: {removals}"
-        return plan, perm, temp, offset, stages, marker, note, removals
+        return plan, perm, temp, offset, stages, marker, note, removals, plan is not first
 
+    first = plan
+    if not outlets:
+        return finish(attempt(plan, None))
     # where the sensed planner finds a level with sites no order serves, outlet staircases
     # beside them, and again; kept only where they give a plan for the sensed hand-over (or
     # the plan without them has none at all)
     now = plan
     outcome = None
-    begun = time.perf_counter()
     for _ in range(OUTLET_ROUNDS):
         stuck: list[Stuck] = []
         tried = attempt(now, stuck)
@@ -532,16 +540,6 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
         fallback = finish(attempt(plan, None))
         if not isinstance(fallback, str) or isinstance(done, str):
             return fallback
-    elif not isinstance(done, str) and time.perf_counter() < (spare or deadline):
-        # a sensed plan with outlets: the plan without them may be sensed too, found by every
-        # marker and flow (entries elsewhere too) or by the barrier's layer stages, none of
-        # which a stuck level waits for, and cheaper; looked for in at most CHEAPER_SHARE
-        # times the time the outlets took, up to the helped planner's own deadline
-        now_s = time.perf_counter()
-        cheaper = finish(attempt(plan, None, min(spare or deadline, now_s + max(
-            CHEAPER_SHARE * (now_s - begun), 1.0))))
-        if not isinstance(cheaper, str) and not cheaper[6] and cheaper[2].sum() < done[2].sum():
-            return cheaper
     return done
 
 
@@ -566,6 +564,7 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
     # without a way out across from the marker first (it costs blocks), then with one where
     # that failed or needed the barrier
     found: tuple[Any, ...] | None = None
+    found_far = False
     why = ""
     # a design with no height-1 site of its own is entered over a pad, and a plateau entered
     # there needs a way out far from it: the way out first then
@@ -580,22 +579,32 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
             if far_exit or deadline - begun < OPTIONAL_MIN_S:
                 break
             part = min(deadline, begun + max(2 * (begun - start), 1.0))
-        attempt = _plan_with(structure, extra, rows, options, part, far_exit, deadline)
+        attempt = _plan_with(structure, extra, rows, options, part, far_exit)
         if isinstance(attempt, str):
             # the reason of the attempt that got further: a staged build that failed over
             # no staircases at all
             if not why or (why.startswith(NO_STAIRCASES)
                            and not attempt.startswith(NO_STAIRCASES)):
                 why = attempt
-        elif found is None or (found[6] and not attempt[6]) or (
-                bool(found[6]) == bool(attempt[6]) and attempt[2].sum() < found[2].sum()):
-            found = attempt
+        elif _better(attempt, found):
+            found, found_far = attempt, far_exit
         if time.perf_counter() > deadline:
             break
+    now_s = time.perf_counter()
+    if found is not None and found[8] and not found[6] and now_s < deadline:
+        # a sensed plan with outlets: the plan without them may be sensed too (every marker
+        # and flow, entries elsewhere, the barrier's layer stages rewritten: none of which a
+        # stuck level waits for) and cheaper; looked for in at most CHEAPER_SHARE times the
+        # time spent so far
+        cheaper = _plan_with(structure, extra, rows, options,
+                             min(deadline, now_s + max(CHEAPER_SHARE * (now_s - start), 1.0)),
+                             found_far, outlets=False)
+        if not isinstance(cheaper, str) and not cheaper[6] and _better(cheaper, found):
+            found = cheaper
     if found is None:
         return CompileResult("gave_up", None, why, "helped", ["staircases", "stages"],
                              time.perf_counter() - start, stats)
-    plan, perm, temp, offset, stages, marker, note, removals = found
+    plan, perm, temp, offset, stages, marker, note, removals, _ = found
     every = [*stages, *removals]
     from termesc.search.stages.switches import choose_switches, entries_found
 
