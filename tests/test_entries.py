@@ -10,6 +10,7 @@ import json
 from typing import Any
 
 import numpy as np
+import pytest
 from click.testing import CliRunner
 
 from termesc.cli import main
@@ -125,3 +126,18 @@ def test_compile_says_how_many_stages_enter_elsewhere(tmp_path: Any) -> None:
     marker = doc["stages"][0]["entry"]
     away = sum(1 for s in doc["stages"] if s["kind"] != "removal" and s["entry"] != marker)
     assert away and f"{away} build stages entered away from the marker" in run.output
+
+
+@pytest.mark.slow
+def test_three_towers_get_a_sensed_plan_with_no_more_blocks_than_the_barrier_had() -> None:
+    """Three towers on a strip of 1: a barrier plan of 48 temporary blocks before stages could
+    enter elsewhere; with outlets their sensed plan takes 66, so the plan without them is
+    looked for after it, and kept."""
+    result = compile_structure(Structure(heights=FAMILY["three towers"]()))
+    assert result.staged is not None and result.staged.handover.rule == "sensed"
+    assert result.stats["temporary_blocks"] <= 48
+    doc = json.loads(dumps_staged(result.staged))
+    assert verify(None, doc).is_safe
+    run = simulate(doc, robots=10, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]

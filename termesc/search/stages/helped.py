@@ -480,13 +480,13 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
         return f"{NO_STAIRCASES}: {plan}"
     plan, sweep = _with_pads(plan)
 
-    def attempt(plan: ReachPlan, stuck: list[Stuck] | None, until: float = deadline
+    def attempt(plan: ReachPlan, stuck: list[Stuck] | None
                 ) -> tuple[ReachPlan, IntArray, IntArray, tuple[int, int], tuple[int, int],
                            tuple[list[Stage], Site, str] | str]:
         perm, temp, offset, corner = _crop(plan)
         full = Structure(heights=perm, temporary=temp if temp.any() else None,
                          name=structure.name, source=structure.source)
-        left = max(until - time.perf_counter(), 1.0)
+        left = max(deadline - time.perf_counter(), 1.0)
         # the level planner tries the sweep the pads were placed for first
         prefer = None if sweep is None else (sweep.flow, sweep.parity(
             corner[1] if sweep.flow in ("north", "south") else corner[0]))
