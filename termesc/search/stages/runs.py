@@ -158,11 +158,7 @@ class RunPlanner:
             # this level before
             _, stuck = self.failed[level]
             self._restore(saved)
-            waited = self._waiting(level, reasons)
-            waited = self._away(level, reasons) if waited is None else waited
-            if waited is not None:
-                return waited
-            raise NoLayerStage(Attempt(level, 0, self.marker), reasons[0], stuck)
+            return self._last_resorts(level, reasons, stuck)
         for links in (True, False):
             self._restore(saved)
             planner = LayerPlanner(self.heights, self.target, level, self.beside_ground,
@@ -189,11 +185,17 @@ class RunPlanner:
         if not self.over():
             self.failed[level] = (reasons[0], stuck)
         self._restore(saved)
+        return self._last_resorts(level, reasons, stuck)
+
+    def _last_resorts(self, level: int, reasons: list[str], stuck: Stuck | None
+                      ) -> list[LayerStage]:
+        """Runs that wait, then those that may also enter away from the marker; raises
+        :class:`NoLayerStage` with the level's first reason where neither gets through."""
         waited = self._waiting(level, reasons)
         waited = self._away(level, reasons) if waited is None else waited
-        if waited is not None:
-            return waited
-        raise NoLayerStage(Attempt(level, 0, self.marker), reasons[0], stuck)
+        if waited is None:
+            raise NoLayerStage(Attempt(level, 0, self.marker), reasons[0], stuck)
+        return waited
 
     def _away(self, level: int, reasons: list[str]) -> list[LayerStage] | None:
         """The level by runs that wait, with stages that may also enter away from the marker,
