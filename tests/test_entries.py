@@ -13,8 +13,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+import termesc.search.stages as stages_module
 from termesc.cli import main
 from termesc.designs import FAMILY, towers
+from termesc.errors import REMEDIES
 from termesc.plans.staged import Stage, dumps_staged
 from termesc.search import compile_structure
 from termesc.search.stages import _barrier_note
@@ -73,6 +75,17 @@ def test_an_entry_away_from_the_marker_before_the_footprint_stands_is_e654() -> 
     assert "E654" not in codes(verify(None, at_marker.document()))
 
 
+def test_verify_prints_the_remedy_of_e654(tmp_path: Any) -> None:
+    plan = tmp_path / "early.json"
+    plan.write_text(json.dumps(EARLY.document()))
+    run = CliRunner().invoke(main, ["verify", str(plan)])
+    assert run.exit_code == 1
+    assert f"remedy: {REMEDIES['E654']}" in run.output
+    run = CliRunner().invoke(main, ["verify", str(plan), "--json"])
+    [found] = [v for v in json.loads(run.output)["violations"] if v["code"] == "E654"]
+    assert found["remedy"].startswith("start that stage at the marker")
+
+
 def test_the_compiler_checks_the_same_rule_with_its_own_code() -> None:
     first = np.zeros((2, 3), dtype=np.int64)
     first[0, 0] = 1
@@ -106,10 +119,13 @@ def test_two_towers_cutting_a_strip_build_sensed_from_its_other_end() -> None:
     assert run.stages["robots_off"] == 10
 
 
-def test_entries_elsewhere_come_only_where_no_marker_serves() -> None:
+def test_entries_elsewhere_come_only_where_no_marker_serves(monkeypatch: Any) -> None:
     """A single site on a base has plans entering at the marker (from another marker than the
     first): entries elsewhere, tried on the first marker before the others, gave 6 stages
-    entering away from it and 7 sweeps where the marker's plan has none and 3."""
+    entering away from it and 7 sweeps where the marker's plan has none and 3. (The run
+    planner's stages alone: the layer planner's levels weighed against them may enter
+    elsewhere.)"""
+    monkeypatch.setattr(stages_module, "WEIGH_LAYERS", False)
     result = compile_structure(Structure(heights=FAMILY["single site on base"]()))
     assert result.staged is not None and result.staged.handover.rule == "sensed"
     marker = result.staged.stages[0].entry
@@ -141,3 +157,36 @@ def test_three_towers_get_a_sensed_plan_with_no_more_blocks_than_the_barrier_had
     run = simulate(doc, robots=10, seed=0)
     assert run.is_clean, run.summary()
     assert run.stages is not None and run.stages["ends_at_design"]
+
+
+def _built(heights: Any) -> tuple[int, int, int]:
+    """(stages, sweeps, simulated steps with 10 robots) of the default plan, verified and
+    simulated to the design."""
+    result = compile_structure(Structure(heights=heights))
+    assert result.staged is not None and result.staged.handover.rule == "sensed"
+    doc = json.loads(dumps_staged(result.staged))
+    assert verify(None, doc).is_safe
+    run = simulate(doc, robots=10, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]
+    marker = result.staged.stages[0].entry
+    # entries elsewhere only once the first level stands
+    assert all(not s.label.startswith("level 1") for s in result.staged.stages
+               if s.is_build and s.entry != marker)
+    return len(result.staged.stages), result.staged.handover.switches.count("sweep"), \
+        run.completion_time_steps
+
+
+def test_the_layer_planners_levels_replace_the_runs_where_they_promise_a_quicker_build(
+        monkeypatch: Any) -> None:
+    """A tower on a base: the run planner makes one stage per run (19 stages, 3 sweeps); the
+    layer planner's levels from the same marker, which robots can run by the sensed hand-over
+    once the first level stands, make fewer. The weighed plan has fewer stages and sweeps and
+    builds in fewer simulated steps."""
+    design = FAMILY["tower on base 6/1"]()
+    monkeypatch.setattr(stages_module, "WEIGH_LAYERS", False)
+    alone = _built(design)
+    monkeypatch.setattr(stages_module, "WEIGH_LAYERS", True)
+    weighed = _built(design)
+    assert weighed[0] + weighed[1] < alone[0] + alone[1]
+    assert weighed[2] < alone[2]

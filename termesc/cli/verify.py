@@ -22,7 +22,14 @@ from termesc.cli.info import FORMAT_CHOICE
 from termesc.cli.plans import DROP_STEEP
 from termesc.cli.reading import note_not_read, reader_arguments, reader_options
 from termesc.cli.streams import shown
-from termesc.errors import EXIT_GAVE_UP, EXIT_OK, EXIT_REJECTED, InputError, UsageError
+from termesc.errors import (
+    EXIT_GAVE_UP,
+    EXIT_OK,
+    EXIT_REJECTED,
+    REMEDIES,
+    InputError,
+    UsageError,
+)
 from termesc.formats.options import ReadOptions
 
 if TYPE_CHECKING:
@@ -125,6 +132,8 @@ def _text(report: VerifyReport, structpath: str, asked_exhaustive: bool = False)
         for v in report.violations:
             sites = " ".join(f"({x},{y})" for x, y in v.sites)
             lines.append(f"  error[{v.code}] {v.rule}: {v.message}")
+            if v.code in REMEDIES:
+                lines.append(f"    remedy: {REMEDIES[v.code]}")
             if sites:
                 lines.append(f"    sites: {sites}")
             if v.witness is not None:
@@ -242,6 +251,9 @@ def verify(files: tuple[str, ...], exhaustive: bool, max_states: int,
     if as_json:
         record = {"structure": structure_file, "structpath": structpath_file,
                   **report.to_json()}
+        for violation in record["violations"]:
+            if violation["code"] in REMEDIES:
+                violation["remedy"] = REMEDIES[violation["code"]]
         if fit is not None and fit.is_changed:
             record["design_fit"] = fit.to_json()
         click.echo(json.dumps(record, indent=2))

@@ -18,6 +18,7 @@ from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from termesc.plans.staged import Handover, Stage, StagedStructpath
 from termesc.search.stages.layer import LayerPlanner, LayerStage, NoLayerStage, Stuck
@@ -139,12 +140,119 @@ def build_stages(structure: Structure, options: CompileOptions,
                     # with ``stuck`` told, the caller adds ways down and asks again
                     return "; ".join(tried)
                 continue
+            if sensed:
+                # the layer planner's levels get as long as the run planner took, at least
+                # WEIGH_MIN_S: a level it has not planned by then keeps the runs
+                now_s = time.perf_counter()
+                begun = deadline - options.time_limit_s
+                layers = _quicker_of(structure, layers, marker, options.seed,
+                                     min(deadline, now_s + max(now_s - begun, WEIGH_MIN_S)))
             stages = list(to_staged(structure, layers).stages)
             note = "" if sensed or options.handover != "sensed" else _barrier_note(
                 structure, stages, marker, tried[0])
             return stages, marker, note
     return tried[0] + (f" (and {len(tried) - 1} other attempt{'s' * (len(tried) != 2)})"
                        if len(tried) > 1 else "")
+
+
+#: Whether the run planner's levels are weighed against the layer planner's (off: the run
+#: planner's alone, for a benchmark that measures what the weighing gains).
+WEIGH_LAYERS = True
+#: The least time the layer planner's levels get for the weighing.
+WEIGH_MIN_S = 1.0
+
+
+def _quicker_of(structure: Structure, layers: list[LayerStage], marker: Site, seed: int,
+                deadline: float) -> list[LayerStage]:
+    """The run planner's ``layers``, with the levels where the layer planner's stages from the
+    same marker promise the quicker build put in their place (:func:`build_cost`), level by
+    level from the first. Every level starts from the same heights in both plans (each level
+    raises every site of the level), so their levels mix; a level is taken from the layer
+    planner only where robots can run the stages so far by the sensed hand-over, and only
+    where it planned the level by ``deadline``."""
+    if not WEIGH_LAYERS:
+        return layers
+    target = np.asarray(structure.target, dtype=np.int64)
+    first = np.zeros_like(target)
+    first[marker[1], marker[0]] = 1
+    runs = _by_level(layers)
+    chosen: list[LayerStage] = []
+    # the switches before the last sweep do not depend on the stages after it: each option
+    # is weighed on the open block (from the last sweep on) and itself
+    opened, start = 0, first.copy()
+    for level in sorted(runs):
+        options = [runs[level]]
+        rival = _layer_level(structure, marker, level, seed, deadline)
+        if rival is not None and _sites(rival) == _sites(runs[level]):
+            options.append(rival)
+        best: tuple[int, list[LayerStage], int] | None = None
+        for option in options:
+            trial = to_staged(structure, [*chosen[opened:], *option]).stages
+            switches = choose_switches(start, trial).switches
+            if switches is None or (level == 1 and entries_found(first, trial)):
+                continue
+            cost = len(option) + switches.count("sweep")
+            if best is None or cost < best[0]:
+                last = max((k + 1 for k, w in enumerate(switches) if w == "sweep"), default=0)
+                best = cost, option, last
+        if best is None:
+            return layers
+        _, option, last = best
+        chosen += option
+        if last:
+            # the block opened by the last sweep starts at that stage of the trial
+            for layer in chosen[opened:opened + last]:
+                _raise(start, layer)
+            opened += last
+    # the levels were chosen one by one: the mix is kept only where the whole of it is cheaper
+    mixed, alone = build_cost(structure, chosen, marker), build_cost(structure, layers, marker)
+    return chosen if mixed is not None and (alone is None or mixed < alone) else layers
+
+
+def _layer_level(structure: Structure, marker: Site, level: int, seed: int, deadline: float
+                 ) -> list[LayerStage] | None:
+    """The layer planner's stages of ``level`` from the heights every level-by-level plan
+    leaves below it, or None where it finds none by ``deadline``."""
+    target = np.asarray(structure.target, dtype=np.int64)
+    heights = np.minimum(target, level - 1)
+    heights[marker[1], marker[0]] = max(int(heights[marker[1], marker[0]]), 1)
+    planner = LayerPlanner(heights, target, level, structure.outer_perimeter, marker, seed,
+                           lambda: time.perf_counter() > deadline)
+    try:
+        return planner.plan()
+    except NoLayerStage:
+        return None
+
+
+def _sites(layers: list[LayerStage]) -> list[Site]:
+    return sorted(s for layer in layers for s in layer.sites)
+
+
+def _raise(heights: npt.NDArray[np.int64], layer: LayerStage) -> None:
+    for x, y in layer.sites:
+        heights[y, x] = layer.level
+
+
+def _by_level(layers: list[LayerStage]) -> dict[int, list[LayerStage]]:
+    out: dict[int, list[LayerStage]] = {}
+    for layer in layers:
+        out.setdefault(layer.level, []).append(layer)
+    return out
+
+
+def build_cost(structure: Structure, layers: list[LayerStage], marker: Site) -> int | None:
+    """Stages and sweeps of ``layers`` under the sensed hand-over, added up (what makes a
+    staged build slow: each stage ends at its last site, which every route passes, and each
+    sweep waits for one robot walking behind the others), or None where robots cannot run
+    them by it (an entry away from the marker before the footprint stands, or a block with a
+    branching stage that a sweep would have to walk)."""
+    stages = to_staged(structure, layers).stages
+    first = np.zeros_like(structure.target)
+    first[marker[1], marker[0]] = 1
+    switches = choose_switches(first, stages).switches
+    if switches is None or entries_found(first, stages):
+        return None
+    return switches.count("sweep") + len(stages)
 
 
 def _barrier_note(structure: Structure, stages: list[Stage], marker: Site, why: str) -> str:

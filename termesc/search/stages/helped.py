@@ -543,6 +543,10 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
     return done
 
 
+#: The least time an optional search (a second attempt after a plan was found, the plan
+#: without outlets) gets, however quick the search before it was: a cap of a multiple of a
+#: fraction of a second cut them short on a loaded machine.
+FLOOR_S = 5.0
 #: The least time left for the optional second attempt (a cheaper plan than one found): its
 #: staged build gets at least a second and its removal search its own limit.
 OPTIONAL_MIN_S = 3.0
@@ -578,7 +582,7 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
         if k and found is not None and not found[6]:
             if far_exit or deadline - begun < OPTIONAL_MIN_S:
                 break
-            part = min(deadline, begun + max(2 * (begun - start), 1.0))
+            part = min(deadline, begun + max(2 * (begun - start), FLOOR_S))
         attempt = _plan_with(structure, extra, rows, options, part, far_exit)
         if isinstance(attempt, str):
             # the reason of the attempt that got further: a staged build that failed over
@@ -597,7 +601,8 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
         # stuck level waits for) and cheaper; looked for in at most CHEAPER_SHARE times the
         # time spent so far
         cheaper = _plan_with(structure, extra, rows, options,
-                             min(deadline, now_s + max(CHEAPER_SHARE * (now_s - start), 1.0)),
+                             min(deadline, now_s + max(CHEAPER_SHARE * (now_s - start),
+                                                       FLOOR_S)),
                              found_far, outlets=False)
         if not isinstance(cheaper, str) and not cheaper[6] and _better(cheaper, found):
             found = cheaper
