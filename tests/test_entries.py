@@ -15,11 +15,11 @@ from click.testing import CliRunner
 
 import termesc.search.stages as stages_module
 from termesc.cli import main
-from termesc.designs import FAMILY, towers
+from termesc.designs import FAMILY, spire_on_pyramid, towers
 from termesc.errors import REMEDIES
 from termesc.plans.staged import Stage, dumps_staged
 from termesc.search import compile_structure
-from termesc.search.stages import _barrier_note
+from termesc.search.stages import _barrier_note, _layer_level, plan_levels
 from termesc.search.stages.switches import entries_found
 from termesc.simulate import simulate
 from termesc.structure import Structure
@@ -190,3 +190,18 @@ def test_the_layer_planners_levels_replace_the_runs_where_they_promise_a_quicker
     weighed = _built(design)
     assert weighed[0] + weighed[1] < alone[0] + alone[1]
     assert weighed[2] < alone[2]
+
+
+def test_a_level_planned_alone_is_the_level_of_the_whole_plan() -> None:
+    """The weighing plans the layer planner's levels one at a time, from the target cut at
+    the level below: the premise that levels of two level-by-level plans mix is that every
+    level starts from those heights, so each level planned alone is that level of the plan
+    planned in one go."""
+    structure = Structure(heights=spire_on_pyramid(3, 0))
+    marker = min(structure.entry_candidates)
+    whole = plan_levels(structure, marker)
+    alone = [stage for level in range(1, int(structure.target.max()) + 1)
+             for stage in (_layer_level(structure, marker, level, 0, float("inf")) or [])]
+    assert len({s.level for s in whole}) == int(structure.target.max())
+    assert [(s.level, s.sites, s.entry, s.exit, s.edges) for s in alone] == [
+        (s.level, s.sites, s.entry, s.exit, s.edges) for s in whole]

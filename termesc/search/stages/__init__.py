@@ -158,8 +158,9 @@ def build_stages(structure: Structure, options: CompileOptions,
 #: Whether the run planner's levels are weighed against the layer planner's (off: the run
 #: planner's alone, for a benchmark that measures what the weighing gains).
 WEIGH_LAYERS = True
-#: The least time the layer planner's levels get for the weighing.
-WEIGH_MIN_S = 1.0
+#: The least time the layer planner's levels get for the weighing (on the castle they take
+#: 0.7 s, and a second cut some of them off on a loaded machine).
+WEIGH_MIN_S = 3.0
 
 
 def _quicker_of(structure: Structure, layers: list[LayerStage], marker: Site, seed: int,

@@ -546,7 +546,7 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
 #: The least time an optional search (a second attempt after a plan was found, the plan
 #: without outlets) gets, however quick the search before it was: a cap of a multiple of a
 #: fraction of a second cut them short on a loaded machine.
-FLOOR_S = 5.0
+FLOOR_S = 3.0
 #: The least time left for the optional second attempt (a cheaper plan than one found): its
 #: staged build gets at least a second and its removal search its own limit.
 OPTIONAL_MIN_S = 3.0
