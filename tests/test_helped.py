@@ -260,3 +260,22 @@ def test_a_mesh_and_a_minecraft_build_go_to_a_plan_that_builds(sample: str,
     _builds(doc, robots=10)
     strict = CliRunner().invoke(main, ["compile", str(SAMPLES / sample), "--strict"])
     assert strict.exit_code == 1 and "without --strict" in strict.stderr
+
+
+def test_the_marker_staircase_taken_down_in_two_keeps_the_marker_to_its_last_stage() -> None:
+    """A single site 5 high on a base of 1, off the middle: the marker stands on the foot of
+    the staircase that comes down last, in two stages. Cut with the marker's block in the
+    first of them, the plan left the marker at 0 before the last stage, and the verifier
+    refused it (an internal error to the user)."""
+    heights = np.ones((4, 5), dtype=np.int64)
+    heights[2, 2] = 5
+    result = compile_structure(Structure(heights=heights))
+    assert result.staged is not None
+    staged = result.staged
+    marker = staged.stages[0].entry
+    removals = [s for s in staged.stages if not s.is_build]
+    assert len(removals) >= 2
+    assert all(marker not in dict(s.heights) for s in staged.stages[:-1] if not s.is_build)
+    run = simulate(json.loads(dumps_staged(staged)), robots=10, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]

@@ -74,7 +74,7 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
         mx, my = marker[0] + x0, marker[1] + y0
         order.sort(key=lambda item: any(c == (mx, my) for c, _ in item[1].blocks))
         last = next((n for n, st in order if any(c == (mx, my) for c, _ in st.blocks)), None)
-    found = _removal_order(perm, standing, order, (x0, y0), last)
+    found = _removal_order(perm, standing, order, (x0, y0), last, marker)
     if isinstance(found, str):
         return found
     for number, taken in found:
@@ -112,12 +112,13 @@ REMOVAL_TRIES = 60
 
 
 def _removal_order(perm: IntArray, standing: IntArray, order: list[tuple[int, Stair]],
-                   corner: tuple[int, int], last: int | None = None
-                   ) -> list[tuple[int, list[Removal]]] | str:
+                   corner: tuple[int, int], last: int | None = None,
+                   marker: Site | None = None) -> list[tuple[int, list[Removal]]] | str:
     """An order in which every staircase comes down while the ones after it still stand:
     ``order`` first where it works, else the search tries the others (a way out across from
     the marker may be needed by the removers of another staircase); staircase ``last`` (the
-    marker's) always last; or why not."""
+    one ``marker`` stands on) always last, its block under the marker in its last stage; or
+    why not."""
     x0, y0 = corner
     tries = [0]
     first_failure = [""]
@@ -130,7 +131,8 @@ def _removal_order(perm: IntArray, standing: IntArray, order: list[tuple[int, St
             tries[0] += 1
             cells = [(x - x0, y - y0) for (x, y), _ in stair.blocks]
             lanes = [(x - x0, y - y0) for x, y in stair.route]
-            cache[key] = take_down(perm, left, cells, lanes)
+            cache[key] = take_down(perm, left, cells, lanes,
+                                   keep=marker if number == last else None)
         return cache[key]
 
     def search(left: IntArray, rest: list[tuple[int, Stair]], gone: tuple[int, ...]
@@ -160,13 +162,15 @@ def _removal_order(perm: IntArray, standing: IntArray, order: list[tuple[int, St
     return found
 
 
-def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list[Site]
-              ) -> list[Removal] | str:
+def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list[Site],
+              keep: Site | None = None) -> list[Removal] | str:
     """The temporary blocks of one staircase (``cells``, walked by ``lanes``) taken away, in
     one removal stage or two: each as (blocks taken per cell, removal paths). In one where a
     path keeps R0-R3 over them all; else the lanes cut in two, the far part first while the
     near part still stands (a lane that climbs from the ground onto a base breaks R3 when
-    walked up, the rising permanent heights under its blocks), or why not."""
+    walked up, the rising permanent heights under its blocks), or why not. ``keep``: the
+    marker's cell, whose block goes only in the last stage (the marker stays in sight until
+    then); layer by layer it does, the last layer taking every block left."""
     def all_of(part: list[Site], left: IntArray) -> IntArray:
         mine = np.zeros_like(left)
         for x, y in part:
@@ -192,6 +196,8 @@ def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list
         for order in (lanes, lanes[::-1]):
             for k in range(1, len(order)):
                 far, near = order[k:], order[:k]
+                if keep in far:
+                    continue
                 first = stage(all_of(far, standing), standing, far)
                 if first is None:
                     continue
