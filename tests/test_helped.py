@@ -279,3 +279,44 @@ def test_the_marker_staircase_taken_down_in_two_keeps_the_marker_to_its_last_sta
     run = simulate(json.loads(dumps_staged(staged)), robots=10, seed=0)
     assert run.is_clean, run.summary()
     assert run.stages is not None and run.stages["ends_at_design"]
+
+
+@pytest.mark.parametrize("rows", [[[3, 0, 0, 3]], [[2, 2, 0, 0, 5]]])
+def test_parts_out_of_reach_joined_by_bridges_keep_the_marker_to_the_last_stage(
+        rows: list[list[int]]) -> None:
+    """Two parts apart, at least one out of reach: the marker stands on a staircase's foot,
+    and bridges join the parts. The bridges' removal came after every staircase's, the
+    marker's included, and the verifier refused the plan (an internal error to the user):
+    the marker's staircase now comes down after the bridges."""
+    result = compile_structure(Structure(heights=np.array(rows, dtype=np.int64)))
+    assert result.staged is not None
+    staged = result.staged
+    labels = [s.label for s in staged.stages if not s.is_build]
+    assert "removal of the bridges between the parts" in labels
+    assert labels[-1].startswith("removal of staircase")
+    run = simulate(json.loads(dumps_staged(staged)), robots=10, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]
+
+
+def test_a_bridge_in_a_gap_between_high_parts_gives_up_with_its_reason() -> None:
+    """Removers of a bridge across a gap one site wide between parts 3 high would walk a
+    trench (E608): the compiler says so and gives up, not an internal error."""
+    heights = np.array([[3, 3, 0, 3, 3], [3, 3, 0, 3, 3]], dtype=np.int64)
+    result = compile_structure(Structure(heights=heights))
+    assert result.status == "gave_up"
+    assert "would walk a trench between the parts" in result.reason
+
+
+def test_a_staircase_whose_removal_would_leave_a_trench_gives_up_with_its_reason() -> None:
+    """A tower 5 high on the edge of a base beside a block 4 high: the staircase found stands
+    a site from the block, and taking it down would leave its removers in a trench between a
+    lane and the block (E608). The removal search now looks for trenches as the verifier
+    does, so the compiler gives up with the reason, not an internal error. (No staircase
+    placement that avoids the corridor is tried yet.)"""
+    heights = np.array([[1, 1, 5, 1, 1], [1, 1, 1, 1, 1], [1, 4, 4, 1, 1], [1, 4, 4, 1, 1],
+                        [1, 1, 1, 1, 1]], dtype=np.int64)
+    result = compile_structure(Structure(heights=heights), time_limit_s=30)
+    assert result.status in ("found", "gave_up")
+    if result.status == "gave_up":
+        assert "out of trenches" in result.reason

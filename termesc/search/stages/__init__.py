@@ -23,7 +23,7 @@ import numpy.typing as npt
 from termesc.plans.staged import Handover, Stage, StagedStructpath
 from termesc.search.stages.layer import LayerPlanner, LayerStage, NoLayerStage, Stuck
 from termesc.search.stages.runs import plan_by_runs
-from termesc.search.stages.switches import choose_switches, entries_found
+from termesc.search.stages.switches import choose_switches, entries_found, trench_walked
 from termesc.structure import Site, Structure
 
 if TYPE_CHECKING:
@@ -148,6 +148,12 @@ def build_stages(structure: Structure, options: CompileOptions,
                 layers = _quicker_of(structure, layers, marker, options.seed,
                                      min(deadline, now_s + max(now_s - begun, WEIGH_MIN_S)))
             stages = list(to_staged(structure, layers).stages)
+            first = np.zeros_like(structure.target)
+            first[marker[1], marker[0]] = 1
+            walked = trench_walked(first, stages)
+            if walked:
+                tried.append(f"marker at ({marker[0]},{marker[1]}): {walked}")
+                continue
             note = "" if sensed or options.handover != "sensed" else _barrier_note(
                 structure, stages, marker, tried[0])
             return stages, marker, note
@@ -190,7 +196,8 @@ def _quicker_of(structure: Structure, layers: list[LayerStage], marker: Site, se
         for option in options:
             trial = to_staged(structure, [*chosen[opened:], *option]).stages
             switches = choose_switches(start, trial).switches
-            if switches is None or (level == 1 and entries_found(first, trial)):
+            if switches is None or (level == 1 and entries_found(first, trial)) or (
+                    option is not runs[level] and trench_walked(start, trial)):
                 continue
             cost = len(option) + switches.count("sweep")
             if best is None or cost < best[0]:

@@ -32,6 +32,7 @@ from termesc.search.scaffold.removal import first_problem, search_routes
 from termesc.search.stages.layer import Stuck
 from termesc.search.stages.outlets import Outlet, Sweep
 from termesc.search.stages.reach import ReachPlan, Stair, behind_trenches, plan_reach
+from termesc.search.stages.switches import walked_in_trench
 from termesc.structure import OFFSETS, Site, Structure
 
 if TYPE_CHECKING:
@@ -74,18 +75,26 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
         mx, my = marker[0] + x0, marker[1] + y0
         order.sort(key=lambda item: any(c == (mx, my) for c, _ in item[1].blocks))
         last = next((n for n, st in order if any(c == (mx, my) for c, _ in st.blocks)), None)
-    found = _removal_order(perm, standing, order, (x0, y0), last, marker)
+    # with bridges, the marker's staircase comes down after them, in the very last stage
+    held = next(((n, st) for n, st in order if n == last), None) if rows else None
+    found = _removal_order(perm, standing, [item for item in order if item[0] != last]
+                           if held else order, (x0, y0), None if held else last, marker)
     if isinstance(found, str):
         return found
-    for number, taken in found:
-        for k, (mine, routes) in enumerate(taken):
-            standing = standing - mine
-            after = perm + standing
-            changed = tuple(((x, y), int(after[y, x]))
-                            for y, x in np.argwhere(mine > 0).tolist())
-            part = f", part {k + 1} of {len(taken)}" if len(taken) > 1 else ""
-            stages.append(Stage("removal", changed, routes=routes,
-                                label=f"removal of staircase {number}{part}"))
+
+    def append(found: list[tuple[int, list[Removal]]]) -> None:
+        nonlocal standing
+        for number, taken in found:
+            for k, (mine, routes) in enumerate(taken):
+                standing = standing - mine
+                after = perm + standing
+                changed = tuple(((x, y), int(after[y, x]))
+                                for y, x in np.argwhere(mine > 0).tolist())
+                part = f", part {k + 1} of {len(taken)}" if len(taken) > 1 else ""
+                stages.append(Stage("removal", changed, routes=routes,
+                                    label=f"removal of staircase {number}{part}"))
+
+    append(found)
     if rows:
         bridged = [[(x + margin - x0, y + margin - y0) for x, y in row] for row in rows]
         mine = np.zeros_like(temp)
@@ -99,10 +108,21 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
             route = removal_route(structure, row)
             if route is None:
                 return f"the bridge from {row[0]} to {row[-1]} cannot be taken away (R0-R3)"
+            if walked_in_trench(route, after, perm + standing):
+                return (f"the bridge from {row[0]} to {row[-1]} cannot be taken away: its "
+                        "removers would walk a trench between the parts (E608)")
             bridge_routes.append(route)
         changed = tuple(((x, y), int(after[y, x])) for y, x in np.argwhere(mine > 0).tolist())
         stages.append(Stage("removal", changed, routes=tuple(bridge_routes),
                             label="removal of the bridges between the parts"))
+        standing = standing - mine
+    if held is not None:
+        number, stair = held
+        taken = take_down(perm, standing, [(x - x0, y - y0) for (x, y), _ in stair.blocks],
+                          [(x - x0, y - y0) for x, y in stair.route], keep=marker)
+        if isinstance(taken, str):
+            return f"staircase {number} (the marker's, after the bridges): {taken}"
+        append([(number, taken)])
     return stages
 
 
@@ -181,10 +201,12 @@ def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list
         """Blocks ``mine`` taken with ``left`` standing, along ``route_cells`` if given."""
         structure = Structure(heights=perm + left - mine, temporary=mine)
         route = removal_route(structure, route_cells) if route_cells else None
-        if route is not None:
+        # removers never walk a site that lies in a trench meanwhile (E608)
+        if route is not None and not walked_in_trench(route, perm + left - mine, perm + left):
             return mine, (route,)
         found = search_routes(structure, None)
-        if found.routes is None:
+        if found.routes is None or any(walked_in_trench(r.sites, perm + left - mine, perm + left)
+                                       for r in found.routes):
             return None
         return mine, tuple(r.sites for r in found.routes)
 
@@ -207,8 +229,8 @@ def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list
     layered = _by_layers(perm, standing, cells, lanes, stage)
     if layered is not None:
         return layered
-    return (f"no removal path over its {len(cells)} sites keeps R0-R3, in one stage, two, or "
-            "layer by layer from the top")
+    return (f"no removal path over its {len(cells)} sites keeps R0-R3 and out of trenches, "
+            "in one stage, two, or layer by layer from the top")
 
 
 def _by_layers(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list[Site],

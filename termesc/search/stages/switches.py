@@ -161,6 +161,33 @@ def _walked_in_trench(cells: list[int], low: IntArray, high: IntArray,
     return False
 
 
+def walked_in_trench(route: Sequence[Site], low: IntArray, high: IntArray) -> bool:
+    """Whether a site of ``route`` can lie in a trench while robots walk it: at its ``low``
+    height, between two neighbours more than 2 above it at their ``high`` ones (not where the
+    route steps to them)."""
+    width = low.shape[1]
+    cells = sorted({y * width + x for x, y in route})
+    steps = {(a[1] * width + a[0], b[1] * width + b[0]) for a, b in itertools.pairwise(route)}
+    return _walked_in_trench(cells, low, high, steps)
+
+
+def trench_walked(first: IntArray, stages: Sequence[Stage]) -> str:
+    """Which build stage walks a site that lies in a trench while robots walk it (at its start
+    height, between two neighbours more than 2 above it at the stage's end, not stepped to),
+    or "": the verifier's E608, which the planners' walkways do not look at."""
+    for number, (stage, (start, end)) in enumerate(zip(stages, stage_heights(first, stages),
+                                                       strict=True), start=1):
+        if not stage.is_build:
+            continue
+        width = start.shape[1]
+        cells = sorted({y * width + x for edge in stage.edges for x, y in edge}
+                       | {y * width + x for (x, y), _ in stage.heights})
+        steps = {(a[1] * width + a[0], b[1] * width + b[0]) for a, b in stage.edges}
+        if _walked_in_trench(cells, start, end, steps):
+            return f"stage {number} walks a site in a trench (E608)"
+    return ""
+
+
 def entries_found(first: IntArray, stages: Sequence[Stage]) -> str:
     """Why robots could not find some build stage's entry away from the marker, or "".
 
