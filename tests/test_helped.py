@@ -320,3 +320,19 @@ def test_a_staircase_whose_removal_would_leave_a_trench_gives_up_with_its_reason
     assert result.status in ("found", "gave_up")
     if result.status == "gave_up":
         assert "out of trenches" in result.reason
+
+
+def test_removal_paths_end_beside_the_ground_round_the_whole_footprint() -> None:
+    """Two towers on a base: a removal path ended beside ground that an earlier removal had
+    cleared but that the plan's footprint encloses. The verifier's R1 (beside the ground, on
+    the outer perimeter of the stage's start) accepted it; robots walking round the whole
+    footprint (the simulator's doors) could not get there, and the simulator refused the plan.
+    Every removal path now starts and ends beside the ground round the whole footprint."""
+    heights = np.ones((5, 6), dtype=np.int64)
+    heights[1, 3] = heights[3, 3] = 3
+    heights[3, 4] = 5
+    result = compile_structure(Structure(heights=heights), time_limit_s=30)
+    assert result.staged is not None
+    run = simulate(json.loads(dumps_staged(result.staged)), robots=8, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]

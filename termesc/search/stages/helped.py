@@ -68,6 +68,7 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
     x0, y0 = corner
     standing = temp.copy()
     stages: list[Stage] = []
+    outside = ground_outside(perm + temp)
     order = list(reversed(list(enumerate(stairs, start=1))))
     last = None
     if marker is not None:
@@ -78,7 +79,8 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
     # with bridges, the marker's staircase comes down after them, in the very last stage
     held = next(((n, st) for n, st in order if n == last), None) if rows else None
     found = _removal_order(perm, standing, [item for item in order if item[0] != last]
-                           if held else order, (x0, y0), None if held else last, marker)
+                           if held else order, (x0, y0), None if held else last, marker,
+                           outside)
     if isinstance(found, str):
         return found
 
@@ -108,6 +110,9 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
             route = removal_route(structure, row)
             if route is None:
                 return f"the bridge from {row[0]} to {row[-1]} cannot be taken away (R0-R3)"
+            if not (_beside(outside, route[0]) and _beside(outside, route[-1])):
+                return (f"the bridge from {row[0]} to {row[-1]} cannot be taken away: its "
+                        "removal path does not end beside the ground round the structure")
             if walked_in_trench(route, after, perm + standing):
                 return (f"the bridge from {row[0]} to {row[-1]} cannot be taken away: its "
                         "removers would walk a trench between the parts (E608)")
@@ -119,7 +124,8 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
     if held is not None:
         number, stair = held
         taken = take_down(perm, standing, [(x - x0, y - y0) for (x, y), _ in stair.blocks],
-                          [(x - x0, y - y0) for x, y in stair.route], keep=marker)
+                          [(x - x0, y - y0) for x, y in stair.route], keep=marker,
+                          outside=outside)
         if isinstance(taken, str):
             return f"staircase {number} (the marker's, after the bridges): {taken}"
         append([(number, taken)])
@@ -133,7 +139,8 @@ REMOVAL_TRIES = 60
 
 def _removal_order(perm: IntArray, standing: IntArray, order: list[tuple[int, Stair]],
                    corner: tuple[int, int], last: int | None = None,
-                   marker: Site | None = None) -> list[tuple[int, list[Removal]]] | str:
+                   marker: Site | None = None, outside: npt.NDArray[np.bool_] | None = None
+                   ) -> list[tuple[int, list[Removal]]] | str:
     """An order in which every staircase comes down while the ones after it still stand:
     ``order`` first where it works, else the search tries the others (a way out across from
     the marker may be needed by the removers of another staircase); staircase ``last`` (the
@@ -152,7 +159,7 @@ def _removal_order(perm: IntArray, standing: IntArray, order: list[tuple[int, St
             cells = [(x - x0, y - y0) for (x, y), _ in stair.blocks]
             lanes = [(x - x0, y - y0) for x, y in stair.route]
             cache[key] = take_down(perm, left, cells, lanes,
-                                   keep=marker if number == last else None)
+                                   keep=marker if number == last else None, outside=outside)
         return cache[key]
 
     def search(left: IntArray, rest: list[tuple[int, Stair]], gone: tuple[int, ...]
@@ -183,14 +190,20 @@ def _removal_order(perm: IntArray, standing: IntArray, order: list[tuple[int, St
 
 
 def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list[Site],
-              keep: Site | None = None) -> list[Removal] | str:
+              keep: Site | None = None, outside: npt.NDArray[np.bool_] | None = None
+              ) -> list[Removal] | str:
     """The temporary blocks of one staircase (``cells``, walked by ``lanes``) taken away, in
     one removal stage or two: each as (blocks taken per cell, removal paths). In one where a
     path keeps R0-R3 over them all; else the lanes cut in two, the far part first while the
     near part still stands (a lane that climbs from the ground onto a base breaks R3 when
     walked up, the rising permanent heights under its blocks), or why not. ``keep``: the
     marker's cell, whose block goes only in the last stage (the marker stays in sight until
-    then); layer by layer it does, the last layer taking every block left."""
+    then); layer by layer it does, the last layer taking every block left. ``outside``: the
+    ground beside the plan's whole footprint, where robots walk round it (docs/simulation.md):
+    every removal path starts and ends beside it."""
+
+    def doors(route: tuple[Site, ...]) -> bool:
+        return outside is None or (_beside(outside, route[0]) and _beside(outside, route[-1]))
     def all_of(part: list[Site], left: IntArray) -> IntArray:
         mine = np.zeros_like(left)
         for x, y in part:
@@ -202,11 +215,13 @@ def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list
         structure = Structure(heights=perm + left - mine, temporary=mine)
         route = removal_route(structure, route_cells) if route_cells else None
         # removers never walk a site that lies in a trench meanwhile (E608)
-        if route is not None and not walked_in_trench(route, perm + left - mine, perm + left):
+        if route is not None and doors(route) and not walked_in_trench(
+                route, perm + left - mine, perm + left):
             return mine, (route,)
         found = search_routes(structure, None)
-        if found.routes is None or any(walked_in_trench(r.sites, perm + left - mine, perm + left)
-                                       for r in found.routes):
+        if found.routes is None or any(
+                walked_in_trench(r.sites, perm + left - mine, perm + left) or not doors(r.sites)
+                for r in found.routes):
             return None
         return mine, tuple(r.sites for r in found.routes)
 
@@ -231,6 +246,34 @@ def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list
         return layered
     return (f"no removal path over its {len(cells)} sites keeps R0-R3 and out of trenches, "
             "in one stage, two, or layer by layer from the top")
+
+
+def ground_outside(full: IntArray) -> npt.NDArray[np.bool_]:
+    """The empty cells of ``full`` (the plan's whole footprint: every block that ever stands)
+    joined to the grid's edge through empty cells: the ground robots walk round the structure
+    on."""
+    empty = full == 0
+    out: npt.NDArray[np.bool_] = np.zeros(full.shape, dtype=bool)
+    depth, width = full.shape
+    stack = [(x, y) for y in range(depth) for x in range(width)
+             if (x in (0, width - 1) or y in (0, depth - 1)) and empty[y, x]]
+    for x, y in stack:
+        out[y, x] = True
+    while stack:
+        x, y = stack.pop()
+        for dx, dy in OFFSETS:
+            nx, ny = x + dx, y + dy
+            if 0 <= nx < width and 0 <= ny < depth and empty[ny, nx] and not out[ny, nx]:
+                out[ny, nx] = True
+                stack.append((nx, ny))
+    return out
+
+
+def _beside(outside: npt.NDArray[np.bool_], site: Site) -> bool:
+    depth, width = outside.shape
+    x, y = site
+    return any(not (0 <= x + dx < width and 0 <= y + dy < depth) or bool(outside[y + dy, x + dx])
+               for dx, dy in OFFSETS)
 
 
 def _by_layers(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list[Site],
