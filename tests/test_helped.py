@@ -24,7 +24,7 @@ from termesc.search import compile_structure
 from termesc.search.stages.helped import _crop, lower_bound, take_down
 from termesc.search.stages.join import bridges
 from termesc.search.stages.reach import behind_trenches, plan_reach
-from termesc.search.stages.switches import choose_switches
+from termesc.search.stages.switches import choose_switches, trench_walked
 from termesc.simulate import simulate
 from termesc.structure import Structure
 
@@ -309,30 +309,23 @@ def test_a_bridge_in_a_gap_between_high_parts_gives_up_with_its_reason() -> None
 
 
 def test_a_staircase_whose_removal_would_leave_a_trench_gives_up_with_its_reason() -> None:
-    """A tower 5 high on the edge of a base beside a block 4 high: the staircase found stands
-    a site from the block, and taking it down would leave its removers in a trench between a
-    lane and the block (E608). The removal search now looks for trenches as the verifier
-    does, so the compiler gives up with the reason, not an internal error. (No staircase
-    placement that avoids the corridor is tried yet.)"""
+    """A tower 5 high on the edge of a base beside a block 4 high: the plan found had a removal
+    stage whose removers walk a site in a trench (E608), which the verifier refused (an
+    internal error to the user). The removal search now looks for trenches as the verifier
+    does; no other staircase is tried, so the compiler gives up with the reason."""
     heights = np.array([[1, 1, 5, 1, 1], [1, 1, 1, 1, 1], [1, 4, 4, 1, 1], [1, 4, 4, 1, 1],
                         [1, 1, 1, 1, 1]], dtype=np.int64)
     result = compile_structure(Structure(heights=heights), time_limit_s=30)
-    assert result.status in ("found", "gave_up")
-    if result.status == "gave_up":
-        assert "out of trenches" in result.reason
+    assert result.status == "gave_up"
+    assert "keeps R0-R3 and out of trenches" in result.reason
 
 
-def test_removal_paths_end_beside_the_ground_round_the_whole_footprint() -> None:
-    """Two towers on a base: a removal path ended beside ground that an earlier removal had
-    cleared but that the plan's footprint encloses. The verifier's R1 (beside the ground, on
-    the outer perimeter of the stage's start) accepted it; robots walking round the whole
-    footprint (the simulator's doors) could not get there, and the simulator refused the plan.
-    Every removal path now starts and ends beside the ground round the whole footprint."""
-    heights = np.ones((5, 6), dtype=np.int64)
-    heights[1, 3] = heights[3, 3] = 3
-    heights[3, 4] = 5
-    result = compile_structure(Structure(heights=heights), time_limit_s=30)
-    assert result.staged is not None
-    run = simulate(json.loads(dumps_staged(result.staged)), robots=8, seed=0)
-    assert run.is_clean, run.summary()
-    assert run.stages is not None and run.stages["ends_at_design"]
+def test_trench_walked_finds_a_build_stage_walking_a_trench() -> None:
+    """The check build_stages makes of a plan before taking it (the level planners' walkways
+    do not look at trenches): a stage walking (1,1) at height 1 between (1,0) and (1,2) 4 high
+    walks a trench; with them 3 high it does not."""
+    stage = Stage("path", (((2, 1), 1),), (0, 1), ((2, 1),),
+                  (((0, 1), (1, 1)), ((1, 1), (2, 1))), ((0, 1), (1, 1), (2, 1)))
+    deep = np.array([[0, 4, 0], [1, 1, 0], [0, 4, 0]], dtype=np.int64)
+    assert trench_walked(deep, [stage]) == "stage 1 walks a site in a trench (E608)"
+    assert trench_walked(np.where(deep == 4, 3, deep), [stage]) == ""

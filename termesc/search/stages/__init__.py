@@ -190,7 +190,10 @@ def _quicker_of(structure: Structure, layers: list[LayerStage], marker: Site, se
     for level in sorted(runs):
         options = [runs[level]]
         rival = _layer_level(structure, marker, level, seed, deadline)
-        if rival is not None and _sites(rival) == _sites(runs[level]):
+        # single paths only: a block ending in a branching stage can get no sweep after it,
+        # and a helped plan's build is always followed by one (its removal)
+        if rival is not None and _sites(rival) == _sites(runs[level]) and all(
+                layer.path is not None for layer in rival):
             options.append(rival)
         best: tuple[int, list[LayerStage], int] | None = None
         for option in options:

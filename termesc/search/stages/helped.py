@@ -106,16 +106,17 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
         after = perm + standing - mine
         structure = Structure(heights=after, temporary=mine)
         bridge_routes: list[tuple[Site, ...]] = []
-        for row in bridged:
+        for row, given in zip(bridged, rows, strict=True):
+            # named in the design's coordinates
+            named = f"the bridge from {given[0]} to {given[-1]} cannot be taken away"
             route = removal_route(structure, row)
             if route is None:
-                return f"the bridge from {row[0]} to {row[-1]} cannot be taken away (R0-R3)"
+                return f"{named} (R0-R3)"
             if not (_beside(outside, route[0]) and _beside(outside, route[-1])):
-                return (f"the bridge from {row[0]} to {row[-1]} cannot be taken away: its "
-                        "removal path does not end beside the ground round the structure")
+                return (f"{named}: its removal path does not end beside the ground round the "
+                        "structure")
             if walked_in_trench(route, after, perm + standing):
-                return (f"the bridge from {row[0]} to {row[-1]} cannot be taken away: its "
-                        "removers would walk a trench between the parts (E608)")
+                return f"{named}: its removers would walk a trench between the parts (E608)"
             bridge_routes.append(route)
         changed = tuple(((x, y), int(after[y, x])) for y, x in np.argwhere(mine > 0).tolist())
         stages.append(Stage("removal", changed, routes=tuple(bridge_routes),
