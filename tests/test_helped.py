@@ -329,3 +329,19 @@ def test_trench_walked_finds_a_build_stage_walking_a_trench() -> None:
     deep = np.array([[0, 4, 0], [1, 1, 0], [0, 4, 0]], dtype=np.int64)
     assert trench_walked(deep, [stage]) == "stage 1 walks a site in a trench (E608)"
     assert trench_walked(np.where(deep == 4, 3, deep), [stage]) == ""
+
+
+def test_removal_paths_end_beside_the_ground_round_the_whole_footprint() -> None:
+    """Two towers on a base: a removal path ended beside ground that an earlier removal had
+    cleared but that the plan's footprint encloses. The verifier's R1 (beside the ground, on
+    the outer perimeter of the stage's start) accepted it; robots walking round the whole
+    footprint (the simulator's doors) could not get there, and the simulator refused the plan.
+    Every removal path now starts and ends beside the ground round the whole footprint."""
+    heights = np.ones((5, 6), dtype=np.int64)
+    heights[1, 3] = heights[3, 3] = 3
+    heights[3, 4] = 5
+    result = compile_structure(Structure(heights=heights), time_limit_s=30)
+    assert result.staged is not None
+    run = simulate(json.loads(dumps_staged(result.staged)), robots=8, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]
