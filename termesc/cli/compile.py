@@ -342,8 +342,7 @@ def _help_line(stats: dict[str, Any], staged: Any) -> str:
     rule = staged.handover.rule
     if rule == "sensed":
         sweeps = staged.handover.switches.count("sweep")
-        marker = staged.entry
-        away = sum(1 for s in staged.stages if s.is_build and s.entry != marker)
+        away = int(stats.get("entries_away", 0))
         parts.append("hand-over sensed by the robots (docs/handover.md)"
                      + (f", {sweeps} sweep{'s' * (sweeps != 1)} ({staged.handover.pads} pads "
                         "at the signal station beside the marker)" if sweeps else "")

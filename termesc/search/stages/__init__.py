@@ -23,7 +23,12 @@ import numpy.typing as npt
 from termesc.plans.staged import Handover, Stage, StagedStructpath
 from termesc.search.stages.layer import LayerPlanner, LayerStage, NoLayerStage, Stuck
 from termesc.search.stages.runs import plan_by_runs
-from termesc.search.stages.switches import choose_switches, entries_found, trench_walked
+from termesc.search.stages.switches import (
+    choose_switches,
+    entries_found,
+    marker_only,
+    trench_walked,
+)
 from termesc.structure import Site, Structure
 
 if TYPE_CHECKING:
@@ -148,9 +153,7 @@ def build_stages(structure: Structure, options: CompileOptions,
                 layers = _quicker_of(structure, layers, marker, options.seed,
                                      min(deadline, now_s + max(now_s - begun, WEIGH_MIN_S)))
             stages = list(to_staged(structure, layers).stages)
-            first = np.zeros_like(structure.target)
-            first[marker[1], marker[0]] = 1
-            walked = trench_walked(first, stages)
+            walked = trench_walked(marker_only(structure.target, marker), stages)
             if walked:
                 tried.append(f"marker at ({marker[0]},{marker[1]}): {walked}")
                 continue
@@ -179,9 +182,7 @@ def _quicker_of(structure: Structure, layers: list[LayerStage], marker: Site, se
     where it planned the level by ``deadline``."""
     if not WEIGH_LAYERS:
         return layers
-    target = np.asarray(structure.target, dtype=np.int64)
-    first = np.zeros_like(target)
-    first[marker[1], marker[0]] = 1
+    first = marker_only(structure.target, marker)
     runs = _by_level(layers)
     chosen: list[LayerStage] = []
     # the switches before the last sweep do not depend on the stages after it: each option
@@ -258,8 +259,7 @@ def build_cost(structure: Structure, layers: list[LayerStage], marker: Site) -> 
     them by it (an entry away from the marker before the footprint stands, or a block with a
     branching stage that a sweep would have to walk)."""
     stages = to_staged(structure, layers).stages
-    first = np.zeros_like(structure.target)
-    first[marker[1], marker[0]] = 1
+    first = marker_only(structure.target, marker)
     switches = choose_switches(first, stages).switches
     if switches is None or entries_found(first, stages):
         return None
@@ -272,8 +272,7 @@ def _barrier_note(structure: Structure, stages: list[Stage], marker: Site, why: 
     entries away from the marker come once the footprint stands, and the block rules allow
     switches between them (the layer planner's entries are not tried for the sensed hand-over
     by the run planner)."""
-    first = np.zeros_like(structure.target)
-    first[marker[1], marker[0]] = 1
+    first = marker_only(structure.target, marker)
     if not entries_found(first, stages) and choose_switches(first, stages).switches is not None:
         return ""
     return ("no plan for the sensed hand-over was found (" + why
@@ -308,8 +307,7 @@ def compile_staged(structure: Structure, options: CompileOptions) -> CompileResu
     stages, marker, note = built
     handover = Handover()
     if options.handover == "sensed" and not note:
-        first = np.zeros_like(structure.target)
-        first[marker[1], marker[0]] = 1
+        first = marker_only(structure.target, marker)
         chosen = choose_switches(first, stages)
         lost = entries_found(first, stages)
         if chosen.switches is not None and not lost:

@@ -205,6 +205,7 @@ def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list
 
     def doors(route: tuple[Site, ...]) -> bool:
         return outside is None or (_beside(outside, route[0]) and _beside(outside, route[-1]))
+
     def all_of(part: list[Site], left: IntArray) -> IntArray:
         mine = np.zeros_like(left)
         for x, y in part:
@@ -213,16 +214,15 @@ def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list
 
     def stage(mine: IntArray, left: IntArray, route_cells: list[Site]) -> Removal | None:
         """Blocks ``mine`` taken with ``left`` standing, along ``route_cells`` if given."""
-        structure = Structure(heights=perm + left - mine, temporary=mine)
+        low, high = perm + left - mine, perm + left
+        structure = Structure(heights=low, temporary=mine)
         route = removal_route(structure, route_cells) if route_cells else None
         # removers never walk a site that lies in a trench meanwhile (E608)
-        if route is not None and doors(route) and not walked_in_trench(
-                route, perm + left - mine, perm + left):
+        if route is not None and doors(route) and not walked_in_trench(route, low, high):
             return mine, (route,)
         found = search_routes(structure, None)
-        if found.routes is None or any(
-                walked_in_trench(r.sites, perm + left - mine, perm + left) or not doors(r.sites)
-                for r in found.routes):
+        if found.routes is None or any(walked_in_trench(r.sites, low, high) or not doors(r.sites)
+                                       for r in found.routes):
             return None
         return mine, tuple(r.sites for r in found.routes)
 
@@ -683,10 +683,9 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
                              time.perf_counter() - start, stats)
     plan, perm, temp, offset, stages, marker, note, removals, _ = found
     every = [*stages, *removals]
-    from termesc.search.stages.switches import choose_switches, entries_found
+    from termesc.search.stages.switches import choose_switches, entries_found, marker_only
 
-    first = np.zeros_like(perm)
-    first[marker[1], marker[0]] = 1
+    first = marker_only(perm, marker)
     handover = Handover()
     if options.handover == "sensed":
         chosen = choose_switches(first, every)

@@ -53,6 +53,13 @@ def stage_edges(stage: Stage) -> list[tuple[Site, Site]]:
     return out
 
 
+def marker_only(like: IntArray, marker: Site) -> IntArray:
+    """The heights before a staged plan's first stage: the marker block on the ground."""
+    first = np.zeros_like(like)
+    first[marker[1], marker[0]] = 1
+    return first
+
+
 def stage_heights(first: IntArray, stages: Sequence[Stage]) -> list[tuple[IntArray, IntArray]]:
     """(start, end) heights of each stage, from ``first`` (the heights before stage 1)."""
     out = []
