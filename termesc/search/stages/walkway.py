@@ -60,6 +60,10 @@ class Walkway:
         self._raised = frozenset(self.raised)
         self._final: list[list[int]] | None = (None if self.final is None
                                                else self.final.tolist())
+        # each site's steps, worked out once: every part of a Walkway is fixed from here on
+        # (heights, raised sites and ``allow`` do not change while it is in use)
+        self._steps: dict[Site, tuple[Site, ...]] = {}
+        self._ends: list[Site] | None = None
 
     def height(self, site: Site) -> int:
         x, y = site
@@ -71,6 +75,15 @@ class Walkway:
         return site not in self._raised and self.height(site) >= 1
 
     def steps(self, site: Site, banned: Collection[Site] = ()) -> Iterable[Site]:
+        """The sites a robot on ``site`` may step to (none of ``banned``), in OFFSETS order."""
+        found = self._steps.get(site)
+        if found is None:
+            found = self._steps[site] = self._find_steps(site)
+        if not banned:
+            return found
+        return [n for n in found if n not in banned]
+
+    def _find_steps(self, site: Site) -> tuple[Site, ...]:
         x, y = site
         rows, raised, width, depth = self._rows, self._raised, self.width, self.depth
         final = self._final
@@ -78,16 +91,18 @@ class Walkway:
         inside = 0 <= x < width and 0 <= y < depth
         here = rows[y][x] if inside else 0
         end = final[y][x] if final is not None and inside else 0
+        out = []
         for dx, dy in OFFSETS:
             nx, ny = x + dx, y + dy
             if not (0 <= nx < width and 0 <= ny < depth):
                 continue
             h = rows[ny][nx]
             n = (nx, ny)
-            if h >= 1 and -1 <= h - here <= 1 and n not in raised and n not in banned and (
+            if h >= 1 and -1 <= h - here <= 1 and n not in raised and (
                     final is None or -1 <= final[ny][nx] - end <= 1) and (
                     allow is None or allow(site, n)):
-                yield n
+                out.append(n)
+        return tuple(out)
 
     def linked(self, a: Site, b: Site) -> bool:
         """Whether neighbours ``a`` and ``b`` stay within a step of each other at the end."""
@@ -97,26 +112,43 @@ class Walkway:
 
     def ends(self) -> list[Site]:
         """Fixed height-1 sites beside the ground: where robots climb on and step off."""
-        return sorted((s for s in self.beside_ground if self.is_fixed(s) and self.height(s) == 1),
-                      key=lambda s: (s[1], s[0]))
+        if self._ends is None:
+            self._ends = sorted((s for s in self.beside_ground
+                                 if self.is_fixed(s) and self.height(s) == 1),
+                                key=lambda s: (s[1], s[0]))
+        return list(self._ends)
 
-    def reach(self, starts: Iterable[Site], banned: Collection[Site] = ()
-              ) -> dict[Site, tuple[Site, int]]:
+    def reach(self, starts: Iterable[Site], banned: Collection[Site] = (),
+              goals: Collection[Site] | None = None) -> dict[Site, tuple[Site, int]]:
         """Breadth-first tree from ``starts`` over the walkway: site -> (the site before it,
-        its distance); a start comes from itself."""
+        its distance); a start comes from itself. With ``goals``, the search stops once every
+        site as near as the nearest goal is in the tree (the tree up to there is the same)."""
         came: dict[Site, tuple[Site, int]] = {}
         queue: deque[Site] = deque()
+        if not isinstance(banned, (set, frozenset)):
+            banned = set(banned)
+        stop = -1
         for s in starts:
             if s not in banned and self.is_fixed(s) and s not in came:
                 came[s] = (s, 0)
                 queue.append(s)
+                if goals is not None and s in goals:
+                    stop = 0
+        steps, known = self._steps, self._find_steps
         while queue:
             s = queue.popleft()
             d = came[s][1] + 1
-            for n in self.steps(s, banned):
-                if n not in came:
+            if 0 <= stop < d:
+                break
+            found = steps.get(s)
+            if found is None:
+                found = steps[s] = known(s)
+            for n in found:
+                if n not in came and n not in banned:
                     came[n] = (s, d)
                     queue.append(n)
+                    if stop < 0 and goals is not None and n in goals:
+                        stop = d
         return came
 
     def down_path(self, start: Site, banned: Collection[Site] = ()) -> list[Site] | None:
@@ -157,7 +189,7 @@ def path_between(walk: Walkway, starts: Collection[Site], goals: Collection[Site
                  banned: Collection[Site] = ()) -> list[Site] | None:
     """A shortest walkway path from a site of ``starts`` to a site of ``goals``, or None."""
     targets = set(goals)
-    came = walk.reach(starts, banned)
+    came = walk.reach(starts, banned, targets)
     found = [s for s in came if s in targets]
     if not found:
         return None
@@ -220,66 +252,107 @@ def disjoint_pair(walk: Walkway, down_from: Collection[Site], feeders: Collectio
 
     Both ends are height-1 sites beside the ground, so which is the entry and which the exit
     is free: this is a flow of two units from the two groups to the ends, found with two
-    augmenting paths over sites split in two (each site carries at most one path).
+    augmenting paths over sites split in two (each site carries at most one path). The
+    network is never built: :func:`_arcs` lists each node's arcs when the search comes to it,
+    in a fixed order (the augmenting paths, and so the two ways, depend on it).
     """
     ends = set(walk.ends())
     banned = set(banned)
     reached = walk.reach([s for s in (*down_from, *feeders)], banned)
-    sites = sorted(reached, key=lambda c: (c[1], c[0]))
     if not ends.intersection(reached):
         return None
-    index = {c: i for i, c in enumerate(sites)}
-    n = len(sites)
-    source, groups, sink = 2 * n, (2 * n + 1, 2 * n + 2), 2 * n + 3
-    # arcs: to, capacity, index of the reverse arc in the head's list
-    graph: list[list[list[int]]] = [[] for _ in range(2 * n + 4)]
-
-    def arc(a: int, b: int) -> None:
-        # [head, residual capacity, index of the reverse arc, 1 for an arc of the network]
-        graph[a].append([b, 1, len(graph[b]), 1])
-        graph[b].append([a, 0, len(graph[a]) - 1, 0])
-
-    arc(source, groups[0])
-    arc(source, groups[1])
-    for group, members in ((0, down_from), (1, feeders)):
-        for c in members:
-            if c in index:
-                arc(groups[group], 2 * index[c])
-    for c, i in index.items():
-        arc(2 * i, 2 * i + 1)
-        for d in walk.steps(c, banned):
-            if d in index:
-                arc(2 * i + 1, 2 * index[d])
-        if c in ends:
-            arc(2 * i + 1, sink)
+    net = _Network(walk, banned, reached, ends,
+                   ([c for c in down_from if c in reached], [c for c in feeders if c in reached]))
     for _ in range(2):
-        came: dict[int, tuple[int, int]] = {source: (-1, -1)}
-        queue = deque([source])
-        while queue and sink not in came:
-            u = queue.popleft()
-            for k, (v, cap, _rev, _fwd) in enumerate(graph[u]):
-                if cap > 0 and v not in came:
-                    came[v] = (u, k)
-                    queue.append(v)
-        if sink not in came:
+        if not net.augment():
             return None
-        v = sink
-        while v != source:
-            u, k = came[v]
-            graph[u][k][1] -= 1
-            graph[v][graph[u][k][2]][1] += 1
-            v = u
-    paths: dict[int, list[Site]] = {}
-    for group in (0, 1):
+    return net.path(_GROUPS[0]), net.path(_GROUPS[1])[::-1]
+
+
+#: The nodes of :class:`_Network` that are not sites: a site ``c`` is split into ``(c, 0)``
+#: (its way in) and ``(c, 1)`` (its way out), with one unit of capacity between them.
+_SOURCE, _SINK = "source", "sink"
+_GROUPS = ("down", "up")
+_Node = Site | tuple[Site, int] | str
+
+
+class _Network:
+    """The flow network of :func:`disjoint_pair`, its arcs found as the search reaches them:
+    source -> each group -> its sites; a site's way in -> its way out -> the way in of each
+    site it steps to, and to the sink at an end. Every arc carries one unit; ``flow`` holds
+    the arcs that carry it. A node's arcs come in the order in which a network built site by
+    site (in row-major order) would list them, residual arcs included."""
+
+    def __init__(self, walk: Walkway, banned: set[Site], reached: Collection[Site],
+                 ends: set[Site], groups: tuple[list[Site], list[Site]]) -> None:
+        self.walk, self.banned, self.reached, self.ends = walk, banned, reached, ends
+        self.groups = dict(zip(_GROUPS, groups, strict=True))
+        self.members = {g: set(m) for g, m in self.groups.items()}
+        self.flow: set[tuple[_Node, _Node]] = set()
+        self.walked: set[tuple[_Node, _Node]] = set()
+
+    def _steps(self, c: Site) -> list[Site]:
+        return [d for d in self.walk.steps(c, self.banned) if d in self.reached]
+
+    def arcs(self, u: _Node) -> list[tuple[_Node, bool]]:
+        """``(head, whether it is an arc of the network)`` for each arc out of ``u``; an arc
+        that is not is the residual reverse of the network's arc from ``head`` to ``u``."""
+        if u == _SOURCE:
+            return [(g, True) for g in _GROUPS]
+        if isinstance(u, str):
+            return [(_SOURCE, False), *(((c, 0), True) for c in self.groups[u])]
+        site, side = u
+        assert isinstance(site, tuple)
+        if side == 1:
+            out: list[tuple[_Node, bool]] = [((site, 0), False)]
+            out += [((d, 0), True) for d in self._steps(site)]
+            return out + [(_SINK, True)] * (site in self.ends)
+        # at most one arc out of a way in has room: its own arc to the way out, or (once a unit
+        # passes) the reverse of the arc the unit came in by; so their order does not matter
+        x, y = site
+        into: list[tuple[_Node, bool]] = [((site, 1), True)]
+        tails: list[_Node] = [*_GROUPS]
+        tails += [(d, 1) for d in ((x, y - 1), (x - 1, y), (x + 1, y), (x, y + 1))]
+        for tail in tails:
+            if (tail, u) in self.flow:
+                into.append((tail, False))
+        return into
+
+    def augment(self) -> bool:
+        """One more unit along a shortest augmenting path; False where there is none."""
+        flow = self.flow
+        came: dict[_Node, tuple[_Node, bool] | None] = {_SOURCE: None}
+        queue: deque[_Node] = deque([_SOURCE])
+        while queue and _SINK not in came:
+            u = queue.popleft()
+            for v, forward in self.arcs(u):
+                if v not in came and (((u, v) not in flow) if forward else ((v, u) in flow)):
+                    came[v] = (u, forward)
+                    queue.append(v)
+        if _SINK not in came:
+            return False
+        node: _Node = _SINK
+        while (back := came[node]) is not None:
+            tail, forward = back
+            if forward:
+                flow.add((tail, node))
+            else:
+                flow.discard((node, tail))
+            node = tail
+        return True
+
+    def path(self, group: str) -> list[Site]:
+        """The sites of the unit through ``group``, from the group to the sink."""
         path: list[Site] = []
-        node = groups[group]
-        while node != sink:
-            # follow the network arc that carries this unit (each node carries at most one)
-            nxt = next(a for a in graph[node] if a[3] == 1 and a[1] == 0)
-            a_flow = nxt
-            a_flow[1] = 1  # used up: a site on both paths cannot happen, but never walk twice
-            node = a_flow[0]
-            if node < 2 * n and node % 2 == 0:
-                path.append(sites[node // 2])
-        paths[group] = path
-    return paths[0], paths[1][::-1]
+        node: _Node = group
+        while node != _SINK:
+            # an arc is followed once (a unit cannot come back to a node it left)
+            here = node
+            node = next(v for v, forward in self.arcs(here) if forward
+                        and (here, v) in self.flow and (here, v) not in self.walked)
+            self.walked.add((here, node))
+            if isinstance(node, tuple) and node[1] == 0:
+                site = node[0]
+                assert isinstance(site, tuple)
+                path.append(site)
+        return path
