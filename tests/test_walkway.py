@@ -115,11 +115,10 @@ def random_walkway(rng: random.Random) -> tuple[Walkway, list[Site]]:
     return Walkway(heights, raised, rim, final, allow), sites
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_disjoint_pair_equals_the_built_network(seed: int) -> None:
-    rng = random.Random(seed)
-    compared = found = 0
-    for _ in range(150):
+def test_disjoint_pair_equals_the_built_network() -> None:
+    rng = random.Random(0)
+    compared = found = refused = 0
+    for _ in range(900):
         walk, sites = random_walkway(rng)
         if len(sites) < 4:
             continue
@@ -127,7 +126,13 @@ def test_disjoint_pair_equals_the_built_network(seed: int) -> None:
         feeders = rng.sample(sites, rng.randint(1, 3))
         banned = set(rng.sample(sites, rng.randint(0, 2)))
         got = disjoint_pair(walk, down_from, feeders, banned)
-        assert got == built_network_pair(walk, down_from, feeders, banned)
+        expected = built_network_pair(walk, down_from, feeders, banned)
+        if expected is not None and walk.allow is not None and not all(
+                b in walk.steps(a) for a, b in itertools.pairwise(expected[1])):
+            # the flow found the way up against one-way steps: robots could not walk it
+            refused += 1
+            expected = None
+        assert got == expected
         compared += 1
         if got is not None:
             found += 1
@@ -137,12 +142,10 @@ def test_disjoint_pair_equals_the_built_network(seed: int) -> None:
             assert (not down or down[-1] in ends) and (not up or up[0] in ends)
             for a, b in itertools.pairwise(down):
                 assert b in walk.steps(a, banned)
-            # the way up is found from its feeder outwards: each step is allowed from the
-            # site nearer the feeder (the same where ``allow`` is symmetric)
             for a, b in itertools.pairwise(up):
-                assert a in walk.steps(b, banned)
-    # the comparison covers both outcomes
-    assert compared > 100 and 0 < found < compared
+                assert b in walk.steps(a, banned)
+    # the comparison covers every outcome
+    assert compared > 600 and 0 < found < compared and refused > 0
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -11,6 +11,7 @@ below it and walks down a walkway path to an exit. The tree and the path must no
 
 from __future__ import annotations
 
+import itertools
 from collections import deque
 from collections.abc import Callable, Collection, Iterable
 from dataclasses import dataclass
@@ -266,7 +267,13 @@ def disjoint_pair(walk: Walkway, down_from: Collection[Site], feeders: Collectio
     for _ in range(2):
         if not net.augment():
             return None
-    return net.path(_GROUPS[0]), net.path(_GROUPS[1])[::-1]
+    down, up = net.path(_GROUPS[0]), net.path(_GROUPS[1])[::-1]
+    # the flow runs from the feeders to the ends, so the way up is found against the way
+    # robots walk it: where ``allow`` makes steps one-way, it may not be walkable
+    if walk.allow is not None and not all(
+            b in walk.steps(a) for a, b in itertools.pairwise(up)):
+        return None
+    return down, up
 
 
 #: The nodes of :class:`_Network` that are not sites: a site ``c`` is split into ``(c, 0)``
