@@ -205,3 +205,34 @@ def test_a_level_planned_alone_is_the_level_of_the_whole_plan() -> None:
     assert len({s.level for s in whole}) == int(structure.target.max())
     assert [(s.level, s.sites, s.entry, s.exit, s.edges) for s in alone] == [
         (s.level, s.sites, s.entry, s.exit, s.edges) for s in whole]
+
+
+@pytest.mark.parametrize("name", ["three towers", "tower on base 7/2"])
+def test_the_run_planners_levels_start_from_the_target_cut_below(name: str,
+                                                                 monkeypatch: Any) -> None:
+    """The other half of that premise: in the run planner's plan (what the weighing starts
+    from; here without it), the stages of each level start from the heights the plan ends at,
+    cut at the level below (the marker at 1), and raise each of their sites by one block."""
+    monkeypatch.setattr(stages_module, "WEIGH_LAYERS", False)
+    result = compile_structure(Structure(heights=FAMILY[name]()))
+    assert result.staged is not None
+    builds = [s for s in result.staged.stages if s.is_build]
+    marker = builds[0].entry
+    end: dict[tuple[int, int], int] = {}
+    for stage in builds:
+        for site, level in stage.heights:
+            end[site] = max(end.get(site, 0), level)
+    heights = {site: int(site == marker) for site in end}
+    levels = [stage.heights[0][1] for stage in builds]
+    assert levels == sorted(levels) and levels[-1] == max(end.values())
+    for k, stage in enumerate(builds):
+        level = levels[k]
+        assert {site for site, h in stage.heights} <= set(end)
+        assert all(h == level for _, h in stage.heights)
+        if k == 0 or levels[k - 1] != level:
+            below = {site: max(min(h, level - 1), int(site == marker)) for site, h in end.items()}
+            assert heights == below, f"level {level} starts elsewhere"
+        for site, h in stage.heights:
+            assert heights[site] == h - 1
+            heights[site] = h
+    assert heights == end
