@@ -207,3 +207,19 @@ def test_steps_follow_the_walking_rule(seed: int) -> None:
                 assert list(walk.steps((x, y))) == expected
                 checked += 1
     assert checked > 1000
+
+
+def test_a_second_unit_that_turns_back_into_a_site_takes_the_first_arc_listed() -> None:
+    """A case (found by a random search) where the second augmenting path's choice depends on
+    the order of the arcs out of a site's way out: the reverse of its own arc first, as in the
+    network built in full; listing it last gives a longer way down."""
+    heights = np.array([[1, 2, 2, 2, 2, 1, 0, 1, 1, 3], [0, 2, 1, 3, 1, 1, 1, 1, 1, 0],
+                        [1, 1, 1, 2, 3, 3, 1, 1, 2, 2]], dtype=np.int64)
+    final = np.array([[1, 2, 3, 2, 3, 1, 1, 2, 1, 4], [1, 3, 2, 3, 1, 2, 2, 2, 2, 0],
+                      [1, 2, 2, 3, 4, 3, 1, 2, 2, 3]], dtype=np.int64)
+    rim = [(x, y) for y in (0, 2) for x in range(10) if heights[y, x] > 0]
+    walk = Walkway(heights, {(3, 1), (5, 1)}, rim, final)
+    args = ([(3, 1), (9, 0), (2, 0)], [(3, 0), (4, 2)], {(3, 1), (1, 2)})
+    got = disjoint_pair(walk, *args)
+    assert got == built_network_pair(walk, *args)
+    assert got == ([(2, 0), (1, 0), (0, 0)], [(2, 2), (3, 2), (4, 2)])
