@@ -253,21 +253,7 @@ def ground_outside(full: IntArray) -> npt.NDArray[np.bool_]:
     """The empty cells of ``full`` (the plan's whole footprint: every block that ever stands)
     joined to the grid's edge through empty cells: the ground robots walk round the structure
     on."""
-    empty = full == 0
-    out: npt.NDArray[np.bool_] = np.zeros(full.shape, dtype=bool)
-    depth, width = full.shape
-    stack = [(x, y) for y in range(depth) for x in range(width)
-             if (x in (0, width - 1) or y in (0, depth - 1)) and empty[y, x]]
-    for x, y in stack:
-        out[y, x] = True
-    while stack:
-        x, y = stack.pop()
-        for dx, dy in OFFSETS:
-            nx, ny = x + dx, y + dy
-            if 0 <= nx < width and 0 <= ny < depth and empty[ny, nx] and not out[ny, nx]:
-                out[ny, nx] = True
-                stack.append((nx, ny))
-    return out
+    return Structure(heights=full).outside[1:-1, 1:-1]
 
 
 def _beside(outside: npt.NDArray[np.bool_], site: Site) -> bool:

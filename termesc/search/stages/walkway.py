@@ -296,7 +296,6 @@ class _Network:
         self.groups = dict(zip(_GROUPS, groups, strict=True))
         self.members = {g: set(m) for g, m in self.groups.items()}
         self.flow: set[tuple[_Node, _Node]] = set()
-        self.walked: set[tuple[_Node, _Node]] = set()
 
     def _steps(self, c: Site) -> list[Site]:
         return [d for d in self.walk.steps(c, self.banned) if d in self.reached]
@@ -353,11 +352,9 @@ class _Network:
         path: list[Site] = []
         node: _Node = group
         while node != _SINK:
-            # an arc is followed once (a unit cannot come back to a node it left)
+            # one arc out of each node on the unit's way carries it (a node carries one unit)
             here = node
-            node = next(v for v, forward in self.arcs(here) if forward
-                        and (here, v) in self.flow and (here, v) not in self.walked)
-            self.walked.add((here, node))
+            node = next(v for v, forward in self.arcs(here) if forward and (here, v) in self.flow)
             if isinstance(node, tuple) and node[1] == 0:
                 site = node[0]
                 assert isinstance(site, tuple)
