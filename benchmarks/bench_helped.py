@@ -35,6 +35,9 @@ from termesc.structure import Structure  # noqa: E402
 SHARED = ROOT.parent / "shared" / "benchmarks"
 ROBOTS = 10
 CACHE = 10
+#: Blocks moved (permanent ones, and each temporary one twice) up to which a plan is simulated:
+#: Vittoria's 69,848 take 35 s with 10 robots.
+SIMULATE_MAX = 100_000
 
 
 def designs(quick: bool) -> list[tuple[str, str, Structure | str]]:
@@ -121,7 +124,7 @@ def run_one(structure: Structure, simulate_max: int) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--simulate-max", type=int, default=20_000)
+    parser.add_argument("--simulate-max", type=int, default=SIMULATE_MAX)
     parser.add_argument("--out", default=str(ROOT / "docs" / "helped-benchmark.md"))
     args = parser.parse_args()
     rows = []
@@ -139,15 +142,15 @@ def main() -> None:
               f"sim {row.get('sim_steps', '-')} {row.get('ends_at_design', '')} "
               f"{'' if row['status'] == 'found' else row['reason'][:100]}", flush=True)
     if not args.quick:
-        Path(args.out).write_text(_table(rows), encoding="utf-8")
+        Path(args.out).write_text(_table(rows, args.simulate_max), encoding="utf-8")
 
 
-def _table(rows: list[tuple[str, str, dict[str, Any]]]) -> str:
+def _table(rows: list[tuple[str, str, dict[str, Any]]], simulate_max: int) -> str:
     lines = ["# Every design with the help it needs", "",
              "Written by `benchmarks/bench_helped.py` (one run on the shared machine). Each "
              "design compiled with the default options; the plan simulated with "
-             f"{ROBOTS} robots, L = {CACHE}, seed 0, where it holds at most 20,000 blocks "
-             "moved. *temporary*: blocks placed and taken away; *bound*: the lower bound of "
+             f"{ROBOTS} robots, L = {CACHE}, seed 0, where it holds at most {simulate_max:,} "
+             "blocks moved. *temporary*: blocks placed and taken away; *bound*: the lower bound of "
              "docs/helped.md; *sweeps*: hand-overs where one robot walks the block's routes "
              "behind the others (docs/handover.md).", "",
              "*time bound*: the build-time lower bound of the permanent design alone with the "

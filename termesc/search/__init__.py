@@ -243,6 +243,7 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
     from termesc.search.scaffold.placement import reach
     from termesc.search.stages import compile_beyond, marker_candidates
     from termesc.search.stages.helped import compile_helped
+    from termesc.search.stages.runs import LARGE_SITES
 
     left = max(opts.time_limit_s - (time.perf_counter() - start), 1.0)
     rest = replace(opts, time_limit_s=left)
@@ -254,10 +255,12 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
     if result is not None:
         pass
     elif within_reach:
-        # stages alone get half the time; where they find nothing, the helped planner (its
-        # pads and outlet staircases give levels ways down that stages alone lack) the rest
+        # stages alone get half the time (most of it on a large design, where their levels
+        # take most of it); where they find nothing, the helped planner (its pads and outlet
+        # staircases give levels ways down that stages alone lack) the rest
+        share = STAGES_SHARE_LARGE if structure.site_count >= LARGE_SITES else STAGES_SHARE
         result = compile_beyond(structure, replace(rest, stages="auto",
-                                                   time_limit_s=left / 2), plain, _dispatch)
+                                                   time_limit_s=left * share), plain, _dispatch)
         spent = time.perf_counter() - start
         if result.status != "found" and opts.time_limit_s - spent >= HELPED_AFTER_STAGES_S:
             helped = compile_helped(structure, replace(rest, time_limit_s=opts.time_limit_s
@@ -276,6 +279,11 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
     return result
 
 
+#: Share of the time left that stages alone get on a design within reach, and on a large one
+#: (Vittoria's 38 levels take 260 s of the 600 s: half of the rest left no room for the
+#: weighing and a loaded machine).
+STAGES_SHARE = 0.5
+STAGES_SHARE_LARGE = 0.8
 #: The least time left for the helped planner after stages alone found nothing.
 HELPED_AFTER_STAGES_S = 2.0
 #: Share of the time left that a disconnected design's single build over its bridges gets.

@@ -24,6 +24,7 @@ from typing import Any
 from ortools.sat.python import cp_model
 
 from termesc.search.interruptible import solve_interruptibly
+from termesc.search.stages.tour import parity_allows
 from termesc.search.stages.walkway import axes
 from termesc.structure import Site
 
@@ -150,7 +151,7 @@ def order_layer(sites: Collection[Site], *, starts: Collection[Site], ends: Coll
     n = len(order)
     if not n:
         return "infeasible", None
-    if not _parity_allows(order, starts, ends):
+    if not parity_allows(order, starts, ends):
         return "infeasible", None
     model = cp_model.CpModel()
     dummy = n
@@ -234,21 +235,3 @@ def _solver(work_limit: float, seed: int) -> cp_model.CpSolver:
     solver.parameters.num_workers = 1
     solver.parameters.random_seed = int(seed)
     return solver
-
-
-def _parity_allows(order: list[Site], starts: Collection[Site], ends: Collection[Site]) -> bool:
-    """The grid is bipartite: a path through every site alternates colours, so with an even
-    count it starts and ends on different colours, with an odd count on the commoner one."""
-    black = sum((x + y) % 2 == 0 for x, y in order)
-    white = len(order) - black
-    if abs(black - white) > 1:
-        return False
-
-    def colours(group: Collection[Site]) -> set[int]:
-        return {(x + y) % 2 for x, y in group}
-
-    if black == white:
-        return bool(colours(starts)) and bool(colours(ends)) and (
-            len(colours(starts) | colours(ends)) == 2)
-    major = 0 if black > white else 1
-    return major in colours(starts) and major in colours(ends)

@@ -56,6 +56,10 @@ from termesc.search.stages.walkway import (
 from termesc.structure import Site
 
 IntArray = npt.NDArray[np.int64]
+#: Sites from which a design counts as large: there each level skips what failed at a level
+#: below (the runs, the layer planner keeping to linked steps), which on Vittoria (3,980 sites)
+#: costs most of a level's time and fails again level after level (docs/helped.md).
+LARGE_SITES = 2000
 #: The flow directions (a unit step along the flow).
 FLOWS: dict[str, Site] = {"north": (0, -1), "south": (0, 1), "east": (1, 0), "west": (-1, 0)}
 
@@ -91,6 +95,10 @@ class RunPlanner:
         #: (:meth:`_away`), and whether the stage being planned may
         self.away = away
         self.entries = False
+        #: on a large design, what failed at a level below (``"runs"``, the layer planner
+        #: keeping to linked steps ``"links"``), not tried again at the levels above
+        self.large = int(np.count_nonzero(target)) >= LARGE_SITES
+        self.failed_below: set[str] = set()
 
     def potential(self) -> dict[Site, tuple[int, int]]:
         """Per site: (distance from the marker minus distance to the nearest exit, row-major
@@ -146,13 +154,19 @@ class RunPlanner:
         peel order (:mod:`termesc.search.stages.peel`); last by runs that wait for one
         another (:meth:`_waiting`)."""
         saved = self._saved()
-
-        try:
-            return self._by_runs(level, wait=False)
-        except NoLayerStage as failure:
-            if self.over():
-                raise
-            reasons = [failure.reason]
+        skip = self.failed_below if self.large and level >= 2 else set()
+        self.failed_below = set()
+        if "runs" in skip:
+            reasons = [f"level {level}: runs not tried (on a design of {LARGE_SITES} sites or "
+                       "more, they failed at the level below)"]
+        else:
+            try:
+                return self._by_runs(level, wait=False)
+            except NoLayerStage as failure:
+                if self.over():
+                    raise
+                reasons = [failure.reason]
+        self.failed_below.add("runs")
         if level in self.failed:
             # the fallbacks before the waiting runs do not depend on the flow: they failed at
             # this level before
@@ -160,6 +174,9 @@ class RunPlanner:
             self._restore(saved)
             return self._last_resorts(level, reasons, stuck)
         for links in (True, False):
+            if links and "links" in skip:
+                self.failed_below.add("links")
+                continue
             self._restore(saved)
             planner = LayerPlanner(self.heights, self.target, level, self.beside_ground,
                                    self.marker, 0, self.over, sensed=True, links=links)
@@ -167,6 +184,8 @@ class RunPlanner:
                 out = planner.plan()
             except NoLayerStage as failure:
                 reasons.append(failure.reason)
+                if links:
+                    self.failed_below.add("links")
                 continue
             self._account(out)
             return out

@@ -25,6 +25,24 @@ def _four(site: Site) -> tuple[Site, Site, Site, Site]:
     return ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1))
 
 
+def parity_allows(order: list[Site], starts: Collection[Site], ends: Collection[Site]) -> bool:
+    """The grid is bipartite: a path through every site alternates colours, so with an even
+    count it starts and ends on different colours, with an odd count on the commoner one."""
+    black = sum((x + y) % 2 == 0 for x, y in order)
+    white = len(order) - black
+    if abs(black - white) > 1:
+        return False
+
+    def colours(group: Collection[Site]) -> set[int]:
+        return {(x + y) % 2 for x, y in group}
+
+    if black == white:
+        return bool(colours(starts)) and bool(colours(ends)) and (
+            len(colours(starts) | colours(ends)) == 2)
+    major = 0 if black > white else 1
+    return major in colours(starts) and major in colours(ends)
+
+
 class _Tour:
     def __init__(self, sites: Collection[Site], ends: Collection[Site],
                  before: Collection[Site], steps: int,
@@ -95,8 +113,10 @@ def quick_order(sites: Collection[Site], *, starts: Collection[Site], ends: Coll
     [(0, 0), (1, 0), (2, 0)]
     """
     tour = _Tour(sites, ends, before, steps_per_site * max(len(sites), 1), cut)
-    if not tour.inside:
-        return None
+    if not tour.inside or not parity_allows(list(tour.inside),
+                                            [s for s in starts if s in tour.inside],
+                                            tour.ends & tour.inside):
+        return None  # no path through every site could end as asked
     limit = sys.getrecursionlimit()
     sys.setrecursionlimit(max(limit, 4 * len(tour.inside) + 100))
     try:
