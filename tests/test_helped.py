@@ -82,20 +82,34 @@ def test_the_plan_never_places_fewer_blocks_than_the_bound(name: str) -> None:
 
 
 # -- staircases for reach -----------------------------------------------------------------------
-def test_a_single_site_on_a_base_gets_lanes_over_the_base_and_the_ground() -> None:
-    plan = plan_reach(Structure(heights=tower_on_base(5, 1, size=1)))
+def _lanes(margin: int) -> tuple[np.ndarray, np.ndarray]:
+    """A single site 5 high on a base of 1 reaching ``margin`` cells beyond it: the
+    permanent and temporary heights of its staircases, checked to step by one block along
+    each staircase's route (up one lane, down the other)."""
+    plan = plan_reach(Structure(heights=tower_on_base(5, 1, size=1, margin=margin)))
     assert not isinstance(plan, str)
     perm, temp, _, (x0, y0) = _crop(plan)
-    on_ground = (temp > 0) & (perm == 0)
-    on_base = (temp > 0) & (perm > 0)
-    assert on_ground.any() and on_base.any()
-    # along the route (up one lane, down the other) the full heights step by one block
     full = perm + temp
     for stair in plan.stairs:
         route = [(x - x0, y - y0) for x, y in stair.route]
         steps = [abs(int(full[b[1], b[0]]) - int(full[a[1], a[0]]))
                  for a, b in itertools.pairwise(route)]
         assert len(route) >= 4 and max(steps) <= 1
+    return perm, temp
+
+
+def test_a_single_site_on_a_small_base_gets_lanes_over_the_base_and_the_ground() -> None:
+    perm, temp = _lanes(margin=1)
+    assert ((temp > 0) & (perm == 0)).any() and ((temp > 0) & (perm > 0)).any()
+
+
+def test_a_single_site_two_from_the_base_edge_gets_corner_lanes_along_the_base() -> None:
+    """Lanes pointing out from the site would run off the base after two cells; turned along
+    the site's sides, away from the corner cell, both fit on it: 3 + 2 + 1 blocks a lane and 3
+    on the corner, 15 (the bound is 12), where the lanes over the ground beyond took 19."""
+    perm, temp = _lanes(margin=2)
+    assert int(temp.sum()) == 15
+    assert not ((temp > 0) & (perm == 0)).any()
 
 
 def test_a_courtyard_is_entered_down_from_its_wall() -> None:
@@ -147,7 +161,7 @@ def test_a_part_left_one_way_in_gets_its_staircase_before_the_others_take_the_gr
 
 # -- removal ------------------------------------------------------------------------------------
 def test_a_lane_from_the_ground_onto_a_base_comes_down_in_two_stages() -> None:
-    plan = plan_reach(Structure(heights=tower_on_base(5, 1, size=1)))
+    plan = plan_reach(Structure(heights=tower_on_base(5, 1, size=1, margin=1)))
     assert not isinstance(plan, str)
     perm, temp, _, corner = _crop(plan)
     x0, y0 = corner
@@ -263,12 +277,13 @@ def test_a_mesh_and_a_minecraft_build_go_to_a_plan_that_builds(sample: str,
 
 
 def test_the_marker_staircase_taken_down_in_two_keeps_the_marker_to_its_last_stage() -> None:
-    """A single site 5 high on a base of 1, off the middle: the marker stands on the foot of
-    the staircase that comes down last, in two stages. Cut with the marker's block in the
-    first of them, the plan left the marker at 0 before the last stage, and the verifier
-    refused it (an internal error to the user)."""
-    heights = np.ones((4, 5), dtype=np.int64)
-    heights[2, 2] = 5
+    """A single site 5 high on the edge of a base of 1: the marker stands on the foot of the
+    staircase that comes down last, in two stages. Cut with the marker's block in the first
+    of them, the plan left the marker at 0 before the last stage, and the verifier refused it
+    (an internal error to the user). (The case was first a site off the middle of a 4 x 5
+    base, which now gets corner lanes on the base, taken down in one stage.)"""
+    heights = np.ones((3, 4), dtype=np.int64)
+    heights[0, 1] = 5
     result = compile_structure(Structure(heights=heights))
     assert result.staged is not None
     staged = result.staged

@@ -93,7 +93,10 @@ def _edge_height(full: IntArray, group: Sequence[Site]) -> int:
 
 def _corner_stairs(grid: Grid, site: Site, used: set[Site]) -> Iterator[Staircase]:
     """Two lanes meeting a single site from two sides at right angles, their tops joined by
-    the corner cell between them (all three one below the site)."""
+    the corner cell between them (all three one below the site). Each lane runs straight away
+    from the site, or turned along the site's side, away from the corner cell: on a base too
+    small for lanes pointing out from the site (a single site in the middle of a base two cells
+    from its edge), lanes along the base's rows still fit."""
     x, y = site
     height = int(grid.p[y, x])
     for (ax, ay), (bx, by) in (((-1, 0), (0, -1)), ((0, -1), (1, 0)), ((1, 0), (0, 1)),
@@ -106,13 +109,16 @@ def _corner_stairs(grid: Grid, site: Site, used: set[Site]) -> Iterator[Staircas
         length = height - 1 - base
         if length < 1:
             continue
-        lane_a = [(top_a[0] + k * ax, top_a[1] + k * ay) for k in range(length)]
-        lane_b = [(top_b[0] + k * bx, top_b[1] + k * by) for k in range(length)]
-        cells = [*lane_a, corner, *lane_b]
-        if any(grid.base_of(c) != base or c in used for c in cells) or len(set(cells)) != len(
-                cells):
-            continue
-        yield Staircase((*reversed(lane_a), corner), tuple(lane_b), base, (site, site))
+        # away from the site first (the original layout), then turned away from the corner
+        for (da, db) in (((ax, ay), (bx, by)), ((-bx, -by), (bx, by)), ((ax, ay), (-ax, -ay)),
+                         ((-bx, -by), (-ax, -ay))):
+            lane_a = [(top_a[0] + k * da[0], top_a[1] + k * da[1]) for k in range(length)]
+            lane_b = [(top_b[0] + k * db[0], top_b[1] + k * db[1]) for k in range(length)]
+            cells = [*lane_a, corner, *lane_b]
+            if any(grid.base_of(c) != base or c in used for c in cells) or len(
+                    set(cells)) != len(cells) or site in cells:
+                continue
+            yield Staircase((*reversed(lane_a), corner), tuple(lane_b), base, (site, site))
 
 
 Blocks = list[tuple[Site, int]]
