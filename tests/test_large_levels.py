@@ -56,13 +56,14 @@ def _watched(patched: pytest.MonkeyPatch, fail_runs_at: int, fail_links_at: int
     return runs_tried, layers_made
 
 
-def _plan(large: bool) -> tuple[list[int], list[tuple[int, bool]], Any]:
+def _plan(large: bool, fail_runs_at: int = 2
+          ) -> tuple[list[int], list[tuple[int, bool]], Any]:
     structure = Structure(heights=PYRAMID)
     target = np.asarray(structure.target, dtype=np.int64)
     marker = marker_candidates(structure)[0]
     with pytest.MonkeyPatch.context() as patched:
         patched.setattr(runs_module, "LARGE_SITES", 1 if large else 10**9)
-        runs_tried, layers_made = _watched(patched, fail_runs_at=2, fail_links_at=3)
+        runs_tried, layers_made = _watched(patched, fail_runs_at=fail_runs_at, fail_links_at=3)
         planner = RunPlanner(target, marker, structure.outer_perimeter, "east", lambda: False)
         layers = planner.plan()
     return runs_tried, layers_made, to_staged(structure, layers)
@@ -83,5 +84,15 @@ def test_a_smaller_design_tries_everything_at_every_level() -> None:
     # the runs are tried again at 3 and 4, and get through there: no layer planner is asked
     assert runs_tried == [1, 2, 3, 4]
     assert layers_made == [(2, True)]
+    report = verify(None, json.loads(dumps_staged(staged)))
+    assert report.is_safe, report.violations
+
+
+def test_the_first_levels_failures_do_not_count() -> None:
+    """Level 1 keeps rules of its own (runs end beside the ground): its runs failing says
+    nothing of the levels above, which try them again."""
+    runs_tried, layers_made, staged = _plan(large=True, fail_runs_at=1)
+    assert runs_tried == [1, 2, 3, 4]
+    assert layers_made[0] == (1, True)
     report = verify(None, json.loads(dumps_staged(staged)))
     assert report.is_safe, report.violations

@@ -93,14 +93,19 @@ def _edge_height(full: IntArray, group: Sequence[Site]) -> int:
 
 def _corner_stairs(grid: Grid, site: Site, used: set[Site]) -> Iterator[Staircase]:
     """Two lanes meeting a single site from two sides at right angles, their tops joined by
-    the corner cell between them (all three one below the site). Each lane runs straight away
-    from the site, or turned along the site's side, away from the corner cell: on a base too
-    small for lanes pointing out from the site (a single site in the middle of a base two cells
-    from its edge), lanes along the base's rows still fit."""
+    the corner cell between them (all three one below the site). The lanes run straight away
+    from the site; where no corner has room for that, they may turn along the site's sides,
+    away from the corner cell: on a base too small for lanes pointing out from the site (a
+    single site in the middle of a base two cells from its edge), lanes along the base fit."""
     x, y = site
     height = int(grid.p[y, x])
-    for (ax, ay), (bx, by) in (((-1, 0), (0, -1)), ((0, -1), (1, 0)), ((1, 0), (0, 1)),
-                               ((0, 1), (-1, 0))):
+    corners = (((-1, 0), (0, -1)), ((0, -1), (1, 0)), ((1, 0), (0, 1)), ((0, 1), (-1, 0)))
+    # per corner (a, b): the lanes' directions, straight out first over every corner, then
+    # turned (along -b from the top beside a, along -a from the top beside b)
+    layouts = [((a, b), (a, b)) for a, b in corners] + [
+        ((a, b), turn) for a, b in corners
+        for turn in (((-b[0], -b[1]), b), (a, (-a[0], -a[1])), ((-b[0], -b[1]), (-a[0], -a[1])))]
+    for ((ax, ay), (bx, by)), (da, db) in layouts:
         top_a, top_b = (x + ax, y + ay), (x + bx, y + by)
         corner = (x + ax + bx, y + ay + by)
         base = grid.base_of(top_a)
@@ -109,16 +114,12 @@ def _corner_stairs(grid: Grid, site: Site, used: set[Site]) -> Iterator[Staircas
         length = height - 1 - base
         if length < 1:
             continue
-        # away from the site first (the original layout), then turned away from the corner
-        for (da, db) in (((ax, ay), (bx, by)), ((-bx, -by), (bx, by)), ((ax, ay), (-ax, -ay)),
-                         ((-bx, -by), (-ax, -ay))):
-            lane_a = [(top_a[0] + k * da[0], top_a[1] + k * da[1]) for k in range(length)]
-            lane_b = [(top_b[0] + k * db[0], top_b[1] + k * db[1]) for k in range(length)]
-            cells = [*lane_a, corner, *lane_b]
-            if any(grid.base_of(c) != base or c in used for c in cells) or len(
-                    set(cells)) != len(cells) or site in cells:
-                continue
-            yield Staircase((*reversed(lane_a), corner), tuple(lane_b), base, (site, site))
+        lane_a = [(top_a[0] + k * da[0], top_a[1] + k * da[1]) for k in range(length)]
+        lane_b = [(top_b[0] + k * db[0], top_b[1] + k * db[1]) for k in range(length)]
+        cells = [*lane_a, corner, *lane_b]
+        if any(grid.base_of(c) != base or c in used for c in cells):
+            continue
+        yield Staircase((*reversed(lane_a), corner), tuple(lane_b), base, (site, site))
 
 
 Blocks = list[tuple[Site, int]]

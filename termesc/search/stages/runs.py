@@ -57,8 +57,9 @@ from termesc.structure import Site
 
 IntArray = npt.NDArray[np.int64]
 #: Sites from which a design counts as large: there each level skips what failed at a level
-#: below (the runs, the layer planner keeping to linked steps), which on Vittoria (3,980 sites)
-#: costs most of a level's time and fails again level after level (docs/helped.md).
+#: below, from the second on (the runs, the layer planner keeping to linked steps), which on
+#: Vittoria (3,980 sites) costs most of a level's time and fails again level after level
+#: (docs/helped.md).
 LARGE_SITES = 2000
 #: The flow directions (a unit step along the flow).
 FLOWS: dict[str, Site] = {"north": (0, -1), "south": (0, 1), "east": (1, 0), "west": (-1, 0)}
@@ -95,8 +96,8 @@ class RunPlanner:
         #: (:meth:`_away`), and whether the stage being planned may
         self.away = away
         self.entries = False
-        #: on a large design, what failed at a level below (``"runs"``, the layer planner
-        #: keeping to linked steps ``"links"``), not tried again at the levels above
+        #: on a large design, what failed at a level below, above the first (``"runs"``, the
+        #: layer planner keeping to linked steps ``"links"``), not tried again above it
         self.large = int(np.count_nonzero(target)) >= LARGE_SITES
         self.failed_below: set[str] = set()
 
@@ -154,25 +155,29 @@ class RunPlanner:
         peel order (:mod:`termesc.search.stages.peel`); last by runs that wait for one
         another (:meth:`_waiting`)."""
         saved = self._saved()
-        skip = self.failed_below if self.large and level >= 2 else set()
+        # on a large design, what failed at a level above the first (whose runs and stages
+        # keep rules of their own) is not tried again at the levels above it
+        skip = self.failed_below
         self.failed_below = set()
-        if "runs" in skip:
-            reasons = [f"level {level}: runs not tried (on a design of {LARGE_SITES} sites or "
-                       "more, they failed at the level below)"]
-        else:
+        counted = self.large and level >= 2
+        reasons: list[str] = []
+        if "runs" not in skip:
             try:
                 return self._by_runs(level, wait=False)
             except NoLayerStage as failure:
                 if self.over():
                     raise
-                reasons = [failure.reason]
-        self.failed_below.add("runs")
+                reasons.append(failure.reason)
+        if counted or "runs" in skip:
+            self.failed_below.add("runs")
         if level in self.failed:
             # the fallbacks before the waiting runs do not depend on the flow: they failed at
-            # this level before
-            _, stuck = self.failed[level]
+            # this level before (the layer planner keeping to links among them)
+            first, stuck = self.failed[level]
+            if counted or "links" in skip:
+                self.failed_below.add("links")
             self._restore(saved)
-            return self._last_resorts(level, reasons, stuck)
+            return self._last_resorts(level, reasons or [first], stuck)
         for links in (True, False):
             if links and "links" in skip:
                 self.failed_below.add("links")
@@ -184,7 +189,7 @@ class RunPlanner:
                 out = planner.plan()
             except NoLayerStage as failure:
                 reasons.append(failure.reason)
-                if links:
+                if links and counted:
                     self.failed_below.add("links")
                 continue
             self._account(out)

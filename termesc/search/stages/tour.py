@@ -5,8 +5,10 @@ can feed to a site beside a way down, and keeps the no-sandwich rule (no site co
 of its opposite neighbours). A depth-first search that steps, as Warnsdorff's rule does, to
 the neighbour with the fewest free neighbours, never takes a site that would leave a free
 neighbour between two earlier ones, and stops after a budget of steps. On the bands of a large
-layer it finds most paths in milliseconds where a CP-SAT solve takes a quarter of a second. It
-proves nothing when it fails: :func:`termesc.search.stages.cpsat.order_layer` then decides.
+layer it finds most paths in milliseconds where a CP-SAT solve takes a quarter of a second.
+Before searching it checks the chessboard colours (:func:`parity_allows`), which rule a path
+out for certain; past that it proves nothing when it fails:
+:func:`termesc.search.stages.cpsat.order_layer` then decides.
 """
 
 from __future__ import annotations
@@ -106,8 +108,8 @@ def quick_order(sites: Collection[Site], *, starts: Collection[Site], ends: Coll
                 cut: Collection[frozenset[Site]] = ()) -> list[Site] | None:
     """A path through ``sites`` keeping the rules of :func:`~.cpsat.order_layer` (a neighbour
     in ``before`` comes first; any other neighbour outside ``sites`` never sandwiches), and
-    never stepping between the neighbours of a pair in ``cut``, or None when the budget runs
-    out first.
+    never stepping between the neighbours of a pair in ``cut``; None when the chessboard
+    colours rule every such path out, or when the budget runs out first.
 
     >>> quick_order([(0, 0), (1, 0), (2, 0)], starts=[(0, 0)], ends=[(2, 0)], before=[])
     [(0, 0), (1, 0), (2, 0)]
