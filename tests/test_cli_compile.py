@@ -125,3 +125,29 @@ def test_several_cpsat_workers_still_give_the_same_bytes(tmp_path: Path) -> None
         assert code == 0, err
         outs.append(target.read_bytes())
     assert outs[0] == outs[1]
+
+
+@pytest.mark.parametrize(("large", "extra", "expected"), [
+    (False, (), 60.0), (True, (), 600.0), (True, ("--optimize", "build-time"), 60.0),
+    (True, ("--time-limit", "5"), 5.0), (False, ("--stages", "auto"), 600.0)])
+def test_the_default_time_limit_grows_for_a_large_design(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, large: bool,
+        extra: tuple[str, ...], expected: float) -> None:
+    """A design of ``LARGE_SITES`` sites or more gets the staged compile's 600 s by default
+    (Vittoria, 3,980 sites, plans in about 500 s), except with --optimize, which would spend
+    it all; the threshold is lowered here so that a small design counts as large."""
+    import termesc.search as search
+    from termesc.search.stages import runs
+
+    seen: list[float] = []
+    compile_structure = search.compile_structure
+
+    def watched(structure: Structure, options: search.CompileOptions) -> object:
+        seen.append(options.time_limit_s)
+        return compile_structure(structure, options)
+
+    monkeypatch.setattr(search, "compile_structure", watched)
+    monkeypatch.setattr(runs, "LARGE_SITES", 12 if large else 10**9)
+    code, _, err = _run(_write(tmp_path, "flat.hmap", FLAT), *extra)
+    assert code == 0, err
+    assert seen == [expected]

@@ -93,7 +93,8 @@ class _Progress:
                    "cpsat (graph mode).")
 @click.option("--time-limit", "time_limit_s", type=float, default=None,
               help="Overall time limit in seconds.  [default: 60; 600 with --scaffold auto "
-                   "or --stages auto, whose plans of hundreds of stages take minutes]")
+                   "or --stages auto, or (without --optimize) for a design of 2,000 sites or "
+                   "more: their plans of hundreds of stages take minutes]")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 @click.option("--entry", "entry_text", default=None, help="Fixed entry site X,Y.")
 @click.option("--exit", "exit_text", default=None, help="Fixed exit site X,Y (a single path only).")
@@ -198,7 +199,9 @@ def compile_command(file: str, output: str | None, mode: str, solver: str,
         if solver in ("constructive", "dfs"):
             note_ignored(file, ("workers",), f"with --solver {solver} (CP-SAT only)")
         options = CompileOptions(mode=mode, solver=solver,  # type: ignore[arg-type]
-                                 time_limit_s=_time_limit(time_limit_s, scaffold, stages),
+                                 time_limit_s=_time_limit(time_limit_s, scaffold, stages,
+                                                          structure.site_count
+                                                          if objective is None else 0),
                                  seed=seed, entry=entry,
                                  exit=exit_site, workers=workers,
                                  show_progress=sys.stderr.isatty(), optimize=objective,
@@ -272,10 +275,17 @@ DEFAULT_TIME_LIMIT_S = 60.0
 STAGED_TIME_LIMIT_S = 600.0
 
 
-def _time_limit(given: float | None, scaffold: str, stages: str) -> float:
+def _time_limit(given: float | None, scaffold: str, stages: str, sites: int) -> float:
+    """The time limit given, else the default: the staged one where stages are asked for or
+    the design is large (``sites``: 0 where its size should not count, as with --optimize,
+    which would use all of it)."""
+    from termesc.search.stages.runs import LARGE_SITES
+
     if given is not None:
         return given
-    return STAGED_TIME_LIMIT_S if "auto" in (scaffold, stages) else DEFAULT_TIME_LIMIT_S
+    if "auto" in (scaffold, stages) or sites >= LARGE_SITES:
+        return STAGED_TIME_LIMIT_S
+    return DEFAULT_TIME_LIMIT_S
 
 
 def _emit(data: bytes, output: str | None, as_json: bool, summary: dict[str, Any]) -> bool:
