@@ -280,8 +280,8 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
 
 
 #: Share of the time left that stages alone get on a design within reach, and on a large one
-#: (Vittoria's 38 levels take 260 s of the 600 s: half of the rest left no room for the
-#: weighing and a loaded machine).
+#: (Vittoria's 38 levels take about 290 s of the 600 s: half of the rest left no room for the
+#: weighing or a loaded machine).
 STAGES_SHARE = 0.5
 STAGES_SHARE_LARGE = 0.8
 #: The least time left for the helped planner after stages alone found nothing.
