@@ -151,3 +151,10 @@ def test_the_default_time_limit_grows_for_a_large_design(
     code, _, err = _run(_write(tmp_path, "flat.hmap", FLAT), *extra)
     assert code == 0, err
     assert seen == [expected]
+
+
+@pytest.mark.parametrize("value", ["²,1", "1,-³", "١,2"])
+def test_a_site_in_digits_int_refuses_is_a_usage_error(tmp_path: Path, value: str) -> None:
+    """Superscripts and other scripts' digits pass ``str.isdigit``; they crashed ``--entry``."""
+    code, _, err = _run(_write(tmp_path, "flat.hmap", FLAT), "--entry", value)
+    assert code == 2 and "E503" in err and "Traceback" not in err

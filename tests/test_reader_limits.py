@@ -288,3 +288,15 @@ def test_zip_members_are_unpacked_a_chunk_at_a_time() -> None:
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("3D/3dmodel.model", b"<model/>" * 1000)
     assert len(mesh_limits.repack_3mf(buffer.getvalue(), "a.3mf")) > 8000
+
+
+@pytest.mark.parametrize(("name", "data"), [
+    ("a.ply", b"ply\nformat ascii 1.0\nelement vertex \xb2\nelement face 1\nend_header\n"),
+    ("a.off", b"OFF\n\xb2 1 0\n0 0 0\n"),
+])
+def test_a_count_in_digits_int_refuses_is_no_count(name: str, data: bytes) -> None:
+    """Read as latin-1, byte 0xB2 is "²", which ``str.isdigit`` takes and ``int`` refuses:
+    the counting of triangles before the mesh is read crashed on it (a random file found it)."""
+    assert mesh_limits._digits("12") and not mesh_limits._digits("\xb2")
+    err = _error(data, name)
+    assert err.code.startswith("E3"), err.render()

@@ -310,7 +310,9 @@ def test_cli_reports_switches_sweeps_stragglers_and_failures(tmp_path: Path) -> 
 
 def test_cli_fail_and_handover_options_are_checked(tmp_path: Path, samples_dir: Path) -> None:
     plan = _write(tmp_path, terraced_plan_document(6, 3))
+    # "²" passes str.isdigit but not int(): it crashed the parser
     for args, words in ((["--fail", "3"], "ROBOT@STEP"), (["--fail", "x@5"], "ROBOT@STEP"),
+                        (["--fail", "²@5"], "ROBOT@STEP"), (["--fail", "2@5²"], "ROBOT@STEP"),
                         (["--fail", "11@5"], "E503"), (["--fail", "0@5"], "E503"),
                         (["--fail-mode", "stay"], "--fail-mode only makes sense"),
                         (["--fail", "2@5", "--fail", "2@9"], "twice")):

@@ -189,3 +189,14 @@ def test_the_collector_is_restored_after_reading(tmp_path: Path) -> None:
         assert not gc.isenabled()  # left as the caller had it
     finally:
         gc.enable()
+
+
+def test_a_pointer_through_a_key_of_other_digits_is_located() -> None:
+    """A key "²" passes ``str.isdigit``; read as an array index it crashed the locating of
+    an error in the file."""
+    from termesc.errors import InputError
+    from termesc.verify.document import placed_in_file
+
+    err = InputError("E601", "x", details={"pointer": "/a/²"})
+    placed = placed_in_file(err, "x.json", '{"a": {"²": 5}}')
+    assert (placed.location.line, placed.location.col) == (1, 13)

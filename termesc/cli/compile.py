@@ -47,7 +47,8 @@ def parse_site(text: str | None, option: str) -> Site | None:
     if text is None:
         return None
     parts = text.replace(" ", "").split(",")
-    if len(parts) != 2 or not all(p.lstrip("-").isdigit() and len(p) <= 12 for p in parts):
+    if len(parts) != 2 or not all(p.lstrip("-").isascii() and p.lstrip("-").isdigit()
+                                  and len(p) <= 12 for p in parts):
         raise UsageError("E503", f"{option} takes X,Y (two integers), not {excerpt(text)}")
     return int(parts[0]), int(parts[1])
 

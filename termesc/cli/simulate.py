@@ -62,7 +62,7 @@ def _failures(ctx: click.Context, param: click.Parameter, values: tuple[str, ...
     out: list[tuple[int, int]] = []
     for value in values:
         robot, at, step = value.partition("@")
-        if not (at and robot.strip().isdigit() and step.strip().isdigit()):
+        if not (at and all(t.isascii() and t.isdigit() for t in (robot.strip(), step.strip()))):
             raise click.BadParameter(f"{value!r} is not ROBOT@STEP (e.g. 3@500)", ctx, param)
         out.append((int(robot), int(step)))
     return tuple(out)

@@ -226,7 +226,8 @@ def placed_in_file(err: ErrorT, path: str | Path, text: str | None = None) -> Er
             text = Path(path).read_text(encoding="utf-8-sig")
         except (OSError, UnicodeDecodeError):
             return err
-    parts: list[str | int] = [int(p) if p.isdigit() else p.replace("~1", "/").replace("~0", "~")
+    parts: list[str | int] = [int(p) if p.isascii() and p.isdigit()
+                              else p.replace("~1", "/").replace("~0", "~")
                               for p in pointer.split("/")[1:] if p != ""]
     found = locate(text, parts)
     if found is not None:
