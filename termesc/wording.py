@@ -1,4 +1,5 @@
-"""How numbers and sites are written in what termesc prints, the same in every command.
+"""How numbers and sites are written in what termesc prints, the same in every command, and
+how a count written in a file or an option is recognised (:func:`is_digits`).
 
 The rule (docs/output.md): a site is ``(x,y)``, x the column and y the row, with no space; a
 list of sites is separated by spaces; a ratio (a speed-up, a time over its lower bound) has two
@@ -41,3 +42,13 @@ def ratio_text(ratio: float) -> str:
 def count_text(count: int) -> str:
     """A whole number with thousands separators: ``169,357``."""
     return f"{int(count):,}"
+
+
+def is_digits(text: str) -> bool:
+    """Whether ``text`` is a count in ASCII digits: ``str.isdigit`` alone also takes ``²`` and
+    other scripts' digits, which ``int`` refuses (latin-1 text decodes byte 0xB2 to ``²``).
+
+    >>> is_digits("12"), is_digits("\xb2"), is_digits("")
+    (True, False, False)
+    """
+    return text.isascii() and text.isdigit()

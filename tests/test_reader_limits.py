@@ -24,6 +24,7 @@ from termesc.cli import main
 from termesc.errors import EXIT_INPUT, InputError
 from termesc.formats import load_bytes, mesh, mesh_limits
 from termesc.formats.options import ReadOptions
+from termesc.wording import is_digits
 
 trimesh = pytest.importorskip("trimesh")
 ROOT = Path(__file__).resolve().parent.parent
@@ -297,6 +298,6 @@ def test_zip_members_are_unpacked_a_chunk_at_a_time() -> None:
 def test_a_count_in_digits_int_refuses_is_no_count(name: str, data: bytes) -> None:
     """Read as latin-1, byte 0xB2 is "²", which ``str.isdigit`` takes and ``int`` refuses:
     the counting of triangles before the mesh is read crashed on it (a random file found it)."""
-    assert mesh_limits._digits("12") and not mesh_limits._digits("\xb2")
+    assert is_digits("12") and not is_digits("\xb2")
     err = _error(data, name)
     assert err.code.startswith("E3"), err.render()

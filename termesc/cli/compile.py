@@ -33,6 +33,7 @@ from termesc.errors import (
     excerpt,
 )
 from termesc.formats.options import ReadOptions
+from termesc.wording import is_digits
 
 if TYPE_CHECKING:
     from termesc.structure import Site
@@ -47,8 +48,7 @@ def parse_site(text: str | None, option: str) -> Site | None:
     if text is None:
         return None
     parts = text.replace(" ", "").split(",")
-    if len(parts) != 2 or not all(p.lstrip("-").isascii() and p.lstrip("-").isdigit()
-                                  and len(p) <= 12 for p in parts):
+    if len(parts) != 2 or not all(is_digits(p.lstrip("-")) and len(p) <= 12 for p in parts):
         raise UsageError("E503", f"{option} takes X,Y (two integers), not {excerpt(text)}")
     return int(parts[0]), int(parts[1])
 

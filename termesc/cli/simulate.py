@@ -30,6 +30,7 @@ from termesc.errors import (
     InputError,
     UsageError,
 )
+from termesc.wording import is_digits
 
 if TYPE_CHECKING:
     from termesc.simulate import Failure, SimulationReport
@@ -62,7 +63,7 @@ def _failures(ctx: click.Context, param: click.Parameter, values: tuple[str, ...
     out: list[tuple[int, int]] = []
     for value in values:
         robot, at, step = value.partition("@")
-        if not (at and all(t.isascii() and t.isdigit() for t in (robot.strip(), step.strip()))):
+        if not (at and is_digits(robot.strip()) and is_digits(step.strip())):
             raise click.BadParameter(f"{value!r} is not ROBOT@STEP (e.g. 3@500)", ctx, param)
         out.append((int(robot), int(step)))
     return tuple(out)

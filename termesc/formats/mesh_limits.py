@@ -27,6 +27,7 @@ import numpy.typing as npt
 
 from termesc import jsontext
 from termesc.errors import InputError, excerpt_value
+from termesc.wording import is_digits
 
 #: Triangles a mesh may have (each drawing of a geometry counted).
 MAX_TRIANGLES = 2_000_000
@@ -180,12 +181,6 @@ def _after_lines(data: bytes, start: int, lines: int) -> int:
     return len(data)
 
 
-def _digits(word: str) -> bool:
-    """Whether ``word`` is a count in ASCII digits (``str.isdigit`` also takes ``²`` and other
-    digits ``int`` refuses, which latin-1 text decodes to)."""
-    return word.isascii() and word.isdigit()
-
-
 def _count(digits: str) -> int:
     """A declared count; one of more digits than any count has stands for "very many"."""
     return int(digits) if len(digits) <= 18 else 10 ** 18
@@ -209,7 +204,7 @@ def ply_triangles(data: bytes) -> Count:
         words = raw.split()
         if words[:2] == ["format", "ascii"]:
             ascii_format = True
-        elif words[:1] == ["element"] and len(words) >= 3 and _digits(words[2]):
+        elif words[:1] == ["element"] and len(words) >= 3 and is_digits(words[2]):
             elements.append((words[1], _count(words[2]), []))
         elif words[:1] == ["property"] and elements:
             elements[-1][2].append(words[1:])
@@ -240,7 +235,7 @@ def off_triangles(data: bytes) -> Count:
         stop = data.find(b"\n", at)
         stop = len(data) if stop < 0 else stop + 1
         text = data[at:stop].split(b"#", 1)[0].decode("latin-1")
-        numbers += [_count(w) for w in text.split() if _digits(w)]
+        numbers += [_count(w) for w in text.split() if is_digits(w)]
         at = stop
     if len(numbers) < 2:
         return 0, DECLARED

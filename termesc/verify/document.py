@@ -44,7 +44,7 @@ from termesc.verify.schema import (
     schema_error,
     validate_schema,
 )
-from termesc.wording import site_text
+from termesc.wording import is_digits, site_text
 
 __all__ = ["FULL_SCHEMA_MAX_ITEMS", "MAX_COORDINATE", "MAX_HEIGHT", "SCHEMA_PATH",
            "ParsedStructpath", "document_for", "gc_paused", "load_document", "locate",
@@ -226,8 +226,7 @@ def placed_in_file(err: ErrorT, path: str | Path, text: str | None = None) -> Er
             text = Path(path).read_text(encoding="utf-8-sig")
         except (OSError, UnicodeDecodeError):
             return err
-    parts: list[str | int] = [int(p) if p.isascii() and p.isdigit()
-                              else p.replace("~1", "/").replace("~0", "~")
+    parts: list[str | int] = [int(p) if is_digits(p) else p.replace("~1", "/").replace("~0", "~")
                               for p in pointer.split("/")[1:] if p != ""]
     found = locate(text, parts)
     if found is not None:
