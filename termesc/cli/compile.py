@@ -347,6 +347,10 @@ def _help_line(stats: dict[str, Any], staged: Any) -> str:
         bound = stats.get("lower_bound")
         against = f" (lower bound {count_text(bound)})" if bound is not None else ""
         parts.append(f"{count_text(placed)} temporary blocks placed and taken away{against}")
+    if stats.get("help") == "fill and carve":
+        parts.append("the last resort, fill and carve: the design's surroundings filled to its "
+                     "top, built as a plateau and taken away a block a stage "
+                     "(docs/helped.md#fill-and-carve)")
     if staged.offset != (0, 0):
         parts.append(f"the grid grew to {staged.structure.width} x {staged.structure.depth}, "
                      f"the design's (0,0) at ({staged.offset[0]},{staged.offset[1]})")

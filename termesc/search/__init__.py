@@ -245,7 +245,13 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
     from termesc.search.stages.helped import compile_helped
     from termesc.search.stages.runs import LARGE_SITES
 
-    left = max(opts.time_limit_s - (time.perf_counter() - start), 1.0)
+    begun = time.perf_counter()
+    left = max(opts.time_limit_s - (begun - start), 1.0)
+    # on a design under the large size, the last share of the time stays for fill and carve,
+    # the last resort where the planners below give up
+    small = structure.site_count < LARGE_SITES
+    end = start + opts.time_limit_s - (FILL_SHARE * left if small else 0.0)
+    left = max(end - begun, 1.0)
     rest = replace(opts, time_limit_s=left)
     within_reach = (len(structure.component_sizes) == 1 and not reach(structure).parts
                     and bool(marker_candidates(structure)))
@@ -261,17 +267,26 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
         share = STAGES_SHARE_LARGE if structure.site_count >= LARGE_SITES else STAGES_SHARE
         result = compile_beyond(structure, replace(rest, stages="auto",
                                                    time_limit_s=left * share), plain, _dispatch)
-        spent = time.perf_counter() - start
-        if result.status != "found" and opts.time_limit_s - spent >= HELPED_AFTER_STAGES_S:
-            helped = compile_helped(structure, replace(rest, time_limit_s=opts.time_limit_s
-                                                       - spent))
+        if result.status != "found" and end - time.perf_counter() >= HELPED_AFTER_STAGES_S:
+            helped = compile_helped(structure, replace(
+                rest, time_limit_s=end - time.perf_counter()))
             if helped.status == "found":
                 result = helped
             else:
                 result.reason = f"{result.reason}; with staircases and stages: {helped.reason}"
     else:
         result = compile_helped(structure, replace(
-            rest, time_limit_s=max(opts.time_limit_s - (time.perf_counter() - start), 1.0)))
+            rest, time_limit_s=max(end - time.perf_counter(), 1.0)))
+    if result.status != "found" and small:
+        from termesc.search.stages.fill import compile_filled
+
+        rest_s = opts.time_limit_s - (time.perf_counter() - start)
+        if rest_s >= FILL_MIN_S:
+            filled = compile_filled(structure, replace(opts, time_limit_s=rest_s))
+            if filled.status == "found":
+                result = filled
+            else:
+                result.reason = f"{result.reason}; {filled.reason}"
     result.stats["plain"] = plain.reason
     if result.status != "found":
         result.reason = f"{result.reason} (without help: {plain.reason})"
@@ -286,6 +301,10 @@ STAGES_SHARE = 0.5
 STAGES_SHARE_LARGE = 0.8
 #: The least time left for the helped planner after stages alone found nothing.
 HELPED_AFTER_STAGES_S = 2.0
+#: Share of the time left after the plain search kept for fill and carve
+#: (:mod:`termesc.search.stages.fill`), and the least time it is tried in.
+FILL_SHARE = 0.25
+FILL_MIN_S = 3.0
 #: Share of the time left that a disconnected design's single build over its bridges gets.
 BRIDGED_SHARE = 0.3
 

@@ -112,7 +112,7 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
             route = removal_route(structure, row)
             if route is None:
                 return f"{named} (R0-R3)"
-            if not (_beside(outside, route[0]) and _beside(outside, route[-1])):
+            if not (beside_outside(outside, route[0]) and beside_outside(outside, route[-1])):
                 return (f"{named}: its removal path does not end beside the ground round the "
                         "structure")
             if walked_in_trench(route, after, perm + standing):
@@ -204,7 +204,8 @@ def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list
     every removal path starts and ends beside it."""
 
     def doors(route: tuple[Site, ...]) -> bool:
-        return outside is None or (_beside(outside, route[0]) and _beside(outside, route[-1]))
+        return outside is None or (beside_outside(outside, route[0])
+                                   and beside_outside(outside, route[-1]))
 
     def all_of(part: list[Site], left: IntArray) -> IntArray:
         mine = np.zeros_like(left)
@@ -256,7 +257,7 @@ def ground_outside(full: IntArray) -> npt.NDArray[np.bool_]:
     return Structure(heights=full).outside[1:-1, 1:-1]
 
 
-def _beside(outside: npt.NDArray[np.bool_], site: Site) -> bool:
+def beside_outside(outside: npt.NDArray[np.bool_], site: Site) -> bool:
     depth, width = outside.shape
     x, y = site
     return any(not (0 <= x + dx < width and 0 <= y + dy < depth) or bool(outside[y + dy, x + dx])
@@ -612,7 +613,6 @@ OPTIONAL_MIN_S = 3.0
 
 def compile_helped(structure: Structure, options: CompileOptions) -> CompileResult:
     """A staged plan with staircases for reach (see the module docstring), or why none."""
-    from termesc.plans.structpath import CompilerInfo
     from termesc.search.options import CompileResult
 
     start = time.perf_counter()
@@ -668,9 +668,23 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
         return CompileResult("gave_up", None, why, "helped", ["staircases", "stages"],
                              time.perf_counter() - start, stats)
     plan, perm, temp, offset, stages, marker, note, removals, _ = found
-    every = [*stages, *removals]
+    stats["staircases"] = len(plan.stairs)
+    return staged_result(structure, options, stats, perm, temp, offset, stages, removals,
+                         marker, note, start, "staircases and stages")
+
+
+def staged_result(structure: Structure, options: CompileOptions, stats: dict[str, Any],
+                  perm: IntArray, temp: IntArray, offset: tuple[int, int], stages: list[Stage],
+                  removals: list[Stage], marker: Site, note: str, start: float, help_name: str
+                  ) -> CompileResult:
+    """The found result of a plan with temporary blocks: its switches (sensed where the
+    robots can run it so, else the barrier, ``note`` saying why), document and statistics
+    (``stats`` holds the lower bound already)."""
+    from termesc.plans.structpath import CompilerInfo
+    from termesc.search.options import CompileResult
     from termesc.search.stages.switches import choose_switches, entries_found, marker_only
 
+    every = [*stages, *removals]
     first = marker_only(perm, marker)
     handover = Handover()
     if options.handover == "sensed":
@@ -684,14 +698,15 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
                        source=structure.source)
     seconds = time.perf_counter() - start
     info = CompilerInfo("helped", seconds, options.seed,
-                        {"help": "staircases and stages", "handover": handover.rule})
+                        {"help": help_name, "handover": handover.rule})
     staged = StagedStructpath(design, tuple(every), info, handover, offset=offset)
     placed = int(temp.sum())
-    stats.update({"temporary_blocks": placed, "gap": placed - bound,
+    bound = int(stats["lower_bound"])
+    stats.update({"help": help_name, "temporary_blocks": placed, "gap": placed - bound,
                   "ratio": round(placed / bound, 3) if bound else None,
-                  "staircases": len(plan.stairs), "stages": len(every),
-                  "build_stages": len(stages), "removal_stages": len(removals),
-                  "handover": handover.rule, "sweeps": handover.switches.count("sweep"),
+                  "stages": len(every), "build_stages": len(stages),
+                  "removal_stages": len(removals), "handover": handover.rule,
+                  "sweeps": handover.switches.count("sweep"),
                   "entries_away": sum(1 for s in stages if s.entry != marker),
                   "grid": [design.width, design.depth], "offset": list(offset),
                   "marker": list(marker)})

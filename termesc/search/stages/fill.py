@@ -1,0 +1,419 @@
+"""The last resort for a design the helped planner gives up on: fill and carve.
+
+The design's footprint and a ring of ground round it are filled with temporary blocks up to
+the design's top, two one-cell lanes lead up to that plateau (one to the west end of its top
+row, one down from the east end of its bottom row), the whole is built in stages like any
+other target (:func:`~termesc.search.stages.build_stages`), and then the temporary blocks are
+taken away one at a time, layer by layer from the top (:func:`carve`). A plateau is what the
+stage planners build best: its levels are flat, so routes are easy, where the design's own
+levels (towers, cliffs, narrow ridges) are what made the helped planner give up.
+
+What may be filled is decided by what can be taken away again (docs/helped.md, "Fill and
+carve"). A robot takes a temporary block by stepping off its cell onto a neighbour one lower,
+with its way in over another neighbour: so a cell whose last temporary block would have fewer
+than two neighbours within a block of it then, or none to step down to, is left unfilled (it
+stands at its own height, a pit in the plateau, built before the plateau rises round it); a
+ground cell inside the ring is left empty (its last block could only be carried off at a
+door beside the open ground); and a cell the plateau's build could enter only one way at some
+level is filled lower. These rules are applied until nothing changes. They are necessary
+conditions, not a proof: the build or the carving can still fail, and then the design gives
+up as before.
+"""
+
+from __future__ import annotations
+
+import random
+import time
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from termesc.plans.staged import Stage
+from termesc.search.scaffold.removal import first_problem
+from termesc.search.stages.switches import walked_in_trench
+from termesc.structure import OFFSETS, Site, Structure
+
+if TYPE_CHECKING:
+    from termesc.search.options import CompileOptions, CompileResult
+
+IntArray = npt.NDArray[np.int64]
+#: Orders tried for one layer of the carving (the first by the cells' places, the others
+#: shuffled, reproducibly) before the carving gives up.
+LAYER_TRIES = 16
+#: Rounds of the filling rules before the fill is taken as it stands.
+FILL_ROUNDS = 50
+
+
+@dataclass(frozen=True)
+class Fill:
+    """The permanent heights on the grown grid, the temporary blocks on each cell, and where
+    the design's (0, 0) lies in that grid."""
+
+    permanent: IntArray
+    temporary: IntArray
+    offset: tuple[int, int]
+
+
+def _sides(c: Site) -> Iterable[Site]:
+    return ((c[0] + dx, c[1] + dy) for dx, dy in OFFSETS)
+
+
+def _two_core(cells: set[Site], feet: list[Site]) -> set[Site]:
+    """The cells of ``cells`` that keep two neighbours when cells with fewer are taken away
+    one after another (the ground counts as one cell, joined to the lanes' ``feet``)."""
+    adj: dict[Site | None, set[Site | None]] = {c: set() for c in cells}
+    adj[None] = set()
+    for c in cells:
+        for z in _sides(c):
+            if z in cells:
+                adj[c].add(z)
+    for c in feet:
+        if c in cells:
+            adj[None].add(c)
+            adj[c].add(None)
+    queue = [v for v, ns in adj.items() if len(ns) < 2]
+    gone: set[Site | None] = set()
+    while queue:
+        v = queue.pop()
+        if v in gone:
+            continue
+        gone.add(v)
+        for n in adj[v]:
+            adj[n].discard(v)
+            if n not in gone and len(adj[n]) < 2:
+                queue.append(n)
+        adj[v] = set()
+    return {c for c in cells if c not in gone}
+
+
+def _components(cells: set[Site]) -> list[list[Site]]:
+    seen: set[Site] = set()
+    parts: list[list[Site]] = []
+    for start in sorted(cells):
+        if start not in seen:
+            part = _spread([start], cells)
+            seen |= part
+            parts.append(sorted(part))
+    return parts
+
+
+def _region(perm: IntArray) -> tuple[set[Site], set[Site]]:
+    """The footprint and the ring round it that gets filled: ground cells beside it
+    (diagonals too) with a side on the open ground beyond, and none that would close in an
+    empty cell (a channel through the ring opens it); (region, its ground cells)."""
+    depth, width = perm.shape
+    foot = perm > 0
+    near = foot.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            near |= np.roll(np.roll(foot, dy, 0), dx, 1)
+
+    def inside(c: Site) -> bool:
+        return 0 <= c[0] < width and 0 <= c[1] < depth
+
+    region = {(int(x), int(y)) for y, x in zip(*np.nonzero(foot), strict=True)}
+    for y, x in zip(*np.nonzero(near & ~foot), strict=True):
+        if any(inside(z) and not near[z[1], z[0]] for z in _sides((int(x), int(y)))):
+            region.add((int(x), int(y)))
+    ring = {c for c in region if perm[c[1], c[0]] == 0}
+    while True:
+        free = {(x, y) for y in range(depth) for x in range(width)} - region
+        out = _spread([c for c in free if c[0] in (0, width - 1) or c[1] in (0, depth - 1)],
+                      free)
+        holes = sorted(free - out)
+        if not holes:
+            break
+        came: dict[Site, Site | None] = {holes[0]: None}
+        queue = [holes[0]]
+        end: Site | None = None
+        for u in queue:
+            if u in out:
+                end = u
+                break
+            for z in _sides(u):
+                if inside(z) and z not in came and (z in free or z in ring):
+                    came[z] = u
+                    queue.append(z)
+        if end is None:
+            break  # closed in by the design itself: a courtyard stays empty
+        step: Site | None = end
+        while step is not None:
+            if step in ring:
+                ring.discard(step)
+                region.discard(step)
+            step = came[step]
+    # ring cells touching the footprint at a corner only, cut off from it, hold nothing up
+    joined = _spread([c for c in region if perm[c[1], c[0]] > 0], region)
+    return joined, ring & joined
+
+
+def _spread(starts: list[Site], within: set[Site]) -> set[Site]:
+    """The cells of ``within`` joined side by side to one of ``starts`` (with them)."""
+    reached = set(starts)
+    queue = list(starts)
+    for u in queue:
+        for z in _sides(u):
+            if z in within and z not in reached:
+                reached.add(z)
+                queue.append(z)
+    return reached
+
+
+def fill(heights: IntArray) -> Fill | None:
+    """The filled plateau with its two lanes for a design's ``heights``, or None where the
+    design has no site."""
+    g = np.asarray(heights, dtype=np.int64)
+    if not (g > 0).any():
+        return None
+    top_h = int(g.max())
+    depth, width = g.shape
+    # room for a lane of top_h - 1 cells above and below, a ring and the ground beyond
+    y0, x0 = top_h + 2, 2
+    perm = np.zeros((2 * top_h + depth + 4, width + 4), dtype=np.int64)
+    perm[y0:y0 + depth, x0:x0 + width] = g
+    region, ring = _region(perm)
+    full = perm.copy()
+    for x, y in region:
+        full[y, x] = top_h
+    top = min(y for _, y in region)
+    bottom = max(y for _, y in region)
+    x_top = min(x for x, y in region if y == top)
+    x_bottom = max(x for x, y in region if y == bottom)
+    lanes: set[Site] = set()
+    for k in range(1, top_h):
+        full[top - k, x_top] = top_h - k
+        full[bottom + k, x_bottom] = top_h - k
+        lanes |= {(x_top, top - k), (x_bottom, bottom + k)}
+    feet = [(x_top, top - (top_h - 1)), (x_bottom, bottom + (top_h - 1))]
+    _shape(perm, full, region, ring, lanes, feet, top_h)
+    return Fill(perm, full - perm, (x0, y0))
+
+
+def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
+           lanes: set[Site], feet: list[Site], top_h: int) -> None:
+    """Lower ``full`` (in place) where the rules of the module docstring ask, until none
+    does."""
+
+    def p(c: Site) -> int:
+        return int(perm[c[1], c[0]])
+
+    def f(c: Site) -> int:
+        return int(full[c[1], c[0]])
+
+    def lower(c: Site, to: int) -> bool:
+        if f(c) == to:
+            return False
+        full[c[1], c[0]] = to
+        return True
+
+    for _ in range(FILL_ROUNDS):
+        changed = False
+        for level in range(top_h):
+            # the layer taken from level + 1 down to level: who can stand beside whom
+            core = _two_core({c for c in region if p(c) <= level + 1 and f(c) >= level}
+                             | lanes, feet)
+            for c in sorted(region - ring):
+                if p(c) != level or f(c) <= level:
+                    continue
+                down = any(z in core and (z in lanes or (z in region and p(z) <= level
+                                                         and f(z) >= level))
+                           for z in _sides(c))
+                if c not in core or not down:
+                    changed |= lower(c, p(c))
+            # each part of what stands at this level once the layer is gone needs a cell
+            # already there when the layer begins, to step down to first
+            standing = {c for c in region if p(c) <= level and f(c) >= level}
+            for part in _components(standing):
+                if any(f(c) == level for c in part) or any(z in lanes for c in part
+                                                            for z in _sides(c)):
+                    continue
+                at = [c for c in part if p(c) == level and c not in ring]
+                for c in at[:1] or [c for c in part if c not in ring]:
+                    changed |= lower(c, p(c))
+        for level in range(2, top_h + 1):
+            # a cell raised at this level needs two ways among what stands a level below
+            core = _two_core({c for c in region if f(c) >= level - 1} | lanes, feet)
+            for c in sorted(region):
+                if f(c) >= level and c not in core and p(c) < level:
+                    changed |= lower(c, level - 1 if c in ring else p(c))
+        if not changed:
+            return
+
+
+def carve(perm: IntArray, temp: IntArray, marker: Site, outside: npt.NDArray[np.bool_],
+          deadline: float) -> list[Stage] | str:
+    """Removal stages taking every temporary block away, one block a stage, layer by layer
+    from the top, the marker's block last; or why not. ``outside``: the ground round the
+    plan's whole footprint, beside which every removal path starts and ends."""
+    left = temp.copy()
+    stages: list[Stage] = []
+    rng = random.Random(0)
+    while left.sum() > 0:
+        full = perm + left
+        level = int(full[left > 0].max()) - 1
+        layer = [(int(x), int(y)) for y, x in zip(*np.nonzero((full == level + 1) & (left > 0)),
+                                                   strict=True)]
+        got: tuple[IntArray, list[Stage]] | None = None
+        todo: list[Site] = []
+        for attempt in range(LAYER_TRIES):
+            if time.perf_counter() > deadline:
+                return f"time limit while taking the help away, at layer {level + 1}"
+            now, out, todo = left.copy(), [], list(layer)
+            if attempt:
+                rng.shuffle(todo)
+            while todo:
+                taken = None
+                for c in todo:
+                    if c == marker and now.sum() > 1:
+                        continue
+                    taken = _take(perm + now, c, outside)
+                    if taken is not None:
+                        break
+                if taken is None:
+                    break
+                route, after = taken
+                out.append(Stage("removal", ((c, after),), routes=(route,),
+                                 label=f"carving layer {level + 1}: ({c[0]},{c[1]})"))
+                now[c[1], c[0]] -= 1
+                todo.remove(c)
+            if not todo or todo == [marker]:
+                got = (now, out)
+                break
+        if got is None:
+            return (f"no way to take away the temporary block on ({todo[0][0]},{todo[0][1]}) "
+                    f"at layer {level + 1} ({len(todo)} of the layer's {len(layer)} left)")
+        left, out = got
+        stages += out
+        if left.sum() == 1 and left[marker[1], marker[0]] == 1:
+            taken = _take(perm + left, marker, outside)
+            if taken is None:
+                return "no way to take away the marker's block last"
+            stages.append(Stage("removal", ((marker, taken[1]),), routes=(taken[0],),
+                                label="carving the marker's block"))
+            left[marker[1], marker[0]] = 0
+    return stages
+
+
+def _take(full: IntArray, c: Site, outside: npt.NDArray[np.bool_]
+          ) -> tuple[tuple[Site, ...], int] | None:
+    """A removal path taking the top block of ``c`` (standing at ``full``), with the height
+    it leaves: from a door to ``c``, down onto a neighbour one lower and on to another door,
+    the two ways sharing no cell, both walkable before and after, out of trenches; or None."""
+    from termesc.search.stages.helped import beside_outside
+
+    depth, width = full.shape
+    low = full.copy()
+    low[c[1], c[0]] -= 1
+    mine = np.zeros_like(full)
+    mine[c[1], c[0]] = 1
+    structure = Structure(heights=low, temporary=mine)
+    height = int(full[c[1], c[0]])
+    if height == 1:
+        # the last block on the ground: carried off as the robot steps onto the ground
+        route: tuple[Site, ...] = (c,)
+        if beside_outside(outside, c) and first_problem(structure, route) is None:
+            return route, 0
+        return None
+
+    def cell(z: Site) -> bool:
+        return (0 <= z[0] < width and 0 <= z[1] < depth and full[z[1], z[0]] >= 1
+                and low[z[1], z[0]] >= 1 and not _in_trench(low, z)
+                and not _in_trench(full, z))
+
+    def step(a: Site, b: Site) -> bool:
+        return (cell(b) and abs(int(full[a[1], a[0]]) - int(full[b[1], b[0]])) <= 1
+                and abs(int(low[a[1], a[0]]) - int(low[b[1], b[0]])) <= 1)
+
+    doors = [(int(x), int(y)) for y, x in zip(*np.nonzero((full == 1) & (low == 1)), strict=True)]
+    doors = [d for d in doors if beside_outside(outside, d)]
+    for w in _sides(c):
+        if not cell(w) or int(low[w[1], w[0]]) != height - 1:
+            continue
+        for way_in_first in (True, False):
+            if way_in_first:
+                up = _walk(doors, {c}, {w}, step)
+                on = _walk([w], set(doors) - set(up), set(up), step) if up else None
+            else:
+                on = _walk([w], set(doors), {c}, step)
+                up = _walk([d for d in doors if d not in on], {c}, set(on), step) if on else None
+            if not up or not on:
+                continue
+            route = (*up, *on)
+            if (len(set(route)) == len(route) and first_problem(structure, route) is None
+                    and not walked_in_trench(route, low, full)):
+                return route, height - 1
+    return None
+
+
+def _in_trench(h: IntArray, c: Site) -> bool:
+    """Whether ``c`` stands between two neighbours on one axis more than 2 above it."""
+    depth, width = h.shape
+    x, y = c
+    for dx, dy in ((1, 0), (0, 1)):
+        ends = ((x + dx, y + dy), (x - dx, y - dy))
+        if all(0 <= a < width and 0 <= b < depth and h[b, a] > h[y, x] + 2 for a, b in ends):
+            return True
+    return False
+
+
+def _walk(starts: list[Site], goals: set[Site], banned: set[Site],
+          step: Callable[[Site, Site], bool]) -> list[Site] | None:
+    """A shortest way from one of ``starts`` to one of ``goals`` avoiding ``banned``."""
+    came: dict[Site, Site | None] = {s: None for s in starts if s not in banned}
+    queue = deque(came)
+    while queue:
+        u = queue.popleft()
+        if u in goals:
+            path = [u]
+            while (prev := came[path[-1]]) is not None:
+                path.append(prev)
+            return path[::-1]
+        for z in _sides(u):
+            if z not in came and z not in banned and step(u, z):
+                came[z] = u
+                queue.append(z)
+    return None
+
+
+#: The name of this kind of help in the document and the statistics.
+FILL_HELP = "fill and carve"
+
+
+def compile_filled(structure: Structure, options: CompileOptions) -> CompileResult:
+    """A staged plan that fills and carves (see the module docstring), or why none."""
+    from dataclasses import replace
+
+    from termesc.search.options import CompileResult
+    from termesc.search.stages import build_stages
+    from termesc.search.stages.helped import ground_outside, lower_bound, staged_result
+
+    start = time.perf_counter()
+    deadline = start + options.time_limit_s
+    bound, each = lower_bound(structure)
+    stats: dict[str, Any] = {"help": FILL_HELP, "lower_bound": bound, "part_bounds": each}
+
+    def gave_up(why: str) -> CompileResult:
+        return CompileResult("gave_up", None, f"{FILL_HELP}: {why}", "helped",
+                             ["fill", "stages"], time.perf_counter() - start, stats)
+
+    made = fill(np.asarray(structure.heights, dtype=np.int64))
+    if made is None:
+        return gave_up("the design has no site")
+    perm, temp = made.permanent, made.temporary
+    full = Structure(heights=perm, temporary=temp, name=structure.name, source=structure.source)
+    built = build_stages(full, replace(options, time_limit_s=max(deadline - time.perf_counter(),
+                                                                 1.0)))
+    if isinstance(built, str):
+        return gave_up(f"no staged build of the filled plateau ({int(temp.sum())} temporary "
+                       f"blocks): {built}")
+    stages, marker, note = built
+    removals = carve(perm, temp, marker, ground_outside(perm + temp), deadline)
+    if isinstance(removals, str):
+        return gave_up(removals)
+    stats["staircases"] = 2
+    return staged_result(structure, options, stats, perm, temp, made.offset, stages, removals,
+                         marker, note, start, FILL_HELP)

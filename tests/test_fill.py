@@ -1,0 +1,141 @@
+"""Fill and carve, the last resort (termesc/search/stages/fill.py, docs/helped.md).
+
+The plans are checked the way every plan is: the verifier (inside ``compile_filled``'s caller,
+here called directly on the staged document) and the plan simulator, with every robot off and
+the design standing at the end.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from termesc.cli import main
+from termesc.plans.staged import dumps_staged
+from termesc.search.options import CompileOptions, CompileResult
+from termesc.search.stages import fill as fill_module
+from termesc.search.stages.fill import FILL_HELP, compile_filled, fill
+from termesc.simulate import simulate
+from termesc.structure import Structure
+from termesc.verify import verify
+
+#: A mound of 12 sites the helped planner gives up on (no route at its fourth level), from
+#: the level-reach benchmark (docs/helped.md).
+MOUND = [[4, 2, 4], [6, 6, 3], [4, 5, 3], [5, 6, 6]]
+
+
+def _filled(rows: list[list[int]], seconds: float = 60.0) -> CompileResult:
+    return compile_filled(Structure(heights=np.array(rows, dtype=np.int64)),
+                          CompileOptions(time_limit_s=seconds))
+
+
+def _document(result: CompileResult) -> dict[str, Any]:
+    assert result.staged is not None
+    data: dict[str, Any] = json.loads(dumps_staged(result.staged))
+    return data
+
+
+def test_a_mound_the_helped_planner_gives_up_on_is_filled_built_and_carved() -> None:
+    result = _filled(MOUND)
+    assert result.status == "found", result.reason
+    assert result.stats["help"] == FILL_HELP
+    staged = result.staged
+    assert staged is not None
+    assert verify(staged.structure, _document(result)).is_safe
+    removals = [s for s in staged.stages if not s.is_build]
+    # one block a removal stage, every temporary block taken
+    assert len(removals) == result.stats["temporary_blocks"]
+    assert all(len(s.heights) == 1 for s in removals)
+    for robots in (5, 10):
+        run = simulate(_document(result), robots=robots, seed=0)
+        assert run.is_clean, run.summary()
+        assert run.stages is not None and run.stages["ends_at_design"]
+
+
+def test_the_fill_stands_on_the_footprint_and_a_ring_with_two_lanes() -> None:
+    heights = np.array(MOUND, dtype=np.int64)
+    made = fill(heights)
+    assert made is not None
+    x0, y0 = made.offset
+    perm, full = made.permanent, made.permanent + made.temporary
+    # the design itself, unchanged, at the offset
+    assert (perm[y0:y0 + 4, x0:x0 + 3] == heights).all()
+    assert int(perm.sum()) == int(heights.sum())
+    top = int(heights.max())
+    # the ring round the footprint: ground cells filled to the top
+    assert (full[y0 - 1, x0 - 1:x0 + 4] == top).all()
+    assert (full[y0 + 4, x0 - 1:x0 + 4] == top).all()
+    # two lanes, each rising one block a cell from a foot of height 1
+    lanes = [(c, int(full[c[1], c[0]])) for c in zip(*np.nonzero(full)[::-1], strict=True)
+             if not (y0 - 1 <= c[1] <= y0 + 4)]
+    assert sorted(h for _, h in lanes) == sorted([*range(1, top)] * 2)
+
+
+def test_a_site_with_one_way_down_holds_no_temporary_block() -> None:
+    """The site 2 high between 4 and 4 across, 6 behind and the ring in front: its last
+    temporary block would have one neighbour within a block of it, so none stands on it."""
+    rows = [[4, 2, 4], [6, 6, 6], [6, 6, 6]]
+    made = fill(np.array(rows, dtype=np.int64))
+    assert made is not None
+    x0, y0 = made.offset
+    assert made.temporary[y0, x0 + 1] == 0
+    assert made.temporary[y0 + 2, x0 + 1] == 0  # already at the top
+    assert made.temporary[y0, x0] == 2
+
+
+def test_ground_closed_in_by_the_design_stays_empty() -> None:
+    """A courtyard's floor cell is ground no door is beside: a temporary block on it could
+    never be carried off, so it stays empty."""
+    rows = [[3, 3, 3], [3, 0, 3], [3, 3, 3]]
+    made = fill(np.array(rows, dtype=np.int64))
+    assert made is not None
+    x0, y0 = made.offset
+    assert made.temporary[y0 + 1, x0 + 1] == 0
+
+
+def test_the_carving_takes_blocks_from_the_top_down_the_marker_last() -> None:
+    result = _filled([[3, 3], [3, 1]])
+    assert result.status == "found", result.reason
+    staged = result.staged
+    assert staged is not None
+    removals = [s for s in staged.stages if not s.is_build]
+    heights = [h for s in removals for _, h in s.heights]
+    assert heights == sorted(heights, reverse=True)
+    marker = staged.stages[0].entry
+    assert removals[-1].heights[0][0] == marker
+
+
+def test_a_pillar_in_a_courtyard_gives_up_with_the_reason() -> None:
+    """The pillar's staircase cannot leave the courtyard (docs/helped.md, the basin): fill
+    and carve finds nothing either, and says where it stopped."""
+    from termesc.designs import FAMILY
+
+    rows = FAMILY["pillar in courtyard"]().tolist()
+    result = _filled(rows, seconds=6.0)
+    assert result.status == "gave_up"
+    assert result.reason.startswith(f"{FILL_HELP}: ")
+
+
+def test_compile_says_when_the_plan_fills_and_carves(monkeypatch: pytest.MonkeyPatch,
+                                                     tmp_path: Any) -> None:
+    """Where the helped planner gives up, compile falls back on fill and carve and says so.
+    The helped planner is made to give up at once, to keep the test short."""
+    from termesc.search.stages import helped
+
+    def gives_up(structure: Structure, options: CompileOptions) -> CompileResult:
+        return CompileResult("gave_up", None, "made to give up", "helped", [], 0.0, {})
+
+    monkeypatch.setattr(helped, "compile_helped", gives_up)
+    design = tmp_path / "mound.hmap"
+    design.write_text("\n".join(" ".join(map(str, row)) for row in MOUND) + "\n")
+    out = tmp_path / "mound.json"
+    run = CliRunner().invoke(main, ["compile", str(design), "-o", str(out)])
+    assert run.exit_code == 0, run.output
+    assert "the last resort, fill and carve" in run.output
+    data = json.loads(out.read_text())
+    assert data["compiler"]["options"]["help"] == FILL_HELP
+    assert fill_module.FILL_HELP == FILL_HELP
