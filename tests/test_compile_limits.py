@@ -58,6 +58,34 @@ def test_the_hard_limit_leaves_the_signal_as_it_found_it() -> None:
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
 
 
+@pytest.mark.timeout(60, method="thread")
+def test_a_time_cut_stops_its_block_and_gives_the_whole_limit_its_time_back() -> None:
+    """The planners before fill and carve run under such a cut (termesc/search/__init__.py):
+    the cut stops them, the whole limit's timer runs on for what it has left, and a cut
+    longer than the whole limit does nothing."""
+    import signal
+    import time
+
+    from termesc.search.limits import TimeLimitReached, time_cut
+
+    with hard_time_limit(10) as armed:
+        assert armed
+        begun = time.monotonic()
+        with time_cut(0.05) as cut:
+            time.sleep(2)
+        assert cut == [True]
+        assert time.monotonic() - begun < 1.5
+        left = signal.getitimer(signal.ITIMER_REAL)[0]
+        assert 8.0 < left <= 10.0
+        with time_cut(30) as long_cut:
+            pass
+        assert long_cut == [False]
+        assert 8.0 < signal.getitimer(signal.ITIMER_REAL)[0] <= left
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
+    with pytest.raises(TimeLimitReached), hard_time_limit(0.2), time_cut(5.0):
+        time.sleep(2)
+
+
 def test_the_hard_limit_is_not_armed_outside_the_main_thread() -> None:
     import threading
 

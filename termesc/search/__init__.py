@@ -15,7 +15,7 @@ from typing import Any
 
 from termesc.errors import TermescError, UsageError
 from termesc.plans.structpath import Structpath
-from termesc.search.limits import TimeLimitReached, check_memory, hard_time_limit
+from termesc.search.limits import TimeLimitReached, check_memory, hard_time_limit, time_cut
 from termesc.search.options import (
     CHOICES,
     EXHAUSTIVE_MAX_BLOCKS,
@@ -255,28 +255,38 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
     rest = replace(opts, time_limit_s=left)
     within_reach = (len(structure.component_sizes) == 1 and not reach(structure).parts
                     and bool(marker_candidates(structure)))
-    result = None
-    if len(structure.component_sizes) > 1:
-        result = _bridged(structure, rest)
-    if result is not None:
-        pass
-    elif within_reach:
-        # stages alone get half the time (most of it on a large design, where their levels
-        # take most of it); where they find nothing, the helped planner (its pads and outlet
-        # staircases give levels ways down that stages alone lack) the rest
-        share = STAGES_SHARE_LARGE if structure.site_count >= LARGE_SITES else STAGES_SHARE
-        result = compile_beyond(structure, replace(rest, stages="auto",
-                                                   time_limit_s=left * share), plain, _dispatch)
-        if result.status != "found" and end - time.perf_counter() >= HELPED_AFTER_STAGES_S:
-            helped = compile_helped(structure, replace(
-                rest, time_limit_s=end - time.perf_counter()))
-            if helped.status == "found":
-                result = helped
-            else:
-                result.reason = f"{result.reason}; with staircases and stages: {helped.reason}"
-    else:
-        result = compile_helped(structure, replace(
-            rest, time_limit_s=max(end - time.perf_counter(), 1.0)))
+    result: CompileResult | None = None
+    # the planners below stop at the end of their share, whatever they are doing, so that
+    # fill and carve gets its own
+    with time_cut(end - time.perf_counter() if small else math.inf) as cut:
+        if len(structure.component_sizes) > 1:
+            result = _bridged(structure, rest)
+        if result is not None:
+            pass
+        elif within_reach:
+            # stages alone get half the time (most of it on a large design, where their
+            # levels take most of it); where they find nothing, the helped planner (its pads
+            # and outlet staircases give levels ways down that stages alone lack) the rest
+            share = STAGES_SHARE if small else STAGES_SHARE_LARGE
+            result = compile_beyond(structure, replace(rest, stages="auto",
+                                                       time_limit_s=left * share), plain,
+                                    _dispatch)
+            if result.status != "found" and end - time.perf_counter() >= HELPED_AFTER_STAGES_S:
+                helped = compile_helped(structure, replace(
+                    rest, time_limit_s=end - time.perf_counter()))
+                if helped.status == "found":
+                    result = helped
+                else:
+                    result.reason = (f"{result.reason}; with staircases and stages: "
+                                     f"{helped.reason}")
+        else:
+            result = compile_helped(structure, replace(
+                rest, time_limit_s=max(end - time.perf_counter(), 1.0)))
+    if result is None or cut[0]:
+        result = CompileResult("gave_up", None, "time limit reached while planning with "
+                               f"staircases and stages (their {end - begun:.0f} s: the rest "
+                               "is kept for fill and carve)", "helped",
+                               ["staircases", "stages"], time.perf_counter() - begun, {})
     if result.status != "found" and small:
         from termesc.search.stages.fill import compile_filled
 

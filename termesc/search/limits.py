@@ -21,6 +21,7 @@ import contextlib
 import os
 import signal
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from types import FrameType
@@ -60,13 +61,51 @@ def hard_time_limit(seconds: float) -> Iterator[bool]:
         yield True
     finally:
         # the timer may fire while it is being stopped: stop it again until it stays stopped
-        while True:
-            try:
-                signal.setitimer(signal.ITIMER_REAL, 0)
-                break
-            except TimeLimitReached:
-                continue
+        _stop_timer()
         signal.signal(signal.SIGALRM, previous)
+
+
+def _stop_timer() -> None:
+    """Stop the SIGALRM timer, again where it fires while being stopped."""
+    while True:
+        try:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            return
+        except TimeLimitReached:
+            continue
+
+
+@contextlib.contextmanager
+def time_cut(seconds: float) -> Iterator[list[bool]]:
+    """Inside :func:`hard_time_limit`, stop the work of the block after ``seconds`` (sooner
+    than the whole limit), and on leaving it set the whole limit's timer again for the time
+    it has left. Yields a list whose one item says, after the block, whether the cut stopped
+    it. Outside an armed hard limit (or where the whole limit comes first) it does nothing.
+
+    >>> import time
+    >>> with hard_time_limit(5.0):
+    ...     with time_cut(0.05) as cut:
+    ...         time.sleep(1)
+    ...     print("cut", cut[0], signal.getitimer(signal.ITIMER_REAL)[0] > 3)
+    cut True True
+    """
+    cut = [False]
+    armed = (hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+             and signal.getsignal(signal.SIGALRM) is _raise_time_limit)
+    remaining = signal.getitimer(signal.ITIMER_REAL)[0] if armed else 0.0
+    if remaining <= max(seconds, 0.0):
+        yield cut
+        return
+    started = time.monotonic()
+    signal.setitimer(signal.ITIMER_REAL, max(seconds, 0.001))
+    try:
+        yield cut
+    except TimeLimitReached:
+        cut[0] = True
+    finally:
+        _stop_timer()
+        signal.setitimer(signal.ITIMER_REAL,
+                         max(remaining - (time.monotonic() - started), 0.001))
 
 
 def needed_bytes(sites: int) -> int:
