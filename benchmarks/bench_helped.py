@@ -80,7 +80,8 @@ def run_one(structure: Structure, simulate_max: int) -> dict[str, Any]:
     st = result.stats
     if result.staged is not None:
         staged = result.staged
-        row.update(kind="stages", temporary=staged.temporary_blocks,
+        kind = "fill" if st.get("help") == "fill and carve" else "stages"
+        row.update(kind=kind, temporary=staged.temporary_blocks,
                    bound=st.get("lower_bound"), stages=len(staged.stages),
                    sweeps=staged.handover.switches.count("sweep"),
                    handover=staged.handover.rule)
@@ -152,7 +153,8 @@ def _table(rows: list[tuple[str, str, dict[str, Any]]], simulate_max: int) -> st
              f"{ROBOTS} robots, L = {CACHE}, seed 0, where it holds at most {simulate_max:,} "
              "blocks moved. *temporary*: blocks placed and taken away; *bound*: the lower bound of "
              "docs/helped.md; *sweeps*: hand-overs where one robot walks the block's routes "
-             "behind the others (docs/handover.md).", "",
+             "behind the others (docs/handover.md); *kind* fill: the last resort, fill and carve "
+             "(docs/helped.md#fill-and-carve).", "",
              "*time bound*: the build-time lower bound of the permanent design alone with the "
              "same robots (docs/throughput.md), so that the last two columns say what the help "
              "costs in time; where the design has no plain structpath to bound (no entry, or "

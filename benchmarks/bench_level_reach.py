@@ -60,9 +60,10 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=60.0)
     args = parser.parse_args()
     built = {"sensed": 0, "barrier": 0}
-    print("| design | sites | outcome | temporary | stages | hand-over | compile s | "
+    filled = 0
+    print("| design | sites | outcome | help | temporary | stages | hand-over | compile s | "
           "simulated steps | ends at the design |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for k, heights in enumerate(mounds(args.designs, args.seed)):
         structure = Structure(heights=heights, name=f"mound {k}")
         clock = time.perf_counter()
@@ -71,7 +72,7 @@ def main() -> None:
         rows = ";".join(" ".join(str(int(v)) for v in row) for row in heights)
         if result.staged is None:
             print(f"| {rows} | {structure.site_count} | {result.status}: "
-                  f"{result.reason[:90]} | | | | {seconds:.1f} | | |")
+                  f"{result.reason[:90]} | | | | | {seconds:.1f} | | |")
             continue
         staged = result.staged
         report = simulate(json.loads(dumps_staged(staged)), robots=10, cache_distance_steps=10,
@@ -79,11 +80,14 @@ def main() -> None:
         ends = bool((report.stages or {}).get("ends_at_design")) and report.is_clean
         if ends:
             built[staged.handover.rule] = built.get(staged.handover.rule, 0) + 1
-        print(f"| {rows} | {structure.site_count} | found | {staged.temporary_blocks} | "
+            filled += result.stats.get("help") == "fill and carve"
+        print(f"| {rows} | {structure.site_count} | found | {result.stats.get('help', '')} | "
+              f"{staged.temporary_blocks} | "
               f"{len(staged.stages)} | {staged.handover.rule} | {seconds:.1f} | "
               f"{report.completion_time_steps} | {ends} |")
     print(f"\n{sum(built.values())} of {args.designs} built to the design "
-          f"({built.get('sensed', 0)} sensed, {built.get('barrier', 0)} barrier).")
+          f"({built.get('sensed', 0)} sensed, {built.get('barrier', 0)} barrier; "
+          f"{filled} by fill and carve).")
 
 
 if __name__ == "__main__":
