@@ -47,9 +47,10 @@ def test_a_mound_the_helped_planner_gives_up_on_is_filled_built_and_carved() -> 
     assert staged is not None
     assert verify(staged.structure, _document(result)).is_safe
     removals = [s for s in staged.stages if not s.is_build]
-    # one block a removal stage, every temporary block taken
-    assert len(removals) == result.stats["temporary_blocks"]
-    assert all(len(s.heights) == 1 for s in removals)
+    # every temporary block taken, by runs along the removal paths: several in most stages
+    assert sum(len(s.heights) for s in removals) == result.stats["temporary_blocks"]
+    assert len(removals) < result.stats["temporary_blocks"]
+    assert all(len(s.routes) == 1 for s in removals)
     for robots in (5, 10):
         run = simulate(_document(result), robots=robots, seed=0)
         assert run.is_clean, run.summary()

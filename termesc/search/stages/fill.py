@@ -46,6 +46,8 @@ IntArray = npt.NDArray[np.int64]
 LAYER_TRIES = 16
 #: Rounds of the filling rules before the fill is taken as it stands.
 FILL_ROUNDS = 50
+#: Blocks one carving stage takes at most (a run along its removal path).
+RUN_MAX = 12
 
 
 @dataclass(frozen=True)
@@ -246,8 +248,9 @@ def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
 
 def carve(perm: IntArray, temp: IntArray, marker: Site, outside: npt.NDArray[np.bool_],
           deadline: float) -> list[Stage] | str:
-    """Removal stages taking every temporary block away, one block a stage, layer by layer
-    from the top, the marker's block last; or why not. ``outside``: the ground round the
+    """Removal stages taking every temporary block away, layer by layer from the top, each
+    stage the blocks of a run of the layer along its removal path (one block where no longer
+    run keeps the rules), the marker's block last; or why not. ``outside``: the ground round the
     plan's whole footprint, beside which every removal path starts and ends."""
     left = temp.copy()
     stages: list[Stage] = []
@@ -276,10 +279,13 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, outside: npt.NDArray[np.
                 if taken is None:
                     break
                 route, after = taken
-                out.append(Stage("removal", ((c, after),), routes=(route,),
-                                 label=f"carving layer {level + 1}: ({c[0]},{c[1]})"))
-                now[c[1], c[0]] -= 1
-                todo.remove(c)
+                run = _run(perm + now, route, c, set(todo) - {marker})
+                out.append(Stage("removal", tuple((r, after) for r in run), routes=(route,),
+                                 label=f"carving layer {level + 1}: ({c[0]},{c[1]})"
+                                 + (f" and {len(run) - 1} before it" if len(run) > 1 else "")))
+                for r in run:
+                    now[r[1], r[0]] -= 1
+                    todo.remove(r)
             if not todo or todo == [marker]:
                 got = (now, out)
                 break
@@ -296,6 +302,30 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, outside: npt.NDArray[np.
                                 label="carving the marker's block"))
             left[marker[1], marker[0]] = 0
     return stages
+
+
+def _run(full: IntArray, route: tuple[Site, ...], c: Site, standing: set[Site]) -> list[Site]:
+    """The cells whose top blocks one removal path ``route`` takes: ``c`` and the cells of the
+    layer (``standing``, at ``c``'s height) just before it on the route, as many as keep
+    R0-R3 and stay out of trenches (at most RUN_MAX): robots take them from the last backwards,
+    each stepping down onto the one after it, already taken."""
+    at = route.index(c)
+    height = int(full[c[1], c[0]])
+    best = [c]
+    for start in range(at - 1, max(at - RUN_MAX, 0) - 1, -1):
+        cell = route[start]
+        if cell not in standing or int(full[cell[1], cell[0]]) != height:
+            break
+        run = list(route[start:at + 1])
+        mine = np.zeros_like(full)
+        for x, y in run:
+            mine[y, x] = 1
+        low = full - mine
+        if (first_problem(Structure(heights=low, temporary=mine), route) is not None
+                or walked_in_trench(route, low, full)):
+            break
+        best = run
+    return best
 
 
 def _take(full: IntArray, c: Site, outside: npt.NDArray[np.bool_]
