@@ -349,10 +349,11 @@ def _take(full: IntArray, c: Site, outside: npt.NDArray[np.bool_]
             return route, 0
         return None
 
+    # cells robots may walk: standing before and after, in no trench at either height
+    walkable = (full >= 1) & (low >= 1) & ~_trenches(low) & ~_trenches(full)
+
     def cell(z: Site) -> bool:
-        return (0 <= z[0] < width and 0 <= z[1] < depth and full[z[1], z[0]] >= 1
-                and low[z[1], z[0]] >= 1 and not _in_trench(low, z)
-                and not _in_trench(full, z))
+        return 0 <= z[0] < width and 0 <= z[1] < depth and bool(walkable[z[1], z[0]])
 
     def step(a: Site, b: Site) -> bool:
         return (cell(b) and abs(int(full[a[1], a[0]]) - int(full[b[1], b[0]])) <= 1
@@ -379,15 +380,14 @@ def _take(full: IntArray, c: Site, outside: npt.NDArray[np.bool_]
     return None
 
 
-def _in_trench(h: IntArray, c: Site) -> bool:
-    """Whether ``c`` stands between two neighbours on one axis more than 2 above it."""
-    depth, width = h.shape
-    x, y = c
-    for dx, dy in ((1, 0), (0, 1)):
-        ends = ((x + dx, y + dy), (x - dx, y - dy))
-        if all(0 <= a < width and 0 <= b < depth and h[b, a] > h[y, x] + 2 for a, b in ends):
-            return True
-    return False
+def _trenches(h: IntArray) -> npt.NDArray[np.bool_]:
+    """The cells standing between two neighbours on one axis more than 2 above them (a
+    neighbour beyond the grid's edge counts as none)."""
+    padded = np.pad(h, 1, constant_values=np.iinfo(np.int64).min)
+    over = h + 2
+    across = (padded[1:-1, :-2] > over) & (padded[1:-1, 2:] > over)
+    along = (padded[:-2, 1:-1] > over) & (padded[2:, 1:-1] > over)
+    return np.asarray(across | along)
 
 
 def _walk(starts: list[Site], goals: set[Site], banned: set[Site],
