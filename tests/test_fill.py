@@ -140,3 +140,63 @@ def test_compile_says_when_the_plan_fills_and_carves(monkeypatch: pytest.MonkeyP
     data = json.loads(out.read_text())
     assert data["compiler"]["options"]["help"] == FILL_HELP
     assert fill_module.FILL_HELP == FILL_HELP
+
+
+def test_water_stands_in_a_bowl_and_runs_off_a_slope() -> None:
+    bowl = np.array([[3, 3, 3, 0], [3, 0, 2, 0], [3, 3, 3, 0]], dtype=np.int64)
+    level = fill_module.spill(bowl)
+    # the middle fills to the rim's lowest way out (2, then the ground beyond)
+    assert level[1, 1] == 2 and level[1, 2] == 2
+    assert (level[bowl > 0][[0, 1, 2, 3]] == 3).all()
+    slope = np.array([[1, 2, 3], [0, 1, 2]], dtype=np.int64)
+    assert (fill_module.spill(slope) == slope).all()
+
+
+def test_the_envelope_has_no_step_of_two_and_leaves_wet_cells_unfilled() -> None:
+    """A single tower is wrapped in its diamond of slopes; a cell that holds water (the pit
+    in the middle of a ring) keeps its own height, where a temporary block could never leave
+    (docs/helped.md, "The envelope")."""
+    tower = np.array([[4]], dtype=np.int64)
+    made = fill(tower, "envelope")
+    assert made is not None
+    full = made.permanent + made.temporary
+    x0, y0 = made.offset
+    assert full[y0, x0] == 4 and made.temporary[y0, x0] == 0
+    ys, xs = np.nonzero(full)
+    # the cells at height k are those at k - 4 steps (across and along) from the tower
+    assert all(int(full[y, x]) == 4 - abs(x - x0) - abs(y - y0) for y, x in zip(ys, xs,
+                                                                                 strict=True))
+    assert int(made.temporary.sum()) == sum(4 * d * (4 - d) for d in range(1, 4))
+    ring = np.array([[3, 3, 3], [3, 1, 3], [3, 3, 3]], dtype=np.int64)
+    made = fill(ring, "envelope")
+    assert made is not None
+    x0, y0 = made.offset
+    assert made.temporary[y0 + 1, x0 + 1] == 0
+    full = made.permanent + made.temporary
+    dry = fill_module.spill(made.permanent) == made.permanent
+    steps = [abs(int(full[y, x]) - int(full[y + dy, x + dx]))
+             for y, x in zip(*np.nonzero(dry[:-1, :-1]), strict=True)
+             for dx, dy in ((1, 0), (0, 1)) if dry[y + dy, x + dx]]
+    assert max(steps) <= 1
+
+
+def test_the_envelope_builds_what_the_plateau_cannot() -> None:
+    """This three-site mound's plateau leaves a block no robot can take (the plateau's carving
+    stops at its second layer); its envelope is built and carved, verified and simulated to
+    the design."""
+    rows = [[4, 2, 1], [0, 0, 1]]
+    structure = Structure(heights=np.array(rows, dtype=np.int64))
+    made = fill(np.array(rows, dtype=np.int64))
+    assert made is not None
+    result = _filled(rows)
+    assert result.status == "found", result.reason
+    assert result.stats["fill"] == "envelope"
+    assert "plateau" not in result.reason
+    staged = result.staged
+    assert staged is not None
+    assert verify(staged.structure, _document(result)).is_safe
+    assert (staged.structure.heights[staged.offset[1]:, staged.offset[0]:][:2, :3]
+            == structure.heights).all()
+    run = simulate(_document(result), robots=5, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]

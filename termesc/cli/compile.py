@@ -348,8 +348,10 @@ def _help_line(stats: dict[str, Any], staged: Any) -> str:
         against = f" (lower bound {count_text(bound)})" if bound is not None else ""
         parts.append(f"{count_text(placed)} temporary blocks placed and taken away{against}")
     if stats.get("help") == "fill and carve":
-        parts.append("the last resort, fill and carve: the design's surroundings filled to its "
-                     "top, built as a plateau and taken away layer by layer from the top "
+        shape = ("to its top, built as a plateau" if stats.get("fill") != "envelope" else
+                 "as an envelope with no step of more than one block, built level by level")
+        parts.append(f"the last resort, fill and carve: the design's surroundings filled {shape}"
+                     " and taken away layer by layer from the top "
                      "(docs/helped.md#fill-and-carve)")
     if staged.offset != (0, 0):
         parts.append(f"the grid grew to {staged.structure.width} x {staged.structure.depth}, "

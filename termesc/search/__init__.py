@@ -313,7 +313,7 @@ STAGES_SHARE_LARGE = 0.8
 HELPED_AFTER_STAGES_S = 2.0
 #: Share of the time left after the plain search kept for fill and carve
 #: (:mod:`termesc.search.stages.fill`), and the least time it is tried in.
-FILL_SHARE = 0.25
+FILL_SHARE = 0.35
 FILL_MIN_S = 3.0
 #: Share of the time left that a disconnected design's single build over its bridges gets.
 BRIDGED_SHARE = 0.3

@@ -26,8 +26,10 @@ import numpy as np
 from termesc.errors import InputError
 from termesc.simulate.removal_plan import _route_door
 from termesc.simulate.world import (
+    DIRECTIONS,
     Cell,
     World,
+    _outside_mask,
     _prune_spurs,
     _walk_and_doors,
     opposite_sites,
@@ -224,14 +226,43 @@ class _Doors:
         for i, c in enumerate(walk):
             self.first.setdefault(c, i)
 
-    def at(self, site: int, towards: int | None, what: str, pointer: str) -> int:
+    def at(self, site: int, towards: int | None, what: str, pointer: str,
+           start: Any = None) -> int:
+        """The walk position of ``site``'s door; with a removal stage's ``start`` heights, a
+        site beside ground that earlier stages cleared inside the ring is served from the
+        ring cell nearest it through that ground (docs/simulation.md, "Doors")."""
         end = self.coords[site]
         pos = _route_door(end, None if towards is None else self.coords[towards], self.ring,
                           self.walk, self.first)
+        if pos is None and start is not None:
+            pos = self._through_cleared(end, start)
         if pos is None:
             raise _fail(f"{what} {list(end)} has no empty ground cell beside it outside the "
                         "structure", pointer)
         return pos
+
+
+    def _through_cleared(self, end: Cell, start: Any) -> int | None:
+        """The walk position of the first ring cell reached from ``end`` over ground empty
+        at ``start`` and open to the outside, or None."""
+        depth, width = start.shape
+        open_ground = _outside_mask(np.asarray(start, dtype=np.int64))[1:-1, 1:-1]
+
+        def ground(c: Cell) -> bool:
+            return 0 <= c[0] < width and 0 <= c[1] < depth and bool(open_ground[c[1], c[0]])
+
+        queue = [z for z in ((end[0] + dx, end[1] + dy) for dx, dy in DIRECTIONS) if ground(z)]
+        seen = set(queue)
+        for c in queue:
+            for dx, dy in DIRECTIONS:
+                z = (c[0] + dx, c[1] + dy)
+                if z in self.ring:
+                    return self.first.get(z, _route_door(c, None, self.ring, self.walk,
+                                                         self.first))
+                if z not in seen and ground(z):
+                    seen.add(z)
+                    queue.append(z)
+        return None
 
 
 def _ground(grid: Any, marker: Cell, marker_next: Cell | None, coords: tuple[Cell, ...]
@@ -330,9 +361,10 @@ def plan_of_stages(document: dict[str, Any]) -> PlanWorld:
                                     f"{list(route[i])} are not 4-adjacent", f"{at}/{i}")
                 routes.append(sites)
                 entry_pos.append(doors.at(sites[0], sites[1] if len(sites) > 1 else None,
-                                          "removal path start", f"{where}/paths/{r}"))
+                                          "removal path start", f"{where}/paths/{r}",
+                                          spec.start))
                 exit_pos.append(doors.at(sites[-1], sites[-2] if len(sites) > 1 else None,
-                                         "removal path end", f"{where}/paths/{r}"))
+                                         "removal path end", f"{where}/paths/{r}", spec.start))
             floor = {s: int(end_rows[coords[s][1], coords[s][0]]) for r in routes for s in r}
             out.append(StageRoutes(spec.index, "removal", spec.label, floor, changed, {}, {},
                                    {}, -1, -1, {}, tuple(routes), tuple(entry_pos),

@@ -98,7 +98,7 @@ def to_staged(structure: Structure, layers: list[LayerStage]) -> StagedStructpat
 
 def build_stages(structure: Structure, options: CompileOptions,
                  prefer: tuple[str, int] | None = None, not_markers: Collection[Site] = (),
-                 stuck: list[Stuck] | None = None
+                 stuck: list[Stuck] | None = None, weigh: bool = True
                  ) -> tuple[list[Stage], Site, str] | str:
     """The build stages of ``structure``'s full target (design and any temporary blocks),
     level by level: ``(stages, marker, note)``, or what was tried when none were found.
@@ -110,7 +110,8 @@ def build_stages(structure: Structure, options: CompileOptions,
     first (the sweep pads were placed for, :mod:`termesc.search.stages.outlets`);
     ``not_markers``: sites the marker may not stand on (those pads: ways down, not in);
     ``stuck``: where given, told of each level and its sites that the sensed planner found no
-    order for (from the first marker that had such a level).
+    order for (from the first marker that had such a level); ``weigh``: whether the run
+    planner's levels are weighed against the layer planner's (:func:`_quicker_of`).
     """
     deadline = time.perf_counter() + options.time_limit_s
     tried: list[str] = []
@@ -145,7 +146,7 @@ def build_stages(structure: Structure, options: CompileOptions,
                     # with ``stuck`` told, the caller adds ways down and asks again
                     return "; ".join(tried)
                 continue
-            if sensed:
+            if sensed and weigh:
                 # the layer planner's levels get as long as the run planner took, at least
                 # WEIGH_MIN_S: a level it has not planned by then keeps the runs
                 now_s = time.perf_counter()

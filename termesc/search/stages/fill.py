@@ -165,12 +165,16 @@ def _spread(starts: list[Site], within: set[Site]) -> set[Site]:
     return reached
 
 
-def fill(heights: IntArray) -> Fill | None:
-    """The filled plateau with its two lanes for a design's ``heights``, or None where the
-    design has no site."""
+def fill(heights: IntArray, shape: str = "plateau") -> Fill | None:
+    """The filled help for a design's ``heights``, or None where the design has no site:
+    ``shape`` "plateau" (the footprint and its ring at the design's top, with two lanes) or
+    "envelope" (the lowest surface over the design with no step of more than one block,
+    :func:`envelope`)."""
     g = np.asarray(heights, dtype=np.int64)
     if not (g > 0).any():
         return None
+    if shape == "envelope":
+        return envelope(g)
     top_h = int(g.max())
     depth, width = g.shape
     # room for a lane of top_h - 1 cells above and below, a ring and the ground beyond
@@ -193,6 +197,52 @@ def fill(heights: IntArray) -> Fill | None:
     feet = [(x_top, top - (top_h - 1)), (x_bottom, bottom + (top_h - 1))]
     _shape(perm, full, region, ring, lanes, feet, top_h)
     return Fill(perm, full - perm, (x0, y0))
+
+
+def envelope(g: IntArray) -> Fill:
+    """The envelope for the design ``g`` (with a site): each cell filled to the lowest height
+    no neighbour stands more than one block above (the design's sites' heights less their
+    distance), so that every cell can be walked onto from every neighbour, and then lowered
+    where the rules of the module docstring ask. Cells that hold water (every way from them
+    to the grid's edge climbs above them) are left unfilled: a temporary block there could
+    only leave over a higher cell."""
+    top_h = int(g.max())
+    pad = top_h + 2
+    perm = np.pad(g, pad)
+    full = perm.copy()
+    while True:
+        raised = full.copy()
+        raised[1:, :] = np.maximum(raised[1:, :], full[:-1, :] - 1)
+        raised[:-1, :] = np.maximum(raised[:-1, :], full[1:, :] - 1)
+        raised[:, 1:] = np.maximum(raised[:, 1:], full[:, :-1] - 1)
+        raised[:, :-1] = np.maximum(raised[:, :-1], full[:, 1:] - 1)
+        if (raised == full).all():
+            break
+        full = raised
+    wet = spill(perm) > perm
+    full[wet] = perm[wet]
+    region = {(int(x), int(y)) for y, x in zip(*np.nonzero(full > 0), strict=True)}
+    ring = {c for c in region if perm[c[1], c[0]] == 0}
+    feet = [c for c in region if any(z not in region for z in _sides(c))]
+    _shape(perm, full, region, ring, set(), feet, top_h)
+    return Fill(perm, full - perm, (pad, pad))
+
+
+def spill(h: IntArray) -> IntArray:
+    """The height water would stand at on each cell of ``h``: the least, over the ways from
+    the cell to the grid's edge, of the highest cell on the way (the cell's own included)."""
+    w = np.full_like(h, int(h.max()) + 1)
+    w[0, :], w[-1, :], w[:, 0], w[:, -1] = h[0, :], h[-1, :], h[:, 0], h[:, -1]
+    while True:
+        low = w.copy()
+        low[1:, :] = np.minimum(low[1:, :], w[:-1, :])
+        low[:-1, :] = np.minimum(low[:-1, :], w[1:, :])
+        low[:, 1:] = np.minimum(low[:, 1:], w[:, :-1])
+        low[:, :-1] = np.minimum(low[:, :-1], w[:, 1:])
+        low = np.maximum(low, h)
+        if (low == w).all():
+            return w
+        w = low
 
 
 def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
@@ -246,12 +296,12 @@ def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
             return
 
 
-def carve(perm: IntArray, temp: IntArray, marker: Site, outside: npt.NDArray[np.bool_],
-          deadline: float) -> list[Stage] | str:
+def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list[Stage] | str:
     """Removal stages taking every temporary block away, layer by layer from the top, each
     stage the blocks of a run of the layer along its removal path (one block where no longer
-    run keeps the rules), the marker's block last; or why not. ``outside``: the ground round the
-    plan's whole footprint, beside which every removal path starts and ends."""
+    run keeps the rules), the marker's block last; or why not. Every removal path starts and
+    ends beside the open ground of the heights its stage starts from: ground cleared by the
+    stages before joins it."""
     left = temp.copy()
     stages: list[Stage] = []
     rng = random.Random(0)
@@ -268,6 +318,9 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, outside: npt.NDArray[np.
             now, out, todo = left.copy(), [], list(layer)
             if attempt:
                 rng.shuffle(todo)
+            if attempt % 2:
+                todo.sort(key=lambda c: _urgency(perm, c, level))
+            outside = Structure(heights=perm + now).outside
             while todo:
                 taken = None
                 for c in todo:
@@ -279,13 +332,15 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, outside: npt.NDArray[np.
                 if taken is None:
                     break
                 route, after = taken
-                run = _run(perm + now, route, c, set(todo) - {marker})
+                run = _run(perm + now, route, c, set(todo) - {marker}, outside)
                 out.append(Stage("removal", tuple((r, after) for r in run), routes=(route,),
                                  label=f"carving layer {level + 1}: ({c[0]},{c[1]})"
                                  + (f" and {len(run) - 1} before it" if len(run) > 1 else "")))
                 for r in run:
                     now[r[1], r[0]] -= 1
                     todo.remove(r)
+                if after == 0:  # ground cleared: it joins the open ground
+                    outside = Structure(heights=perm + now).outside
             if not todo or todo == [marker]:
                 got = (now, out)
                 break
@@ -295,7 +350,7 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, outside: npt.NDArray[np.
         left, out = got
         stages += out
         if left.sum() == 1 and left[marker[1], marker[0]] == 1:
-            taken = _take(perm + left, marker, outside)
+            taken = _take(perm + left, marker, Structure(heights=perm + left).outside)
             if taken is None:
                 return "no way to take away the marker's block last"
             stages.append(Stage("removal", ((marker, taken[1]),), routes=(taken[0],),
@@ -304,7 +359,28 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, outside: npt.NDArray[np.
     return stages
 
 
-def _run(full: IntArray, route: tuple[Site, ...], c: Site, standing: set[Site]) -> list[Site]:
+def _urgency(perm: IntArray, c: Site, level: int) -> tuple[bool, int]:
+    """How soon ``c``'s block at ``level + 1`` should go in its layer: a cell losing its last
+    temporary block, with few neighbours low enough ever to be a way onto it, first (its ways
+    in close as the layer round it goes)."""
+    depth, width = perm.shape
+    ways = sum(1 for x, y in _sides(c)
+               if 0 <= x < width and 0 <= y < depth and int(perm[y, x]) <= level + 2)
+    return int(perm[c[1], c[0]]) != level, ways
+
+
+def _with_ground(heights: IntArray, temporary: IntArray, outside: npt.NDArray[np.bool_]
+                 ) -> Structure:
+    """The structure of ``heights`` and ``temporary`` whose open ground is ``outside``
+    (padded by one, as :attr:`Structure.outside`): the outside of the full heights, known
+    already (the flood fill is most of the carving's time otherwise)."""
+    structure = Structure(heights=heights, temporary=temporary)
+    structure.__dict__["outside"] = outside
+    return structure
+
+
+def _run(full: IntArray, route: tuple[Site, ...], c: Site, standing: set[Site],
+         outside: npt.NDArray[np.bool_]) -> list[Site]:
     """The cells whose top blocks one removal path ``route`` takes: ``c`` and the cells of the
     layer (``standing``, at ``c``'s height) just before it on the route, as many as keep
     R0-R3 and stay out of trenches (at most RUN_MAX): robots take them from the last backwards,
@@ -321,31 +397,35 @@ def _run(full: IntArray, route: tuple[Site, ...], c: Site, standing: set[Site]) 
         for x, y in run:
             mine[y, x] = 1
         low = full - mine
-        if (first_problem(Structure(heights=low, temporary=mine), route) is not None
+        if (first_problem(_with_ground(low, mine, outside), route) is not None
                 or walked_in_trench(route, low, full)):
             break
         best = run
     return best
 
 
-def _take(full: IntArray, c: Site, outside: npt.NDArray[np.bool_]
+def _take(full: IntArray, c: Site, padded: npt.NDArray[np.bool_]
           ) -> tuple[tuple[Site, ...], int] | None:
     """A removal path taking the top block of ``c`` (standing at ``full``), with the height
-    it leaves: from a door to ``c``, down onto a neighbour one lower and on to another door,
-    the two ways sharing no cell, both walkable before and after, out of trenches; or None."""
+    it leaves: from a door beside the open ground (``padded``: ``full``'s
+    :attr:`Structure.outside`) to ``c``, down onto a neighbour one lower and on to another
+    door, the two ways sharing no cell, both walkable before and after, out of trenches; or
+    None."""
     from termesc.search.stages.helped import beside_outside
 
+    outside = padded[1:-1, 1:-1]
     depth, width = full.shape
     low = full.copy()
     low[c[1], c[0]] -= 1
     mine = np.zeros_like(full)
     mine[c[1], c[0]] = 1
-    structure = Structure(heights=low, temporary=mine)
     height = int(full[c[1], c[0]])
+    structure = _with_ground(low, mine, padded)
     if height == 1:
         # the last block on the ground: carried off as the robot steps onto the ground
         route: tuple[Site, ...] = (c,)
-        if beside_outside(outside, c) and first_problem(structure, route) is None:
+        if (beside_outside(outside, c) and first_problem(structure, route) is None
+                and not walked_in_trench(route, low, full)):
             return route, 0
         return None
 
@@ -414,36 +494,66 @@ FILL_HELP = "fill and carve"
 
 
 def compile_filled(structure: Structure, options: CompileOptions) -> CompileResult:
-    """A staged plan that fills and carves (see the module docstring), or why none."""
-    from dataclasses import replace
-
+    """A staged plan that fills and carves (see the module docstring), or why none: the
+    plateau first, stopped after :data:`PLATEAU_SHARE` of the time (where it works its plan
+    has fewer stages), then the envelope with the rest."""
+    from termesc.search.limits import time_cut
     from termesc.search.options import CompileResult
-    from termesc.search.stages import build_stages
-    from termesc.search.stages.helped import ground_outside, lower_bound, staged_result
+    from termesc.search.stages.helped import lower_bound
 
     start = time.perf_counter()
     deadline = start + options.time_limit_s
     bound, each = lower_bound(structure)
     stats: dict[str, Any] = {"help": FILL_HELP, "lower_bound": bound, "part_bounds": each}
+    reasons: list[str] = []
+    for shape in SHAPES:
+        end = deadline
+        if shape == "plateau":
+            end = start + max(PLATEAU_SHARE * options.time_limit_s, PLATEAU_MIN_S)
+        found: CompileResult | str = "time share ran out"
+        with time_cut(end - time.perf_counter()):
+            found = _filled(structure, options, shape, end, stats, start)
+        if not isinstance(found, str):
+            return found
+        reasons.append(found)
+    return CompileResult("gave_up", None, f"{FILL_HELP}: {'; '.join(reasons)}", "helped",
+                         ["fill", "stages"], time.perf_counter() - start, stats)
 
-    def gave_up(why: str) -> CompileResult:
-        return CompileResult("gave_up", None, f"{FILL_HELP}: {why}", "helped",
-                             ["fill", "stages"], time.perf_counter() - start, stats)
 
-    made = fill(np.asarray(structure.heights, dtype=np.int64))
+def _filled(structure: Structure, options: CompileOptions, shape: str, end: float,
+            stats: dict[str, Any], start: float) -> CompileResult | str:
+    """The plan filling ``structure`` with ``shape`` by ``end``, or why not."""
+    from dataclasses import replace
+
+    from termesc.search.stages import build_stages
+    from termesc.search.stages.helped import staged_result
+
+    made = fill(np.asarray(structure.heights, dtype=np.int64), shape)
     if made is None:
-        return gave_up("the design has no site")
+        return "the design has no site"
     perm, temp = made.permanent, made.temporary
     full = Structure(heights=perm, temporary=temp, name=structure.name, source=structure.source)
-    built = build_stages(full, replace(options, time_limit_s=max(deadline - time.perf_counter(),
-                                                                 1.0)))
+    # the envelope's many levels are not weighed against the layer planner's: that would
+    # take a third of its time, for a last resort
+    built = build_stages(full, replace(options, time_limit_s=max(end - time.perf_counter(), 1.0)),
+                         weigh=shape == "plateau")
     if isinstance(built, str):
-        return gave_up(f"no staged build of the filled plateau ({int(temp.sum())} temporary "
-                       f"blocks): {built}")
+        return (f"no staged build of the filled {shape} ({int(temp.sum())} temporary blocks): "
+                f"{built}")
     stages, marker, note = built
-    removals = carve(perm, temp, marker, ground_outside(perm + temp), deadline)
+    removals = carve(perm, temp, marker, end)
     if isinstance(removals, str):
-        return gave_up(removals)
-    stats["staircases"] = 2
+        return f"the filled {shape}: {removals}"
+    stats["staircases"] = 2 if shape == "plateau" else 0
+    stats["fill"] = shape
     return staged_result(structure, options, stats, perm, temp, made.offset, stages, removals,
                          marker, note, start, FILL_HELP)
+
+
+#: The shapes of the fill, in the order tried (:func:`fill`).
+SHAPES = ("plateau", "envelope")
+#: Share of fill and carve's time the plateau gets (at least PLATEAU_MIN_S): where it works
+#: it takes under a second on the benchmarks' mounds, where it fails (real meshes) it can take
+#: all its time.
+PLATEAU_SHARE = 0.15
+PLATEAU_MIN_S = 2.0
