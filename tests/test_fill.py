@@ -18,6 +18,7 @@ from termesc.cli import main
 from termesc.plans.staged import dumps_staged
 from termesc.search.options import CompileOptions, CompileResult
 from termesc.search.stages import fill as fill_module
+from termesc.search.stages import helped
 from termesc.search.stages.fill import FILL_HELP, compile_filled, fill
 from termesc.simulate import simulate
 from termesc.structure import Structure
@@ -125,8 +126,6 @@ def test_compile_says_when_the_plan_fills_and_carves(monkeypatch: pytest.MonkeyP
                                                      tmp_path: Any) -> None:
     """Where the helped planner gives up, compile falls back on fill and carve and says so.
     The helped planner is made to give up at once, to keep the test short."""
-    from termesc.search.stages import helped
-
     def gives_up(structure: Structure, options: CompileOptions) -> CompileResult:
         return CompileResult("gave_up", None, "made to give up", "helped", [], 0.0, {})
 
@@ -197,6 +196,13 @@ def test_the_envelope_builds_what_the_plateau_cannot() -> None:
     assert verify(staged.structure, _document(result)).is_safe
     assert (staged.structure.heights[staged.offset[1]:, staged.offset[0]:][:2, :3]
             == structure.heights).all()
+    # the skirt's ground goes from the outside in: some removal paths end beside ground that
+    # earlier stages cleared, inside the ring round everything the plan ever stands on
+    peak = np.maximum.reduce(staged.heights_after())
+    ever = Structure(heights=peak).outside[1:-1, 1:-1]
+    ends = [route[k] for s in staged.stages if not s.is_build for route in s.routes
+            for k in (0, -1)]
+    assert any(not helped.beside_outside(ever, c) for c in ends)
     run = simulate(_document(result), robots=5, seed=0)
     assert run.is_clean, run.summary()
     assert run.stages is not None and run.stages["ends_at_design"]
