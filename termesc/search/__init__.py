@@ -264,7 +264,7 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
         if result is not None:
             pass
         elif within_reach:
-            # stages alone get half the time (most of it on a large design, where their
+            # stages alone get 58 % of the time (most of it on a large design, where their
             # levels take most of it); where they find nothing, the helped planner (its pads
             # and outlet staircases give levels ways down that stages alone lack) the rest
             share = STAGES_SHARE if small else STAGES_SHARE_LARGE
@@ -304,10 +304,12 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
     return result
 
 
-#: Share of the time left that stages alone get on a design within reach, and on a large one
-#: (Vittoria's 38 levels take about 290 s of the 600 s: half of the rest left no room for the
-#: weighing or a loaded machine).
-STAGES_SHARE = 0.5
+#: Share of the planners' time that stages alone get on a design within reach (0.58 of the
+#: 65 % fill and carve leaves: the 3/8 of the time left they had before its share grew; with
+#: less the samurai peer structure's weighing is cut, 325 stages instead of 288), and on a
+#: large one (Vittoria's 38 levels take about 290 s of the 600 s: half of the rest left no
+#: room for the weighing or a loaded machine).
+STAGES_SHARE = 0.58
 STAGES_SHARE_LARGE = 0.8
 #: The least time left for the helped planner after stages alone found nothing.
 HELPED_AFTER_STAGES_S = 2.0
