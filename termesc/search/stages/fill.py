@@ -18,6 +18,12 @@ door beside the open ground); and a cell the plateau's build could enter only on
 level is filled lower. These rules are applied until nothing changes. They are necessary
 conditions, not a proof: the build or the carving can still fail, and then the design gives
 up as before.
+
+Where the plateau fails, the *envelope* is tried (:func:`envelope`): each cell filled to the
+lowest height with no step of more than a block to a neighbour, so that every level of its
+build is walkable everywhere, with the cells that hold water left unfilled and the same rules
+applied. Its skirt is wider than a cell, so its ground is carved from the outside in: ground
+cleared by earlier stages is open ground for later removal paths.
 """
 
 from __future__ import annotations
