@@ -230,7 +230,7 @@ class _Doors:
            start: Any = None) -> int:
         """The walk position of ``site``'s door; with a removal stage's ``start`` heights, a
         site beside ground that earlier stages cleared inside the ring is served from the
-        ring cell nearest it through that ground (docs/simulation.md, "Doors")."""
+        ring cell nearest it through that ground (docs/simulation.md, "Plans", the world)."""
         end = self.coords[site]
         pos = _route_door(end, None if towards is None else self.coords[towards], self.ring,
                           self.walk, self.first)
