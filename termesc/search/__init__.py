@@ -264,7 +264,7 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
         if result is not None:
             pass
         elif within_reach:
-            # stages alone get 58 % of the time (most of it on a large design, where their
+            # stages alone get 54 % of the time (most of it on a large design, where their
             # levels take most of it); where they find nothing, the helped planner (its pads
             # and outlet staircases give levels ways down that stages alone lack) the rest
             share = STAGES_SHARE if small else STAGES_SHARE_LARGE
@@ -304,18 +304,20 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
     return result
 
 
-#: Share of the planners' time that stages alone get on a design within reach (0.58 of the
-#: 65 % fill and carve leaves: the 3/8 of the time left they had before its share grew; with
-#: less the samurai peer structure's weighing is cut, 325 stages instead of 288), and on a
+#: Share of the planners' time that stages alone get on a design within reach (0.54 of the
+#: 70 % fill and carve leaves: the 3/8 of the time left they had before its share grew; with
+#: half, the samurai peer structure's weighing was cut, 325 stages instead of 288), and on a
 #: large one (Vittoria's 38 levels take about 290 s of the 600 s: half of the rest left no
 #: room for the weighing or a loaded machine).
-STAGES_SHARE = 0.58
+STAGES_SHARE = 0.54
 STAGES_SHARE_LARGE = 0.8
 #: The least time left for the helped planner after stages alone found nothing.
 HELPED_AFTER_STAGES_S = 2.0
 #: Share of the time left after the plain search kept for fill and carve
-#: (:mod:`termesc.search.stages.fill`), and the least time it is tried in.
-FILL_SHARE = 0.35
+#: (:mod:`termesc.search.stages.fill`), and the least time it is tried in. A trade at the
+#: default 60 s: busted.STL's envelope needs about 16 s of it, parts with gaps' helped plan
+#: about 32 s of the rest (35 % made the latter give up on a loaded machine).
+FILL_SHARE = 0.3
 FILL_MIN_S = 3.0
 #: Share of the time left that a disconnected design's single build over its bridges gets.
 BRIDGED_SHARE = 0.3
