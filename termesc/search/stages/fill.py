@@ -516,7 +516,7 @@ def compile_filled(structure: Structure, options: CompileOptions) -> CompileResu
         end = deadline
         if shape == "plateau":
             end = start + max(PLATEAU_SHARE * options.time_limit_s, PLATEAU_MIN_S)
-        found: CompileResult | str = "time share ran out"
+        found: CompileResult | str = f"the {shape}: its time ran out"
         with time_cut(end - time.perf_counter()):
             found = _filled(structure, options, shape, end, stats, start)
         if not isinstance(found, str):
