@@ -217,11 +217,7 @@ def envelope(g: IntArray) -> Fill:
     perm = np.pad(g, pad)
     full = perm.copy()
     while True:
-        raised = full.copy()
-        raised[1:, :] = np.maximum(raised[1:, :], full[:-1, :] - 1)
-        raised[:-1, :] = np.maximum(raised[:-1, :], full[1:, :] - 1)
-        raised[:, 1:] = np.maximum(raised[:, 1:], full[:, :-1] - 1)
-        raised[:, :-1] = np.maximum(raised[:, :-1], full[:, 1:] - 1)
+        raised = _with_sides(full, full - 1, np.maximum)
         if (raised == full).all():
             break
         full = raised
@@ -240,15 +236,21 @@ def spill(h: IntArray) -> IntArray:
     w = np.full_like(h, int(h.max()) + 1)
     w[0, :], w[-1, :], w[:, 0], w[:, -1] = h[0, :], h[-1, :], h[:, 0], h[:, -1]
     while True:
-        low = w.copy()
-        low[1:, :] = np.minimum(low[1:, :], w[:-1, :])
-        low[:-1, :] = np.minimum(low[:-1, :], w[1:, :])
-        low[:, 1:] = np.minimum(low[:, 1:], w[:, :-1])
-        low[:, :-1] = np.minimum(low[:, :-1], w[:, 1:])
-        low = np.maximum(low, h)
+        low = np.maximum(_with_sides(w, w, np.minimum), h)
         if (low == w).all():
             return w
         w = low
+
+
+def _with_sides(a: IntArray, side: IntArray, op: Callable[..., Any]) -> IntArray:
+    """``a`` combined by ``op`` (np.maximum or np.minimum) with ``side`` shifted one cell
+    each way along both axes: each cell against its four neighbours' values."""
+    out = a.copy()
+    out[1:, :] = op(out[1:, :], side[:-1, :])
+    out[:-1, :] = op(out[:-1, :], side[1:, :])
+    out[:, 1:] = op(out[:, 1:], side[:, :-1])
+    out[:, :-1] = op(out[:, :-1], side[:, 1:])
+    return out
 
 
 def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
