@@ -19,7 +19,7 @@ from termesc.plans.staged import dumps_staged
 from termesc.search.options import CompileOptions, CompileResult
 from termesc.search.stages import fill as fill_module
 from termesc.search.stages import helped
-from termesc.search.stages.fill import FILL_HELP, compile_filled, fill
+from termesc.search.stages.fill import FILL_HELP, compile_filled, fill, lowered_rims
 from termesc.simulate import simulate
 from termesc.structure import Structure
 from termesc.verify import verify
@@ -111,15 +111,48 @@ def test_the_carving_takes_blocks_from_the_top_down_the_marker_last() -> None:
     assert removals[-1].heights[0][0] == marker
 
 
-def test_a_pillar_in_a_courtyard_gives_up_with_the_reason() -> None:
-    """The pillar's staircase cannot leave the courtyard (docs/helped.md, the basin): fill
-    and carve finds nothing either, and says where it stopped."""
+def test_a_basins_rims_are_lowered_for_the_first_phase() -> None:
+    """The pillar's courtyard holds water the envelope would fill: its wall (corners too) is
+    lowered to the floor, the pillar and the floor stay; a mound holds none."""
+    from termesc.designs import pillar_in_courtyard
+
+    design = np.pad(pillar_in_courtyard(4, 5), 1)
+    low = lowered_rims(design)
+    assert low is not None
+    inner = low[1:-1, 1:-1]
+    assert (inner[4, 4] == 5) and int(inner.max()) == 5
+    assert (np.delete(inner.ravel(), 4 * 9 + 4) == 1).all()
+    assert lowered_rims(np.pad(np.array(MOUND, dtype=np.int64), 1)) is None
+
+
+def test_a_pillar_in_a_courtyard_is_built_in_phases() -> None:
+    """The pillar's help cannot leave the courtyard once the wall stands (docs/helped.md,
+    "Phases"): the pillar is built and its help taken away with the wall still at the
+    floor's height, then the wall rises; verified, and built by 5 and 10 robots to the
+    design."""
     from termesc.designs import FAMILY
 
     rows = FAMILY["pillar in courtyard"]().tolist()
-    result = _filled(rows, seconds=6.0)
-    assert result.status == "gave_up"
-    assert result.reason.startswith(f"{FILL_HELP}: ")
+    result = _filled(rows, seconds=20.0)
+    assert result.status == "found", result.reason
+    assert result.stats["fill"] == "phases"
+    staged = result.staged
+    assert staged is not None
+    assert verify(staged.structure, _document(result)).is_safe
+    kinds = [s.is_build for s in staged.stages]
+    # build, carve, build again, carve: a build stage after the first removal
+    first_removal = kinds.index(False)
+    assert True in kinds[first_removal:]
+    x0, y0 = staged.offset
+    between = staged.heights_after()[kinds.index(True, first_removal) - 1]
+    wall = between[y0, x0:x0 + 9]
+    assert (wall == 1).all() and between[y0 + 4, x0 + 4] == 5
+    removed = sum(len(s.heights) for s in staged.stages if not s.is_build)
+    assert removed == result.stats["temporary_blocks"] == staged.temporary_blocks
+    for robots in (5, 10):
+        run = simulate(_document(result), robots=robots, seed=0)
+        assert run.is_clean, run.summary()
+        assert run.stages is not None and run.stages["ends_at_design"]
 
 
 def test_compile_says_when_the_plan_fills_and_carves(monkeypatch: pytest.MonkeyPatch,

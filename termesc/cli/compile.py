@@ -348,11 +348,15 @@ def _help_line(stats: dict[str, Any], staged: Any) -> str:
         against = f" (lower bound {count_text(bound)})" if bound is not None else ""
         parts.append(f"{count_text(placed)} temporary blocks placed and taken away{against}")
     if stats.get("help") == "fill and carve":
-        shape = ("to its top, built as a plateau" if stats.get("fill") != "envelope" else
-                 "as an envelope with no step of more than one block, built level by level")
-        parts.append(f"the last resort, fill and carve: the design's surroundings filled {shape}"
-                     " and taken away layer by layer from the top "
-                     "(docs/helped.md#fill-and-carve)")
+        shape = {"envelope": "the design's surroundings filled as an envelope with no step of "
+                             "more than one block, built level by level",
+                 "phases": "in two phases, the insides of its basins first with their rims "
+                           "lowered, then the rims, each phase's surroundings filled as an "
+                           "envelope, built level by level"
+                 }.get(stats.get("fill", ""), "the design's surroundings filled to its top, "
+                                              "built as a plateau")
+        parts.append(f"the last resort, fill and carve: {shape} and taken away layer by layer "
+                     "from the top (docs/helped.md#fill-and-carve)")
     if staged.offset != (0, 0):
         parts.append(f"the grid grew to {staged.structure.width} x {staged.structure.depth}, "
                      f"the design's (0,0) at ({staged.offset[0]},{staged.offset[1]})")

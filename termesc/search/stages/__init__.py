@@ -56,13 +56,15 @@ def marker_candidates(structure: Structure) -> list[Site]:
 
 
 def plan_levels(structure: Structure, marker: Site, *, seed: int = 0,
-                deadline: float | None = None, sensed: bool = False) -> list[LayerStage]:
+                deadline: float | None = None, sensed: bool = False,
+                start: npt.NDArray[np.int64] | None = None) -> list[LayerStage]:
     """The layer stages that build ``structure`` (its full target, temporary blocks included)
-    level by level from ``marker``; raises :class:`NoLayerStage` with what was tried where a
-    level cannot be built. ``sensed``: stages for the sensed hand-over (see
+    level by level from ``marker`` (and ``start``, the heights standing before, where given);
+    raises :class:`NoLayerStage` with what was tried where a level cannot be built.
+    ``sensed``: stages for the sensed hand-over (see
     :class:`~termesc.search.stages.layer.LayerPlanner`)."""
     target = np.asarray(structure.target, dtype=np.int64)
-    heights = np.zeros_like(target)
+    heights = np.zeros_like(target) if start is None else start.copy()
     heights[marker[1], marker[0]] = 1
 
     def over() -> bool:
@@ -98,7 +100,8 @@ def to_staged(structure: Structure, layers: list[LayerStage]) -> StagedStructpat
 
 def build_stages(structure: Structure, options: CompileOptions,
                  prefer: tuple[str, int] | None = None, not_markers: Collection[Site] = (),
-                 stuck: list[Stuck] | None = None, weigh: bool = True
+                 stuck: list[Stuck] | None = None, weigh: bool = True,
+                 start: npt.NDArray[np.int64] | None = None
                  ) -> tuple[list[Stage], Site, str] | str:
     """The build stages of ``structure``'s full target (design and any temporary blocks),
     level by level: ``(stages, marker, note)``, or what was tried when none were found.
@@ -111,7 +114,9 @@ def build_stages(structure: Structure, options: CompileOptions,
     ``not_markers``: sites the marker may not stand on (those pads: ways down, not in);
     ``stuck``: where given, told of each level and its sites that the sensed planner found no
     order for (from the first marker that had such a level); ``weigh``: whether the run
-    planner's levels are weighed against the layer planner's (:func:`_quicker_of`).
+    planner's levels are weighed against the layer planner's (:func:`_quicker_of`, not where
+    ``start`` is given); ``start``: the heights the build starts from, with the marker block
+    (a later phase of a plan), where not the marker alone.
     """
     deadline = time.perf_counter() + options.time_limit_s
     tried: list[str] = []
@@ -133,10 +138,10 @@ def build_stages(structure: Structure, options: CompileOptions,
                     _, layers = plan_by_runs(np.asarray(structure.target), marker,
                                              structure.outer_perimeter, deadline=deadline,
                                              prefer=prefer, stop_when_stuck=stuck is not None,
-                                             away=away)
+                                             away=away, start=start)
                 else:
                     layers = plan_levels(structure, marker, seed=options.seed,
-                                         deadline=deadline)
+                                         deadline=deadline, start=start)
             except NoLayerStage as failure:
                 if stuck is not None and failure.stuck is not None and not stuck:
                     stuck.append(failure.stuck)
@@ -146,7 +151,7 @@ def build_stages(structure: Structure, options: CompileOptions,
                     # with ``stuck`` told, the caller adds ways down and asks again
                     return "; ".join(tried)
                 continue
-            if sensed and weigh:
+            if sensed and weigh and start is None:
                 # the layer planner's levels get as long as the run planner took, at least
                 # WEIGH_MIN_S: a level it has not planned by then keeps the runs
                 now_s = time.perf_counter()
@@ -154,7 +159,8 @@ def build_stages(structure: Structure, options: CompileOptions,
                 layers = _quicker_of(structure, layers, marker, options.seed,
                                      min(deadline, now_s + max(now_s - begun, WEIGH_MIN_S)))
             stages = list(to_staged(structure, layers).stages)
-            walked = trench_walked(marker_only(structure.target, marker), stages)
+            first = marker_only(structure.target, marker) if start is None else start
+            walked = trench_walked(first, stages)
             if walked:
                 tried.append(f"marker at ({marker[0]},{marker[1]}): {walked}")
                 continue

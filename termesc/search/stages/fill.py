@@ -205,22 +205,18 @@ def fill(heights: IntArray, shape: str = "plateau") -> Fill | None:
     return Fill(perm, full - perm, (x0, y0))
 
 
-def envelope(g: IntArray) -> Fill:
+def envelope(g: IntArray, pad: int | None = None) -> Fill:
     """The envelope for the design ``g`` (with a site): each cell filled to the lowest height
     no neighbour stands more than one block above (the design's sites' heights less their
     distance), so that every cell can be walked onto from every neighbour, and then lowered
     where the rules of the module docstring ask. Cells that hold water (every way from them
     to the grid's edge climbs above them) are left unfilled: a temporary block there could
-    only leave over a higher cell."""
+    only leave over a higher cell. ``pad``: the ground added round ``g`` (by default its
+    height and 2: room for the slopes down to the ground)."""
     top_h = int(g.max())
-    pad = top_h + 2
+    pad = top_h + 2 if pad is None else pad
     perm = np.pad(g, pad)
-    full = perm.copy()
-    while True:
-        raised = _with_sides(full, full - 1, np.maximum)
-        if (raised == full).all():
-            break
-        full = raised
+    full = _lifted(perm)
     wet = spill(perm) > perm
     full[wet] = perm[wet]
     region = {(int(x), int(y)) for y, x in zip(*np.nonzero(full > 0), strict=True)}
@@ -228,6 +224,49 @@ def envelope(g: IntArray) -> Fill:
     feet = [c for c in region if any(z not in region for z in _sides(c))]
     _shape(perm, full, region, ring, set(), feet, top_h)
     return Fill(perm, full - perm, (pad, pad))
+
+
+def _lifted(h: IntArray) -> IntArray:
+    """``h`` raised to the lowest heights with no step of more than a block between
+    neighbours: each cell the most, over the cells, of their height less their distance."""
+    full = h.copy()
+    while True:
+        raised = _with_sides(full, full - 1, np.maximum)
+        if (raised == full).all():
+            return full
+        full = raised
+
+
+def lowered_rims(h: IntArray) -> IntArray | None:
+    """The first phase's design for ``h`` (padded by at least a cell of ground), or None where
+    no cell that holds water would be filled by the envelope: the rims of the basins lowered
+    (each cell of a rim, reached from the grid's edge over dry cells, with a wet neighbour,
+    diagonals too, capped at the highest of those neighbours) until no water stands where
+    the envelope would fill. The basins' insides stay as designed, and the rims rise again
+    in the second phase, once nothing inside needs a way in over them."""
+    low = h
+    for _ in range(int(h.max()) * max(h.shape) + 1):
+        wet = spill(low) > low
+        if not (wet & (_lifted(low) > low)).any():
+            return None if low is h else low
+        depth, width = low.shape
+        dry = {(int(x), int(y)) for y, x in zip(*np.nonzero(~wet), strict=True)}
+        edge = [c for c in dry if c[0] in (0, width - 1) or c[1] in (0, depth - 1)]
+        water = np.where(wet, low, -1)
+        # the highest wet neighbour of each cell, diagonals too
+        near = np.full_like(low, -1)
+        padded = np.pad(water, 1, constant_values=-1)
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                near = np.maximum(near, padded[1 + dy:1 + dy + depth, 1 + dx:1 + dx + width])
+        rim = [c for c in _spread(edge, dry) if near[c[1], c[0]] >= 0
+               and low[c[1], c[0]] > near[c[1], c[0]]]
+        if not rim:
+            return None
+        low = low.copy()
+        for x, y in rim:
+            low[y, x] = near[y, x]
+    return None
 
 
 def spill(h: IntArray) -> IntArray:
@@ -514,13 +553,20 @@ def compile_filled(structure: Structure, options: CompileOptions) -> CompileResu
     bound, each = lower_bound(structure)
     stats: dict[str, Any] = {"help": FILL_HELP, "lower_bound": bound, "part_bounds": each}
     reasons: list[str] = []
+    heights = np.asarray(structure.heights, dtype=np.int64)
     for shape in SHAPES:
         end = deadline
         if shape == "plateau":
             end = start + max(PLATEAU_SHARE * options.time_limit_s, PLATEAU_MIN_S)
+        if shape == "envelope" and lowered_rims(np.pad(heights, 1)) is not None:
+            # a basin the envelope leaves dry inside: the phases get the rest after a share
+            end = time.perf_counter() + ENVELOPE_SHARE * (deadline - time.perf_counter())
+        if shape == "phases" and lowered_rims(np.pad(heights, 1)) is None:
+            continue
         found: CompileResult | str = f"the {shape}: its time ran out"
         with time_cut(end - time.perf_counter()):
-            found = _filled(structure, options, shape, end, stats, start)
+            found = (_phased(structure, options, end, stats, start) if shape == "phases"
+                     else _filled(structure, options, shape, end, stats, start))
         if not isinstance(found, str):
             return found
         reasons.append(found)
@@ -558,8 +604,72 @@ def _filled(structure: Structure, options: CompileOptions, shape: str, end: floa
                          marker, note, start, FILL_HELP)
 
 
-#: The shapes of the fill, in the order tried (:func:`fill`).
-SHAPES = ("plateau", "envelope")
+def _phased(structure: Structure, options: CompileOptions, end: float,
+            stats: dict[str, Any], start: float) -> CompileResult | str:
+    """The plan in two phases by ``end`` (docs/helped.md, "Phases"), or why not: first the
+    design with its basins' rims lowered (:func:`lowered_rims`), on an apron of one block
+    where the second phase's envelope stands, filled by its own envelope, built and carved
+    down to that; then the design's envelope built from there and carved. The marker stands
+    on the apron, where both phases leave one block, until the last stage."""
+    from dataclasses import replace
+
+    from termesc.search.stages import build_stages, marker_candidates
+    from termesc.search.stages.helped import staged_result
+
+    g = np.asarray(structure.heights, dtype=np.int64)
+    second = envelope(g)
+    perm = second.permanent
+    full2 = perm + second.temporary
+    rims = lowered_rims(perm)
+    if rims is None:
+        return "the phases: no basin to build inside first"
+    first_design = np.maximum(rims, (full2 >= 1).astype(np.int64))
+    first = envelope(first_design, pad=0)
+    full1 = first.permanent + first.temporary
+    # the marker: a block on the ground that both phases' fills leave at one block
+    can = (perm == 0) & (full1 == 1) & (full2 == 1)
+    one = Structure(heights=first.permanent, temporary=first.temporary, name=structure.name,
+                    source=structure.source)
+    markers = [m for m in marker_candidates(one) if can[m[1], m[0]]]
+    if not markers:
+        return "the phases: no ground cell both fills leave one block high for the marker"
+
+    def share() -> CompileOptions:
+        return replace(options, time_limit_s=max((end - time.perf_counter()) / 2, 1.0))
+
+    not_first = [m for m in marker_candidates(one) if m not in markers]
+    built = build_stages(one, share(), not_markers=not_first, weigh=False)
+    if isinstance(built, str):
+        return f"the phases: no staged build of the first phase: {built}"
+    stages1, marker, note = built
+    carved = carve(first.permanent, first.temporary, marker, end)
+    if isinstance(carved, str):
+        return f"the phases: the first phase: {carved}"
+    two = Structure(heights=perm, temporary=second.temporary, name=structure.name,
+                    source=structure.source)
+    not_second = [m for m in marker_candidates(two) if m != marker]
+    built = build_stages(two, share(), not_markers=not_second, weigh=False,
+                         start=first.permanent)
+    if isinstance(built, str):
+        return f"the phases: no staged build of the second phase: {built}"
+    stages2, _, note2 = built
+    removals = carve(perm, second.temporary, marker, end)
+    if isinstance(removals, str):
+        return f"the phases: the second phase: {removals}"
+    stats["staircases"] = 0
+    stats["fill"] = "phases"
+    # the temporary blocks: those each phase's carving takes away
+    placed = (full1 - first.permanent) + second.temporary
+    return staged_result(structure, options, stats, perm, placed, second.offset,
+                         [*stages1, *carved, *stages2], removals, marker, note or note2,
+                         start, FILL_HELP)
+
+
+#: The shapes of the fill, in the order tried (:func:`fill`), and the plan in phases
+#: (:func:`_phased`) where the design holds a basin.
+SHAPES = ("plateau", "envelope", "phases")
+#: Share of the time left that the envelope gets where the phases may follow.
+ENVELOPE_SHARE = 0.4
 #: Share of fill and carve's time the plateau gets (at least PLATEAU_MIN_S): where it works
 #: it takes under a second on the benchmarks' mounds, where it fails (real meshes) it can take
 #: all its time.

@@ -704,10 +704,10 @@ def staged_result(structure: Structure, options: CompileOptions, stats: dict[str
     bound = int(stats["lower_bound"])
     stats.update({"help": help_name, "temporary_blocks": placed, "gap": placed - bound,
                   "ratio": round(placed / bound, 3) if bound else None,
-                  "stages": len(every), "build_stages": len(stages),
-                  "removal_stages": len(removals), "handover": handover.rule,
-                  "sweeps": handover.switches.count("sweep"),
-                  "entries_away": sum(1 for s in stages if s.entry != marker),
+                  "stages": len(every), "build_stages": sum(s.is_build for s in every),
+                  "removal_stages": sum(not s.is_build for s in every),
+                  "handover": handover.rule, "sweeps": handover.switches.count("sweep"),
+                  "entries_away": sum(1 for s in every if s.is_build and s.entry != marker),
                   "grid": [design.width, design.depth], "offset": list(offset),
                   "marker": list(marker)})
     if note:

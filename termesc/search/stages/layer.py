@@ -128,7 +128,9 @@ class LayerPlanner:
         self.over = deadline
         ys, xs = np.nonzero(target >= level)
         self.layer = set(zip(xs.tolist(), ys.tolist(), strict=True))
-        self.built: set[Site] = set()
+        # sites of the layer already standing at the level: the marker at the first level,
+        # and where a build starts from heights of its own (a later phase), what stands
+        self.built: set[Site] = {s for s in self.layer if int(heights[s[1], s[0]]) >= level}
         if level == 1 and marker is not None:
             self.built.add(marker)
 

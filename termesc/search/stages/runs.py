@@ -71,7 +71,7 @@ class RunPlanner:
     def __init__(self, target: IntArray, marker: Site, beside_ground: Collection[Site],
                  flow: str, deadline: Callable[[], bool], parity: int = 0,
                  failed: dict[int, tuple[str, Stuck | None]] | None = None,
-                 away: bool = False) -> None:
+                 away: bool = False, start: IntArray | None = None) -> None:
         self.target = target
         self.marker = marker
         self.beside_ground = frozenset(beside_ground)
@@ -82,7 +82,10 @@ class RunPlanner:
         #: the same heights, shared by the flows of one marker: every level below is built
         #: to its full height whatever the flow, so they would fail again
         self.failed = {} if failed is None else failed
-        self.heights = np.zeros_like(target)
+        #: the heights the build starts from: the marker alone, or ``start`` (a later phase
+        #: of a plan, :mod:`termesc.search.stages.fill`), whose sites already standing at a
+        #: level are not raised again there
+        self.heights = np.zeros_like(target) if start is None else start.copy()
         self.heights[marker[1], marker[0]] = 1
         #: the unit step along each line: +1 or -1 along x (rows) or y (columns), alternating
         self.parity = parity
@@ -319,7 +322,7 @@ class RunPlanner:
         for line in self._lines():
             run: list[Site] = []
             for c in line:
-                if t[c[1], c[0]] < level or (level == 1 and c == self.marker):
+                if t[c[1], c[0]] < level or self.heights[c[1], c[0]] >= level:
                     if run:
                         yield run
                     run = []
@@ -464,14 +467,15 @@ def flows_for(target: IntArray, marker: Site) -> list[str]:
 
 def plan_by_runs(target: IntArray, marker: Site, beside_ground: Collection[Site], *,
                  deadline: float | None = None, prefer: tuple[str, int] | None = None,
-                 stop_when_stuck: bool = False, away: bool = False
-                 ) -> tuple[str, list[LayerStage]]:
+                 stop_when_stuck: bool = False, away: bool = False,
+                 start: IntArray | None = None) -> tuple[str, list[LayerStage]]:
     """The first flow whose runs all get a route: (its name, the stages); raises
     :class:`NoLayerStage` with each flow's failure when none does. ``prefer``: a flow and
     parity to try first; ``stop_when_stuck``: stop at the first flow that finds a level with
     sites no order serves (its failure's ``stuck``), for a caller that adds ways down;
     ``away``: a level no stage entering at the marker gets through may have stages entering
-    elsewhere, once the footprint stands (:meth:`RunPlanner._away`)."""
+    elsewhere, once the footprint stands (:meth:`RunPlanner._away`); ``start``: the heights
+    the build starts from, where not the marker alone."""
     failures = []
     stuck = None
     failed: dict[int, tuple[str, Stuck | None]] = {}
@@ -482,7 +486,7 @@ def plan_by_runs(target: IntArray, marker: Site, beside_ground: Collection[Site]
     for flow, parity in tries:
         planner = RunPlanner(target, marker, beside_ground, flow,
                              lambda: deadline is not None and time.perf_counter() > deadline,
-                             parity, failed, away)
+                             parity, failed, away, start)
         try:
             return flow, planner.plan()
         except NoLayerStage as failure:
