@@ -387,7 +387,7 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
                     now[r[1], r[0]] -= 1
                     todo.remove(r)
                 if after == 0:  # ground cleared: it joins the open ground
-                    outside = Structure(heights=perm + now).outside
+                    outside = _cleared(outside, perm + now, run)
             if not todo or todo == [marker]:
                 got = (now, out)
                 break
@@ -404,6 +404,30 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
                                 label="carving the marker's block"))
             left[marker[1], marker[0]] = 0
     return stages
+
+
+def _cleared(outside: npt.NDArray[np.bool_], full: IntArray, cells: Iterable[Site]
+             ) -> npt.NDArray[np.bool_]:
+    """``outside`` (:attr:`Structure.outside` of the heights before, padded by one) once
+    ``cells`` stand empty in ``full``: each that touches the open ground joins it, with the
+    empty cells it reaches (the flood fill of the whole grid, only from where it changed)."""
+    out = outside.copy()
+    depth, width = full.shape
+    rows = full.tolist()
+    for x, y in cells:
+        if rows[y][x] or not any(out[y + 1 + dy, x + 1 + dx] for dx, dy in OFFSETS):
+            continue
+        out[y + 1, x + 1] = True
+        stack = [(x, y)]
+        while stack:
+            cx, cy = stack.pop()
+            for dx, dy in OFFSETS:
+                nx, ny = cx + dx, cy + dy
+                if (0 <= nx < width and 0 <= ny < depth and not rows[ny][nx]
+                        and not out[ny + 1, nx + 1]):
+                    out[ny + 1, nx + 1] = True
+                    stack.append((nx, ny))
+    return out
 
 
 def _urgency(perm: IntArray, c: Site, level: int) -> tuple[bool, int]:
@@ -477,19 +501,25 @@ def _take(full: IntArray, c: Site, padded: npt.NDArray[np.bool_]
         return None
 
     # cells robots may walk: standing before and after, in no trench at either height
-    walkable = (full >= 1) & (low >= 1) & ~_trenches(low) & ~_trenches(full)
+    walkable = ((full >= 1) & (low >= 1) & ~_trenches(low) & ~_trenches(full)).tolist()
+    # plain lists: the walks below ask these hundreds of thousands of times on a mesh
+    before, after = full.tolist(), low.tolist()
 
     def cell(z: Site) -> bool:
-        return 0 <= z[0] < width and 0 <= z[1] < depth and bool(walkable[z[1], z[0]])
+        x, y = z
+        return 0 <= x < width and 0 <= y < depth and walkable[y][x]
 
     def step(a: Site, b: Site) -> bool:
-        return (cell(b) and abs(int(full[a[1], a[0]]) - int(full[b[1], b[0]])) <= 1
-                and abs(int(low[a[1], a[0]]) - int(low[b[1], b[0]])) <= 1)
+        (ax, ay), (bx, by) = a, b
+        return (0 <= bx < width and 0 <= by < depth and walkable[by][bx]
+                and -1 <= before[ay][ax] - before[by][bx] <= 1
+                and -1 <= after[ay][ax] - after[by][bx] <= 1)
 
-    doors = [(int(x), int(y)) for y, x in zip(*np.nonzero((full == 1) & (low == 1)), strict=True)]
-    doors = [d for d in doors if beside_outside(outside, d)]
+    touching = padded[:-2, 1:-1] | padded[2:, 1:-1] | padded[1:-1, :-2] | padded[1:-1, 2:]
+    doors = [(int(x), int(y)) for y, x in zip(*np.nonzero((full == 1) & (low == 1) & touching),
+                                               strict=True)]
     for w in _sides(c):
-        if not cell(w) or int(low[w[1], w[0]]) != height - 1:
+        if not cell(w) or after[w[1]][w[0]] != height - 1:
             continue
         for way_in_first in (True, False):
             if way_in_first:
@@ -529,7 +559,9 @@ def _walk(starts: list[Site], goals: set[Site], banned: set[Site],
             while (prev := came[path[-1]]) is not None:
                 path.append(prev)
             return path[::-1]
-        for z in _sides(u):
+        ux, uy = u
+        for dx, dy in OFFSETS:
+            z = (ux + dx, uy + dy)
             if z not in came and z not in banned and step(u, z):
                 came[z] = u
                 queue.append(z)
