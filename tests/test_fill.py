@@ -239,3 +239,41 @@ def test_the_envelope_builds_what_the_plateau_cannot() -> None:
     run = simulate(_document(result), robots=5, seed=0)
     assert run.is_clean, run.summary()
     assert run.stages is not None and run.stages["ends_at_design"]
+
+
+#: A plateau of 3 with four holes one cell wide (ground the plateau closes in, so they hold
+#: no temporary block): on the row and the column between two of them, no first-level run
+#: can end beside the ground, whatever the flow.
+HOLES = [[3, 3, 3, 3, 3, 3, 3], [3, 3, 3, 0, 3, 3, 3], [3, 3, 3, 3, 3, 3, 3],
+         [3, 0, 3, 3, 3, 0, 3], [3, 3, 3, 3, 3, 3, 3], [3, 3, 3, 0, 3, 3, 3],
+         [3, 3, 3, 3, 3, 3, 3]]
+
+
+def test_first_level_runs_between_holes_turn_to_the_ground() -> None:
+    """The run between two holes goes on over sites still at the ground to one beside it
+    (the robot walks on to step off there): the plan is found, verified and built by
+    robots to the design."""
+    result = _filled(HOLES, seconds=20.0)
+    assert result.status == "found", result.reason
+    staged = result.staged
+    assert staged is not None
+    assert verify(staged.structure, _document(result)).is_safe
+    first = [s for s in staged.stages if s.is_build and all(h == 1 for _, h in s.heights)]
+    # a turn: a first-level stage whose sites lie on no single row or column
+    assert any(len({x for (x, _), _ in s.heights}) > 1 and len({y for (_, y), _ in s.heights}) > 1
+               for s in first)
+    for robots in (5, 10):
+        run = simulate(_document(result), robots=robots, seed=0)
+        assert run.is_clean, run.summary()
+        assert run.stages is not None and run.stages["ends_at_design"]
+
+
+def test_without_the_turn_the_holes_give_up(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same design with the turn taken away: every flow strands a run (the turn is what
+    builds it)."""
+    from termesc.search.stages import runs
+
+    monkeypatch.setattr(runs.RunPlanner, "_to_ground", lambda self, order, final, allow: None)
+    result = _filled(HOLES, seconds=6.0)
+    assert result.status == "gave_up"
+    assert "level 1: no route from the marker" in result.reason

@@ -56,6 +56,9 @@ from termesc.search.stages.walkway import (
 from termesc.structure import Site
 
 IntArray = npt.NDArray[np.int64]
+#: Ways to the ground a first-level stage tries, nearest first, for its turn
+#: (:meth:`RunPlanner._to_ground`).
+TURNS_TRIED = 12
 #: Sites from which a design counts as large: there each level skips what failed at a level
 #: below, from the second on (the runs, the layer planner keeping to linked steps), which on
 #: Vittoria (3,980 sites) costs most of a level's time and fails again level after level
@@ -259,9 +262,15 @@ class RunPlanner:
         """The level's runs in line order; with ``wait``, a run with no route yet waits until
         the others of the level have had theirs (a site on the first level whose only
         neighbour on the structure comes later in its line), while a pass over the waiting
-        ones gets on. ``whole``: runs not cut where the target heights part (:meth:`_runs`)."""
+        ones gets on. ``whole``: runs not cut where the target heights part (:meth:`_runs`).
+        At the first level, where a pass gets none of the waiting runs on, the level starts
+        again with stages that may turn to the ground (:meth:`_to_ground`): each run first
+        as before, then turning, before the runs after it close it in."""
         out: list[LayerStage] = []
-        waiting = list(self._runs(level, whole))
+        runs = list(self._runs(level, whole))
+        waiting = list(runs)
+        begun = self._saved()
+        turn = False
         while waiting:
             left: list[list[Site]] = []
             first: NoLayerStage | None = None
@@ -273,12 +282,16 @@ class RunPlanner:
                     continue
                 saved = self._saved()
                 try:
-                    out += self._stages_of(level, run)
+                    out += self._stages_of(level, run, turn)
                 except NoLayerStage as failure:
                     self._restore(saved)
                     left.append(run)
                     first = first or failure
             if first is not None and len(left) == len(waiting):
+                if level == 1 and not turn:
+                    self._restore(begun)
+                    out, waiting, turn = [], list(runs), True
+                    continue
                 raise first
             waiting = left
         return out
@@ -334,10 +347,19 @@ class RunPlanner:
             if run:
                 yield run
 
-    def _stages_of(self, level: int, run: list[Site]) -> list[LayerStage]:
+    def _stages_of(self, level: int, run: list[Site], turn: bool = False
+                   ) -> list[LayerStage]:
         """The run as one stage, else cut in two, down to single sites; raises
-        :class:`NoLayerStage` when a single site has no route."""
+        :class:`NoLayerStage` when a single site has no route. ``turn``: a stage that finds
+        none may turn to the ground (:meth:`_to_ground`); sites an earlier turn raised are
+        left out."""
+        pieces = self._unraised(level, run)
+        if len(pieces) != 1:
+            return [stage for piece in pieces for stage in self._stages_of(level, piece, turn)]
+        run = pieces[0]
         stage = self._stage(level, run)
+        if stage is None and turn:
+            stage = self._stage(level, run, turn=True)
         if stage is not None:
             return [stage]
         if len(run) == 1:
@@ -346,7 +368,75 @@ class RunPlanner:
                                f"level {level}: no route from the marker to ({c[0]},{c[1]}) and "
                                f"on to an exit over steps walkable now (flow {self.flow})")
         half = len(run) // 2
-        return self._stages_of(level, run[:half]) + self._stages_of(level, run[half:])
+        return (self._stages_of(level, run[:half], turn)
+                + self._stages_of(level, run[half:], turn))
+
+    def _unraised(self, level: int, run: list[Site]) -> list[list[Site]]:
+        """The pieces of ``run`` still to be raised to ``level``, each of neighbours."""
+        pieces: list[list[Site]] = []
+        for c in run:
+            if int(self.heights[c[1], c[0]]) >= level:
+                continue
+            if pieces and abs(pieces[-1][-1][0] - c[0]) + abs(pieces[-1][-1][1] - c[1]) == 1:
+                pieces[-1].append(c)
+            else:
+                pieces.append([c])
+        return pieces
+
+    def _to_ground(self, order: list[Site], final: IntArray | None,
+                   allow: Callable[[Site, Site], bool] | None) -> list[Site] | None:
+        """At the first level, the sites after ``order``'s last on a shortest way to a site
+        beside the ground over sites still at the ground (not the marker's), each step linked
+        at ``final`` where given and allowed by ``allow``: a stage whose last site has no
+        ground beside it (between two holes the design leaves on its line) raises them too,
+        as the robot walks on to step off. The nearest ways first, the first that traps no
+        site (:meth:`_traps`); None where none is found."""
+        t, h = self.target, self.heights
+        depth, width = t.shape
+        taken = set(order)
+        came: dict[Site, Site | None] = {order[-1]: None}
+        queue = [order[-1]]
+        for u in queue:
+            for z in neighbours(u):
+                x, y = z
+                if (0 <= x < width and 0 <= y < depth and z not in came and z not in taken
+                        and int(t[y, x]) >= 1 and int(h[y, x]) == 0 and z != self.marker
+                        and (final is None or abs(int(final[y, x]) - int(final[u[1], u[0]]))
+                             <= 1)
+                        and (allow is None or allow(u, z))):
+                    came[z] = u
+                    queue.append(z)
+        ends = [u for u in queue if u in self.beside_ground and u != order[-1]]
+        for end in ends[:TURNS_TRIED]:
+            way = [end]
+            while (prev := came[way[-1]]) is not None and prev != order[-1]:
+                way.append(prev)
+            way.reverse()
+            if not self._traps(taken | set(way), way):
+                return way
+        return None
+
+    def _traps(self, raised: set[Site], way: list[Site]) -> bool:
+        """Whether raising ``raised`` at the first level leaves, on a line through a site of
+        ``way``, sites of the level still at the ground between two raised ones: the last of
+        them could never be raised (the rule against pushing a block between two)."""
+        t, h = self.target, self.heights
+        depth, width = t.shape
+
+        def inside(z: Site) -> bool:
+            return 0 <= z[0] < width and 0 <= z[1] < depth
+
+        def up(z: Site) -> bool:
+            return z in raised or (inside(z) and int(h[z[1], z[0]]) >= 1)
+
+        for c in way:
+            for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                z, gap = (c[0] + dx, c[1] + dy), 0
+                while inside(z) and not up(z) and int(t[z[1], z[0]]) >= 1:
+                    z, gap = (z[0] + dx, z[1] + dy), gap + 1
+                if gap and up(z):
+                    return True
+        return False
 
     def _keeps_sandwich_rule(self, level: int, order: list[Site]) -> bool:
         """Whether raising ``order`` in turn never pushes a block between two at its level."""
@@ -364,14 +454,16 @@ class RunPlanner:
             done.add((x, y))
         return True
 
-    def _stage(self, level: int, run: list[Site]) -> LayerStage | None:
+    def _stage(self, level: int, run: list[Site], turn: bool = False) -> LayerStage | None:
         """One stage raising ``run``: on the one-way streets with every step linked at the
-        target heights; else linked only; else walkable now only."""
+        target heights; else linked only; else walkable now only. ``turn``: at the first
+        level, a run whose last site has no ground beside it goes on to some
+        (:meth:`_to_ground`)."""
         fallback: LayerStage | None = None
         for final, rule in ((self.target, "streets"), (self.target, "potential"),
                             (self.target, "fresh"), (self.target, ""), (None, "fresh"),
                             (None, "")):
-            stage = self._stage_over(level, run, final, rule, commit=False)
+            stage = self._stage_over(level, run, final, rule, commit=False, turn=turn)
             if stage is None:
                 continue
             if not _closes_cycle(self.block, stage.edges):
@@ -392,7 +484,7 @@ class RunPlanner:
         return stage
 
     def _stage_over(self, level: int, run: list[Site], final: IntArray | None, rule: str,
-                    commit: bool = True) -> LayerStage | None:
+                    commit: bool = True, turn: bool = False) -> LayerStage | None:
         k = level
         allow = {"streets": self.one_way, "potential": self.uphill,
                  "fresh": self.fresh}.get(rule)
@@ -412,7 +504,12 @@ class RunPlanner:
             if k == 1:
                 # at ground level the last site's block goes on as the robot steps off it
                 if last not in self.beside_ground:
-                    continue
+                    way = self._to_ground(order, final, allow) if turn else None
+                    if way is None:
+                        continue
+                    order = [*order, *way]
+                    if not self._keeps_sandwich_rule(level, order):
+                        continue
                 up = path_between(walk, [self.marker], feeders)
                 if up is None:
                     continue
@@ -427,7 +524,7 @@ class RunPlanner:
                 if pair is None:
                     continue
                 route = [*pair[1], *order, *pair[0]]
-            stage = LayerStage(k, sorted(run, key=lambda c: (c[1], c[0])), route[0],
+            stage = LayerStage(k, sorted(order, key=lambda c: (c[1], c[0])), route[0],
                                route[-1], list(itertools.pairwise(route)), route)
             return self._commit(stage) if commit else stage
         return None
