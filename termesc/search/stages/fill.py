@@ -28,10 +28,11 @@ cleared by earlier stages is open ground for later removal paths.
 
 from __future__ import annotations
 
+import itertools
 import random
 import time
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Collection, Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -40,7 +41,7 @@ import numpy.typing as npt
 
 from termesc.plans.staged import Stage
 from termesc.search.scaffold.removal import first_problem
-from termesc.search.stages.switches import walked_in_trench
+from termesc.search.stages.switches import closes_cycle, walked_in_trench
 from termesc.structure import OFFSETS, Site, Structure
 
 if TYPE_CHECKING:
@@ -352,6 +353,9 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
     left = temp.copy()
     stages: list[Stage] = []
     rng = random.Random(0)
+    # the steps of the removal paths since the last place a sweep must go (a new path that
+    # closes a cycle with them): later paths keep off the reverse of these where they can
+    block: dict[Site, set[Site]] = {}
     while left.sum() > 0:
         full = perm + left
         level = int(full[left > 0].max()) - 1
@@ -363,6 +367,7 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
             if time.perf_counter() > deadline:
                 return f"time limit while taking the help away, at layer {level + 1}"
             now, out, todo = left.copy(), [], list(layer)
+            flows = {a: set(bs) for a, bs in block.items()}
             if attempt:
                 rng.shuffle(todo)
             if attempt % 2:
@@ -370,15 +375,21 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
             outside = Structure(heights=perm + now).outside
             while todo:
                 taken = None
+                avoid = {(b, a) for a, bs in flows.items() for b in bs}
                 for c in todo:
                     if c == marker and now.sum() > 1:
                         continue
-                    taken = _take(perm + now, c, outside)
+                    taken = _take(perm + now, c, outside, avoid) or _take(perm + now, c, outside)
                     if taken is not None:
                         break
                 if taken is None:
                     break
                 route, after = taken
+                steps = list(itertools.pairwise(route))
+                if closes_cycle(flows, steps):
+                    flows = {}
+                for a, b in steps:
+                    flows.setdefault(a, set()).add(b)
                 run = _run(perm + now, route, c, set(todo) - {marker}, outside)
                 out.append(Stage("removal", tuple((r, after) for r in run), routes=(route,),
                                  label=f"carving layer {level + 1}: ({c[0]},{c[1]})"
@@ -390,6 +401,7 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
                     outside = _cleared(outside, perm + now, run)
             if not todo or todo == [marker]:
                 got = (now, out)
+                block = flows
                 break
         if got is None:
             return (f"no way to take away the temporary block on ({todo[0][0]},{todo[0][1]}) "
@@ -475,7 +487,8 @@ def _run(full: IntArray, route: tuple[Site, ...], c: Site, standing: set[Site],
     return best
 
 
-def _take(full: IntArray, c: Site, padded: npt.NDArray[np.bool_]
+def _take(full: IntArray, c: Site, padded: npt.NDArray[np.bool_],
+          avoid: Collection[tuple[Site, Site]] = frozenset()
           ) -> tuple[tuple[Site, ...], int] | None:
     """A removal path taking the top block of ``c`` (standing at ``full``), with the height
     it leaves: from a door beside the open ground (``padded``: ``full``'s
@@ -513,7 +526,7 @@ def _take(full: IntArray, c: Site, padded: npt.NDArray[np.bool_]
         (ax, ay), (bx, by) = a, b
         return (0 <= bx < width and 0 <= by < depth and walkable[by][bx]
                 and -1 <= before[ay][ax] - before[by][bx] <= 1
-                and -1 <= after[ay][ax] - after[by][bx] <= 1)
+                and -1 <= after[ay][ax] - after[by][bx] <= 1 and (a, b) not in avoid)
 
     touching = padded[:-2, 1:-1] | padded[2:, 1:-1] | padded[1:-1, :-2] | padded[1:-1, 2:]
     doors = [(int(x), int(y)) for y, x in zip(*np.nonzero((full == 1) & (low == 1) & touching),
