@@ -8,6 +8,7 @@ the design standing at the end.
 from __future__ import annotations
 
 import json
+import time
 from typing import Any
 
 import numpy as np
@@ -268,12 +269,68 @@ def test_first_level_runs_between_holes_turn_to_the_ground() -> None:
         assert run.stages is not None and run.stages["ends_at_design"]
 
 
-def test_without_the_turn_the_holes_give_up(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The same design with the turn taken away: every flow strands a run (the turn is what
-    builds it)."""
+def test_without_the_turn_the_envelope_of_the_holes_gives_up(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same design's envelope with the turn taken away: every flow strands a run at the
+    first level (the turn is what builds it; the plateau, whose ring is raised first, gets
+    through without it)."""
     from termesc.search.stages import runs
 
+    structure = Structure(heights=np.array(HOLES, dtype=np.int64))
+    stats: dict[str, Any] = {"lower_bound": 0, "part_bounds": []}
+
+    def envelope_within(seconds: float) -> object:
+        start = time.perf_counter()
+        return fill_module._filled(structure, CompileOptions(time_limit_s=seconds), "envelope",
+                         start + seconds, stats, start)
+
+    built = envelope_within(20.0)
+    assert not isinstance(built, str) and built.status == "found"
     monkeypatch.setattr(runs.RunPlanner, "_to_ground", lambda self, order, final, allow: None)
-    result = _filled(HOLES, seconds=6.0)
-    assert result.status == "gave_up"
-    assert "level 1: no route from the marker" in result.reason
+    failed = envelope_within(20.0)
+    assert isinstance(failed, str)
+    assert "level 1: no route from the marker" in failed
+
+
+#: Two parts one cell apart: the gap lies between sites 6 and 3 high.
+GAP = [[0, 6, 0], [6, 6, 6], [0, 6, 0], [0, 0, 0], [0, 3, 0], [3, 3, 3]]
+#: A house: walls 3 high round a floor of 1, and a door one cell wide at the floor's height.
+HOUSE = [[3, 3, 3, 3, 3, 3], [3, 1, 1, 1, 1, 3], [3, 1, 1, 1, 1, 3], [3, 1, 1, 1, 1, 3],
+         [3, 3, 1, 3, 3, 3]]
+
+
+def _built_by_fill_and_carve(rows: list[list[int]]) -> None:
+    result = _filled(rows, seconds=30.0)
+    assert result.status == "found", result.reason
+    staged = result.staged
+    assert staged is not None
+    assert verify(staged.structure, _document(result)).is_safe
+    run = simulate(_document(result), robots=10, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]
+
+
+def test_a_cell_in_a_trench_of_the_design_holds_no_temporary_block() -> None:
+    """The stage taking the gap's last temporary block walks it and leaves it between a 6 and
+    a 3 on the ground (E608): the fill leaves it empty, and the two parts are built."""
+    made = fill(np.array(GAP, dtype=np.int64), "envelope")
+    assert made is not None
+    x0, y0 = made.offset
+    assert made.temporary[y0 + 3, x0 + 1] == 0
+    assert made.temporary[y0 + 3, x0] > 0  # beside the gap, the envelope stands
+    _built_by_fill_and_carve(GAP)
+
+
+def test_a_courtyard_behind_a_door_one_cell_wide_gets_no_help_inside() -> None:
+    """The floor's last temporary blocks could only go by a way in and a way out through the
+    one door (a way over the wall opens a drop of 2 behind it, R2): a floor cell has no two
+    ways to the ground that share no cell, so none is filled; the walls rise round the
+    finished floor."""
+    for shape in ("plateau", "envelope"):
+        made = fill(np.array(HOUSE, dtype=np.int64), shape)
+        assert made is not None
+        x0, y0 = made.offset
+        floor = made.temporary[y0 + 1:y0 + 4, x0 + 1:x0 + 5]
+        assert (floor == 0).all(), shape
+        assert made.temporary.sum() > 0
+    _built_by_fill_and_carve(HOUSE)

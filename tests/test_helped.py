@@ -314,25 +314,34 @@ def test_parts_out_of_reach_joined_by_bridges_keep_the_marker_to_the_last_stage(
     assert run.stages is not None and run.stages["ends_at_design"]
 
 
-def test_a_bridge_in_a_gap_between_high_parts_gives_up_with_its_reason() -> None:
+def test_a_gap_between_high_parts_is_built_with_the_gap_left_empty() -> None:
     """Removers of a bridge across a gap one site wide between parts 3 high would walk a
-    trench (E608): the compiler says so and gives up, not an internal error."""
+    trench (E608), so the helped planner gives up there (it once raised an internal error);
+    fill and carve leaves the gap without temporary blocks (it is a trench of the design) and
+    builds both parts round it."""
     heights = np.array([[3, 3, 0, 3, 3], [3, 3, 0, 3, 3]], dtype=np.int64)
     result = compile_structure(Structure(heights=heights))
-    assert result.status == "gave_up"
-    assert "would walk a trench between the parts" in result.reason
+    assert result.status == "found", result.reason
+    assert result.stats["help"] == "fill and carve"
+    assert result.staged is not None
+    x0, y0 = result.staged.offset
+    assert all(not after[y0:y0 + 2, x0 + 2].any() for after in result.staged.heights_after())
+    _builds(json.loads(dumps_staged(result.staged)), robots=10)
 
 
-def test_a_staircase_whose_removal_would_leave_a_trench_gives_up_with_its_reason() -> None:
+def test_a_staircase_whose_removal_would_leave_a_trench_falls_to_fill_and_carve() -> None:
     """A tower 5 high on the edge of a base beside a block 4 high: the plan found had a removal
     stage whose removers walk a site in a trench (E608), which the verifier refused (an
     internal error to the user). The removal search now looks for trenches as the verifier
-    does; no other staircase is tried, so the compiler gives up with the reason."""
+    does, so the helped planner's staircase cannot come down; fill and carve, which leaves the
+    trench at (2,1) without temporary blocks, builds it."""
     heights = np.array([[1, 1, 5, 1, 1], [1, 1, 1, 1, 1], [1, 4, 4, 1, 1], [1, 4, 4, 1, 1],
                         [1, 1, 1, 1, 1]], dtype=np.int64)
     result = compile_structure(Structure(heights=heights), time_limit_s=30)
-    assert result.status == "gave_up"
-    assert "keeps R0-R3 and out of trenches" in result.reason
+    assert result.status == "found", result.reason
+    assert result.stats["help"] == "fill and carve"
+    assert result.staged is not None
+    _builds(json.loads(dumps_staged(result.staged)), robots=10)
 
 
 def test_trench_walked_finds_a_build_stage_walking_a_trench() -> None:

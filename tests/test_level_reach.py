@@ -113,9 +113,15 @@ def test_a_run_with_no_route_yet_waits_for_the_rest_of_its_level() -> None:
         assert raised.index((0, 1)) > raised.index((1, 1))
 
 
-def test_the_first_level_is_raised_along_whole_lines_where_cut_runs_lose_the_ground() -> None:
-    # row 1 cut at the steps of its target: the run (1,1)-(2,1) has no ground beside its ends
+def test_the_first_level_is_raised_along_whole_lines_where_cut_runs_lose_the_ground(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # row 1 cut at the steps of its target: the run (1,1)-(2,1) has no ground beside its ends;
+    # a stage that turns to the ground gets it on (below), so the turn is taken away here
     heights = [[3, 3, 3, 3], [1, 3, 3, 1], [1, 1, 1, 1]]
+    every = sorted((x, y) for y in range(3) for x in range(4) if (x, y) != (0, 2))
+    turned = _planner(heights, (0, 2), 0)._by_runs(1)
+    assert sorted(c for stage in turned for c in stage.sites) == every
+    monkeypatch.setattr(RunPlanner, "_to_ground", lambda self, order, final, allow: None)
     with pytest.raises(NoLayerStage):
         _planner(heights, (0, 2), 0)._by_runs(1)
     reasons: list[str] = []
@@ -123,7 +129,7 @@ def test_the_first_level_is_raised_along_whole_lines_where_cut_runs_lose_the_gro
     assert stages is not None and len(reasons) == 1  # runs cut at the steps: no way
     assert [(0, 1), (1, 1), (2, 1), (3, 1)] in [sorted(stage.sites) for stage in stages]
     raised = sorted(c for stage in stages for c in stage.sites)
-    assert raised == sorted((x, y) for y in range(3) for x in range(4) if (x, y) != (0, 2))
+    assert raised == every
 
 
 def test_the_level_order_leaves_every_level_an_order_of_raising() -> None:
@@ -142,7 +148,7 @@ def test_a_run_that_fails_half_way_leaves_no_trace_before_it_waits() -> None:
     real = planner._stages_of
     failed: list[list[tuple[int, int]]] = []
 
-    def half_way(level: int, run: list[tuple[int, int]]) -> list[Any]:
+    def half_way(level: int, run: list[tuple[int, int]], turn: bool = False) -> list[Any]:
         if not failed:
             # the first run commits a stage for its first site, then finds no route
             failed.append(run)
@@ -151,7 +157,7 @@ def test_a_run_that_fails_half_way_leaves_no_trace_before_it_waits() -> None:
             planner.planned += 1
             planner.block.add((run[0], run[0]))
             raise NoLayerStage(Attempt(level, 0, run[0]), "no route")
-        return real(level, run)
+        return real(level, run, turn)
 
     planner._stages_of = half_way  # type: ignore[method-assign]
     stages = planner._by_runs(1)

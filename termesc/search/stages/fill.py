@@ -32,7 +32,7 @@ import itertools
 import random
 import time
 from collections import deque
-from collections.abc import Callable, Collection, Iterable
+from collections.abc import Callable, Collection, Iterable, Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -97,6 +97,75 @@ def _two_core(cells: set[Site], feet: list[Site]) -> set[Site]:
                 queue.append(n)
         adj[v] = set()
     return {c for c in cells if c not in gone}
+
+
+def _two_ways(cells: set[Site], feet: list[Site]) -> set[Site]:
+    """The cells of ``cells`` with two ways to the ground that share no cell but their own
+    (the ground counts as one cell, joined to ``feet``; a foot is beside it already): the
+    cells of the blocks (biconnected components) of that graph that hold the ground. A cell
+    joined to the rest by one cell only (a courtyard behind a door one cell wide) is in none."""
+    adj: dict[Site | None, list[Site | None]] = {c: [] for c in cells}
+    adj[None] = []
+    for c in cells:
+        adj[c] = [z for z in _sides(c) if z in cells]
+    for c in feet:
+        if c in cells:
+            adj[None].append(c)
+            adj[c].append(None)
+    order: dict[Site | None, int] = {None: 0}
+    low: dict[Site | None, int] = {None: 0}
+    edges: list[tuple[Site | None, Site | None]] = []
+    found: set[Site] = set()
+    stack: list[tuple[Site | None, Site | None, Iterator[Site | None]]] = [
+        (None, None, iter(adj[None]))]
+    while stack:
+        v, parent, rest = stack[-1]
+        for w in rest:
+            if w not in order:
+                order[w] = low[w] = len(order)
+                edges.append((v, w))
+                stack.append((w, v, iter(adj[w])))
+                break
+            if w != parent and order[w] < order[v]:
+                edges.append((v, w))
+                low[v] = min(low[v], order[w])
+        else:
+            stack.pop()
+            if parent is None and v is None:
+                continue
+            low[parent] = min(low[parent], low[v])
+            if low[v] >= order[parent]:
+                # the block hanging from parent through v ends here
+                block: set[Site | None] = set()
+                while edges:
+                    a, b = edges.pop()
+                    block |= {a, b}
+                    if (a, b) == (parent, v):
+                        break
+                if None in block:
+                    found |= {c for c in block if c is not None}
+    return found | {c for c in feet if c in cells}
+
+
+def _feet_below(full: IntArray, cells: set[Site], level: int) -> list[Site]:
+    """The cells of ``cells`` beside a cell a block below ``level`` that the open ground
+    reaches over cells lower than ``level`` (steps of at most a block): where robots come up
+    to a layer at ``level`` and leave it (an envelope's slope; not a pit the design closes
+    in)."""
+    depth, width = full.shape
+    rows = full.tolist()
+    low = {(x, y) for y in range(depth) for x in range(width)
+           if (x in (0, width - 1) or y in (0, depth - 1)) and rows[y][x] < level}
+    queue = deque(low)
+    while queue:
+        x, y = queue.popleft()
+        for nx, ny in _sides((x, y)):
+            if (0 <= nx < width and 0 <= ny < depth and (nx, ny) not in low
+                    and rows[ny][nx] < level and abs(rows[ny][nx] - rows[y][x]) <= 1):
+                low.add((nx, ny))
+                queue.append((nx, ny))
+    return sorted(c for c in cells
+                  if any(z in low and rows[z[1]][z[0]] == level - 1 for z in _sides(c)))
 
 
 def _components(cells: set[Site]) -> list[list[Site]]:
@@ -310,12 +379,18 @@ def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
         full[c[1], c[0]] = to
         return True
 
+    # a cell in a trench of the design (two neighbours on one axis more than 2 above it at
+    # their permanent heights) holds none: the stage taking its last block walks it, and
+    # leaves it in that trench (E608)
+    for y, x in zip(*np.nonzero(_trenches(perm)), strict=True):
+        if (int(x), int(y)) in region:
+            lower((int(x), int(y)), p((int(x), int(y))))
     for _ in range(FILL_ROUNDS):
         changed = False
         for level in range(top_h):
             # the layer taken from level + 1 down to level: who can stand beside whom
-            core = _two_core({c for c in region if p(c) <= level + 1 and f(c) >= level}
-                             | lanes, feet)
+            layer = {c for c in region if p(c) <= level + 1 and f(c) >= level} | lanes
+            core = _two_ways(layer, feet + _feet_below(full, layer, level))
             for c in sorted(region - ring):
                 if p(c) != level or f(c) <= level:
                     continue
@@ -356,6 +431,7 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
     # the steps of the removal paths since the last place a sweep must go (a new path that
     # closes a cycle with them): later paths keep off the reverse of these where they can
     block: dict[Site, set[Site]] = {}
+    depth: list[list[int]] | None = None
     while left.sum() > 0:
         full = perm + left
         level = int(full[left > 0].max()) - 1
@@ -363,14 +439,21 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
                                                    strict=True)]
         got: tuple[IntArray, list[Stage]] | None = None
         todo: list[Site] = []
-        for attempt in range(LAYER_TRIES):
+        for attempt in range(LAYER_TRIES + 1):
             if time.perf_counter() > deadline:
                 return f"time limit while taking the help away, at layer {level + 1}"
             now, out, todo = left.copy(), [], list(layer)
             flows = {a: set(bs) for a, bs in block.items()}
-            if attempt:
+            if attempt == LAYER_TRIES:
+                # last, the deepest first: where the design leaves one way into a courtyard
+                # (a door), its floor's blocks go while the help round its walls still gives
+                # the second way
+                if depth is None:
+                    depth = _depths(perm)
+                todo.sort(key=lambda c: (-depth[c[1]][c[0]], _urgency(perm, c, level)))
+            elif attempt:
                 rng.shuffle(todo)
-            if attempt % 2:
+            if attempt % 2 and attempt < LAYER_TRIES:
                 todo.sort(key=lambda c: _urgency(perm, c, level))
             outside = Structure(heights=perm + now).outside
             while todo:
@@ -439,6 +522,27 @@ def _cleared(outside: npt.NDArray[np.bool_], full: IntArray, cells: Iterable[Sit
                         and not out[ny + 1, nx + 1]):
                     out[ny + 1, nx + 1] = True
                     stack.append((nx, ny))
+    return out
+
+
+def _depths(perm: IntArray) -> list[list[int]]:
+    """How many steps each cell lies from the open ground over the design alone (steps of at
+    most a block between its permanent heights); cells robots cannot walk to so, deeper than
+    any."""
+    outside = Structure(heights=perm).outside[1:-1, 1:-1]
+    depth, width = perm.shape
+    far = depth * width
+    out = [[0 if outside[y, x] else far for x in range(width)] for y in range(depth)]
+    rows = perm.tolist()
+    queue = deque((x, y) for y in range(depth) for x in range(width) if outside[y, x])
+    while queue:
+        x, y = queue.popleft()
+        for dx, dy in OFFSETS:
+            nx, ny = x + dx, y + dy
+            if (0 <= nx < width and 0 <= ny < depth and out[ny][nx] == far
+                    and abs(rows[ny][nx] - rows[y][x]) <= 1):
+                out[ny][nx] = out[y][x] + 1
+                queue.append((nx, ny))
     return out
 
 
