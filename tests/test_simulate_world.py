@@ -3,15 +3,20 @@
 from __future__ import annotations
 
 import itertools
+import json
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from termesc.errors import InputError
+from termesc.plans.staged import dumps_staged
+from termesc.search import compile_structure
 from termesc.simulate import build_world, simulate
 from termesc.simulate.examples import band_document, graph_document, path_document
-from termesc.simulate.world import ring_tour
+from termesc.simulate.world import _prune_spurs, ring_tour
+from termesc.structure import Structure
 
 
 @st.composite
@@ -185,3 +190,34 @@ def test_robots_never_jam_on_the_ground_round_any_footprint(grid: list[list[int]
                       max_steps=400_000)
     assert report.stop_reason != "deadlock", report.summary()
     assert report.stop_reason != "stalled", report.summary()
+
+
+#: Walls 3 high round a floor at the ground, with a door one cell wide in the top wall.
+DOOR_HOUSE = [[3, 0, 3, 3, 3, 3, 3, 3]] + [[3] + [0] * 6 + [3] for _ in range(5)] + [[3] * 8]
+
+
+def test_the_walk_leaves_out_a_courtyard_behind_a_door_one_cell_wide() -> None:
+    """The wall follower goes in through the door, round the courtyard and out again, passing
+    the door twice; robots walking so would meet head on in it and could fill the loop inside,
+    each waiting for the one ahead. The walk robots make leaves the loop out."""
+    tour = ring_tour(DOOR_HOUSE, 8, 7)
+    inside = {(x, y) for x in range(1, 7) for y in range(1, 6)}
+    assert inside & set(tour) and len(set(tour)) < len(tour)
+    walk = _prune_spurs(tour)
+    assert len(set(walk)) == len(walk) and not inside & set(walk)
+    assert (1, 0) not in walk and (1, -1) in walk  # the door, and the mouth outside it
+    assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1
+               for a, b in zip(walk, walk[1:] + walk[:1], strict=True))
+
+
+def test_robots_finish_a_house_whose_courtyard_door_is_one_cell_wide() -> None:
+    """The compiled plan leaves robots on the courtyard's floor (an exit beside it): with the
+    loop in the walk, 10 robots jammed in it after 106 steps; without, every count finishes."""
+    result = compile_structure(Structure(heights=np.array(DOOR_HOUSE, dtype=np.int64)),
+                               time_limit_s=30)
+    assert result.status == "found" and result.staged is not None, result.reason
+    document = json.loads(dumps_staged(result.staged))
+    for robots in (1, 5, 10, 20):
+        run = simulate(document, robots=robots, seed=0)
+        assert run.is_clean, run.summary()
+        assert run.stages is not None and run.stages["ends_at_design"]

@@ -288,7 +288,8 @@ def ring_tour(heights: Sequence[Sequence[int]] | IntArray, width: int, depth: in
     """The clockwise walk on the ground around the structure, keeping it on the right hand.
 
     The ring is the set of outside empty cells 8-adjacent to a site; a right-hand wall follower
-    over those cells visits them in order (a cell may repeat where the ring pinches).
+    over those cells visits them in order (a cell may repeat where the ring pinches: the walk
+    robots make drops the loops, :func:`_prune_spurs`).
     """
     grid = np.asarray(heights, dtype=np.int64).reshape(depth, width)
     outside = _outside_mask(grid)
@@ -321,25 +322,25 @@ def ring_tour(heights: Sequence[Sequence[int]] | IntArray, width: int, depth: in
 
 
 def _prune_spurs(tour: list[Cell]) -> list[Cell]:
-    """Drop dead ends (a walk in and back out of a one-cell-wide gap): robots would meet there
-    head on. Repeats, also across the wrap-around, until the cyclic tour has no ``a b a``."""
-    def one_pass(cells: list[Cell]) -> list[Cell]:
-        stack: list[Cell] = []
-        for c in cells:
-            if len(stack) >= 2 and stack[-2] == c:
-                stack.pop()
-            else:
-                stack.append(c)
-        return stack
-
-    while len(tour) > 2:
-        pruned = one_pass(tour)
-        half = len(pruned) // 2
-        pruned = one_pass(pruned[half:] + pruned[:half])  # catch spurs across the seam
-        if len(pruned) == len(tour):
-            break
-        tour = pruned
-    return tour
+    """Drop what robots would walk into and back out of: dead ends (a walk in and back out of a
+    one-cell-wide gap) and bays behind a neck one cell wide (a courtyard whose door is a single
+    cell: the walk passes the door twice). Robots going in would meet those coming out head on
+    there, and a bay's loop could fill with robots each waiting for the one ahead, for good.
+    The walk from its start with its loops erased (where a cell comes again, the walk since its
+    first visit is dropped): each cell once, the start kept (it is on the outside of the
+    structure, never behind a neck)."""
+    out: list[Cell] = []
+    at: dict[Cell, int] = {}
+    for c in tour:
+        k = at.get(c)
+        if k is None:
+            at[c] = len(out)
+            out.append(c)
+            continue
+        for dropped in out[k + 1:]:
+            del at[dropped]
+        del out[k + 1:]
+    return out
 
 
 def walk_positions(heights: Sequence[Sequence[int]] | IntArray, width: int, depth: int
