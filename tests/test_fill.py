@@ -334,3 +334,21 @@ def test_a_courtyard_behind_a_door_one_cell_wide_gets_no_help_inside() -> None:
         assert (floor == 0).all(), shape
         assert made.temporary.sum() > 0
     _built_by_fill_and_carve(HOUSE)
+
+
+#: Walls 4 high round a courtyard at the ground, its door a gap one cell wide in the east wall.
+DOOR_IN_A_TRENCH = [[4, 4, 4, 4, 4], [4, 0, 0, 0, 0], [4, 0, 0, 0, 4], [4, 0, 0, 0, 4],
+                    [4, 4, 4, 4, 4]]
+
+
+def test_a_courtyard_whose_door_is_a_trench_is_left_dry_like_a_basin() -> None:
+    """The door stands between two sites 4 high: no robot may walk it once they stand, so the
+    courtyard's help could not leave by it, and the envelope leaves the courtyard unfilled
+    as it does a basin's inside (before, its carving found no way at layer 3 and the design
+    gave up)."""
+    made = fill(np.array(DOOR_IN_A_TRENCH, dtype=np.int64), "envelope")
+    assert made is not None
+    x0, y0 = made.offset
+    assert not made.temporary[y0 + 1:y0 + 4, x0 + 1:x0 + 5].any()
+    assert made.temporary.sum() > 0
+    _built_by_fill_and_carve(DOOR_IN_A_TRENCH)

@@ -287,7 +287,10 @@ def envelope(g: IntArray, pad: int | None = None) -> Fill:
     pad = top_h + 2 if pad is None else pad
     perm = np.pad(g, pad)
     full = _lifted(perm)
-    wet = spill(perm) > perm
+    # a trench of the design holds no temporary block and is not walked once its sides stand
+    # (:func:`_shape`): water behind a door that is such a trench stands as in a basin
+    dammed = np.where(_trenches(perm), top_h, perm)
+    wet = (spill(dammed) > dammed) & ~_trenches(perm)
     full[wet] = perm[wet]
     region = {(int(x), int(y)) for y, x in zip(*np.nonzero(full > 0), strict=True)}
     ring = {c for c in region if perm[c[1], c[0]] == 0}
