@@ -211,39 +211,15 @@ class Structure:
 
     @cached_property
     def _component_data(self) -> tuple[IntArray, tuple[int, ...]]:
-        # Runs of occupied cells along each row are joined to the runs they touch in the next
-        # row; a union-find over runs (not cells) keeps this fast on large maps.
         occupied = self.target > 0
-        depth, width = occupied.shape
-        padded = np.zeros((depth, width + 2), dtype=np.int8)
-        padded[:, 1:-1] = occupied
-        starts = np.diff(padded, axis=1) == 1  # (depth, width + 1): a run starts at column x
-        run_of_cell = np.cumsum(starts[:, :-1].ravel()).reshape(depth, width) - 1
-        run_count = int(starts.sum())
-        parent = list(range(run_count))
-
-        def find(run: int) -> int:
-            while parent[run] != run:
-                parent[run] = parent[parent[run]]
-                run = parent[run]
-            return run
-
-        touching = occupied[:-1] & occupied[1:]
-        keys = np.unique(run_of_cell[:-1][touching] * run_count + run_of_cell[1:][touching])
-        for a, b in zip((keys // run_count).tolist(), (keys % run_count).tolist(), strict=True):
-            root_a, root_b = find(a), find(b)
-            if root_a != root_b:
-                parent[max(root_a, root_b)] = min(root_a, root_b)
-        roots = np.asarray([find(r) for r in range(run_count)], dtype=np.int64)
         flat_occupied = occupied.ravel()
-        cell_root = np.full(occupied.size, -1, dtype=np.int64)
-        cell_root[flat_occupied] = roots[run_of_cell.ravel()[flat_occupied]]
+        cell_root = _run_roots(occupied).ravel()
         unique_roots, first_cell, sizes = np.unique(cell_root[flat_occupied], return_index=True,
                                                     return_counts=True)
         first_index = np.flatnonzero(flat_occupied)[first_cell]
         order = sorted(range(len(unique_roots)), key=lambda k: (-int(sizes[k]),
                                                                int(first_index[k])))
-        relabel = np.zeros(run_count + 1, dtype=np.int64)
+        relabel = np.zeros(int(cell_root.max()) + 2, dtype=np.int64)
         for new_label, k in enumerate(order, start=1):
             relabel[unique_roots[k]] = new_label
         labels = np.zeros(occupied.size, dtype=np.int64)
@@ -253,23 +229,10 @@ class Structure:
     @cached_property
     def outside(self) -> npt.NDArray[np.bool_]:
         """Empty cells connected to the outside of the bounding box, on a grid padded by one."""
-        padded = np.zeros((self.depth + 2, self.width + 2), dtype=bool)
-        padded[1:-1, 1:-1] = self.target > 0
-        width = padded.shape[1]
-        free = (~padded.ravel()).tolist()
-        size = len(free)
-        out = [False] * size
-        out[0] = True
-        stack = [0]
-        while stack:
-            cur = stack.pop()
-            x = cur % width
-            for nxt, ok in ((cur - width, cur >= width), (cur + width, cur + width < size),
-                            (cur - 1, x > 0), (cur + 1, x < width - 1)):
-                if ok and free[nxt] and not out[nxt]:
-                    out[nxt] = True
-                    stack.append(nxt)
-        return np.asarray(out, dtype=bool).reshape(padded.shape)
+        free = np.ones((self.depth + 2, self.width + 2), dtype=bool)
+        free[1:-1, 1:-1] = self.target <= 0
+        roots = _run_roots(free)
+        return np.asarray(roots == roots[0, 0])
 
     @cached_property
     def outer_perimeter(self) -> frozenset[Site]:
@@ -346,3 +309,34 @@ class Structure:
                                        key=lambda s: (s[1], s[0])),
             "entry": list(self.entry) if self.entry is not None else None,
         }
+
+
+def _run_roots(mask: npt.NDArray[np.bool_]) -> IntArray:
+    """For each cell of ``mask``, its 4-connected component's label (the least index of the
+    runs of cells along a row that it joins), -1 off the mask. The runs of each row are
+    joined to the runs they touch in the next; a union-find over runs (not cells) keeps this
+    fast on large maps."""
+    depth, width = mask.shape
+    padded = np.zeros((depth, width + 2), dtype=np.int8)
+    padded[:, 1:-1] = mask
+    starts = np.diff(padded, axis=1) == 1  # (depth, width + 1): a run starts at column x
+    run_of_cell = np.cumsum(starts[:, :-1].ravel()).reshape(depth, width) - 1
+    run_count = int(starts.sum())
+    parent = list(range(run_count))
+
+    def find(run: int) -> int:
+        while parent[run] != run:
+            parent[run] = parent[parent[run]]
+            run = parent[run]
+        return run
+
+    touching = mask[:-1] & mask[1:]
+    keys = np.unique(run_of_cell[:-1][touching] * run_count + run_of_cell[1:][touching])
+    for a, b in zip((keys // run_count).tolist(), (keys % run_count).tolist(), strict=True):
+        root_a, root_b = find(a), find(b)
+        if root_a != root_b:
+            parent[max(root_a, root_b)] = min(root_a, root_b)
+    roots = np.asarray([find(r) for r in range(run_count)], dtype=np.int64)
+    out = np.full(mask.shape, -1, dtype=np.int64)
+    out[mask] = roots[run_of_cell[mask]]
+    return out

@@ -75,3 +75,36 @@ def test_summary_has_the_info_fields() -> None:
     summary = Structure.from_rows([[1, 2, 1]], name="w").summary()
     assert summary["sites"] == 3 and summary["blocks"] == 4
     assert summary["entry_candidates"] == [[0, 0], [2, 0]]
+
+
+def _flooded_outside(target: np.ndarray) -> np.ndarray:
+    """Empty cells joined to the border of the grid padded by one, by a plain flood."""
+    free = np.ones((target.shape[0] + 2, target.shape[1] + 2), dtype=bool)
+    free[1:-1, 1:-1] = target <= 0
+    out = np.zeros_like(free)
+    out[0, 0] = True
+    todo = [(0, 0)]
+    while todo:
+        y, x = todo.pop()
+        for ny, nx in ((y + 1, x), (y - 1, x), (y, x + 1), (y, x - 1)):
+            if (0 <= ny < free.shape[0] and 0 <= nx < free.shape[1] and free[ny, nx]
+                    and not out[ny, nx]):
+                out[ny, nx] = True
+                todo.append((ny, nx))
+    return out
+
+
+def test_the_outside_is_the_flood_from_the_border_on_random_grids() -> None:
+    """The outside (found by joining runs of empty cells row to row) is the cells a flood
+    from the border reaches: courtyards, spirals and single cells included."""
+    rng = np.random.default_rng(7)
+    spiral = np.ones((9, 9), dtype=np.int64)
+    for (y0, x0, y1, x1) in ((1, 0, 1, 7), (1, 7, 7, 7), (7, 1, 7, 7), (3, 1, 7, 1),
+                             (3, 1, 3, 5), (3, 5, 5, 5), (5, 3, 5, 5)):
+        spiral[y0:y1 + 1, x0:x1 + 1] = 0
+    grids = [spiral, np.ones((1, 1), dtype=np.int64), np.zeros((2, 3), dtype=np.int64)]
+    for _ in range(400):
+        depth, width = rng.integers(1, 10, size=2)
+        grids.append((rng.random((depth, width)) < rng.random()).astype(np.int64))
+    for grid in grids:
+        assert (Structure(heights=grid).outside == _flooded_outside(grid)).all(), grid

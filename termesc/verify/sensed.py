@@ -134,6 +134,8 @@ def _walkable_later(plan: StagePlan, members: list[int]) -> list[Violation]:
     tails: list[int] = []
     heads: list[int] = []
     ground_steps: dict[Site, int] = {}  # sites robots step onto or off from the ground
+    walked_sites: set[int] = set()  # the cells of the edges in ``seen``, and its steps
+    walked_steps: set[frozenset[Site]] = set()
     for j in members:
         stage = stages[j]
         high_end = np.maximum(stage.start, stage.end)
@@ -163,10 +165,7 @@ def _walkable_later(plan: StagePlan, members: list[int]) -> list[Violation]:
                     f"(heights {int(low[tails[i]])}-{int(high[tails[i]])} and "
                     f"{int(low[heads[i]])}-{int(high[heads[i]])}): a robot of stage "
                     f"{first + 1} still on its way would be stuck", [a, b]))
-            walked_sites = sorted({c for e in seen for c in e})
-            cells = [(c % width, c // width) for c in walked_sites]
-            walked_steps = {frozenset(((a % width, a // width), (b % width, b // width)))
-                            for a, b in seen}
+            cells = [(c % width, c // width) for c in sorted(walked_sites)]
             for c, na, nb in walked_trenches(cells, low=np.minimum(stage.start, stage.end),
                                              high=np.maximum(stage.start, stage.end),
                                              steps=walked_steps)[:SHOWN]:
@@ -185,6 +184,8 @@ def _walkable_later(plan: StagePlan, members: list[int]) -> list[Violation]:
                 seen[key] = j
                 tails.append(key[0])
                 heads.append(key[1])
+                walked_sites.update(key)
+                walked_steps.add(frozenset((a, b)))
     return found
 
 

@@ -402,18 +402,19 @@ def walked_trenches(sites: Sequence[Site], *, low: np.ndarray, high: np.ndarray,
     A neighbour joined to the site by one of ``steps`` (a step the route takes) is never more
     than one block from it while robots walk there (the stage's own walkability rules), so a
     pair with such a neighbour is no trench."""
-    depth, width = low.shape
+    lo = np.asarray(low, dtype=np.int64)
+    hi = np.asarray(high, dtype=np.int64)
+    # where a site would stand between two neighbours more than 2 higher, north and south
+    # (``across[0]``) and west and east (``across[1]``)
+    across = np.zeros((2, *lo.shape), dtype=bool)
+    across[0, 1:-1] = (hi[:-2] - lo[1:-1] > 2) & (hi[2:] - lo[1:-1] > 2)
+    across[1, :, 1:-1] = (hi[:, :-2] - lo[:, 1:-1] > 2) & (hi[:, 2:] - lo[:, 1:-1] > 2)
     out = []
     for c in sites:
         x, y = c
-        for (ax, ay), (bx, by) in (((0, -1), (0, 1)), ((-1, 0), (1, 0))):
-            na, nb = (x + ax, y + ay), (x + bx, y + by)
-            if not (0 <= na[0] < width and 0 <= na[1] < depth and 0 <= nb[0] < width
-                    and 0 <= nb[1] < depth):
-                continue
-            floor = int(low[y, x])
-            if (int(high[na[1], na[0]]) - floor > 2 and int(high[nb[1], nb[0]]) - floor > 2
-                    and frozenset((c, na)) not in steps and frozenset((c, nb)) not in steps):
+        for axis, na, nb in ((0, (x, y - 1), (x, y + 1)), (1, (x - 1, y), (x + 1, y))):
+            if (across[axis, y, x] and frozenset((c, na)) not in steps
+                    and frozenset((c, nb)) not in steps):
                 out.append((c, na, nb))
     return out
 

@@ -22,6 +22,7 @@ the plan.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -116,19 +117,24 @@ def _schema(message: str, pointer: str, path: str | None) -> InputError:
                       path=path, details={"pointer": pointer})
 
 
-def _stage_schema_check(item: Any, k: int, path: str | None) -> None:
-    """The stage against ``$defs/stage`` of the schema: jsonschema on a skeleton (long arrays
-    cut to their first items), whole-array tests on the arrays, the first bad item named."""
+@functools.cache
+def _stage_validator() -> Any:
+    """The validator of ``$defs/stage`` of the schema, made once."""
     import jsonschema
 
     from termesc.verify.schema import schema
 
+    root = schema()
+    return jsonschema.Draft202012Validator({**root["$defs"]["stage"], "$defs": root["$defs"]})
+
+
+def _stage_schema_check(item: Any, k: int, path: str | None) -> None:
+    """The stage against ``$defs/stage`` of the schema: jsonschema on a skeleton (long arrays
+    cut to their first items), whole-array tests on the arrays, the first bad item named."""
     where = f"/stages/{k}"
     if not isinstance(item, dict):
         raise _schema("a stage must be a JSON object", where, path)
-    root = schema()
-    validator = jsonschema.Draft202012Validator({**root["$defs"]["stage"],
-                                                 "$defs": root["$defs"]})
+    validator = _stage_validator()
     skeleton = {key: (value[:8] if isinstance(value, list) else value)
                 for key, value in item.items()}
     if isinstance(skeleton.get("paths"), list):
