@@ -213,9 +213,16 @@ def test_graph_mode_writes_chances() -> None:
     assert result.structpath.probabilities is not None
 
 
-def test_a_search_cut_short_by_the_time_limit_says_so_and_keeps_what_it_ran() -> None:
+def test_a_search_cut_short_by_the_time_limit_says_so_and_keeps_what_it_ran(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # the search's share of the limit made tiny, so that its deadline has passed once the
+    # default is built, however fast or loaded the machine (with a limit of 0.5 s, whether
+    # the search was cut depended on the load: the whole suite once saw it finish uncut)
+    from termesc.search import optimize
+
+    monkeypatch.setattr(optimize, "OPTIMIZE_SHARE", 1e-6)
     field = Structure(np.ones((24, 24), dtype=np.int64))
-    result = compile_structure(field, optimize="build-time", robots=2, time_limit_s=0.5)
+    result = compile_structure(field, optimize="build-time", robots=2, time_limit_s=30)
     assert result.status == "found" and result.structpath is not None
     found = result.stats["optimize"]
     assert found["stopped_by_time_limit"] is True
