@@ -281,6 +281,24 @@ def test_a_removal_stage_is_drawn_with_what_it_takes_away() -> None:
     assert svg.count('class="removal"') == 2
 
 
+def test_a_removal_stage_draws_what_later_removals_take_as_temporary_too() -> None:
+    """The first of two removal stages takes the top block of a scaffold two high; the block
+    below it, which the second takes, is temporary in both pictures (it was drawn as part of
+    the design before)."""
+    from termesc.render.stages import stage_pictures
+
+    path = {"entry": [0, 0], "exit": [2, 0], "path": [[0, 0], [1, 0], [2, 0]]}
+    doc = {"structure": {"name": "bump", "heights": [[1, 1, 1]]}, "kind": "stages",
+           "stages": [{"kind": "path", "heights": [[1, 0, 3], [2, 0, 1]], "entry": [0, 0],
+                       "exits": [[2, 0]], "edges": [[[0, 0], [1, 0]], [[1, 0], [2, 0]]]},
+                      {"kind": "removal", "heights": [[1, 0, 2]], "paths": [path]},
+                      {"kind": "removal", "heights": [[1, 0, 1]], "paths": [path]}]}
+    build, first, second = stage_pictures(doc)
+    assert build.temporary.tolist() == first.temporary.tolist() == [[0, 2, 0]]
+    assert first.heights.tolist() == second.heights.tolist() == [[1, 1, 1]]
+    assert second.temporary.tolist() == [[0, 1, 0]]
+
+
 def test_an_animation_runs_across_the_stages(spire: Path, tmp_path: Path) -> None:
     movie = tmp_path / "stages.gif"
     code, _, stderr = _run("simulate", str(spire), "--animate", str(movie))

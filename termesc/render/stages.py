@@ -8,8 +8,8 @@ verifier (:mod:`termesc.verify.stages`) judges the plan; this module only draws 
 
 A build stage is drawn at the heights it leaves, with its structpath; a removal stage at the
 heights it starts from, with its removal paths. Blocks above the design (a scaffold the plan
-takes down later) are drawn as temporary blocks, and so are, in a removal stage, the blocks it
-takes away.
+takes down later, the blocks a removal stage takes away, those later removals take) are drawn
+as temporary blocks.
 
 >>> doc = {"structure": {"name": "row", "heights": [[1, 2, 1]]}, "kind": "stages",
 ...        "stages": [{"kind": "path", "heights": [[1, 0, 1], [2, 0, 1]], "entry": [0, 0],
@@ -112,10 +112,9 @@ def read_staged(doc: dict[str, Any]) -> StagedPictures:
         shown = end if is_build else start
         standing = np.maximum(shown, 0)
         permanent = np.minimum(standing, design)
-        # blocks above the design (a scaffold), and what a removal stage takes away
-        temporary = standing - permanent if is_build else standing - np.minimum(standing, end)
-        if not is_build:
-            permanent = standing - temporary
+        # every block above the design (a scaffold, a staircase, the help a removal stage or a
+        # later one takes away); a removal stage's paths show what it takes
+        temporary = standing - permanent
         exits: tuple[Site, ...] = ()
         edges: tuple[tuple[Site, Site], ...] = ()
         routes: list[tuple[Site, ...]] = []
