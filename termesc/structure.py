@@ -219,7 +219,7 @@ class Structure:
         first_index = np.flatnonzero(flat_occupied)[first_cell]
         order = sorted(range(len(unique_roots)), key=lambda k: (-int(sizes[k]),
                                                                int(first_index[k])))
-        relabel = np.zeros(int(cell_root.max()) + 2, dtype=np.int64)
+        relabel = np.zeros(int(cell_root.max(initial=-1)) + 2, dtype=np.int64)
         for new_label, k in enumerate(order, start=1):
             relabel[unique_roots[k]] = new_label
         labels = np.zeros(occupied.size, dtype=np.int64)

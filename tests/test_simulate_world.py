@@ -15,7 +15,8 @@ from termesc.plans.staged import dumps_staged
 from termesc.search import compile_structure
 from termesc.simulate import build_world, simulate
 from termesc.simulate.examples import band_document, graph_document, path_document
-from termesc.simulate.world import _prune_spurs, ring_tour
+from termesc.simulate.removal_plan import _route_door
+from termesc.simulate.world import _prune_spurs, ring_places, ring_tour
 from termesc.structure import Structure
 
 
@@ -221,3 +222,21 @@ def test_robots_finish_a_house_whose_courtyard_door_is_one_cell_wide() -> None:
         run = simulate(document, robots=robots, seed=0)
         assert run.is_clean, run.summary()
         assert run.stages is not None and run.stages["ends_at_design"]
+
+
+#: A courtyard whose only door is the one-cell gap at (3,3).
+BAY = [[1] * 7, [1, 0, 0, 0, 0, 0, 1], [1, 0, 0, 0, 0, 0, 1], [1, 1, 1, 0, 1, 1, 1]]
+
+
+def test_a_door_in_a_bay_is_served_from_its_mouth_and_the_outside_comes_first() -> None:
+    """A site with ring cells both outside and in the courtyard steps to the outside; one whose
+    only ring cell beside it is in the courtyard is served from the bay's mouth below the gap,
+    not from the walk cell nearest it across the wall."""
+    full = ring_tour(BAY, 7, 4)
+    walk = _prune_spurs(full)
+    places = ring_places(full, walk)
+    outside = _route_door((0, 1), (0, 0), places, set(walk))
+    inside = _route_door((1, 2), (1, 1), places, set(walk))
+    assert outside is not None and walk[outside] == (-1, 1)
+    assert inside is not None and walk[inside] == (3, 4)
+    assert {walk[places[c]] for c in set(full) - set(walk)} == {(3, 4)}

@@ -108,3 +108,10 @@ def test_the_outside_is_the_flood_from_the_border_on_random_grids() -> None:
         grids.append((rng.random((depth, width)) < rng.random()).astype(np.int64))
     for grid in grids:
         assert (Structure(heights=grid).outside == _flooded_outside(grid)).all(), grid
+
+
+@pytest.mark.parametrize("shape", [(0, 0), (0, 3), (1, 0)])
+def test_a_grid_of_no_cells_has_no_components_and_an_outside(shape: tuple[int, int]) -> None:
+    structure = Structure(heights=np.zeros(shape, dtype=np.int64))
+    assert structure.component_sizes == () and structure.components == ()
+    assert structure.outside.all() and structure.outside.shape == (shape[0] + 2, shape[1] + 2)

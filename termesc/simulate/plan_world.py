@@ -33,6 +33,7 @@ from termesc.simulate.world import (
     _prune_spurs,
     _walk_and_doors,
     opposite_sites,
+    ring_places,
     ring_tour,
 )
 
@@ -219,12 +220,9 @@ class _Doors:
     the ring, else the first ring cell beside it (as docs/simulation.md's doors)."""
 
     def __init__(self, full: Sequence[Cell], walk: Sequence[Cell], coords: Sequence[Cell]):
-        self.ring = set(full)
-        self.walk = walk
         self.coords = coords
-        self.first: dict[Cell, int] = {}
-        for i, c in enumerate(walk):
-            self.first.setdefault(c, i)
+        self.places = ring_places(full, walk)
+        self.kept = set(walk)
 
     def at(self, site: int, towards: int | None, what: str, pointer: str,
            start: Any = None) -> int:
@@ -232,8 +230,8 @@ class _Doors:
         site beside ground that earlier stages cleared inside the ring is served from the
         ring cell nearest it through that ground (docs/simulation.md, "Plans", the world)."""
         end = self.coords[site]
-        pos = _route_door(end, None if towards is None else self.coords[towards], self.ring,
-                          self.walk, self.first)
+        pos = _route_door(end, None if towards is None else self.coords[towards], self.places,
+                          self.kept)
         if pos is None and start is not None:
             pos = self._through_cleared(end, start)
         if pos is None:
@@ -256,9 +254,8 @@ class _Doors:
         for c in queue:
             for dx, dy in DIRECTIONS:
                 z = (c[0] + dx, c[1] + dy)
-                if z in self.ring:
-                    return self.first.get(z, _route_door(c, None, self.ring, self.walk,
-                                                         self.first))
+                if z in self.places:
+                    return self.places[z]
                 if z not in seen and ground(z):
                     seen.add(z)
                     queue.append(z)

@@ -4,11 +4,11 @@ hand-over protocol, the removal paths as site indices, and where robots climb on
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from termesc.simulate.world import DIRECTIONS, Cell, _cell, _fail
+from termesc.simulate.world import Cell, _cell, _fail, door_cell
 
 
 @dataclass(frozen=True)
@@ -31,9 +31,11 @@ def permanent_heights(doc: dict[str, Any], coords: Sequence[Cell]) -> tuple[int,
     return tuple(int(rows[y][x]) for x, y in coords)
 
 
-def read_removal(doc: dict[str, Any], index: dict[Cell, int], walk: Sequence[Cell],
-             ring: set[Cell]) -> RemovalWorld | None:
-    """The document's removal plan with site indices and doors; E403 where it does not fit."""
+def read_removal(doc: dict[str, Any], index: dict[Cell, int], places: dict[Cell, int],
+                 kept: Collection[Cell]) -> RemovalWorld | None:
+    """The document's removal plan with site indices and doors (``places``: the walk position
+    of each ring cell, :func:`termesc.simulate.world.ring_places`; ``kept``: the cells of the
+    walk robots make); E403 where it does not fit."""
     plan = doc.get("removal")
     if plan is None:
         return None
@@ -43,9 +45,6 @@ def read_removal(doc: dict[str, Any], index: dict[Cell, int], walk: Sequence[Cel
     leaves: list[int] = []
     entry_pos: list[int] = []
     exit_pos: list[int] = []
-    first: dict[Cell, int] = {}
-    for i, c in enumerate(walk):
-        first.setdefault(c, i)
     for k, item in enumerate(plan["paths"]):
         where = f"/removal/paths/{k}"
         cells = [_cell(c, f"{where}/path/{i}") for i, c in enumerate(item.get("path") or [])]
@@ -63,7 +62,7 @@ def read_removal(doc: dict[str, Any], index: dict[Cell, int], walk: Sequence[Cel
                       if leaving is not None else -1)
         for end, towards, out in ((cells[0], cells[1:2], entry_pos),
                                   (cells[-1], cells[-2:-1], exit_pos)):
-            door = _route_door(end, towards[0] if towards else None, ring, walk, first)
+            door = _route_door(end, towards[0] if towards else None, places, kept)
             if door is None:
                 raise _fail(f"removal path end {list(end)} has no ground cell beside it outside "
                             "the structure", where)
@@ -72,20 +71,11 @@ def read_removal(doc: dict[str, Any], index: dict[Cell, int], walk: Sequence[Cel
                         tuple(entry_pos), tuple(exit_pos))
 
 
-def _route_door(end: Cell, towards: Cell | None, ring: set[Cell], walk: Sequence[Cell],
-                first: dict[Cell, int]) -> int | None:
+def _route_door(end: Cell, towards: Cell | None, places: dict[Cell, int],
+                kept: Collection[Cell]) -> int | None:
     """The walk position robots climb on at (or come back to beside) a removal path's end:
-    straight on from the path where that cell is on the ring, else the first ring cell beside
-    it; a cell off the pruned walk (a dead end) maps to the nearest walk cell."""
-    x, y = end
-    options: list[Cell] = []
-    if towards is not None:
-        options.append((x - (towards[0] - x), y - (towards[1] - y)))
-    options += [(x + dx, y + dy) for dx, dy in DIRECTIONS]
-    door = next((c for c in options if c in ring), None)
-    if door is None:
-        return None
-    if door in first:
-        return first[door]
-    return min(range(len(walk)), key=lambda i: abs(walk[i][0] - door[0]) + abs(walk[i][1]
-                                                                                - door[1]))
+    its door (:func:`termesc.simulate.world.door_cell`: straight on from the path, else a ring
+    cell beside it, one on the walk robots make, ``kept``, first); a door the walk leaves out
+    (in a dead end, or a bay behind a one-cell neck) is served from its mouth (``places``)."""
+    door = door_cell(end, towards, places, kept)
+    return None if door is None else places[door]

@@ -23,7 +23,7 @@ from __future__ import annotations
 import gc
 import importlib
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import chain
@@ -343,6 +343,39 @@ def _prune_spurs(tour: list[Cell]) -> list[Cell]:
     return out
 
 
+def door_cell(end: Cell, towards: Cell | None, ring: Collection[Cell], kept: Collection[Cell]
+              ) -> Cell | None:
+    """The ground cell robots step between ``end`` and the ground at: straight on from
+    ``towards`` where that cell is on the ``ring``, else the first ring cell beside ``end`` that
+    the walk robots make ``kept``, else the first ring cell beside it (in a dead end or a bay
+    behind a one-cell neck, served from its mouth); None where no ring cell is beside it."""
+    x, y = end
+    if towards is not None:
+        straight = (2 * x - towards[0], 2 * y - towards[1])
+        if straight in ring:
+            return straight
+    beside = [(x + dx, y + dy) for dx, dy in DIRECTIONS]
+    return next((c for c in beside if c in kept), next((c for c in beside if c in ring), None))
+
+
+def ring_places(full: Sequence[Cell], walk: Sequence[Cell]) -> dict[Cell, int]:
+    """For each cell of the wall follower's walk ``full``, its first place on ``walk`` (the walk
+    robots make), or for a cell that walk leaves out (in a dead end, or a bay behind a one-cell
+    neck) the place of its mouth: the last cell before it on ``full`` that ``walk`` keeps."""
+    place: dict[Cell, int] = {}
+    for i, c in enumerate(walk):
+        place.setdefault(c, i)
+    kept = dict(place)
+    for i, c in enumerate(full):
+        if c in place:
+            continue
+        j = i - 1
+        while full[j % len(full)] not in kept:
+            j -= 1
+        place[c] = kept[full[j % len(full)]]
+    return place
+
+
 def walk_positions(heights: Sequence[Sequence[int]] | IntArray, width: int, depth: int
                    ) -> tuple[int, dict[Cell, int]]:
     """The length of the walk robots make round the structure (dead ends pruned) and, for each
@@ -350,16 +383,7 @@ def walk_positions(heights: Sequence[Sequence[int]] | IntArray, width: int, dept
     dead end's mouth: the cells robots rejoin at and set off from."""
     full = ring_tour(heights, width, depth)
     pruned = _prune_spurs(list(full))
-    place: dict[Cell, int] = {}
-    for i, c in enumerate(pruned):
-        place.setdefault(c, i)
-    for i, c in enumerate(full):
-        if c in place:
-            continue
-        j = i - 1
-        while full[j % len(full)] not in place:
-            j -= 1
-        place[c] = place[full[j % len(full)]]
+    place = ring_places(full, pruned)
     return len(pruned), place
 
 
@@ -541,7 +565,8 @@ def _build(doc: dict[str, Any], parsed: ParsedStructpath | None = None) -> World
     if "removal" in doc:
         from termesc.simulate.removal_plan import permanent_heights, read_removal
 
-        removal = read_removal(doc, {c: i for i, c in enumerate(coords_of)}, tour, set(full))
+        removal = read_removal(doc, {c: i for i, c in enumerate(coords_of)},
+                               ring_places(full, tour), set(tour))
         permanent = permanent_heights(doc, coords_of)
     world = World(
         name=name, kind=str(doc.get("kind", "graph")), width=width, depth=depth,
@@ -611,13 +636,8 @@ def _walk_and_doors(full: Sequence[Cell], pruned: Sequence[Cell], coords: Sequen
     on_walk = set(pruned)
 
     def door(site: int, towards: int | None) -> Cell | None:
-        x, y = coords[site]
-        candidates: list[Cell] = []
-        if towards is not None:
-            tx, ty = coords[towards]
-            candidates.append((x - (tx - x), y - (ty - y)))
-        candidates += [(x + dx, y + dy) for dx, dy in DIRECTIONS]
-        return next((c for c in candidates if c in in_ring), None)
+        return door_cell(coords[site], None if towards is None else coords[towards], in_ring,
+                         on_walk)
 
     def way_in(cell: Cell) -> tuple[Cell, list[Cell]]:
         """The mouth on the pruned walk of the dead end holding ``cell``, and the way in."""
