@@ -16,7 +16,7 @@ from termesc.search import compile_structure
 from termesc.simulate import build_world, simulate
 from termesc.simulate.examples import band_document, graph_document, path_document
 from termesc.simulate.removal_plan import _route_door
-from termesc.simulate.world import _prune_spurs, ring_places, ring_tour
+from termesc.simulate.world import _erase_loops, ring_places, ring_tour
 from termesc.structure import Structure
 
 
@@ -204,7 +204,7 @@ def test_the_walk_leaves_out_a_courtyard_behind_a_door_one_cell_wide() -> None:
     tour = ring_tour(DOOR_HOUSE, 8, 7)
     inside = {(x, y) for x in range(1, 7) for y in range(1, 6)}
     assert inside & set(tour) and len(set(tour)) < len(tour)
-    walk = _prune_spurs(tour)
+    walk = _erase_loops(tour)
     assert len(set(walk)) == len(walk) and not inside & set(walk)
     assert (1, 0) not in walk and (1, -1) in walk  # the door, and the mouth outside it
     assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1
@@ -233,7 +233,7 @@ def test_a_door_in_a_bay_is_served_from_its_mouth_and_the_outside_comes_first() 
     only ring cell beside it is in the courtyard is served from the bay's mouth below the gap,
     not from the walk cell nearest it across the wall."""
     full = ring_tour(BAY, 7, 4)
-    walk = _prune_spurs(full)
+    walk = _erase_loops(full)
     places = ring_places(full, walk)
     outside = _route_door((0, 1), (0, 0), places, set(walk))
     inside = _route_door((1, 2), (1, 1), places, set(walk))

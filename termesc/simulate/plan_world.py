@@ -29,8 +29,8 @@ from termesc.simulate.world import (
     DIRECTIONS,
     Cell,
     World,
+    _erase_loops,
     _outside_mask,
-    _prune_spurs,
     _walk_and_doors,
     opposite_sites,
     ring_places,
@@ -269,7 +269,7 @@ def _ground(grid: Any, marker: Cell, marker_next: Cell | None, coords: tuple[Cel
     depth, width = grid.shape
     full = ring_tour(grid, width, depth)
     index = {c: i for i, c in enumerate(coords)}
-    walked = _walk_and_doors(full, _prune_spurs(list(full)), coords, index[marker], (),
+    walked = _walk_and_doors(full, _erase_loops(list(full)), coords, index[marker], (),
                              None if marker_next is None else index[marker_next], {})
     if isinstance(walked, int):
         raise _fail(f"the marker {list(marker)} has no empty ground cell beside it outside the "

@@ -289,7 +289,7 @@ def ring_tour(heights: Sequence[Sequence[int]] | IntArray, width: int, depth: in
 
     The ring is the set of outside empty cells 8-adjacent to a site; a right-hand wall follower
     over those cells visits them in order (a cell may repeat where the ring pinches: the walk
-    robots make drops the loops, :func:`_prune_spurs`).
+    robots make drops the loops, :func:`_erase_loops`).
     """
     grid = np.asarray(heights, dtype=np.int64).reshape(depth, width)
     outside = _outside_mask(grid)
@@ -321,7 +321,7 @@ def ring_tour(heights: Sequence[Sequence[int]] | IntArray, width: int, depth: in
     return tour
 
 
-def _prune_spurs(tour: list[Cell]) -> list[Cell]:
+def _erase_loops(tour: list[Cell]) -> list[Cell]:
     """Drop what robots would walk into and back out of: dead ends (a walk in and back out of a
     one-cell-wide gap) and bays behind a neck one cell wide (a courtyard whose door is a single
     cell: the walk passes the door twice). Robots going in would meet those coming out head on
@@ -382,7 +382,7 @@ def walk_positions(heights: Sequence[Sequence[int]] | IntArray, width: int, dept
     ground-ring cell, its place on that walk, or for a cell in a pruned dead end the place of the
     dead end's mouth: the cells robots rejoin at and set off from."""
     full = ring_tour(heights, width, depth)
-    pruned = _prune_spurs(list(full))
+    pruned = _erase_loops(list(full))
     place = ring_places(full, pruned)
     return len(pruned), place
 
@@ -612,7 +612,7 @@ def doors(full: Sequence[Cell], coords: Sequence[Cell], entry: int, exits: Seque
     first_pred = {e: int(pred_list[pred_start[e]:pred_start[e + 1]].min())
                   for e in exits if pred_start[e + 1] > pred_start[e]}
     first_succ = min(succ_list[succ_start[entry]:succ_start[entry + 1]].tolist(), default=None)
-    return _walk_and_doors(full, _prune_spurs(list(full)), coords, entry, exits, first_succ,
+    return _walk_and_doors(full, _erase_loops(list(full)), coords, entry, exits, first_succ,
                            first_pred)
 
 

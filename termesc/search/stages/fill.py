@@ -154,18 +154,31 @@ def _feet_below(full: IntArray, cells: set[Site], level: int) -> list[Site]:
     in)."""
     depth, width = full.shape
     rows = full.tolist()
-    low = {(x, y) for y in range(depth) for x in range(width)
-           if (x in (0, width - 1) or y in (0, depth - 1)) and rows[y][x] < level}
-    queue = deque(low)
-    while queue:
-        x, y = queue.popleft()
-        for nx, ny in _sides((x, y)):
-            if (0 <= nx < width and 0 <= ny < depth and (nx, ny) not in low
-                    and rows[ny][nx] < level and abs(rows[ny][nx] - rows[y][x]) <= 1):
-                low.add((nx, ny))
-                queue.append((nx, ny))
+    edge = [(x, y) for y in range(depth) for x in range(width)
+            if (x in (0, width - 1) or y in (0, depth - 1)) and rows[y][x] < level]
+    low = _steps_from(rows, edge, lambda c: rows[c[1]][c[0]] < level)
     return sorted(c for c in cells
                   if any(z in low and rows[z[1]][z[0]] == level - 1 for z in _sides(c)))
+
+
+def _steps_from(rows: list[list[int]], starts: Iterable[Site],
+                allowed: Callable[[Site], bool] = lambda c: True) -> dict[Site, int]:
+    """How many steps each cell of the grid ``rows`` that ``allowed`` admits lies from the
+    nearest of ``starts``, over side steps of at most a block (breadth first); cells not
+    reached are left out."""
+    depth, width = len(rows), len(rows[0]) if rows else 0
+    steps = {c: 0 for c in starts}
+    queue = deque(steps)
+    while queue:
+        c = queue.popleft()
+        x, y = c
+        for z in _sides(c):
+            nx, ny = z
+            if (0 <= nx < width and 0 <= ny < depth and z not in steps and allowed(z)
+                    and abs(rows[ny][nx] - rows[y][x]) <= 1):
+                steps[z] = steps[c] + 1
+                queue.append(z)
+    return steps
 
 
 def _components(cells: set[Site]) -> list[list[Site]]:
@@ -290,7 +303,7 @@ def envelope(g: IntArray, pad: int | None = None) -> Fill:
     # a trench of the design holds no temporary block and is not walked once its sides stand
     # (:func:`_shape`): water behind a door that is such a trench stands as in a basin
     dammed = np.where(_trenches(perm), top_h, perm)
-    wet = (spill(dammed) > dammed) & ~_trenches(perm)
+    wet = spill(dammed) > dammed  # never a trench cell: it stands at the top
     full[wet] = perm[wet]
     region = {(int(x), int(y)) for y, x in zip(*np.nonzero(full > 0), strict=True)}
     ring = {c for c in region if perm[c[1], c[0]] == 0}
@@ -454,10 +467,11 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
                 if depth is None:
                     depth = _depths(perm)
                 todo.sort(key=lambda c: (-depth[c[1]][c[0]], _urgency(perm, c, level)))
-            elif attempt:
-                rng.shuffle(todo)
-            if attempt % 2 and attempt < LAYER_TRIES:
-                todo.sort(key=lambda c: _urgency(perm, c, level))
+            else:
+                if attempt:
+                    rng.shuffle(todo)
+                if attempt % 2:
+                    todo.sort(key=lambda c: _urgency(perm, c, level))
             outside = Structure(heights=perm + now).outside
             while todo:
                 taken = None
@@ -534,19 +548,9 @@ def _depths(perm: IntArray) -> list[list[int]]:
     any."""
     outside = Structure(heights=perm).outside[1:-1, 1:-1]
     depth, width = perm.shape
-    far = depth * width
-    out = [[0 if outside[y, x] else far for x in range(width)] for y in range(depth)]
-    rows = perm.tolist()
-    queue = deque((x, y) for y in range(depth) for x in range(width) if outside[y, x])
-    while queue:
-        x, y = queue.popleft()
-        for dx, dy in OFFSETS:
-            nx, ny = x + dx, y + dy
-            if (0 <= nx < width and 0 <= ny < depth and out[ny][nx] == far
-                    and abs(rows[ny][nx] - rows[y][x]) <= 1):
-                out[ny][nx] = out[y][x] + 1
-                queue.append((nx, ny))
-    return out
+    ys, xs = np.nonzero(outside)
+    steps = _steps_from(perm.tolist(), zip(xs.tolist(), ys.tolist(), strict=True))
+    return [[steps.get((x, y), depth * width) for x in range(width)] for y in range(depth)]
 
 
 def _urgency(perm: IntArray, c: Site, level: int) -> tuple[bool, int]:
