@@ -352,3 +352,68 @@ def test_a_courtyard_whose_door_is_a_trench_is_left_dry_like_a_basin() -> None:
     assert not made.temporary[y0 + 1:y0 + 4, x0 + 1:x0 + 5].any()
     assert made.temporary.sum() > 0
     _built_by_fill_and_carve(DOOR_IN_A_TRENCH)
+
+
+#: A spike 6 high whose neighbours on three sides are trench cells of the design (1 high,
+#: between the spike and a 5 beyond): only the 5 south of it can stand within a block of its
+#: upper blocks, and the fill may raise none of the others.
+SPIKE = [[0, 0, 0, 5, 0, 0, 0], [0, 0, 0, 1, 0, 0, 0], [0, 5, 1, 6, 1, 5, 0],
+         [0, 0, 0, 5, 0, 0, 0], [0, 0, 0, 5, 0, 0, 0]]
+
+
+def test_a_block_is_attached_only_with_two_neighbours_within_a_block_below_it() -> None:
+    """The robot rule: it stands on a successor at the cell's height, having come from a
+    predecessor a block higher or finished at that height, two different neighbours."""
+    # a 2 beside a 3: each has one neighbour, neither can get its second block
+    assert fill_module.unsupported(np.array([[2, 3]])) == ((0, 0), 2)
+    assert fill_module.unsupported(np.array([[2, 2], [2, 1]])) is None
+    # a later phase: the middle's second block needs a neighbour at 1 to step to, and its
+    # neighbours already stand at 4, or at 2; standing at 1, they do for every block
+    full = np.array([[4, 4, 4], [4, 3, 4], [4, 4, 4]])
+    for around, found in ((4, ((1, 1), 2)), (2, ((1, 1), 2)), (1, None)):
+        start = np.full((3, 3), around)
+        start[1, 1] = 0
+        assert fill_module.unsupported(full, start) == found, around
+
+
+def test_every_design_the_stage_planners_build_has_its_blocks_supported() -> None:
+    """The condition is necessary: on random small designs, no design it flags gets a plan
+    from the stage planners, and every one that gets a plan passes it."""
+    from termesc.search.stages import build_stages
+
+    rng = np.random.default_rng(7)
+    built = flagged = 0
+    for _ in range(40):
+        rows = rng.integers(1, 4, size=(3, 3))
+        rows[0, 0] = 1  # a place for the marker
+        found = build_stages(Structure(heights=rows.astype(np.int64)),
+                             CompileOptions(time_limit_s=5.0))
+        flags = fill_module.unsupported(rows) is not None
+        assert not (flags and not isinstance(found, str)), rows
+        built += not isinstance(found, str)
+        flagged += flags
+    assert built >= 5 and flagged >= 10  # both kinds were met
+
+
+def test_a_temporary_block_without_two_neighbours_below_it_is_filled_lower() -> None:
+    perm = np.zeros((3, 3), dtype=np.int64)
+    full = np.array([[0, 4, 0], [2, 5, 2], [0, 0, 0]])
+    assert fill_module._lower_unsupported(perm, full, {(1, 1), (1, 0)})
+    # the middle: its neighbours stand at 4, 2, 2, 0, so its top block is 3; the 4 above it
+    # then has no neighbour within a block and comes down to one block, on the ground
+    assert full[1, 1] == 3 and full[0, 1] == 1  # a first block needs no neighbour
+    perm[1, 1] = 5
+    full = perm.copy()
+    assert not fill_module._lower_unsupported(perm, full, {(1, 1)})  # the design stays
+
+
+def test_a_spike_among_trench_cells_gives_up_at_once_with_the_cell() -> None:
+    """No fill of this shape can be built: fill and carve says which block of which cell no
+    robot can attach, in the design's coordinates, instead of planning until its time runs
+    out (soup.stl gave up after 52 s so; now after 10)."""
+    clock = time.perf_counter()
+    result = _filled(SPIKE)
+    assert result.status == "gave_up"
+    assert ("the filled envelope (176 temporary blocks): no robot can attach block 3 of the "
+            "cell at (3,2)") in result.reason, result.reason
+    assert time.perf_counter() - clock < 30

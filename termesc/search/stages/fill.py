@@ -14,8 +14,11 @@ with its way in over another neighbour: so a cell whose last temporary block wou
 than two neighbours within a block of it then, or none to step down to, is left unfilled (it
 stands at its own height, a pit in the plateau, built before the plateau rises round it); a
 ground cell inside the ring is left empty (its last block could only be carried off at a
-door beside the open ground); and a cell the plateau's build could enter only one way at some
-level is filled lower. These rules are applied until nothing changes. They are necessary
+door beside the open ground); a cell the plateau's build could enter only one way at some
+level is filled lower; and so is a temporary block without two neighbours standing within a
+block below it, which no robot could attach (:func:`unsupported`). These rules are applied
+until nothing changes; where a cell of the design itself breaks the last, no build reaches
+the fill, and that shape gives up at once. They are necessary
 conditions, not a proof: the build or the carving can still fail, and then the design gives
 up as before.
 
@@ -179,6 +182,35 @@ def _steps_from(rows: list[list[int]], starts: Iterable[Site],
                 steps[z] = steps[c] + 1
                 queue.append(z)
     return steps
+
+
+def unsupported(full: IntArray, start: IntArray | None = None) -> tuple[Site, int] | None:
+    """The first cell and level (row by row, lowest level first) where a build up to ``full``
+    from ``start`` (the heights standing first; the ground where None) can never attach a
+    block: ``(cell, k)`` for a cell's ``k``-th block (``k >= 2``) when fewer than two of its
+    neighbours can stand at ``k - 1`` or ``k`` then, or none at ``k - 1``; None where every
+    block has them. A robot attaches a cell's block standing on a successor at the cell's
+    height, having come from a predecessor a block higher or finished at that height (the
+    robot rule, MODEL.md), two different neighbours, and heights only grow while a build
+    stands up (docs/helped.md, "What may be filled")."""
+    f = np.asarray(full, dtype=np.int64)
+    s = np.zeros_like(f) if start is None else np.asarray(start, dtype=np.int64)
+    for k in range(2, int(f.max(initial=0)) + 1):
+        cells = (s < k) & (f >= k)
+        if not cells.any():
+            continue
+        may = np.pad((f >= k - 1) & (s <= k), 1)
+        below = np.pad((f >= k - 1) & (s <= k - 1), 1)
+        count = sum(may[1 + dy:may.shape[0] - 1 + dy, 1 + dx:may.shape[1] - 1 + dx]
+                    .astype(np.int64) for dx, dy in OFFSETS)
+        low = np.zeros_like(cells)
+        for dx, dy in OFFSETS:
+            low |= below[1 + dy:below.shape[0] - 1 + dy, 1 + dx:below.shape[1] - 1 + dx]
+        bad = cells & ((count < 2) | ~low)
+        if bad.any():
+            y, x = (int(v[0]) for v in np.nonzero(bad))
+            return (x, y), k
+    return None
 
 
 def _components(cells: set[Site]) -> list[list[Site]]:
@@ -431,8 +463,35 @@ def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
             for c in sorted(region):
                 if f(c) >= level and c not in core and p(c) < level:
                     changed |= lower(c, level - 1 if c in ring else p(c))
+        changed |= _lower_unsupported(perm, full, region | lanes)
         if not changed:
             return
+
+
+def _lower_unsupported(perm: IntArray, full: IntArray, cells: set[Site]) -> bool:
+    """Fill lower (in place) each cell of ``cells`` whose top temporary block would have
+    fewer than two neighbours standing a block below it or higher (:func:`unsupported`: no
+    robot could attach it), to the highest height where it has them, or its own; whether any
+    cell changed. The ground beside the grid stands at 0."""
+    depth, width = full.shape
+
+    def at(z: Site) -> int:
+        return int(full[z[1], z[0]]) if 0 <= z[0] < width and 0 <= z[1] < depth else 0
+
+    changed = False
+    queue = sorted(cells)
+    while queue:
+        c = queue.pop()
+        own, top = int(perm[c[1], c[0]]), at(c)
+        heights = sorted((at(z) for z in _sides(c)), reverse=True)
+        # the block at level k needs two neighbours at k - 1 or more: k <= second highest + 1
+        fits = max(own, min(top, heights[1] + 1))
+        if top < 2 or fits >= top:
+            continue
+        full[c[1], c[0]] = fits
+        changed = True
+        queue += [z for z in _sides(c) if z in cells]
+    return changed
 
 
 def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list[Stage] | str:
@@ -742,6 +801,9 @@ def _filled(structure: Structure, options: CompileOptions, shape: str, end: floa
     if made is None:
         return "the design has no site"
     perm, temp = made.permanent, made.temporary
+    stuck = _unattachable(perm + temp, None, made.offset)
+    if stuck:
+        return f"the filled {shape} ({int(temp.sum())} temporary blocks): {stuck}"
     full = Structure(heights=perm, temporary=temp, name=structure.name, source=structure.source)
     # the envelope's many levels are not weighed against the layer planner's: that would
     # take a third of its time, for a last resort
@@ -758,6 +820,20 @@ def _filled(structure: Structure, options: CompileOptions, shape: str, end: floa
     stats["fill"] = shape
     return staged_result(structure, options, stats, perm, temp, made.offset, stages, removals,
                          marker, note, start, FILL_HELP)
+
+
+def _unattachable(full: IntArray, start: IntArray | None, offset: tuple[int, int]) -> str:
+    """Why no build reaches ``full`` from ``start`` (:func:`unsupported`), in the design's
+    coordinates (``offset``: where its (0, 0) lies in the fill's grid), or "" where nothing
+    stands in the way."""
+    found = unsupported(full, start)
+    if found is None:
+        return ""
+    (x, y), k = found
+    return (f"no robot can attach block {k} of the cell at ({x - offset[0]},{y - offset[1]}): "
+            f"it needs two neighbours standing at {k - 1} or {k} then, one of them at "
+            f"{k - 1} (a robot attaches a block from one after coming from the other), and "
+            f"the fill cannot raise enough of them")
 
 
 def _phased(structure: Structure, options: CompileOptions, end: float,
@@ -782,6 +858,10 @@ def _phased(structure: Structure, options: CompileOptions, end: float,
     first_design = np.maximum(rims, (full2 >= 1).astype(np.int64))
     first = envelope(first_design, pad=0)
     full1 = first.permanent + first.temporary
+    for phase, stuck in (("first", _unattachable(full1, None, second.offset)),
+                         ("second", _unattachable(full2, first.permanent, second.offset))):
+        if stuck:
+            return f"the phases: the {phase} phase's fill: {stuck}"
     # the marker: a block on the ground that both phases' fills leave at one block
     can = (perm == 0) & (full1 == 1) & (full2 == 1)
     one = Structure(heights=first.permanent, temporary=first.temporary, name=structure.name,
