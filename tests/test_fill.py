@@ -417,3 +417,53 @@ def test_a_spike_among_trench_cells_gives_up_at_once_with_the_cell() -> None:
     assert ("the filled envelope (176 temporary blocks): no robot can attach block 3 of the "
             "cell at (3,2)") in result.reason, result.reason
     assert time.perf_counter() - clock < 30
+
+
+def _disc(radius: float, height: int) -> list[list[int]]:
+    n = int(2 * radius) + 1
+    ys, xs = np.mgrid[0:n, 0:n]
+    middle = (n - 1) / 2
+    inside = (xs - middle) ** 2 + (ys - middle) ** 2 <= radius * radius
+    return np.where(inside, height, 0).tolist()  # type: ignore[no-any-return]
+
+
+def _outlets(made: fill_module.Fill) -> frozenset[tuple[int, int]]:
+    return Structure(heights=made.permanent, temporary=made.temporary).outer_perimeter
+
+
+def test_a_round_plateau_has_a_level_with_no_order_and_the_box_builds_it(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A disc's plateau: each row of a level is longer than the one before it at both ends,
+    and the ends have nothing beside them, so no order of raising gets past the row where it
+    widens (the peel closure from the ways down leaves it); the box's rows all end at its
+    sides. The box is tried because the plateau is shown to be out of reach, and its plan is
+    verified and built, with fewer temporary blocks and stages than the envelope's."""
+    disc = _disc(3.5, 6)
+    plateau = fill(np.array(disc, dtype=np.int64), "plateau")
+    box = fill(np.array(disc, dtype=np.int64), "box")
+    assert plateau is not None and box is not None
+    level = fill_module.unordered(plateau.permanent + plateau.temporary, _outlets(plateau))
+    assert level is not None and level[0] == 3
+    assert fill_module.unordered(box.permanent + box.temporary, _outlets(box)) is None
+    # the box: every open ground cell of the ring's bounding box stands at the top
+    top = box.permanent + box.temporary
+    rows, cols = np.nonzero(top == 6)
+    assert (top[rows.min():rows.max() + 1, cols.min():cols.max() + 1] == 6).all()
+    result = _filled(disc, seconds=30.0)
+    assert result.status == "found", result.reason
+    assert result.stats["fill"] == "box"
+    _built_by_fill_and_carve(disc)
+    monkeypatch.setattr(fill_module, "SHAPES", ("plateau", "envelope"))
+    envelope_only = _filled(disc, seconds=30.0)
+    assert envelope_only.status == "found", envelope_only.reason
+    assert result.stats["temporary_blocks"] < envelope_only.stats["temporary_blocks"]
+    assert result.stats["stages"] < envelope_only.stats["stages"]
+
+
+def test_the_box_leaves_a_closed_courtyard_empty() -> None:
+    walls = [[3, 3, 3, 3, 3], [3, 0, 0, 0, 3], [3, 0, 0, 0, 3], [3, 3, 3, 3, 3]]
+    made = fill(np.array(walls, dtype=np.int64), "box")
+    assert made is not None
+    x0, y0 = made.offset
+    assert not made.temporary[y0 + 1:y0 + 3, x0 + 1:x0 + 4].any()
+    assert made.temporary.sum() > 0

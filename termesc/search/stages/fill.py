@@ -213,6 +213,25 @@ def unsupported(full: IntArray, start: IntArray | None = None) -> tuple[Site, in
     return None
 
 
+def unordered(full: IntArray, beside_ground: Collection[Site]) -> tuple[int, int, int] | None:
+    """The first level ``k >= 2`` of a build of ``full`` level by level (each level starting
+    from ``full`` cut at ``k - 1``) that no order of raising gets through, whatever the
+    marker: ``(k, sites left, sites of the level)`` where the peel closure from the level's
+    ways down leaves sites (:mod:`~termesc.search.stages.peel`: then no order exists), None
+    where every level has one. Every exit counts as a way out (a marker would take one)."""
+    from termesc.search.stages.peel import PeelPlanner, peel
+
+    f = np.asarray(full, dtype=np.int64)
+    for k in range(2, int(f.max(initial=0)) + 1):
+        planner = PeelPlanner(np.minimum(f, k - 1), f, k, beside_ground, (-1, -1),
+                              lambda: False)
+        layer = planner.layer()
+        _, left = peel(layer, planner.outlets(layer))
+        if left:
+            return k, len(left), len(layer)
+    return None
+
+
 def _components(cells: set[Site]) -> list[list[Site]]:
     seen: set[Site] = set()
     parts: list[list[Site]] = []
@@ -274,6 +293,20 @@ def _region(perm: IntArray) -> tuple[set[Site], set[Site]]:
     return joined, ring & joined
 
 
+def _boxed(perm: IntArray, region: set[Site], ring: set[Site]) -> tuple[set[Site], set[Site]]:
+    """``region`` and its ``ring`` widened to their bounding box over the open ground (the
+    ground cells the grid's edge reaches without crossing the design; a courtyard stays
+    empty)."""
+    depth, width = perm.shape
+    ground = {(x, y) for y in range(depth) for x in range(width) if perm[y, x] == 0}
+    open_ground = _spread([c for c in ground if c[0] in (0, width - 1) or c[1] in (0, depth - 1)],
+                          ground)
+    x0, x1 = min(c[0] for c in region), max(c[0] for c in region)
+    y0, y1 = min(c[1] for c in region), max(c[1] for c in region)
+    added = {c for c in open_ground if x0 <= c[0] <= x1 and y0 <= c[1] <= y1}
+    return region | added, ring | added
+
+
 def _spread(starts: list[Site], within: set[Site]) -> set[Site]:
     """The cells of ``within`` joined side by side to one of ``starts`` (with them)."""
     reached = set(starts)
@@ -288,9 +321,12 @@ def _spread(starts: list[Site], within: set[Site]) -> set[Site]:
 
 def fill(heights: IntArray, shape: str = "plateau") -> Fill | None:
     """The filled help for a design's ``heights``, or None where the design has no site:
-    ``shape`` "plateau" (the footprint and its ring at the design's top, with two lanes) or
-    "envelope" (the lowest surface over the design with no step of more than one block,
-    :func:`envelope`)."""
+    ``shape`` "plateau" (the footprint and its ring at the design's top, with two lanes),
+    "box" (the plateau widened to the ring's bounding box over the open ground, so that
+    every row of a level has its ends at the box's sides: a round footprint's plateau has
+    rows that widen on both sides with nothing beside their ends, and no order of raising,
+    :func:`unordered`) or "envelope" (the lowest surface over the design with no step of
+    more than one block, :func:`envelope`)."""
     g = np.asarray(heights, dtype=np.int64)
     if not (g > 0).any():
         return None
@@ -303,6 +339,8 @@ def fill(heights: IntArray, shape: str = "plateau") -> Fill | None:
     perm = np.zeros((2 * top_h + depth + 4, width + 4), dtype=np.int64)
     perm[y0:y0 + depth, x0:x0 + width] = g
     region, ring = _region(perm)
+    if shape == "box":
+        region, ring = _boxed(perm, region, ring)
     full = perm.copy()
     for x, y in region:
         full[y, x] = top_h
@@ -758,7 +796,9 @@ FILL_HELP = "fill and carve"
 def compile_filled(structure: Structure, options: CompileOptions) -> CompileResult:
     """A staged plan that fills and carves (see the module docstring), or why none: the
     plateau first, stopped after :data:`PLATEAU_SHARE` of the time (where it works its plan
-    has fewer stages), then the envelope with the rest."""
+    has fewer stages); where no build can reach it, the box and the envelope, the one with
+    fewer temporary blocks first; else the envelope with the rest; last the phases, where
+    the design holds a basin."""
     from termesc.search.limits import time_cut
     from termesc.search.options import CompileResult
     from termesc.search.stages.helped import lower_bound
@@ -769,42 +809,80 @@ def compile_filled(structure: Structure, options: CompileOptions) -> CompileResu
     stats: dict[str, Any] = {"help": FILL_HELP, "lower_bound": bound, "part_bounds": each}
     reasons: list[str] = []
     heights = np.asarray(structure.heights, dtype=np.int64)
-    for shape in SHAPES:
+    basin = lowered_rims(np.pad(heights, 1)) is not None
+    shapes = list(SHAPES)
+    made: dict[str, Fill | None] = {}
+    for shape in shapes:
         end = deadline
         if shape == "plateau":
             end = start + max(PLATEAU_SHARE * options.time_limit_s, PLATEAU_MIN_S)
-        if shape == "envelope" and lowered_rims(np.pad(heights, 1)) is not None:
+        elif shape in ("box", "envelope") and basin:
             # a basin the envelope leaves dry inside: the phases get the rest after a share
             end = time.perf_counter() + ENVELOPE_SHARE * (deadline - time.perf_counter())
-        if shape == "phases" and lowered_rims(np.pad(heights, 1)) is None:
+        elif shape == "phases" and not basin:
             continue
         found: CompileResult | str = f"the {shape}: its time ran out"
         with time_cut(end - time.perf_counter()):
             found = (_phased(structure, options, end, stats, start) if shape == "phases"
-                     else _filled(structure, options, shape, end, stats, start))
+                     else _filled(structure, options, shape, end, stats, start,
+                                  made.get(shape)))
         if not isinstance(found, str):
             return found
         reasons.append(found)
+        if shape == "plateau":  # only the shapes after it are moved
+            _box_or_envelope(shapes, heights, isinstance(found, _Doomed), made)
     return CompileResult("gave_up", None, f"{FILL_HELP}: {'; '.join(reasons)}", "helped",
                          ["fill", "stages"], time.perf_counter() - start, stats)
 
 
+def _box_or_envelope(shapes: list[str], heights: IntArray, doomed: bool,
+                     made: dict[str, Fill | None]) -> None:
+    """After the plateau: the box stays in ``shapes`` only where no build could reach the
+    plateau (``doomed``), and comes before the envelope only where it needs fewer temporary
+    blocks (the envelope's counted before the rules lower it, which on a tall design's wide
+    skirt takes seconds); ``made`` keeps the box's fill."""
+    if "box" not in shapes:
+        return
+    shapes.remove("box")
+    if not doomed:
+        return
+    boxed = fill(heights, "box")
+    made["box"] = boxed
+    top = int(heights.max(initial=0))
+    padded = np.pad(heights, top + 2)
+    skirt = int((_lifted(padded) - padded).sum())
+    later = boxed is None or int(boxed.temporary.sum()) > skirt
+    shapes.insert(shapes.index("envelope") + 1 if later and "envelope" in shapes
+                  else shapes.index("plateau") + 1, "box")
+
+
 def _filled(structure: Structure, options: CompileOptions, shape: str, end: float,
-            stats: dict[str, Any], start: float) -> CompileResult | str:
-    """The plan filling ``structure`` with ``shape`` by ``end``, or why not."""
+            stats: dict[str, Any], start: float, made: Fill | None = None
+            ) -> CompileResult | str:
+    """The plan filling ``structure`` with ``shape`` (its fill ``made``, where made already)
+    by ``end``, or why not."""
     from dataclasses import replace
 
     from termesc.search.stages import build_stages
     from termesc.search.stages.helped import staged_result
 
-    made = fill(np.asarray(structure.heights, dtype=np.int64), shape)
+    if made is None:
+        made = fill(np.asarray(structure.heights, dtype=np.int64), shape)
     if made is None:
         return "the design has no site"
     perm, temp = made.permanent, made.temporary
     stuck = _unattachable(perm + temp, None, made.offset)
     if stuck:
-        return f"the filled {shape} ({int(temp.sum())} temporary blocks): {stuck}"
+        return _Doomed(f"the filled {shape} ({int(temp.sum())} temporary blocks): {stuck}")
     full = Structure(heights=perm, temporary=temp, name=structure.name, source=structure.source)
+    if shape == "plateau":
+        # a round footprint's plateau: rows that widen with nothing beside their ends
+        order = unordered(perm + temp, full.outer_perimeter)
+        if order is not None:
+            k, left, of = order
+            return _Doomed(f"the filled plateau ({int(temp.sum())} temporary blocks): no "
+                            f"order raises {left} of the {of} sites of its level {k} (the "
+                            f"peel from its ways down leaves them)")
     # the envelope's many levels are not weighed against the layer planner's: that would
     # take a third of its time, for a last resort
     built = build_stages(full, replace(options, time_limit_s=max(end - time.perf_counter(), 1.0)),
@@ -816,7 +894,7 @@ def _filled(structure: Structure, options: CompileOptions, shape: str, end: floa
     removals = carve(perm, temp, marker, end)
     if isinstance(removals, str):
         return f"the filled {shape}: {removals}"
-    stats["staircases"] = 2 if shape == "plateau" else 0
+    stats["staircases"] = 2 if shape in ("plateau", "box") else 0
     stats["fill"] = shape
     return staged_result(structure, options, stats, perm, temp, made.offset, stages, removals,
                          marker, note, start, FILL_HELP)
@@ -901,9 +979,17 @@ def _phased(structure: Structure, options: CompileOptions, end: float,
                          start, FILL_HELP)
 
 
-#: The shapes of the fill, in the order tried (:func:`fill`), and the plan in phases
-#: (:func:`_phased`) where the design holds a basin.
-SHAPES = ("plateau", "envelope", "phases")
+class _Doomed(str):
+    """Why a fill was given up before its build was planned: no build can reach it (a block
+    no robot can attach, a level with no order of raising). After the plateau, the box is
+    tried then: its rows end at its sides, and it raises more of the design's neighbours."""
+
+
+#: The shapes of the fill, in the order tried (:func:`fill`; the box only where no build can
+#: reach the plateau), and the plan in phases (:func:`_phased`) where the design
+#: holds a basin.
+SHAPES = ("plateau", "box", "envelope", "phases")
+
 #: Share of the time left that the envelope gets where the phases may follow.
 ENVELOPE_SHARE = 0.4
 #: Share of fill and carve's time the plateau gets (at least PLATEAU_MIN_S): where it works
