@@ -352,7 +352,9 @@ def _help_line(stats: dict[str, Any], staged: Any) -> str:
                              "more than one block, built level by level",
                  "phases": "in two phases, the insides of its basins first with their rims "
                            "lowered, then the rims, each phase's surroundings filled as an "
-                           "envelope, built level by level"
+                           "envelope, built level by level",
+                 "box": "the design's bounding box filled to its top over the open ground, "
+                        "built as a plateau"
                  }.get(stats.get("fill", ""), "the design's surroundings filled to its top, "
                                               "built as a plateau")
         parts.append(f"the last resort, fill and carve: {shape} and taken away layer by layer "

@@ -22,6 +22,12 @@ the fill, and that shape gives up at once. They are necessary
 conditions, not a proof: the build or the carving can still fail, and then the design gives
 up as before.
 
+Where no build can reach the plateau (a block no robot could attach, or a level with no order
+of raising, :func:`unordered`: a round footprint's rows widen at both ends with nothing beside
+them), the *box* is tried, the plateau widened to its ring's bounding box over the open
+ground, whose levels are full rectangles where the design leaves no pit; before the envelope
+where it needs fewer temporary blocks, else after it.
+
 Where the plateau fails, the *envelope* is tried (:func:`envelope`): each cell filled to the
 lowest height with no step of more than a block to a neighbour, so that every level of its
 build is walkable everywhere, with the cells that hold water left unfilled and the same rules
