@@ -822,6 +822,9 @@ def compile_filled(structure: Structure, options: CompileOptions) -> CompileResu
         end = deadline
         if shape == "plateau":
             end = start + max(PLATEAU_SHARE * options.time_limit_s, PLATEAU_MIN_S)
+        elif shape == "box" and "envelope" in shapes[shapes.index("box"):]:
+            # the envelope keeps a share, and the phases after it where there is a basin
+            end = time.perf_counter() + BOX_SHARE * (deadline - time.perf_counter())
         elif shape in ("box", "envelope") and basin:
             # a basin the envelope leaves dry inside: the phases get the rest after a share
             end = time.perf_counter() + ENVELOPE_SHARE * (deadline - time.perf_counter())
@@ -996,6 +999,9 @@ class _Doomed(str):
 #: holds a basin.
 SHAPES = ("plateau", "box", "envelope", "phases")
 
+#: Share of the time left that the box gets where the envelope follows it (on cylinder.stl
+#: it needs about 40 s).
+BOX_SHARE = 0.8
 #: Share of the time left that the envelope gets where the phases may follow.
 ENVELOPE_SHARE = 0.4
 #: Share of fill and carve's time the plateau gets (at least PLATEAU_MIN_S): where it works
