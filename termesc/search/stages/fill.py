@@ -847,9 +847,9 @@ def compile_filled(structure: Structure, options: CompileOptions) -> CompileResu
 def _box_or_envelope(shapes: list[str], heights: IntArray, doomed: bool,
                      made: dict[str, Fill | None]) -> None:
     """After the plateau: the box stays in ``shapes`` only where no build could reach the
-    plateau (``doomed``), and comes before the envelope only where it needs fewer temporary
-    blocks (the envelope's counted before the rules lower it, which on a tall design's wide
-    skirt takes seconds); ``made`` keeps the box's fill."""
+    plateau (``doomed``), and comes before the envelope only where it needs at most
+    :data:`BOX_RATIO` times the envelope's temporary blocks (counted before the rules lower
+    them, which on a tall design's wide skirt takes seconds); ``made`` keeps the box's fill."""
     if "box" not in shapes:
         return
     shapes.remove("box")
@@ -860,7 +860,7 @@ def _box_or_envelope(shapes: list[str], heights: IntArray, doomed: bool,
     top = int(heights.max(initial=0))
     padded = np.pad(heights, top + 2)
     skirt = int((_lifted(padded) - padded).sum())
-    later = boxed is None or int(boxed.temporary.sum()) > skirt
+    later = boxed is None or int(boxed.temporary.sum()) > BOX_RATIO * skirt
     shapes.insert(shapes.index("envelope") + 1 if later and "envelope" in shapes
                   else shapes.index("plateau") + 1, "box")
 
@@ -999,6 +999,11 @@ class _Doomed(str):
 #: holds a basin.
 SHAPES = ("plateau", "box", "envelope", "phases")
 
+#: How many times the envelope's temporary blocks the box may need and still be tried first:
+#: its levels are flat, so it has fewer stages and sweeps, and builds faster (busted.STL: 2,306
+#: blocks against 2,162, 995 stages against 1,689, 324,253 simulated steps against 506,695;
+#: the teapot, at 1,205 against 428, builds slower by the box).
+BOX_RATIO = 1.25
 #: Share of the time left that the box gets where the envelope follows it (on cylinder.stl
 #: it needs about 40 s).
 BOX_SHARE = 0.8
