@@ -26,7 +26,7 @@ Where no build can reach the plateau (a block no robot could attach, or a level 
 of raising, :func:`unordered`: a round footprint's rows widen at both ends with nothing beside
 them), the *box* is tried, the plateau widened to its ring's bounding box over the open
 ground, whose levels are full rectangles where the design leaves no pit; before the envelope
-where it needs fewer temporary blocks, else after it.
+where it needs at most :data:`BOX_RATIO` times its temporary blocks, else after it.
 
 Where the plateau fails, the *envelope* is tried (:func:`envelope`): each cell filled to the
 lowest height with no step of more than a block to a neighbour, so that every level of its
@@ -802,9 +802,9 @@ FILL_HELP = "fill and carve"
 def compile_filled(structure: Structure, options: CompileOptions) -> CompileResult:
     """A staged plan that fills and carves (see the module docstring), or why none: the
     plateau first, stopped after :data:`PLATEAU_SHARE` of the time (where it works its plan
-    has fewer stages); where no build can reach it, the box and the envelope, the one with
-    fewer temporary blocks first; else the envelope with the rest; last the phases, where
-    the design holds a basin."""
+    has fewer stages); where no build can reach it, the box and the envelope
+    (:func:`_box_or_envelope` orders them); else the envelope with the rest; last the phases,
+    where the design holds a basin."""
     from termesc.search.limits import time_cut
     from termesc.search.options import CompileResult
     from termesc.search.stages.helped import lower_bound
@@ -884,12 +884,12 @@ def _filled(structure: Structure, options: CompileOptions, shape: str, end: floa
     if stuck:
         return _Doomed(f"the filled {shape} ({int(temp.sum())} temporary blocks): {stuck}")
     full = Structure(heights=perm, temporary=temp, name=structure.name, source=structure.source)
-    if shape == "plateau":
+    if shape in ("plateau", "box"):
         # a round footprint's plateau: rows that widen with nothing beside their ends
         order = unordered(perm + temp, full.outer_perimeter)
         if order is not None:
             k, left, of = order
-            return _Doomed(f"the filled plateau ({int(temp.sum())} temporary blocks): no "
+            return _Doomed(f"the filled {shape} ({int(temp.sum())} temporary blocks): no "
                             f"order raises {left} of the {of} sites of its level {k} (the "
                             f"peel from its ways down leaves them)")
     # the envelope's many levels are not weighed against the layer planner's: that would
