@@ -467,3 +467,20 @@ def test_the_box_leaves_a_closed_courtyard_empty() -> None:
     x0, y0 = made.offset
     assert not made.temporary[y0 + 1:y0 + 3, x0 + 1:x0 + 4].any()
     assert made.temporary.sum() > 0
+
+
+def test_the_box_comes_before_the_envelope_only_where_it_needs_few_more_blocks() -> None:
+    """A disc: its box needs fewer blocks than its envelope, so it is tried first; a diagonal
+    line of blocks leaves most of its bounding box to be filled, far more than the envelope's
+    skirt, so its box comes after the envelope; and where the plateau was not shown out of
+    reach, no box."""
+    disc = np.array(_disc(3.5, 6), dtype=np.int64)
+    wall = np.zeros((9, 9), dtype=np.int64)
+    wall[np.arange(9), np.arange(9)] = 3  # a diagonal: its bounding box is nearly all ground
+    made: dict[str, fill_module.Fill | None] = {}
+    for heights, doomed, order in ((disc, True, ["plateau", "box", "envelope", "phases"]),
+                                   (wall, True, ["plateau", "envelope", "box", "phases"]),
+                                   (disc, False, ["plateau", "envelope", "phases"])):
+        shapes = list(fill_module.SHAPES)
+        fill_module._box_or_envelope(shapes, heights, doomed, made)
+        assert shapes == order
