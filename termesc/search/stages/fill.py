@@ -205,18 +205,20 @@ def unsupported(full: IntArray, start: IntArray | None = None) -> tuple[Site, in
         cells = (s < k) & (f >= k)
         if not cells.any():
             continue
-        may = np.pad((f >= k - 1) & (s <= k), 1)
-        below = np.pad((f >= k - 1) & (s <= k - 1), 1)
-        count = sum(may[1 + dy:may.shape[0] - 1 + dy, 1 + dx:may.shape[1] - 1 + dx]
-                    .astype(np.int64) for dx, dy in OFFSETS)
-        low = np.zeros_like(cells)
-        for dx, dy in OFFSETS:
-            low |= below[1 + dy:below.shape[0] - 1 + dy, 1 + dx:below.shape[1] - 1 + dx]
+        count = sum(v.astype(np.int64) for v in _beside((f >= k - 1) & (s <= k)))
+        low = np.logical_or.reduce(_beside((f >= k - 1) & (s <= k - 1)))
         bad = cells & ((count < 2) | ~low)
         if bad.any():
             y, x = (int(v[0]) for v in np.nonzero(bad))
             return (x, y), k
     return None
+
+
+def _beside(mask: npt.NDArray[np.bool_]) -> list[npt.NDArray[np.bool_]]:
+    """``mask`` seen from each cell's four neighbours (off the grid: False), one array a side."""
+    p = np.pad(mask, 1)
+    depth, width = mask.shape
+    return [p[1 + dy:1 + dy + depth, 1 + dx:1 + dx + width] for dx, dy in OFFSETS]
 
 
 def unordered(full: IntArray, beside_ground: Collection[Site]) -> tuple[int, int, int] | None:
