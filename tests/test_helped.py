@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import random
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,7 @@ from termesc.search import compile_structure
 from termesc.search.stages.helped import _crop, lower_bound, take_down
 from termesc.search.stages.join import bridges
 from termesc.search.stages.reach import behind_trenches, plan_reach
-from termesc.search.stages.switches import choose_switches, trench_walked
+from termesc.search.stages.switches import choose_switches, trench_walked, walked_in_trench
 from termesc.simulate import simulate
 from termesc.structure import Structure
 
@@ -353,6 +354,43 @@ def test_trench_walked_finds_a_build_stage_walking_a_trench() -> None:
     deep = np.array([[0, 4, 0], [1, 1, 0], [0, 4, 0]], dtype=np.int64)
     assert trench_walked(deep, [stage]) == "stage 1 walks a site in a trench (E608)"
     assert trench_walked(np.where(deep == 4, 3, deep), [stage]) == ""
+
+
+def _in_trench(c: tuple[int, int], low: Any, high: Any,
+               steps: set[tuple[tuple[int, int], tuple[int, int]]]) -> bool:
+    depth, width = low.shape
+    x, y = c
+    for a, b in (((x, y - 1), (x, y + 1)), ((x - 1, y), (x + 1, y))):
+        if all(0 <= n[0] < width and 0 <= n[1] < depth and high[n[1], n[0]] > low[y, x] + 2
+               for n in (a, b)) and not any((c, n) in steps or (n, c) in steps
+                                            for n in (a, b)):
+            return True
+    return False
+
+
+def test_walked_in_trench_is_its_definition() -> None:
+    """On random heights and routes: a route's site lies in a trench exactly where, at its
+    ``low`` height, both neighbours on one axis stand more than 2 above it at their ``high``
+    ones and the route steps between it and neither."""
+    rng = random.Random(3)
+    seen = {True: 0, False: 0}
+    for _ in range(3000):
+        depth, width = rng.randint(1, 5), rng.randint(1, 5)
+        low = np.array([[rng.randint(0, 5) for _ in range(width)] for _ in range(depth)],
+                       dtype=np.int64)
+        high = low + np.array([[rng.randint(0, 3) for _ in range(width)]
+                               for _ in range(depth)], dtype=np.int64)
+        route = [(rng.randrange(width), rng.randrange(depth))]
+        for _ in range(rng.randint(0, 6)):
+            x, y = route[-1]
+            dx, dy = rng.choice(((1, 0), (-1, 0), (0, 1), (0, -1)))
+            if 0 <= x + dx < width and 0 <= y + dy < depth:
+                route.append((x + dx, y + dy))
+        expected = any(_in_trench(c, low, high, set(itertools.pairwise(route)))
+                       for c in route)
+        assert walked_in_trench(route, low, high) is expected
+        seen[expected] += 1
+    assert min(seen.values()) > 100
 
 
 def test_removal_paths_end_beside_the_ground_round_the_whole_footprint() -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import random
 import subprocess
 import sys
 from pathlib import Path
@@ -13,8 +14,10 @@ import pytest
 from termesc.plans.structpath import dumps
 from termesc.search import compile_structure
 from termesc.search.scaffold.placement import lower_bound, reach
+from termesc.search.scaffold.removal import first_problem
 from termesc.structure import Structure
 from termesc.verify import verify
+from termesc.verify.removal import removal_violations
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -141,3 +144,30 @@ def test_cli_compile_staircase_auto(tmp_path: Path) -> None:
     assert doc["format_version"] == "1.3" and doc["removal"]["handover"] == "barrier"
     assert doc["structure"]["offset"] == [0, 5]
     assert "robots must count one another" in barrier.stderr
+
+
+def test_first_problem_agrees_with_the_verifiers_removal_rules() -> None:
+    """The compiler's own check of one removal path (R0-R3) and the verifier's, on random
+    heights, temporary blocks on the path's sites only, and paths that may leave the grid,
+    jump or come back."""
+    rng = random.Random(11)
+    outcomes = {True: 0, False: 0}
+    for _ in range(4000):
+        depth, width = rng.randint(1, 5), rng.randint(1, 5)
+        perm = np.array([[rng.choice((0, 1, 1, 1, 2)) for _ in range(width)]
+                         for _ in range(depth)], dtype=np.int64)
+        route = [(rng.randint(-1, width - 1), rng.randint(-1, depth - 1))]
+        for _ in range(rng.randint(0, 4)):
+            x, y = route[-1]
+            dx, dy = rng.choice(((1, 0), (-1, 0), (0, 1), (0, -1), (1, 0), (0, 1), (1, 1)))
+            route.append((x + dx, y + dy))
+        temp = np.zeros_like(perm)
+        for x, y in route:
+            if 0 <= x < width and 0 <= y < depth and rng.random() < 0.6:
+                temp[y, x] = rng.randint(1, 2)
+        structure = Structure(heights=perm, temporary=temp)
+        clean = first_problem(structure, route) is None
+        assert clean == (not removal_violations(perm.tolist(), temp.tolist(), [route],
+                                                structure.outer_perimeter)), (perm, temp, route)
+        outcomes[clean] += 1
+    assert min(outcomes.values()) > 100

@@ -15,6 +15,7 @@ from collections.abc import Collection
 import numpy as np
 import pytest
 
+from termesc.search.stages import walkway
 from termesc.search.stages.walkway import Walkway, disjoint_pair, marker_pair, path_between
 from termesc.structure import Site
 
@@ -177,6 +178,25 @@ def test_marker_pair_ways_are_walkable_and_apart() -> None:
     assert up[0] == (0, 0) and up[-1] == (0, 1)
     assert down[0] == (4, 1) and down[-1] in set(walk.ends()) - {(0, 0)}
     assert not set(down) & set(up)
+
+
+def test_marker_pair_skips_only_flows_robots_could_not_walk_up(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where one-way steps leave no way both ways from the marker to a feeder, the flow is not
+    looked for: the pairs are those found when it always is."""
+    rng = random.Random(7)
+    cases: list[tuple[Walkway, Site, list[Site], list[Site]]] = []
+    for _ in range(700):
+        walk, sites = random_walkway(rng)
+        if len(sites) >= 4:
+            cases.append((walk, rng.choice(sites), rng.sample(sites, rng.randint(1, 3)),
+                          rng.sample(sites, rng.randint(1, 3))))
+    got = [marker_pair(*case) for case in cases]
+    skipped = sum(1 for walk, marker, _, feeders in cases if walk.allow is not None
+                  and walkway._two_way(walk, marker, set(feeders)) is False)
+    monkeypatch.setattr(walkway, "_two_way", lambda *_: True)
+    assert got == [marker_pair(*case) for case in cases]
+    assert skipped > 20 and sum(pair is not None for pair in got) > 50
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -21,7 +21,6 @@ sites of each staircase and the sites next to them.
 
 from __future__ import annotations
 
-import itertools
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -71,36 +70,47 @@ def first_problem(structure: Structure, route: Sequence[Site]) -> str | None:
     Only this route's own rules; that the routes together hold every temporary block is the
     caller's check.
     """
+    depth, width = structure.depth, structure.width
+    inside = [0 <= x < width and 0 <= y < depth for x, y in route]
+    # the heights along the route, read once (the planners ask this of long routes thousands
+    # of times); a cell beyond the grid reads 0, which is no site
+    xs = np.asarray([x if ok else 0 for (x, _), ok in zip(route, inside, strict=True)], dtype=int)
+    ys = np.asarray([y if ok else 0 for (_, y), ok in zip(route, inside, strict=True)], dtype=int)
+    full = [f if ok else 0 for f, ok in zip(structure.target[ys, xs].tolist(), inside,
+                                           strict=True)]
+    perm = structure.heights[ys, xs].tolist()
     seen: set[Site] = set()
     for i, s in enumerate(route):
-        if not structure.is_site(s):
+        if full[i] <= 0:
             return f"removal path step {i} {fmt(s)} is not a site (R0)"
         if s in seen:
             return f"removal path visits {fmt(s)} twice (R0)"
         seen.add(s)
         if i and abs(s[0] - route[i - 1][0]) + abs(s[1] - route[i - 1][1]) != 1:
             return f"removal path jumps from {fmt(route[i - 1])} to {fmt(s)} (R0)"
-    for end in (route[0], route[-1]):
-        beside = end in structure.outer_perimeter
-        if structure.height(end) > 1 or not beside:
+    out = structure.outside
+    for i in (0, len(route) - 1):
+        (x, y), end = route[i], route[i]
+        beside = bool(out[y, x + 1] or out[y + 2, x + 1] or out[y + 1, x] or out[y + 1, x + 2])
+        if full[i] > 1 or not beside:
             return (f"removal path cannot start or end at {fmt(end)}: height "
-                    f"{structure.height(end)}, {'on' if beside else 'off'} the outer perimeter "
-                    "(R1)")
-    for a, b in itertools.pairwise(route):
-        if abs(structure.height(a) - structure.height(b)) > 1:
-            return (f"removal path steps {fmt(a)} -> {fmt(b)} from height {structure.height(a)} "
-                    f"to {structure.height(b)} (R1)")
-        if abs(_p(structure, a) - _p(structure, b)) > 1:
+                    f"{full[i]}, {'on' if beside else 'off'} the outer perimeter (R1)")
+    for i in range(1, len(route)):
+        a, b = route[i - 1], route[i]
+        if abs(full[i - 1] - full[i]) > 1:
+            return (f"removal path steps {fmt(a)} -> {fmt(b)} from height {full[i - 1]} "
+                    f"to {full[i]} (R1)")
+        if abs(perm[i - 1] - perm[i]) > 1:
             return (f"removal path steps {fmt(a)} -> {fmt(b)} from permanent height "
-                    f"{_p(structure, a)} to {_p(structure, b)} (R2: taking the temporary blocks "
+                    f"{perm[i - 1]} to {perm[i]} (R2: taking the temporary blocks "
                     "there opens a drop of 2 or more)")
     for i, s in enumerate(route):
-        if _t(structure, s) > 0:
-            after = _p(structure, route[i + 1]) if i + 1 < len(route) else 0
-            if after > _p(structure, s):
+        if full[i] > perm[i]:
+            after = perm[i + 1] if i + 1 < len(route) else 0
+            if after > perm[i]:
                 return (f"the lowest temporary block of {fmt(s)} can never be taken: the "
                         f"removal path goes on to permanent height {after} above its "
-                        f"{_p(structure, s)} (R3)")
+                        f"{perm[i]} (R3)")
     return None
 
 

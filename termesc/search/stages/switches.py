@@ -155,15 +155,19 @@ def _walked_in_trench(cells: list[int], low: IntArray, high: IntArray,
                       steps: set[tuple[int, int]]) -> bool:
     """Whether a site the block's routes walk can lie between two sites more than 2 above it
     (a neighbour the routes step to from the site stays within a block: no trench there)."""
-    depth, width = low.shape
-    for c in cells:
-        x, y = c % width, c // width
-        floor = int(low[y, x])
-        for (ax, ay), (bx, by) in (((x, y - 1), (x, y + 1)), ((x - 1, y), (x + 1, y))):
-            a, b = ay * width + ax, by * width + bx
-            if (0 <= ax < width and 0 <= ay < depth and 0 <= bx < width and 0 <= by < depth
-                    and int(high[ay, ax]) - floor > 2 and int(high[by, bx]) - floor > 2
-                    and not {(c, a), (a, c), (c, b), (b, c)} & steps):
+    if not cells:
+        return False
+    width = low.shape[1]
+    at = np.asarray(cells)
+    floor = low.ravel()[at] + 2
+    # beyond the grid's edge no neighbour stands
+    padded = np.pad(high, 1, constant_values=np.iinfo(high.dtype).min)
+    ys, xs = at // width + 1, at % width + 1
+    for axis, (a, b) in ((width, (padded[ys - 1, xs], padded[ys + 1, xs])),
+                         (1, (padded[ys, xs - 1], padded[ys, xs + 1]))):
+        # the few sites between two higher ones, then whether the routes step to either
+        for c in at[(a > floor) & (b > floor)].tolist():
+            if not {(c, c - axis), (c - axis, c), (c, c + axis), (c + axis, c)} & steps:
                 return True
     return False
 

@@ -213,8 +213,11 @@ def marker_pair(walk: Walkway, marker: Site, down_from: Collection[Site],
     if not exits or not walk.is_fixed(marker):
         return None
     # a flow of two units from the run's two ends to the ends beside the ground: good when the
-    # way up comes out at the marker and the way down elsewhere
-    flow = disjoint_pair(walk, down_from, feeders)
+    # way up comes out at the marker and the way down elsewhere (found against the way robots
+    # walk up, so where ``allow`` makes steps one-way, only over steps both ways: where these do
+    # not join the marker to a feeder, the flow's way up could not be taken, and it is skipped)
+    flow = (disjoint_pair(walk, down_from, feeders)
+            if walk.allow is None or _two_way(walk, marker, set(feeders)) else None)
     if flow is not None and flow[1] and flow[1][0] == marker and flow[0] \
             and flow[0][-1] != marker:
         return flow
@@ -232,6 +235,21 @@ def marker_pair(walk: Walkway, marker: Site, down_from: Collection[Site],
         if up is not None and down is not None and not set(up) & set(down):
             return down, up
     return None
+
+
+def _two_way(walk: Walkway, start: Site, goals: set[Site]) -> bool:
+    """Whether walkway steps a robot may take both ways join ``start`` to a site of ``goals``."""
+    seen = {start}
+    stack = [start]
+    while stack:
+        a = stack.pop()
+        if a in goals:
+            return True
+        for b in walk.steps(a):
+            if b not in seen and a in walk.steps(b):
+                seen.add(b)
+                stack.append(b)
+    return False
 
 
 def entry_pair(walk: Walkway, marker: Site, down_from: Collection[Site],
@@ -259,11 +277,12 @@ def disjoint_pair(walk: Walkway, down_from: Collection[Site], feeders: Collectio
     """
     ends = set(walk.ends())
     banned = set(banned)
-    reached = walk.reach([s for s in (*down_from, *feeders)], banned)
-    if not ends.intersection(reached):
-        return None
-    net = _Network(walk, banned, reached, ends,
-                   ([c for c in down_from if c in reached], [c for c in feeders if c in reached]))
+    # the search only comes to sites a walkway path reaches from a group's site, so it needs
+    # no walk of its own over them first
+    net = _Network(walk, banned, ends, ([c for c in down_from if c not in banned
+                                         and walk.is_fixed(c)],
+                                        [c for c in feeders if c not in banned
+                                         and walk.is_fixed(c)]))
     for _ in range(2):
         if not net.augment():
             return None
@@ -290,15 +309,15 @@ class _Network:
     the arcs that carry it. A node's arcs come in the order in which a network built site by
     site (in row-major order) would list them, residual arcs included."""
 
-    def __init__(self, walk: Walkway, banned: set[Site], reached: Collection[Site],
-                 ends: set[Site], groups: tuple[list[Site], list[Site]]) -> None:
-        self.walk, self.banned, self.reached, self.ends = walk, banned, reached, ends
+    def __init__(self, walk: Walkway, banned: set[Site], ends: set[Site],
+                 groups: tuple[list[Site], list[Site]]) -> None:
+        self.walk, self.banned, self.ends = walk, banned, ends
         self.groups = dict(zip(_GROUPS, groups, strict=True))
         self.members = {g: set(m) for g, m in self.groups.items()}
         self.flow: set[tuple[_Node, _Node]] = set()
 
-    def _steps(self, c: Site) -> list[Site]:
-        return [d for d in self.walk.steps(c, self.banned) if d in self.reached]
+    def _steps(self, c: Site) -> Iterable[Site]:
+        return self.walk.steps(c, self.banned)
 
     def arcs(self, u: _Node) -> list[tuple[_Node, bool]]:
         """``(head, whether it is an arc of the network)`` for each arc out of ``u``; an arc
