@@ -5,6 +5,7 @@ and C4 shown by the explorer, and plans the static rules accept found safe."""
 
 from __future__ import annotations
 
+import copy
 import json
 import random
 from collections.abc import Callable
@@ -12,6 +13,8 @@ from typing import Any
 
 import pytest
 
+from termesc.errors import InputError
+from termesc.structure import Structure
 from termesc.verify import verify
 from termesc.verify.document import parse_document
 from termesc.verify.phases import PhaseModel, explore_phases
@@ -256,3 +259,40 @@ def test_a_swept_witness_shows_the_pads_and_the_sweeper() -> None:
     assert "the sweeper fetches a block, puts it on pad B and goes on to stage 2" in text
     assert text.index("pad A") < text.index("the sweeper climbs onto (0,0)") < text.index(
         "pad B") < text.index("a builder of stage 2")
+
+
+@pytest.fixture(scope="module")
+def staged_document() -> dict[str, Any]:
+    from termesc.designs import tower_on_base
+    from termesc.plans.staged import dumps_staged
+    from termesc.search import compile_structure
+
+    result = compile_structure(Structure(heights=tower_on_base(6, 1)), time_limit_s=30)
+    assert result.staged is not None, result.reason
+    return json.loads(dumps_staged(result.staged))
+
+
+def test_a_stage_breaking_its_schema_is_named_at_the_item(staged_document: dict[str, Any]
+                                                          ) -> None:
+    """Each long array of a stage read item by item, the rest against the schema: a bad item
+    anywhere (not only among the first) is named by its pointer."""
+    stages = staged_document["stages"]
+    k = next(i for i, s in enumerate(stages) if s["kind"] == "path" and len(s["path"]) > 3)
+    r = next(i for i, s in enumerate(stages) if s["kind"] == "removal")
+    cases = [((k, "path", len(stages[k]["path"]) - 1), [1, -1], f"/stages/{k}/path/"),
+             ((k, "edges", len(stages[k]["edges"]) - 1), [[0, 0]], f"/stages/{k}/edges/"),
+             ((k, "heights", len(stages[k]["heights"]) - 1), [0, 0, -1],
+              f"/stages/{k}/heights/"),
+             ((k, "entry", 1), "x", f"/stages/{k}/entry"),
+             ((r, "paths", 0), {"path": [[0, 0]], "extra": 1}, f"/stages/{r}/paths/0")]
+    for (i, key, j), value, pointer in cases:
+        broken = copy.deepcopy(staged_document)
+        if key == "entry":
+            broken["stages"][i]["entry"] = [broken["stages"][i]["entry"][0], value]
+        else:
+            broken["stages"][i][key][j] = value
+        with pytest.raises(InputError) as caught:
+            parse_stage_plan(broken)
+        assert caught.value.code == "E402"
+        assert f"at {pointer}" in str(caught.value), str(caught.value)
+    assert parse_stage_plan(copy.deepcopy(staged_document)) is not None

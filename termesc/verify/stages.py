@@ -125,20 +125,41 @@ def _stage_validator() -> Any:
     from termesc.verify.schema import schema
 
     root = schema()
-    return jsonschema.Draft202012Validator({**root["$defs"]["stage"], "$defs": root["$defs"]})
+    return jsonschema.Draft202012Validator(_inlined(root["$defs"]["stage"], root["$defs"]))
+
+
+def _inlined(node: Any, defs: dict[str, Any]) -> Any:
+    """``node`` with each ``{"$ref": "#/$defs/NAME"}`` replaced by that definition, itself
+    inlined (the stage's definitions do not refer to themselves): the same schema, validated
+    without looking references up, which was most of the time a plan of thousands of stages
+    took to read."""
+    if isinstance(node, list):
+        return [_inlined(v, defs) for v in node]
+    if not isinstance(node, dict):
+        return node
+    out = {k: _inlined(v, defs) for k, v in node.items() if k != "$ref"}
+    ref = node.get("$ref")
+    if not isinstance(ref, str) or not ref.startswith("#/$defs/"):
+        return out if ref is None else {**out, "$ref": ref}
+    target = _inlined(defs[ref[len("#/$defs/"):]], defs)
+    # a reference beside other keywords applies with them (draft 2020-12)
+    return {**out, "allOf": [*out.get("allOf", []), target]} if out else target
 
 
 def _stage_schema_check(item: Any, k: int, path: str | None) -> None:
-    """The stage against ``$defs/stage`` of the schema: jsonschema on a skeleton (long arrays
-    cut to their first items), whole-array tests on the arrays, the first bad item named."""
+    """The stage against ``$defs/stage`` of the schema: jsonschema on a skeleton (the long
+    arrays cut to their first item, the removal paths to their first 8, whose sites are cut
+    so: no array of a stage needs more than one item), whole-array tests on the arrays, the
+    first bad item named."""
     where = f"/stages/{k}"
     if not isinstance(item, dict):
         raise _schema("a stage must be a JSON object", where, path)
     validator = _stage_validator()
-    skeleton = {key: (value[:8] if isinstance(value, list) else value)
+    skeleton = {key: (value[:8 if key == "paths" else 1]
+                      if key in _LONG and isinstance(value, list) else value)
                 for key, value in item.items()}
     if isinstance(skeleton.get("paths"), list):
-        skeleton["paths"] = [{**r, "path": r["path"][:8]} if isinstance(r, dict)
+        skeleton["paths"] = [{**r, "path": r["path"][:1]} if isinstance(r, dict)
                              and isinstance(r.get("path"), list) else r
                              for r in skeleton["paths"]]
     errors = list(validator.iter_errors(skeleton))
@@ -150,9 +171,15 @@ def _stage_schema_check(item: Any, k: int, path: str | None) -> None:
     _check_arrays(item, where, path)
 
 
+#: The arrays of a stage that :func:`_check_arrays` checks item by item.
+_LONG = frozenset({"exits", "path", "edges", "heights", "probabilities", "paths"})
+
+
 def _bad_site(value: Any) -> bool:
-    return (type(value) is not list or len(value) != 2 or any(
-        type(v) is not int or not 0 <= v <= 4095 for v in value))
+    if type(value) is not list or len(value) != 2:
+        return True
+    x, y = value
+    return type(x) is not int or type(y) is not int or not (0 <= x <= 4095 and 0 <= y <= 4095)
 
 
 def _check_arrays(item: dict[str, Any], where: str, path: str | None) -> None:
