@@ -199,6 +199,40 @@ def test_a_trench_floor_finished_before_its_sides_rise_is_not_walked_in_a_trench
     assert out.exit_code == 0, out.output
 
 
+def test_walked_trenches_is_its_definition() -> None:
+    """The verifier's trench test on random heights, sites and steps, against its docstring:
+    each given site (in the order given; north-south before west-east) whose two neighbours
+    on an axis, both on the grid, stand more than 2 above its low height at their high ones,
+    neither joined to it by a step."""
+    import random
+
+    from termesc.verify.stage_rules import walked_trenches
+
+    rng = random.Random(5)
+    found = 0
+    for _ in range(2000):
+        depth, width = rng.randint(1, 5), rng.randint(1, 5)
+        low = np.array([[rng.randint(0, 5) for _ in range(width)] for _ in range(depth)],
+                       dtype=np.int64)
+        high = low + np.array([[rng.randint(0, 3) for _ in range(width)]
+                               for _ in range(depth)], dtype=np.int64)
+        cells = [(x, y) for y in range(depth) for x in range(width)]
+        sites = rng.sample(cells, rng.randint(0, len(cells)))
+        steps = {frozenset((c, (c[0] + dx, c[1] + dy))) for c in sites
+                 for dx, dy in ((1, 0), (0, 1), (-1, 0), (0, -1)) if rng.random() < 0.15}
+        expected = []
+        for c in sites:
+            x, y = c
+            for na, nb in (((x, y - 1), (x, y + 1)), ((x - 1, y), (x + 1, y))):
+                if all(0 <= n[0] < width and 0 <= n[1] < depth
+                       and high[n[1], n[0]] - low[y, x] > 2
+                       and frozenset((c, n)) not in steps for n in (na, nb)):
+                    expected.append((c, na, nb))
+        assert walked_trenches(sites, low=low, high=high, steps=steps) == expected
+        found += bool(expected)
+    assert found > 100
+
+
 def test_a_stage_that_walks_a_site_in_a_trench_of_its_heights_is_refused() -> None:
     """A route over (1,1) while its neighbours above and below stand 3 higher: E608, with the
     site and its two neighbours."""

@@ -33,6 +33,7 @@ A removal stage is Alg. 2 over its removal paths with full heights ``s`` and per
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections import deque
 from collections.abc import Collection, Sequence
@@ -69,8 +70,17 @@ class _Found:
 
 
 def outer_perimeter(heights: np.ndarray) -> frozenset[Site]:
-    """The outer-perimeter sites of the footprint of ``heights``."""
-    return Structure(heights=np.asarray(heights)).outer_perimeter
+    """The outer-perimeter sites of the footprint of ``heights`` (they depend on the footprint
+    alone, which most stages of a plan leave as it was: worked out once per footprint)."""
+    occupied = np.asarray(heights) > 0
+    return _perimeter_of(occupied.shape, np.packbits(occupied).tobytes())
+
+
+@functools.lru_cache(maxsize=64)
+def _perimeter_of(shape: tuple[int, ...], packed: bytes) -> frozenset[Site]:
+    count = int(np.prod(shape))
+    occupied = np.unpackbits(np.frombuffer(packed, dtype=np.uint8), count=count).reshape(shape)
+    return Structure(heights=occupied.astype(np.int64)).outer_perimeter
 
 
 def build_stage_violations(stage: StageSpec) -> list[Violation]:
@@ -409,11 +419,18 @@ def walked_trenches(sites: Sequence[Site], *, low: np.ndarray, high: np.ndarray,
     across = np.zeros((2, *lo.shape), dtype=bool)
     across[0, 1:-1] = (hi[:-2] - lo[1:-1] > 2) & (hi[2:] - lo[1:-1] > 2)
     across[1, :, 1:-1] = (hi[:, :-2] - lo[:, 1:-1] > 2) & (hi[:, 2:] - lo[:, 1:-1] > 2)
-    out = []
-    for c in sites:
+    out: list[tuple[Site, Site, Site]] = []
+    if not sites:
+        return out
+    xs = np.fromiter((c[0] for c in sites), dtype=np.int64, count=len(sites))
+    ys = np.fromiter((c[1] for c in sites), dtype=np.int64, count=len(sites))
+    # the few sites between two higher ones, in the order given, then the route's steps
+    hit = across[:, ys, xs]
+    for i in np.nonzero(hit[0] | hit[1])[0].tolist():
+        c = sites[i]
         x, y = c
         for axis, na, nb in ((0, (x, y - 1), (x, y + 1)), (1, (x - 1, y), (x + 1, y))):
-            if (across[axis, y, x] and frozenset((c, na)) not in steps
+            if (hit[axis, i] and frozenset((c, na)) not in steps
                     and frozenset((c, nb)) not in steps):
                 out.append((c, na, nb))
     return out
