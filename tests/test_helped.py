@@ -28,6 +28,7 @@ from termesc.search.stages.reach import behind_trenches, plan_reach
 from termesc.search.stages.switches import choose_switches, trench_walked, walked_in_trench
 from termesc.simulate import simulate
 from termesc.structure import Structure
+from tests.data.low_high import low_and_high
 
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"
 
@@ -375,11 +376,8 @@ def test_walked_in_trench_is_its_definition() -> None:
     rng = random.Random(3)
     seen = {True: 0, False: 0}
     for _ in range(3000):
-        depth, width = rng.randint(1, 5), rng.randint(1, 5)
-        low = np.array([[rng.randint(0, 5) for _ in range(width)] for _ in range(depth)],
-                       dtype=np.int64)
-        high = low + np.array([[rng.randint(0, 3) for _ in range(width)]
-                               for _ in range(depth)], dtype=np.int64)
+        low, high = low_and_high(rng)
+        depth, width = low.shape
         route = [(rng.randrange(width), rng.randrange(depth))]
         for _ in range(rng.randint(0, 6)):
             x, y = route[-1]

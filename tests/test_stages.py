@@ -19,6 +19,7 @@ from termesc.search.stages.examples import FAMILIES, generated, wall_cell
 from termesc.simulate import simulate
 from termesc.structure import Structure
 from termesc.verify import verify
+from tests.data.low_high import low_and_high
 
 
 def _csv(tmp_path: Path, heights: np.ndarray, name: str = "s.csv") -> str:
@@ -211,11 +212,8 @@ def test_walked_trenches_is_its_definition() -> None:
     rng = random.Random(5)
     found = 0
     for _ in range(2000):
-        depth, width = rng.randint(1, 5), rng.randint(1, 5)
-        low = np.array([[rng.randint(0, 5) for _ in range(width)] for _ in range(depth)],
-                       dtype=np.int64)
-        high = low + np.array([[rng.randint(0, 3) for _ in range(width)]
-                               for _ in range(depth)], dtype=np.int64)
+        low, high = low_and_high(rng)
+        depth, width = low.shape
         cells = [(x, y) for y in range(depth) for x in range(width)]
         sites = rng.sample(cells, rng.randint(0, len(cells)))
         steps = {frozenset((c, (c[0] + dx, c[1] + dy))) for c in sites
