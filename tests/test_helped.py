@@ -405,3 +405,30 @@ def test_removal_paths_end_beside_the_ground_round_the_whole_footprint() -> None
     run = simulate(json.loads(dumps_staged(result.staged)), robots=8, seed=0)
     assert run.is_clean, run.summary()
     assert run.stages is not None and run.stages["ends_at_design"]
+
+
+def test_a_plan_the_time_limit_cuts_off_while_verifying_gives_up_with_a_hint(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """A staged plan found but not verified within the limit: gave up (exit 4), the plan's
+    size in the reason, and a hint to give it five times the limit (each share grows with
+    it); nothing written."""
+    import termesc.search as search
+    from termesc.search.limits import TimeLimitReached
+
+    def slow(*_: Any) -> dict[str, Any]:
+        raise TimeLimitReached
+
+    monkeypatch.setattr(search, "verify_staged_result", slow)
+    result = compile_structure(Structure(heights=tower_on_base(6, 1)), time_limit_s=30)
+    assert result.status == "gave_up"
+    assert result.reason.startswith("time limit of 30 s reached while verifying the staged "
+                                    "structpath found (a plan of ")
+    assert result.remedy.endswith("--time-limit 150 gives every step 5 times as long")
+    design = tmp_path / "tower.npy"
+    np.save(design, tower_on_base(6, 1))
+    out = tmp_path / "plan.json"
+    run = CliRunner().invoke(main, ["compile", str(design), "-o", str(out),
+                                    "--time-limit", "30"])
+    assert run.exit_code == 4
+    assert "hint: the plan was found but not verified in time: --time-limit 150" in run.output
+    assert not out.exists()

@@ -265,6 +265,8 @@ def compile_command(file: str, output: str | None, mode: str, solver: str,
     else:
         click.echo(f"{file}: error[{result.code or 'E502'}]: search gave up: {result.reason}",
                    err=True)
+        if result.remedy:
+            note(f"{file}: hint: {result.remedy}")
         code = EXIT_GAVE_UP
     if as_json:
         click.echo(json.dumps(summary, indent=2, sort_keys=True))

@@ -224,15 +224,35 @@ def compile_structure(structure: Structure, options: CompileOptions | None = Non
             result.remedy = remedy(structure, result, opts)
     except TimeLimitReached:
         where = stages[-1] if stages else "reading the structure"
+        found = result if where.startswith("verifying") else None
         result = CompileResult("gave_up", reason=f"time limit of {opts.time_limit_s:g} s "
                                f"reached while {where}", tried=[s for s in stages
                                                                if not s.startswith("verify")])
+        if found is not None:
+            result.reason += _unverified(found)
+            # each planner's share grows with the limit, and so does what is left after them
+            # (cylinder.stl: found in 55 s of 60, 7,479 stages to verify; 120 s was too short
+            # on a loaded machine, 300 s is enough)
+            result.remedy = (f"the plan was found but not verified in time: --time-limit "
+                             f"{UNVERIFIED_FACTOR * opts.time_limit_s:g} gives every step "
+                             f"{UNVERIFIED_FACTOR} times as long")
     result.seconds = time.perf_counter() - start
     return result
 
 
 #: Share of the time limit the plain search gets when help may follow.
 PLAIN_SHARE = 0.5
+
+
+#: How many times the time limit a hint suggests where a plan was found but not verified.
+UNVERIFIED_FACTOR = 5
+
+
+def _unverified(found: CompileResult) -> str:
+    """The plan the time limit cut off while it was being verified, in a few words."""
+    if found.staged is not None:
+        return f" (a plan of {len(found.staged.stages):,} stages)"
+    return ""
 
 
 def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
