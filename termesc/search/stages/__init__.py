@@ -152,12 +152,13 @@ def build_stages(structure: Structure, options: CompileOptions,
                     return "; ".join(tried)
                 continue
             if sensed and weigh and start is None:
-                # the layer planner's levels get as long as the run planner took, at least
-                # WEIGH_MIN_S: a level it has not planned by then keeps the runs
+                # the layer planner's levels get WEIGH_SHARE times as long as the run planner
+                # took, at least WEIGH_MIN_S: a level it has not planned by then keeps the runs
                 now_s = time.perf_counter()
                 begun = deadline - options.time_limit_s
                 layers = _quicker_of(structure, layers, marker, options.seed,
-                                     min(deadline, now_s + max(now_s - begun, WEIGH_MIN_S)))
+                                     min(deadline, now_s + max(WEIGH_SHARE * (now_s - begun),
+                                                               WEIGH_MIN_S)))
             stages = list(to_staged(structure, layers).stages)
             first = marker_only(structure.target, marker) if start is None else start
             walked = trench_walked(first, stages)
@@ -177,6 +178,11 @@ WEIGH_LAYERS = True
 #: The least time the layer planner's levels get for the weighing (on the castle they take
 #: 0.7 s, and a second cut some of them off on a loaded machine).
 WEIGH_MIN_S = 3.0
+#: How many times the run planner's time the weighing gets (within the stages' deadline).
+#: Once as long cut samurai's weighing short after the walkways got faster (611 stages,
+#: 269,592 simulated steps with 10 robots, compiled in 12.9 s); twice, 416 stages and 226,930
+#: steps in 17.6 s; three times, 81 stages and 148,104 steps in 23.9 s (one run each).
+WEIGH_SHARE = 3.0
 
 
 def _quicker_of(structure: Structure, layers: list[LayerStage], marker: Site, seed: int,
