@@ -279,10 +279,10 @@ def disjoint_pair(walk: Walkway, down_from: Collection[Site], feeders: Collectio
     banned = set(banned)
     # the search only comes to sites a walkway path reaches from a group's site, so it needs
     # no walk of its own over them first
-    net = _Network(walk, banned, ends, ([c for c in down_from if c not in banned
-                                         and walk.is_fixed(c)],
-                                        [c for c in feeders if c not in banned
-                                         and walk.is_fixed(c)]))
+    def usable(group: Collection[Site]) -> list[Site]:
+        return [c for c in group if c not in banned and walk.is_fixed(c)]
+
+    net = _Network(walk, banned, ends, (usable(down_from), usable(feeders)))
     for _ in range(2):
         if not net.augment():
             return None
