@@ -296,3 +296,17 @@ def test_a_stage_breaking_its_schema_is_named_at_the_item(staged_document: dict[
         assert caught.value.code == "E402"
         assert f"at {pointer}" in str(caught.value), str(caught.value)
     assert parse_stage_plan(copy.deepcopy(staged_document)) is not None
+
+
+def test_the_stage_schema_is_inlined_where_no_definition_refers_to_itself() -> None:
+    """Each reference of the stage's schema replaced by its definition (the validator then
+    looks nothing up); a definition that refers to itself is refused, and the validator keeps
+    the references."""
+    from termesc.verify.stages import _inlined, _stage_validator
+
+    assert "$ref" not in json.dumps(_stage_validator().schema)
+    defs = {"node": {"type": "array", "items": {"$ref": "#/$defs/node"}}}
+    with pytest.raises(RecursionError):
+        _inlined({"$ref": "#/$defs/node"}, defs, frozenset())
+    assert _inlined({"$ref": "#/$defs/leaf", "minItems": 1}, {"leaf": {"type": "array"}},
+                    frozenset()) == {"minItems": 1, "allOf": [{"type": "array"}]}

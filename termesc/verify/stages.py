@@ -125,23 +125,30 @@ def _stage_validator() -> Any:
     from termesc.verify.schema import schema
 
     root = schema()
-    return jsonschema.Draft202012Validator(_inlined(root["$defs"]["stage"], root["$defs"]))
+    try:
+        stage = _inlined(root["$defs"]["stage"], root["$defs"], frozenset())
+    except RecursionError:  # a definition that refers to itself stays a reference
+        stage = {**root["$defs"]["stage"], "$defs": root["$defs"]}
+    return jsonschema.Draft202012Validator(stage)
 
 
-def _inlined(node: Any, defs: dict[str, Any]) -> Any:
+def _inlined(node: Any, defs: dict[str, Any], within: frozenset[str]) -> Any:
     """``node`` with each ``{"$ref": "#/$defs/NAME"}`` replaced by that definition, itself
-    inlined (the stage's definitions do not refer to themselves): the same schema, validated
-    without looking references up, which was most of the time a plan of thousands of stages
-    took to read."""
+    inlined: the same schema, validated without looking references up (a fifth of the time a
+    plan of thousands of stages took to read). RecursionError where a definition refers to
+    itself (``within``: the definitions being inlined)."""
     if isinstance(node, list):
-        return [_inlined(v, defs) for v in node]
+        return [_inlined(v, defs, within) for v in node]
     if not isinstance(node, dict):
         return node
-    out = {k: _inlined(v, defs) for k, v in node.items() if k != "$ref"}
+    out = {k: _inlined(v, defs, within) for k, v in node.items() if k != "$ref"}
     ref = node.get("$ref")
     if not isinstance(ref, str) or not ref.startswith("#/$defs/"):
         return out if ref is None else {**out, "$ref": ref}
-    target = _inlined(defs[ref[len("#/$defs/"):]], defs)
+    name = ref[len("#/$defs/"):]
+    if name in within:
+        raise RecursionError(f"$defs/{name} refers to itself")
+    target = _inlined(defs[name], defs, within | {name})
     # a reference beside other keywords applies with them (draft 2020-12)
     return {**out, "allOf": [*out.get("allOf", []), target]} if out else target
 

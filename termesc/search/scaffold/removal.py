@@ -90,7 +90,8 @@ def first_problem(structure: Structure, route: Sequence[Site]) -> str | None:
             return f"removal path jumps from {fmt(route[i - 1])} to {fmt(s)} (R0)"
     out = structure.outside
     for i in (0, len(route) - 1):
-        (x, y), end = route[i], route[i]
+        end = route[i]
+        x, y = end
         beside = bool(out[y, x + 1] or out[y + 2, x + 1] or out[y + 1, x] or out[y + 1, x + 2])
         if full[i] > 1 or not beside:
             return (f"removal path cannot start or end at {fmt(end)}: height "
