@@ -1007,7 +1007,7 @@ SHAPES = ("plateau", "box", "envelope", "phases")
 #: the teapot, at 1,205 against 428, builds slower by the box).
 BOX_RATIO = 1.25
 #: Share of the time left that the box gets where the envelope follows it (on cylinder.stl
-#: it needs about 40 s).
+#: it needs 12 to 21 s, with the faster walkways).
 BOX_SHARE = 0.8
 #: Share of the time left that the envelope gets where the phases may follow.
 ENVELOPE_SHARE = 0.4
