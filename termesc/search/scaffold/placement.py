@@ -53,8 +53,8 @@ class Staircase:
 
     @property
     def blocks(self) -> int:
-        return sum(k for k in range(1, len(self.up) + 1)) + sum(
-            k for k in range(1, len(self.down) + 1))
+        up, down = len(self.up), len(self.down)
+        return up * (up + 1) // 2 + down * (down + 1) // 2
 
 
 @dataclass(frozen=True)
@@ -159,21 +159,38 @@ class Grid:
                     outside[ny, nx] = True
                     stack.append((nx, ny))
         self.ground = outside
+        # cells with ground beside them (within the padded box)
+        beside = np.zeros_like(outside)
+        beside[1:, :] |= outside[:-1, :]
+        beside[:-1, :] |= outside[1:, :]
+        beside[:, 1:] |= outside[:, :-1]
+        beside[:, :-1] |= outside[:, 1:]
+        self.beside_ground = beside
         self.reachable = {(x + margin, y + margin) for x, y in found.reachable}
+
+    @property
+    def reachable(self) -> set[Site]:
+        """The permanent sites (in the padded grid) that lanes may stand on."""
+        return self._reachable
+
+    @reachable.setter
+    def reachable(self, sites: set[Site]) -> None:
+        self._reachable = sites
+        self._bases: dict[Site, int] | None = None
 
     def inside(self, c: Site) -> bool:
         return bool(0 <= c[0] < self.width and 0 <= c[1] < self.depth)
 
     def base_of(self, c: Site) -> int | None:
         """The permanent height a lane block at ``c`` would stand on, or None (no lane here)."""
-        if not self.inside(c):
-            return None
-        x, y = c
-        if self.ground[y, x]:
-            return 0
-        if c in self.reachable:
-            return int(self.p[y, x])
-        return None
+        if self._bases is None:
+            # read at every step of every lane: worked out once per set of reachable sites
+            bases = {(int(x), int(y)): 0 for y, x in np.argwhere(self.ground).tolist()}
+            for x, y in self._reachable:
+                if self.inside((x, y)) and not self.ground[y, x]:
+                    bases[(x, y)] = int(self.p[y, x])
+            self._bases = bases
+        return self._bases.get(c)
 
 
 def _lanes(grid: Grid, top: Site, length: int, base: int, blocked: set[Site],
@@ -185,9 +202,23 @@ def _lanes(grid: Grid, top: Site, length: int, base: int, blocked: set[Site],
     found: list[tuple[tuple[Site, ...], int]] = []
     cells = [top]
 
+    bases = grid.base_of
+    on = {top}
+
+    def straight(d: Site, turns: int) -> None:
+        # no turn left: the lane can only go on straight, or end
+        x, y = cells[-1]
+        more = length - len(cells)
+        ahead = [(x + d[0] * k, y + d[1] * k) for k in range(1, more + 1)]
+        if all(bases(c) == base and c not in blocked and c not in on for c in ahead):
+            found.append((tuple(cells) + tuple(ahead), turns))
+
     def grow(heading: Site | None, turns: int) -> None:
         if len(cells) == length:
             found.append((tuple(cells), turns))
+            return
+        if heading is not None and turns == max_turns:
+            straight(heading, turns)
             return
         x, y = cells[-1]
         for d in OFFSETS:
@@ -197,10 +228,12 @@ def _lanes(grid: Grid, top: Site, length: int, base: int, blocked: set[Site],
             if more > max_turns:
                 continue
             c = (x + d[0], y + d[1])
-            if grid.base_of(c) != base or c in blocked or c in cells:
+            if bases(c) != base or c in blocked or c in on:
                 continue
             cells.append(c)
+            on.add(c)
             grow(d, more)
+            on.discard(c)
             cells.pop()
 
     grow(None, 0)
@@ -253,18 +286,16 @@ def _heads(lane: Sequence[Site], direction: Site) -> bool:
 def _inner_cells(grid: Grid, stair: Staircase) -> int:
     """Lane cells with no ground beside them: lanes across a base cut it up, lanes along its
     rim leave it whole for the build path."""
-    count = 0
-    for c in stair.cells:
-        if not any(grid.inside(n) and grid.ground[n[1], n[0]] for n in _around(c)):
-            count += 1
-    return count
+    xs, ys = np.array(stair.cells).T
+    return int(np.count_nonzero(~grid.beside_ground[ys, xs]))
 
 
 def _outside_cells(grid: Grid, stair: Staircase) -> int:
     """Cells of the staircase beyond the original grid (the grid would grow for them)."""
     m = grid.margin
-    w, d = grid.width - 2 * m, grid.depth - 2 * m
-    return sum(1 for x, y in stair.cells if not (m <= x < m + w and m <= y < m + d))
+    xs, ys = np.array(stair.cells).T
+    return int(np.count_nonzero((xs < m) | (xs >= grid.width - m) | (ys < m)
+                                | (ys >= grid.depth - m)))
 
 
 def with_staircases(grid: Grid, staircases: Sequence[Staircase]) -> tuple[IntArray, IntArray]:
