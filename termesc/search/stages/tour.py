@@ -52,27 +52,25 @@ class _Tour:
         self.inside = set(sites)
         self.cut = cut
         self.before = set(before)
+        self.counted = self.before | self.inside
         self.ends = set(ends)
         self.done: set[Site] = set()
         self.path: list[Site] = []
         self.budget = steps
 
-    def _earlier(self, c: Site) -> bool:
-        return c in self.before or c in self.done
-
-    def _counts(self, c: Site) -> bool:
-        """Whether neighbour ``c`` is at the level before the stage ends (so it can sandwich)."""
-        return c in self.before or c in self.inside
-
     def may_take(self, s: Site) -> bool:
+        # the search's innermost test: ``counted`` neighbours are at the level before the
+        # stage ends (so they can sandwich), earlier ones are before it or done
+        counted, before, done, inside = self.counted, self.before, self.done, self.inside
         x, y = s
         for a, b in (((x, y - 1), (x, y + 1)), ((x - 1, y), (x + 1, y))):
-            if self._counts(a) and self._counts(b) and self._earlier(a) and self._earlier(b):
+            if a in counted and b in counted and (a in before or a in done) \
+                    and (b in before or b in done):
                 return False
         for u in _four(s):  # a free neighbour whose far side is done would be trapped
-            if u in self.inside and u not in self.done:
-                far = (2 * u[0] - s[0], 2 * u[1] - s[1])
-                if self._counts(far) and self._earlier(far):
+            if u in inside and u not in done:
+                far = (2 * u[0] - x, 2 * u[1] - y)
+                if far in counted and (far in before or far in done):
                     return False
         return True
 
@@ -89,10 +87,12 @@ class _Tour:
             if s in self.ends:
                 return True
         else:
+            inside, done = self.inside, self.done
             nexts = [u for u in _four(s)
-                     if u in self.inside and u not in self.done and self.may_take(u)
+                     if u in inside and u not in done and self.may_take(u)
                      and (not self.cut or frozenset((s, u)) not in self.cut)]
-            nexts.sort(key=lambda u: (self.free(u), u in self.ends, u[1], u[0]))
+            if len(nexts) > 1:
+                nexts.sort(key=lambda u: (self.free(u), u in self.ends, u[1], u[0]))
             for u in nexts:
                 if self.descend(u):
                     return True
