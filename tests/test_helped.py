@@ -432,3 +432,40 @@ def test_a_plan_the_time_limit_cuts_off_while_verifying_gives_up_with_a_hint(
     assert run.exit_code == 4
     assert "hint: the plan was found but not verified in time: --time-limit 150" in run.output
     assert not out.exists()
+
+
+# -- the second attempt -------------------------------------------------------------------------
+def test_staircases_not_found_without_the_way_out_are_not_found_with_it() -> None:
+    """The way out across from the marker is added to staircases found, so where the search
+    finds none without it, the search with it fails the same (compile_helped then skips it)."""
+    rng = np.random.default_rng(5)
+    refused = 0
+    for _ in range(80):
+        shape = (int(rng.integers(3, 6)), int(rng.integers(3, 6)))
+        structure = Structure(heights=rng.integers(1, 6, size=shape).astype(np.int64))
+        plain = plan_reach(structure)
+        if isinstance(plain, str):
+            refused += 1
+            assert plan_reach(structure, far_exit=True) == plain
+    assert refused > 5
+
+
+@pytest.mark.parametrize(("fill_follows", "attempts"), [(True, 1), (False, 2)])
+def test_after_the_way_out_failed_in_its_stages_fill_and_carve_gets_the_time(
+        fill_follows: bool, attempts: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    from termesc.search.options import CompileOptions
+    from termesc.search.stages import helped
+
+    calls: list[bool] = []
+
+    def failing(*args: Any, **_: Any) -> str:
+        calls.append(args[5])
+        return "no staged build of the design with its 8 temporary blocks: level 2: no route"
+
+    monkeypatch.setattr(helped, "_plan_with", failing)
+    # no height-1 site: the plan with the way out is tried first
+    structure = Structure(heights=np.full((3, 3), 3, dtype=np.int64))
+    result = helped.compile_helped(structure, CompileOptions(time_limit_s=30),
+                                   fill_follows=fill_follows)
+    assert result.status == "gave_up"
+    assert calls == [True, False][:attempts]

@@ -127,13 +127,17 @@ def verify_staged_result(staged: Any, options: CompileOptions) -> dict[str, Any]
     explored with explicit robots."""
     import json
 
+    from termesc.collector import gc_paused
     from termesc.plans.staged import dumps_staged
     from termesc.verify import verify
 
-    document = json.loads(dumps_staged(staged))
-    heights = staged.structure.heights
-    small = int(heights.sum()) + staged.temporary_blocks <= options.verify_exhaustive_max_blocks
-    report = verify(staged.structure, document, exhaustive=small, max_states=VERIFY_MAX_STATES)
+    with gc_paused():  # a plan of thousands of stages: millions of small lists
+        document = json.loads(dumps_staged(staged))
+        heights = staged.structure.heights
+        small = (int(heights.sum()) + staged.temporary_blocks
+                 <= options.verify_exhaustive_max_blocks)
+        report = verify(staged.structure, document, exhaustive=small,
+                        max_states=VERIFY_MAX_STATES)
     if not report.is_safe and report.verdict != "budget_exhausted":
         # a budget that runs out leaves the exact per-stage rules, which passed, deciding
         raise _refused(report, "staged structpath")
@@ -293,7 +297,7 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
                                     _dispatch)
             if result.status != "found" and end - time.perf_counter() >= HELPED_AFTER_STAGES_S:
                 helped = compile_helped(structure, replace(
-                    rest, time_limit_s=end - time.perf_counter()))
+                    rest, time_limit_s=end - time.perf_counter()), fill_follows=small)
                 if helped.status == "found":
                     result = helped
                 else:
@@ -301,7 +305,7 @@ def _helped(structure: Structure, opts: CompileOptions, plain: CompileResult,
                                      f"{helped.reason}")
         else:
             result = compile_helped(structure, replace(
-                rest, time_limit_s=max(end - time.perf_counter(), 1.0)))
+                rest, time_limit_s=max(end - time.perf_counter(), 1.0)), fill_follows=small)
     if result is None or cut[0]:
         result = CompileResult("gave_up", None, "time limit reached while planning with "
                                f"staircases and stages (their {end - begun:.0f} s: the rest "

@@ -602,6 +602,26 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
     return done
 
 
+def _second_hopeless(first: tuple[Any, ...] | str, far_exit: bool, fill_follows: bool
+                     ) -> bool:
+    """Whether the second attempt of :func:`compile_helped` is not worth its time after the
+    first one failed with ``first``:
+
+    - the first without the way out across from the marker, and no order found staircases:
+      the second runs the same staircase search before it adds the way out, and fails the
+      same (exact);
+    - the first with the way out, failed in its stages or their removal, and fill and carve
+      follows (``fill_follows``): the second comes from the same staircase search with one
+      way out fewer where the first order served had one. A choice: on the designs of
+      docs/helped-benchmark.md it never found a plan there within the default limit, and its
+      time (up to half) lets fill and carve finish (cylinder.stl)."""
+    if not isinstance(first, str):
+        return False
+    if far_exit:
+        return fill_follows and not first.startswith(NO_STAIRCASES)
+    return first.startswith(NO_STAIRCASES)
+
+
 #: The least time an optional search (a second attempt after a plan was found, the plan
 #: without outlets) gets, however quick the search before it was: a cap of a multiple of a
 #: fraction of a second cut them short on a loaded machine.
@@ -611,8 +631,10 @@ FLOOR_S = 3.0
 OPTIONAL_MIN_S = 3.0
 
 
-def compile_helped(structure: Structure, options: CompileOptions) -> CompileResult:
-    """A staged plan with staircases for reach (see the module docstring), or why none."""
+def compile_helped(structure: Structure, options: CompileOptions, *,
+                   fill_follows: bool = False) -> CompileResult:
+    """A staged plan with staircases for reach (see the module docstring), or why none.
+    ``fill_follows``: fill and carve is tried where this finds nothing."""
     from termesc.search.options import CompileResult
 
     start = time.perf_counter()
@@ -650,7 +672,8 @@ def compile_helped(structure: Structure, options: CompileOptions) -> CompileResu
                 why = attempt
         elif _better(attempt, found):
             found, found_far = attempt, far_exit
-        if time.perf_counter() > deadline:
+        if time.perf_counter() > deadline or (
+                found is None and _second_hopeless(attempt, far_exit, fill_follows)):
             break
     now_s = time.perf_counter()
     if found is not None and found[8] and not found[6] and now_s < deadline:
