@@ -249,3 +249,26 @@ def test_a_stage_that_walks_a_site_in_a_trench_of_its_heights_is_refused() -> No
     walls_low = start.copy()
     walls_low[0, :] = walls_low[2, :] = 3
     assert walked_trenches(list(route), low=walls_low, high=walls_low) == []
+
+
+def test_a_stage_whose_edges_jump_or_leave_the_sites_is_refused_edge_by_edge() -> None:
+    """E601 for an edge between cells that are not neighbours or not sites, E607 for a step
+    of more than one at the start or the end of the stage, each naming its edge; the other
+    edges pass."""
+    from termesc.verify.stage_rules import build_stage_violations
+    from termesc.verify.stages import StageSpec
+
+    start = np.array([[1, 1, 3, 1], [1, 1, 1, 0]], dtype=np.int64)
+    end = start.copy()
+    end[0, 1] = 2
+    edges = (((0, 0), (1, 0)),  # fine: 1 to 1, then 1 to 2
+             ((1, 0), (2, 0)),  # 1 to 3 at the start, 2 to 3 at the end: E607 once
+             ((0, 1), (2, 1)),  # not neighbours: E601
+             ((2, 1), (3, 1)))  # onto no site: E601
+    stage = StageSpec(1, "graph", start, end, (0, 0), ((3, 1),), edges)
+    found = [(v.code, v.message) for v in build_stage_violations(stage)
+             if v.code in ("E601", "E607")]
+    assert found == [
+        ("E607", "edge (1,0) -> (2,0) has a step of 2 at the heights it starts from (1 to 3)"),
+        ("E601", "edge (0,1) -> (2,1) joins sites that are not 4-adjacent"),
+        ("E601", "edge (2,1) -> (3,1) joins a cell that is no site at the end of the stage")]

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from termesc.collector import gc_paused
 from termesc.plans.structpath import FORMAT, CompilerInfo, Edge
 from termesc.structure import Site, Structure
 
@@ -166,9 +167,9 @@ def _sites_text(sites: list[list[int]], indent: str) -> str:
     return "[\n" + ",\n".join(f"{indent}  [{x}, {y}]" for x, y in sites) + f"\n{indent}]"
 
 
-def _stage_text(stage: Stage) -> str:
-    """One stage as JSON text: short arrays on one line, long ones a row per item."""
-    doc = stage.to_json()
+def _stage_text(doc: dict[str, Any]) -> str:
+    """One stage (its JSON object) as JSON text: short arrays on one line, long ones a row
+    per item."""
     parts = []
     ind = "      "
     for key, value in doc.items():
@@ -194,7 +195,11 @@ def _stage_text(stage: Stage) -> str:
 
 def dumps_staged(staged: StagedStructpath, *, include_time: bool = False) -> str:
     """Deterministic JSON text for a staged structpath (same input, same bytes)."""
-    doc = staged.to_json(include_time=include_time)
+    with gc_paused():
+        return _staged_text(staged.to_json(include_time=include_time))
+
+
+def _staged_text(doc: dict[str, Any]) -> str:
     parts = []
     for key, value in doc.items():
         if key == "structure":
@@ -208,7 +213,7 @@ def dumps_staged(staged: StagedStructpath, *, include_time: bool = False) -> str
                          f"\"switches\": {json.dumps(value['switches'])}, "
                          f"\"station\": {json.dumps(value['station'])}}}")
         elif key == "stages":
-            parts.append('  "stages": [\n' + ",\n".join(_stage_text(s) for s in staged.stages)
+            parts.append('  "stages": [\n' + ",\n".join(_stage_text(s) for s in value)
                          + "\n  ]")
         else:
             parts.append(f"  {json.dumps(key)}: {json.dumps(value)}")

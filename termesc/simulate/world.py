@@ -20,7 +20,6 @@ the arrays when first asked for.
 
 from __future__ import annotations
 
-import gc
 import importlib
 from collections import deque
 from collections.abc import Collection, Sequence
@@ -32,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
+from termesc.collector import gc_paused
 from termesc.errors import InputError
 from termesc.verify import STRUCTURAL_CODES
 from termesc.verify.document import ParsedStructpath, parse_document
@@ -463,19 +463,13 @@ def build_world(doc: dict[str, Any], parsed: ParsedStructpath | None = None) -> 
     """
     if not isinstance(doc, dict):
         raise _fail("a structpath document must be a JSON object", "/")
-    # millions of small lists and tuples: the cyclic collector would walk them again and again
-    was_enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():  # millions of small lists and tuples
         if parsed is None:
             parsed = parse_document(doc)
         structural = [v for v in check_static(parsed)[0] if v.code in STRUCTURAL_CODES]
         if structural:
             raise _refused(structural[0], doc)
         return _build(doc, parsed)
-    finally:
-        if was_enabled:
-            gc.enable()
 
 
 def _build(doc: dict[str, Any], parsed: ParsedStructpath | None = None) -> World:

@@ -21,12 +21,12 @@ import time
 from typing import Any
 
 from termesc.callable_module import make_callable
+from termesc.collector import gc_paused
 from termesc.defaults import ROBOTS
 from termesc.structure import Structure
 from termesc.verify.document import (
     ParsedStructpath,
     document_for,
-    gc_paused,
     load_document,
     locate,
     parse_document,

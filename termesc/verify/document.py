@@ -16,11 +16,9 @@ are numpy integer arrays: the same values the writer writes, without the text ro
 
 from __future__ import annotations
 
-import gc
 import json
 import re
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from itertools import chain
@@ -31,6 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from termesc import jsontext
+from termesc.collector import gc_paused
 from termesc.errors import InputError, Location, TermescError, excerpt
 from termesc.fileio import read_bounded
 from termesc.structure import Site, Structure
@@ -47,7 +46,7 @@ from termesc.verify.schema import (
 from termesc.wording import is_digits, site_text
 
 __all__ = ["FULL_SCHEMA_MAX_ITEMS", "MAX_COORDINATE", "MAX_HEIGHT", "SCHEMA_PATH",
-           "ParsedStructpath", "document_for", "gc_paused", "load_document", "locate",
+           "ParsedStructpath", "document_for", "load_document", "locate",
            "parse_document", "placed_in_file", "schema", "validate_schema"]
 #: How far the probabilities out of one split may sum away from 1 (they are written rounded).
 PROBABILITY_SUM_TOLERANCE = 1e-6
@@ -116,23 +115,6 @@ class ParsedStructpath:
 
 
 # -- reading -----------------------------------------------------------------------------------
-
-@contextmanager
-def gc_paused() -> Iterator[None]:
-    """Pause the cyclic garbage collector (JSON documents hold millions of small lists).
-
-    Allocating them with the collector running makes it walk every live object again and
-    again: parsing and checking a million-site structpath takes two to four times longer.
-    Nothing here makes reference cycles, so collecting afterwards loses nothing.
-    """
-    was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was_enabled:
-            gc.enable()
-
 
 def load_document(path: str | Path) -> dict[str, Any]:
     """Read a structpath JSON file and check it against the schema.

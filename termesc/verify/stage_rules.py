@@ -95,17 +95,26 @@ def build_stage_violations(stage: StageSpec) -> list[Violation]:
 
     succ: dict[Site, list[Site]] = {entry: []}
     pred: dict[Site, list[Site]] = {entry: []}
-    for a, b in stage.edges:
-        if abs(a[0] - b[0]) + abs(a[1] - b[1]) != 1 or h(t, a) == 0 or h(t, b) == 0:
-            what = ("sites that are not 4-adjacent" if h(t, a) and h(t, b)
-                    else "a cell that is no site at the end of the stage")
-            found.add("E601", f"edge {_fmt(a)} -> {_fmt(b)} joins {what}", [a, b])
-            continue
-        for label, grid in (("it starts from", s), ("it leaves", t)):
-            step = abs(h(grid, a) - h(grid, b))
-            if step > 1:
-                found.add("E607", f"edge {_fmt(a)} -> {_fmt(b)} has a step of {step} at the "
-                          f"heights {label} ({h(grid, a)} to {h(grid, b)})", [a, b])
+    # the heights at both ends of every edge, read at once (a plan has thousands of stages);
+    # the edges one by one only where some edge breaks a rule, for its message
+    ends = np.array(stage.edges, dtype=np.int64).reshape(-1, 4)
+    ta, tb = t[ends[:, 1], ends[:, 0]], t[ends[:, 3], ends[:, 2]]
+    sa, sb = s[ends[:, 1], ends[:, 0]], s[ends[:, 3], ends[:, 2]]
+    apart = np.abs(ends[:, 0] - ends[:, 2]) + np.abs(ends[:, 1] - ends[:, 3])
+    broken = set(np.flatnonzero((apart != 1) | (ta == 0) | (tb == 0) | (np.abs(ta - tb) > 1)
+                                | (np.abs(sa - sb) > 1)).tolist())
+    for i, (a, b) in enumerate(stage.edges):
+        if i in broken:
+            if apart[i] != 1 or ta[i] == 0 or tb[i] == 0:
+                what = ("sites that are not 4-adjacent" if ta[i] and tb[i]
+                        else "a cell that is no site at the end of the stage")
+                found.add("E601", f"edge {_fmt(a)} -> {_fmt(b)} joins {what}", [a, b])
+                continue
+            for label, from_a, from_b in (("it starts from", sa, sb), ("it leaves", ta, tb)):
+                step = abs(int(from_a[i]) - int(from_b[i]))
+                if step > 1:
+                    found.add("E607", f"edge {_fmt(a)} -> {_fmt(b)} has a step of {step} at "
+                              f"the heights {label} ({from_a[i]} to {from_b[i]})", [a, b])
         succ.setdefault(a, []).append(b)
         succ.setdefault(b, [])
         pred.setdefault(b, []).append(a)
