@@ -160,7 +160,9 @@ def test_compile_says_when_the_plan_fills_and_carves(monkeypatch: pytest.MonkeyP
                                                      tmp_path: Any) -> None:
     """Where the helped planner gives up, compile falls back on fill and carve and says so.
     The helped planner is made to give up at once, to keep the test short."""
-    def gives_up(structure: Structure, options: CompileOptions) -> CompileResult:
+    def gives_up(structure: Structure, options: CompileOptions, *,
+                 fill_follows: bool = False) -> CompileResult:
+        assert fill_follows  # a small design: fill and carve comes next
         return CompileResult("gave_up", None, "made to give up", "helped", [], 0.0, {})
 
     monkeypatch.setattr(helped, "compile_helped", gives_up)
