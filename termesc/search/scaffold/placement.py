@@ -159,13 +159,7 @@ class Grid:
                     outside[ny, nx] = True
                     stack.append((nx, ny))
         self.ground = outside
-        # cells with ground beside them (within the padded box)
-        beside = np.zeros_like(outside)
-        beside[1:, :] |= outside[:-1, :]
-        beside[:-1, :] |= outside[1:, :]
-        beside[:, 1:] |= outside[:, :-1]
-        beside[:, :-1] |= outside[:, 1:]
-        self.beside_ground = beside
+        self.beside_ground = _beside(outside)  # (within the padded box)
         self.reachable = {(x + margin, y + margin) for x, y in found.reachable}
 
     @property
@@ -324,6 +318,16 @@ def dead_ends(full: IntArray) -> int:
     return int(((full > 0) & (walkable_links(full) <= 1)).sum())
 
 
+def _beside(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """Per cell: is one of its four neighbours in ``mask``?"""
+    beside = np.zeros_like(mask)
+    beside[1:, :] |= mask[:-1, :]
+    beside[:-1, :] |= mask[1:, :]
+    beside[:, 1:] |= mask[:, :-1]
+    beside[:, :-1] |= mask[:, 1:]
+    return beside
+
+
 def walkable_reach(permanent: IntArray, temporary: IntArray) -> npt.NDArray[np.bool_]:
     """Per cell: can robots walk there from the ground over the full heights? (a flood from
     the height-1 sites beside the ground, across steps of at most 1, whole-array per step)."""
@@ -342,12 +346,7 @@ def walkable_reach(permanent: IntArray, temporary: IntArray) -> npt.NDArray[np.b
         if (grown == outside).all():
             break
         outside = grown
-    beside = np.zeros_like(site)
-    beside[1:, :] |= outside[:-1, :]
-    beside[:-1, :] |= outside[1:, :]
-    beside[:, 1:] |= outside[:, :-1]
-    beside[:, :-1] |= outside[:, 1:]
-    seen = site & beside & (full == 1)
+    seen = site & _beside(outside) & (full == 1)
     # steps of at most 1 between a site and its neighbour below / above / right / left
     down = site[1:, :] & site[:-1, :] & (np.abs(full[1:, :] - full[:-1, :]) <= 1)
     right = site[:, 1:] & site[:, :-1] & (np.abs(full[:, 1:] - full[:, :-1]) <= 1)

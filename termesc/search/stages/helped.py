@@ -613,8 +613,9 @@ def _second_hopeless(first: tuple[Any, ...] | str, far_exit: bool, fill_follows:
     - the first with the way out, failed in its stages or their removal, and fill and carve
       follows (``fill_follows``): the second comes from the same staircase search with one
       way out fewer where the first order served had one. A choice: on the designs of
-      docs/helped-benchmark.md it never found a plan there within the default limit, and its
-      time (up to half) lets fill and carve finish (cylinder.stl)."""
+      docs/helped-benchmark.md and docs/random-designs.md it never found a plan there within
+      the default limit, and its time (up to half) lets fill and carve finish
+      (cylinder.stl; docs/helped.md, Limits, "Time")."""
     if not isinstance(first, str):
         return False
     if far_exit:
