@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -210,19 +210,25 @@ def _route_for(structure: Structure, group: list[Site], deadline: float
                            "on the outer perimeter where removers could climb on or step off "
                            "(R1)", s)
 
+    # the steps a remover may take between the cells (R1, R2 and R3's drain), worked out once:
+    # the search below asks for them at every one of its up to ROUTE_SEARCH_NODES nodes
+    level = {c: (structure.height(c), _p(structure, c), _t(structure, c)) for c in cells}
+
     def step_ok(a: Site, b: Site) -> bool:
-        if abs(structure.height(a) - structure.height(b)) > 1:
-            return False
-        if abs(_p(structure, a) - _p(structure, b)) > 1:
-            return False
-        return not (_t(structure, a) > 0 and _p(structure, b) > _p(structure, a))
+        (fa, pa, ta), (fb, pb, _) = level[a], level[b]
+        return abs(fa - fb) <= 1 and abs(pa - pb) <= 1 and not (ta > 0 and pb > pa)
+
+    steps = {c: _next_cells(c, cells, set(), step_ok) for c in cells}
+
+    def onward(c: Site, on_path: set[Site]) -> Iterator[Site]:
+        return iter([n for n in steps[c] if n not in on_path])
 
     nodes = 0
     for start in ends:
         path = [start]
         on_path = {start}
         covered = int(start in members)
-        stack = [iter(_next_cells(start, cells, on_path, step_ok))]
+        stack = [onward(start, on_path)]
         while stack:
             nodes += 1
             if nodes > ROUTE_SEARCH_NODES or (nodes % 4096 == 0
@@ -244,7 +250,7 @@ def _route_for(structure: Structure, group: list[Site], deadline: float
             path.append(nxt)
             on_path.add(nxt)
             covered += int(nxt in members)
-            stack.append(iter(_next_cells(nxt, cells, on_path, step_ok)))
+            stack.append(onward(nxt, on_path))
     s = group[0]
     return RouteSearch(None, f"no simple path holds every temporary block of the staircase at "
                        f"{fmt(s)} ({len(group)} sites) and keeps R1-R3: every path from a "
