@@ -191,7 +191,7 @@ def _lanes(grid: Grid, top: Site, length: int, base: int, blocked: set[Site],
            max_turns: int) -> list[tuple[tuple[Site, ...], int]]:
     """Lanes of ``length`` cells from ``top`` over cells of ``base`` turning at most
     ``max_turns`` times, as (cells from the top down, turns), fewest turns first."""
-    if grid.base_of(top) != base or top in blocked:
+    if length < 1 or grid.base_of(top) != base or top in blocked:
         return []
     found: list[tuple[tuple[Site, ...], int]] = []
     cells = [top]

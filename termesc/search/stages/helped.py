@@ -610,9 +610,10 @@ def _second_hopeless(first: tuple[Any, ...] | str, far_exit: bool, fill_follows:
     - the first without the way out across from the marker, and no order found staircases:
       the second runs the same staircase search before it adds the way out, and fails the
       same (exact);
-    - the first with the way out, failed in its stages or their removal, and fill and carve
-      follows (``fill_follows``): the second comes from the same staircase search with one
-      way out fewer where the first order served had one. A choice: on the designs of
+    - the first with the way out, failed in its stages or their removal (or ran out of its
+      half of the time there), and fill and carve follows (``fill_follows``): the second
+      comes from the same staircase search with one way out fewer where the first order
+      served had one. A choice: on the designs of
       docs/helped-benchmark.md and docs/random-designs.md it never found a plan there within
       the default limit, and its time (up to half) lets fill and carve finish
       (cylinder.stl; docs/helped.md, Limits, "Time")."""
