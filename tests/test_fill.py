@@ -172,6 +172,7 @@ def test_compile_says_when_the_plan_fills_and_carves(monkeypatch: pytest.MonkeyP
     run = CliRunner().invoke(main, ["compile", str(design), "-o", str(out)])
     assert run.exit_code == 0, run.output
     assert "the last resort, fill and carve" in run.output
+    assert "found by fill and carve in" in run.output
     data = json.loads(out.read_text())
     assert data["compiler"]["options"]["help"] == FILL_HELP
     assert fill_module.FILL_HELP == FILL_HELP

@@ -270,6 +270,7 @@ def test_a_mesh_and_a_minecraft_build_go_to_a_plan_that_builds(sample: str,
     run = CliRunner().invoke(main, ["compile", str(SAMPLES / sample), "-o", str(out)])
     assert run.exit_code == 0, run.output
     assert "temporary blocks placed and taken away (lower bound" in run.stderr
+    assert "found by the helped planner in" in run.stderr
     assert "hand-over sensed by the robots" in run.stderr
     doc = json.loads(out.read_text(encoding="utf-8"))
     assert doc["format_version"] == "1.3" and doc["structure"]["offset"]
@@ -283,9 +284,10 @@ def test_the_marker_staircase_taken_down_in_two_keeps_the_marker_to_its_last_sta
     staircase that comes down last, in two stages. Cut with the marker's block in the first
     of them, the plan left the marker at 0 before the last stage, and the verifier refused it
     (an internal error to the user). (The case was first a site off the middle of a 4 x 5
-    base, which now gets corner lanes on the base, taken down in one stage.)"""
+    base, which now gets corner lanes on the base, taken down in one stage; then the site
+    at (1,0), which now gets lanes that turn, taken down in one stage too.)"""
     heights = np.ones((3, 4), dtype=np.int64)
-    heights[0, 1] = 5
+    heights[0, 2] = 5
     result = compile_structure(Structure(heights=heights))
     assert result.staged is not None
     staged = result.staged

@@ -328,7 +328,7 @@ def _write_staged(result: Any, file: str, output: str | None, as_json: bool,
     note(f"{file}: {len(staged.stages)} stages ({kinds.count('path')} single paths, "
          f"{kinds.count('graph')} branching, {kinds.count('removal')} removals) over "
          f"{staged.structure.site_count} sites, {levels} levels, found by "
-         f"{result.engine} in {result.seconds:.3f} s, verified{where}")
+         f"{_planner_words(result)} in {result.seconds:.3f} s, verified{where}")
     help_line = _help_line(st, staged)
     if help_line:
         note(f"{file}: {help_line}")
@@ -337,6 +337,19 @@ def _write_staged(result: Any, file: str, output: str | None, as_json: bool,
     if held_back:
         _held_back_note(file, "staged structpath", data)
     return EXIT_OK
+
+
+def _planner_words(result: Any) -> str:
+    """The planner that found a staged plan, in words: the engine's name is ``helped`` for
+    both the helped planner and its last resort, fill and carve (``stats.help`` tells them
+    apart); other engines by their names."""
+    from termesc.search.stages.fill import FILL_HELP
+
+    if result.engine != "helped":
+        return str(result.engine)
+    if result.stats.get("help") == FILL_HELP:
+        return "fill and carve"
+    return "the helped planner"
 
 
 def _help_line(stats: dict[str, Any], staged: Any) -> str:

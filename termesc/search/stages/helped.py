@@ -528,15 +528,21 @@ def _better(new: tuple[Any, ...], old: tuple[Any, ...] | None) -> bool:
 
 def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
                options: CompileOptions, deadline: float, far_exit: bool,
-               outlets: bool = True) -> tuple[Any, ...] | str:
+               outlets: bool = True, turns: bool = False, cheapest: bool = False,
+               fewer_than: int | None = None) -> tuple[Any, ...] | str:
     """Staircases, build stages and removal stages, or why not; the last item of a plan found
     says whether it has outlets. ``outlets``: whether they may be added where a level is
-    stuck."""
+    stuck. ``turns``, ``cheapest``: lanes may turn, and each part's staircases are tried
+    fewest blocks first (:func:`~termesc.search.stages.reach.plan_reach`). ``fewer_than``:
+    only staircases of fewer temporary blocks than that are built on."""
     from termesc.search.stages import build_stages
 
-    plan = plan_reach(structure, extra=extra, far_exit=far_exit)
+    plan = plan_reach(structure, extra=extra, far_exit=far_exit, turns=turns,
+                      cheapest=cheapest)
     if isinstance(plan, str):
         return f"{NO_STAIRCASES}: {plan}"
+    if fewer_than is not None and plan.count >= fewer_than:
+        return f"{NO_STAIRCASES}: none with fewer than {fewer_than} temporary blocks"
     plan, sweep = _with_pads(plan)
 
     def attempt(plan: ReachPlan, stuck: list[Stuck] | None
@@ -633,6 +639,37 @@ FLOOR_S = 3.0
 OPTIONAL_MIN_S = 3.0
 
 
+def _turned_if_cheaper(structure: Structure, extra: IntArray, rows: list[list[Site]],
+                       options: CompileOptions, start: float, deadline: float,
+                       found: tuple[Any, ...], far_exit: bool) -> tuple[Any, ...]:
+    """The plan with lanes that turn to keep to higher ground (a spire's up a stepped
+    pyramid), where it has fewer temporary blocks than ``found``, else ``found``. Tried after
+    the plan with straight lanes, not first: cheaper lanes take ground that other parts'
+    staircases need (a sample cottage then finds no staged build and goes to fill and carve),
+    and only where their staircases alone are cheaper than ``found``. Each part's
+    staircases in the usual order, then fewest blocks first (a tower between two others gets
+    the cheap lanes that turn off its gap only so); without outlets first (they are what the
+    cheaper lanes save on), then with them; each in at most CHEAPER_SHARE times the time
+    spent so far."""
+    for cheapest in (False, True):
+        for outlets in (False, True):
+            now_s = time.perf_counter()
+            if now_s >= deadline:
+                return found
+            turned = _plan_with(structure, extra, rows, options,
+                                min(deadline,
+                                    now_s + max(CHEAPER_SHARE * (now_s - start), FLOOR_S)),
+                                far_exit, outlets=outlets, turns=True, cheapest=cheapest,
+                                fewer_than=int(found[2].sum()))
+            if not isinstance(turned, str):
+                if _better(turned, found):
+                    found = turned
+                break
+            if turned.startswith(NO_STAIRCASES):
+                break
+    return found
+
+
 def compile_helped(structure: Structure, options: CompileOptions, *,
                    fill_follows: bool = False) -> CompileResult:
     """A staged plan with staircases for reach (see the module docstring), or why none.
@@ -689,6 +726,9 @@ def compile_helped(structure: Structure, options: CompileOptions, *,
                              found_far, outlets=False)
         if not isinstance(cheaper, str) and not cheaper[6] and _better(cheaper, found):
             found = cheaper
+    if found is not None:
+        found = _turned_if_cheaper(structure, extra, rows, options, start, deadline, found,
+                                   found_far)
     if found is None:
         return CompileResult("gave_up", None, why, "helped", ["staircases", "stages"],
                              time.perf_counter() - start, stats)

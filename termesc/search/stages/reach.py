@@ -147,18 +147,104 @@ def _lane(grid: Grid, top: Site, step: Site, total: int, used: set[Site],
     return None
 
 
+#: Turns a lane over mixed ground may take (:func:`_turning_lanes`), the cheapest of them kept
+#: per lane top, and the cells its search may look at per lane top.
+LANE_TURNS = 4
+TURNED_KEPT = 4
+TURNED_NODES = 4000
+
+
+def _turning_lanes(grid: Grid, top: Site, step: Site, total: int, used: set[Site],
+                   on: Callable[[Site], bool], lands: Callable[[Site], bool],
+                   part: set[Site], cheaper_than: int | None) -> list[tuple[Blocks, Site]]:
+    """Lanes from ``top``, first along ``step``, that turn up to :data:`LANE_TURNS` times, as
+    :func:`_lane` builds them otherwise (full heights falling by one a cell from ``total``,
+    each above its cell's permanent height, landing where it may): on a stepped base (a spire
+    on a pyramid) a lane that keeps to the higher ground needs fewer blocks than a straight
+    one. Only lanes cheaper than ``cheaper_than`` (the straight lane's blocks, None where
+    there is none), fewest blocks first, at most :data:`TURNED_KEPT` that step off their
+    foot straight on and as many that step off it sideways (onto a cell the other lane of a
+    pair may stand on: those are often the cheapest, and would leave no room for the
+    others), each with the cell it lands on. A lane never touches itself but where it goes
+    on, nor the part but at its top (a lane cell beside the part between its top and its
+    foot would stand on the far side of the part from the other lane's top, and the part
+    could not be raised between them), and never comes nearer to the part than the cell
+    before (a lane wound round the part closes in the cells between)."""
+    kept: dict[bool, list[tuple[int, list[tuple[Site, int]], Site]]] = {True: [], False: []}
+    lane: list[tuple[Site, int]] = []
+
+    def away(c: Site) -> int:
+        return min(abs(c[0] - a) + abs(c[1] - b) for a, b in part)
+
+    cells: set[Site] = set()
+    budget = [TURNED_NODES]
+
+    def worst() -> int | None:
+        if any(len(some) < TURNED_KEPT for some in kept.values()):
+            return cheaper_than
+        return max(some[-1][0] for some in kept.values())
+
+    # the least the rest of a lane could cost from a total of t: its cells stand on at most
+    # the highest permanent site lanes may stand on (on flat ground, every lane from a top
+    # costs the same, and none that turns is cheaper than the straight one)
+    highest = max((int(grid.p[y, x]) for x, y in grid.reachable), default=0)
+
+    def rest(t: int) -> int:
+        k = max(0, t - highest)
+        return k * (k + 1) // 2
+
+    def go(c: Site, d: Site, t: int, turns: int, cost: int, before: Site) -> None:
+        # before: the way the lane came onto the cell before c
+        limit = worst()
+        if (limit is not None and cost + rest(t) >= limit) or budget[0] <= 0:
+            return
+        budget[0] -= 1
+        if not grid.inside(c) or c in used or c in cells or t < 0:
+            return
+        x, y = c
+        h = int(grid.p[y, x])
+        if h == t and (lands(c) or (t == 0 and grid.ground[y, x])):
+            # its foot beside the ground round the plan, where removal paths start and end
+            if lane and turns and grid.beside_ground[y, x] | grid.ground[y, x]:
+                some = kept[d == before]
+                some.append((cost, list(lane), c))
+                some.sort(key=lambda item: (item[0], item[1]))
+                del some[TURNED_KEPT:]
+            return
+        if h >= t or not on(c) or c in part:
+            return
+        if lane and away(c) < away(lane[-1][0]):
+            return
+        for dx, dy in OFFSETS:
+            n = (x + dx, y + dy)
+            if (n in cells and n != lane[-1][0]) or (lane and n in part):
+                return
+        lane.append((c, t - h))
+        cells.add(c)
+        for nd in (d, *_turned(d)):
+            more = turns + (nd != d)
+            if more <= LANE_TURNS:
+                go((x + nd[0], y + nd[1]), nd, t - 1, more, cost + t - h, d)
+        lane.pop()
+        cells.discard(c)
+
+    go(top, step, total, 0, 0, step)
+    return [(blocks, landing) for _, blocks, landing in sorted(kept[True] + kept[False])]
+
+
 def _turned(d: Site) -> tuple[Site, Site]:
     return (d[1], d[0]), (-d[1], -d[0])
 
 
-def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[Site]
-                   ) -> list[tuple[Blocks, tuple[Site, ...]]]:
+def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[Site],
+                   turns: bool = False) -> list[tuple[Blocks, tuple[Site, ...]]]:
     """Pairs of straight lanes to a part over whatever stands around it, fewest blocks first:
     up from lower cells robots reach (ground, a base, or both in one lane) to one below an
     edge site of the part, or down from a higher site robots reach onto the part (a courtyard
     inside a wall). Two lanes side by side beside two neighbouring sites, or two at right
     angles round one site with the corner cell between their tops; each as (temporary blocks
-    per cell, the route up one lane and down the other)."""
+    per cell, the route up one lane and down the other). ``turns``: lanes over ground and
+    reached sites may also turn where that saves blocks (:func:`_turning_lanes`)."""
     members = set(group)
     reachable = grid.reachable
 
@@ -167,11 +253,12 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
 
     found: dict[frozenset[Site], tuple[Blocks, tuple[Site, ...]]] = {}
 
-    def add(a: Blocks | None, b: Blocks | None, corner: tuple[Site, int] | None) -> None:
-        if not a or not b:
-            return
+    def add(lane_a: tuple[Blocks, Site], lane_b: tuple[Blocks, Site],
+            corner: tuple[Site, int] | None) -> None:
+        (a, foot_a), (b, foot_b) = lane_a, lane_b
         cells = [c for c, _ in a] + [c for c, _ in b] + ([corner[0]] if corner else [])
-        if len(set(cells)) != len(cells):
+        # the way up and the way down share no cell, where the lanes land either
+        if len(set(cells)) != len(cells) or foot_a == foot_b or {foot_a, foot_b} & set(cells):
             return
         blocks = [*a, *([corner] if corner else []), *b]
         route = (*[c for c, _ in reversed(a)], *([corner[0]] if corner else []),
@@ -188,6 +275,24 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
             h = int(full[r[1], r[0]]) - 1
             anchors.append((r, h, lambda c: c in members or c in reachable,
                             lambda c: c in members))
+    memo: dict[tuple[Site, Site, int, bool], list[tuple[Blocks, Site]]] = {}
+
+    def lanes(top: Site, d: Site, total: int, on: Callable[[Site], bool],
+              lands: Callable[[Site], bool]) -> list[tuple[Blocks, Site]]:
+        # the straight lane, then (on ground and reached sites) cheaper ones that turn
+        over_ground = lands is ground_or_reached
+        key = (top, d, total, over_ground)
+        if key not in memo:
+            straight = _lane(grid, top, d, total, used, on, lands)
+            found_lanes = [] if straight is None else [
+                (straight, (straight[-1][0][0] + d[0], straight[-1][0][1] + d[1]))]
+            if turns and over_ground:
+                cost = None if straight is None else sum(h for _, h in straight)
+                found_lanes += _turning_lanes(grid, top, d, total, used, on, lands, members,
+                                              cost)
+            memo[key] = found_lanes
+        return memo[key]
+
     for s, total, on, lands in anchors:
         if total < 1:
             continue
@@ -198,8 +303,8 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
                 continue
             if lands is ground_or_reached and top in members:
                 continue
-            lane = _lane(grid, top, d, total, used, on, lands)
-            if lane is None:
+            first = lanes(top, d, total, on, lands)
+            if not first:
                 continue
             for side in _turned(d):
                 # side by side: the neighbour of the anchor on that side is an anchor too
@@ -210,7 +315,9 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
                         (s2 in members) == (s in members)
                         or (s in members and s2 in reachable)):
                     top2 = (s2[0] + d[0], s2[1] + d[1])
-                    add(lane, _lane(grid, top2, d, total, used, on, lands), None)
+                    for lane in first:
+                        for other in lanes(top2, d, total, on, lands):
+                            add(lane, other, None)
                 # at right angles round the anchor, the corner cell between the tops
                 top_b = (x + side[0], y + side[1])
                 corner = (x + d[0] + side[0], y + d[1] + side[1])
@@ -220,8 +327,9 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
                 if hc >= total or not on(corner) or (lands is ground_or_reached
                                                      and top_b in members):
                     continue
-                add(lane, _lane(grid, top_b, side, total, used, on, lands),
-                    (corner, total - hc))
+                for lane in first:
+                    for other in lanes(top_b, side, total, on, lands):
+                        add(lane, other, (corner, total - hc))
     return sorted(found.values(), key=lambda item: (sum(h for _, h in item[0]), item[1]))
 
 
@@ -242,12 +350,15 @@ def _heights_of(stair: Staircase, corner: bool) -> list[tuple[Site, int]]:
 
 
 def plan_reach(structure: Structure, *, extra: IntArray | None = None,
-               tries: int = TRIED_PER_PART, far_exit: bool = False) -> ReachPlan | str:
+               tries: int = TRIED_PER_PART, far_exit: bool = False, turns: bool = False,
+               cheapest: bool = False) -> ReachPlan | str:
     """Staircases that bring every site within reach, or why none were found (each order of
     parts, and the first part it could not serve). ``extra``: temporary blocks already placed
     (bridges between the parts of a disconnected design), walked like permanent ones; they
     are in the result's ``temporary``. ``far_exit``: also a way out at the corner across from
-    the marker (for a staged build whose entrance and exits lie side by side)."""
+    the marker (for a staged build whose entrance and exits lie side by side). ``turns``:
+    lanes over mixed ground may turn (:func:`general_stairs`); ``cheapest``: each part's
+    staircases tried fewest blocks first."""
     base = np.asarray(structure.heights, dtype=np.int64)
     extra = np.zeros_like(base) if extra is None else np.asarray(extra, dtype=np.int64)
     walked = Structure(heights=base + extra)
@@ -264,7 +375,7 @@ def plan_reach(structure: Structure, *, extra: IntArray | None = None,
             # where they lacked a way out)
             break
         grid = Grid(walked, margin, found)
-        outcome = _greedy(grid, order, tries, behind)
+        outcome = _greedy(grid, order, tries, behind, turns, cheapest)
         if isinstance(outcome, str):
             reasons.append(f"{order}: {outcome}")
             continue
@@ -413,8 +524,8 @@ def peel_left(full: IntArray, level: int) -> set[Site]:
     return left
 
 
-def _greedy(grid: Grid, order: str, tries: int, behind: set[Site] | None = None
-            ) -> tuple[IntArray, list[Stair]] | str:
+def _greedy(grid: Grid, order: str, tries: int, behind: set[Site] | None = None,
+            turns: bool = False, cheapest: bool = False) -> tuple[IntArray, list[Stair]] | str:
     """Staircases one part at a time: of the parts in ``order``, the first some staircase
     brings within reach (a part beyond another waits until that one is reached)."""
     p = grid.p
@@ -452,7 +563,7 @@ def _greedy(grid: Grid, order: str, tries: int, behind: set[Site] | None = None
                 reached & (p > 0) & (full == p) & (p <= level - 1)).tolist()}
         blocked = used | (behind or set())
         if order == FEWEST_WAYS:
-            ways = {g[0]: _ways(grid, g, full, blocked) for g in groups}
+            ways = {g[0]: _ways(grid, g, full, blocked, turns) for g in groups}
             groups.sort(key=lambda g: (ways[g[0]] == 0, ways[g[0]], g[0][1], g[0][0]))
         else:
             groups.sort(key=lambda g: (_edge_height(full, g) if order == "lowest first"
@@ -460,7 +571,7 @@ def _greedy(grid: Grid, order: str, tries: int, behind: set[Site] | None = None
                                        g[0][1], g[0][0]))
         chosen = None
         for group in groups:
-            chosen = _serve(grid, group, temp, blocked, ends, tries, level)
+            chosen = _serve(grid, group, temp, blocked, ends, tries, level, turns, cheapest)
             if chosen is not None:
                 break
         if chosen is None:
@@ -476,17 +587,20 @@ def _greedy(grid: Grid, order: str, tries: int, behind: set[Site] | None = None
         stairs.append(Stair(tuple(blocks), tuple(group), route))
 
 
-def _ways(grid: Grid, group: list[Site], full: IntArray, used: set[Site]) -> int:
+def _ways(grid: Grid, group: list[Site], full: IntArray, used: set[Site], turns: bool
+          ) -> int:
     """How many staircases :func:`_serve` could try for ``group`` now (before it checks that
     they bring the part within reach): the fewer, the sooner the part should get one, before
     the staircases of other parts take the ground it needs."""
-    return len(_staircases(grid, group, full, used, TRIED_PER_PART))
+    return len(_staircases(grid, group, full, used, TRIED_PER_PART, turns))
 
 
-def _staircases(grid: Grid, group: list[Site], full: IntArray, used: set[Site], tries: int
+def _staircases(grid: Grid, group: list[Site], full: IntArray, used: set[Site], tries: int,
+                turns: bool = False, cheapest: bool = False
                 ) -> list[tuple[Blocks, tuple[Site, ...]]]:
     """The staircases :func:`_serve` tries for ``group``, in its order, as (temporary blocks
-    per cell, route up one lane and down the other)."""
+    per cell, route up one lane and down the other); ``cheapest``: fewest blocks first (else
+    the standard ones on one level of ground first, which are cheap to build on)."""
     m = grid.margin
     part = Part(tuple((x - m, y - m) for x, y in group), _edge_height(full, group))
     options: list[tuple[Blocks, tuple[Site, ...]]] = []
@@ -495,19 +609,21 @@ def _staircases(grid: Grid, group: list[Site], full: IntArray, used: set[Site], 
         options += [(_heights_of(st, True), (*st.up, *st.down))
                     for st in _corner_stairs(grid, group[0], used)]
     options += [(_heights_of(st, False), (*st.up, *st.down)) for st in standard]
-    options += general_stairs(grid, group, full, used)[:tries]
+    options += general_stairs(grid, group, full, used, turns)[:tries]
+    if cheapest:
+        options.sort(key=lambda item: sum(h for _, h in item[0]))
     return options
 
 
 def _serve(grid: Grid, group: list[Site], temp: IntArray, used: set[Site], ends: set[Site],
-           tries: int, level: int | None = None
-           ) -> tuple[Blocks, tuple[Site, ...], IntArray] | None:
+           tries: int, level: int | None = None, turns: bool = False,
+           cheapest: bool = False) -> tuple[Blocks, tuple[Site, ...], IntArray] | None:
     """The first staircase that brings ``group`` within reach (and gives a dead end its second
     way in): a part's standard staircases on one level of ground or base, corner stairs for a
     single site, then lanes over mixed ground, bases and courtyards (:func:`general_stairs`).
     ``level``: within reach when that level begins (:func:`level_parts`), not at the end."""
     p = grid.p
-    options = _staircases(grid, group, p + temp, used, tries)
+    options = _staircases(grid, group, p + temp, used, tries, turns, cheapest)
     tried: set[tuple[tuple[Site, int], ...]] = set()
     # level by level: of the staircases that serve, the first whose level then has an order
     # of raising from its ways down, else the one leaving the fewest sites without
