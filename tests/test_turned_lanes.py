@@ -10,10 +10,13 @@ plan they give where it has fewer temporary blocks.
 from __future__ import annotations
 
 import json
+from itertools import pairwise
+from typing import Any
 
 import numpy as np
+import pytest
 
-from termesc.designs import FAMILY
+from termesc.designs import FAMILY, tower_on_base
 from termesc.plans.staged import dumps_staged
 from termesc.search import compile_structure
 from termesc.search.scaffold.placement import Grid, reach
@@ -29,8 +32,8 @@ def _site_on_an_edge() -> Structure:
 
 
 def _turns(route: tuple[Site, ...]) -> int:
-    steps = [(b[0] - a[0], b[1] - a[1]) for a, b in zip(route, route[1:])]
-    return sum(1 for s, t in zip(steps, steps[1:]) if s != t)
+    steps = [(b[0] - a[0], b[1] - a[1]) for a, b in pairwise(route)]
+    return sum(1 for s, t in pairwise(steps) if s != t)
 
 
 def _check_stairs(plan: ReachPlan) -> None:
@@ -41,11 +44,11 @@ def _check_stairs(plan: ReachPlan) -> None:
     depth, width = full.shape
     for stair in plan.stairs:
         route = stair.route
-        for a, b in zip(route, route[1:]):
+        for a, b in pairwise(route):
             assert abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1
             assert abs(int(full[a[1], a[0]]) - int(full[b[1], b[0]])) <= 1
         heights = [int(full[y, x]) for x, y in route]
-        rises = [b - a for a, b in zip(heights, heights[1:])]
+        rises = [b - a for a, b in pairwise(heights)]
         # up by one a cell, level across the tops (and the corner between them), down by one
         assert rises == sorted(rises, reverse=True) and rises.count(0) <= 2, heights
         for x, y in route:
@@ -120,3 +123,25 @@ def test_a_tower_between_two_others_gets_lanes_that_turn_off_the_strip_in_a_gap(
     _check_stairs(turned)
     tallest = max(turned.stairs, key=lambda st: st.count)
     assert _turns(tallest.route) > 2
+
+
+def test_where_turned_lanes_save_nothing_no_staged_build_is_tried_with_them(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # a tower on a flat base: every lane costs the same, so the plan with turned lanes stops
+    # at its staircases, before any build is planned
+    from termesc.search.stages import helped
+
+    seen: list[Any] = []
+    original = helped._plan_with
+
+    def spy(*args: Any, **kwargs: Any) -> Any:
+        outcome = original(*args, **kwargs)
+        if kwargs.get("turns"):
+            seen.append(outcome)
+        return outcome
+
+    monkeypatch.setattr(helped, "_plan_with", spy)
+    result = compile_structure(Structure(heights=tower_on_base(7, 2)))
+    assert result.staged is not None
+    assert seen and all(isinstance(o, str) and o.startswith(helped.NO_STAIRCASES)
+                        and "none with fewer than" in o for o in seen)

@@ -534,14 +534,14 @@ def _plan_with(structure: Structure, extra: IntArray, rows: list[list[Site]],
     says whether it has outlets. ``outlets``: whether they may be added where a level is
     stuck. ``turns``, ``cheapest``: lanes may turn, and each part's staircases are tried
     fewest blocks first (:func:`~termesc.search.stages.reach.plan_reach`). ``fewer_than``:
-    only staircases of fewer temporary blocks than that are built on."""
+    only staircases of fewer blocks than that are built on (:func:`_staircase_blocks`)."""
     from termesc.search.stages import build_stages
 
     plan = plan_reach(structure, extra=extra, far_exit=far_exit, turns=turns,
                       cheapest=cheapest)
     if isinstance(plan, str):
         return f"{NO_STAIRCASES}: {plan}"
-    if fewer_than is not None and plan.count >= fewer_than:
+    if fewer_than is not None and _staircase_blocks(plan) >= fewer_than:
         return f"{NO_STAIRCASES}: none with fewer than {fewer_than} temporary blocks"
     plan, sweep = _with_pads(plan)
 
@@ -639,6 +639,11 @@ FLOOR_S = 3.0
 OPTIONAL_MIN_S = 3.0
 
 
+def _staircase_blocks(plan: ReachPlan) -> int:
+    """The blocks of a plan's staircases for reach, without its pads and outlets."""
+    return sum(st.count for st in plan.stairs if not st.is_pad)
+
+
 def _turned_if_cheaper(structure: Structure, extra: IntArray, rows: list[list[Site]],
                        options: CompileOptions, start: float, deadline: float,
                        found: tuple[Any, ...], far_exit: bool) -> tuple[Any, ...]:
@@ -649,18 +654,17 @@ def _turned_if_cheaper(structure: Structure, extra: IntArray, rows: list[list[Si
     and only where their staircases alone are cheaper than ``found``. Each part's
     staircases in the usual order, then fewest blocks first (a tower between two others gets
     the cheap lanes that turn off its gap only so); without outlets first (they are what the
-    cheaper lanes save on), then with them; each in at most CHEAPER_SHARE times the time
+    cheaper lanes save on), then with them; all in at most CHEAPER_SHARE times the time
     spent so far."""
+    now_s = time.perf_counter()
+    until = min(deadline, now_s + max(CHEAPER_SHARE * (now_s - start), FLOOR_S))
     for cheapest in (False, True):
         for outlets in (False, True):
-            now_s = time.perf_counter()
-            if now_s >= deadline:
+            if time.perf_counter() >= until:
                 return found
-            turned = _plan_with(structure, extra, rows, options,
-                                min(deadline,
-                                    now_s + max(CHEAPER_SHARE * (now_s - start), FLOOR_S)),
-                                far_exit, outlets=outlets, turns=True, cheapest=cheapest,
-                                fewer_than=int(found[2].sum()))
+            turned = _plan_with(structure, extra, rows, options, until, far_exit,
+                                outlets=outlets, turns=True, cheapest=cheapest,
+                                fewer_than=_staircase_blocks(found[0]))
             if not isinstance(turned, str):
                 if _better(turned, found):
                     found = turned
