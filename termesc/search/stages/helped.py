@@ -517,6 +517,10 @@ def _with_outlets(plan: ReachPlan, stuck: Stuck, corner: tuple[int, int]) -> Rea
 #: them may take (it fails slowly where it fails: every marker and flow, then entries
 #: elsewhere): parts with gaps needs about twice, cliff face's outlet plan takes half a second.
 CHEAPER_SHARE = 3.0
+#: The tries with lanes that turn get as long as the plan found before them took (at least
+#: FLOOR_S): on the random designs three times as long made compiling 37 s slower in all (one
+#: of them 8.3 -> 25.9 s), for the same plans.
+TURNED_SHARE = 1.0
 
 
 def _better(new: tuple[Any, ...], old: tuple[Any, ...] | None) -> bool:
@@ -654,10 +658,10 @@ def _turned_if_cheaper(structure: Structure, extra: IntArray, rows: list[list[Si
     and only where their staircases alone are cheaper than ``found``. Each part's
     staircases in the usual order, then fewest blocks first (a tower between two others gets
     the cheap lanes that turn off its gap only so); without outlets first (they are what the
-    cheaper lanes save on), then with them; all in at most CHEAPER_SHARE times the time
-    spent so far."""
+    cheaper lanes save on), then with them; all in at most TURNED_SHARE times the time spent
+    so far."""
     now_s = time.perf_counter()
-    until = min(deadline, now_s + max(CHEAPER_SHARE * (now_s - start), FLOOR_S))
+    until = min(deadline, now_s + max(TURNED_SHARE * (now_s - start), FLOOR_S))
     for cheapest in (False, True):
         for outlets in (False, True):
             if time.perf_counter() >= until:
