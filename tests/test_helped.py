@@ -279,15 +279,20 @@ def test_a_mesh_and_a_minecraft_build_go_to_a_plan_that_builds(sample: str,
     assert strict.exit_code == 1 and "without --strict" in strict.stderr
 
 
-def test_the_marker_staircase_taken_down_in_two_keeps_the_marker_to_its_last_stage() -> None:
+def test_the_marker_staircase_taken_down_in_two_keeps_the_marker_to_its_last_stage(
+        monkeypatch: pytest.MonkeyPatch) -> None:
     """A single site 5 high on the edge of a base of 1: the marker stands on the foot of the
     staircase that comes down last, in two stages. Cut with the marker's block in the first
     of them, the plan left the marker at 0 before the last stage, and the verifier refused it
     (an internal error to the user). (The case was first a site off the middle of a 4 x 5
-    base, which now gets corner lanes on the base, taken down in one stage; then the site
-    at (1,0), which now gets lanes that turn, taken down in one stage too.)"""
+    base, which now gets corner lanes on the base, taken down in one stage. The plan with
+    lanes that turn, tried after this one, is cheaper and comes down in one stage too: it
+    is left out here.)"""
+    from termesc.search.stages import helped
+
+    monkeypatch.setattr(helped, "_turned_if_cheaper", lambda *args: args[6])
     heights = np.ones((3, 4), dtype=np.int64)
-    heights[0, 2] = 5
+    heights[0, 1] = 5
     result = compile_structure(Structure(heights=heights))
     assert result.staged is not None
     staged = result.staged

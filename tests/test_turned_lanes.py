@@ -38,8 +38,8 @@ def _turns(route: tuple[Site, ...]) -> int:
 
 def _check_stairs(plan: ReachPlan) -> None:
     """Each staircase's route: steps between neighbours a block apart at most, up one lane
-    and down the other, every cell of it above its permanent height but the feet, which stand
-    on the ground round the plan or beside it."""
+    and down the other, every cell of it above its permanent height, and (on the designs
+    here, whose lanes land on the ground) both its ends beside the ground."""
     full = plan.permanent + plan.temporary
     depth, width = full.shape
     for stair in plan.stairs:
@@ -145,3 +145,20 @@ def test_where_turned_lanes_save_nothing_no_staged_build_is_tried_with_them(
     assert result.staged is not None
     assert seen and all(isinstance(o, str) and o.startswith(helped.NO_STAIRCASES)
                         and "none with fewer than" in o for o in seen)
+
+
+@pytest.mark.parametrize("rows", [
+    [[1, 1, 1, 1], [6, 2, 0, 0], [1, 1, 2, 1], [1, 1, 1, 1]],
+    [[2, 1, 0], [0, 1, 0], [1, 1, 1], [1, 2, 4], [1, 0, 2]],
+])
+def test_a_cheaper_plan_with_turned_lanes_is_kept_only_once_it_verifies(
+        rows: list[list[int]]) -> None:
+    """Two random towers whose plan with turned lanes (26 and fewer blocks) the verifier
+    refused: a lane zig-zagging over the base gave two removal paths of one stage the same
+    cell beside it. Kept unchecked, it turned a design that compiled into an internal error;
+    now the plan with straight lanes is written, and it builds."""
+    result = compile_structure(Structure(heights=np.array(rows, dtype=np.int64)))
+    assert result.status == "found" and result.staged is not None
+    run = simulate(json.loads(dumps_staged(result.staged)), robots=10, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]

@@ -659,9 +659,14 @@ def _turned_if_cheaper(structure: Structure, extra: IntArray, rows: list[list[Si
     staircases in the usual order, then fewest blocks first (a tower between two others gets
     the cheap lanes that turn off its gap only so); without outlets first (they are what the
     cheaper lanes save on), then with them; all in at most TURNED_SHARE times the time spent
-    so far."""
+    so far, and at most half the time left (a try may overrun its time a little, and the
+    plan in hand must not be lost to the cut at the end of the helped planner's share). A
+    plan found so replaces ``found`` only once the verifier accepts it: a lane that zig-zags
+    over a base can give two removal paths of one stage the same cell beside it (a random
+    tower, which compiled with straight lanes, was refused)."""
     now_s = time.perf_counter()
-    until = min(deadline, now_s + max(TURNED_SHARE * (now_s - start), FLOOR_S))
+    until = min(now_s + (deadline - now_s) / 2,
+                now_s + max(TURNED_SHARE * (now_s - start), FLOOR_S))
     for cheapest in (False, True):
         for outlets in (False, True):
             if time.perf_counter() >= until:
@@ -670,12 +675,29 @@ def _turned_if_cheaper(structure: Structure, extra: IntArray, rows: list[list[Si
                                 outlets=outlets, turns=True, cheapest=cheapest,
                                 fewer_than=_staircase_blocks(found[0]))
             if not isinstance(turned, str):
-                if _better(turned, found):
+                if (_better(turned, found) and time.perf_counter() < until
+                        and _verified(structure, options, turned, start)):
                     found = turned
                 break
             if turned.startswith(NO_STAIRCASES):
                 break
     return found
+
+
+def _verified(structure: Structure, options: CompileOptions, found: tuple[Any, ...],
+              start: float) -> bool:
+    """Whether the verifier accepts the staged plan ``found`` (as compile writes it)."""
+    from termesc.errors import TermescError
+    from termesc.search import verify_staged_result
+
+    _, perm, temp, offset, stages, marker, note, removals, _ = found
+    trial = staged_result(structure, options, {"lower_bound": 0}, perm, temp, offset, stages,
+                          removals, marker, note, start, "staircases and stages")
+    try:
+        verify_staged_result(trial.staged, options)
+    except TermescError:
+        return False
+    return True
 
 
 def compile_helped(structure: Structure, options: CompileOptions, *,
