@@ -476,3 +476,20 @@ def test_after_the_way_out_failed_in_its_stages_fill_and_carve_gets_the_time(
                                    fill_follows=fill_follows)
     assert result.status == "gave_up"
     assert calls == [True, False][:attempts]
+
+
+def test_the_paths_of_one_removal_stage_share_no_site() -> None:
+    """A tower 7 high on a small uneven base (found in review): a staircase came down in one
+    stage with a path per group of its blocks, each found on its own, and two of them crossed
+    the same site beside the lanes. The verifier refused the plan (E614), an internal error
+    to the user; such a stage is no removal now, and the design gets a plan that builds."""
+    heights = np.array([[1, 1, 1, 0, 2], [1, 2, 1, 1, 7], [1, 1, 0, 0, 1]], dtype=np.int64)
+    result = compile_structure(Structure(heights=heights))
+    assert result.status == "found" and result.staged is not None
+    for stage in result.staged.stages:
+        if not stage.is_build:
+            held = [c for route in stage.routes for c in route]
+            assert len(held) == len(set(held)), stage.label
+    run = simulate(json.loads(dumps_staged(result.staged)), robots=10, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]

@@ -225,7 +225,12 @@ def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list
         if found.routes is None or any(walked_in_trench(r.sites, low, high) or not doors(r.sites)
                                        for r in found.routes):
             return None
-        return mine, tuple(r.sites for r in found.routes)
+        routes = tuple(r.sites for r in found.routes)
+        # one path per group of blocks, each found on its own: the paths of one stage share
+        # no site (R0 across a stage's paths, the verifier's E614)
+        if len({c for r in routes for c in r}) != sum(len(r) for r in routes):
+            return None
+        return mine, routes
 
     whole = stage(all_of(cells, standing), standing, lanes)
     if whole is not None:
