@@ -138,7 +138,7 @@ def _lane(grid: Grid, top: Site, step: Site, total: int, used: set[Site],
             return None
         x, y = c
         h = int(grid.p[y, x])
-        if h == t and (lands(c) or (t == 0 and grid.ground[y, x])):
+        if _lands_on(grid, c, h, t, lands):
             return blocks or None
         if h >= t or not on(c):
             return None
@@ -156,7 +156,8 @@ TURNED_NODES = 4000
 
 def _turning_lanes(grid: Grid, top: Site, step: Site, total: int, used: set[Site],
                    on: Callable[[Site], bool], lands: Callable[[Site], bool],
-                   part: set[Site], cheaper_than: int | None) -> list[tuple[Blocks, Site]]:
+                   part: set[Site], cheaper_than: int | None, highest: int
+                   ) -> list[tuple[Blocks, Site]]:
     """Lanes from ``top``, first along ``step``, that turn up to :data:`LANE_TURNS` times, as
     :func:`_lane` builds them otherwise (full heights falling by one a cell from ``total``,
     each above its cell's permanent height, landing where it may): on a stepped base (a spire
@@ -169,7 +170,8 @@ def _turning_lanes(grid: Grid, top: Site, step: Site, total: int, used: set[Site
     on, nor the part but at its top (a lane cell beside the part between its top and its
     foot would stand on the far side of the part from the other lane's top, and the part
     could not be raised between them), and never comes nearer to the part than the cell
-    before (a lane wound round the part closes in the cells between)."""
+    before (a lane wound round the part closes in the cells between). ``highest``: the
+    highest permanent site lanes may stand on (the search's bound on what is left)."""
     kept: dict[bool, list[tuple[int, list[tuple[Site, int]], Site]]] = {True: [], False: []}
     lane: list[tuple[Site, int]] = []
 
@@ -187,8 +189,6 @@ def _turning_lanes(grid: Grid, top: Site, step: Site, total: int, used: set[Site
     # the least the rest of a lane could cost from a total of t: its cells stand on at most
     # the highest permanent site lanes may stand on (on flat ground, every lane from a top
     # costs the same, and none that turns is cheaper than the straight one)
-    highest = max((int(grid.p[y, x]) for x, y in grid.reachable), default=0)
-
     def rest(t: int) -> int:
         k = max(0, t - highest)
         return k * (k + 1) // 2
@@ -203,7 +203,7 @@ def _turning_lanes(grid: Grid, top: Site, step: Site, total: int, used: set[Site
             return
         x, y = c
         h = int(grid.p[y, x])
-        if h == t and (lands(c) or (t == 0 and grid.ground[y, x])):
+        if _lands_on(grid, c, h, t, lands):
             # its foot beside the ground round the plan, where removal paths start and end
             if lane and turns and grid.beside_ground[y, x] | grid.ground[y, x]:
                 some = kept[d == before]
@@ -230,6 +230,12 @@ def _turning_lanes(grid: Grid, top: Site, step: Site, total: int, used: set[Site
 
     go(top, step, total, 0, 0, step)
     return [(blocks, landing) for _, blocks, landing in sorted(kept[True] + kept[False])]
+
+
+def _lands_on(grid: Grid, c: Site, h: int, t: int, lands: Callable[[Site], bool]) -> bool:
+    """Whether a lane at full height ``t`` ends on cell ``c`` (permanent height ``h``): robots
+    step off it there, onto a cell of that height where they may (or the ground)."""
+    return h == t and (lands(c) or (t == 0 and bool(grid.ground[c[1], c[0]])))
 
 
 def _turned(d: Site) -> tuple[Site, Site]:
@@ -276,6 +282,7 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
             anchors.append((r, h, lambda c: c in members or c in reachable,
                             lambda c: c in members))
     memo: dict[tuple[Site, Site, int, bool], list[tuple[Blocks, Site]]] = {}
+    highest = max((int(grid.p[y, x]) for x, y in reachable), default=0) if turns else 0
 
     def lanes(top: Site, d: Site, total: int, on: Callable[[Site], bool],
               lands: Callable[[Site], bool]) -> list[tuple[Blocks, Site]]:
@@ -289,7 +296,7 @@ def general_stairs(grid: Grid, group: Sequence[Site], full: IntArray, used: set[
             if turns and over_ground:
                 cost = None if straight is None else sum(h for _, h in straight)
                 found_lanes += _turning_lanes(grid, top, d, total, used, on, lands, members,
-                                              cost)
+                                              cost, highest)
             memo[key] = found_lanes
         return memo[key]
 
