@@ -344,11 +344,14 @@ def _planner_words(result: Any) -> str:
     both the helped planner and its last resort, fill and carve (``stats.help`` tells them
     apart); other engines by their names."""
     from termesc.search.stages.fill import FILL_HELP
+    from termesc.search.stages.sure import SURE_HELP
 
     if result.engine != "helped":
         return str(result.engine)
     if result.stats.get("help") == FILL_HELP:
         return "fill and carve"
+    if result.stats.get("help") == SURE_HELP:
+        return "construction"
     return "the helped planner"
 
 
@@ -374,6 +377,10 @@ def _help_line(stats: dict[str, Any], staged: Any) -> str:
                                               "built as a plateau")
         parts.append(f"the last resort, fill and carve: {shape} and taken away layer by layer "
                      "from the top (docs/helped.md#fill-and-carve)")
+    if stats.get("fill") == "construction":
+        parts.append("the last resort, a plan by construction: the design's surroundings and a "
+                     "rectangle of ground filled as an envelope, built row by row and taken "
+                     "away layer by layer from the top (docs/helped.md#a-plan-by-construction)")
     if staged.offset != (0, 0):
         parts.append(f"the grid grew to {staged.structure.width} x {staged.structure.depth}, "
                      f"the design's (0,0) at ({staged.offset[0]},{staged.offset[1]})")

@@ -810,9 +810,17 @@ def compile_filled(structure: Structure, options: CompileOptions) -> CompileResu
     from termesc.search.limits import time_cut
     from termesc.search.options import CompileResult
     from termesc.search.stages.helped import lower_bound
+    from termesc.search.stages.sure import SURE_HELP, compile_sure, sure_plan
 
     start = time.perf_counter()
     deadline = start + options.time_limit_s
+    # the plan by construction first, in a share of the time: where it is found, it stands
+    # by as the fallback (docs/helped.md, "A plan by construction"), and a share more is kept
+    # for its switches
+    keep = max(SURE_SHARE * options.time_limit_s, SURE_MIN_S)
+    sure = sure_plan(np.asarray(structure.heights, dtype=np.int64), start + keep)
+    if not isinstance(sure, str):
+        deadline -= keep
     bound, each = lower_bound(structure)
     stats: dict[str, Any] = {"help": FILL_HELP, "lower_bound": bound, "part_bounds": each}
     reasons: list[str] = []
@@ -842,6 +850,9 @@ def compile_filled(structure: Structure, options: CompileOptions) -> CompileResu
         reasons.append(found)
         if shape == "plateau":  # only the shapes after it are moved
             _box_or_envelope(shapes, heights, isinstance(found, _Doomed), made)
+    if not isinstance(sure, str):
+        return compile_sure(structure, options, start, sure)
+    reasons.append(f"{SURE_HELP}: {sure}")
     return CompileResult("gave_up", None, f"{FILL_HELP}: {'; '.join(reasons)}", "helped",
                          ["fill", "stages"], time.perf_counter() - start, stats)
 
@@ -1011,6 +1022,12 @@ BOX_RATIO = 1.25
 BOX_SHARE = 0.8
 #: Share of the time left that the envelope gets where the phases may follow.
 ENVELOPE_SHARE = 0.4
+#: Share of fill and carve's time the plan by construction may take first (at least
+#: SURE_MIN_S), and kept again for its switches where found: it takes 0.3 s on
+#: angle_block.STL (9,238 temporary blocks) and 6.5 s on the samurai (8,773); on the
+#: cylinder (272,544) it runs out of its share.
+SURE_SHARE = 0.05
+SURE_MIN_S = 2.0
 #: Share of fill and carve's time the plateau gets (at least PLATEAU_MIN_S): where it works
 #: it takes under a second on the benchmarks' mounds, where it fails (real meshes) it can take
 #: all its time.

@@ -96,16 +96,16 @@ def outside_class(g: IntArray) -> str:
     return ""
 
 
-def sure_plan(g: IntArray) -> SurePlan | str:
+def sure_plan(g: IntArray, deadline: float | None = None) -> SurePlan | str:
     """The sure plan of the design ``g`` (see the module docstring), or why the design is not
-    of its class."""
+    of its class, or that ``deadline`` (a :func:`time.perf_counter` time) came first."""
     why = outside_class(g)
     if why:
         return why
     perm, full, pad = grown(g)
     marker = (1, 1)
     build = _build(full, marker)
-    removal = _carve(perm, full, marker)
+    removal = _carve(perm, full, marker, deadline, pad)
     if isinstance(removal, str):
         return removal
     return SurePlan(perm, full - perm, (pad, pad), marker, build, removal)
@@ -137,9 +137,11 @@ def _path_stage(path: list[Site], heights: list[tuple[Site, int]], label: str) -
                  label=label)
 
 
-def _carve(perm: IntArray, full: IntArray, marker: Site) -> list[Stage] | str:
+def _carve(perm: IntArray, full: IntArray, marker: Site, deadline: float | None, pad: int
+           ) -> list[Stage] | str:
     """The removal stages of steps 3 and 4 of the module docstring, or where the third
-    condition (two ways) fails."""
+    condition (two ways) fails (in the design's coordinates: ``pad`` cells in from the
+    grid's), or that ``deadline`` came first."""
     depth, width = full.shape
     now = full.copy()
     stages: list[Stage] = []
@@ -171,12 +173,17 @@ def _carve(perm: IntArray, full: IntArray, marker: Site) -> list[Stage] | str:
                     queue.append(z)
         if len(order) != len(layer):
             x, y = min(layer - set(order), key=lambda c: (c[1], c[0]))
-            return f"no cell one lower beside ({x},{y}) at layer {m}: water stands there"
+            return (f"no cell one lower beside ({x - pad},{y - pad}) at layer {m}: water "
+                    "stands there")
         for c in order:
+            if deadline is not None and time.perf_counter() > deadline:
+                blocks = int((full - perm).sum())
+                return (f"time limit while planning the removal of its {blocks} temporary "
+                        f"blocks, at layer {m}")
             ways = two_ways(low, doors, c, parent[c])
             if ways is None:
                 return (f"no two ways that share no cell to take the temporary block at "
-                        f"({c[0]},{c[1]}) of layer {m}")
+                        f"({c[0] - pad},{c[1] - pad}) of layer {m}")
             into, out = ways
             now[c[1], c[0]] = m - 1
             stages.append(Stage("removal", ((c, m - 1),), routes=((*into, *out[::-1]),),
@@ -196,7 +203,7 @@ def _carve(perm: IntArray, full: IntArray, marker: Site) -> list[Stage] | str:
                 queue.append(z)
     if seen != ground:
         x, y = min(ground - seen, key=lambda c: (c[1], c[0]))
-        return f"the ground at ({x},{y}) is closed in: water stands there"
+        return f"the ground at ({x - pad},{y - pad}) is closed in: water stands there"
     stages.append(_ground_stage(marker, "carving the marker's block"))
     return stages
 
@@ -316,16 +323,20 @@ def _forward(a: int, b: int, sink: int) -> bool:
             or (a % 2 == 1 and b % 2 == 0 and b != a - 1))
 
 
-def compile_sure(structure: Structure, options: CompileOptions) -> CompileResult:
-    """The sure plan of ``structure`` as a compile result (found, with its switches), or
-    "gave up" with why the design is not of its class."""
+def compile_sure(structure: Structure, options: CompileOptions, start: float | None = None,
+                 made: SurePlan | str | None = None) -> CompileResult:
+    """The sure plan of ``structure`` (``made``, where made already) as a compile result
+    (found, with its switches), or "gave up" with why the design is not of its class;
+    ``start``: when the compile began (its time is counted from there)."""
     from termesc.search.options import CompileResult
     from termesc.search.stages.helped import lower_bound, staged_result
 
-    start = time.perf_counter()
+    start = time.perf_counter() if start is None else start
     bound, each = lower_bound(structure)
     stats: dict[str, Any] = {"help": SURE_HELP, "lower_bound": bound, "part_bounds": each}
-    made = sure_plan(np.asarray(structure.heights, dtype=np.int64))
+    if made is None:
+        made = sure_plan(np.asarray(structure.heights, dtype=np.int64),
+                         start + options.time_limit_s)
     if isinstance(made, str):
         return CompileResult("gave_up", None, f"{SURE_HELP}: {made}", "helped",
                              ["construction"], time.perf_counter() - start, stats)
