@@ -80,7 +80,8 @@ def run_one(structure: Structure, simulate_max: int) -> dict[str, Any]:
     st = result.stats
     if result.staged is not None:
         staged = result.staged
-        kind = "fill" if st.get("help") == "fill and carve" else "stages"
+        kind = {"fill and carve": "fill", "plan by construction": "sure"}.get(st.get("help", ""),
+                                                                          "stages")
         row.update(kind=kind, temporary=staged.temporary_blocks,
                    bound=st.get("lower_bound"), stages=len(staged.stages),
                    sweeps=staged.handover.switches.count("sweep"),

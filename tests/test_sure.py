@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import json
 import random
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
+from termesc.cli.compile import _help_line, _planner_words
 from termesc.plans.staged import dumps_staged
 from termesc.search import verify_staged_result
 from termesc.search.options import CompileOptions
@@ -30,6 +32,8 @@ from termesc.search.stages.sure import (
 )
 from termesc.simulate import simulate
 from termesc.structure import Structure
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _built(rows: Any, robots: int = 10) -> dict[str, Any]:
@@ -62,31 +66,34 @@ def test_designs_of_the_class_get_plans_that_build(rows: Any) -> None:
     assert stats["temporary_blocks"] == int((full - perm).sum())
 
 
-def test_random_designs_of_the_class_get_plans_that_build() -> None:
-    """Random height maps (heights 0 to 4, boxes up to 4 x 4) that keep the class's two
-    conditions: every one gets a plan the verifier accepts and 6 robots build."""
-    rng = random.Random(3)
-    tried = 0
-    while tried < 8:
-        depth, width = rng.randint(1, 4), rng.randint(1, 4)
-        rows = [[rng.choice((0, 1, 1, 2, 3, 4)) for _ in range(width)] for _ in range(depth)]
+def _random_class(seed: int, count: int, size: int, top: int) -> int:
+    """Random height maps (boxes up to ``size`` across, heights 0 to ``top``) of the class:
+    each that keeps (T) and (W) either breaks (C), and is told so, or gets a plan the
+    verifier accepts and robots build; how many broke (C)."""
+    rng = random.Random(seed)
+    built = broke = 0
+    while built < count:
+        depth, width = rng.randint(1, size), rng.randint(1, size)
+        rows = [[rng.randint(0, top) for _ in range(width)] for _ in range(depth)]
         if outside_class(np.asarray(rows, dtype=np.int64)):
             continue
-        tried += 1
-        _built(rows, robots=6)
+        made = sure_plan(np.asarray(rows, dtype=np.int64))
+        if isinstance(made, str):
+            assert made.startswith("no two ways that share no cell"), (rows, made)
+            broke += 1
+            continue
+        built += 1
+        _built(rows, robots=rng.choice((3, 10)))
+    return broke
+
+
+def test_random_designs_of_the_class_get_plans_that_build() -> None:
+    _random_class(3, 8, 4, 4)
 
 
 @pytest.mark.slow
 def test_many_random_designs_of_the_class_get_plans_that_build() -> None:
-    rng = random.Random(11)
-    tried = 0
-    while tried < 60:
-        depth, width = rng.randint(1, 6), rng.randint(1, 6)
-        rows = [[rng.choice((0, 1, 2, 3, 4, 5, 6)) for _ in range(width)] for _ in range(depth)]
-        if outside_class(np.asarray(rows, dtype=np.int64)):
-            continue
-        tried += 1
-        _built(rows, robots=rng.choice((3, 10)))
+    _random_class(11, 60, 6, 6)
 
 
 def test_the_class_names_a_trench_and_water_in_the_designs_coordinates() -> None:
@@ -142,6 +149,15 @@ def test_fill_and_carve_falls_back_to_the_plan_by_construction(monkeypatch: Any)
     assert result.stats["help"] == SURE_HELP
     assert result.staged is not None
     verify_staged_result(result.staged, CompileOptions())
+    # the compile line names it, and its pointer to the docs leads to the section
+    assert _planner_words(result) == "construction"
+    line = _help_line(result.stats, result.staged)
+    assert "a plan by construction" in line
+    anchor = line.split("docs/helped.md#")[1].split(")")[0]
+    headings = [h[3:].strip().lower().replace(" ", "-")
+                for h in (ROOT / "docs" / "helped.md").read_text(encoding="utf-8").splitlines()
+                if h.startswith("## ")]
+    assert anchor in headings
     refused = compile_filled(Structure(heights=np.array([[3, 0, 3]], dtype=np.int64)),
                              CompileOptions(time_limit_s=20))
     assert refused.status == "gave_up"
