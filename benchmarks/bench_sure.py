@@ -126,7 +126,9 @@ def _table(rows: list[tuple[str, str, dict[str, Any]]], simulate_max: int) -> st
     simulated = [r for r in found if "sim_steps" in r]
     clean = sum(1 for r in simulated if r["sim_clean"] and r["ends_at_design"])
     verified = sum(1 for r in found if r["verified"] is True)
-    lines += ["", f"{len(found)} of {len(rows)} designs are of the class and got a plan; "
+    small = sum(1 for _, _, r in rows if r["status"] != "large")
+    lines += ["", f"{len(found)} of the {small} designs under 2,000 sites are of the class and "
+              "got a plan; "
               f"{verified} of them verified, {len(simulated)} simulated, {clean} of those "
               "built clean to the design."]
     if found:

@@ -377,10 +377,10 @@ def envelope(g: IntArray, pad: int | None = None) -> Fill:
     top_h = int(g.max())
     pad = top_h + 2 if pad is None else pad
     perm = np.pad(g, pad)
-    full = _lifted(perm)
+    full = lifted(perm)
     # a trench of the design holds no temporary block and is not walked once its sides stand
     # (:func:`_shape`): water behind a door that is such a trench stands as in a basin
-    dammed = np.where(_trenches(perm), top_h, perm)
+    dammed = np.where(trenches(perm), top_h, perm)
     wet = spill(dammed) > dammed  # never a trench cell: it stands at the top
     full[wet] = perm[wet]
     region = {(int(x), int(y)) for y, x in zip(*np.nonzero(full > 0), strict=True)}
@@ -390,7 +390,7 @@ def envelope(g: IntArray, pad: int | None = None) -> Fill:
     return Fill(perm, full - perm, (pad, pad))
 
 
-def _lifted(h: IntArray) -> IntArray:
+def lifted(h: IntArray) -> IntArray:
     """``h`` raised to the lowest heights with no step of more than a block between
     neighbours: each cell the most, over the cells, of their height less their distance."""
     full = h.copy()
@@ -411,7 +411,7 @@ def lowered_rims(h: IntArray) -> IntArray | None:
     low = h
     for _ in range(int(h.max()) * max(h.shape) + 1):
         wet = spill(low) > low
-        if not (wet & (_lifted(low) > low)).any():
+        if not (wet & (lifted(low) > low)).any():
             return None if low is h else low
         depth, width = low.shape
         dry = {(int(x), int(y)) for y, x in zip(*np.nonzero(~wet), strict=True)}
@@ -476,7 +476,7 @@ def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
     # a cell in a trench of the design (two neighbours on one axis more than 2 above it at
     # their permanent heights) holds none: the stage taking its last block walks it, and
     # leaves it in that trench (E608)
-    for y, x in zip(*np.nonzero(_trenches(perm)), strict=True):
+    for y, x in zip(*np.nonzero(trenches(perm)), strict=True):
         if (int(x), int(y)) in region:
             lower((int(x), int(y)), p((int(x), int(y))))
     for _ in range(FILL_ROUNDS):
@@ -730,7 +730,7 @@ def _take(full: IntArray, c: Site, padded: npt.NDArray[np.bool_],
         return None
 
     # cells robots may walk: standing before and after, in no trench at either height
-    walkable = ((full >= 1) & (low >= 1) & ~_trenches(low) & ~_trenches(full)).tolist()
+    walkable = ((full >= 1) & (low >= 1) & ~trenches(low) & ~trenches(full)).tolist()
     # plain lists: the walks below ask these hundreds of thousands of times on a mesh
     before, after = full.tolist(), low.tolist()
 
@@ -766,7 +766,7 @@ def _take(full: IntArray, c: Site, padded: npt.NDArray[np.bool_],
     return None
 
 
-def _trenches(h: IntArray) -> npt.NDArray[np.bool_]:
+def trenches(h: IntArray) -> npt.NDArray[np.bool_]:
     """The cells standing between two neighbours on one axis more than 2 above them (a
     neighbour beyond the grid's edge counts as none)."""
     padded = np.pad(h, 1, constant_values=np.iinfo(np.int64).min)
@@ -810,7 +810,7 @@ def compile_filled(structure: Structure, options: CompileOptions) -> CompileResu
     from termesc.search.limits import time_cut
     from termesc.search.options import CompileResult
     from termesc.search.stages.helped import lower_bound
-    from termesc.search.stages.sure import SURE_HELP, compile_sure, sure_plan
+    from termesc.search.stages.sure import SURE_HELP, compile_sure, grown, sure_plan
 
     start = time.perf_counter()
     deadline = start + options.time_limit_s
@@ -818,9 +818,14 @@ def compile_filled(structure: Structure, options: CompileOptions) -> CompileResu
     # by as the fallback (docs/helped.md, "A plan by construction"), and a share more is kept
     # for its switches
     keep = max(SURE_SHARE * options.time_limit_s, SURE_MIN_S)
-    sure = sure_plan(np.asarray(structure.heights, dtype=np.int64), start + keep)
+    g = np.asarray(structure.heights, dtype=np.int64)
+    perm_s, full_s, _ = grown(g)
+    size = int((full_s - perm_s).sum())
+    sure = (sure_plan(g, start + keep) if size <= SURE_MAX_BLOCKS else
+            f"its fill would hold {size:,} temporary blocks, more than the {SURE_MAX_BLOCKS:,} "
+            "it is made for")
     if not isinstance(sure, str):
-        deadline -= keep
+        deadline -= max(keep, SURE_SWITCH_S * (len(sure.build) + len(sure.removal)))
     bound, each = lower_bound(structure)
     stats: dict[str, Any] = {"help": FILL_HELP, "lower_bound": bound, "part_bounds": each}
     reasons: list[str] = []
@@ -872,7 +877,7 @@ def _box_or_envelope(shapes: list[str], heights: IntArray, doomed: bool,
     made["box"] = boxed
     top = int(heights.max(initial=0))
     padded = np.pad(heights, top + 2)
-    skirt = int((_lifted(padded) - padded).sum())
+    skirt = int((lifted(padded) - padded).sum())
     later = boxed is None or int(boxed.temporary.sum()) > BOX_RATIO * skirt
     shapes.insert(shapes.index("envelope") + 1 if later and "envelope" in shapes
                   else shapes.index("plateau") + 1, "box")
@@ -1028,6 +1033,12 @@ ENVELOPE_SHARE = 0.4
 #: cylinder (272,544) it runs out of its share.
 SURE_SHARE = 0.05
 SURE_MIN_S = 2.0
+#: Seconds kept per stage of the plan by construction for its switches, where that is more
+#: than its share (the 20 mm cube's 2,731 stages take 4.7 s).
+SURE_SWITCH_S = 0.002
+#: Temporary blocks up to which the plan by construction is made (the cylinder's would hold
+#: 272,544, and 35,619 stages).
+SURE_MAX_BLOCKS = 20_000
 #: Share of fill and carve's time the plateau gets (at least PLATEAU_MIN_S): where it works
 #: it takes under a second on the benchmarks' mounds, where it fails (real meshes) it can take
 #: all its time.

@@ -43,7 +43,7 @@ import numpy as np
 import numpy.typing as npt
 
 from termesc.plans.staged import Stage
-from termesc.search.stages.fill import _lifted, _trenches, spill
+from termesc.search.stages.fill import lifted, spill, trenches
 from termesc.structure import OFFSETS, Site, Structure
 
 if TYPE_CHECKING:
@@ -73,7 +73,7 @@ def grown(g: IntArray) -> tuple[IntArray, IntArray, int]:
     perm = np.pad(g, pad)
     inner = np.zeros_like(perm)
     inner[1:-1, 1:-1] = 1
-    return perm, np.maximum(_lifted(perm), inner), pad
+    return perm, np.maximum(lifted(perm), inner), pad
 
 
 def outside_class(g: IntArray) -> str:
@@ -86,7 +86,7 @@ def outside_class(g: IntArray) -> str:
     inner = np.zeros(perm.shape, dtype=bool)
     inner[1:-1, 1:-1] = True
     for name, cells in (("lies in a trench (between two neighbours on one axis more than 2 "
-                         "above it)", _trenches(perm) & inner),
+                         "above it)", trenches(perm) & inner),
                         ("holds water (every way from it to the open ground climbs above it)",
                          (spill(perm) > perm) & inner)):
         found = np.argwhere(cells)
