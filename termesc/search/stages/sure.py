@@ -45,6 +45,7 @@ import numpy.typing as npt
 from termesc.plans.staged import Stage
 from termesc.search.stages.fill import lifted, spill, trenches
 from termesc.structure import OFFSETS, Site, Structure
+from termesc.wording import count_text
 
 if TYPE_CHECKING:
     from termesc.search.options import CompileOptions, CompileResult
@@ -177,7 +178,7 @@ def _carve(perm: IntArray, full: IntArray, marker: Site, deadline: float | None,
                     "stands there")
         for c in order:
             if deadline is not None and time.perf_counter() > deadline:
-                blocks = int((full - perm).sum())
+                blocks = count_text(int((full - perm).sum()))
                 return (f"time limit while planning the removal of its {blocks} temporary "
                         f"blocks, at layer {m}")
             ways = two_ways(low, doors, c, parent[c])
@@ -234,7 +235,8 @@ def _lines(now: IntArray, layer: set[Site], low: set[Site], m: int) -> list[Stag
             layer.difference_update(taken)
             (x0, y0), (x1, y1) = way[0], way[-1]
             stages.append(Stage("removal", tuple((c, m - 1) for c in taken), routes=(tuple(way),),
-                                label=f"carving layer {m}: {len(taken)} blocks from ({x0},{y0}) "
+                                label=f"carving layer {m}: {count_text(len(taken))} "
+                                      f"block{'s' * (len(taken) != 1)} from ({x0},{y0}) "
                                       f"to ({x1},{y1})"))
     return stages
 
