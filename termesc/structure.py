@@ -12,7 +12,8 @@ a site is written ``(x, y)``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections import deque
+from collections.abc import Callable, Collection, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -53,6 +54,24 @@ def site_groups(cells: Iterable[Site], joined: Callable[[Site, Site], bool] | No
                     stack.append(n)
         found.append(sorted(group, key=lambda c: (c[1], c[0])))
     return found
+
+
+def steps_within(cells: Collection[Site], start: Site) -> dict[Site, int]:
+    """The fewest steps from ``start`` to each cell of ``cells`` it reaches over ``cells``.
+
+    >>> steps_within({(0, 0), (1, 0), (1, 1), (3, 0)}, (0, 0))
+    {(0, 0): 0, (1, 0): 1, (1, 1): 2}
+    """
+    steps = {start: 0}
+    queue = deque([start])
+    while queue:
+        c = queue.popleft()
+        for dx, dy in OFFSETS:
+            n = (c[0] + dx, c[1] + dy)
+            if n in cells and n not in steps:
+                steps[n] = steps[c] + 1
+                queue.append(n)
+    return steps
 
 
 def _as_int_array(values: npt.ArrayLike) -> IntArray:

@@ -162,3 +162,33 @@ def test_fill_and_carve_falls_back_to_the_plan_by_construction(monkeypatch: Any)
                              CompileOptions(time_limit_s=20))
     assert refused.status == "gave_up"
     assert f"{SURE_HELP}: the cell at (1,0) lies in a trench" in refused.reason
+
+
+@pytest.mark.parametrize("rows", [[[6]], [[3, 0, 0, 4]], [[2, 2, 2], [2, 0, 2], [2, 0, 2]]])
+def test_the_ground_goes_with_every_block_left_joined_to_the_marker(rows: Any) -> None:
+    """Robots find a removal path's start by walking round the part of the structure the
+    marker stands in: after each stage of layer 1, every ground block still to go stands in
+    that part (taken from the outside in, the corner's marker was cut off after a dozen)."""
+    made = sure_plan(np.asarray(rows, dtype=np.int64))
+    assert not isinstance(made, str)
+    heights = made.permanent + made.temporary
+    ground = [s for s in made.removal if s.label.startswith("carving layer 1")]
+    assert ground
+    first = made.removal.index(ground[0])
+    for stage in made.removal[:first]:
+        for (x, y), h in stage.heights:
+            heights[y, x] = h
+    for stage in ground:
+        for (x, y), h in stage.heights:
+            heights[y, x] = h
+        standing = {(int(x), int(y)) for y, x in np.argwhere(heights >= 1)}
+        joined = {made.marker}
+        todo = [made.marker]
+        while todo:
+            x, y = todo.pop()
+            for z in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+                if z in standing and z not in joined:
+                    joined.add(z)
+                    todo.append(z)
+        left = {(int(x), int(y)) for y, x in np.argwhere((heights >= 1) & (made.permanent == 0))}
+        assert left <= joined, stage.label

@@ -17,7 +17,6 @@ INFEASIBLE is a proof that no layer stage over these sites ends at ``sink``.
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Collection
 from typing import Any
 
@@ -26,7 +25,7 @@ from ortools.sat.python import cp_model
 from termesc.search.interruptible import solve_interruptibly
 from termesc.search.stages.tour import parity_allows
 from termesc.search.stages.walkway import axes
-from termesc.structure import Site
+from termesc.structure import Site, steps_within
 
 #: Work limit of one solve in CP-SAT's deterministic time units (about seconds on a fast
 #: machine; deterministic, so the same input gives the same answer on any machine).
@@ -59,7 +58,7 @@ def orient_layer(sites: Collection[Site], *, sink: Site, before: Collection[Site
     rank = [model.new_int_var(0, max(n - 1, 0), "") for _ in order]
     for (a, b), lit in edge.items():
         model.add(rank[index[a]] < rank[index[b]]).only_enforce_if(lit)
-    dist = _distances(inside, sink)
+    dist = steps_within(inside, sink)
     for s in order:
         near = [t for t in _four(s) if t in inside]
         preds = [edge[(t, s)] for t in near]
@@ -120,16 +119,6 @@ def _status(c: Site, inside: Collection[Site], before: Collection[Site],
     return "none"
 
 
-def _distances(inside: Collection[Site], start: Site) -> dict[Site, int]:
-    dist = {start: 0}
-    queue = deque([start])
-    while queue:
-        s = queue.popleft()
-        for t in _four(s):
-            if t in inside and t not in dist:
-                dist[t] = dist[s] + 1
-                queue.append(t)
-    return dist
 
 
 def order_layer(sites: Collection[Site], *, starts: Collection[Site], ends: Collection[Site],

@@ -2,8 +2,8 @@
 
 docs/helped.md ("A plan by construction") states the theorem and proves it; this module is
 that proof's construction, step for step. For a design ``t`` of greatest height ``H`` on a
-grid grown by ``H`` cells of ground on every side, let ``R`` be the grid less its outermost
-ring and ``F = max(E, 1 on R)``, where ``E(x) = max over sites s of t(s) - |x - s|`` (the
+grid grown by ``max(H, 2)`` cells of ground on every side, let ``R`` be the grid less its
+outermost ring and ``F = max(E, 1 on R)``, where ``E(x) = max over sites s of t(s) - |x - s|`` (the
 envelope). ``F`` is at least the design, no two neighbours differ by more than a block, and
 ``R``'s border and the ring round it stand at 1 and 0. The plan:
 
@@ -14,13 +14,16 @@ envelope). ``F`` is at least the design, no two neighbours differ by more than a
    east. Every state is walkable everywhere, and all those routes run east, so they have no
    cycle between them.
 3. **Layers from the top down to 2**: at layer ``m`` the cells whose temporary blocks reach
-   ``m`` are lowered one at a time, in the order of a walk from the cells already at ``m - 1``
-   (so each has a neighbour one lower to step down onto), each by a removal path from one
-   door of ``R``'s border to the cell and down onto that neighbour and on to another door,
-   the two ways sharing no cell (found as a flow of two), over the cells of design height at
-   most ``m`` (which stay walkable everywhere while the layer comes down).
-4. **Layer 1**: the ground's blocks from the outside in, each carried off as the robot steps
-   onto the open ground beside it, the marker's last.
+   ``m`` come down: first along whole rows and columns that stand in cells of design height
+   at most ``m`` (:func:`_lines`), then the rest one at a time, in the order of a walk from
+   the cells already at ``m - 1`` (so each has a neighbour one lower to step down onto),
+   each by a removal path from one door of ``R``'s border to the cell, down onto that
+   neighbour and on to another door, the two ways sharing no cell (:func:`two_ways`), over
+   the cells of design height at most ``m`` (which stay walkable everywhere while the layer
+   comes down).
+4. **Layer 1**: the ground's blocks, each carried off as the robot steps onto the open ground
+   beside it, in an order that keeps the blocks still to go joined to the marker
+   (:func:`_ground_order`), the marker's last.
 
 It works whenever the design keeps three conditions, checked by :func:`outside_class` (the
 first two) and as the carving goes (the third): no cell of ``R`` lies between two
@@ -44,7 +47,7 @@ import numpy.typing as npt
 
 from termesc.plans.staged import Stage
 from termesc.search.stages.fill import lifted, spill, trenches
-from termesc.structure import OFFSETS, Site, Structure
+from termesc.structure import OFFSETS, Site, Structure, steps_within
 from termesc.wording import count_text
 
 if TYPE_CHECKING:
@@ -191,22 +194,72 @@ def _carve(perm: IntArray, full: IntArray, marker: Site, deadline: float | None,
                                 label=f"carving layer {m}: ({c[0]},{c[1]})"))
     # layer 1: the ground's blocks from the outside in, the marker's last
     ground = {(int(x), int(y)) for y, x in np.argwhere((full >= 1) & (perm == 0))}
-    seen = {c for c in ground if any(not (0 < z[0] < width - 1 and 0 < z[1] < depth - 1)
-                                     for z in _sides(c))}
-    queue = deque(sorted(seen, key=lambda c: (c[1], c[0])))
-    while queue:
-        c = queue.popleft()
-        if c != marker:
-            stages.append(_ground_stage(c, "carving layer 1"))
-        for z in _sides(c):
-            if z in ground and z not in seen:
-                seen.add(z)
-                queue.append(z)
-    if seen != ground:
-        x, y = min(ground - seen, key=lambda c: (c[1], c[0]))
+    inside = {(x, y) for x in range(1, width - 1) for y in range(1, depth - 1)}
+    found = _ground_order(ground, inside, marker)
+    if isinstance(found, tuple):
+        x, y = found
         return f"the ground at ({x - pad},{y - pad}) is closed in: water stands there"
+    stages += [_ground_stage(c, "carving layer 1") for c in found]
     stages.append(_ground_stage(marker, "carving the marker's block"))
     return stages
+
+
+def _ground_order(ground: set[Site], standing: set[Site], marker: Site) -> list[Site] | Site:
+    """The order in which layer 1 takes the ground's blocks (``ground``, the marker's left
+    out), each beside the open ground when its turn comes (outside ``standing``, the cells
+    standing at least 1 high, which it updates), or a ground cell no order reaches. Of the
+    cells beside the open ground it takes the one farthest from the marker whose going
+    leaves every ground block still to go joined to the marker over what stands: robots
+    find a removal path's start by walking round the part the marker stands in."""
+    far = steps_within(standing, marker)
+    left = ground - {marker}
+    beside = {c for c in left if any(z not in standing for z in _sides(c))}
+    order: list[Site] = []
+    while left:
+        if not beside:
+            return min(left, key=lambda c: (c[1], c[0]))
+        ranked = sorted(beside, key=lambda c: (-far.get(c, 0), c[1], c[0]))
+        pick = next((c for c in ranked if _simple(c, standing)
+                     or _joined(c, standing, left, marker)), ranked[0])
+        order.append(pick)
+        left.discard(pick)
+        beside.discard(pick)
+        standing.discard(pick)
+        beside.update(z for z in _sides(pick) if z in left)
+    return order
+
+
+
+
+#: The eight cells round a cell, in turn (each shares a side with the next).
+_RING = ((0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1))
+
+
+def _simple(c: Site, standing: set[Site]) -> bool:
+    """Whether the standing cells beside ``c`` stay joined to one another round it once it
+    goes (they form one run round it that holds every standing side neighbour): then its
+    going parts nothing."""
+    x, y = c
+    up = [(x + dx, y + dy) in standing for dx, dy in _RING]
+    runs = 0
+    for i in range(8):
+        # a run starts here; count it where it holds a side neighbour (even places)
+        if up[i] and not up[i - 1]:
+            j, side = i, False
+            while up[j % 8] and j < i + 8:
+                side |= j % 2 == 0
+                j += 1
+            runs += side
+    if all(up):
+        return True
+    return runs <= 1
+
+
+def _joined(c: Site, standing: set[Site], left: set[Site], marker: Site) -> bool:
+    """Whether every cell of ``left`` but ``c`` stays joined to ``marker`` over ``standing``
+    once ``c`` goes."""
+    reached = steps_within(standing - {c}, marker)
+    return all(z in reached for z in left if z != c)
 
 
 def _lines(now: IntArray, layer: set[Site], low: set[Site], m: int) -> list[Stage]:
@@ -254,9 +307,9 @@ def two_ways(cells: set[Site], doors: set[Site], c: Site, y: Site
              ) -> tuple[list[Site], list[Site]] | None:
     """Two ways over ``cells`` from ``doors`` that share no cell, one ending at ``c`` and not
     through ``y``, the other ending at ``y`` and not through ``c`` (each from its door to its
-    end), or None where there are none: a flow of two through cells of capacity one
-    (Menger's theorem: they exist exactly when no single cell other than ``c`` and ``y``
-    separates both from the doors, or the doors from one of them)."""
+    end), or None where there are none: a shortest way from ``y`` and one to ``c`` round it,
+    else a flow of two through cells of capacity one, which finds them whenever they exist
+    (Menger's theorem)."""
     if c not in cells or y not in cells:
         return None
     # most often a shortest way from ``y`` and then one to ``c`` round it do
