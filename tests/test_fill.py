@@ -487,3 +487,28 @@ def test_the_box_comes_before_the_envelope_only_where_it_needs_few_more_blocks()
         shapes = list(fill_module.SHAPES)
         fill_module._box_or_envelope(shapes, heights, doomed, made)
         assert shapes == order
+
+
+def test_every_removal_starts_in_the_marker_s_part() -> None:
+    """Robots find a removal path's start by walking round the part of the structure the
+    marker stands in: fill and carve's ground is taken so that every removal stage starts
+    and ends there (taken from the outside in, the mound's plan had starts on parts cut off
+    from the marker's)."""
+    from termesc.search.stages.switches import marker_only, stage_heights
+    from termesc.structure import steps_within
+
+    result = _filled(MOUND)
+    assert result.status == "found", result.reason
+    staged = result.staged
+    assert staged is not None and staged.entry is not None
+    first = marker_only(np.asarray(staged.structure.heights), staged.entry)
+    removals = 0
+    for stage, (start, _) in zip(staged.stages, stage_heights(first, staged.stages),
+                                 strict=True):
+        if stage.is_build:
+            continue
+        removals += 1
+        standing = {(int(x), int(y)) for y, x in np.argwhere(start >= 1)}
+        part = steps_within(standing, staged.entry)
+        assert all(r[0] in part and r[-1] in part for r in stage.routes), stage.label
+    assert removals > 20

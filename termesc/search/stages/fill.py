@@ -51,7 +51,7 @@ import numpy.typing as npt
 from termesc.plans.staged import Stage
 from termesc.search.scaffold.removal import first_problem
 from termesc.search.stages.switches import closes_cycle, walked_in_trench
-from termesc.structure import OFFSETS, Site, Structure
+from termesc.structure import OFFSETS, Site, Structure, steps_within
 
 if TYPE_CHECKING:
     from termesc.search.options import CompileOptions, CompileResult
@@ -581,7 +581,9 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
             while todo:
                 taken = None
                 avoid = {(b, a) for a, bs in flows.items() for b in bs}
-                for c in todo:
+                if level == 0:  # the ground: its blocks still to go kept joined to the marker
+                    taken, c = _joined_take(perm + now, todo, marker, outside, avoid)
+                for c in todo if taken is None else ():
                     if c == marker and now.sum() > 1:
                         continue
                     taken = _take(perm + now, c, outside, avoid) or _take(perm + now, c, outside)
@@ -621,6 +623,31 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
                                 label="carving the marker's block"))
             left[marker[1], marker[0]] = 0
     return stages
+
+
+def _joined_take(full: IntArray, todo: list[Site], marker: Site, outside: npt.NDArray[np.bool_],
+                 avoid: Collection[tuple[Site, Site]]
+                 ) -> tuple[tuple[tuple[Site, ...], int] | None, Site]:
+    """The removal of a ground block of ``todo`` (standing at ``full``) beside the open ground
+    (``outside``, padded) whose going leaves every other block of ``todo`` joined to the
+    marker over what stands, the farthest from the marker first: robots find a removal
+    path's start by walking round the marker's part (docs/helped.md, "A plan by
+    construction", where the same order is used). ``(None, marker)`` where there is none."""
+    from termesc.search.stages.helped import beside_outside
+    from termesc.search.stages.sure import keeps_joined, parts_nothing
+
+    standing = {(int(x), int(y)) for y, x in np.argwhere(full >= 1)}
+    far = steps_within(standing, marker)
+    left = set(todo) - {marker}
+    for c in sorted(left, key=lambda c: (-far.get(c, 0), c[1], c[0])):
+        if not beside_outside(outside[1:-1, 1:-1], c):
+            continue
+        if not (parts_nothing(c, standing) or keeps_joined(c, standing, left, marker)):
+            continue
+        taken = _take(full, c, outside, avoid) or _take(full, c, outside)
+        if taken is not None:
+            return taken, c
+    return None, marker
 
 
 def _cleared(outside: npt.NDArray[np.bool_], full: IntArray, cells: Iterable[Site]

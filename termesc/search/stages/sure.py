@@ -112,6 +112,8 @@ def sure_plan(g: IntArray, deadline: float | None = None) -> SurePlan | str:
     removal = _carve(perm, full, marker, deadline, pad)
     if isinstance(removal, str):
         return removal
+    if _over(deadline):
+        return "time limit while making it"
     return SurePlan(perm, full - perm, (pad, pad), marker, build, removal)
 
 
@@ -152,6 +154,8 @@ def _carve(perm: IntArray, full: IntArray, marker: Site, deadline: float | None,
     doors = {(x, y) for x in range(1, width - 1) for y in (1, depth - 2)} | {
         (x, y) for y in range(1, depth - 1) for x in (1, width - 2)}
     for m in range(int(full.max()), 1, -1):
+        if _over(deadline):
+            return f"time limit while planning the removal of its temporary blocks, at layer {m}"
         layer = {(int(x), int(y)) for y, x in np.argwhere((full >= m) & (perm < m))}
         if not layer:
             continue
@@ -180,7 +184,7 @@ def _carve(perm: IntArray, full: IntArray, marker: Site, deadline: float | None,
             return (f"no cell one lower beside ({x - pad},{y - pad}) at layer {m}: water "
                     "stands there")
         for c in order:
-            if deadline is not None and time.perf_counter() > deadline:
+            if _over(deadline):
                 blocks = count_text(int((full - perm).sum()))
                 return (f"time limit while planning the removal of its {blocks} temporary "
                         f"blocks, at layer {m}")
@@ -204,6 +208,10 @@ def _carve(perm: IntArray, full: IntArray, marker: Site, deadline: float | None,
     return stages
 
 
+def _over(deadline: float | None) -> bool:
+    return deadline is not None and time.perf_counter() > deadline
+
+
 def _ground_order(ground: set[Site], standing: set[Site], marker: Site) -> list[Site] | Site:
     """The order in which layer 1 takes the ground's blocks (``ground``, the marker's left
     out), each beside the open ground when its turn comes (outside ``standing``, the cells
@@ -219,8 +227,8 @@ def _ground_order(ground: set[Site], standing: set[Site], marker: Site) -> list[
         if not beside:
             return min(left, key=lambda c: (c[1], c[0]))
         ranked = sorted(beside, key=lambda c: (-far.get(c, 0), c[1], c[0]))
-        pick = next((c for c in ranked if _simple(c, standing)
-                     or _joined(c, standing, left, marker)), ranked[0])
+        pick = next((c for c in ranked if parts_nothing(c, standing)
+                     or keeps_joined(c, standing, left, marker)), ranked[0])
         order.append(pick)
         left.discard(pick)
         beside.discard(pick)
@@ -235,7 +243,7 @@ def _ground_order(ground: set[Site], standing: set[Site], marker: Site) -> list[
 _RING = ((0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1))
 
 
-def _simple(c: Site, standing: set[Site]) -> bool:
+def parts_nothing(c: Site, standing: set[Site]) -> bool:
     """Whether the standing cells beside ``c`` stay joined to one another round it once it
     goes (they form one run round it that holds every standing side neighbour): then its
     going parts nothing."""
@@ -255,7 +263,7 @@ def _simple(c: Site, standing: set[Site]) -> bool:
     return runs <= 1
 
 
-def _joined(c: Site, standing: set[Site], left: set[Site], marker: Site) -> bool:
+def keeps_joined(c: Site, standing: set[Site], left: set[Site], marker: Site) -> bool:
     """Whether every cell of ``left`` but ``c`` stays joined to ``marker`` over ``standing``
     once ``c`` goes."""
     reached = steps_within(standing - {c}, marker)
