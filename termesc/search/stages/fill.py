@@ -50,6 +50,13 @@ import numpy.typing as npt
 
 from termesc.plans.staged import Stage
 from termesc.search.scaffold.removal import first_problem
+from termesc.search.stages.surface import (
+    keeps_joined,
+    lifted,
+    parts_nothing,
+    spill,
+    trenches,
+)
 from termesc.search.stages.switches import closes_cycle, walked_in_trench
 from termesc.structure import OFFSETS, Site, Structure, steps_within
 
@@ -390,17 +397,6 @@ def envelope(g: IntArray, pad: int | None = None) -> Fill:
     return Fill(perm, full - perm, (pad, pad))
 
 
-def lifted(h: IntArray) -> IntArray:
-    """``h`` raised to the lowest heights with no step of more than a block between
-    neighbours: each cell the most, over the cells, of their height less their distance."""
-    full = h.copy()
-    while True:
-        raised = _with_sides(full, full - 1, np.maximum)
-        if (raised == full).all():
-            return full
-        full = raised
-
-
 def lowered_rims(h: IntArray) -> IntArray | None:
     """The first phase's design for ``h`` (padded by at least a cell of ground), or None where
     no cell that holds water would be filled by the envelope: the rims of the basins lowered
@@ -431,29 +427,6 @@ def lowered_rims(h: IntArray) -> IntArray | None:
         for x, y in rim:
             low[y, x] = near[y, x]
     return None
-
-
-def spill(h: IntArray) -> IntArray:
-    """The height water would stand at on each cell of ``h``: the least, over the ways from
-    the cell to the grid's edge, of the highest cell on the way (the cell's own included)."""
-    w = np.full_like(h, int(h.max()) + 1)
-    w[0, :], w[-1, :], w[:, 0], w[:, -1] = h[0, :], h[-1, :], h[:, 0], h[:, -1]
-    while True:
-        low = np.maximum(_with_sides(w, w, np.minimum), h)
-        if (low == w).all():
-            return w
-        w = low
-
-
-def _with_sides(a: IntArray, side: IntArray, op: Callable[..., Any]) -> IntArray:
-    """``a`` combined by ``op`` (np.maximum or np.minimum) with ``side`` shifted one cell
-    each way along both axes: each cell against its four neighbours' values."""
-    out = a.copy()
-    out[1:, :] = op(out[1:, :], side[:-1, :])
-    out[:-1, :] = op(out[:-1, :], side[1:, :])
-    out[:, 1:] = op(out[:, 1:], side[:, :-1])
-    out[:, :-1] = op(out[:, :-1], side[:, 1:])
-    return out
 
 
 def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
@@ -634,7 +607,6 @@ def _joined_take(full: IntArray, todo: list[Site], marker: Site, outside: npt.ND
     path's start by walking round the marker's part (docs/helped.md, "A plan by
     construction", where the same order is used). ``(None, marker)`` where there is none."""
     from termesc.search.stages.helped import beside_outside
-    from termesc.search.stages.sure import keeps_joined, parts_nothing
 
     standing = {(int(x), int(y)) for y, x in np.argwhere(full >= 1)}
     far = steps_within(standing, marker)
@@ -791,16 +763,6 @@ def _take(full: IntArray, c: Site, padded: npt.NDArray[np.bool_],
                     and not walked_in_trench(route, low, full)):
                 return route, height - 1
     return None
-
-
-def trenches(h: IntArray) -> npt.NDArray[np.bool_]:
-    """The cells standing between two neighbours on one axis more than 2 above them (a
-    neighbour beyond the grid's edge counts as none)."""
-    padded = np.pad(h, 1, constant_values=np.iinfo(np.int64).min)
-    over = h + 2
-    across = (padded[1:-1, :-2] > over) & (padded[1:-1, 2:] > over)
-    along = (padded[:-2, 1:-1] > over) & (padded[2:, 1:-1] > over)
-    return np.asarray(across | along)
 
 
 def _walk(starts: list[Site], goals: set[Site], banned: set[Site],

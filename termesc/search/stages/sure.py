@@ -46,7 +46,7 @@ import numpy as np
 import numpy.typing as npt
 
 from termesc.plans.staged import Stage
-from termesc.search.stages.fill import lifted, spill, trenches
+from termesc.search.stages.surface import keeps_joined, lifted, parts_nothing, spill, trenches
 from termesc.structure import OFFSETS, Site, Structure, steps_within
 from termesc.wording import count_text
 
@@ -237,37 +237,6 @@ def _ground_order(ground: set[Site], standing: set[Site], marker: Site) -> list[
     return order
 
 
-
-
-#: The eight cells round a cell, in turn (each shares a side with the next).
-_RING = ((0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1))
-
-
-def parts_nothing(c: Site, standing: set[Site]) -> bool:
-    """Whether the standing cells beside ``c`` stay joined to one another round it once it
-    goes (they form one run round it that holds every standing side neighbour): then its
-    going parts nothing."""
-    x, y = c
-    up = [(x + dx, y + dy) in standing for dx, dy in _RING]
-    runs = 0
-    for i in range(8):
-        # a run starts here; count it where it holds a side neighbour (even places)
-        if up[i] and not up[i - 1]:
-            j, side = i, False
-            while up[j % 8] and j < i + 8:
-                side |= j % 2 == 0
-                j += 1
-            runs += side
-    if all(up):
-        return True
-    return runs <= 1
-
-
-def keeps_joined(c: Site, standing: set[Site], left: set[Site], marker: Site) -> bool:
-    """Whether every cell of ``left`` but ``c`` stays joined to ``marker`` over ``standing``
-    once ``c`` goes."""
-    reached = steps_within(standing - {c}, marker)
-    return all(z in reached for z in left if z != c)
 
 
 def _lines(now: IntArray, layer: set[Site], low: set[Site], m: int) -> list[Stage]:
