@@ -54,6 +54,8 @@ from termesc.search.stages.surface import (
     keeps_joined,
     lifted,
     parts_nothing,
+    shortest_way,
+    sides,
     spill,
     trenches,
 )
@@ -83,17 +85,13 @@ class Fill:
     offset: tuple[int, int]
 
 
-def _sides(c: Site) -> Iterable[Site]:
-    return ((c[0] + dx, c[1] + dy) for dx, dy in OFFSETS)
-
-
 def _two_core(cells: set[Site], feet: list[Site]) -> set[Site]:
     """The cells of ``cells`` that keep two neighbours when cells with fewer are taken away
     one after another (the ground counts as one cell, joined to the lanes' ``feet``)."""
     adj: dict[Site | None, set[Site | None]] = {c: set() for c in cells}
     adj[None] = set()
     for c in cells:
-        for z in _sides(c):
+        for z in sides(c):
             if z in cells:
                 adj[c].add(z)
     for c in feet:
@@ -123,7 +121,7 @@ def _two_ways(cells: set[Site], feet: list[Site]) -> set[Site]:
     adj: dict[Site | None, list[Site | None]] = {c: [] for c in cells}
     adj[None] = []
     for c in cells:
-        adj[c] = [z for z in _sides(c) if z in cells]
+        adj[c] = [z for z in sides(c) if z in cells]
     for c in feet:
         if c in cells:
             adj[None].append(c)
@@ -174,7 +172,7 @@ def _feet_below(full: IntArray, cells: set[Site], level: int) -> list[Site]:
             if (x in (0, width - 1) or y in (0, depth - 1)) and rows[y][x] < level]
     low = _steps_from(rows, edge, lambda c: rows[c[1]][c[0]] < level)
     return sorted(c for c in cells
-                  if any(z in low and rows[z[1]][z[0]] == level - 1 for z in _sides(c)))
+                  if any(z in low and rows[z[1]][z[0]] == level - 1 for z in sides(c)))
 
 
 def _steps_from(rows: list[list[int]], starts: Iterable[Site],
@@ -188,7 +186,7 @@ def _steps_from(rows: list[list[int]], starts: Iterable[Site],
     while queue:
         c = queue.popleft()
         x, y = c
-        for z in _sides(c):
+        for z in sides(c):
             nx, ny = z
             if (0 <= nx < width and 0 <= ny < depth and z not in steps and allowed(z)
                     and abs(rows[ny][nx] - rows[y][x]) <= 1):
@@ -274,7 +272,7 @@ def _region(perm: IntArray) -> tuple[set[Site], set[Site]]:
 
     region = {(int(x), int(y)) for y, x in zip(*np.nonzero(foot), strict=True)}
     for y, x in zip(*np.nonzero(near & ~foot), strict=True):
-        if any(inside(z) and not near[z[1], z[0]] for z in _sides((int(x), int(y)))):
+        if any(inside(z) and not near[z[1], z[0]] for z in sides((int(x), int(y)))):
             region.add((int(x), int(y)))
     ring = {c for c in region if perm[c[1], c[0]] == 0}
     while True:
@@ -291,7 +289,7 @@ def _region(perm: IntArray) -> tuple[set[Site], set[Site]]:
             if u in out:
                 end = u
                 break
-            for z in _sides(u):
+            for z in sides(u):
                 if inside(z) and z not in came and (z in free or z in ring):
                     came[z] = u
                     queue.append(z)
@@ -327,7 +325,7 @@ def _spread(starts: list[Site], within: set[Site]) -> set[Site]:
     reached = set(starts)
     queue = list(starts)
     for u in queue:
-        for z in _sides(u):
+        for z in sides(u):
             if z in within and z not in reached:
                 reached.add(z)
                 queue.append(z)
@@ -392,7 +390,7 @@ def envelope(g: IntArray, pad: int | None = None) -> Fill:
     full[wet] = perm[wet]
     region = {(int(x), int(y)) for y, x in zip(*np.nonzero(full > 0), strict=True)}
     ring = {c for c in region if perm[c[1], c[0]] == 0}
-    feet = [c for c in region if any(z not in region for z in _sides(c))]
+    feet = [c for c in region if any(z not in region for z in sides(c))]
     _shape(perm, full, region, ring, set(), feet, top_h)
     return Fill(perm, full - perm, (pad, pad))
 
@@ -463,7 +461,7 @@ def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
                     continue
                 down = any(z in core and (z in lanes or (z in region and p(z) <= level
                                                          and f(z) >= level))
-                           for z in _sides(c))
+                           for z in sides(c))
                 if c not in core or not down:
                     changed |= lower(c, p(c))
             # each part of what stands at this level once the layer is gone needs a cell
@@ -471,7 +469,7 @@ def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
             standing = {c for c in region if p(c) <= level and f(c) >= level}
             for part in _components(standing):
                 if any(f(c) == level for c in part) or any(z in lanes for c in part
-                                                            for z in _sides(c)):
+                                                            for z in sides(c)):
                     continue
                 at = [c for c in part if p(c) == level and c not in ring]
                 for c in at[:1] or [c for c in part if c not in ring]:
@@ -502,14 +500,14 @@ def _lower_unsupported(perm: IntArray, full: IntArray, cells: set[Site]) -> bool
     while queue:
         c = queue.pop()
         own, top = int(perm[c[1], c[0]]), at(c)
-        heights = sorted((at(z) for z in _sides(c)), reverse=True)
+        heights = sorted((at(z) for z in sides(c)), reverse=True)
         # the block at level k needs two neighbours at k - 1 or more: k <= second highest + 1
         fits = max(own, min(top, heights[1] + 1))
         if top < 2 or fits >= top:
             continue
         full[c[1], c[0]] = fits
         changed = True
-        queue += [z for z in _sides(c) if z in cells]
+        queue += [z for z in sides(c) if z in cells]
     return changed
 
 
@@ -662,7 +660,7 @@ def _urgency(perm: IntArray, c: Site, level: int) -> tuple[bool, int]:
     temporary block, with few neighbours low enough ever to be a way onto it, first (its ways
     in close as the layer round it goes)."""
     depth, width = perm.shape
-    ways = sum(1 for x, y in _sides(c)
+    ways = sum(1 for x, y in sides(c)
                if 0 <= x < width and 0 <= y < depth and int(perm[y, x]) <= level + 2)
     return int(perm[c[1], c[0]]) != level, ways
 
@@ -746,43 +744,23 @@ def _take(full: IntArray, c: Site, padded: npt.NDArray[np.bool_],
     touching = padded[:-2, 1:-1] | padded[2:, 1:-1] | padded[1:-1, :-2] | padded[1:-1, 2:]
     doors = [(int(x), int(y)) for y, x in zip(*np.nonzero((full == 1) & (low == 1) & touching),
                                                strict=True)]
-    for w in _sides(c):
+    for w in sides(c):
         if not cell(w) or after[w[1]][w[0]] != height - 1:
             continue
         for way_in_first in (True, False):
             if way_in_first:
-                up = _walk(doors, {c}, {w}, step)
-                on = _walk([w], set(doors) - set(up), set(up), step) if up else None
+                up = shortest_way(doors, {c}, {w}, step)
+                on = shortest_way([w], set(doors) - set(up), set(up), step) if up else None
             else:
-                on = _walk([w], set(doors), {c}, step)
-                up = _walk([d for d in doors if d not in on], {c}, set(on), step) if on else None
+                on = shortest_way([w], set(doors), {c}, step)
+                up = (shortest_way([d for d in doors if d not in on], {c}, set(on), step)
+                      if on else None)
             if not up or not on:
                 continue
             route = (*up, *on)
             if (len(set(route)) == len(route) and first_problem(structure, route) is None
                     and not walked_in_trench(route, low, full)):
                 return route, height - 1
-    return None
-
-
-def _walk(starts: list[Site], goals: set[Site], banned: set[Site],
-          step: Callable[[Site, Site], bool]) -> list[Site] | None:
-    """A shortest way from one of ``starts`` to one of ``goals`` avoiding ``banned``."""
-    came: dict[Site, Site | None] = {s: None for s in starts if s not in banned}
-    queue = deque(came)
-    while queue:
-        u = queue.popleft()
-        if u in goals:
-            path = [u]
-            while (prev := came[path[-1]]) is not None:
-                path.append(prev)
-            return path[::-1]
-        ux, uy = u
-        for dx, dy in OFFSETS:
-            z = (ux + dx, uy + dy)
-            if z not in came and z not in banned and step(u, z):
-                came[z] = u
-                queue.append(z)
     return None
 
 

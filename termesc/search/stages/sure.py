@@ -38,7 +38,6 @@ from __future__ import annotations
 import itertools
 import time
 from collections import deque
-from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -46,8 +45,16 @@ import numpy as np
 import numpy.typing as npt
 
 from termesc.plans.staged import Stage
-from termesc.search.stages.surface import keeps_joined, lifted, parts_nothing, spill, trenches
-from termesc.structure import OFFSETS, Site, Structure, steps_within
+from termesc.search.stages.surface import (
+    keeps_joined,
+    lifted,
+    parts_nothing,
+    shortest_way,
+    sides,
+    spill,
+    trenches,
+)
+from termesc.structure import Site, Structure, steps_within
 from termesc.wording import count_text
 
 if TYPE_CHECKING:
@@ -166,7 +173,7 @@ def _carve(perm: IntArray, full: IntArray, marker: Site, deadline: float | None,
         parent: dict[Site, Site] = {}
         queue: deque[Site] = deque()
         for c in sorted(layer, key=lambda c: (c[1], c[0])):
-            for z in _sides(c):
+            for z in sides(c):
                 if z in low and z not in layer and now[z[1], z[0]] == m - 1:
                     parent[c] = z
                     queue.append(c)
@@ -175,7 +182,7 @@ def _carve(perm: IntArray, full: IntArray, marker: Site, deadline: float | None,
         while queue:
             c = queue.popleft()
             order.append(c)
-            for z in _sides(c):
+            for z in sides(c):
                 if z in layer and z not in parent:
                     parent[z] = c
                     queue.append(z)
@@ -221,7 +228,7 @@ def _ground_order(ground: set[Site], standing: set[Site], marker: Site) -> list[
     find a removal path's start by walking round the part the marker stands in."""
     far = steps_within(standing, marker)
     left = ground - {marker}
-    beside = {c for c in left if any(z not in standing for z in _sides(c))}
+    beside = {c for c in left if any(z not in standing for z in sides(c))}
     order: list[Site] = []
     while left:
         if not beside:
@@ -233,7 +240,7 @@ def _ground_order(ground: set[Site], standing: set[Site], marker: Site) -> list[
         left.discard(pick)
         beside.discard(pick)
         standing.discard(pick)
-        beside.update(z for z in _sides(pick) if z in left)
+        beside.update(z for z in sides(pick) if z in left)
     return order
 
 
@@ -275,11 +282,6 @@ def _ground_stage(c: Site, label: str) -> Stage:
     return Stage("removal", ((c, 0),), routes=((c,),), label=f"{label}: ({c[0]},{c[1]})")
 
 
-def _sides(c: Site) -> Iterable[Site]:
-    x, y = c
-    return ((x + dx, y + dy) for dx, dy in OFFSETS)
-
-
 def two_ways(cells: set[Site], doors: set[Site], c: Site, y: Site
              ) -> tuple[list[Site], list[Site]] | None:
     """Two ways over ``cells`` from ``doors`` that share no cell, one ending at ``c`` and not
@@ -290,9 +292,9 @@ def two_ways(cells: set[Site], doors: set[Site], c: Site, y: Site
     if c not in cells or y not in cells:
         return None
     # most often a shortest way from ``y`` and then one to ``c`` round it do
-    out = _shortest(cells, [y], doors, {c})
+    out = shortest_way([y], doors, {c}, lambda _, b: b in cells)
     if out is not None:
-        into = _shortest(cells, sorted(doors - set(out)), {c}, {y, *out})
+        into = shortest_way(sorted(doors - set(out)), {c}, {y, *out}, lambda _, b: b in cells)
         if into is not None:
             return into, out[::-1]
     # each cell a node "in" (2 * i) and "out" (2 * i + 1); the source and the sink two more
@@ -307,7 +309,7 @@ def two_ways(cells: set[Site], doors: set[Site], c: Site, y: Site
     for z, i in index.items():
         if z not in (c, y):
             edge(2 * i, 2 * i + 1)
-            for w in _sides(z):
+            for w in sides(z):
                 if w in index:
                     edge(2 * i + 1, 2 * index[w])
         if z in doors and z not in (c, y):
@@ -377,23 +379,3 @@ def compile_sure(structure: Structure, options: CompileOptions, start: float | N
     return staged_result(structure, options, stats, made.permanent, made.temporary,
                          made.offset, made.build, made.removal, made.marker, "", start,
                          SURE_HELP)
-
-
-def _shortest(cells: set[Site], starts: list[Site], goals: set[Site], banned: set[Site]
-              ) -> list[Site] | None:
-    """A shortest way over ``cells`` from one of ``starts`` to one of ``goals``, through no
-    cell of ``banned``."""
-    came: dict[Site, Site | None] = {s: None for s in starts if s not in banned}
-    todo = deque(came)
-    while todo:
-        u = todo.popleft()
-        if u in goals:
-            way = [u]
-            while (prev := came[way[-1]]) is not None:
-                way.append(prev)
-            return way[::-1]
-        for z in _sides(u):
-            if z in cells and z not in came and z not in banned:
-                came[z] = u
-                todo.append(z)
-    return None

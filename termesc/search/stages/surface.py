@@ -10,13 +10,14 @@ walking round the marker's part of the structure).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections import deque
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from termesc.structure import Site, steps_within
+from termesc.structure import OFFSETS, Site, steps_within
 
 IntArray = npt.NDArray[np.int64]
 
@@ -65,6 +66,11 @@ def trenches(h: IntArray) -> npt.NDArray[np.bool_]:
     return np.asarray(across | along)
 
 
+def sides(c: Site) -> Iterator[Site]:
+    """The four cells beside ``c``, N, E, S, W."""
+    return ((c[0] + dx, c[1] + dy) for dx, dy in OFFSETS)
+
+
 #: The eight cells round a cell, in turn (each shares a side with the next).
 _RING = ((0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1))
 
@@ -94,3 +100,25 @@ def keeps_joined(c: Site, standing: set[Site], left: set[Site], marker: Site) ->
     once ``c`` goes."""
     reached = steps_within(standing - {c}, marker)
     return all(z in reached for z in left if z != c)
+
+
+def shortest_way(starts: list[Site], goals: set[Site], banned: set[Site],
+                 step: Callable[[Site, Site], bool]) -> list[Site] | None:
+    """A shortest way from one of ``starts`` to one of ``goals`` avoiding ``banned``, each step
+    ``a -> b`` one that ``step(a, b)`` allows (the cells in turn, or None)."""
+    came: dict[Site, Site | None] = {s: None for s in starts if s not in banned}
+    queue = deque(came)
+    while queue:
+        u = queue.popleft()
+        if u in goals:
+            path = [u]
+            while (prev := came[path[-1]]) is not None:
+                path.append(prev)
+            return path[::-1]
+        ux, uy = u
+        for dx, dy in OFFSETS:
+            z = (ux + dx, uy + dy)
+            if z not in came and z not in banned and step(u, z):
+                came[z] = u
+                queue.append(z)
+    return None
