@@ -147,6 +147,8 @@ CODES: dict[str, str] = {
     "E653": "a switch between a build and a removal stage is not a sweep",
     "E654": "a build stage of a sensed plan enters away from the marker before the plan's "
             "footprint stands",
+    "E655": "a removal path of a sensed plan starts on a part of the structure cut off from "
+            "the marker's",
     "E660": "robots of two stages can wait for one another for ever at a switch",
     "E661": "a block can be placed or taken by a robot of the wrong stage, or where its stage "
             "does not change the heights",
@@ -277,6 +279,9 @@ REMEDIES: dict[str, str] = {
     "E653": "make every switch between building and removal a sweep",
     "E654": ("start that stage at the marker, or only once every site of the plan stands at "
              "least 1 high (robots find other entries by walking round the whole footprint)"),
+    "E655": ("take that path's blocks while its start is still joined to the marker's part "
+             "(robots find a start by walking round that part): clear the ground between "
+             "them later"),
     "E660": "compile again, or make that switch a sweep: the two stages' routes meet head-on",
     "E661": "compile again, or make that switch a sweep: a robot of the other stage meets "
             "sites it would change",

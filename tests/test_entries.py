@@ -1,7 +1,8 @@
 """Build stages entering away from the marker under the sensed hand-over (docs/handover.md,
 "Entries away from the marker"): allowed once the plan's whole footprint stands, found by
 robots walking the ring from the station; the verifier's E654, the compiler's own check of the
-same rule, the run planner's last resort, and a design that only such entries build sensed."""
+same rule, the run planner's last resort, and a design that only such entries build sensed. A
+removal path's start is found the same way (E655)."""
 
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ from termesc.search.stages.switches import entries_found
 from termesc.simulate import simulate
 from termesc.structure import Structure
 from termesc.verify import verify
-from tests.data.verify.random_stage_pairs import PairCase, build_stage
+from tests.data.verify.random_stage_pairs import PairCase, build_stage, removal_stage
 
 GROUND = {(x, y): int((x, y) == (0, 0)) for y in range(2) for x in range(3)}
 ONE = dict.fromkeys(GROUND, 1)
@@ -84,6 +85,46 @@ def test_verify_prints_the_remedy_of_e654(tmp_path: Any) -> None:
     run = CliRunner().invoke(main, ["verify", str(plan), "--json"])
     [found] = [v for v in json.loads(run.output)["violations"] if v["code"] == "E654"]
     assert found["remedy"].startswith("start that stage at the marker")
+
+
+# a strip of five from the marker (0,0), the other four temporary and taken one a stage
+STRIP = {(x, 0): int(x == 0) for x in range(5)}
+LAID = dict.fromkeys(STRIP, 1)
+
+
+def _taken_one_by_one(order: list[int]) -> PairCase:
+    stages = [build_stage(STRIP, LAID, [(x, 0) for x in range(5)])]
+    heights = dict(LAID)
+    for x in order:
+        after = {**heights, (x, 0): 0}
+        stages.append(removal_stage(heights, after, [[(x, 0)]]))
+        heights = after
+    return PairCase(5, 1, stages, "sweep")
+
+
+def test_a_removal_starting_on_a_part_cut_off_from_the_marker_is_e655() -> None:
+    # taken from the marker's end, (1,0) goes first and cuts (2,0)-(4,0) off from the marker
+    report = verify(None, _taken_one_by_one([1, 2, 3, 4]).document())
+    found = [v for v in report.violations if v.code == "E655"]
+    assert [v.sites[0] for v in found] == [(2, 0), (3, 0), (4, 0)]
+    assert found[0].message.startswith("stage 3 has a removal path starting at (2,0)")
+    assert "cut off from the marker's (0,0)" in found[0].message
+    # taken from the far end, every start is joined to the marker as its stage begins
+    far_first = _taken_one_by_one([4, 3, 2, 1]).document()
+    assert verify(None, far_first).is_safe
+    explored = verify(None, far_first, exhaustive=True, robots=2)
+    assert explored.is_safe, explored.violations
+
+
+def test_a_start_joined_to_the_marker_only_by_its_own_path_is_no_e655() -> None:
+    # one path takes the strip from its far end: that start is the last cell to go and stands
+    # alone at the end (a staircase's foot, as in the seed's Sec. VI), but as the stage begins
+    # it is joined to the marker through the path
+    plan = PairCase(5, 1, [build_stage(STRIP, LAID, [(x, 0) for x in range(5)]),
+                           removal_stage(LAID, STRIP, [[(4, 0), (3, 0), (2, 0), (1, 0)]])],
+                    "sweep")
+    report = verify(None, plan.document())
+    assert report.is_safe, report.violations
 
 
 def test_the_compiler_checks_the_same_rule_with_its_own_code() -> None:

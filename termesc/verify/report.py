@@ -46,6 +46,7 @@ RULES: dict[str, str] = {
     "E652": "waiting-cycle",
     "E653": "phase-switch",
     "E654": "marker-entry",
+    "E655": "removal-start",
     "E660": "switch-deadlock",
     "E661": "wrong-stage-block",
     "E662": "pair-end-state",

@@ -16,12 +16,16 @@ the theorem of docs/handover.md needs them:
   footprint stands (every cell any stage raises is at least 1 high when the stage starts): robots
   find such an entry from the station by walking round the footprint, and a build only raises,
   so the outline they follow is the same until the block ends.
+- E655: every removal path starts on the marker's part of the structure: its start is joined
+  to the marker, cell by cell, through cells at least 1 high as its stage begins (robots find a
+  start as they find an entry, by walking round the part the marker stands in).
 
 The per-stage rules (:mod:`termesc.verify.stage_rules`) apply as for the barrier.
 """
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -73,7 +77,7 @@ def blocks(switches: Sequence[str], count: int) -> list[list[int]]:
 
 
 def sensed_violations(plan: StagePlan) -> list[Violation]:
-    """E650-E654 for a plan with the sensed hand-over (none for the barrier)."""
+    """E650-E655 for a plan with the sensed hand-over (none for the barrier)."""
     if plan.handover != "sensed":
         return []
     stages = plan.stages
@@ -93,6 +97,8 @@ def sensed_violations(plan: StagePlan) -> list[Violation]:
                     "still on the ground): robots find an entry away from the marker by "
                     "walking round the whole footprint from the station",
                     [stage.entry or (0, 0), *gaps]))
+    if marker is not None:
+        found += _cut_off_starts(stages, marker)[:SHOWN]
     for k in range(len(stages) - 1):
         a, b = stages[k], stages[k + 1]
         if a.is_build != b.is_build and plan.switches[k] != "sweep":
@@ -120,6 +126,47 @@ def sensed_violations(plan: StagePlan) -> list[Violation]:
                 f"{' -> '.join(_fmt(s) for s in cycle)}: robots of different stages on it can "
                 "wait for one another for ever", cycle[:-1]))
     return found
+
+
+def _cut_off_starts(stages: Sequence[StageSpec], marker: Site) -> list[Violation]:
+    """E655: the removal paths whose start is not joined to the marker through the cells that
+    stand at least 1 high as their stage begins."""
+    found: list[Violation] = []
+    for stage in stages:
+        if stage.is_build:
+            continue
+        standing = stage.start >= 1
+        for route in stage.routes:
+            start = route[0]
+            if start != marker and not _joined(standing, start, marker):
+                found.append(Violation(
+                    "E655", RULES["E655"], f"{stage.label} has a removal path starting at "
+                    f"{_fmt(start)}, on a part of the structure cut off from the marker's "
+                    f"{_fmt(marker)} as the stage begins: robots find a path's start by walking "
+                    "round the part the marker stands in",
+                    [start, marker]))
+                if len(found) >= SHOWN:
+                    return found
+    return found
+
+
+def _joined(standing: npt.NDArray[np.bool_], a: Site, b: Site) -> bool:
+    """Whether ``a`` and ``b`` are joined through 4-neighbouring cells of ``standing`` (``a``
+    and ``b`` themselves counted as standing): a search led by the distance to ``b``, which on
+    a structure mostly standing walks little more than a straight way."""
+    depth, width = standing.shape
+    seen = {a}
+    queue = [(abs(a[0] - b[0]) + abs(a[1] - b[1]), a)]
+    while queue:
+        _, (x, y) = heapq.heappop(queue)
+        for n in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+            if n == b:
+                return True
+            nx, ny = n
+            if 0 <= nx < width and 0 <= ny < depth and n not in seen and standing[ny, nx]:
+                seen.add(n)
+                heapq.heappush(queue, (abs(nx - b[0]) + abs(ny - b[1]), n))
+    return False
 
 
 def _walkable_later(plan: StagePlan, members: list[int]) -> list[Violation]:

@@ -27,7 +27,8 @@ envelope). ``F`` is at least the design, no two neighbours differ by more than a
 
 It works whenever the design keeps three conditions, checked by :func:`outside_class` (the
 first two) and as the carving goes (the third): no cell of ``R`` lies between two
-neighbours on one axis more than 2 above it (*no trench*), no cell of ``R`` holds water (every
+neighbours on one axis more than 2 above it, a ground cell counted at 1, the lowest a robot
+stands on it (*no trench*), no cell of ``R`` holds water (every
 cell has a way to the grid's edge over cells no higher than itself), and each removal's two
 ways exist (*two ways*: the edge from the cell to its lower neighbour lies in a biconnected
 block, with the open ground, of the cells of design height at most ``m``).
@@ -96,8 +97,11 @@ def outside_class(g: IntArray) -> str:
     perm, _, pad = grown(g)
     inner = np.zeros(perm.shape, dtype=bool)
     inner[1:-1, 1:-1] = True
+    # a ground cell at 1: robots stand on it only while its last block is there (layer 1
+    # takes that block by a path of that one cell)
     for name, cells in (("lies in a trench (between two neighbours on one axis more than 2 "
-                         "above it)", trenches(perm) & inner),
+                         "above it, a ground cell counted at 1)",
+                         trenches(np.maximum(perm, 1)) & inner),
                         ("holds water (every way from it to the open ground climbs above it)",
                          (spill(perm) > perm) & inner)):
         found = np.argwhere(cells)
@@ -206,10 +210,12 @@ def _carve(perm: IntArray, full: IntArray, marker: Site, deadline: float | None,
     # layer 1: the ground's blocks from the outside in, the marker's last
     ground = {(int(x), int(y)) for y, x in np.argwhere((full >= 1) & (perm == 0))}
     inside = {(x, y) for x in range(1, width - 1) for y in range(1, depth - 1)}
-    found = _ground_order(ground, inside, marker)
+    found = _ground_order(ground, inside, marker, pad)
     if isinstance(found, tuple):
         x, y = found
         return f"the ground at ({x - pad},{y - pad}) is closed in: water stands there"
+    if isinstance(found, str):
+        return found
     stages += [_ground_stage(c, "carving layer 1") for c in found]
     stages.append(_ground_stage(marker, "carving the marker's block"))
     return stages
@@ -219,13 +225,16 @@ def _over(deadline: float | None) -> bool:
     return deadline is not None and time.perf_counter() > deadline
 
 
-def _ground_order(ground: set[Site], standing: set[Site], marker: Site) -> list[Site] | Site:
+def _ground_order(ground: set[Site], standing: set[Site], marker: Site, pad: int = 0
+                  ) -> list[Site] | Site | str:
     """The order in which layer 1 takes the ground's blocks (``ground``, the marker's left
     out), each beside the open ground when its turn comes (outside ``standing``, the cells
     standing at least 1 high, which it updates), or a ground cell no order reaches. Of the
     cells beside the open ground it takes the one farthest from the marker whose going
     leaves every ground block still to go joined to the marker over what stands: robots
-    find a removal path's start by walking round the part the marker stands in."""
+    find a removal path's start by walking round the part the marker stands in (the
+    verifier's E655). Where no cell's going does, why (in the design's coordinates, the grid
+    grown by ``pad``)."""
     far = steps_within(standing, marker)
     left = ground - {marker}
     beside = {c for c in left if any(z not in standing for z in sides(c))}
@@ -235,7 +244,12 @@ def _ground_order(ground: set[Site], standing: set[Site], marker: Site) -> list[
             return min(left, key=lambda c: (c[1], c[0]))
         ranked = sorted(beside, key=lambda c: (-far.get(c, 0), c[1], c[0]))
         pick = next((c for c in ranked if parts_nothing(c, standing)
-                     or keeps_joined(c, standing, left, marker)), ranked[0])
+                     or keeps_joined(c, standing, left, marker)), None)
+        if pick is None:
+            x, y = ranked[0]
+            return (f"no ground block beside the open ground can go and leave the rest joined "
+                    f"to the marker (robots find a removal's start by walking round the "
+                    f"marker's part): ({x - pad},{y - pad}) would cut some off")
         order.append(pick)
         left.discard(pick)
         beside.discard(pick)
