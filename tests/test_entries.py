@@ -116,6 +116,16 @@ def test_a_removal_starting_on_a_part_cut_off_from_the_marker_is_e655() -> None:
     assert explored.is_safe, explored.violations
 
 
+def test_a_start_another_path_of_its_stage_cuts_off_is_e655() -> None:
+    # one stage takes (1,0) by a path of its own and (4,0)-(2,0) by another: (1,0) may go
+    # first, and robots still coming for (4,0) then find no way round to it
+    both = PairCase(5, 1, [build_stage(STRIP, LAID, [(x, 0) for x in range(5)]),
+                           removal_stage(LAID, STRIP, [[(1, 0)], [(4, 0), (3, 0), (2, 0)]])],
+                    "sweep")
+    found = [v for v in verify(None, both.document()).violations if v.code == "E655"]
+    assert [v.sites[0] for v in found] == [(4, 0)]
+
+
 def test_a_start_joined_to_the_marker_only_by_its_own_path_is_no_e655() -> None:
     # one path takes the strip from its far end: that start is the last cell to go and stands
     # alone at the end (a staircase's foot, as in the seed's Sec. VI), but as the stage begins

@@ -315,8 +315,7 @@ def _built_by_fill_and_carve(rows: list[list[int]]) -> None:
 
 def test_a_cell_in_a_trench_of_the_design_holds_no_temporary_block() -> None:
     """The stage taking the gap's last temporary block walks it and leaves it between a 6 and
-    a 3 on the ground (E608, where its removal path holds more than that one cell): the fill
-    leaves it empty, and the two parts are built."""
+    a 3 on the ground (E608): the fill leaves it empty, and the two parts are built."""
     made = fill(np.array(GAP, dtype=np.int64), "envelope")
     assert made is not None
     x0, y0 = made.offset

@@ -22,7 +22,13 @@ from termesc.designs import FAMILY, scattered_slabs, separate_parts, tower_on_ba
 from termesc.plans.staged import Stage, dumps_staged
 from termesc.plans.structpath import dumps
 from termesc.search import compile_structure
-from termesc.search.stages.helped import _crop, lower_bound, take_down
+from termesc.search.stages.helped import (
+    _bridge_stages,
+    _crop,
+    ground_outside,
+    lower_bound,
+    take_down,
+)
 from termesc.search.stages.join import bridges
 from termesc.search.stages.reach import behind_trenches, plan_reach
 from termesc.search.stages.switches import choose_switches, trench_walked, walked_in_trench
@@ -319,6 +325,41 @@ def test_parts_out_of_reach_joined_by_bridges_keep_the_marker_to_the_last_stage(
     assert "removal of the bridges between the parts" in labels
     assert labels[-1].startswith("removal of staircase")
     run = simulate(json.loads(dumps_staged(staged)), robots=10, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]
+
+
+def test_bridges_come_down_one_a_stage_each_starting_on_the_marker_s_part() -> None:
+    """Robots find a removal path's start by walking round the marker's part (E655). Two
+    bridges along a row from the marker's part to a far one: the far bridge's start is joined
+    to the marker only through the near bridge, so taken in one stage the near one may go
+    first and cut it off (the verifier refused such a plan, an internal error to the user).
+    Each now has a stage of its own, the farthest start first."""
+    perm = np.zeros((3, 7), dtype=np.int64)
+    perm[1, 0], perm[1, 6] = 1, 2
+    temp = np.zeros_like(perm)
+    temp[1, 1:6] = 1
+    rows = [[(1, 1), (2, 1), (3, 1)], [(4, 1), (5, 1)]]
+    made = _bridge_stages(perm, temp, rows, rows, ground_outside(perm + temp), (0, 1))
+    assert not isinstance(made, str), made
+    stages, left = made
+    assert [s.routes for s in stages] == [(((4, 1), (5, 1)),), (((1, 1), (2, 1), (3, 1)),)]
+    assert [s.label for s in stages] == [f"removal of the bridges between the parts {k} of 2"
+                                         for k in (1, 2)]
+    assert not left.any()
+
+
+@pytest.mark.slow
+def test_a_design_whose_bridges_cut_one_another_off_gets_a_plan() -> None:
+    """Random design 17 of bench_random_designs.py (towers of 6, 4 and 2 x 2 of 2 apart): its
+    two bridges were taken in one stage, which the verifier refused (E655)."""
+    rows = [[0] * 6 + [4] + [0] * 3, [0] * 10, [0] * 10, [0, 6, 6] + [0] * 7,
+            [0, 6, 6] + [0] * 7, [0] * 10, [0] * 4 + [2, 2] + [0] * 4,
+            [0] * 4 + [2, 2] + [0] * 4, [0] * 10, [0] * 10]
+    result = compile_structure(Structure(heights=np.array(rows, dtype=np.int64)))
+    assert result.status == "found", result.reason
+    assert result.staged is not None
+    run = simulate(json.loads(dumps_staged(result.staged)), robots=10, seed=0)
     assert run.is_clean, run.summary()
     assert run.stages is not None and run.stages["ends_at_design"]
 

@@ -251,29 +251,6 @@ def test_a_stage_that_walks_a_site_in_a_trench_of_its_heights_is_refused() -> No
     assert walked_trenches(list(route), low=walls_low, high=walls_low) == []
 
 
-def test_a_ground_block_taken_by_a_path_of_its_own_cell_is_walked_at_1() -> None:
-    """A temporary block on the ground between two parts 3 high: a remover stands on it only
-    while it is 1 high (it climbs on from the ground and steps off onto the ground before
-    taking it), so a removal path of that one cell walks no trench; between parts 4 high it
-    does (3 above the block). On a path of two cells, robots still come for the second block
-    over the first cell once it is ground: E608."""
-    from termesc.verify.stage_rules import removal_stage_violations
-    from termesc.verify.stages import StageSpec
-
-    def trench_codes(side: int, routes: tuple[tuple[tuple[int, int], ...], ...]) -> list[str]:
-        start = np.array([[0, 1, 0], [side, 1, side], [0, 0, 0]], dtype=np.int64)
-        end = start.copy()
-        for route in routes:
-            for x, y in route:
-                end[y, x] = 0
-        stage = StageSpec(1, "removal", start, end, routes=routes)
-        return [v.code for v in removal_stage_violations(stage)]
-
-    assert trench_codes(3, (((1, 1),), ((1, 0),))) == []
-    assert trench_codes(4, (((1, 1),), ((1, 0),))) == ["E608"]
-    assert trench_codes(3, (((1, 0), (1, 1)),)) == ["E608"]
-
-
 def test_a_stage_whose_edges_jump_or_leave_the_sites_is_refused_edge_by_edge() -> None:
     """E601 for an edge between cells that are not neighbours or not sites, E607 for a step
     of more than one at the start or the end of the stage, each naming its edge; the other

@@ -57,8 +57,6 @@ def _built(rows: Any, robots: int = 10) -> dict[str, Any]:
     [[1, 1, 1, 1, 1], [1, 2, 2, 2, 1], [1, 2, 8, 2, 1], [1, 2, 2, 2, 1], [1, 1, 1, 1, 1]],
     [[3, 0, 0, 4]],                              # two parts, not joined
     [[1, 3, 5], [0, 0, 4]],                      # a cliff of 2 beside the ground
-    [[3, 0, 3], [3, 0, 3]],                      # a gap one cell wide between parts of 3
-    [[5, 0, 3, 3], [5, 0, 3, 0]],                # a gap between 5 and 3, and a notch
 ])
 def test_designs_of_the_class_get_plans_that_build(rows: Any) -> None:
     stats = _built(rows)
@@ -99,14 +97,13 @@ def test_many_random_designs_of_the_class_get_plans_that_build() -> None:
 
 
 def test_the_class_names_a_trench_and_water_in_the_designs_coordinates() -> None:
-    # a ground cell counts at 1, the lowest robots stand on it: between two parts of 3 it is
-    # no trench, between 4 and 4 it is
-    assert outside_class(np.array([[3, 0, 3]])) == ""
-    assert "(1,0) lies in a trench" in outside_class(np.array([[4, 0, 4]]))
+    # a gap one cell wide between parts of 3 is a trench on the ground: the robot taking a
+    # neighbour's last block may stand in it once it is cleared
+    assert "(1,0) lies in a trench" in outside_class(np.array([[3, 0, 3]]))
     assert "(1,0) lies in a trench" in outside_class(np.array([[4, 1, 4]]))  # a site
     assert "(1,1) holds water" in outside_class(np.array([[2, 2, 2], [2, 0, 2], [2, 2, 2]]))
     assert outside_class(np.array([[2, 2, 2], [2, 0, 2], [2, 0, 2]])) == ""  # an open notch
-    assert sure_plan(np.array([[4, 0, 4]])) == outside_class(np.array([[4, 0, 4]]))
+    assert sure_plan(np.array([[3, 0, 3]])) == outside_class(np.array([[3, 0, 3]]))
 
 
 def test_two_ways_share_no_cell_and_are_none_where_one_cell_cuts_them_off() -> None:
@@ -164,7 +161,7 @@ def test_fill_and_carve_falls_back_to_the_plan_by_construction(monkeypatch: Any)
                 for h in (ROOT / "docs" / "helped.md").read_text(encoding="utf-8").splitlines()
                 if h.startswith("## ")]
     assert anchor in headings
-    refused = compile_filled(Structure(heights=np.array([[4, 0, 4]], dtype=np.int64)),
+    refused = compile_filled(Structure(heights=np.array([[3, 0, 3]], dtype=np.int64)),
                              CompileOptions(time_limit_s=20))
     assert refused.status == "gave_up"
     assert f"{SURE_HELP}: the cell at (1,0) lies in a trench" in refused.reason

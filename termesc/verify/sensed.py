@@ -17,8 +17,9 @@ the theorem of docs/handover.md needs them:
   find such an entry from the station by walking round the footprint, and a build only raises,
   so the outline they follow is the same until the block ends.
 - E655: every removal path starts on the marker's part of the structure: its start is joined
-  to the marker, cell by cell, through cells at least 1 high as its stage begins (robots find a
-  start as they find an entry, by walking round the part the marker stands in).
+  to the marker, cell by cell, through cells at least 1 high as its stage begins and that no
+  other path of the stage takes to the ground (robots find a start as they find an entry, by
+  walking round the part the marker stands in; another path's cells may go first).
 
 The per-stage rules (:mod:`termesc.verify.stage_rules`) apply as for the barrier.
 """
@@ -130,20 +131,27 @@ def sensed_violations(plan: StagePlan) -> list[Violation]:
 
 def _cut_off_starts(stages: Sequence[StageSpec], marker: Site) -> list[Violation]:
     """E655: the removal paths whose start is not joined to the marker through the cells that
-    stand at least 1 high as their stage begins."""
+    stand at least 1 high as their stage begins, less those the stage's other paths take to
+    the ground (they may go first)."""
     found: list[Violation] = []
     for stage in stages:
         if stage.is_build:
             continue
         standing = stage.start >= 1
+        cleared = standing & (stage.end == 0)
         for route in stage.routes:
             start = route[0]
-            if start != marker and not _joined(standing, start, marker):
+            own = np.zeros_like(cleared)
+            for x, y in route:
+                own[y, x] = True
+            others = cleared & ~own
+            if start != marker and not _joined(standing & ~others, start, marker):
                 found.append(Violation(
                     "E655", RULES["E655"], f"{stage.label} has a removal path starting at "
                     f"{_fmt(start)}, on a part of the structure cut off from the marker's "
-                    f"{_fmt(marker)} as the stage begins: robots find a path's start by walking "
-                    "round the part the marker stands in",
+                    f"{_fmt(marker)} as the stage begins or once its other paths have taken "
+                    "their blocks: robots find a path's start by walking round the part the "
+                    "marker stands in",
                     [start, marker]))
                 if len(found) >= SHOWN:
                     return found

@@ -33,7 +33,6 @@ A removal stage is Alg. 2 over its removal paths with full heights ``s`` and per
 
 from __future__ import annotations
 
-import collections
 import functools
 import itertools
 from collections import deque
@@ -398,30 +397,16 @@ def _premature_text(m: _StageModel, z: int, route: list[int]) -> str:
 
 def removal_stage_violations(stage: StageSpec) -> list[Violation]:
     """R0-R3 of a removal stage (full heights its start, permanent heights its end), and no
-    remover in a trench of the current heights (E608).
-
-    A site of a removal path stands at its end height while robots still walk the path
-    behind the remover that lowered it, so that is its lowest. A path of one site is the
-    exception where it ends on the ground: a remover climbs onto it from the ground and steps
-    off again onto the ground before taking its block, so robots stand on it only while it is
-    at least 1 high; once it is at 0 it is ground, and nothing is left on its path to fetch.
-    """
+    remover in a trench of the current heights (E608)."""
     start, end = stage.start, stage.end
     lowered = np.clip(start - end, 0, None)
     found = removal_violations(end.tolist(), lowered.tolist(), [list(r) for r in stage.routes],
                                outer_perimeter(start))
     walked = sorted({c for route in stage.routes for c in route}, key=lambda c: (c[1], c[0]))
     steps = {frozenset(e) for route in stage.routes for e in itertools.pairwise(route)}
-    lowest = end.copy()
-    on_routes = collections.Counter(c for route in stage.routes for c in route)
-    for route in stage.routes:
-        if len(route) == 1 and on_routes[route[0]] == 1:
-            x, y = route[0]
-            lowest[y, x] = max(int(lowest[y, x]), 1)
-    for c, na, nb in walked_trenches(walked, low=lowest, high=start,
-                                     steps=steps)[:MAX_PER_CODE]:
+    for c, na, nb in walked_trenches(walked, low=end, high=start, steps=steps)[:MAX_PER_CODE]:
         found.append(Violation("E608", RULES["E608"], f"site {_fmt(c)} (down to "
-                               f"{int(lowest[c[1], c[0]])}) lies in a trench between {_fmt(na)} "
+                               f"{int(end[c[1], c[0]])}) lies in a trench between {_fmt(na)} "
                                f"({int(start[na[1], na[0]])}) and {_fmt(nb)} "
                                f"({int(start[nb[1], nb[0]])}) while removers walk it",
                                [c, na, nb]))

@@ -33,7 +33,7 @@ from termesc.search.stages.layer import Stuck
 from termesc.search.stages.outlets import Outlet, Sweep
 from termesc.search.stages.reach import ReachPlan, Stair, behind_trenches, plan_reach
 from termesc.search.stages.switches import walked_in_trench
-from termesc.structure import OFFSETS, Site, Structure
+from termesc.structure import OFFSETS, Site, Structure, steps_within
 
 if TYPE_CHECKING:
     from termesc.search.options import CompileOptions, CompileResult
@@ -54,6 +54,57 @@ def _crop(plan: ReachPlan) -> tuple[IntArray, IntArray, tuple[int, int], tuple[i
     perm = plan.permanent[y0:y1, x0:x1]
     temp = plan.temporary[y0:y1, x0:x1]
     return perm.copy(), temp.copy(), (plan.margin - x0, plan.margin - y0), (x0, y0)
+
+
+def _bridge_stages(perm: IntArray, standing: IntArray, bridged: list[list[Site]],
+                   rows: list[list[Site]], outside: npt.NDArray[np.bool_],
+                   marker: Site | None) -> tuple[list[Stage], IntArray] | str:
+    """One removal stage per bridge (``bridged``, in the plan's grid; ``rows``, the same in
+    the design's coordinates), each along itself, in an order in which every path starts on
+    the marker's part of what stands as its stage begins: robots find a start by walking
+    round that part, and a bridge taken first can cut another's start off from it. The
+    farthest start from the marker goes first. The stages and the temporary blocks left, or
+    why not."""
+    standing = standing.copy()
+    left = list(range(len(bridged)))
+    stages: list[Stage] = []
+    while left:
+        full = perm + standing
+        cells = {(int(x), int(y)) for y, x in np.argwhere(full >= 1)}
+        far = steps_within(cells, marker) if marker is not None else {}
+        found: list[tuple[int, int, tuple[Site, ...], IntArray]] = []
+        for k in left:
+            row, given = bridged[k], rows[k]
+            mine = np.zeros_like(standing)
+            for x, y in row:
+                mine[y, x] = standing[y, x]
+            after = full - mine
+            # named in the design's coordinates
+            named = f"the bridge from {given[0]} to {given[-1]} cannot be taken away"
+            route = removal_route(Structure(heights=after, temporary=mine), row)
+            if route is None:
+                return f"{named} (R0-R3)"
+            if not (beside_outside(outside, route[0]) and beside_outside(outside, route[-1])):
+                return (f"{named}: its removal path does not end beside the ground round the "
+                        "structure")
+            if walked_in_trench(route, after, full):
+                return f"{named}: its removers would walk a trench between the parts (E608)"
+            if marker is None or route[0] in far:
+                found.append((far.get(route[0], 0), k, route, mine))
+        if not found:
+            given = rows[left[0]]
+            return (f"the bridge from {given[0]} to {given[-1]} cannot be taken away: its "
+                    "removal path's start is cut off from the marker's part, and robots find "
+                    "a start by walking round that part")
+        _, k, route, mine = max(found, key=lambda item: (item[0], -item[1]))
+        after = perm + standing - mine
+        changed = tuple(((x, y), int(after[y, x])) for y, x in np.argwhere(mine > 0).tolist())
+        part = f" {len(stages) + 1} of {len(bridged)}" if len(bridged) > 1 else ""
+        stages.append(Stage("removal", changed, routes=(route,),
+                            label=f"removal of the bridges between the parts{part}"))
+        standing = standing - mine
+        left.remove(k)
+    return stages, standing
 
 
 def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
@@ -99,29 +150,11 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
     append(found)
     if rows:
         bridged = [[(x + margin - x0, y + margin - y0) for x, y in row] for row in rows]
-        mine = np.zeros_like(temp)
-        for row in bridged:
-            for x, y in row:
-                mine[y, x] = standing[y, x]
-        after = perm + standing - mine
-        structure = Structure(heights=after, temporary=mine)
-        bridge_routes: list[tuple[Site, ...]] = []
-        for row, given in zip(bridged, rows, strict=True):
-            # named in the design's coordinates
-            named = f"the bridge from {given[0]} to {given[-1]} cannot be taken away"
-            route = removal_route(structure, row)
-            if route is None:
-                return f"{named} (R0-R3)"
-            if not (beside_outside(outside, route[0]) and beside_outside(outside, route[-1])):
-                return (f"{named}: its removal path does not end beside the ground round the "
-                        "structure")
-            if walked_in_trench(route, after, perm + standing):
-                return f"{named}: its removers would walk a trench between the parts (E608)"
-            bridge_routes.append(route)
-        changed = tuple(((x, y), int(after[y, x])) for y, x in np.argwhere(mine > 0).tolist())
-        stages.append(Stage("removal", changed, routes=tuple(bridge_routes),
-                            label="removal of the bridges between the parts"))
-        standing = standing - mine
+        taken_bridges = _bridge_stages(perm, standing, bridged, rows, outside, marker)
+        if isinstance(taken_bridges, str):
+            return taken_bridges
+        stages += taken_bridges[0]
+        standing = taken_bridges[1]
     if held is not None:
         number, stair = held
         taken = take_down(perm, standing, [(x - x0, y - y0) for (x, y), _ in stair.blocks],

@@ -27,8 +27,7 @@ envelope). ``F`` is at least the design, no two neighbours differ by more than a
 
 It works whenever the design keeps three conditions, checked by :func:`outside_class` (the
 first two) and as the carving goes (the third): no cell of ``R`` lies between two
-neighbours on one axis more than 2 above it, a ground cell counted at 1, the lowest a robot
-stands on it (*no trench*), no cell of ``R`` holds water (every
+neighbours on one axis more than 2 above it (*no trench*), no cell of ``R`` holds water (every
 cell has a way to the grid's edge over cells no higher than itself), and each removal's two
 ways exist (*two ways*: the edge from the cell to its lower neighbour lies in a biconnected
 block, with the open ground, of the cells of design height at most ``m``).
@@ -97,11 +96,8 @@ def outside_class(g: IntArray) -> str:
     perm, _, pad = grown(g)
     inner = np.zeros(perm.shape, dtype=bool)
     inner[1:-1, 1:-1] = True
-    # a ground cell at 1: robots stand on it only while its last block is there (layer 1
-    # takes that block by a path of that one cell)
     for name, cells in (("lies in a trench (between two neighbours on one axis more than 2 "
-                         "above it, a ground cell counted at 1)",
-                         trenches(np.maximum(perm, 1)) & inner),
+                         "above it)", trenches(perm) & inner),
                         ("holds water (every way from it to the open ground climbs above it)",
                          (spill(perm) > perm) & inner)):
         found = np.argwhere(cells)
