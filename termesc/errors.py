@@ -279,9 +279,9 @@ REMEDIES: dict[str, str] = {
     "E653": "make every switch between building and removal a sweep",
     "E654": ("start that stage at the marker, or only once every site of the plan stands at "
              "least 1 high (robots find other entries by walking round the whole footprint)"),
-    "E655": ("take that path's blocks while its start is still joined to the marker's part "
-             "(robots find a start by walking round that part): clear the ground between "
-             "them later"),
+    "E655": ("compile the structure again; in a plan made by hand, take that path's blocks "
+             "while its start is still joined to the marker's part (robots find a start by "
+             "walking round that part), and clear the ground between them later"),
     "E660": "compile again, or make that switch a sweep: the two stages' routes meet head-on",
     "E661": "compile again, or make that switch a sweep: a robot of the other stage meets "
             "sites it would change",

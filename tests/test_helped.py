@@ -349,6 +349,22 @@ def test_bridges_come_down_one_a_stage_each_starting_on_the_marker_s_part() -> N
     assert not left.any()
 
 
+def test_a_staircase_s_removal_paths_come_down_in_turn_where_one_cuts_another_off() -> None:
+    """Random design 34 (noise, 3 x 3): a part of a staircase's removal had two paths, one
+    ending at the marker; taken first, it left the marker standing alone and the other path's
+    start cut off from it (E655, an internal error to the user). The paths of such a part now
+    come down one a stage, each while its start is joined to the marker."""
+    heights = np.array([[1, 5, 1], [2, 1, 4], [1, 3, 2]], dtype=np.int64)
+    result = compile_structure(Structure(heights=heights))
+    assert result.status == "found", result.reason
+    assert result.staged is not None
+    assert all(len(s.routes) == 1 for s in result.staged.stages
+               if not s.is_build and "staircase" in s.label)
+    run = simulate(json.loads(dumps_staged(result.staged)), robots=10, seed=0)
+    assert run.is_clean, run.summary()
+    assert run.stages is not None and run.stages["ends_at_design"]
+
+
 @pytest.mark.slow
 def test_a_design_whose_bridges_cut_one_another_off_gets_a_plan() -> None:
     """Random design 17 of bench_random_designs.py (towers of 6, 4 and 2 x 2 of 2 apart): its

@@ -56,6 +56,40 @@ def _crop(plan: ReachPlan) -> tuple[IntArray, IntArray, tuple[int, int], tuple[i
     return perm.copy(), temp.copy(), (plan.margin - x0, plan.margin - y0), (x0, y0)
 
 
+def _found_in_turn(perm: IntArray, standing: IntArray, mine: IntArray,
+                   routes: tuple[tuple[Site, ...], ...], marker: Site | None
+                   ) -> list[Removal] | None:
+    """The removal of ``mine`` by ``routes`` (paths that share no cell) as stages robots can
+    find: as it is where one path or no marker, else one path a stage, each while its start
+    is joined to the marker over what stands (robots find a start by walking round the
+    marker's part, and another path of the same stage, taken first, could cut it off), the
+    farthest start first; None where no order keeps every start joined. A path's own rules
+    hold alone as they held together: its cells and their heights are its own, and the cells
+    beside it stand no higher than before."""
+    on_routes = np.zeros_like(mine, dtype=bool)
+    for x, y in (c for r in routes for c in r):
+        on_routes[y, x] = True
+    if len(routes) < 2 or marker is None or (mine[~on_routes] > 0).any():
+        return [(mine, routes)]
+    left = standing.copy()
+    todo = list(routes)
+    out: list[Removal] = []
+    while todo:
+        cells = {(int(x), int(y)) for y, x in np.argwhere(perm + left >= 1)}
+        far = steps_within(cells, marker)
+        ready = [r for r in todo if r[0] in far]
+        if not ready:
+            return None
+        route = max(ready, key=lambda r: far[r[0]])
+        piece = np.zeros_like(mine)
+        for x, y in route:
+            piece[y, x] = mine[y, x]
+        out.append((piece, (route,)))
+        left = left - piece
+        todo.remove(route)
+    return out
+
+
 def _bridge_stages(perm: IntArray, standing: IntArray, bridged: list[list[Site]],
                    rows: list[list[Site]], outside: npt.NDArray[np.bool_],
                    marker: Site | None) -> tuple[list[Stage], IntArray] | str:
@@ -135,9 +169,18 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
     if isinstance(found, str):
         return found
 
-    def append(found: list[tuple[int, list[Removal]]]) -> None:
+    def append(found: list[tuple[int, list[Removal]]]) -> str:
         nonlocal standing
-        for number, taken in found:
+        for number, whole in found:
+            taken: list[Removal] = []
+            left = standing
+            for mine, routes in whole:
+                pieces = _found_in_turn(perm, left, mine, routes, marker)
+                if pieces is None:
+                    return (f"staircase {number}'s removal paths cut one another's starts off "
+                            "from the marker's part, in every order")
+                taken += pieces
+                left = left - mine
             for k, (mine, routes) in enumerate(taken):
                 standing = standing - mine
                 after = perm + standing
@@ -146,8 +189,11 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
                 part = f", part {k + 1} of {len(taken)}" if len(taken) > 1 else ""
                 stages.append(Stage("removal", changed, routes=routes,
                                     label=f"removal of staircase {number}{part}"))
+        return ""
 
-    append(found)
+    why = append(found)
+    if why:
+        return why
     if rows:
         bridged = [[(x + margin - x0, y + margin - y0) for x, y in row] for row in rows]
         taken_bridges = _bridge_stages(perm, standing, bridged, rows, outside, marker)
@@ -162,7 +208,9 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
                           outside=outside)
         if isinstance(taken, str):
             return f"staircase {number} (the marker's, after the bridges): {taken}"
-        append([(number, taken)])
+        why = append([(number, taken)])
+        if why:
+            return why
     return stages
 
 
