@@ -7,8 +7,15 @@ in a box of 3 to 6 a side: trenches and sheer steps everywhere) and a plateau of
 tower of 2 x 2 cells, 4 to 7 high. Each is compiled with the default options (60 s), and the
 plan simulated with 10 robots (L = 10, seed 0), as `bench_helped.py` does.
 
+A second family (``--family 2``, seeds 0-39, docs/random-designs-2.md) holds five kinds the
+first does not: smoothed terrain (1 to 8 high, no site at 1 on its rim as often as not), city
+blocks (3 x 3 grids of towers 2 to 7 high, streets one or two cells wide, on the ground or on a
+floor of 1), letters (T, L, H, E in walls one cell thick, 3 to 5 high), ziggurats with a pit on
+top, and walls one cell thick along a random walk, 2 to 5 high.
+
     python benchmarks/bench_random_designs.py              # seeds 0-63, writes the docs page
     python benchmarks/bench_random_designs.py --seeds 8    # seeds 0-7, printed only
+    python benchmarks/bench_random_designs.py --family 2   # the second family's 40, its page
 """
 
 from __future__ import annotations
@@ -73,19 +80,89 @@ def tower_on_plateau(rng: Rng) -> np.ndarray:
 KINDS: list[Callable[[Rng], np.ndarray]] = [house, blobs, noise, tower_on_plateau]
 
 
-def design(seed: int) -> tuple[str, np.ndarray]:
-    make = KINDS[seed % len(KINDS)]
-    return make.__name__.replace("_", " "), make(np.random.default_rng(seed))
+def terrain(rng: Rng) -> np.ndarray:
+    n, top = int(rng.integers(8, 13)), int(rng.integers(4, 9))
+    g = rng.random((n, n))
+    for _ in range(3):  # smoothed, wrapping round the edges
+        g = (g + np.roll(g, 1, 0) + np.roll(g, -1, 0) + np.roll(g, 1, 1) + np.roll(g, -1, 1)) / 5
+    g = (g - g.min()) / (float(np.ptp(g)) + 1e-9)
+    return (1 + np.round(g * (top - 1))).astype(np.int64)
+
+
+def city(rng: Rng) -> np.ndarray:
+    blocks, street, size = 3, int(rng.integers(1, 3)), int(rng.integers(2, 4))
+    floor = int(rng.integers(0, 2))
+    n = blocks * size + (blocks + 1) * street
+    g = np.full((n, n), floor, dtype=np.int64)
+    for i in range(blocks):
+        for j in range(blocks):
+            y, x = street + i * (size + street), street + j * (size + street)
+            g[y:y + size, x:x + size] = int(rng.integers(2, 8))
+    if floor == 0:  # a cross of pavement 1 high joins the blocks
+        mid = street + size // 2
+        g[mid, :] = np.maximum(g[mid, :], 1)
+        g[:, mid] = np.maximum(g[:, mid], 1)
+    return g
+
+
+def letter(rng: Rng) -> np.ndarray:
+    h, which = int(rng.integers(3, 6)), int(rng.integers(4))
+    g = np.zeros((7, 7), dtype=np.int64)
+    if which == 0:  # T
+        g[0, :] = g[:, 3] = h
+    elif which == 1:  # L
+        g[:, 0] = g[-1, :] = h
+    elif which == 2:  # H
+        g[:, 0] = g[:, -1] = g[3, :] = h
+    else:  # E
+        g[:, 0] = g[0, :] = g[-1, :] = h
+        g[3, :4] = h
+    return g
+
+
+def ziggurat(rng: Rng) -> np.ndarray:
+    levels = int(rng.integers(2, 5))
+    n = 2 * levels + 3
+    g = np.zeros((n, n), dtype=np.int64)
+    for k in range(levels + 1):
+        g[k:n - k, k:n - k] = k + 1
+    g[n // 2, n // 2] = int(rng.integers(0, levels))  # a pit in the top
+    return g
+
+
+def walk_wall(rng: Rng) -> np.ndarray:
+    n = 9
+    g = np.zeros((n, n), dtype=np.int64)
+    x, y = 0, int(rng.integers(n))
+    for _ in range(25):
+        g[y, x] = int(rng.integers(2, 6))
+        dx, dy = [(1, 0), (0, 1), (0, -1), (1, 0)][int(rng.integers(4))]
+        x, y = min(max(x + dx, 0), n - 1), min(max(y + dy, 0), n - 1)
+    return g
+
+
+SECOND: list[Callable[[Rng], np.ndarray]] = [terrain, city, letter, ziggurat, walk_wall]
+
+
+def design(seed: int, family: int = 1) -> tuple[str, np.ndarray]:
+    kinds = KINDS if family == 1 else SECOND
+    make = kinds[seed % len(kinds)]
+    rng = np.random.default_rng(seed if family == 1 else 1000 + seed)
+    return make.__name__.replace("_", " "), make(rng)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--seeds", type=int, default=64)
-    parser.add_argument("--out", default=str(ROOT / "docs" / "random-designs.md"))
+    parser.add_argument("--family", type=int, choices=(1, 2), default=1)
+    parser.add_argument("--seeds", type=int)
+    parser.add_argument("--out")
     args = parser.parse_args()
+    full = 64 if args.family == 1 else 40
+    seeds = full if args.seeds is None else args.seeds
+    page = "random-designs.md" if args.family == 1 else "random-designs-2.md"
     rows: list[tuple[int, str, np.ndarray, dict[str, Any]]] = []
-    for seed in range(args.seeds):
-        kind, heights = design(seed)
+    for seed in range(seeds):
+        kind, heights = design(seed, args.family)
         row = run_one(Structure(heights=heights, name=f"{kind} {seed}"), 10**6)
         rows.append((seed, kind, heights, row))
         print(f"{seed:3} {kind:17} {heights.shape!s:9} top {int(heights.max())} "
@@ -93,14 +170,19 @@ def main() -> None:
               f"stages {row.get('stages', '-')!s:>4} sim {row.get('sim_steps', '-')} "
               f"clean {row.get('sim_clean', '-')} "
               f"{'' if row['status'] == 'found' else row['reason'][:120]}", flush=True)
-    if args.seeds == 64:
-        Path(args.out).write_text(_table(rows), encoding="utf-8")
+    if seeds == full:
+        out = args.out or str(ROOT / "docs" / page)
+        Path(out).write_text(_table(rows, args.family), encoding="utf-8")
 
 
-def _table(rows: list[tuple[int, str, np.ndarray, dict[str, Any]]]) -> str:
-    lines = ["# Random designs", "",
+def _table(rows: list[tuple[int, str, np.ndarray, dict[str, Any]]], family: int = 1) -> str:
+    title, what = (("Random designs", "64 random designs of four kinds (its docstring)")
+                   if family == 1 else
+                   ("Random designs, the second family",
+                    "40 random designs of five kinds (its docstring, `--family 2`)"))
+    lines = [f"# {title}", "",
              "Written by `benchmarks/bench_random_designs.py` (one run on the shared machine): "
-             "64 random designs of four kinds (its docstring), each compiled with the default "
+             f"{what}, each compiled with the default "
              "options and its plan simulated with 10 robots, L = 10, seed 0. *clean*: finished "
              "with no violation, every robot off and, for staged plans, at the design with "
              "every temporary block gone.", "",
