@@ -107,6 +107,7 @@ def _bridge_stages(perm: IntArray, standing: IntArray, bridged: list[list[Site]]
         cells = {(int(x), int(y)) for y, x in np.argwhere(full >= 1)}
         far = steps_within(cells, marker) if marker is not None else {}
         found: list[tuple[int, int, tuple[Site, ...], IntArray]] = []
+        why = ""
         for k in left:
             row, given = bridged[k], rows[k]
             mine = np.zeros_like(standing)
@@ -116,20 +117,24 @@ def _bridge_stages(perm: IntArray, standing: IntArray, bridged: list[list[Site]]
             # named in the design's coordinates
             named = f"the bridge from {given[0]} to {given[-1]} cannot be taken away"
             route = removal_route(Structure(heights=after, temporary=mine), row)
+            # a bridge that cannot go yet may go once another has (its reason kept)
             if route is None:
-                return f"{named} (R0-R3)"
-            if not (beside_outside(outside, route[0]) and beside_outside(outside, route[-1])):
-                return (f"{named}: its removal path does not end beside the ground round the "
-                        "structure")
-            if walked_in_trench(route, after, full):
-                return f"{named}: its removers would walk a trench between the parts (E608)"
-            if marker is None or route[0] in far:
+                why = why or f"{named} (R0-R3)"
+            elif not (beside_outside(outside, route[0])
+                      and beside_outside(outside, route[-1])):
+                why = why or (f"{named}: its removal path does not end beside the ground "
+                              "round the structure")
+            elif walked_in_trench(route, after, full):
+                why = why or (f"{named}: its removers would walk a trench between the parts "
+                              "(E608)")
+            elif marker is None or route[0] in far:
                 found.append((far.get(route[0], 0), k, route, mine))
+            else:
+                why = why or (f"{named}: its removal path's start is cut off from the "
+                              "marker's part, and robots find a start by walking round that "
+                              "part")
         if not found:
-            given = rows[left[0]]
-            return (f"the bridge from {given[0]} to {given[-1]} cannot be taken away: its "
-                    "removal path's start is cut off from the marker's part, and robots find "
-                    "a start by walking round that part")
+            return why
         _, k, route, mine = max(found, key=lambda item: (item[0], -item[1]))
         after = perm + standing - mine
         changed = tuple(((x, y), int(after[y, x])) for y, x in np.argwhere(mine > 0).tolist())
