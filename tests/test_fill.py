@@ -20,7 +20,7 @@ from termesc.plans.staged import dumps_staged
 from termesc.search.options import CompileOptions, CompileResult
 from termesc.search.stages import fill as fill_module
 from termesc.search.stages import helped
-from termesc.search.stages.fill import FILL_HELP, compile_filled, fill, lowered_rims
+from termesc.search.stages.fill import FILL_HELP, carve, compile_filled, fill, lowered_rims
 from termesc.simulate import simulate
 from termesc.structure import Structure
 from termesc.verify import verify
@@ -512,3 +512,20 @@ def test_every_removal_starts_in_the_marker_s_part() -> None:
         part = steps_within(standing, staged.entry)
         assert all(r[0] in part and r[-1] in part for r in stage.routes), stage.label
     assert removals > 20
+
+
+def test_carving_gives_up_where_a_ground_block_could_only_go_from_a_part_cut_off() -> None:
+    """A ring 1 high with a door: the door's temporary block (3,5) and one inside on the
+    courtyard's ground (3,4), the marker outside. The inner block touches the open ground only
+    once the door's is gone, and then it stands alone, cut off from the marker's part where
+    robots look for a removal path's start (E655). Carving once took it all the same (a plan
+    the verifier refuses, an internal error to the user); it gives up now."""
+    perm = np.zeros((8, 7), dtype=np.int64)
+    perm[1, 1:6] = perm[5, 1:6] = perm[1:6, 1] = perm[1:6, 5] = 1
+    perm[5, 3] = 0
+    temp = np.zeros_like(perm)
+    for x, y in ((3, 5), (3, 4), (1, 6)):
+        temp[y, x] = 1
+    made = carve(perm, temp, (1, 6), time.perf_counter() + 20)
+    assert isinstance(made, str)
+    assert "(3,4) at layer 1" in made

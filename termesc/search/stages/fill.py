@@ -613,12 +613,12 @@ def _joined_take(full: IntArray, todo: list[Site], marker: Site, outside: npt.ND
     far = steps_within(standing, marker)
     left = set(todo) - {marker}
     for c in sorted(left, key=lambda c: (-far.get(c, 0), c[1], c[0])):
-        if not beside_outside(outside[1:-1, 1:-1], c):
-            continue
+        if c not in far or not beside_outside(outside[1:-1, 1:-1], c):
+            continue  # cut off already, or no door beside it
         if not (parts_nothing(c, standing) or keeps_joined(c, standing, left, marker)):
             continue
         taken = _take(full, c, outside, avoid) or _take(full, c, outside)
-        if taken is not None:
+        if taken is not None and taken[0][0] in far:
             return taken, c
     return None, marker
 

@@ -60,17 +60,22 @@ def _found_in_turn(perm: IntArray, standing: IntArray, mine: IntArray,
                    routes: tuple[tuple[Site, ...], ...], marker: Site | None
                    ) -> list[Removal] | None:
     """The removal of ``mine`` by ``routes`` (paths that share no cell) as stages robots can
-    find: as it is where one path or no marker, else one path a stage, each while its start
+    find: as it is where one path (or no marker), else one path a stage, each while its start
     is joined to the marker over what stands (robots find a start by walking round the
     marker's part, and another path of the same stage, taken first, could cut it off), the
-    farthest start first; None where no order keeps every start joined. A path's own rules
+    farthest start first; None where a start is cut off (in the greedy order: another order
+    could still work). A path's own rules
     hold alone as they held together: its cells and their heights are its own, and the cells
     beside it stand no higher than before."""
     on_routes = np.zeros_like(mine, dtype=bool)
     for x, y in (c for r in routes for c in r):
         on_routes[y, x] = True
-    if len(routes) < 2 or marker is None or (mine[~on_routes] > 0).any():
+    if marker is None:
         return [(mine, routes)]
+    if len(routes) < 2 or (mine[~on_routes] > 0).any():
+        cells = {(int(x), int(y)) for y, x in np.argwhere(perm + standing >= 1)}
+        far = steps_within(cells, marker)
+        return [(mine, routes)] if all(r[0] in far for r in routes) else None
     left = standing.copy()
     todo = list(routes)
     out: list[Removal] = []
@@ -182,8 +187,8 @@ def removal_stages(perm: IntArray, temp: IntArray, stairs: list[Stair],
             for mine, routes in whole:
                 pieces = _found_in_turn(perm, left, mine, routes, marker)
                 if pieces is None:
-                    return (f"staircase {number}'s removal paths cut one another's starts off "
-                            "from the marker's part, in every order")
+                    return (f"staircase {number}'s removal paths start off the marker's part, "
+                            "or cut one another's starts off from it, in the order tried")
                 taken += pieces
                 left = left - mine
             for k, (mine, routes) in enumerate(taken):
