@@ -53,6 +53,7 @@ from termesc.search.scaffold.removal import first_problem
 from termesc.search.stages.surface import (
     keeps_joined,
     lifted,
+    marker_part,
     parts_nothing,
     shortest_way,
     sides,
@@ -558,8 +559,8 @@ def carve(perm: IntArray, temp: IntArray, marker: Site, deadline: float) -> list
                     if c == marker and now.sum() > 1:
                         continue
                     taken = _take(perm + now, c, outside, avoid) or _take(perm + now, c, outside)
-                    if taken is not None and level == 0 and not _found(perm + now,
-                                                                       taken[0][0], marker):
+                    if (taken is not None and level == 0
+                            and taken[0][0] not in marker_part(perm + now, marker)):
                         taken = None  # its start cut off from the marker's part (E655)
                     if taken is not None:
                         break
@@ -621,13 +622,6 @@ def _joined_take(full: IntArray, todo: list[Site], marker: Site, outside: npt.ND
         if taken is not None and taken[0][0] in far:
             return taken, c
     return None, marker
-
-
-def _found(full: IntArray, start: Site, marker: Site) -> bool:
-    """Whether robots walking round the marker's part of what stands (``full`` at least 1
-    high) find ``start`` there."""
-    standing = {(int(x), int(y)) for y, x in np.argwhere(full >= 1)}
-    return start in standing and start in steps_within(standing, marker)
 
 
 def _cleared(outside: npt.NDArray[np.bool_], full: IntArray, cells: Iterable[Site]

@@ -32,8 +32,9 @@ from termesc.search.scaffold.removal import first_problem, search_routes
 from termesc.search.stages.layer import Stuck
 from termesc.search.stages.outlets import Outlet, Sweep
 from termesc.search.stages.reach import ReachPlan, Stair, behind_trenches, plan_reach
+from termesc.search.stages.surface import marker_part
 from termesc.search.stages.switches import walked_in_trench
-from termesc.structure import OFFSETS, Site, Structure, steps_within
+from termesc.structure import OFFSETS, Site, Structure
 
 if TYPE_CHECKING:
     from termesc.search.options import CompileOptions, CompileResult
@@ -73,15 +74,13 @@ def _found_in_turn(perm: IntArray, standing: IntArray, mine: IntArray,
     if marker is None:
         return [(mine, routes)]
     if len(routes) < 2 or (mine[~on_routes] > 0).any():
-        cells = {(int(x), int(y)) for y, x in np.argwhere(perm + standing >= 1)}
-        far = steps_within(cells, marker)
+        far = marker_part(perm + standing, marker)
         return [(mine, routes)] if all(r[0] in far for r in routes) else None
     left = standing.copy()
     todo = list(routes)
     out: list[Removal] = []
     while todo:
-        cells = {(int(x), int(y)) for y, x in np.argwhere(perm + left >= 1)}
-        far = steps_within(cells, marker)
+        far = marker_part(perm + left, marker)
         ready = [r for r in todo if r[0] in far]
         if not ready:
             return None
@@ -109,8 +108,7 @@ def _bridge_stages(perm: IntArray, standing: IntArray, bridged: list[list[Site]]
     stages: list[Stage] = []
     while left:
         full = perm + standing
-        cells = {(int(x), int(y)) for y, x in np.argwhere(full >= 1)}
-        far = steps_within(cells, marker) if marker is not None else {}
+        far = marker_part(full, marker) if marker is not None else {}
         found: list[tuple[int, int, tuple[Site, ...], IntArray]] = []
         why = ""
         for k in left:

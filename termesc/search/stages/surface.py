@@ -1,11 +1,12 @@
 """Heights on the grid and the cells that stand: helpers the fills and the plan by
-construction share (:mod:`.fill`, :mod:`.sure`).
+construction share (:mod:`.fill`, :mod:`.sure`), and the staircase removal
+(:mod:`.helped`).
 
 ``lifted`` raises heights to the lowest with no step of more than a block between neighbours
 (the envelope), ``spill`` gives the height water would stand at, ``trenches`` the cells
 between two neighbours more than 2 above them; ``parts_nothing`` and ``keeps_joined`` say
 whether a cell's going leaves what stands joined (robots find a removal path's start by
-walking round the marker's part of the structure).
+walking round the marker's part of the structure), and ``marker_part`` is that part.
 """
 
 from __future__ import annotations
@@ -122,3 +123,15 @@ def shortest_way(starts: list[Site], goals: set[Site], banned: set[Site],
                 came[z] = u
                 queue.append(z)
     return None
+
+
+def marker_part(full: IntArray, marker: Site) -> dict[Site, int]:
+    """The cells of the marker's part of what stands (``full`` at least 1 high), each with
+    its steps from the marker over that part: where robots walking round the part find a
+    removal path's start (the verifier's E655).
+
+    >>> sorted(marker_part(np.array([[1, 1, 0, 1]]), (0, 0)))
+    [(0, 0), (1, 0)]
+    """
+    standing = {(int(x), int(y)) for y, x in np.argwhere(full >= 1)}
+    return steps_within(standing, marker)
