@@ -254,6 +254,22 @@ class Structure:
         return np.asarray(roots == roots[0, 0])
 
     @cached_property
+    def open_outside(self) -> npt.NDArray[np.bool_]:
+        """The cells of :attr:`outside` (padded the same) from which a robot holding a block
+        walks off the grid over empty cells in no trench: none between two cells on one axis
+        3 or more high (the seed's narrow corridor, Fig. 2C). A remover steps off a removal
+        path's end onto such a cell with the block it took (docs/staircases.md)."""
+        out = self.outside
+        tall = np.zeros((self.depth + 4, self.width + 4), dtype=bool)
+        tall[2:-2, 2:-2] = self.target >= 3
+        corridor = ((tall[:-2, 1:-1] & tall[2:, 1:-1]) | (tall[1:-1, :-2] & tall[1:-1, 2:]))
+        free = out & ~corridor
+        if not (out & corridor).any():
+            return out
+        roots = _run_roots(free)
+        return np.asarray(free & (roots == roots[0, 0]))
+
+    @cached_property
     def outer_perimeter(self) -> frozenset[Site]:
         """Sites 4-adjacent to an empty cell connected to the outside (a courtyard rim is not)."""
         out = self.outside

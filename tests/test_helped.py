@@ -31,7 +31,12 @@ from termesc.search.stages.helped import (
 )
 from termesc.search.stages.join import bridges
 from termesc.search.stages.reach import behind_trenches, plan_reach
-from termesc.search.stages.switches import choose_switches, trench_walked, walked_in_trench
+from termesc.search.stages.switches import (
+    carried_in_trench,
+    choose_switches,
+    trench_walked,
+    walked_in_trench,
+)
 from termesc.simulate import simulate
 from termesc.structure import Structure
 from tests.data.low_high import low_and_high
@@ -380,18 +385,21 @@ def test_a_design_whose_bridges_cut_one_another_off_gets_a_plan() -> None:
     assert run.stages is not None and run.stages["ends_at_design"]
 
 
-def test_a_gap_between_high_parts_is_built_with_the_gap_left_empty() -> None:
-    """Removers of a bridge across a gap one site wide between parts 3 high would walk a
-    trench (E608), so the helped planner gives up there (it once raised an internal error);
-    fill and carve leaves the gap without temporary blocks (it is a trench of the design) and
-    builds both parts round it."""
+def test_a_gap_between_high_parts_is_bridged_by_one_cell_taken_from_the_open_side() -> None:
+    """A gap one site wide between parts 3 high: a bridge of one block on the gap's first cell
+    joins them. Its remover climbs onto it empty-handed and takes its block standing on the
+    open ground beyond the design's edge, so no robot holding a block stands in the gap (E608
+    leaves out a removal path's first cell, which robots walk empty-handed; E623 asks for open
+    ground where they step off). The rest of the gap, a corridor, holds no block."""
     heights = np.array([[3, 3, 0, 3, 3], [3, 3, 0, 3, 3]], dtype=np.int64)
     result = compile_structure(Structure(heights=heights))
     assert result.status == "found", result.reason
-    assert result.stats["help"] == "fill and carve"
+    assert result.stats["help"] == "staircases and stages"
     assert result.staged is not None
     x0, y0 = result.staged.offset
-    assert all(not after[y0:y0 + 2, x0 + 2].any() for after in result.staged.heights_after())
+    bridge = [st for st in result.staged.stages if "bridges" in st.label]
+    assert [st.routes for st in bridge] == [(((x0 + 2, y0),),)]
+    assert all(not after[y0 + 1, x0 + 2] for after in result.staged.heights_after())
     _builds(json.loads(dumps_staged(result.staged)), robots=10)
 
 
@@ -439,6 +447,7 @@ def test_walked_in_trench_is_its_definition() -> None:
     ones and the route steps between it and neither."""
     rng = random.Random(3)
     seen = {True: 0, False: 0}
+    kept = {True: 0, False: 0}
     for _ in range(3000):
         low, high = low_and_high(rng)
         depth, width = low.shape
@@ -452,7 +461,13 @@ def test_walked_in_trench_is_its_definition() -> None:
                        for c in route)
         assert walked_in_trench(route, low, high) is expected
         seen[expected] += 1
+        # removers hold a block on every cell but the first
+        carried = any(_in_trench(c, low, high, set(itertools.pairwise(route)))
+                      for c in route[1:])
+        assert carried_in_trench(route, low, high) is carried
+        kept[carried] += 1
     assert min(seen.values()) > 100
+    assert min(kept.values()) > 100
 
 
 def test_removal_paths_end_beside_the_ground_round_the_whole_footprint() -> None:

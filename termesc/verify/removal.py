@@ -28,6 +28,7 @@ explicit-robot explorer of :mod:`termesc.verify.phases` confirms it in the tests
 
 from __future__ import annotations
 
+import heapq
 import itertools
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
@@ -153,8 +154,14 @@ def removal_violations(permanent: Sequence[Sequence[int]], temporary: Sequence[S
                                 missed[:8]))
     if found:
         return found  # the other rules read the routes as paths over sites
+    full = [[p((x, y)) + t((x, y)) for x in range(width)] for y in range(depth)]
     for k, route in enumerate(routes):
         found += _route_rules(route, k, p, t, beside_ground)
+        if p(route[-1]) + t(route[-1]) <= 1 and not way_out(full, route[-1]):
+            found.append(_violation(
+                "E623", f"removal path {k + 1} ends at {_fmt(route[-1])}, and every ground cell "
+                "beside it lies in a trench or leads out only through one: a remover steps "
+                "off there holding its block", [route[-1]]))
         site = leaves[k] if leaves is not None else None
         if successors is not None and site is not None:
             i = route.index(site)
@@ -165,6 +172,48 @@ def removal_violations(permanent: Sequence[Sequence[int]], temporary: Sequence[S
                                                      else f"its next step {_fmt(route[i + 1])} "
                                                      "is a build edge"), [site]))
     return found
+
+
+def way_out(full: Sequence[Sequence[int]], site: Site) -> bool:
+    """Whether a robot stepping off ``site`` holding a block finds ground beside it from which
+    it walks off the grid over ground cells none of which lies in a trench of ``full``
+    (between two cells on one axis 3 or more high: the seed's narrow corridor, Fig. 2C).
+
+    A remover takes its block standing on the ground beside a removal path's end, and carries
+    it away from there; robots carry the map, so they step off towards such a cell."""
+    depth = len(full)
+    width = len(full[0]) if depth else 0
+
+    def high(c: Site) -> bool:
+        return 0 <= c[0] < width and 0 <= c[1] < depth and full[c[1]][c[0]] >= 3
+
+    def open_ground(c: Site) -> bool:
+        x, y = c
+        return (full[y][x] == 0 and not (high((x, y - 1)) and high((x, y + 1)))
+                and not (high((x - 1, y)) and high((x + 1, y))))
+
+    def edge_distance(c: Site) -> int:
+        return min(c[0], c[1], width - 1 - c[0], depth - 1 - c[1])
+
+    queue: list[tuple[int, Site]] = []
+    seen: set[Site] = set()
+    for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        c = (site[0] + dx, site[1] + dy)
+        if not (0 <= c[0] < width and 0 <= c[1] < depth):
+            return True  # off the grid: open ground all round
+        if open_ground(c):
+            seen.add(c)
+            heapq.heappush(queue, (edge_distance(c), c))
+    while queue:
+        distance, c = heapq.heappop(queue)
+        if distance == 0:
+            return True  # the grid's edge, with open ground beyond it
+        for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            n = (c[0] + dx, c[1] + dy)
+            if n not in seen and open_ground(n):
+                seen.add(n)
+                heapq.heappush(queue, (edge_distance(n), n))
+    return False
 
 
 def _route_rules(route: Sequence[Site], k: int, p: Any, t: Any,

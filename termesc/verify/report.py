@@ -39,6 +39,7 @@ RULES: dict[str, str] = {
     "E620": "reattachment-loop",
     "E621": "permanent-taken",
     "E622": "removal-end-state",
+    "E623": "removal-way-out",
     "E640": "stage-end-state",
     "E641": "stage-direction",
     "E650": "sweep-route",

@@ -402,7 +402,7 @@ def removal_stage_violations(stage: StageSpec) -> list[Violation]:
     lowered = np.clip(start - end, 0, None)
     found = removal_violations(end.tolist(), lowered.tolist(), [list(r) for r in stage.routes],
                                outer_perimeter(start))
-    walked = sorted({c for route in stage.routes for c in route}, key=lambda c: (c[1], c[0]))
+    walked = sorted({c for route in stage.routes for c in route[1:]}, key=lambda c: (c[1], c[0]))
     steps = {frozenset(e) for route in stage.routes for e in itertools.pairwise(route)}
     for c, na, nb in walked_trenches(walked, low=end, high=start, steps=steps)[:MAX_PER_CODE]:
         found.append(Violation("E608", RULES["E608"], f"site {_fmt(c)} (down to "

@@ -96,6 +96,15 @@ def first_problem(structure: Structure, route: Sequence[Site]) -> str | None:
         if full[i] > 1 or not beside:
             return (f"removal path cannot start or end at {fmt(end)}: height "
                     f"{full[i]}, {'on' if beside else 'off'} the outer perimeter (R1)")
+    x, y = route[-1]
+    if not (x in (0, structure.width - 1) or y in (0, structure.depth - 1)):
+        # a remover steps off the end holding its block: onto ground with a way out in no
+        # trench (the verifier's E623)
+        out = structure.open_outside
+        if not (out[y, x + 1] or out[y + 2, x + 1] or out[y + 1, x] or out[y + 1, x + 2]):
+            return (f"removal path cannot end at {fmt(route[-1])}: the ground beside it leads "
+                    "out only through a trench, and a remover steps off there holding its "
+                    "block (E623)")
     for i in range(1, len(route)):
         a, b = route[i - 1], route[i]
         if abs(full[i - 1] - full[i]) > 1:

@@ -60,7 +60,7 @@ from termesc.search.stages.surface import (
     spill,
     trenches,
 )
-from termesc.search.stages.switches import closes_cycle, walked_in_trench
+from termesc.search.stages.switches import carried_in_trench, closes_cycle
 from termesc.structure import OFFSETS, Site, Structure, steps_within
 
 if TYPE_CHECKING:
@@ -698,7 +698,7 @@ def _run(full: IntArray, route: tuple[Site, ...], c: Site, standing: set[Site],
             mine[y, x] = 1
         low = full - mine
         if (first_problem(_with_ground(low, mine, outside), route) is not None
-                or walked_in_trench(route, low, full)):
+                or carried_in_trench(route, low, full)):
             break
         best = run
     return best
@@ -726,7 +726,7 @@ def _take(full: IntArray, c: Site, padded: npt.NDArray[np.bool_],
         # the last block on the ground: carried off as the robot steps onto the ground
         route: tuple[Site, ...] = (c,)
         if (beside_outside(outside, c) and first_problem(structure, route) is None
-                and not walked_in_trench(route, low, full)):
+                and not carried_in_trench(route, low, full)):
             return route, 0
         return None
 
@@ -763,7 +763,7 @@ def _take(full: IntArray, c: Site, padded: npt.NDArray[np.bool_],
                 continue
             route = (*up, *on)
             if (len(set(route)) == len(route) and first_problem(structure, route) is None
-                    and not walked_in_trench(route, low, full)):
+                    and not carried_in_trench(route, low, full)):
                 return route, height - 1
     return None
 

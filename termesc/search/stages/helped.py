@@ -33,7 +33,7 @@ from termesc.search.stages.layer import Stuck
 from termesc.search.stages.outlets import Outlet, Sweep
 from termesc.search.stages.reach import ReachPlan, Stair, behind_trenches, plan_reach
 from termesc.search.stages.surface import marker_part
-from termesc.search.stages.switches import walked_in_trench
+from termesc.search.stages.switches import carried_in_trench
 from termesc.structure import OFFSETS, Site, Structure
 
 if TYPE_CHECKING:
@@ -127,7 +127,7 @@ def _bridge_stages(perm: IntArray, standing: IntArray, bridged: list[list[Site]]
                       and beside_outside(outside, route[-1])):
                 why = why or (f"{named}: its removal path does not end beside the ground "
                               "round the structure")
-            elif walked_in_trench(route, after, full):
+            elif carried_in_trench(route, after, full):
                 why = why or (f"{named}: its removers would walk a trench between the parts "
                               "(E608)")
             elif marker is None or route[0] in far:
@@ -308,10 +308,10 @@ def take_down(perm: IntArray, standing: IntArray, cells: list[Site], lanes: list
         structure = Structure(heights=low, temporary=mine)
         route = removal_route(structure, route_cells) if route_cells else None
         # removers never walk a site that lies in a trench meanwhile (E608)
-        if route is not None and doors(route) and not walked_in_trench(route, low, high):
+        if route is not None and doors(route) and not carried_in_trench(route, low, high):
             return mine, (route,)
         found = search_routes(structure, None)
-        if found.routes is None or any(walked_in_trench(r.sites, low, high) or not doors(r.sites)
+        if found.routes is None or any(carried_in_trench(r.sites, low, high) or not doors(r.sites)
                                        for r in found.routes):
             return None
         routes = tuple(r.sites for r in found.routes)

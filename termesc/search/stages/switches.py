@@ -176,10 +176,23 @@ def walked_in_trench(route: Sequence[Site], low: IntArray, high: IntArray) -> bo
     """Whether a site of ``route`` can lie in a trench while robots walk it: at its ``low``
     height, between two neighbours more than 2 above it at their ``high`` ones (not where the
     route steps to them)."""
+    return _route_in_trench(route, route, low, high)
+
+
+def carried_in_trench(route: Sequence[Site], low: IntArray, high: IntArray) -> bool:
+    """:func:`walked_in_trench` for a removal path ``route`` over the cells where a remover
+    stands holding a block: all but the first, which removers only climb onto empty-handed
+    (a remover takes the block of the cell it has just stepped down from), as the verifier's
+    E608 for removal stages."""
+    return _route_in_trench(route, route[1:], low, high)
+
+
+def _route_in_trench(route: Sequence[Site], cells: Sequence[Site], low: IntArray,
+                     high: IntArray) -> bool:
     width = low.shape[1]
-    cells = sorted({y * width + x for x, y in route})
+    ids = sorted({y * width + x for x, y in cells})
     steps = {(a[1] * width + a[0], b[1] * width + b[0]) for a, b in itertools.pairwise(route)}
-    return _walked_in_trench(cells, low, high, steps)
+    return _walked_in_trench(ids, low, high, steps)
 
 
 def trench_walked(first: IntArray, stages: Sequence[Stage]) -> str:

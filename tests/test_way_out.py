@@ -1,0 +1,99 @@
+"""Where a remover steps off a removal path's end holding its block (E623), and the cell a
+remover only ever stands on empty-handed (a removal path's first cell, kept out of E608)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from termesc.search.scaffold.removal import first_problem
+from termesc.structure import Structure
+from termesc.verify.removal import removal_violations, way_out
+from termesc.verify.stage_rules import outer_perimeter, removal_stage_violations
+from termesc.verify.stages import StageSpec
+
+# a slot one cell wide between walls of 3, open to the north; (1,1) holds one temporary block
+SLOT = [[0, 0, 0],
+        [3, 1, 3],
+        [3, 0, 3],
+        [3, 3, 3]]
+
+
+def _removal(start: list[list[int]], end: list[list[int]],
+             routes: tuple[tuple[tuple[int, int], ...], ...]) -> list[str]:
+    stage = StageSpec(1, "removal", np.asarray(start, dtype=np.int64),
+                      np.asarray(end, dtype=np.int64), routes=routes)
+    return [v.code for v in removal_stage_violations(stage)]
+
+
+def test_a_one_cell_path_in_a_slot_that_steps_off_onto_open_ground_is_safe() -> None:
+    # the remover climbs onto (1,1) empty-handed from (1,0), steps back down and takes the
+    # block from the ground at (1,0): it never stands in the slot holding a block
+    end = [row[:] for row in SLOT]
+    end[1][1] = 0
+    assert _removal(SLOT, end, (((1, 1),),)) == []
+
+
+def test_stepping_off_into_a_corridor_is_e623() -> None:
+    # the same slot, the open side walled too: the ground at (1,0) lies between two cells of 3
+    walled = [[3, 0, 3], *SLOT[1:]]
+    end = [row[:] for row in walled]
+    end[1][1] = 0
+    codes = _removal(walled, end, (((1, 1),),))
+    assert codes == ["E623"]
+    assert not way_out(walled, (1, 1))
+    assert way_out(SLOT, (1, 1))
+
+
+def test_the_way_out_may_not_pass_a_corridor_further_on() -> None:
+    # open ground beside the end, but the only way from it to the grid's edge is a corridor
+    heights = [[3, 0, 3, 3],
+               [3, 0, 0, 3],
+               [3, 3, 1, 3],
+               [3, 3, 3, 3]]
+    assert not way_out(heights, (2, 2))
+    widened = [[0, 0, 3, 3], *heights[1:]]
+    assert way_out(widened, (2, 2))
+
+
+def test_an_end_on_the_grids_edge_steps_off_the_grid() -> None:
+    assert way_out([[3, 1, 3]], (1, 0))
+
+
+def test_the_first_cell_of_a_longer_path_is_walked_empty_handed() -> None:
+    # a path (1,1) -> (1,0) -> (2,0): robots climb onto (1,1) empty-handed; once its block is
+    # gone it is ground in a trench, but no robot holding a block stands there
+    start = [[0, 1, 1, 0],
+             [3, 1, 3, 0],
+             [3, 0, 3, 0]]
+    end = [[0, 0, 0, 0],
+           [3, 0, 3, 0],
+           [3, 0, 3, 0]]
+    assert _removal(start, end, (((1, 1), (1, 0), (2, 0)),)) == []
+    # the other way round, robots carry the blocks of (2,0) and (1,0) over (1,1) at 0 (E608)
+    # and step off into the corridor at (1,2) (E623)
+    assert sorted(_removal(start, end, (((2, 0), (1, 0), (1, 1)),))) == ["E608", "E623"]
+
+
+def test_a_single_structpath_removal_is_checked_the_same() -> None:
+    walled = [[3, 0, 3], *SLOT[1:]]
+    temporary = [[0] * 3 for _ in walled]
+    temporary[1][1] = 1
+    permanent = [[h - t for h, t in zip(hr, tr, strict=True)]
+                 for hr, tr in zip(walled, temporary, strict=True)]
+    codes = [v.code for v in removal_violations(
+        permanent, temporary, [[(1, 1)]], outer_perimeter(np.asarray(walled)))]
+    assert codes == ["E623"]
+
+
+@pytest.mark.parametrize(("heights", "safe"), [(SLOT, True), ([[3, 0, 3], *SLOT[1:]], False)])
+def test_the_compiler_checks_the_same_rule_with_its_own_code(heights: list[list[int]],
+                                                              safe: bool) -> None:
+    full = np.asarray(heights, dtype=np.int64)
+    temporary = np.zeros_like(full)
+    temporary[1, 1] = 1
+    structure = Structure(heights=full - temporary, temporary=temporary)
+    why = first_problem(structure, [(1, 1)])
+    assert (why is None) == safe
+    if not safe:
+        assert why is not None and "(E623)" in why
