@@ -283,8 +283,14 @@ class Structure:
 
     @cached_property
     def entry_candidates(self) -> frozenset[Site]:
-        """Height-1 outer-perimeter sites: where the marker (and any exit) can be."""
-        return frozenset(s for s in self.outer_perimeter if self.height(s) == 1)
+        """Height-1 outer-perimeter sites beside ground that leads off the grid through no
+        trench (:attr:`open_outside`): where the marker (and any exit) can be. Robots bring
+        every block to the marker over the ground, and the seed keeps them out of narrow
+        corridors with one (Fig. 2C)."""
+        out = self.open_outside
+        return frozenset((x, y) for x, y in self.outer_perimeter if self.height((x, y)) == 1
+                         and bool(out[y, x + 1] or out[y + 2, x + 1] or out[y + 1, x]
+                                  or out[y + 1, x + 2]))
 
     def validate(self, *, connected: bool = True) -> None:
         """Raise :class:`InputError` unless the structure is buildable in form.
@@ -320,7 +326,9 @@ class Structure:
             x, y = self.entry
             raise InputError(
                 "E204",
-                f"fixed entry ({x},{y}) must be a height-1 site on the outer perimeter",
+                f"fixed entry ({x},{y}) must be a height-1 site on the outer perimeter, beside "
+                "ground that leads off the grid through no trench (between two cells 3 or "
+                "more high)",
                 path=self.source,
                 where=f"cell({x},{y})",
             )

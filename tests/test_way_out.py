@@ -3,6 +3,8 @@ remover only ever stands on empty-handed (a removal path's first cell, kept out 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -97,3 +99,45 @@ def test_the_compiler_checks_the_same_rule_with_its_own_code(heights: list[list[
     assert (why is None) == safe
     if not safe:
         assert why is not None and "(E623)" in why
+
+
+# a notch one cell wide between walls of 3; its foot (1,1) stands 1 high
+NOTCH = [[3, 0, 3, 1],
+         [3, 1, 1, 1],
+         [3, 3, 3, 3]]
+
+
+def test_an_entry_robots_reach_only_through_a_corridor_is_no_candidate() -> None:
+    notch = Structure(heights=np.asarray(NOTCH, dtype=np.int64))
+    assert (1, 1) not in notch.entry_candidates
+    assert (3, 0) in notch.entry_candidates
+    opened = Structure(heights=np.asarray([[0, 0, 3, 1], *NOTCH[1:]], dtype=np.int64))
+    assert (1, 1) in opened.entry_candidates
+
+
+def test_a_plain_structpath_entered_in_a_corridor_is_e624() -> None:
+    from termesc.verify import verify
+
+    walled: dict[str, Any] = {"format": "termesc.structpath", "format_version": "1.0",
+              "structure": {"name": "notch", "width": 3, "depth": 3,
+                            "heights": [[3, 0, 3], [3, 1, 3], [3, 2, 3]]},
+              "kind": "path", "entry": [1, 1], "exits": [[1, 1]], "edges": [],
+              "path": [[1, 1]]}
+    codes = [v.code for v in verify(None, walled).violations]
+    assert "E624" in codes
+    opened = {**walled, "structure": {**walled["structure"],
+                                      "heights": [[3, 0, 2], [3, 1, 3], [3, 2, 3]]}}
+    assert "E624" not in [v.code for v in verify(None, opened).violations]
+
+
+def test_a_stage_entered_in_a_corridor_it_walls_in_is_e624() -> None:
+    from termesc.verify.stage_rules import build_stage_violations
+
+    # the stage raises (0,0) and (2,0) to 3 round the entry's ground (1,0)
+    start = np.asarray([[2, 0, 2], [3, 1, 3], [3, 3, 3]], dtype=np.int64)
+    end = np.asarray([[3, 0, 3], [3, 1, 3], [3, 3, 3]], dtype=np.int64)
+    stage = StageSpec(1, "path", start, end, (1, 1), ((1, 1),), (), ((1, 1),))
+    assert "E624" in [v.code for v in build_stage_violations(stage)]
+    end[0, 2] = 2  # one side stays lower: no corridor
+    stage = StageSpec(1, "path", start, end, (1, 1), ((1, 1),), (), ((1, 1),))
+    assert "E624" not in [v.code for v in build_stage_violations(stage)]

@@ -40,6 +40,7 @@ RULES: dict[str, str] = {
     "E621": "permanent-taken",
     "E622": "removal-end-state",
     "E623": "removal-way-out",
+    "E624": "entry-way-in",
     "E640": "stage-end-state",
     "E641": "stage-direction",
     "E650": "sweep-route",

@@ -43,7 +43,7 @@ import numpy as np
 from termesc.structure import OFFSETS, Site, Structure
 from termesc.verify.confluence import run_rule
 from termesc.verify.explore import Model
-from termesc.verify.removal import removal_violations
+from termesc.verify.removal import removal_violations, way_out
 from termesc.verify.report import RULES, Violation
 from termesc.verify.stages import StageSpec
 from termesc.verify.static import MAX_PER_CODE
@@ -127,6 +127,11 @@ def build_stage_violations(stage: StageSpec) -> list[Violation]:
                   "stays at height 1", [entry])
     if entry not in perimeter:
         found.add("E604", f"entry {_fmt(entry)} is not on the outer perimeter", [entry])
+    elif h(t, entry) == 1 and not way_out(t.tolist(), entry):
+        found.add("E624", f"entry {_fmt(entry)} is reached only through a trench at the "
+                  "heights the stage ends at: every ground cell beside it lies between two "
+                  "cells 3 or more high, or leads off the grid only through one, and robots "
+                  "carry their blocks to it", [entry])
     if pred[entry]:
         found.add("E604", f"entry {_fmt(entry)} has a predecessor", [entry, *pred[entry]])
     for c in sites:

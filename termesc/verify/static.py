@@ -26,6 +26,7 @@ import numpy.typing as npt
 
 from termesc.structure import Site
 from termesc.verify.document import ParsedStructpath
+from termesc.verify.removal import way_out
 from termesc.verify.report import RULES, Violation
 from termesc.wording import site_text, sites_text
 
@@ -144,6 +145,11 @@ def check_static(parsed: ParsedStructpath) -> tuple[list[Violation], dict[str, i
                     [parsed.entry])
         if parsed.entry not in perimeter:
             out.add("E604", f"entry {entry_text} is not on the outer perimeter",
+                    [parsed.entry])
+        elif not way_out(structure.target.tolist(), parsed.entry):
+            out.add("E624", f"entry {entry_text} is reached only through a trench: every "
+                    "ground cell beside it lies between two cells 3 or more high, or leads "
+                    "off the grid only through one, and robots carry their blocks to it",
                     [parsed.entry])
         if graph.indeg[entry]:
             preds = [at(int(a)) for a in src[dst == entry].tolist()]
