@@ -52,7 +52,8 @@ CODES: dict[str, str] = {
     "E201": "empty structure: no site has a block",
     "E202": "disconnected footprint",
     "E203": "overhanging voxel: a block with an empty cell below it",
-    "E204": "fixed entry is not a height-1 site on the outer perimeter",
+    "E204": "fixed entry is not a height-1 site on the outer perimeter beside ground with a "
+            "way out through no trench",
     "E205": "temporary blocks where the structure has no site, or negative",
     "E206": "permanent block above a temporary block in a voxel column",
     # design files and binary formats

@@ -141,3 +141,18 @@ def test_a_stage_entered_in_a_corridor_it_walls_in_is_e624() -> None:
     end[0, 2] = 2  # one side stays lower: no corridor
     stage = StageSpec(1, "path", start, end, (1, 1), ((1, 1),), (), ((1, 1),))
     assert "E624" not in [v.code for v in build_stage_violations(stage)]
+
+
+def test_an_entry_given_in_a_corridor_is_refused_with_the_reason(tmp_path: Any) -> None:
+    from click.testing import CliRunner
+
+    from termesc.cli import main
+
+    design = tmp_path / "notch.hmap"
+    design.write_text("\n".join(" ".join(str(v) if v else "." for v in row) for row in NOTCH)
+                      + "\n", encoding="utf-8")
+    result = CliRunner().invoke(main, ["compile", str(design), "--entry", "1,1",
+                                       "-o", str(tmp_path / "out.json")])
+    assert result.exit_code == 2
+    assert "--entry 1,1 stands where robots reach it only through a trench" in result.output
+    assert "the entry can be: (3,0) (3,1)" in result.output

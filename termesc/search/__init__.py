@@ -75,11 +75,14 @@ def _check_options(structure: Structure, options: CompileOptions) -> None:
             from termesc.search.remedies import entry_sites_text
 
             valid = entry_sites_text(structure) or "none: the structure has no such site"
-            raise UsageError(
-                "E503",
-                f"--{label} {site[0]},{site[1]} is not a height-1 site on the outer perimeter; "
-                f"the {label} can be: {valid}",
-            )
+            why = "is not a height-1 site on the outer perimeter"
+            if structure.in_bounds(site) and structure.height(site) == 1 \
+                    and site in structure.outer_perimeter:
+                why = ("stands where robots reach it only through a trench (every ground cell "
+                       "beside it lies between two cells 3 or more high, or leads out only "
+                       "through one: E624)")
+            raise UsageError("E503", f"--{label} {site[0]},{site[1]} {why}; the {label} can "
+                             f"be: {valid}")
 
 
 def verify_result(structure: Structure, structpath: Structpath,
