@@ -138,7 +138,8 @@ CODES: dict[str, str] = {
     "E622": "removal can end other than in the permanent target with every robot off",
     "E623": "a removal path ends where a remover, holding its block, can leave only through "
             "a trench",
-    "E624": "robots reach the entry, carrying their blocks, only through a trench",
+    "E624": "robots reach an entry, or leave a build stage's exit, carrying their blocks, "
+            "only through a trench",
     # verification rules of staged structpaths
     "E640": "a staged structpath does not end at the permanent design",
     "E641": "a stage changes heights the wrong way (a build lowers, a removal raises, or the "
@@ -293,9 +294,9 @@ REMEDIES: dict[str, str] = {
     "E620": "choose a hand-over that stops builders at a half-removed staircase",
     "E621": "take only temporary blocks: check the staircase's marks against the target",
     "E622": "compile the staircase again: this removal does not end in the target",
-    "E624": ("put the entry (the marker) beside open ground: no two cells 3 or more high on "
-             "opposite sides of it, and such ground on to the grid's edge (compile chooses "
-             "such an entry)"),
+    "E624": ("put the entry (the marker), or the exit, beside open ground: no two cells 3 or "
+             "more high on opposite sides of it, and such ground on to the grid's edge "
+             "(compile chooses such sites)"),
     "E623": ("compile the structure again; in a plan made by hand, end that removal path "
              "beside open ground (no two cells 3 or more high on opposite sides of it, and "
              "such ground on to the grid's edge), or take the blocks walling it in first"),

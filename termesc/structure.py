@@ -287,10 +287,17 @@ class Structure:
         trench (:attr:`open_outside`): where the marker (and any exit) can be. Robots bring
         every block to the marker over the ground, and the seed keeps them out of narrow
         corridors with one (Fig. 2C)."""
+        return frozenset(s for s in self.open_perimeter if self.height(s) == 1)
+
+    @cached_property
+    def open_perimeter(self) -> frozenset[Site]:
+        """The outer-perimeter sites beside :attr:`open_outside`: where robots holding blocks
+        step on from the ground or off to it. Heights only grow up to the target, so a site
+        with such ground at the target has it at every height below."""
         out = self.open_outside
-        return frozenset((x, y) for x, y in self.outer_perimeter if self.height((x, y)) == 1
-                         and bool(out[y, x + 1] or out[y + 2, x + 1] or out[y + 1, x]
-                                  or out[y + 1, x + 2]))
+        return frozenset((x, y) for x, y in self.outer_perimeter
+                         if bool(out[y, x + 1] or out[y + 2, x + 1] or out[y + 1, x]
+                                 or out[y + 1, x + 2]))
 
     def validate(self, *, connected: bool = True) -> None:
         """Raise :class:`InputError` unless the structure is buildable in form.

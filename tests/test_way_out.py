@@ -156,3 +156,70 @@ def test_an_entry_given_in_a_corridor_is_refused_with_the_reason(tmp_path: Any) 
     assert result.exit_code == 2
     assert "--entry 1,1 stands where robots reach it only through a trench" in result.output
     assert "the entry can be: (3,0) (3,1)" in result.output
+
+
+def test_a_later_stage_that_walls_in_the_station_is_e624() -> None:
+    """Under the sensed hand-over builders of every stage come back to the station at the
+    marker's foot holding a block; a stage entering elsewhere that raises the cells round the
+    marker's ground to 3 walls that ground into a corridor."""
+    from termesc.verify import verify
+    from tests.data.verify.random_stage_pairs import build_stage, staged_document
+
+    rows = [[2, 3, 0, 3, 2],
+            [2, 3, 1, 3, 2],
+            [1, 3, 3, 3, 1]]
+    final = {(x, y): rows[y][x] for y in range(3) for x in range(5) if rows[y][x]}
+    marker = (2, 1)
+    ground = {s: int(s == marker) for s in final}
+    right = [marker, (2, 2), (3, 2), (3, 1), (3, 0), (4, 0), (4, 1), (4, 2)]
+    left = [marker, (2, 2), (1, 2), (1, 1), (1, 0), (0, 0), (0, 1), (0, 2)]
+    one = {**ground, **dict.fromkeys(right, 1)}
+    both = {**one, **dict.fromkeys(left, 1)}
+    last = [(0, 2), (0, 1), (0, 0), (1, 0), (1, 1), (1, 2), (2, 2), (3, 2), (3, 1), (3, 0),
+            (4, 0), (4, 1), (4, 2)]
+
+    def codes(top: dict[tuple[int, int], int]) -> list[str]:
+        stages = [build_stage(ground, one, right), build_stage(one, both, left),
+                  build_stage(both, top, last)]
+        return [v.code for v in verify(None, staged_document(5, 3, stages,
+                                                             ["sweep", "sweep"])).violations]
+
+    assert codes(final) == ["E624"]
+    assert codes({**final, (3, 0): 2, (3, 1): 2}) == []  # one side stays at 2: no corridor
+
+
+def test_a_build_stage_whose_exit_steps_off_into_a_corridor_is_e624() -> None:
+    from termesc.verify.stage_rules import build_stage_violations
+
+    start = np.asarray([[3, 0, 3], [3, 0, 3], [3, 3, 3]], dtype=np.int64)
+    end = np.asarray([[3, 0, 3], [3, 1, 3], [3, 3, 3]], dtype=np.int64)
+    stage = StageSpec(1, "path", start, end, (1, 1), ((1, 1),), (), ((1, 1),))
+    found = build_stage_violations(stage)
+    assert any(v.code == "E624" and v.message.startswith("exit (1,1)") for v in found)
+
+
+@pytest.mark.parametrize("rows", [[[3, 0, 3, 3, 2], [1, 1, 2, 0, 0], [0, 1, 0, 0, 0]],
+                                  [[3, 0, 3, 3], [3, 1, 2, 3], [3, 3, 3, 3]]])
+def test_the_stage_planners_enter_and_leave_only_beside_open_ground(rows: list[list[int]]
+                                                                     ) -> None:
+    """The first design once raised an internal error: a level's stage entered at a site whose
+    ground the stage itself walled in. The planners now step on and off only at sites with
+    open ground at the full target, which they keep at every lower height. The second once got
+    a plan whose exit stepped off into a corridor."""
+    from termesc.search import compile_structure
+
+    result = compile_structure(Structure(heights=np.asarray(rows, dtype=np.int64)),
+                               time_limit_s=30)
+    assert result.status == "found", result.reason
+
+
+def test_the_compilers_open_ground_needs_the_whole_way_out() -> None:
+    # the site (2,2) has open ground beside it, but that ground reaches the grid's edge only
+    # through the corridor at (1,0)
+    heights = [[3, 0, 3, 3],
+               [3, 0, 0, 3],
+               [3, 3, 1, 3],
+               [3, 3, 3, 3]]
+    assert (2, 2) not in Structure(heights=np.asarray(heights, dtype=np.int64)).entry_candidates
+    widened = [[0, 0, 3, 3], *heights[1:]]
+    assert (2, 2) in Structure(heights=np.asarray(widened, dtype=np.int64)).entry_candidates

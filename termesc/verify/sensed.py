@@ -78,7 +78,10 @@ def blocks(switches: Sequence[str], count: int) -> list[list[int]]:
 
 
 def sensed_violations(plan: StagePlan) -> list[Violation]:
-    """E650-E655 for a plan with the sensed hand-over (none for the barrier)."""
+    """E650-E655 and the station's E624 for a plan with the sensed hand-over (none for the
+    barrier)."""
+    from termesc.verify.removal import way_out
+
     if plan.handover != "sensed":
         return []
     stages = plan.stages
@@ -100,6 +103,18 @@ def sensed_violations(plan: StagePlan) -> list[Violation]:
                     [stage.entry or (0, 0), *gaps]))
     if marker is not None:
         found += _cut_off_starts(stages, marker)[:SHOWN]
+        # builders of every stage come back to the station at the marker's foot holding a
+        # block, whatever the stage's own entry
+        for stage in stages:
+            if stage.is_build and stage.entry != marker and not way_out(stage.end.tolist(),
+                                                                        marker):
+                found.append(Violation(
+                    "E624", RULES["E624"], f"while {stage.label} runs, the marker {_fmt(marker)} "
+                    "is reached only through a trench: every ground cell beside it lies "
+                    "between two cells 3 or more high, or leads off the grid only through one, "
+                    "and builders bring their blocks back to the station at its foot",
+                    [marker]))
+                break
     for k in range(len(stages) - 1):
         a, b = stages[k], stages[k + 1]
         if a.is_build != b.is_build and plan.switches[k] != "sweep":

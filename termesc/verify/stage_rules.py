@@ -151,6 +151,11 @@ def build_stage_violations(stage: StageSpec) -> list[Violation]:
                       "off it to the ground, so it ends at height 1", [c])
         if c not in perimeter:
             found.add("E605", f"exit {_fmt(c)} is not on the outer perimeter", [c])
+        elif h(t, c) == 1 and not way_out(t.tolist(), c):
+            found.add("E624", f"exit {_fmt(c)} is left only through a trench at the heights the "
+                      "stage ends at: every ground cell beside it lies between two cells 3 or "
+                      "more high, or leads off the grid only through one, and the robot that "
+                      "finds the stage complete steps off it holding its block", [c])
     working = stage.changed()
     for c in working:
         if c not in succ:

@@ -72,7 +72,7 @@ def plan_levels(structure: Structure, marker: Site, *, seed: int = 0,
 
     stages: list[LayerStage] = []
     for level in range(1, int(target.max()) + 1):
-        planner = LayerPlanner(heights, target, level, structure.outer_perimeter, marker, seed,
+        planner = LayerPlanner(heights, target, level, structure.open_perimeter, marker, seed,
                                over, sensed)
         stages += planner.plan()
     return stages
@@ -136,7 +136,7 @@ def build_stages(structure: Structure, options: CompileOptions,
             try:
                 if sensed:
                     _, layers = plan_by_runs(np.asarray(structure.target), marker,
-                                             structure.outer_perimeter, deadline=deadline,
+                                             structure.open_perimeter, deadline=deadline,
                                              prefer=prefer, stop_when_stuck=stuck is not None,
                                              away=away, start=start)
                 else:
@@ -241,7 +241,7 @@ def _layer_level(structure: Structure, marker: Site, level: int, seed: int, dead
     target = np.asarray(structure.target, dtype=np.int64)
     heights = np.minimum(target, level - 1)
     heights[marker[1], marker[0]] = max(int(heights[marker[1], marker[0]]), 1)
-    planner = LayerPlanner(heights, target, level, structure.outer_perimeter, marker, seed,
+    planner = LayerPlanner(heights, target, level, structure.open_perimeter, marker, seed,
                            lambda: time.perf_counter() > deadline)
     try:
         return planner.plan()
