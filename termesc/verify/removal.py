@@ -30,9 +30,11 @@ from __future__ import annotations
 
 import heapq
 import itertools
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from termesc.structure import Site
 from termesc.verify.report import RULES, Violation
@@ -154,10 +156,10 @@ def removal_violations(permanent: Sequence[Sequence[int]], temporary: Sequence[S
                                 missed[:8]))
     if found:
         return found  # the other rules read the routes as paths over sites
-    full = [[p((x, y)) + t((x, y)) for x in range(width)] for y in range(depth)]
     for k, route in enumerate(routes):
         found += _route_rules(route, k, p, t, beside_ground)
-        if p(route[-1]) + t(route[-1]) <= 1 and not way_out(full, route[-1]):
+        if p(route[-1]) + t(route[-1]) <= 1 and not _way_out(
+                lambda x, y: p((x, y)) + t((x, y)), width, depth, route[-1]):
             found.append(_violation(
                 "E623", f"removal path {k + 1} ends at {_fmt(route[-1])}, and every ground cell "
                 "beside it lies in a trench or leads out only through one: a remover steps "
@@ -174,7 +176,7 @@ def removal_violations(permanent: Sequence[Sequence[int]], temporary: Sequence[S
     return found
 
 
-def way_out(full: Sequence[Sequence[int]], site: Site) -> bool:
+def way_out(full: Sequence[Sequence[int]] | np.ndarray, site: Site) -> bool:
     """Whether a robot stepping off ``site`` holding a block finds ground beside it from which
     it walks off the grid over ground cells none of which lies in a trench of ``full``
     (between two cells on one axis 3 or more high: the seed's narrow corridor, Fig. 2C).
@@ -183,13 +185,24 @@ def way_out(full: Sequence[Sequence[int]], site: Site) -> bool:
     it away from there; robots carry the map, so they step off towards such a cell."""
     depth = len(full)
     width = len(full[0]) if depth else 0
+    # a plan's stages ask this of a large grid's few cells near a site: read them where they
+    # lie, one at a time
+    if isinstance(full, np.ndarray):
+        grid = full
+        return _way_out(lambda x, y: int(grid[y, x]), width, depth, site)
+    rows = full
+    return _way_out(lambda x, y: int(rows[y][x]), width, depth, site)
+
+
+def _way_out(height: Callable[[int, int], int], width: int, depth: int, site: Site) -> bool:
+    """:func:`way_out` over the heights ``height(x, y)`` of a ``width`` x ``depth`` grid."""
 
     def high(c: Site) -> bool:
-        return 0 <= c[0] < width and 0 <= c[1] < depth and full[c[1]][c[0]] >= 3
+        return 0 <= c[0] < width and 0 <= c[1] < depth and height(c[0], c[1]) >= 3
 
     def open_ground(c: Site) -> bool:
         x, y = c
-        return (full[y][x] == 0 and not (high((x, y - 1)) and high((x, y + 1)))
+        return (height(x, y) == 0 and not (high((x, y - 1)) and high((x, y + 1)))
                 and not (high((x - 1, y)) and high((x + 1, y))))
 
     def edge_distance(c: Site) -> int:

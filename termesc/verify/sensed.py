@@ -106,8 +106,7 @@ def sensed_violations(plan: StagePlan) -> list[Violation]:
         # builders of every stage come back to the station at the marker's foot holding a
         # block, whatever the stage's own entry
         for stage in stages:
-            if stage.is_build and stage.entry != marker and not way_out(stage.end.tolist(),
-                                                                        marker):
+            if stage.is_build and stage.entry != marker and not way_out(stage.end, marker):
                 found.append(Violation(
                     "E624", RULES["E624"], f"while {stage.label} runs, the marker {_fmt(marker)} "
                     "is reached only through a trench: every ground cell beside it lies "

@@ -127,7 +127,7 @@ def build_stage_violations(stage: StageSpec) -> list[Violation]:
                   "stays at height 1", [entry])
     if entry not in perimeter:
         found.add("E604", f"entry {_fmt(entry)} is not on the outer perimeter", [entry])
-    elif h(t, entry) == 1 and not way_out(t.tolist(), entry):
+    elif h(t, entry) == 1 and not way_out(t, entry):
         found.add("E624", f"entry {_fmt(entry)} is reached only through a trench at the "
                   "heights the stage ends at: every ground cell beside it lies between two "
                   "cells 3 or more high, or leads off the grid only through one, and robots "
@@ -151,7 +151,7 @@ def build_stage_violations(stage: StageSpec) -> list[Violation]:
                       "off it to the ground, so it ends at height 1", [c])
         if c not in perimeter:
             found.add("E605", f"exit {_fmt(c)} is not on the outer perimeter", [c])
-        elif h(t, c) == 1 and not way_out(t.tolist(), c):
+        elif h(t, c) == 1 and not way_out(t, c):
             found.add("E624", f"exit {_fmt(c)} is left only through a trench at the heights the "
                       "stage ends at: every ground cell beside it lies between two cells 3 or "
                       "more high, or leads off the grid only through one, and the robot that "

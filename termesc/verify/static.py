@@ -146,7 +146,7 @@ def check_static(parsed: ParsedStructpath) -> tuple[list[Violation], dict[str, i
         if parsed.entry not in perimeter:
             out.add("E604", f"entry {entry_text} is not on the outer perimeter",
                     [parsed.entry])
-        elif not way_out(structure.target.tolist(), parsed.entry):
+        elif not way_out(structure.target, parsed.entry):
             out.add("E624", f"entry {entry_text} is reached only through a trench: every "
                     "ground cell beside it lies between two cells 3 or more high, or leads "
                     "off the grid only through one, and robots carry their blocks to it",
