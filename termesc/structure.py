@@ -289,6 +289,15 @@ class Structure:
         corridors with one (Fig. 2C)."""
         return frozenset(s for s in self.open_perimeter if self.height(s) == 1)
 
+    def no_entry_text(self) -> str:
+        """Why :attr:`entry_candidates` is empty, for messages: no height-1 site on the outer
+        perimeter, or none with a way in."""
+        if any(self.height(s) == 1 for s in self.outer_perimeter):
+            return ("no height-1 site on the outer perimeter that robots reach over ground in "
+                    "no trench (each has only ground between cells 3 or more high beside it, "
+                    "and robots bring every block to the entry: E624)")
+        return "no height-1 site on the outer perimeter"
+
     @cached_property
     def open_perimeter(self) -> frozenset[Site]:
         """The outer-perimeter sites beside :attr:`open_outside`: where robots holding blocks

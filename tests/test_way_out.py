@@ -223,3 +223,23 @@ def test_the_compilers_open_ground_needs_the_whole_way_out() -> None:
     assert (2, 2) not in Structure(heights=np.asarray(heights, dtype=np.int64)).entry_candidates
     widened = [[0, 0, 3, 3], *heights[1:]]
     assert (2, 2) in Structure(heights=np.asarray(widened, dtype=np.int64)).entry_candidates
+
+
+def test_strict_says_why_no_height_1_site_can_be_the_entry(tmp_path: Any) -> None:
+    """Parts 4 high with a gap between them whose only height-1 sites stand in the gap: the
+    proof and the hint name the corridor, not a missing height-1 site."""
+    from click.testing import CliRunner
+
+    from termesc.cli import main
+
+    rows = [[4, 4, 4, 4, 0, 4, 4, 4, 4]] + [[4, 4, 4, 4, 1, 4, 4, 4, 4]] * 3 \
+        + [[4, 4, 4, 4, 0, 4, 4, 4, 4]]
+    design = tmp_path / "gaps.hmap"
+    design.write_text("\n".join(" ".join(str(v) if v else "." for v in row) for row in rows)
+                      + "\n", encoding="utf-8")
+    result = CliRunner().invoke(main, ["compile", str(design), "--strict",
+                                       "-o", str(tmp_path / "out.json")])
+    assert result.exit_code == 1
+    assert "no height-1 site on the outer perimeter that robots reach over ground in no " \
+           "trench" in result.output
+    assert "hint: open the ground beside a height-1 site on the outer perimeter" in result.output

@@ -68,6 +68,12 @@ def remedy(structure: Structure, result: CompileResult, options: CompileOptions)
 def _remedy(structure: Structure, result: CompileResult, options: CompileOptions) -> str:
     reason = result.reason
     rule = str(result.stats.get("proof", ""))
+    if not structure.entry_candidates and any(structure.height(c) == 1
+                                              for c in structure.outer_perimeter):
+        return ("open the ground beside a height-1 site on the outer perimeter: lower a cell "
+                "3 or more high on one side of the corridor robots would carry their blocks "
+                "through to it (E624), or add a 1-high site where the ground round it is "
+                "open")
     if not structure.entry_candidates or rule == "no-entry":
         low = _lowest_perimeter_site(structure)
         where = f" (the lowest is ({low[0]},{low[1]}), at {low[2]})" if low else ""

@@ -117,8 +117,9 @@ def quick_proof(grid: SiteGrid, entry: int | None) -> Proof | None:
     """The cheap (linear, vectorised) proofs; None when none applies."""
     n = grid.size
     if not grid.is_candidate.any():
-        return Proof("no-entry", (), "no site of height 1 on the outer perimeter: no entry and "
-                     "no exit can exist")
+        return Proof("no-entry", (), "no site of height 1 on the outer perimeter beside "
+                     "ground robots reach through no trench (E624): no entry and no exit can "
+                     "exist")
     trench = trench_sites(grid)
     if trench.size:
         sites = grid.sites(trench)

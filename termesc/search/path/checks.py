@@ -27,7 +27,7 @@ def _colour(problem: PathProblem, i: int) -> int:
 def no_entry(problem: PathProblem) -> str | None:
     """No height-1 outer-perimeter site (or the fixed entry cannot start a path)."""
     if not problem.structure.entry_candidates:
-        return "no height-1 site on the outer perimeter"
+        return problem.structure.no_entry_text()
     if not problem.starts:
         return f"the fixed entry {fmt(problem.fixed_entry or (0, 0))} cannot start a path"
     return None

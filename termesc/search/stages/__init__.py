@@ -126,8 +126,8 @@ def build_stages(structure: Structure, options: CompileOptions,
         return ("every height-1 site on the outer perimeter is a pad for the second level's "
                 "ways down, and the marker may not stand on one")
     if not markers:
-        return ("no height-1 site on the outer perimeter for the marker, which must stay in "
-                "sight at height 1 while stages remain")
+        return (f"{structure.no_entry_text()} for the marker, which must stay in sight at "
+                "height 1 while stages remain")
     # sensed: stages entering at the marker on every marker first, then stages that may enter
     # away from it above the first level; last the barrier's layer planner
     modes = [(True, False), (True, True), (False, False)]
@@ -305,8 +305,8 @@ def compile_staged(structure: Structure, options: CompileOptions) -> CompileResu
 
     start = time.perf_counter()
     if not marker_candidates(structure):
-        return CompileResult("infeasible", None, "no height-1 site on the outer perimeter for "
-                             "the marker, which must stay in sight at height 1 while stages "
+        return CompileResult("infeasible", None, f"{structure.no_entry_text()} for the "
+                             "marker, which must stay in sight at height 1 while stages "
                              "remain", "stages", ["stages"], time.perf_counter() - start,
                              {"stages": "auto"}, code="E550")
     built = build_stages(structure, options)
