@@ -258,7 +258,8 @@ class Structure:
         """The cells of :attr:`outside` (padded the same) from which a robot holding a block
         walks off the grid over empty cells in no trench: none between two cells on one axis
         3 or more high (the seed's narrow corridor, Fig. 2C). A remover steps off a removal
-        path's end onto such a cell with the block it took (docs/staircases.md)."""
+        path's end onto such a cell with the block it took (docs/helped.md, "Trenches as the
+        seed means them")."""
         out = self.outside
         tall = np.zeros((self.depth + 4, self.width + 4), dtype=bool)
         tall[2:-2, 2:-2] = self.target >= 3
