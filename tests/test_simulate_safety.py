@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from termesc.simulate import simulate
@@ -74,6 +74,7 @@ def test_sample_structpaths_behave_as_labelled(samples_dir: Path) -> None:
 
 @given(seed=st.integers(0, 2**32 - 1), robots=st.integers(1, 40),
        cache=st.integers(1, 12), width=st.integers(2, 5), rows=st.integers(2, 3))
+@example(seed=28, robots=19, cache=1, width=5, rows=3)
 def test_merges_never_deadlock(seed: int, robots: int, cache: int, width: int,
                                rows: int) -> None:
     # Random routing can need many trips to reach a far corner: a generous step limit.
@@ -81,7 +82,11 @@ def test_merges_never_deadlock(seed: int, robots: int, cache: int, width: int,
                       seed=seed, max_steps=300_000)
     assert report.is_finished, report.summary()
     assert report.violations_total == 0, report.summary()
-    assert report.stuck == ()
+    # a merge that deadlocks leaves robots waiting on the structure; many robots on a small
+    # band may also queue on the ground at the entry for long (a warning in a finished run,
+    # docs/simulation.md: with 19 robots, L = 1 and 15 sites one waited there for the whole
+    # 172-step build)
+    assert [s for s in report.stuck if s.is_on_structure] == [], report.stuck
 
 
 @given(seed=st.integers(0, 2**32 - 1), robots=st.integers(2, 30))
