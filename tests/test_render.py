@@ -350,7 +350,7 @@ def test_odd_shapes_render(tmp_path: Path, rows: list[list[int]]) -> None:
 
 
 @pytest.mark.parametrize("module", ["colours", "model", "scene", "svg", "iso", "animate",
-                                    "__init__", "termesc.gallery"])
+                                    "items", "stages", "__init__", "termesc.gallery"])
 def test_render_doctests(module: str) -> None:
     import doctest
     import importlib

@@ -252,6 +252,37 @@ def test_a_staged_structpath_is_drawn_as_a_contact_sheet(spire: Path, tmp_path: 
     assert Image.open(png).format == "PNG"
 
 
+def test_long_stage_captions_are_wrapped_within_their_tiles(spire: Path) -> None:
+    """Each caption of a contact sheet stays within its tile's width (stage titles like "the
+    removal of the bridges between the parts" ran into the next tile's), broken over lines,
+    and reads in full where it fits in three."""
+    from termesc.render.items import text_width_px
+    from termesc.render.stages import CAPTION_FONT_PX, contact_sheet
+
+    doc: dict[str, Any] = json.loads(spire.read_text())
+    long = "removal of the bridges between the parts of the design"
+    doc["stages"][0]["label"] = long
+    doc["stages"][1]["label"] = "x" * 400
+    sheet = contact_sheet(doc)
+    captions = [t for t in sheet.items if isinstance(t, Text) and t.cls == "caption"]
+    starts = sorted({t.x for t in captions})
+    assert len(starts) > 1
+    pitch = starts[1] - starts[0]
+    for t in captions:
+        assert text_width_px(t.text, CAPTION_FONT_PX) <= pitch - 12
+    lines: dict[float, list[Text]] = {}
+    for t in captions:
+        lines.setdefault(t.x, []).append(t)
+    first = sorted(lines[starts[0]], key=lambda t: t.y)
+    count = len(doc["stages"])
+    kind = doc["stages"][0]["kind"]
+    assert " ".join(t.text for t in first[:2]).startswith(f"stage 1 of {count} (removal")
+    joined = " ".join(t.text for t in first if t.y < first[0].y + 60)
+    assert joined == f"stage 1 of {count} ({long}): {kind}"
+    second = sorted(lines[starts[1]], key=lambda t: t.y)[:3]
+    assert second[-1].text.endswith("~")
+
+
 def test_the_stage_reader_passes_over_fields_it_does_not_know(spire: Path) -> None:
     from termesc.render.stages import contact_sheet, stage_pictures
 

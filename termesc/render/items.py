@@ -118,6 +118,25 @@ def text_width_px(text: str, size_px: float) -> float:
     return 0.52 * size_px * len(text)
 
 
+def fit_lines(text: str, width_px: float, size_px: float, lines: int = 1) -> list[str]:
+    """``text`` broken at spaces into at most ``lines`` lines that fit ``width_px`` by
+    :func:`text_width_px`; where it needs more, the last line is cut and ends in ``~``.
+
+    >>> fit_lines("stage 7 of 9 (removal of staircase 2): removal", 150, 13, 2)
+    ['stage 7 of 9 (removal', 'of staircase 2): remo~']
+    >>> fit_lines("short", 150, 13, 2)
+    ['short']
+    """
+    import textwrap
+
+    chars = max(1, int(width_px / (0.52 * size_px)))
+    out = textwrap.wrap(text, chars, break_long_words=True, break_on_hyphens=False) or [""]
+    if len(out) > lines:
+        rest = " ".join(out[lines - 1:])
+        out = [*out[:lines - 1], rest[:max(0, chars - 1)] + "~"]
+    return out
+
+
 
 
 def shifted(item: Item, dx: float, dy: float) -> Item:

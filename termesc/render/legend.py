@@ -7,7 +7,16 @@ Shared by the top view (:mod:`termesc.render.scene`) and the iso view
 from __future__ import annotations
 
 from termesc.render import colours as c
-from termesc.render.items import Arrow, Circle, Hatch, Item, Rect, Text, text_width_px
+from termesc.render.items import (
+    Arrow,
+    Circle,
+    Hatch,
+    Item,
+    Rect,
+    Text,
+    fit_lines,
+    text_width_px,
+)
 from termesc.render.model import PictureInput, Site
 
 LEGEND_FONT_PX = 13
@@ -52,9 +61,7 @@ def legend_items(pic: PictureInput, width_px: int, top_px: float, splits: frozen
         title += f", {temp_count} temporary"
     if note:
         title += f"; {note}"
-    max_chars = int((width_px - 2 * left) / (0.52 * font))
-    if len(title) > max_chars:
-        title = title[: max(0, max_chars - 1)] + "~"
+    title = fit_lines(title, width_px - 2 * left, font)[0]
     items.append(Text(left, top_px + px(10), title, font, c.INK, anchor="start", cls="legend"))
 
     # height scale: one swatch per height, labels below where they do not crowd

@@ -33,7 +33,7 @@ import numpy as np
 
 from termesc.errors import InputError, UsageError
 from termesc.render import colours as c
-from termesc.render.items import Item, Scene, Text, shifted
+from termesc.render.items import Item, Scene, Text, fit_lines, shifted
 from termesc.render.model import (
     IntArray,
     PictureInput,
@@ -49,6 +49,8 @@ TILE_PX = 240
 SHEET_MAX_WIDTH_PX = 4800
 MIN_TILE_CELL_PX = 2
 CAPTION_FONT_PX = 13
+#: Lines a stage's caption on a contact sheet may take (the rest is cut, ending in ``~``).
+CAPTION_LINES = 3
 GAP_PX = 12
 
 
@@ -214,20 +216,24 @@ def contact_sheet(doc: dict[str, Any], cell_px: int | None = None) -> Scene:
     tiles = [top_scene(pic, cell, legend=False) for pic in staged.stages]
     tile_w = max(t.width_px for t in tiles)
     tile_h = max(t.height_px for t in tiles)
-    caption = CAPTION_FONT_PX + 8
+    # each caption on at most CAPTION_LINES lines of its tile's width, so that long stage
+    # labels do not run into the next tile's
+    texts = [fit_lines(f"{pic.name.split(': ', 1)[-1]}: {pic.kind}", tile_w - 4,
+                       CAPTION_FONT_PX, CAPTION_LINES) for pic in staged.stages]
+    line_px = CAPTION_FONT_PX + 3
+    caption = max(len(t) for t in texts) * line_px + 5
     rows = math.ceil(count / columns)
     sheet_w = columns * tile_w + (columns + 1) * GAP_PX
     body_h = rows * (tile_h + caption) + (rows + 1) * GAP_PX
     items: list[Item] = [Text(GAP_PX, GAP_PX / 2 + CAPTION_FONT_PX / 2,
                               f"{staged.name}: {count} stage{'s' * (count != 1)}",
                               CAPTION_FONT_PX + 2, c.INK, anchor="start", cls="title")]
-    for k, (pic, tile) in enumerate(zip(staged.stages, tiles, strict=True)):
+    for k, (lines, tile) in enumerate(zip(texts, tiles, strict=True)):
         row, col = divmod(k, columns)
         x0 = GAP_PX + col * (tile_w + GAP_PX)
         y0 = GAP_PX * 2 + row * (tile_h + caption + GAP_PX)
-        text = pic.name.split(": ", 1)[-1]
-        items.append(Text(x0 + 2, y0 + caption / 2, f"{text}: {pic.kind}", CAPTION_FONT_PX,
-                          c.INK, anchor="start", cls="caption"))
+        items.extend(Text(x0 + 2, y0 + (i + 0.5) * line_px + 2, line, CAPTION_FONT_PX, c.INK,
+                          anchor="start", cls="caption") for i, line in enumerate(lines))
         items.extend(shifted(item, x0 + (tile_w - tile.width_px) / 2, y0 + caption)
                      for item in tile.items)
     first = staged.stages[0]
