@@ -410,15 +410,20 @@ def test_a_temporary_block_without_two_neighbours_below_it_is_filled_lower() -> 
     assert not fill_module._lower_unsupported(perm, full, {(1, 1)})  # the design stays
 
 
-def test_a_spike_among_trench_cells_gives_up_at_once_with_the_cell() -> None:
-    """No fill of this shape can be built: fill and carve says which block of which cell no
-    robot can attach, in the design's coordinates, instead of planning until its time runs
-    out (soup.stl gave up after 52 s so; now after 10)."""
+def test_a_spike_among_trench_cells_is_built_in_capped_phases() -> None:
+    """No fill of the whole design can be built: each says which block of which cell no robot
+    can attach, in the design's coordinates, at once instead of planning until its time runs
+    out (soup.stl gave up after 52 s so, then after 10). The plan in capped phases builds it
+    (the spike first, while the cells round it stand low)."""
+    g = np.array(SPIKE, dtype=np.int64)
+    made = fill_module.fill(g, "envelope")
+    assert made is not None
+    assert fill_module._unattachable(made.permanent + made.temporary, None, made.offset) \
+        .startswith("no robot can attach block 3 of the cell at (3,2)")
     clock = time.perf_counter()
     result = _filled(SPIKE)
-    assert result.status == "gave_up"
-    assert ("the filled envelope (176 temporary blocks): no robot can attach block 3 of the "
-            "cell at (3,2)") in result.reason, result.reason
+    assert result.status == "found", result.reason
+    assert result.stats["fill"] == "capped phases"
     assert time.perf_counter() - clock < 30
 
 
@@ -481,9 +486,10 @@ def test_the_box_comes_before_the_envelope_only_where_it_needs_few_more_blocks()
     wall = np.zeros((9, 9), dtype=np.int64)
     wall[np.arange(9), np.arange(9)] = 3  # a diagonal: its bounding box is nearly all ground
     made: dict[str, fill_module.Fill | None] = {}
-    for heights, doomed, order in ((disc, True, ["plateau", "box", "envelope", "phases"]),
-                                   (wall, True, ["plateau", "envelope", "box", "phases"]),
-                                   (disc, False, ["plateau", "envelope", "phases"])):
+    last = ["phases", "capped"]
+    for heights, doomed, order in ((disc, True, ["plateau", "box", "envelope", *last]),
+                                   (wall, True, ["plateau", "envelope", "box", *last]),
+                                   (disc, False, ["plateau", "envelope", *last])):
         shapes = list(fill_module.SHAPES)
         fill_module._box_or_envelope(shapes, heights, doomed, made)
         assert shapes == order

@@ -372,7 +372,11 @@ def _help_line(stats: dict[str, Any], staged: Any) -> str:
                            "lowered, then the rims, each phase's surroundings filled as an "
                            "envelope, built level by level",
                  "box": "the design's bounding box filled to its top over the open ground, "
-                        "built as a plateau"
+                        "built as a plateau",
+                 "capped phases": f"in {stats.get('phases', 'several')} capped phases (the "
+                                  "design cut at a height, the cells that need help above it "
+                                  "at full height first; docs/helped.md#capped-phases), each "
+                                  "phase's bounding box filled to its top, built as a plateau"
                  }.get(stats.get("fill", ""), "the design's surroundings filled to its top, "
                                               "built as a plateau")
         parts.append(f"the last resort, fill and carve: {shape} and taken away layer by layer "

@@ -333,14 +333,16 @@ def _spread(starts: list[Site], within: set[Site]) -> set[Site]:
     return reached
 
 
-def fill(heights: IntArray, shape: str = "plateau") -> Fill | None:
+def fill(heights: IntArray, shape: str = "plateau", *, strict: bool = False) -> Fill | None:
     """The filled help for a design's ``heights``, or None where the design has no site:
     ``shape`` "plateau" (the footprint and its ring at the design's top, with two lanes),
     "box" (the plateau widened to the ring's bounding box over the open ground, so that
     every row of a level has its ends at the box's sides: a round footprint's plateau has
     rows that widen on both sides with nothing beside their ends, and no order of raising,
     :func:`unordered`) or "envelope" (the lowest surface over the design with no step of
-    more than one block, :func:`envelope`)."""
+    more than one block, :func:`envelope`). ``strict``: every temporary block, not only a
+    cell's last, keeps two neighbours low enough to walk onto it from and step down onto
+    (:func:`_shape`; the plan in capped phases asks it)."""
     g = np.asarray(heights, dtype=np.int64)
     if not (g > 0).any():
         return None
@@ -368,7 +370,7 @@ def fill(heights: IntArray, shape: str = "plateau") -> Fill | None:
         full[bottom + k, x_bottom] = top_h - k
         lanes |= {(x_top, top - k), (x_bottom, bottom + k)}
     feet = [(x_top, top - (top_h - 1)), (x_bottom, bottom + (top_h - 1))]
-    _shape(perm, full, region, ring, lanes, feet, top_h)
+    _shape(perm, full, region, ring, lanes, feet, top_h, strict)
     return Fill(perm, full - perm, (x0, y0))
 
 
@@ -429,9 +431,11 @@ def lowered_rims(h: IntArray) -> IntArray | None:
 
 
 def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
-           lanes: set[Site], feet: list[Site], top_h: int) -> None:
+           lanes: set[Site], feet: list[Site], top_h: int, strict: bool = False) -> None:
     """Lower ``full`` (in place) where the rules of the module docstring ask, until none
-    does."""
+    does. ``strict``: a cell's temporary block at a level also needs two neighbours in the
+    core that stand no higher than that level for good (a robot walks onto it from one and
+    steps down onto the other, both within a block of it before and after)."""
 
     def p(c: Site) -> int:
         return int(perm[c[1], c[0]])
@@ -479,7 +483,11 @@ def _shape(perm: IntArray, full: IntArray, region: set[Site], ring: set[Site],
             # a cell raised at this level needs two ways among what stands a level below
             core = _two_core({c for c in region if f(c) >= level - 1} | lanes, feet)
             for c in sorted(region):
-                if f(c) >= level and c not in core and p(c) < level:
+                if f(c) < level or p(c) >= level:
+                    continue
+                if c not in core or (strict and sum(
+                        1 for z in sides(c)
+                        if z in core and (z in lanes or p(z) <= level)) < 2):
                     changed |= lower(c, level - 1 if c in ring else p(c))
         changed |= _lower_unsupported(perm, full, region | lanes)
         if not changed:
@@ -819,6 +827,7 @@ def compile_filled(structure: Structure, options: CompileOptions) -> CompileResu
         found: CompileResult | str = f"the {shape}: its time ran out"
         with time_cut(end - time.perf_counter()):
             found = (_phased(structure, options, end, stats, start) if shape == "phases"
+                     else _capped(structure, options, end, stats, start) if shape == "capped"
                      else _filled(structure, options, shape, end, stats, start,
                                   made.get(shape)))
         if not isinstance(found, str):
@@ -986,7 +995,7 @@ class _Doomed(str):
 #: The shapes of the fill, in the order tried (:func:`fill`; the box only where no build can
 #: reach the plateau), and the plan in phases (:func:`_phased`) where the design
 #: holds a basin.
-SHAPES = ("plateau", "box", "envelope", "phases")
+SHAPES = ("plateau", "box", "envelope", "phases", "capped")
 
 #: How many times the envelope's temporary blocks the box may need and still be tried first:
 #: its levels are flat, so it has fewer stages and sweeps, and builds faster (busted.STL: 2,306
@@ -1015,3 +1024,211 @@ SURE_MAX_BLOCKS = 20_000
 #: all its time.
 PLATEAU_SHARE = 0.15
 PLATEAU_MIN_S = 2.0
+
+
+#: Phases the plan in capped phases may have (each a fill of the whole design and its carving).
+CAPPED_MAX = 6
+
+
+def capped_targets(g: IntArray, shape: str = "box", lower: dict[int, int] | None = None
+                   ) -> list[IntArray] | str:
+    """The targets of a plan in capped phases (docs/helped.md, "Capped phases"), the last
+    ``g`` itself, or why there are none: where the fill of what is left has a block no robot
+    could attach (:func:`unsupported`, from the heights the phase starts at), at level ``k``,
+    a phase first builds the design cut at ``k - 1``, with that cell (and each other cell
+    that then fails at ``k`` or above) at its full height, while its neighbours stand lower
+    and the blocks that help it can still be taken away."""
+    state = np.zeros_like(g)
+    targets: list[IntArray] = []
+    for j in range(CAPPED_MAX):
+        found = _unsupported_from(g, state, shape)
+        if found is None:
+            return [*targets, g]
+        cell, k = found
+        early = {cell}
+        level = min(k - 1, (lower or {}).get(j, k - 1))
+        cut = np.maximum(np.minimum(g, level), state)
+        while True:
+            target = cut.copy()
+            for x, y in early:
+                target[y, x] = g[y, x]
+            again = _unsupported_from(target, state, shape)
+            if again is None:
+                break
+            (x, y), k2 = again
+            if k2 < k or (x, y) in early or len(early) >= int((g > 0).sum()):
+                return (f"the capped phases: the phase cut at {k - 1} cannot raise block "
+                        f"{k2} of ({x},{y}) early")
+            early.add((x, y))
+        if (target == state).all():
+            return "the capped phases: a phase adds nothing"
+        targets.append(target)
+        state = target
+    return f"the capped phases: more than {CAPPED_MAX} phases"
+
+
+def _unsupported_from(target: IntArray, state: IntArray, shape: str
+                      ) -> tuple[Site, int] | None:
+    """:func:`unsupported` for ``shape``'s fill of ``target`` built from ``state``, in the
+    design's coordinates."""
+    made = fill(target, shape, strict=True)
+    if made is None:
+        return None
+    ox, oy = made.offset
+    start = np.zeros_like(made.permanent)
+    depth, width = target.shape
+    start[oy:oy + depth, ox:ox + width] = state
+    found = unsupported(made.permanent + made.temporary, start)
+    if found is None:
+        return None
+    (x, y), k = found
+    return (x - ox, y - oy), k
+
+
+def _common_fill(target: IntArray, top: int, shape: str = "box") -> Fill | None:
+    """``shape``'s fill of ``target`` (a plateau or a box) on the grid of a fill ``top`` high,
+    its lanes those of that fill cut at its own top: every phase's lanes then end at the same
+    feet, where the marker stands, and each phase's lanes stand below the next one's."""
+    made = fill(target, shape, strict=True)
+    if made is None:
+        return None
+    own = int(target.max())
+    shift = top - own
+    depth, width = made.permanent.shape
+    perm = np.zeros((depth + 2 * shift, width), dtype=np.int64)
+    full = np.zeros_like(perm)
+    perm[shift:shift + depth] = made.permanent
+    full[shift:shift + depth] = made.permanent + made.temporary
+    ox, oy = made.offset
+    oy += shift
+    # the lanes: the one filled cell of the rows above and below the box
+    rows = [y for y in range(full.shape[0]) if int((full[y] > 0).sum()) > 1]
+    first, last = min(rows), max(rows)
+    for y0, step in ((first - 1, -1), (last + 1, 1)):
+        xs = [int(v) for v in np.nonzero(full[y0] > 0)[0]] if 0 <= y0 < full.shape[0] else []
+        if len(xs) != 1:
+            continue
+        x = xs[0]
+        for k in range(1, top):
+            yy = y0 + step * (k - 1)
+            if 0 <= yy < full.shape[0]:
+                full[yy, x] = min(top - k, own)
+    return Fill(perm, full - perm, (ox, oy))
+
+
+def _capped_phases(g: IntArray) -> tuple[list[Fill], list[IntArray], list[int]] | str:
+    """The phases of the plan in capped phases for the design ``g``: each one's fill (on the
+    common grid) and full heights, and the height each carving but the last goes down to; or
+    why there are none. A phase whose carving must go below its cap would leave the design
+    standing above what the next phase builds on, a wall round every cell it refills, so
+    that phase is cut lower, until the carvings keep to the caps; where that brings a cap
+    below 2 (the next phase's fill is lower than the phase's down to the ground), the
+    phases are taken as first found."""
+    top = int(g.max())
+    found = None
+    for lowering in (True, False):
+        lower: dict[int, int] = {}
+        caps: list[int] = []
+        for _ in range(CAPPED_MAX * top):
+            targets = capped_targets(g, lower=lower)
+            if isinstance(targets, str):
+                return targets
+            if len(targets) < 2:
+                return "the capped phases: one phase only (the box itself)"
+            made = [_common_fill(t, top) for t in targets]
+            fills = [f for f in made if f is not None]
+            if len(fills) < len(made):
+                return "the capped phases: a phase has no site"
+            fulls = [f.permanent + f.temporary for f in fills]
+            cuts = [_cut(fills[j].permanent, fulls[j], fulls[j + 1])
+                    for j in range(len(fills) - 1)]
+            found = (fills, fulls, cuts)
+            caps = [_cap_of(t, g) for t in targets[:-1]]
+            low = [j for j, cap in enumerate(caps) if cuts[j] < cap]
+            if not lowering or not low:
+                break
+            lower[low[0]] = cuts[low[0]]
+        if not lowering or min(caps) >= 2:
+            break
+    assert found is not None
+    return found
+
+
+def _cut(perm: IntArray, full: IntArray, after: IntArray) -> int:
+    """The height a phase's carving goes down to everywhere (``perm``: its target, ``full``:
+    its fill's heights, ``after``: the next phase's): the lowest any cell must come down to,
+    for the next phase fills it lower. The carving takes layers from the top, starting beside
+    the lanes, so it cannot dig a pit in what it keeps."""
+    kept = np.maximum(perm, np.minimum(full, after))
+    return int(kept[kept < full].min()) if (kept < full).any() else int(full.max())
+
+
+def _cap_of(target: IntArray, g: IntArray) -> int:
+    """The height a phase's ``target`` cuts the design ``g`` at (its cells raised early
+    aside)."""
+    below = target[target < g]
+    return int(below.max()) if below.size else int(g.max())
+
+
+def _capped(structure: Structure, options: CompileOptions, end: float,
+            stats: dict[str, Any], start: float) -> CompileResult | str:
+    """The plan in capped phases by ``end`` (docs/helped.md, "Capped phases"), or why not:
+    each phase's box built from the heights the one before left and carved down to what the
+    next one builds on (:func:`_capped_phases`); the marker stands at the foot of the lanes,
+    which every phase leaves one block high, until the last stage."""
+    from dataclasses import replace
+
+    from termesc.search.stages import build_stages, marker_candidates
+    from termesc.search.stages.helped import staged_result
+
+    g = np.asarray(structure.heights, dtype=np.int64)
+    planned = _capped_phases(g)
+    if isinstance(planned, str):
+        return planned
+    fills, fulls, cuts = planned
+    last = fills[-1]
+    offset = last.offset
+    whole = Structure(heights=last.permanent, temporary=last.temporary, name=structure.name,
+                      source=structure.source)
+    feet = [m for m in marker_candidates(whole) if all(int(f[m[1], m[0]]) == 1 for f in fulls)]
+    if not feet:
+        return "the capped phases: no lane foot every phase leaves one block high"
+    marker = feet[0]
+    stages: list[Stage] = []
+    placed = np.zeros_like(last.permanent)
+    state: IntArray | None = None
+    note = ""
+    for j, made in enumerate(fills):
+        perm, full = made.permanent, fulls[j]
+        phase = Structure(heights=perm, temporary=full - perm, name=structure.name,
+                          source=structure.source)
+        share = replace(options, time_limit_s=max((end - time.perf_counter())
+                                                  / (len(fills) - j), 1.0))
+        others = [m for m in marker_candidates(phase) if m != marker]
+        built = build_stages(phase, share, not_markers=others, weigh=False, start=state)
+        if isinstance(built, str):
+            return f"the capped phases: no staged build of phase {j + 1}: {built}"
+        stages_j, used, note_j = built
+        if used != marker:
+            return f"the capped phases: phase {j + 1} put its marker elsewhere"
+        note = note or note_j
+        # carved down to what the next phase builds on: its blocks stay where it fills them
+        # as high, the marker's among them
+        if j == len(fills) - 1:
+            floor = perm
+        else:
+            kept = np.maximum(perm, np.minimum(full, fulls[j + 1]))
+            floor = np.maximum(perm, np.minimum(kept, cuts[j]))
+        carved = carve(floor, full - floor, marker, end)
+        if isinstance(carved, str):
+            return f"the capped phases: phase {j + 1}: {carved}"
+        placed += full - floor
+        if j == len(fills) - 1:
+            stats["staircases"] = 0
+            stats["fill"] = "capped phases"
+            stats["phases"] = len(fills)
+            return staged_result(structure, options, stats, perm, placed, offset,
+                                 [*stages, *stages_j], carved, marker, note, start, FILL_HELP)
+        stages += [*stages_j, *carved]
+        state = floor
+    return "the capped phases: no phase"

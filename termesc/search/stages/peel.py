@@ -122,6 +122,13 @@ class PeelPlanner:
         ys, xs = np.nonzero((self.target >= k) & (self.heights == k - 1))
         return sorted(zip(xs.tolist(), ys.tolist(), strict=True), key=lambda c: (c[1], c[0]))
 
+    def standing(self) -> frozenset[Site]:
+        """Sites already at the level or higher before it starts (a later phase of a plan
+        starts from heights of its own): raised before every site of the layer, so that the
+        no-sandwich rule counts them."""
+        ys, xs = np.nonzero(self.heights >= self.level)
+        return frozenset(zip(xs.tolist(), ys.tolist(), strict=True))
+
     def outlets(self, layer: Collection[Site]) -> list[Site]:
         """Fixed sites at ``level - 1`` beside the layer from which robots can walk to an exit."""
         k = self.level
@@ -139,13 +146,14 @@ class PeelPlanner:
         if not layer:
             return []
         outlets = self.outlets(layer)
-        order, left = peel(layer, outlets)
+        standing = self.standing()
+        order, left = peel(layer, outlets, standing)
         attempt = Attempt(k, 0, layer[0])
         rest: set[Site] = set(left)
         if not left and len(layer) <= ROUTED_MAX_SITES:
             # again, taking only sites whose stage has a route in the state the peel stands
             # for (everything not taken yet raised); where that leaves sites, the plain order
-            routed, rest = self._routed_peel(layer, outlets)
+            routed, rest = self._routed_peel(layer, outlets, standing)
             if not rest:
                 order = routed
         if left:
@@ -156,7 +164,7 @@ class PeelPlanner:
                 f"{k - 1} beside it, or between two raised before it ({len(outlets)} ways down "
                 f"at {k - 1})"), Stuck(k, frozenset(left)))
         todo = order[::-1]
-        raised: set[Site] = set()
+        raised: set[Site] = set(standing)
         stages: list[LayerStage] = []
         while todo:
             if self.over():
@@ -198,7 +206,8 @@ class PeelPlanner:
                 first.append((min(ups), c))
         return Stuck(k, frozenset(rest), tuple(c for _, c in sorted(first)))
 
-    def _routed_peel(self, layer: list[Site], outlets: list[Site]) -> tuple[list[Site], set[Site]]:
+    def _routed_peel(self, layer: list[Site], outlets: list[Site],
+                     standing: Collection[Site] = ()) -> tuple[list[Site], set[Site]]:
         k = self.level
         state = self.heights.copy()
         for x, y in layer:
@@ -212,7 +221,7 @@ class PeelPlanner:
         def taken(c: Site) -> None:
             state[c[1], c[0]] = k - 1
 
-        return peel(layer, outlets, (), served, taken)
+        return peel(layer, outlets, standing, served, taken)
 
     def _next(self, todo: list[Site], raised: set[Site], outlets: list[Site]
               ) -> tuple[LayerStage | None, list[Site]]:
