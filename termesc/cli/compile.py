@@ -375,8 +375,8 @@ def _help_line(stats: dict[str, Any], staged: Any) -> str:
                         "built as a plateau",
                  "capped phases": f"in {stats.get('phases', 'several')} capped phases (the "
                                   "design cut at a height, the cells that need help above it "
-                                  "at full height first; docs/helped.md#capped-phases), each "
-                                  "phase's bounding box filled to its top, built as a plateau"
+                                  "at full height first), each phase's bounding box filled to "
+                                  "its top, built as a plateau"
                  }.get(stats.get("fill", ""), "the design's surroundings filled to its top, "
                                               "built as a plateau")
         parts.append(f"the last resort, fill and carve: {shape} and taken away layer by layer "

@@ -33,6 +33,11 @@ lowest height with no step of more than a block to a neighbour, so that every le
 build is walkable everywhere, with the cells that hold water left unfilled and the same rules
 applied. Its skirt is wider than a cell, so its ground is carved from the outside in: ground
 cleared by earlier stages is open ground for later removal paths.
+
+Where every fill has a block no robot could attach, the *capped phases* are tried last
+(:func:`_capped`): the design cut below that block's level with its cell at full height, built
+in a box and carved while the cell's neighbours still stand low, then the rest in the next
+phase (docs/helped.md, "Capped phases").
 """
 
 from __future__ import annotations
@@ -824,7 +829,8 @@ def compile_filled(structure: Structure, options: CompileOptions) -> CompileResu
             end = time.perf_counter() + ENVELOPE_SHARE * (deadline - time.perf_counter())
         elif shape == "phases" and not basin:
             continue
-        found: CompileResult | str = f"the {shape}: its time ran out"
+        found: CompileResult | str = (
+            f"the {'capped phases' if shape == 'capped' else shape}: its time ran out")
         with time_cut(end - time.perf_counter()):
             found = (_phased(structure, options, end, stats, start) if shape == "phases"
                      else _capped(structure, options, end, stats, start) if shape == "capped"
@@ -1134,7 +1140,8 @@ def _capped_phases(g: IntArray) -> tuple[list[Fill], list[IntArray], list[int]] 
             if isinstance(targets, str):
                 return targets
             if len(targets) < 2:
-                return "the capped phases: one phase only (the box itself)"
+                return ("the capped phases: none needed (the box has no block no robot could "
+                        "attach)")
             made = [_common_fill(t, top) for t in targets]
             fills = [f for f in made if f is not None]
             if len(fills) < len(made):
