@@ -1062,8 +1062,12 @@ def capped_targets(g: IntArray, shape: str = "box", lower: dict[int, int] | None
             if again is None:
                 break
             (x, y), k2 = again
+            depth, width = g.shape
+            if not (0 <= x < width and 0 <= y < depth) or g[y, x] == 0:
+                return (f"the capped phases: the phase cut at {level} cannot raise block {k2} "
+                        f"of the fill's cell at ({x},{y})")
             if k2 < k or (x, y) in early or len(early) >= int((g > 0).sum()):
-                return (f"the capped phases: the phase cut at {k - 1} cannot raise block "
+                return (f"the capped phases: the phase cut at {level} cannot raise block "
                         f"{k2} of ({x},{y}) early")
             early.add((x, y))
         if (target == state).all():
@@ -1109,6 +1113,8 @@ def _common_fill(target: IntArray, top: int, shape: str = "box") -> Fill | None:
     oy += shift
     # the lanes: the one filled cell of the rows above and below the box
     rows = [y for y in range(full.shape[0]) if int((full[y] > 0).sum()) > 1]
+    if not rows:
+        return None
     first, last = min(rows), max(rows)
     for y0, step in ((first - 1, -1), (last + 1, 1)):
         xs = [int(v) for v in np.nonzero(full[y0] > 0)[0]] if 0 <= y0 < full.shape[0] else []
@@ -1122,43 +1128,54 @@ def _common_fill(target: IntArray, top: int, shape: str = "box") -> Fill | None:
     return Fill(perm, full - perm, (ox, oy))
 
 
-def _capped_phases(g: IntArray) -> tuple[list[Fill], list[IntArray], list[int]] | str:
-    """The phases of the plan in capped phases for the design ``g``: each one's fill (on the
-    common grid) and full heights, and the height each carving but the last goes down to; or
+_Phases = tuple[list[Fill], list[IntArray], list[int], list[int]]
+
+
+def _phases_for(g: IntArray, lower: dict[int, int]) -> _Phases | str:
+    """The capped phases of ``g`` with the caps ``lower`` asks (:func:`capped_targets`): each
+    phase's fill on the common grid, its full heights, the height its carving goes down to
+    (all but the last) and its cap; or why there are none."""
+    top = int(g.max())
+    targets = capped_targets(g, lower=lower)
+    if isinstance(targets, str):
+        return targets
+    if len(targets) < 2:
+        return "the capped phases: none needed (the box has no block no robot could attach)"
+    made = [_common_fill(t, top) for t in targets]
+    fills = [f for f in made if f is not None]
+    if len(fills) < len(made):
+        return "the capped phases: a phase's fill has no lanes"
+    fulls = [f.permanent + f.temporary for f in fills]
+    cuts = [_cut(fills[j].permanent, fulls[j], fulls[j + 1]) for j in range(len(fills) - 1)]
+    return fills, fulls, cuts, [_cap_of(t, g) for t in targets[:-1]]
+
+
+def _capped_phases(g: IntArray, end: float) -> _Phases | str:
+    """The phases of the plan in capped phases for the design ``g`` (:func:`_phases_for`), or
     why there are none. A phase whose carving must go below its cap would leave the design
     standing above what the next phase builds on, a wall round every cell it refills, so
-    that phase is cut lower, until the carvings keep to the caps; where that brings a cap
-    below 2 (the next phase's fill is lower than the phase's down to the ground), the
-    phases are taken as first found."""
-    top = int(g.max())
-    found = None
-    for lowering in (True, False):
-        lower: dict[int, int] = {}
-        caps: list[int] = []
-        for _ in range(CAPPED_MAX * top):
-            targets = capped_targets(g, lower=lower)
-            if isinstance(targets, str):
-                return targets
-            if len(targets) < 2:
-                return ("the capped phases: none needed (the box has no block no robot could "
-                        "attach)")
-            made = [_common_fill(t, top) for t in targets]
-            fills = [f for f in made if f is not None]
-            if len(fills) < len(made):
-                return "the capped phases: a phase has no site"
-            fulls = [f.permanent + f.temporary for f in fills]
-            cuts = [_cut(fills[j].permanent, fulls[j], fulls[j + 1])
-                    for j in range(len(fills) - 1)]
-            found = (fills, fulls, cuts)
-            caps = [_cap_of(t, g) for t in targets[:-1]]
-            low = [j for j, cap in enumerate(caps) if cuts[j] < cap]
-            if not lowering or not low:
-                break
-            lower[low[0]] = cuts[low[0]]
-        if not lowering or min(caps) >= 2:
+    that phase is cut lower, one phase at a time, until the carvings keep to the caps. Where
+    a cut would come below 2, a cap does not come down, no such phases exist, or ``end``
+    passes first, the phases are taken as first found."""
+    first = _phases_for(g, {})
+    if isinstance(first, str):
+        return first
+    current: _Phases = first
+    lower: dict[int, int] = {}
+    while time.perf_counter() < end:
+        cuts, caps = current[2], current[3]
+        low = [j for j, cap in enumerate(caps) if cuts[j] < cap]
+        if not low:
+            return current
+        j = low[0]
+        if cuts[j] < 2 or cuts[j] >= lower.get(j, caps[j] + 1):
             break
-    assert found is not None
-    return found
+        lower[j] = cuts[j]
+        again = _phases_for(g, lower)
+        if isinstance(again, str):
+            break
+        current = again
+    return first
 
 
 def _cut(perm: IntArray, full: IntArray, after: IntArray) -> int:
@@ -1185,14 +1202,16 @@ def _capped(structure: Structure, options: CompileOptions, end: float,
     which every phase leaves one block high, until the last stage."""
     from dataclasses import replace
 
+    from termesc.errors import TermescError
+    from termesc.search import verify_staged_result
     from termesc.search.stages import build_stages, marker_candidates
     from termesc.search.stages.helped import staged_result
 
     g = np.asarray(structure.heights, dtype=np.int64)
-    planned = _capped_phases(g)
+    planned = _capped_phases(g, end)
     if isinstance(planned, str):
         return planned
-    fills, fulls, cuts = planned
+    fills, fulls, cuts, _ = planned
     last = fills[-1]
     offset = last.offset
     whole = Structure(heights=last.permanent, temporary=last.temporary, name=structure.name,
@@ -1226,6 +1245,9 @@ def _capped(structure: Structure, options: CompileOptions, end: float,
         else:
             kept = np.maximum(perm, np.minimum(full, fulls[j + 1]))
             floor = np.maximum(perm, np.minimum(kept, cuts[j]))
+            # the marker's block stays for the phases after, where the carving goes down to
+            # the ground (a cell the next phase leaves empty)
+            floor[marker[1], marker[0]] = 1
         carved = carve(floor, full - floor, marker, end)
         if isinstance(carved, str):
             return f"the capped phases: phase {j + 1}: {carved}"
@@ -1234,8 +1256,16 @@ def _capped(structure: Structure, options: CompileOptions, end: float,
             stats["staircases"] = 0
             stats["fill"] = "capped phases"
             stats["phases"] = len(fills)
-            return staged_result(structure, options, stats, perm, placed, offset,
-                                 [*stages, *stages_j], carved, marker, note, start, FILL_HELP)
+            result = staged_result(structure, options, stats, perm, placed, offset,
+                                   [*stages, *stages_j], carved, marker, note, start, FILL_HELP)
+            # the newest of the shapes: a rule its phases break is reported as a reason, so
+            # that the plan by construction still gets its turn
+            try:
+                assert result.staged is not None
+                verify_staged_result(result.staged, options)
+            except TermescError as refused:
+                return f"the capped phases: the verifier refused the plan ({refused.message})"
+            return result
         stages += [*stages_j, *carved]
         state = floor
     return "the capped phases: no phase"
