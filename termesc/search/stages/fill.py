@@ -1043,7 +1043,8 @@ def capped_targets(g: IntArray, shape: str = "box", lower: dict[int, int] | None
     could attach (:func:`unsupported`, from the heights the phase starts at), at level ``k``,
     a phase first builds the design cut at ``k - 1``, with that cell (and each other cell
     that then fails at ``k`` or above) at its full height, while its neighbours stand lower
-    and the blocks that help it can still be taken away."""
+    and the blocks that help it can still be taken away. ``lower``: phase by phase, a cut
+    below ``k - 1`` (:func:`_capped_phases`)."""
     state = np.zeros_like(g)
     targets: list[IntArray] = []
     for j in range(CAPPED_MAX):
@@ -1051,6 +1052,9 @@ def capped_targets(g: IntArray, shape: str = "box", lower: dict[int, int] | None
         if found is None:
             return [*targets, g]
         cell, k = found
+        if not _on_design(g, cell):
+            return (f"the capped phases: the box cannot get block {k} onto its own cell at "
+                    f"({cell[0]},{cell[1]})")
         early = {cell}
         level = min(k - 1, (lower or {}).get(j, k - 1))
         cut = np.maximum(np.minimum(g, level), state)
@@ -1062,8 +1066,7 @@ def capped_targets(g: IntArray, shape: str = "box", lower: dict[int, int] | None
             if again is None:
                 break
             (x, y), k2 = again
-            depth, width = g.shape
-            if not (0 <= x < width and 0 <= y < depth) or g[y, x] == 0:
+            if not _on_design(g, (x, y)):
                 return (f"the capped phases: the phase cut at {level} cannot raise block {k2} "
                         f"of the fill's cell at ({x},{y})")
             if k2 < k or (x, y) in early or len(early) >= int((g > 0).sum()):
@@ -1075,6 +1078,12 @@ def capped_targets(g: IntArray, shape: str = "box", lower: dict[int, int] | None
         targets.append(target)
         state = target
     return f"the capped phases: more than {CAPPED_MAX} phases"
+
+
+def _on_design(g: IntArray, c: Site) -> bool:
+    """Whether ``c`` is a site of the design ``g`` (not a cell of the fill round it)."""
+    depth, width = g.shape
+    return 0 <= c[0] < width and 0 <= c[1] < depth and int(g[c[1], c[0]]) > 0
 
 
 def _unsupported_from(target: IntArray, state: IntArray, shape: str
