@@ -185,9 +185,9 @@ class PeelPlanner:
 
     def _stuck(self, rest: set[Site]) -> Stuck:
         """``rest`` (what the peel with routes left) with the sites a way down of their own
-        would let robots raise first: between no two sites of ``rest``, beside an empty cell
-        (where an outlet could stand), with a way up from the marker to a neighbour while
-        everything of ``rest`` is raised (nearest the marker first)."""
+        would let robots raise first: between no two sites of ``rest`` (or standing ones),
+        beside an empty cell (where an outlet could stand), with a way up from the marker to a
+        neighbour while everything of ``rest`` is raised (nearest the marker first)."""
         k = self.level
         state = self.heights.copy()
         for x, y in rest:
@@ -195,8 +195,9 @@ class PeelPlanner:
         walk = Walkway(state, (), self.beside_ground)
         came = walk.reach([self.marker])
         first: list[tuple[int, Site]] = []
+        boxed = set(rest) | self.standing()
         for c in sorted(rest, key=lambda s: (s[1], s[0])):
-            if any(a in rest and b in rest for a, b in axes(c)):
+            if any(a in boxed and b in boxed for a, b in axes(c)):
                 continue
             if not any(int(self.target[n[1], n[0]]) == 0 if _inside(self.target, n) else True
                        for n in neighbours(c)):
