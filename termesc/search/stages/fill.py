@@ -1192,8 +1192,14 @@ def _cut(perm: IntArray, full: IntArray, after: IntArray) -> int:
     its fill's heights, ``after``: the next phase's): the lowest any cell must come down to,
     for the next phase fills it lower. The carving takes layers from the top, starting beside
     the lanes, so it cannot dig a pit in what it keeps."""
-    kept = np.maximum(perm, np.minimum(full, after))
+    kept = _kept(perm, full, after)
     return int(kept[kept < full].min()) if (kept < full).any() else int(full.max())
+
+
+def _kept(perm: IntArray, full: IntArray, after: IntArray) -> IntArray:
+    """What of a phase's fill (``full``, over its target ``perm``) the next phase's fill
+    (``after``) stands on: each cell at the lower of the two, and never below the target."""
+    return np.maximum(perm, np.minimum(full, after))
 
 
 def _cap_of(target: IntArray, g: IntArray) -> int:
@@ -1252,8 +1258,7 @@ def _capped(structure: Structure, options: CompileOptions, end: float,
         if j == len(fills) - 1:
             floor = perm
         else:
-            kept = np.maximum(perm, np.minimum(full, fulls[j + 1]))
-            floor = np.maximum(perm, np.minimum(kept, cuts[j]))
+            floor = np.maximum(perm, np.minimum(_kept(perm, full, fulls[j + 1]), cuts[j]))
             # the marker's block stays for the phases after, where the carving goes down to
             # the ground (a cell the next phase leaves empty)
             floor[marker[1], marker[0]] = 1
